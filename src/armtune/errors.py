@@ -1,0 +1,88 @@
+"""Exception types of armtune.
+
+Every failure a user can cause has its own type, so that callers (and the CLI, which turns any
+``ArmtuneError`` into one line and exit status 2) can tell them apart. Each message names the fix.
+All types derive from :class:`ArmtuneError` and from the closest built-in type (``ValueError``,
+``FileNotFoundError``, ...), so ``except ValueError`` keeps working for generic callers.
+"""
+
+from __future__ import annotations
+
+
+class ArmtuneError(Exception):
+    """Base class of every error armtune raises on purpose."""
+
+
+# --- robot models ---------------------------------------------------------------------------
+class ModelError(ArmtuneError, ValueError):
+    """A robot model's parameters are invalid."""
+
+
+class InvalidDHTableError(ModelError):
+    """A Denavit-Hartenberg table has the wrong shape, columns or non-finite entries."""
+
+
+class InvalidMassError(ModelError):
+    """A link mass is negative, zero where it must not be, or non-finite."""
+
+
+class InvalidInertiaError(ModelError):
+    """An inertia tensor is not symmetric positive definite or breaks the triangle inequality."""
+
+
+class InvalidLimitsError(ModelError):
+    """Joint, velocity or effort limits are inconsistent (lower > upper, negative, NaN)."""
+
+
+class URDFError(ModelError):
+    """A URDF file does not parse, or describes something armtune cannot model."""
+
+
+class UnsupportedJointError(URDFError):
+    """A URDF joint type that armtune does not model (only revolute chains are supported)."""
+
+
+# --- kinematics and trajectories ------------------------------------------------------------
+class KinematicsError(ArmtuneError, ValueError):
+    """Bad input to a kinematics routine (wrong shape, non-finite pose)."""
+
+
+class IKError(KinematicsError):
+    """Inverse kinematics did not converge to the requested pose within tolerance."""
+
+
+class TrajectoryError(ArmtuneError, ValueError):
+    """A trajectory request is malformed (shapes, times, boundary conditions)."""
+
+
+class ViaPointTimeError(TrajectoryError):
+    """Via-point times are not strictly increasing."""
+
+
+class LimitViolationError(TrajectoryError):
+    """A reference motion leaves the joint position or velocity limits of the robot."""
+
+
+# --- simulation, control, optimisation, experiments ----------------------------------------
+class SimulationError(ArmtuneError, ValueError):
+    """A simulation request is malformed (shapes, step size, unknown integrator)."""
+
+
+class ControllerError(ArmtuneError, ValueError):
+    """A controller's parameters are invalid."""
+
+
+class FuzzyError(ArmtuneError, ValueError):
+    """A fuzzy system is malformed, or was given a non-finite input."""
+
+
+class OptimizationError(ArmtuneError, ValueError):
+    """An optimisation problem or algorithm setting is invalid (bounds, budget, population)."""
+
+
+class ConfigError(ArmtuneError, ValueError):
+    """An experiment configuration is invalid; the message names the field, value and what is allowed."""
+
+
+class ResultsError(ArmtuneError, FileNotFoundError):
+    """A results folder or checkpoint is missing or unreadable."""
