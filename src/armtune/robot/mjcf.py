@@ -51,7 +51,7 @@ def to_mjcf(robot: RobotModel, *, zero_friction: bool = False, timestep: float =
         frictionloss = 0.0 if zero_friction else robot.coulomb[i]
         armature = 0.0 if zero_friction else robot.armature[i]
         limited = np.isfinite(robot.lower[i]) and np.isfinite(robot.upper[i])
-        rng = f' range="{robot.lower[i]!r} {robot.upper[i]!r}"' if limited else ""
+        rng = f' range="{float(robot.lower[i])!r} {float(robot.upper[i])!r}"' if limited else ""
         lines += [
             f'{indent}<body name="link{i + 1}" pos="{_f(T[:3, 3])}" quat="{_f(_quat_wxyz(T[:3, :3]))}">',
             f'{indent}  <inertial pos="{_f(c)}" mass="{float(m)!r}" fullinertia="{_f(full)}"/>',

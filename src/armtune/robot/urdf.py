@@ -52,7 +52,7 @@ def from_urdf(
         pmodel = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError, TypeError) as exc:
         raise URDFError(
-            f"{origin} does not parse as URDF: {str(exc).strip().splitlines()[0]}. "
+            f"{origin} does not parse as URDF: {str(exc).strip().splitlines()[0].rstrip('.')}. "
             "Check that it is well-formed XML with <robot>, <link> and <joint> "
             "elements"
         ) from None
