@@ -86,3 +86,12 @@ class ConfigError(ArmtuneError, ValueError):
 
 class ResultsError(ArmtuneError, FileNotFoundError):
     """A results folder or checkpoint is missing or unreadable."""
+
+
+# --- disturbances and metrics (issue 3) ----------------------------------------------------
+class DisturbanceError(ArmtuneError, ValueError):
+    """A disturbance, sensor-noise or model-mismatch request is malformed (shapes, rates, NaN)."""
+
+
+class MetricsError(ArmtuneError, ValueError):
+    """Tracking metrics were asked of malformed or non-finite time series."""
