@@ -516,6 +516,22 @@ def test_random_mass_mismatch_is_bounded_and_reproducible():
         (lambda: random_mass_mismatch(np.random.default_rng(0), 6, spread=1.0), "below 1"),
         (lambda: mass_mismatch_models(xarm6(), np.random.SeedSequence(1)), "count="),
         (lambda: mass_mismatch_models(xarm6(), [1.5]), "seed"),
+        (lambda: DisturbancePreset(name="x", bump_rate=-1.0), "bump_rate"),
+        (lambda: DisturbancePreset(name="x", bump_amplitude=(2.0, 1.0)), "bump_amplitude"),
+        (lambda: DisturbancePreset(name="x", noise_cutoff=0.0), "noise_cutoff"),
+        (lambda: DisturbancePreset(name="x", bump_shape="square"), "bump_shape"),
+        (lambda: DisturbancePreset(name="x", noise_order=12), "noise_order"),
+        (lambda: DisturbancePreset(name="x", q_std=np.nan), "q_std"),
+        (
+            lambda: make_disturbance(
+                DisturbancePreset(name="x", noise_rms=1.0, noise_cutoff=50.0),
+                T=10,
+                n=6,
+                dt=0.01,
+                rng=np.random.default_rng(0),
+            ),
+            "Nyquist",
+        ),
     ],
 )
 def test_bad_input_raises_a_clear_error(call, match):

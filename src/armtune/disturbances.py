@@ -966,7 +966,7 @@ def combine(*parts: Disturbance) -> Disturbance:
         qdn = _merge_batch(qdn, p.qd_noise, "qd noises")
         qq = _merge_quantum(qq, p.q_quantum, "q quantisation")
         qdq = _merge_quantum(qdq, p.qd_quantum, "qd quantisation")
-    d = Disturbance(
+    return Disturbance(
         wrench=w,
         q_noise=qn,
         qd_noise=qdn,
@@ -975,9 +975,6 @@ def combine(*parts: Disturbance) -> Disturbance:
         dt=first.dt,
         label=" + ".join(p.label for p in parts if p.label),
     )
-    if w.shape[0] != qn.shape[0] and min(w.shape[0], qn.shape[0]) != 1:
-        raise DisturbanceError("the combined wrench and noise batch sizes disagree")
-    return d
 
 
 # --- presets ----------------------------------------------------------------------------------
@@ -1024,6 +1021,26 @@ class DisturbancePreset:
     qd_std: float = 0.0
     q_quantum: float = 0.0
     qd_quantum: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise DisturbanceError(f"a preset needs a non-empty name, got {self.name!r}")
+        object.__setattr__(self, "bump_amplitude", _check_range(self.bump_amplitude, "bump_amplitude", "N"))
+        for key, unit in (
+            ("bump_rate", "1/s"),
+            ("noise_rms", "N"),
+            ("q_std", "rad"),
+            ("qd_std", "rad/s"),
+            ("q_quantum", "rad"),
+            ("qd_quantum", "rad/s"),
+        ):
+            object.__setattr__(self, key, _check_float(getattr(self, key), key, unit=unit))
+        for key, unit in (("bump_width", "s"), ("noise_cutoff", "Hz")):
+            object.__setattr__(self, key, _check_float(getattr(self, key), key, positive=True, unit=unit))
+        if self.bump_shape not in _SHAPES:
+            raise DisturbanceError(f"bump_shape must be one of {_SHAPES}, got {self.bump_shape!r}")
+        if not 1 <= _check_int(self.noise_order, "noise_order", 1) <= 10:
+            raise DisturbanceError(f"noise_order must be 1 to 10, got {self.noise_order}")
 
     def sample(
         self, *, T: int, n: int, dt: float, rng: np.random.Generator, scale: float = 1.0
@@ -1146,6 +1163,8 @@ def make_disturbance(
     batch : int
         1: one realisation shared by the whole batch; B > 1: B independent realisations, drawn one
         after another, so that realisation 0 equals the shared one from the same generator state.
+        Per-candidate realisations hold ``B T (6 + 2 n)`` doubles (430 MB for B = 300, T = 10001,
+        n = 6).
     scale : float
         Multiplies every force amplitude and noise level (0 gives no disturbance).
 
