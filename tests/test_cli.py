@@ -29,3 +29,24 @@ def test_info_prints_robot_and_backends():
     assert "(0.2070, 0.0000, 0.1120)" in result.stdout
     for name in ("pin", "numba", "mujoco", "numpy"):
         assert name in result.stdout
+
+
+def test_demo_writes_a_tracking_plot_and_metrics(tmp_path):
+    import json
+
+    result = runner.invoke(app, ["demo", "--out", str(tmp_path), "--seed", "3"])
+    assert result.exit_code == 0, result.stdout
+    plot = tmp_path / "tracking.png"
+    assert plot.stat().st_size > 10_000
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"] == "ok"
+    iae = sum(j["IAE"] for j in metrics["joints"].values())
+    assert 0.0 < iae < 5.0
+
+
+def test_demo_bad_preset_is_one_line_and_status_2(tmp_path):
+    result = runner.invoke(app, ["demo", "--out", str(tmp_path), "--disturbance", "hurricane"])
+    assert result.exit_code == 2
+    assert "unknown disturbance preset" in result.output
+    assert "Traceback" not in result.output

@@ -122,5 +122,56 @@ def info() -> None:
     console.print(versions)
 
 
+@app.command()
+@handle_errors
+def demo(
+    out: str = typer.Option("results/demo", "--out", help="Folder for the tracking plot and metrics."),
+    kp: float = typer.Option(100.0, help="Proportional gain of computed-torque PD [1/s^2]."),
+    kd: float = typer.Option(20.0, help="Derivative gain [1/s]."),
+    disturbance: str = typer.Option("paper", help="Disturbance preset: paper or none."),
+    seed: int = typer.Option(0, help="Seed of the disturbance draw."),
+) -> None:
+    """Simulate the xArm6 following the paper's circle under computed-torque PD; write a tracking plot."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from armtune.controllers import ComputedTorquePD
+    from armtune.disturbances import make_disturbance
+    from armtune.robot import xarm6
+    from armtune.sim import simulate
+    from armtune.trajectories import paper_circle
+
+    robot = xarm6()
+    with console.status("building the reference (IK through the circle) and compiling the kernel..."):
+        motion = paper_circle(robot)
+        dist = make_disturbance(
+            disturbance, T=len(motion.t), n=robot.n, dt=motion.dt, rng=np.random.default_rng(seed)
+        )
+        result = simulate(robot, motion, ComputedTorquePD(kp=kp, kd=kd), disturbance=dist, seed=seed)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    plot = result.plot(folder / "tracking.png")
+    table = Table(
+        title=f"xArm6, paper circle, computed-torque PD (Kp={kp:g}, Kd={kd:g}), {disturbance} disturbance"
+    )
+    table.add_column("joint")
+    for name in ("IAE [rad s]", "ISE [rad^2 s]", "IAE_sum [rad]", "max |e| [rad]"):
+        table.add_column(name, justify="right")
+    rows = {}
+    for j in range(robot.n):
+        values = [result.metrics[m][0, j] for m in ("IAE", "ISE", "IAE_sum", "max_abs_error")]
+        rows[robot.joint_names[j]] = dict(
+            zip(("IAE", "ISE", "IAE_sum", "max_abs_error"), values, strict=True)
+        )
+        table.add_row(robot.joint_names[j], *(f"{v:.4g}" for v in values))
+    totals = [result.metric(m)[0] for m in ("IAE", "ISE", "IAE_sum", "max_abs_error")]
+    table.add_row("total", *(f"{v:.4g}" for v in totals))
+    console.print(table)
+    (folder / "metrics.json").write_text(json.dumps({"status": result.status[0], "joints": rows}, indent=2))
+    console.print(f"status: {result.status[0]}; plot: {plot}")
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()

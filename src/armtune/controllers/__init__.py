@@ -1,0 +1,7 @@
+"""Controllers: the PD family (computed torque, cascade, independent joint) and their extensions."""
+
+from armtune.controllers.base import Controller, ParameterSpec, Scheduling
+from armtune.controllers.cascade import CascadePD
+from armtune.controllers.pd import ComputedTorquePD, IndependentJointPD
+
+__all__ = ["CascadePD", "ComputedTorquePD", "Controller", "IndependentJointPD", "ParameterSpec", "Scheduling"]

@@ -1,0 +1,96 @@
+"""The PD-family control laws as compiled functions of already computed terms.
+
+The simulation kernel and the reference engine both call these functions (the reference engine
+through their pure-Python ``py_func``), so a controller is the same code in both. They take the
+nominal dynamics terms as arguments rather than computing them, which keeps them independent of
+which dynamics implementation (generated, generic, Pinocchio) supplies M0 and h0.
+
+Notation: ``e = q_d - q_m`` and ``ed = qd_d - qd_m`` [rad, rad/s], with ``q_m, qd_m`` the measured
+state. The *gain term* ``g`` is
+
+* parallel (paper eq. 4): ``g = Kd ed + Kp e``;
+* cascade (eq. 6-8): the outer loop commands ``v = qd_d + Kp e``, the inner loop
+  ``g = Kd (v - qd_m) = Kd (ed + Kp e)``.
+
+The *torque mode* turns ``g`` into a torque:
+
+* ``CT_DESIRED`` (eq. 4 and 9 as the authors' code evaluates them):
+  ``tau = M0(q_d)(qdd_d + g) + h0(q_d, qd_d)``;
+* ``CT_MEASURED`` (the textbook computed torque): ``tau = M0(q_m)(qdd_d + g) + h0(q_m, qd_m)``;
+* ``PD_GRAVITY`` (independent joints): ``tau = g + G0(q_m)``, gains in N m/rad and N m s/rad;
+* ``PD_PLAIN`` (independent joints, no model): ``tau = g``.
+
+A feed-forward torque (iterative learning) may be added on top by the caller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+LAW_PARALLEL = 0
+LAW_CASCADE = 1
+
+CT_DESIRED = 0
+CT_MEASURED = 1
+PD_GRAVITY = 2
+PD_PLAIN = 3
+
+LAWS = {"parallel": LAW_PARALLEL, "cascade": LAW_CASCADE}
+MODES = {"ct_desired": CT_DESIRED, "ct_measured": CT_MEASURED, "pd_gravity": PD_GRAVITY, "pd_plain": PD_PLAIN}
+
+
+@njit
+def gain_term(law, kp, kd, e, ed, g):
+    """Fill ``g`` (n,) with the parallel or cascade PD term for per-joint gains ``kp, kd`` (n,)."""
+    n = e.shape[0]
+    if law == LAW_CASCADE:
+        for j in range(n):
+            g[j] = kd[j] * (ed[j] + kp[j] * e[j])
+    else:
+        for j in range(n):
+            g[j] = kd[j] * ed[j] + kp[j] * e[j]
+
+
+@njit
+def mode_torque(mode, M, h, qdd_d, g, tau):
+    """Fill ``tau`` (n,) from the gain term ``g``.
+
+    ``M`` (n, n) and ``h`` (n,) are the nominal inertia and bias at the state the mode names (for
+    ``PD_GRAVITY``, ``h`` is the gravity torque; for ``PD_PLAIN`` both are ignored).
+    """
+    n = g.shape[0]
+    if mode == CT_DESIRED or mode == CT_MEASURED:
+        for i in range(n):
+            s = h[i]
+            for j in range(n):
+                s += M[i, j] * (qdd_d[j] + g[j])
+            tau[i] = s
+    elif mode == PD_GRAVITY:
+        for i in range(n):
+            tau[i] = g[i] + h[i]
+    else:
+        for i in range(n):
+            tau[i] = g[i]
+
+
+@njit
+def saturate(tau, limit, saturated):
+    """Clip ``tau`` to ``[-limit, limit]`` in place; ``saturated[j]`` says whether joint j was clipped."""
+    for j in range(tau.shape[0]):
+        if tau[j] > limit[j]:
+            tau[j] = limit[j]
+            saturated[j] = True
+        elif tau[j] < -limit[j]:
+            tau[j] = -limit[j]
+            saturated[j] = True
+        else:
+            saturated[j] = False
+
+
+@njit
+def quantize(x, quantum):
+    """Round ``x`` to a multiple of ``quantum`` (no rounding where quantum is 0)."""
+    if quantum > 0.0:
+        return np.round(x / quantum) * quantum
+    return x

@@ -1,0 +1,6 @@
+"""Closed-loop simulation: the compiled batched kernel, the Pinocchio reference engine, results."""
+
+from armtune.sim.engine import INTEGRATORS, simulate
+from armtune.sim.result import METRIC_NAMES, STATUS_NAMES, SimulationResult
+
+__all__ = ["INTEGRATORS", "METRIC_NAMES", "STATUS_NAMES", "SimulationResult", "simulate"]

@@ -1,0 +1,623 @@
+"""The compiled closed loop: controller, disturbance, plant dynamics, integrator and metrics.
+
+One Numba function, :func:`run_batch`, simulates B candidates in parallel (``prange``), each for T
+control samples. Everything a tuner needs (the metrics, the status of each candidate) is accumulated
+on the fly, so a batch needs no time-series memory unless asked to record it.
+
+This file is also a *template*: :mod:`armtune.sim.engine` writes a copy of it in which the block
+between the ``dynamics`` markers is replaced by straight-line code generated for one kinematic
+chain (:mod:`armtune.sim.codegen`), and compiles that copy with the on-disk cache. Used as it is,
+the block imports the generic recursive algorithms.
+
+Plant step
+----------
+Friction (viscous ``b v`` plus Coulomb ``F_c tanh(v / v_s)``) on a light joint is stiff: ``b / M_jj``
+reaches 7,000 1/s on the xArm6 wrist, beyond explicit RK4's stability limit at 1 ms. So friction is
+always treated implicitly: ``"rk4"`` is classical RK4 on the rigid-body dynamics with the friction
+split off symmetrically (Strang splitting: half a step of friction, the RK4 step, half a step
+again), the friction half-steps ``M(q) v' = -f(v)`` solved by the two-stage L-stable SDIRK method
+of Alexander (1977), so the whole step is second order and stable however stiff the friction; and
+``"semi_implicit_euler"`` solves ``M (v+ - v) + h f(v+) = h (tau - b + J^T W)`` and then moves
+``q+ = q + h v+`` (first order). Each implicit equation is solved by Newton's method with a line
+search on its convex potential, which converges for any step. Without friction, ``"rk4"`` is exactly
+classical RK4.
+
+References
+----------
+R. Alexander, "Diagonally implicit Runge-Kutta methods for stiff O.D.E.'s", SIAM J. Numer. Anal.
+14(6), 1977. G. Strang, "On the construction and comparison of difference schemes", SIAM J. Numer.
+Anal. 5(3), 1968.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from armtune.controllers.laws import (
+    CT_DESIRED,
+    CT_MEASURED,
+    PD_GRAVITY,
+    gain_term,
+    mode_torque,
+    quantize,
+    saturate,
+)
+from armtune.fuzzy import schedule_factors
+
+# >>> dynamics
+from armtune.sim.dynamics import bias, cholesky_solve, mass_matrix
+
+# <<< dynamics
+
+RK4 = 0
+SEMI_IMPLICIT_EULER = 1
+
+OK = 0
+DIVERGED = 1
+LIMIT_VIOLATED = 2
+ERROR_BOUND = 3
+SOLVER_FAILED = 4
+
+# metric rows, each per joint
+M_ISE_SUM, M_IAE_SUM, M_ITSE_SUM, M_ITAE_SUM = 0, 1, 2, 3
+M_ISE, M_IAE, M_ITSE, M_ITAE = 4, 5, 6, 7
+M_MAX_ABS, M_EFFORT_SQ, M_EFFORT_ABS = 8, 9, 10
+N_METRICS = 11
+
+# layout of a controller parameter row (n joints)
+#   kp (n), kd (n), e_max (n), de_max (n), alpha, rate
+
+
+@njit(cache=True)
+def friction(visc, coul, vs, v, f, df):
+    """Joint friction ``f = b v + F_c tanh(v / v_s)`` and its derivative ``df`` (n,)."""
+    for j in range(v.shape[0]):
+        th = np.tanh(v[j] / vs)
+        f[j] = visc[j] * v[j] + coul[j] * th
+        df[j] = visc[j] + coul[j] * (1.0 - th * th) / vs
+
+
+@njit(cache=True)
+def _log_cosh(y):
+    a = abs(y)
+    return a + np.log1p(np.exp(-2.0 * a)) - np.log(2.0)
+
+
+@njit(cache=True)
+def _potential(M, v, x, c, r, visc, coul, vs):
+    n = v.shape[0]
+    s = 0.0
+    for i in range(n):
+        di = x[i] - v[i]
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * (x[j] - v[j])
+        s += 0.5 * di * acc - r[i] * x[i]
+        s += c * (0.5 * visc[i] * x[i] * x[i] + coul[i] * vs * _log_cosh(x[i] / vs))
+    return s
+
+
+@njit(cache=True)
+def implicit_velocity(M, v, c, r, visc, coul, vs, x, work):
+    """Solve ``M (x - v) + c f(x) = r`` for ``x`` (n,) by damped Newton; False if it fails.
+
+    The left side is the gradient of a strictly convex potential, so Newton's step with a
+    backtracking line search on that potential converges from any start.
+    """
+    n = v.shape[0]
+    f = work[0]
+    df = work[1]
+    rhs = work[2]
+    dx = work[3]
+    xt = work[4]
+    A = np.empty((n, n))
+    for i in range(n):
+        x[i] = v[i]
+    for _it in range(50):
+        friction(visc, coul, vs, x, f, df)
+        gnorm = 0.0
+        for i in range(n):
+            g = c * f[i] - r[i]
+            for j in range(n):
+                g += M[i, j] * (x[j] - v[j])
+                A[i, j] = M[i, j]
+            A[i, i] += c * df[i]
+            rhs[i] = -g
+            gnorm = max(gnorm, abs(g))
+        if gnorm <= 1e-13 * (1.0 + np.max(np.abs(r))):
+            return True
+        if not cholesky_solve(A, rhs, dx):
+            return False
+        phi0 = _potential(M, v, x, c, r, visc, coul, vs)
+        slope = 0.0
+        for i in range(n):
+            slope -= rhs[i] * dx[i]
+        step = 1.0
+        accepted = False
+        for _ls in range(40):
+            for i in range(n):
+                xt[i] = x[i] + step * dx[i]
+            if _potential(M, v, xt, c, r, visc, coul, vs) <= phi0 + 1e-4 * step * slope + 1e-15 * abs(phi0):
+                accepted = True
+                break
+            step *= 0.5
+        for i in range(n):
+            x[i] = xt[i]
+        small = 0.0
+        for i in range(n):
+            small = max(small, abs(step * dx[i]))
+        if small <= 1e-14 * (1.0 + np.max(np.abs(x))):
+            return True
+        if not accepted:
+            return False
+    return False
+
+
+SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
+
+
+@njit(cache=True)
+def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work):
+    """Advance ``M v' = -f(v)`` (q frozen) by ``tau_f`` [s] with 2-stage SDIRK; result in ``v``."""
+    n = v.shape[0]
+    g = SDIRK_GAMMA
+    if not implicit_velocity(M, v, g * tau_f, zero, visc, coul, vs, x, work):
+        return False
+    for i in range(n):
+        w[i] = v[i] + (1.0 - g) / g * (x[i] - v[i])
+    if not implicit_velocity(M, w, g * tau_f, zero, visc, coul, vs, x, work):
+        return False
+    for i in range(n):
+        v[i] = x[i]
+    return True
+
+
+@njit(cache=True)
+def _accel(q, v, tau, S, P, arm, W, M, h, rhs, out):
+    mass_matrix(q, S, P, arm, M)
+    bias(q, v, S, P, arm, W, h)
+    for i in range(q.shape[0]):
+        rhs[i] = tau[i] - h[i]
+    return cholesky_solve(M, rhs, out)
+
+
+@njit(cache=True)
+def plant_step(integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_friction, scratch, work):
+    """Advance ``(q, v)`` in place by one plant step of ``h_step`` [s] under held ``tau`` and ``W``.
+
+    Returns False when a linear solve fails (a non-SPD inertia: the state has gone bad).
+    """
+    n = q.shape[0]
+    M = np.empty((n, n))
+    h = scratch[0]
+    rhs = scratch[1]
+    k1q, k1v = scratch[2], scratch[3]
+    k2q, k2v = scratch[4], scratch[5]
+    k3q, k3v = scratch[6], scratch[7]
+    k4v = scratch[8]
+    qt, vt = scratch[9], scratch[10]
+    xv = scratch[11]
+    zero = scratch[12]
+    for i in range(n):
+        zero[i] = 0.0
+    if integrator == SEMI_IMPLICIT_EULER:
+        mass_matrix(q, S, P, arm, M)
+        bias(q, v, S, P, arm, W, h)
+        for i in range(n):
+            rhs[i] = h_step * (tau[i] - h[i])
+        if has_friction:
+            if not implicit_velocity(M, v, h_step, rhs, visc, coul, vs, xv, work):
+                return False
+        else:
+            if not cholesky_solve(M, rhs, xv):
+                return False
+            for i in range(n):
+                xv[i] += v[i]
+        for i in range(n):
+            v[i] = xv[i]
+            q[i] += h_step * v[i]
+        return True
+    if has_friction:
+        mass_matrix(q, S, P, arm, M)
+        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work):
+            return False
+    if not _accel(q, v, tau, S, P, arm, W, M, h, rhs, k1v):
+        return False
+    for i in range(n):
+        k1q[i] = v[i]
+        qt[i] = q[i] + 0.5 * h_step * k1q[i]
+        vt[i] = v[i] + 0.5 * h_step * k1v[i]
+    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k2v):
+        return False
+    for i in range(n):
+        k2q[i] = vt[i]
+        qt[i] = q[i] + 0.5 * h_step * k2q[i]
+        vt[i] = v[i] + 0.5 * h_step * k2v[i]
+    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k3v):
+        return False
+    for i in range(n):
+        k3q[i] = vt[i]
+        qt[i] = q[i] + h_step * k3q[i]
+        vt[i] = v[i] + h_step * k3v[i]
+    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k4v):
+        return False
+    for i in range(n):
+        q[i] += h_step / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + vt[i])
+        v[i] += h_step / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
+    if has_friction:
+        mass_matrix(q, S, P, arm, M)
+        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _row(a, b):
+    if a.shape[0] > 1:
+        return np.int64(b)
+    return np.int64(0)
+
+
+@njit(cache=True)
+def run_one(
+    b,
+    qr,
+    qdr,
+    qddr,
+    M0d,
+    h0d,
+    S,
+    Pp,
+    armp,
+    visc,
+    coul,
+    vs,
+    Pn,
+    armn,
+    law,
+    mode,
+    fuzzy,
+    cpar,
+    centers,
+    sigma,
+    rules,
+    ff,
+    Wr,
+    nq,
+    nqd,
+    quant_q,
+    quant_qd,
+    q0,
+    qd0,
+    lower,
+    upper,
+    effort,
+    margin,
+    err_bound,
+    dt,
+    substeps,
+    integrator,
+    status,
+    fail_step,
+    metrics,
+    sat_steps,
+    record,
+    Q,
+    QD,
+    TAU,
+    TAUD,
+    AUX,
+):
+    """Simulate candidate ``b`` of the batch (see :func:`run_batch`)."""
+    T, n = qr.shape
+    pp, pa = _row(Pp, b), _row(armp, b)
+    pf = _row(visc, b)
+    has_friction = False
+    for j in range(n):
+        if visc[pf, j] != 0.0 or coul[pf, j] != 0.0:
+            has_friction = True
+    pw, pn, pc, pt, pfw, pq = (
+        _row(Wr, b),
+        _row(nq, b),
+        _row(cpar, b),
+        _row(rules, b),
+        _row(ff, b),
+        _row(q0, b),
+    )
+    use_ff = ff.shape[1] == T
+    kp = cpar[pc, 0:n]
+    kd = cpar[pc, n : 2 * n]
+    e_max = cpar[pc, 2 * n : 3 * n]
+    de_max = cpar[pc, 3 * n : 4 * n]
+    alpha = cpar[pc, 4 * n]
+    rate = cpar[pc, 4 * n + 1]
+    q = q0[pq].copy()
+    v = qd0[pq].copy()
+    qm = np.empty(n)
+    vm = np.empty(n)
+    e = np.empty(n)
+    ed = np.empty(n)
+    g = np.empty(n)
+    tau = np.empty(n)
+    kpe = kp.copy()
+    kde = kd.copy()
+    sat = np.zeros(n, dtype=np.bool_)
+    Mn = np.empty((n, n))
+    hn = np.empty(n)
+    h2 = np.empty(n)
+    zero6 = np.zeros(6)
+    zn = np.zeros(n)
+    raw = np.ones((2, n))
+    filt = np.ones((2, n))
+    scratch = np.zeros((13, n))
+    work = np.zeros((5, n))
+    h_sub = dt / substeps
+    acc = metrics[b]
+    for j in range(n):
+        for r in range(N_METRICS):
+            acc[r, j] = 0.0
+    first_abs = np.zeros(n)
+    first_sq = np.zeros(n)
+    last_abs = np.zeros(n)
+    last_sq = np.zeros(n)
+    for k in range(T):
+        t = k * dt
+        for j in range(n):
+            ej = qr[k, j] - q[j]
+            a = abs(ej)
+            s2 = ej * ej
+            acc[M_ISE_SUM, j] += s2
+            acc[M_IAE_SUM, j] += a
+            acc[M_ITSE_SUM, j] += t * s2
+            acc[M_ITAE_SUM, j] += t * a
+            if a > acc[M_MAX_ABS, j]:
+                acc[M_MAX_ABS, j] = a
+            if k == 0:
+                first_abs[j] = a
+                first_sq[j] = s2
+            last_abs[j] = a
+            last_sq[j] = s2
+        if k == T - 1:
+            break
+        for j in range(n):
+            qm[j] = quantize(q[j] + nq[pn, k, j], quant_q[j])
+            vm[j] = quantize(v[j] + nqd[pn, k, j], quant_qd[j])
+            e[j] = qr[k, j] - qm[j]
+            ed[j] = qdr[k, j] - vm[j]
+        if fuzzy:
+            schedule_factors(e, ed, e_max, de_max, centers, sigma, rules[pt], raw)
+            for o in range(2):
+                for j in range(n):
+                    if k == 0:
+                        filt[o, j] = raw[o, j]
+                    else:
+                        d = alpha * (raw[o, j] - filt[o, j])
+                        if rate > 0.0:
+                            lim = rate * dt
+                            d = min(max(d, -lim), lim)
+                        filt[o, j] += d
+            for j in range(n):
+                kpe[j] = kp[j] * filt[0, j]
+                kde[j] = kd[j] * filt[1, j]
+        gain_term(law, kpe, kde, e, ed, g)
+        if mode == CT_DESIRED:
+            mode_torque(mode, M0d[k], h0d[k], qddr[k], g, tau)
+        elif mode == CT_MEASURED:
+            mass_matrix(qm, S, Pn, armn, Mn)
+            bias(qm, vm, S, Pn, armn, zero6, hn)
+            mode_torque(mode, Mn, hn, qddr[k], g, tau)
+        elif mode == PD_GRAVITY:
+            bias(qm, zn, S, Pn, armn, zero6, hn)
+            mode_torque(mode, Mn, hn, qddr[k], g, tau)
+        else:
+            mode_torque(mode, Mn, hn, qddr[k], g, tau)
+        if use_ff:
+            for j in range(n):
+                tau[j] += ff[pfw, k, j]
+        saturate(tau, effort, sat)
+        for j in range(n):
+            if sat[j]:
+                sat_steps[b, j] += 1
+            acc[M_EFFORT_SQ, j] += tau[j] * tau[j] * dt
+            acc[M_EFFORT_ABS, j] += abs(tau[j]) * dt
+        W = Wr[pw, k]
+        if record:
+            for j in range(n):
+                Q[b, k, j] = q[j]
+                QD[b, k, j] = v[j]
+                TAU[b, k, j] = tau[j]
+            bias(q, v, S, Pp[pp], armp[pa], W, hn)
+            bias(q, v, S, Pp[pp], armp[pa], zero6, h2)
+            for j in range(n):
+                TAUD[b, k, j] = h2[j] - hn[j]
+            for o in range(2):
+                for j in range(n):
+                    AUX[b, k, o * n + j] = raw[o, j]
+                    AUX[b, k, (2 + o) * n + j] = filt[o, j]
+        ok = True
+        for _s in range(substeps):
+            ok = plant_step(
+                integrator,
+                q,
+                v,
+                tau,
+                W,
+                h_sub,
+                S,
+                Pp[pp],
+                armp[pa],
+                visc[pf],
+                coul[pf],
+                vs,
+                has_friction,
+                scratch,
+                work,
+            )
+            if not ok:
+                break
+        code = OK
+        if not ok:
+            code = SOLVER_FAILED
+        for j in range(n):
+            if not (np.isfinite(q[j]) and np.isfinite(v[j])):
+                code = DIVERGED
+        if code == OK:
+            for j in range(n):
+                if q[j] < lower[j] - margin or q[j] > upper[j] + margin:
+                    code = LIMIT_VIOLATED
+        if code == OK:
+            for j in range(n):
+                if abs(qr[k + 1, j] - q[j]) > err_bound:
+                    code = ERROR_BOUND
+        if code != OK:
+            status[b] = code
+            fail_step[b] = k + 1
+            for j in range(n):
+                for r in range(N_METRICS):
+                    acc[r, j] = np.inf
+            return
+    for j in range(n):
+        acc[M_ISE, j] = dt * (acc[M_ISE_SUM, j] - 0.5 * (first_sq[j] + last_sq[j]))
+        acc[M_IAE, j] = dt * (acc[M_IAE_SUM, j] - 0.5 * (first_abs[j] + last_abs[j]))
+        tl = (T - 1) * dt
+        acc[M_ITSE, j] = dt * (acc[M_ITSE_SUM, j] - 0.5 * tl * last_sq[j])
+        acc[M_ITAE, j] = dt * (acc[M_ITAE_SUM, j] - 0.5 * tl * last_abs[j])
+    if record:
+        for j in range(n):
+            Q[b, T - 1, j] = q[j]
+            QD[b, T - 1, j] = v[j]
+            TAU[b, T - 1, j] = tau[j]
+            TAUD[b, T - 1, j] = TAUD[b, T - 2, j]
+        for c in range(AUX.shape[2]):
+            AUX[b, T - 1, c] = AUX[b, T - 2, c]
+    status[b] = OK
+    fail_step[b] = -1
+
+
+@njit(cache=True, parallel=True)
+def run_batch(
+    qr,
+    qdr,
+    qddr,
+    M0d,
+    h0d,
+    S,
+    Pp,
+    armp,
+    visc,
+    coul,
+    vs,
+    Pn,
+    armn,
+    law,
+    mode,
+    fuzzy,
+    cpar,
+    centers,
+    sigma,
+    rules,
+    ff,
+    Wr,
+    nq,
+    nqd,
+    quant_q,
+    quant_qd,
+    q0,
+    qd0,
+    lower,
+    upper,
+    effort,
+    margin,
+    err_bound,
+    dt,
+    substeps,
+    integrator,
+    status,
+    fail_step,
+    metrics,
+    sat_steps,
+    record,
+    Q,
+    QD,
+    TAU,
+    TAUD,
+    AUX,
+):
+    """Simulate every candidate of a batch; all outputs are written in place.
+
+    Shapes: ``qr, qdr, qddr`` (T, n) reference; ``M0d`` (T, n, n) and ``h0d`` (T, n) the nominal
+    inertia and bias on the reference (used by ``CT_DESIRED``); plant inertials ``Pp`` (Bp, n, 10),
+    ``armp`` (Bp, n), friction ``visc, coul`` (Bf, n) with smoothing speed ``vs`` [rad/s]; nominal
+    ``Pn`` (n, 10), ``armn`` (n,); controller rows ``cpar`` (B, 4n + 2), fuzzy ``centers, sigma``
+    (m,), ``rules`` (Br, 2, m, m), feed-forward ``ff`` (Bff, T or 0, n); disturbance ``Wr`` (Bw, T, 6),
+    ``nq, nqd`` (Bn, T, n), quanta (n,); initial state ``q0, qd0`` (Bq, n). Leading dimensions of 1
+    broadcast over the batch. Outputs: ``status, fail_step`` (B,), ``metrics`` (B, N_METRICS, n),
+    ``sat_steps`` (B, n); when ``record``: ``Q, QD, TAU, TAUD`` (B, T, n), ``AUX`` (B, T, 4n).
+    """
+    B = cpar.shape[0]
+    for b in prange(B):
+        run_one(
+            b,
+            qr,
+            qdr,
+            qddr,
+            M0d,
+            h0d,
+            S,
+            Pp,
+            armp,
+            visc,
+            coul,
+            vs,
+            Pn,
+            armn,
+            law,
+            mode,
+            fuzzy,
+            cpar,
+            centers,
+            sigma,
+            rules,
+            ff,
+            Wr,
+            nq,
+            nqd,
+            quant_q,
+            quant_qd,
+            q0,
+            qd0,
+            lower,
+            upper,
+            effort,
+            margin,
+            err_bound,
+            dt,
+            substeps,
+            integrator,
+            status,
+            fail_step,
+            metrics,
+            sat_steps,
+            record,
+            Q,
+            QD,
+            TAU,
+            TAUD,
+            AUX,
+        )
+
+
+@njit(cache=True)
+def nominal_on_reference(qr, qdr, qddr, S, Pn, armn, M0d, h0d, tau_ideal):
+    """The nominal M0(q_d), h0(q_d, qd_d) and ideal torque M0 qdd_d + h0 along the reference (T, ...)."""
+    T, n = qr.shape
+    zero6 = np.zeros(6)
+    for k in range(T):
+        mass_matrix(qr[k], S, Pn, armn, M0d[k])
+        bias(qr[k], qdr[k], S, Pn, armn, zero6, h0d[k])
+        for i in range(n):
+            s = h0d[k, i]
+            for j in range(n):
+                s += M0d[k, i, j] * qddr[k, j]
+            tau_ideal[k, i] = s

@@ -1,0 +1,244 @@
+"""SimulationResult: what a batch of closed-loop runs produced, candidate by candidate."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from armtune.errors import SimulationError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from armtune.disturbances import Disturbance
+    from armtune.metrics import TrackingMetrics
+    from armtune.robot.model import RobotModel
+    from armtune.sim.engine import Request
+
+#: Metric rows the kernel accumulates per joint, in its order. ``*_sum`` are the paper's per-sample
+#: sums over all T samples [rad^2, rad, s rad^2, s rad]; the others are trapezoid integrals over time
+#: [rad^2 s, rad s, rad^2 s^2, rad s^2]; ``effort_sq`` is the integral of tau^2 [N^2 m^2 s] and
+#: ``effort_abs`` of |tau| [N m s] under the zero-order hold.
+METRIC_NAMES = (
+    "ISE_sum",
+    "IAE_sum",
+    "ITSE_sum",
+    "ITAE_sum",
+    "ISE",
+    "IAE",
+    "ITSE",
+    "ITAE",
+    "max_abs_error",
+    "effort_sq",
+    "effort_abs",
+)
+STATUS_NAMES = ("ok", "diverged", "limit_violated", "error_bound", "solver_failed")
+_TOTALS = {"max_abs_error": np.max}
+
+
+def metrics_rows(metrics: np.ndarray) -> dict[str, np.ndarray]:
+    """Split the kernel's (B, N_METRICS, n) array into named (B, n) arrays."""
+    return {name: metrics[:, i, :].copy() for i, name in enumerate(METRIC_NAMES)}
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Outcome of :func:`armtune.simulate` for a batch of B candidates over T samples.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s].
+    q_ref, qd_ref : ndarray, shape (T, n)
+        The reference [rad, rad/s].
+    tau_ideal : ndarray, shape (T, n)
+        The nominal computed torque along the reference, ``M0(q_d) qdd_d + C0 qd_d + G0`` [N m].
+    q, qd, tau, tau_disturbance : ndarray, shape (B, T, n) or None
+        Actual joint state, applied (saturated) torque, and the torque ``J(q)^T W`` of the flange
+        wrench at the start of each step [rad, rad/s, N m]; None unless recorded. After a candidate
+        fails its series stop (zeros from ``fail_step`` on).
+    gains : ndarray, shape (B, T, 4n) or None
+        Scheduler factors per joint: raw Kp, raw Kd, filtered Kp, filtered Kd (1 without scheduling).
+    status : tuple of str, length B
+        ``"ok"``, ``"diverged"`` (non-finite state), ``"limit_violated"`` (beyond the joint limits
+        by the margin), ``"error_bound"`` (tracking error above the bound) or ``"solver_failed"``.
+    fail_step : ndarray, shape (B,)
+        Sample index where a failed candidate stopped (-1 when ok).
+    metrics : dict of str to ndarray, shape (B, n)
+        Per-joint metrics (:data:`METRIC_NAMES`); +inf for failed candidates.
+    saturation_time : ndarray, shape (B, n)
+        Time each joint's torque spent at its effort limit [s].
+    disturbance : Disturbance
+        The realisation applied (its wrench is what acted on the flange).
+    integrator, engine : str
+    dt : float
+        Control period [s].
+    substeps : int
+    seed : int or None
+    controllers : tuple of str
+        One description per candidate.
+    """
+
+    t: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    tau_ideal: np.ndarray
+    status: tuple[str, ...]
+    fail_step: np.ndarray
+    metrics: dict[str, np.ndarray]
+    saturation_time: np.ndarray
+    disturbance: Disturbance
+    integrator: str
+    engine: str
+    dt: float
+    substeps: int
+    seed: int | None
+    controllers: tuple[str, ...]
+    q: np.ndarray | None = None
+    qd: np.ndarray | None = None
+    tau: np.ndarray | None = None
+    tau_disturbance: np.ndarray | None = None
+    gains: np.ndarray | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def build(
+        cls,
+        req: Request,
+        *,
+        engine: str,
+        tau_ideal: np.ndarray,
+        status: np.ndarray,
+        fail_step: np.ndarray,
+        metrics: dict[str, np.ndarray],
+        sat_steps: np.ndarray,
+        q: np.ndarray | None,
+        qd: np.ndarray | None,
+        tau: np.ndarray | None,
+        tau_disturbance: np.ndarray | None,
+        aux: np.ndarray | None,
+    ) -> SimulationResult:
+        ref = req.reference
+        return cls(
+            t=np.asarray(ref.t),
+            q_ref=np.asarray(ref.q),
+            qd_ref=np.asarray(ref.qd),
+            tau_ideal=tau_ideal,
+            status=tuple(STATUS_NAMES[int(s)] for s in status),
+            fail_step=fail_step,
+            metrics=metrics,
+            saturation_time=sat_steps * req.dt,
+            disturbance=req.disturbance,
+            integrator=req.integrator,
+            engine=engine,
+            dt=req.dt,
+            substeps=req.substeps,
+            seed=req.seed,
+            controllers=tuple(c.describe() for c in req.controllers),
+            q=q,
+            qd=qd,
+            tau=tau,
+            tau_disturbance=tau_disturbance,
+            gains=aux,
+        )
+
+    # -- access ------------------------------------------------------------------------------
+    @property
+    def batch(self) -> int:
+        """Number of candidates B."""
+        return len(self.status)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Boolean mask (B,) of the candidates that ran to the end."""
+        return np.array([s == "ok" for s in self.status])
+
+    def metric(self, name: str, total: bool = True) -> np.ndarray:
+        """A metric per candidate: summed over joints (B,) or per joint (B, n).
+
+        ``max_abs_error`` totals by the maximum over joints instead of the sum.
+        """
+        if name not in self.metrics:
+            raise SimulationError(f"unknown metric {name!r}; available: {', '.join(METRIC_NAMES)}")
+        values = self.metrics[name]
+        if not total:
+            return values
+        return _TOTALS.get(name, np.sum)(values, axis=1)
+
+    def rms_error(self) -> np.ndarray:
+        """Root-mean-square tracking error per joint over the samples, shape (B, n) [rad]."""
+        return np.sqrt(self.metrics["ISE_sum"] / len(self.t))
+
+    def _require_series(self) -> None:
+        if self.q is None:
+            raise SimulationError("this result has no time series; simulate with record=True")
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``q_ref - q``, shape (B, T, n) [rad] (recorded results only)."""
+        self._require_series()
+        assert self.q is not None
+        return self.q_ref[None] - self.q
+
+    def tracking(self, kind: str = "integral", robot: RobotModel | None = None) -> TrackingMetrics:
+        """Metrics of the recorded series by :func:`armtune.metrics.tracking_metrics`, all candidates.
+
+        With ``robot`` (the plant), the flange position error (RMS and max [m]) is included too.
+        Failed candidates are +inf.
+        """
+        from armtune.metrics import tracking_metrics
+
+        self._require_series()
+        assert self.q is not None and self.tau is not None
+        extra: dict[str, Any] = {}
+        if robot is not None:
+            extra = {"robot": robot, "q": self.q, "q_ref": np.broadcast_to(self.q_ref, self.q.shape)}
+        return tracking_metrics(
+            self.t, self.error, kind=kind, tau=self.tau[:, :-1], diverged=~self.ok, **extra
+        )
+
+    def to_frame(self, candidate: int = 0) -> pd.DataFrame:
+        """Time series of one candidate as a DataFrame (t, q_ref*, q*, qd*, tau*, tau_ideal*, ...)."""
+        import pandas as pd
+
+        self._require_series()
+        assert self.q is not None and self.qd is not None and self.tau is not None
+        n = self.q_ref.shape[1]
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        series = {
+            "q_ref": self.q_ref,
+            "q": self.q[candidate],
+            "qd_ref": self.qd_ref,
+            "qd": self.qd[candidate],
+            "tau": self.tau[candidate],
+            "tau_ideal": self.tau_ideal,
+        }
+        if self.tau_disturbance is not None:
+            series["tau_dist"] = self.tau_disturbance[candidate]
+        for key, arr in series.items():
+            for j in range(n):
+                cols[f"{key}{j + 1}"] = arr[:, j]
+        return pd.DataFrame(cols)
+
+    def metrics_frame(self) -> pd.DataFrame:
+        """Total metrics per candidate with status, as a DataFrame (one row per candidate)."""
+        import pandas as pd
+
+        data: dict[str, Any] = {
+            "controller": list(self.controllers),
+            "status": list(self.status),
+            "fail_step": self.fail_step,
+        }
+        for name in METRIC_NAMES:
+            data[name] = self.metric(name)
+        return pd.DataFrame(data)
+
+    def plot(self, path: str | Path, candidate: int = 0, **kwargs: Any) -> Path:
+        """Write a tracking plot of one candidate (reference vs actual, error, torque) to ``path``."""
+        from armtune.plotting.sim import plot_tracking
+
+        self._require_series()
+        return plot_tracking(self, path, candidate=candidate, **kwargs)
