@@ -88,6 +88,19 @@ class ResultsError(ArmtuneError, FileNotFoundError):
     """A results folder or checkpoint is missing or unreadable."""
 
 
+# --- optimisation details (issue 4) ---------------------------------------------------------
+class InvalidBoundsError(OptimizationError):
+    """Box bounds are malformed: wrong shape, non-finite, or a lower bound above its upper bound."""
+
+
+class BudgetError(OptimizationError):
+    """A termination budget is missing, non-positive, or too small for one iteration of the algorithm."""
+
+
+class PopulationSizeError(OptimizationError):
+    """A population is too small for the algorithm (e.g. the four DBO roles need one beetle each)."""
+
+
 # --- disturbances and metrics (issue 3) ----------------------------------------------------
 class DisturbanceError(ArmtuneError, ValueError):
     """A disturbance, sensor-noise or model-mismatch request is malformed (shapes, rates, NaN)."""

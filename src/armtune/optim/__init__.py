@@ -1,0 +1,53 @@
+"""Population-based optimisers and the machinery to compare them fairly.
+
+``optim`` imports nothing from the robot, the controllers or the simulator: the optimisers are validated
+on :mod:`armtune.problems` before any robot moves.
+
+Main entry points: :func:`minimize` (``minimize(problem, "idbo", rng=rng, max_evals=15000)``),
+:class:`Problem` / :class:`FunctionProblem`, the constraint handling strategies, :func:`get_algorithm`
+and :func:`algorithm_names`, and :mod:`armtune.optim.stats` for repeated runs and tests.
+"""
+
+from armtune.optim.base import (
+    Algorithm,
+    Evaluator,
+    IterationInfo,
+    algorithm_names,
+    get_algorithm,
+    minimize,
+    register,
+)
+from armtune.optim.problem import (
+    ConstraintHandling,
+    DeathPenalty,
+    FeasibilityRules,
+    FunctionProblem,
+    Problem,
+    StaticPenalty,
+    get_handling,
+    paper_penalty,
+)
+from armtune.optim.result import History, Result
+from armtune.optim.termination import Horizon, Termination
+
+__all__ = [
+    "Algorithm",
+    "ConstraintHandling",
+    "DeathPenalty",
+    "Evaluator",
+    "FeasibilityRules",
+    "FunctionProblem",
+    "History",
+    "Horizon",
+    "IterationInfo",
+    "Problem",
+    "Result",
+    "StaticPenalty",
+    "Termination",
+    "algorithm_names",
+    "get_algorithm",
+    "get_handling",
+    "minimize",
+    "paper_penalty",
+    "register",
+]

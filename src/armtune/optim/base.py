@@ -1,0 +1,479 @@
+"""The ask/tell loop, the algorithm base class, the registry and :func:`minimize`.
+
+An algorithm proposes batches of designs (:meth:`Algorithm.ask`), receives their comparison keys
+(:meth:`Algorithm.tell`, see :mod:`armtune.optim.problem`) and says when an iteration is complete. The
+:class:`Evaluator` between them evaluates each batch in one vectorised call, counts evaluations and
+non-finite values, and keeps the best design and the best-so-far histories, so every algorithm is
+measured the same way and stopped at the same evaluation count. Update rules live in pure functions of
+arrays and random draws in each algorithm module; the classes only orchestrate.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import math
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armtune.errors import OptimizationError, PopulationSizeError
+from armtune.optim.problem import (
+    FEASIBILITY_TOL,
+    ConstraintHandling,
+    DeathPenalty,
+    FeasibilityRules,
+    Problem,
+    StaticPenalty,
+    assess,
+    better,
+    get_handling,
+)
+from armtune.optim.result import History, Result
+from armtune.optim.termination import Horizon, Termination
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class IterationInfo:
+    """What a per-iteration callback sees.
+
+    Attributes
+    ----------
+    iteration : int
+        Completed iterations (0 right after initialisation).
+    n_evals : int
+        Evaluations so far.
+    fitness, f, violation : float
+        Best-so-far handled fitness, its true objective and largest scaled violation (problem's sense).
+    feasible : bool
+        Whether the best-so-far design is feasible.
+    elapsed : float
+        Seconds since the start of the run.
+    algorithm : str
+        Algorithm name.
+    """
+
+    iteration: int
+    n_evals: int
+    fitness: float
+    f: float
+    violation: float
+    feasible: bool
+    elapsed: float
+    algorithm: str
+
+
+#: A callback gets an :class:`IterationInfo` after every iteration; returning True stops the run.
+Callback = Callable[[IterationInfo], "bool | None"]
+
+
+class Evaluator:
+    """Counts evaluations and keeps the best design and its histories.
+
+    Parameters
+    ----------
+    problem : Problem
+    handling : ConstraintHandling
+    """
+
+    def __init__(self, problem: Problem, handling: ConstraintHandling) -> None:
+        self.problem = problem
+        self.handling = handling
+        self.n_evals = 0
+        self.n_nonfinite = 0
+        self.best_cv = math.inf
+        self.best_fk = math.inf
+        self.best_x: FloatArray | None = None
+        self.best_f = math.nan
+        self.best_violation = math.inf
+        self.best_g = np.full(problem.n_constraints, np.nan)
+        self._imp: list[tuple[int, float, float, float]] = []
+        self._iter: list[tuple[int, int, float, float, float]] = []
+        # every built-in strategy gives (0, sign * f) for finite values of an unconstrained problem
+        self._fast = problem.n_constraints == 0 and type(handling) in (
+            FeasibilityRules,
+            StaticPenalty,
+            DeathPenalty,
+        )
+        self._zeros: dict[int, FloatArray] = {}
+
+    def _objective(self, X: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        problem = self.problem
+        Xr = problem.repair(X) if problem._needs_repair else X
+        f, G = problem._evaluate(Xr)
+        n = Xr.shape[0]
+        if not (isinstance(f, np.ndarray) and f.shape == (n,) and f.dtype == np.float64):
+            f = np.asarray(f, dtype=float).reshape(-1)
+        if not (isinstance(G, np.ndarray) and G.shape == (n, problem.n_constraints)):
+            G = np.asarray(G, dtype=float).reshape(n, -1) if np.size(G) else np.zeros((n, 0))
+        if f.shape != (n,) or G.shape != (n, problem.n_constraints):
+            raise OptimizationError(
+                f"{problem.name}: _evaluate returned shapes {f.shape} and {G.shape}, expected ({n},) and "
+                f"({n}, {problem.n_constraints})"
+            )
+        return Xr, f, G
+
+    def __call__(self, X: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Evaluate a batch ``X`` ``(n, d)``; returns the keys ``(cv, fk)``, each ``(n,)``."""
+        problem = self.problem
+        Xr, f, G = self._objective(X)
+        self.last_f, self.last_G = f, G
+        n = Xr.shape[0]
+        if self._fast:
+            fk = f if problem.sign > 0 else -f
+            i = int(fk.argmin())
+            lo, hi = float(fk[i]), float(fk[fk.argmax()])
+            fast = math.isfinite(lo) and math.isfinite(hi)
+        else:
+            fast = False
+        if fast:
+            cv = self._zeros.get(n)
+            if cv is None:
+                cv = self._zeros[n] = np.zeros(n)
+                cv.setflags(write=False)
+            if self.best_cv == 0.0 and not lo < self.best_fk:
+                self.n_evals += n
+                return cv, fk
+            violation = cv
+        else:
+            a = assess(problem, f, G)
+            cv, fk = self.handling.keys(problem, a)
+            if a.nonfinite.any():
+                self.n_nonfinite += int(a.nonfinite.sum())
+            violation = a.violation
+        cand = np.flatnonzero(better(cv, fk, self.best_cv, self.best_fk))
+        if cand.size:
+            sign = problem.sign
+            for i in cand:
+                c, k = float(cv[i]), float(fk[i])
+                if c < self.best_cv or (c == self.best_cv and k < self.best_fk):
+                    self.best_cv, self.best_fk = c, k
+                    self.best_x = Xr[i].copy()
+                    self.best_f = float(f[i])
+                    self.best_violation = float(violation[i])
+                    self.best_g = G[i].copy()
+                    self._imp.append((self.n_evals + int(i) + 1, sign * k, self.best_f, self.best_violation))
+        self.n_evals += n
+        return cv, fk
+
+    @property
+    def best_fitness(self) -> float:
+        """Best handled fitness in the problem's own sense."""
+        return self.problem.sign * self.best_fk
+
+    @property
+    def best_feasible(self) -> bool:
+        """Whether the best design so far is feasible (relative tolerance 1e-6)."""
+        return self.best_x is not None and self.best_violation <= FEASIBILITY_TOL
+
+    def record_iteration(self, iteration: int) -> None:
+        """Append the best-so-far values to the per-iteration history."""
+        self._iter.append((iteration, self.n_evals, self.best_fitness, self.best_f, self.best_violation))
+
+    def info(self, iteration: int, elapsed: float, algorithm: str) -> IterationInfo:
+        """Snapshot for callbacks."""
+        return IterationInfo(
+            iteration,
+            self.n_evals,
+            self.best_fitness,
+            self.best_f,
+            self.best_violation,
+            self.best_feasible,
+            elapsed,
+            algorithm,
+        )
+
+    def reached(self, target: float | None) -> bool:
+        """Whether the best feasible fitness has reached ``target`` (problem's sense)."""
+        if target is None or not self.best_feasible:
+            return False
+        return self.best_fk <= self.problem.sign * target
+
+    def history(self) -> History:
+        """The histories recorded so far."""
+        it = np.array(self._iter, dtype=float).reshape(-1, 5)
+        im = np.array(self._imp, dtype=float).reshape(-1, 4)
+        return History(
+            iter_index=it[:, 0].astype(np.int64),
+            iter_evals=it[:, 1].astype(np.int64),
+            iter_fitness=it[:, 2].copy(),
+            iter_f=it[:, 3].copy(),
+            iter_violation=it[:, 4].copy(),
+            imp_evals=im[:, 0].astype(np.int64),
+            imp_fitness=im[:, 1].copy(),
+            imp_f=im[:, 2].copy(),
+            imp_violation=im[:, 3].copy(),
+        )
+
+
+def clip(X: FloatArray, lower: FloatArray, upper: FloatArray) -> FloatArray:
+    """``min(max(X, lower), upper)`` componentwise; ``upper`` wins where ``lower > upper`` (``Bounds.m``)."""
+    return np.minimum(np.maximum(X, lower), upper)
+
+
+class Algorithm(ABC):
+    """Base class of population-based optimisers driven by the ask/tell loop.
+
+    Subclasses implement :meth:`setup`, :meth:`ask` and :meth:`tell`, declare their evaluation cost
+    (:meth:`evals_init`, :meth:`evals_per_iter`) and list their parameters in ``_param_names``.
+
+    Parameters
+    ----------
+    pop_size : int
+        Population size ``N``.
+    """
+
+    name: ClassVar[str] = "algorithm"
+    min_pop_size: ClassVar[int] = 1
+    _param_names: ClassVar[tuple[str, ...]] = ("pop_size",)
+
+    def __init__(self, pop_size: int = 30) -> None:
+        if isinstance(pop_size, bool) or int(pop_size) != pop_size or pop_size < self.min_pop_size:
+            raise PopulationSizeError(
+                f"{self.name}: population size must be an integer >= {self.min_pop_size}, got {pop_size!r}"
+            )
+        self.pop_size = int(pop_size)
+
+    def params(self) -> dict[str, Any]:
+        """The resolved parameters (JSON-ready)."""
+        out: dict[str, Any] = {"name": self.name}
+        for k in self._param_names:
+            v = getattr(self, k)
+            out[k] = v.tolist() if isinstance(v, np.ndarray) else list(v) if isinstance(v, tuple) else v
+        return out
+
+    def prepare(self, problem: Problem) -> None:  # noqa: B027
+        """Resolve problem-dependent sizes before the budget is checked (default: nothing)."""
+
+    def evals_init(self) -> int:
+        """Evaluations spent before the first iteration."""
+        return self.pop_size
+
+    def evals_per_iter(self) -> int:
+        """Evaluations per iteration."""
+        return self.pop_size
+
+    @abstractmethod
+    def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
+        """Reset the state for a new run."""
+
+    @abstractmethod
+    def ask(self) -> FloatArray:
+        """The next batch of designs to evaluate, shape ``(n, d)``, inside the box."""
+
+    @abstractmethod
+    def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
+        """Keys of the last batch; returns True when this completes initialisation or an iteration."""
+
+    def run(
+        self,
+        problem: Problem,
+        evaluator: Evaluator,
+        termination: Termination,
+        rng: np.random.Generator,
+        callback: Callback | None,
+        t0: float,
+    ) -> tuple[int, str]:
+        """Drive the ask/tell loop until a criterion is met; returns ``(iterations, stop reason)``."""
+        self.prepare(problem)
+        T = termination.horizon(self.evals_init(), self.evals_per_iter())
+        self.setup(problem, rng, Horizon(T, termination.max_time, t0))
+        init_pending = self.evals_init() > 0
+        n_iters = 0
+        max_evals, max_iters, max_time = termination.max_evals, termination.max_iters, termination.max_time
+        while True:
+            X = self.ask()
+            if max_evals is not None and evaluator.n_evals + X.shape[0] > max_evals:
+                return n_iters, "max_evals"
+            cv, fk = evaluator(X)
+            if self.tell(cv, fk):
+                if init_pending:
+                    init_pending = False
+                else:
+                    n_iters += 1
+                evaluator.record_iteration(n_iters)
+                if callback is not None and callback(
+                    evaluator.info(n_iters, time.perf_counter() - t0, self.name)
+                ):
+                    return n_iters, "callback"
+                if max_iters is not None and n_iters >= max_iters:
+                    return n_iters, "max_iters"
+                if max_evals is not None and evaluator.n_evals + self.evals_per_iter() > max_evals:
+                    return n_iters, "max_evals"
+            if evaluator.reached(termination.target):
+                return n_iters, "target"
+            if max_time is not None and time.perf_counter() - t0 >= max_time:
+                return n_iters, "max_time"
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params().items() if k != "name")
+        return f"{type(self).__name__}({args})"
+
+
+# --- registry -------------------------------------------------------------------------------
+_BUILTIN: dict[str, tuple[str, str, dict[str, Any]]] = {
+    "dbo": ("armtune.optim.dbo", "DBO", {}),
+    "dbo-reference": ("armtune.optim.dbo", "DBO", {"variant": "reference"}),
+    "idbo": ("armtune.optim.dbo", "IDBO", {}),
+    "idbo-gps-only": ("armtune.optim.dbo", "IDBO", {"sine_factor": False}),
+    "idbo-sine-only": ("armtune.optim.dbo", "IDBO", {"good_point_set": False}),
+    "gwo": ("armtune.optim.gwo", "GWO", {}),
+    "bka": ("armtune.optim.bka", "BKA", {}),
+    "pso": ("armtune.optim.pso", "PSO", {}),
+    "de": ("armtune.optim.baselines", "ScipyDE", {}),
+    "cmaes": ("armtune.optim.baselines", "CMAES", {}),
+}
+_USER: dict[str, tuple[type[Algorithm], dict[str, Any]]] = {}
+
+
+def register(name: str, cls: type[Algorithm], **defaults: Any) -> None:
+    """Register an algorithm class under ``name`` (with default keyword arguments)."""
+    if not (isinstance(cls, type) and issubclass(cls, Algorithm)):
+        raise OptimizationError(f"register: {cls!r} is not an Algorithm subclass")
+    key = name.lower()
+    if key in _BUILTIN:
+        raise OptimizationError(f"register: {name!r} is a built-in algorithm name; pick another")
+    _USER[key] = (cls, dict(defaults))
+
+
+def algorithm_names() -> tuple[str, ...]:
+    """Names accepted by :func:`get_algorithm`."""
+    return (*_BUILTIN, *_USER)
+
+
+def get_algorithm(name: str, **params: Any) -> Algorithm:
+    """An algorithm instance by registered name, with ``params`` overriding its defaults.
+
+    Raises
+    ------
+    OptimizationError
+        For an unknown name (the message lists the known ones) or a bad parameter.
+    """
+    key = str(name).lower()
+    if key in _BUILTIN:
+        module, cls_name, defaults = _BUILTIN[key]
+        cls = getattr(importlib.import_module(module), cls_name)
+    elif key in _USER:
+        cls, defaults = _USER[key]
+    else:
+        raise OptimizationError(f"unknown algorithm {name!r}; choose one of {', '.join(algorithm_names())}")
+    kwargs = {**defaults, **params}
+    try:
+        alg = cls(**kwargs)
+    except TypeError as exc:
+        raise OptimizationError(f"{name}: bad parameters {sorted(params)}: {exc}") from None
+    alg.name = key
+    return alg
+
+
+def seed_record(rng: np.random.Generator) -> dict[str, Any]:
+    """``{"entropy", "spawn_key"}`` of the generator's seed sequence (None where it has none)."""
+    ss = getattr(rng.bit_generator, "seed_seq", None)
+    if isinstance(ss, np.random.SeedSequence):
+        return {"entropy": int(ss.entropy), "spawn_key": [int(k) for k in ss.spawn_key]}  # type: ignore[arg-type]
+    return {"entropy": None, "spawn_key": []}
+
+
+def minimize(
+    problem: Problem,
+    algorithm: str | Algorithm = "idbo",
+    *,
+    rng: np.random.Generator,
+    max_evals: int | None = None,
+    max_iters: int | None = None,
+    target: float | None = None,
+    max_time: float | None = None,
+    termination: Termination | None = None,
+    handling: str | ConstraintHandling = "deb",
+    callback: Callback | None = None,
+    **params: Any,
+) -> Result:
+    """Optimise ``problem`` with an algorithm given by name or instance.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem (maximisation problems are handled by their ``maximize`` flag).
+    algorithm : str or Algorithm
+        Registered name (see :func:`algorithm_names`) or an instance (copied, never mutated).
+    rng : numpy.random.Generator
+        The only source of randomness, required.
+    max_evals, max_iters, target, max_time
+        Termination criteria (see :class:`Termination`); or pass ``termination``.
+    handling : str or ConstraintHandling
+        ``"deb"`` (default), ``"penalty"``, ``"paper-penalty"``, ``"death"`` or a strategy instance.
+    callback : callable, optional
+        Called with an :class:`IterationInfo` after initialisation and every iteration; True stops.
+    **params
+        Algorithm parameters, when ``algorithm`` is a name.
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    OptimizationError
+        For a missing generator, an unknown algorithm or handling, or bad parameters; BudgetError for
+        a missing or too small budget.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from armtune.problems import get_problem
+    >>> res = minimize(get_problem("three-bar-truss"), "idbo", rng=np.random.default_rng(1), max_evals=3000)
+    >>> res.feasible
+    True
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise OptimizationError(
+            "rng must be a numpy.random.Generator, e.g. numpy.random.default_rng(seed); there is no default"
+        )
+    if not isinstance(problem, Problem):
+        raise OptimizationError(f"problem must be an armtune Problem, got {type(problem).__name__}")
+    if isinstance(algorithm, Algorithm):
+        if params:
+            raise OptimizationError(
+                "pass algorithm parameters to the instance's constructor, not to minimize"
+            )
+        alg = copy.deepcopy(algorithm)
+    else:
+        alg = get_algorithm(algorithm, **params)
+    if termination is None:
+        termination = Termination(max_evals=max_evals, max_iters=max_iters, target=target, max_time=max_time)
+    elif any(v is not None for v in (max_evals, max_iters, target, max_time)):
+        raise OptimizationError("give either termination=... or the individual criteria, not both")
+    strategy = get_handling(handling)
+    evaluator = Evaluator(problem, strategy)
+    seed = seed_record(rng)
+    t0 = time.perf_counter()
+    n_iters, reason = alg.run(problem, evaluator, termination, rng, callback, t0)
+    wall = time.perf_counter() - t0
+    if evaluator.best_x is None:
+        raise OptimizationError(f"{alg.name} stopped before evaluating anything; raise the budget")
+    return Result(
+        x=evaluator.best_x,
+        f=evaluator.best_f,
+        fitness=evaluator.best_fitness,
+        violation=evaluator.best_violation,
+        feasible=evaluator.best_feasible,
+        g=evaluator.best_g,
+        n_evals=evaluator.n_evals,
+        n_iters=n_iters,
+        n_nonfinite=evaluator.n_nonfinite,
+        wall_time=wall,
+        seed=seed,
+        algorithm=alg.name,
+        problem=problem.name,
+        handling=strategy.name,
+        params=alg.params(),
+        stop_reason=reason,
+        history=evaluator.history(),
+    )

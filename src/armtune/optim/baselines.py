@@ -1,0 +1,335 @@
+"""Strong baselines under the same budget and constraint handling: SciPy's DE and CMA-ES (``cma``).
+
+Both go through the same :class:`~armtune.optim.base.Evaluator`, so evaluations are counted, the best
+design is chosen and the histories are recorded exactly as for the other algorithms.
+
+* :class:`ScipyDE` runs :func:`scipy.optimize.differential_evolution` (``best1bin``, vectorised,
+  ``updating="deferred"``, no polishing, ``tol = atol = 0`` so it spends the whole budget). Under the
+  feasibility rules the constraints are passed to SciPy natively, whose selection is Lampinen's
+  feasibility rule (a feasible trial beats an infeasible one; infeasible ones by componentwise
+  violation); every trial is evaluated once, through the evaluator. Under a penalty the penalised value
+  is the energy.
+* :class:`CMAES` drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube (bounds by mirror
+  reflection of the samples into the cube, the genotypes are told), with IPOP restarts (population
+  doubled after each of ``cma``'s own stops) until
+  the budget is spent. CMA-ES only ranks, so each generation is told a value that orders it by the run's
+  constraint handling (feasible by objective, then the rest by key order). The normal draws come from the
+  run's generator (``cma``'s ``randn`` option), never from NumPy's global state.
+
+References
+----------
+R. Storn, K. Price, "Differential evolution", J. Global Optim. 11 (1997) 341-359.
+J. Lampinen, "A constraint handling approach for the differential evolution algorithm", CEC 2002.
+N. Hansen, "The CMA evolution strategy: a tutorial", arXiv:1604.00772.
+A. Auger, N. Hansen, "A restart CMA evolution strategy with increasing population size", CEC 2005.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armtune.errors import OptimizationError, PopulationSizeError
+from armtune.optim.base import Algorithm, Callback, Evaluator, clip
+from armtune.optim.init import random_population
+from armtune.optim.problem import FeasibilityRules, Problem, order
+from armtune.optim.termination import Horizon, Termination
+
+FloatArray = NDArray[np.float64]
+
+
+class _Stop(Exception):
+    """Internal: the budget is spent inside SciPy's loop."""
+
+
+class ScipyDE(Algorithm):
+    """SciPy's differential evolution under the run's budget and constraint handling.
+
+    Parameters
+    ----------
+    pop_size : int, optional
+        Population size; default SciPy's ``15 d`` (``popsize=15``, Latin hypercube start). Given
+        explicitly, the start is uniform random from the run's generator.
+    strategy : str
+        SciPy strategy, ``"best1bin"``.
+    mutation : float or (float, float)
+        Differential weight (dithered range by default).
+    recombination : float
+        Crossover probability.
+
+    Notes
+    -----
+    Evaluations: ``S`` at initialisation and ``S`` per generation (``S`` the population size); every
+    trial counts, also one that repeats an earlier design. SciPy stops by itself when the population has
+    collapsed (zero spread of energies, ``stop_reason="converged"``).
+    """
+
+    name: ClassVar[str] = "de"
+    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "strategy", "mutation", "recombination")
+
+    def __init__(
+        self,
+        pop_size: int | None = None,
+        *,
+        strategy: str = "best1bin",
+        mutation: float | tuple[float, float] = (0.5, 1.0),
+        recombination: float = 0.7,
+    ) -> None:
+        if pop_size is not None:
+            if isinstance(pop_size, bool) or int(pop_size) != pop_size or pop_size < 5:
+                raise PopulationSizeError(f"DE needs a population of at least 5, got {pop_size!r}")
+            pop_size = int(pop_size)
+        self.pop_size = pop_size  # type: ignore[assignment]
+        self.strategy = strategy
+        self.mutation = list(mutation) if isinstance(mutation, (tuple, list)) else float(mutation)
+        self.recombination = float(recombination)
+        self._S = pop_size
+
+    def prepare(self, problem: Problem) -> None:
+        self._S = self.pop_size if self.pop_size is not None else 15 * problem.dim
+
+    def evals_init(self) -> int:
+        return int(self._S or 0)
+
+    def evals_per_iter(self) -> int:
+        return int(self._S or 0)
+
+    def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
+        raise OptimizationError("ScipyDE runs SciPy's own loop; call minimize(), not setup/ask/tell")
+
+    def ask(self) -> FloatArray:
+        raise OptimizationError("ScipyDE runs SciPy's own loop; call minimize(), not setup/ask/tell")
+
+    def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
+        raise OptimizationError("ScipyDE runs SciPy's own loop; call minimize(), not setup/ask/tell")
+
+    def run(
+        self,
+        problem: Problem,
+        evaluator: Evaluator,
+        termination: Termination,
+        rng: np.random.Generator,
+        callback: Callback | None,
+        t0: float,
+    ) -> tuple[int, str]:
+        from scipy.optimize import NonlinearConstraint, differential_evolution
+
+        self.prepare(problem)
+        S = int(self._S)  # type: ignore[arg-type]
+        T = termination.horizon(S, S)
+        maxiter = T if T is not None else 10**9
+        native = isinstance(evaluator.handling, FeasibilityRules) and problem.n_constraints > 0
+        tol = evaluator.handling.tol if native else 0.0  # type: ignore[attr-defined]
+        cache: dict[bytes, tuple[float, FloatArray]] = {}
+        state: dict[str, Any] = {"iters": 0, "reason": "converged"}
+        inv_scale = 1.0 / problem.constraint_scale
+
+        def evaluate(Xt: FloatArray, count_all: bool) -> FloatArray:
+            """Keys ``fk`` (and cache the scaled constraints) of the columns of ``Xt``."""
+            X = np.ascontiguousarray(Xt.T)
+            keys = [x.tobytes() for x in X]
+            new = list(range(X.shape[0])) if count_all else [i for i, k in enumerate(keys) if k not in cache]
+            if new:
+                if termination.max_evals is not None and evaluator.n_evals + len(new) > termination.max_evals:
+                    raise _Stop
+                n_before = evaluator.n_evals
+                _, fk = evaluator(X[new])
+                if native:
+                    Gs = evaluator.last_G * inv_scale
+                    Gs[~np.isfinite(Gs)] = np.inf
+                    Gs[~np.isfinite(fk)] = np.inf
+                else:
+                    Gs = np.zeros((len(new), 0))
+                for j, i in enumerate(new):
+                    cache[keys[i]] = (float(fk[j]), Gs[j])
+                if n_before < S <= evaluator.n_evals:
+                    evaluator.record_iteration(0)
+            return X, keys
+
+        def energies(Xt: FloatArray) -> FloatArray:
+            _, keys = evaluate(Xt, count_all=not native)
+            return np.array([cache[k][0] for k in keys])
+
+        def constraint_values(Xt: FloatArray) -> FloatArray:
+            single = Xt.ndim == 1
+            if single and evaluator.n_evals == 0:
+                return np.zeros(problem.n_constraints)  # SciPy's shape probe at set-up, not a search step
+            Xt = Xt[:, None] if single else Xt
+            _, keys = evaluate(Xt, count_all=not single)
+            G = np.array([cache[k][1] for k in keys]).T
+            return G[:, 0] if single else G
+
+        def on_generation(intermediate_result: Any) -> bool:
+            state["iters"] += 1
+            evaluator.record_iteration(state["iters"])
+            if callback is not None and callback(
+                evaluator.info(state["iters"], time.perf_counter() - t0, self.name)
+            ):
+                state["reason"] = "callback"
+                return True
+            if termination.max_iters is not None and state["iters"] >= termination.max_iters:
+                state["reason"] = "max_iters"
+                return True
+            if evaluator.reached(termination.target):
+                state["reason"] = "target"
+                return True
+            if termination.max_time is not None and time.perf_counter() - t0 >= termination.max_time:
+                state["reason"] = "max_time"
+                return True
+            return False
+
+        kwargs: dict[str, Any] = {}
+        if native:
+            m = problem.n_constraints
+            kwargs["constraints"] = (NonlinearConstraint(constraint_values, -np.inf, np.full(m, tol)),)
+        if self.pop_size is None:
+            kwargs["init"] = "latinhypercube"
+            kwargs["popsize"] = 15
+        else:
+            kwargs["init"] = random_population(S, problem.lower, problem.upper, rng)
+        span = problem.upper - problem.lower
+        bounds = list(zip(problem.lower, problem.upper + np.where(span == 0, 1e-12, 0.0), strict=True))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                differential_evolution(
+                    energies,
+                    bounds,
+                    strategy=self.strategy,
+                    maxiter=maxiter,
+                    tol=0.0,
+                    atol=0.0,
+                    mutation=tuple(self.mutation) if isinstance(self.mutation, list) else self.mutation,
+                    recombination=self.recombination,
+                    rng=rng,
+                    callback=on_generation,
+                    polish=False,
+                    updating="deferred",
+                    vectorized=True,
+                    **kwargs,
+                )
+            if state["reason"] == "converged" and state["iters"] >= maxiter:
+                by_iters = termination.max_iters is not None and maxiter == termination.max_iters
+                state["reason"] = "max_iters" if by_iters else "max_evals"
+        except _Stop:
+            state["reason"] = "max_evals"
+        return int(state["iters"]), str(state["reason"])
+
+
+class CMAES(Algorithm):
+    """CMA-ES (``cma`` package) with IPOP restarts, in the unit cube.
+
+    Parameters
+    ----------
+    pop_size : int, optional
+        Initial population ``lambda``; default ``cma``'s ``4 + floor(3 ln d)``.
+    sigma0 : float
+        Initial step size in units of the box width.
+    restarts : bool
+        Restart (from a uniform random mean, population times ``incpopsize``) when ``cma`` stops.
+    incpopsize : int
+        Population factor per restart.
+
+    Notes
+    -----
+    Evaluations: ``lambda`` per generation, none before the first. Each restart draws its start from
+    the run's generator; ``cma``'s sampler draws from it too.
+    """
+
+    name: ClassVar[str] = "cmaes"
+    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "sigma0", "restarts", "incpopsize")
+
+    def __init__(
+        self, pop_size: int | None = None, *, sigma0: float = 0.3, restarts: bool = True, incpopsize: int = 2
+    ) -> None:
+        if pop_size is not None:
+            if isinstance(pop_size, bool) or int(pop_size) != pop_size or pop_size < 2:
+                raise PopulationSizeError(f"CMA-ES needs a population of at least 2, got {pop_size!r}")
+            pop_size = int(pop_size)
+        if not (np.isfinite(sigma0) and sigma0 > 0):
+            raise OptimizationError(f"CMA-ES sigma0 must be positive, got {sigma0!r}")
+        self.pop_size = pop_size  # type: ignore[assignment]
+        self.sigma0 = float(sigma0)
+        self.restarts = bool(restarts)
+        self.incpopsize = int(incpopsize)
+        self._lam = pop_size
+
+    def prepare(self, problem: Problem) -> None:
+        self._lam0 = self.pop_size if self.pop_size is not None else 4 + int(3 * math.log(problem.dim))
+        self._lam = self._lam0
+
+    def evals_init(self) -> int:
+        return 0
+
+    def evals_per_iter(self) -> int:
+        return int(self._lam or 0)
+
+    def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
+        self._rng = rng
+        self._problem = problem
+        self._es: Any = None
+        self.n_restarts = -1
+
+    def _start(self) -> None:
+        import cma
+
+        self.n_restarts += 1
+        if self.n_restarts:
+            self._lam = self._lam * self.incpopsize
+        rng = self._rng
+        d = self._problem.dim
+        opts = {
+            "popsize": self._lam,
+            "verbose": -9,
+            "seed": np.nan,
+            "randn": lambda *shape: rng.standard_normal(shape),
+            "CMA_stds": None,
+        }
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            self._es = cma.CMAEvolutionStrategy(rng.random(d), self.sigma0, opts)
+
+    def ask(self) -> FloatArray:
+        if self._es is None or (self.restarts and self._es.stop()):
+            self._start()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            U = np.asarray(self._es.ask(), dtype=float)
+        self._U = U
+        lo, hi = self._problem.lower, self._problem.upper
+        return clip(lo + reflect(U) * (hi - lo), lo, hi)
+
+    def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            self._es.tell(list(self._U), rank_values(cv, fk).tolist())
+        return True
+
+
+def reflect(U: FloatArray) -> FloatArray:
+    """Fold any real ``U`` into ``[0, 1]`` by mirror reflection at the bounds (triangle wave of period 2)."""
+    return 1.0 - np.abs(np.mod(U, 2.0) - 1.0)
+
+
+def rank_values(cv: FloatArray, fk: FloatArray) -> FloatArray:
+    """Finite values that order a generation like its keys: feasible finite ``fk``, then the rest.
+
+    Designs with ``cv = 0`` and finite ``fk`` keep ``fk``; every other design gets
+    ``max(those) + 1 + its rank`` among the others (key order), so the order is Deb's (or the penalty's).
+    """
+    good = (cv == 0.0) & np.isfinite(fk)
+    if good.all():
+        return fk.copy()
+    out = np.empty_like(fk)
+    out[good] = fk[good]
+    base = float(fk[good].max()) if good.any() else 0.0
+    bad = np.flatnonzero(~good)
+    ranks = np.empty(bad.size)
+    ranks[order(cv[bad], fk[bad])] = np.arange(bad.size)
+    out[bad] = base + 1.0 + ranks
+    return out
