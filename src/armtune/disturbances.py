@@ -33,7 +33,6 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from scipy import signal
 
 from armtune.errors import DisturbanceError
 from armtune.robot.model import RobotModel, check_inertia
@@ -421,6 +420,8 @@ def band_limited_wrench(
     if order > 10:
         raise DisturbanceError(f"order must be 1 to 10, got {order}")
     cols = _check_space(space)
+    from scipy import signal  # deferred: scipy.signal takes ~0.5 s to import
+
     sos = signal.butter(order, fc, btype="lowpass", output="sos", fs=1.0 / dt)
     burn = math.ceil(5.0 / (fc * dt))
     B = _check_batch(batch)

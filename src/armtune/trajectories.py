@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.interpolate import BSpline, PPoly, make_interp_spline
 
 from armtune.errors import IKError, LimitViolationError, TrajectoryError, ViaPointTimeError
 from armtune.kinematics import ik
@@ -33,6 +32,7 @@ from armtune.robot.model import RobotModel
 
 if TYPE_CHECKING:
     import pandas as pd
+    from scipy.interpolate import BSpline
 
 __all__ = [
     "Trajectory",
@@ -352,6 +352,8 @@ def via_point_spline(
     dt = _check_dt(dt)
     zeros = np.zeros(q.shape[1])
     ends = [(d, zeros) for d in range(1, (order - 1) // 2 + 1)]
+    from scipy.interpolate import make_interp_spline  # deferred: ~0.3 s to import
+
     spline: BSpline = make_interp_spline(t, q, k=order, bc_type=(ends, ends))
     return _sample(spline, float(t[0]), float(t[-1]), dt, t, q, order)
 
@@ -410,6 +412,8 @@ def minimum_jerk_move(
     c = np.zeros((6, 1, a.size))
     c[0, 0], c[1, 0], c[2, 0] = 6 * d / T**5, -15 * d / T**4, 10 * d / T**3
     c[5, 0] = a
+    from scipy.interpolate import PPoly
+
     spline = PPoly(c, np.array([t0, t0 + T]))
     return Trajectory(
         t=t,
