@@ -173,5 +173,198 @@ def demo(
     console.print(f"status: {result.status[0]}; plot: {plot}")
 
 
+def _progress_bar() -> Any:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=err_console,
+        transient=False,
+    )
+
+
+@app.command()
+@handle_errors
+def optimize(
+    problem: str = typer.Option(
+        "pressure-vessel", help="Problem name (engineering, '-paper' form, or benchmark)."
+    ),
+    algorithm: str = typer.Option("idbo", help="Registered algorithm name."),
+    runs: int = typer.Option(30, help="Independent runs (SeedSequence(seed).spawn(runs))."),
+    evals: int = typer.Option(15000, help="Objective evaluations per run."),
+    seed: int = typer.Option(20250331, help="Root seed."),
+    handling: str = typer.Option("deb", help="Constraint handling: deb, penalty, paper-penalty or death."),
+    pop_size: int = typer.Option(30, "--pop-size", help="Population (DE and CMA-ES: 0 for their defaults)."),
+    out: str = typer.Option(
+        "", "--out", help="Results folder (default results/optimize/<problem>-<algorithm>)."
+    ),
+) -> None:
+    """Run an optimiser N times on one problem; write parameters, runs, a summary and a convergence plot."""
+    import csv
+    import json
+    from pathlib import Path
+
+    from armtune.errors import ConfigError
+    from armtune.optim import Termination, get_algorithm, get_handling, minimize
+    from armtune.optim.stats import spawn_generators, summarize
+    from armtune.plotting.optim import plot_convergence
+    from armtune.problems import get_problem
+
+    prob = get_problem(problem)
+    strategy = get_handling(handling)
+    Termination(max_evals=evals)
+    spawn_generators(seed, runs)
+    if pop_size < 0:
+        raise ConfigError(f"--pop-size must be >= 0, got {pop_size}")
+    params = {} if pop_size == 0 else {"pop_size": pop_size}
+    alg = get_algorithm(algorithm, **params)
+    folder = Path(out or f"results/optimize/{prob.name}-{alg.name}")
+    folder.mkdir(parents=True, exist_ok=True)
+    results = []
+    with _progress_bar() as bar:
+        task = bar.add_task(f"{alg.name} on {prob.name}", total=runs * evals)
+        for i, rng in enumerate(spawn_generators(seed, runs)):
+            base, best = i * evals, [float("inf")]
+
+            def cb(info: Any, base: int = base, best: list[float] = best, i: int = i) -> None:
+                best[0] = info.fitness
+                bar.update(
+                    task,
+                    completed=base + info.n_evals,
+                    description=f"{alg.name} on {prob.name} run {i + 1}/{runs}, best {info.fitness:.8g}",
+                )
+
+            results.append(minimize(prob, alg, rng=rng, max_evals=evals, handling=strategy, callback=cb))
+            bar.update(task, completed=(i + 1) * evals)
+    s = summarize(
+        results, maximize=prob.maximize, value="f" if strategy.name in ("deb", "death") else "fitness"
+    )
+    resolved = {
+        "problem": prob.name,
+        "algorithm": alg.params(),
+        "handling": strategy.params(),
+        "runs": runs,
+        "evals": evals,
+        "seed": seed,
+        "known_optimum": prob.f_opt,
+        "summary": s.to_dict(),
+    }
+    (folder / "params.json").write_text(json.dumps(resolved, indent=1))
+    with open(folder / "runs.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "f", "fitness", "violation", "feasible", "n_evals", "wall_time_s", "x"])
+        for i, r in enumerate(results):
+            w.writerow(
+                [
+                    i,
+                    repr(r.f),
+                    repr(r.fitness),
+                    repr(r.violation),
+                    r.feasible,
+                    r.n_evals,
+                    r.wall_time,
+                    " ".join(repr(float(v)) for v in r.x),
+                ]
+            )
+    md = [
+        f"# {alg.name} on {prob.name} ({strategy.name}), {runs} runs x {evals} evaluations, seed {seed}",
+        "",
+        "| best | worst | mean | median | std | feasible runs | known optimum |",
+        "|---|---|---|---|---|---|---|",
+        f"| {s.best:.10g} | {s.worst:.10g} | {s.mean:.10g} | {s.median:.10g} | {s.std:.4g} | "
+        f"{s.n_feasible}/{s.n_runs} | {prob.f_opt if prob.f_opt is not None else '-'} |",
+        "",
+    ]
+    if s.best_run >= 0:
+        top = results[s.best_run]
+        md.append(f"Best design (run {s.best_run}): x = {top.x.tolist()}, max violation {top.violation:.3g}.")
+    (folder / "summary.md").write_text("\n".join(md) + "\n")
+    optima = {prob.name: prob.f_opt} if prob.f_opt is not None and not prob.maximize else None
+    plot_convergence(
+        {prob.name: {alg.name: results}},
+        folder / "convergence.png",
+        optima=optima,
+        maximize={prob.name: prob.maximize},
+    )
+    table = Table(title=f"{alg.name} on {prob.name} [{strategy.name}]: {runs} runs x {evals} evaluations")
+    for col in ("best", "worst", "mean", "median", "std", "feasible", "known optimum"):
+        table.add_column(col, justify="right")
+    table.add_row(
+        f"{s.best:.10g}",
+        f"{s.worst:.10g}",
+        f"{s.mean:.10g}",
+        f"{s.median:.10g}",
+        f"{s.std:.3g}",
+        f"{s.n_feasible}/{s.n_runs}",
+        "-" if prob.f_opt is None else f"{prob.f_opt:.10g}",
+    )
+    console.print(table)
+    console.print(f"results: {folder}")
+
+
+@app.command("bench-optimizers")
+@handle_errors
+def bench_optimizers(
+    runs: int = typer.Option(30, help="Runs per algorithm, problem and handling."),
+    evals: int = typer.Option(15000, help="Objective evaluations per run."),
+    seed: int = typer.Option(20250331, help="Root seed."),
+    out: str = typer.Option("results/table1", "--out", help="Results folder."),
+    quick: bool = typer.Option(False, "--quick", help="3 runs x 3000 evaluations (a smoke test)."),
+    workers: int = typer.Option(1, help="Worker processes (results do not depend on it)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from the checkpoint in --out."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Discard an existing checkpoint in --out."),
+    algorithms: str = typer.Option("", help="Comma-separated algorithms (default: all of Table 1)."),
+    problems: str = typer.Option("", help="Comma-separated problems (default: the four of Table 1)."),
+) -> None:
+    """The whole Table 1: every optimiser, four engineering problems, Deb's rules and the paper's penalty."""
+    from armtune.experiments.table1 import DEFAULT_ALGORITHMS, run_table1
+    from armtune.problems import TABLE1_PROBLEMS
+
+    if quick:
+        runs, evals = 3, 3000
+    algs = tuple(a.strip() for a in algorithms.split(",") if a.strip()) or DEFAULT_ALGORITHMS
+    probs = tuple(p.strip() for p in problems.split(",") if p.strip()) or TABLE1_PROBLEMS
+    with _progress_bar() as bar:
+        task = bar.add_task("table 1", total=None)
+
+        def progress(p: Any) -> None:
+            bar.update(
+                task,
+                total=p.total,
+                completed=p.done,
+                description=f"{p.handling} {p.problem} {p.algorithm}: best {p.best:.10g}",
+            )
+
+        res = run_table1(
+            out,
+            algorithms=algs,
+            problems=probs,
+            runs=runs,
+            evals=evals,
+            seed=seed,
+            resume=resume,
+            overwrite=overwrite,
+            workers=workers,
+            progress=progress,
+        )
+    for h in res.config.handling:
+        table = Table(
+            title=f"Table 1, {h}: best " + ("f over feasible runs" if h == "deb" else "penalised value")
+        )
+        table.add_column("problem")
+        for a in res.config.algorithms:
+            table.add_column(a, justify="right")
+        table.add_column("paper", justify="right")
+        for p in res.config.problems:
+            rows = [res.row(h, p, a) for a in res.config.algorithms]
+            cells = [f"{r['best' if h == 'deb' else 'best_fitness']:.8g}" for r in rows]
+            table.add_row(p, *cells, f"{rows[0]['paper_value']:.10g}")
+        console.print(table)
+    console.print(f"results: {res.out_dir} ({', '.join(sorted(p.name for p in res.files.values()))})")
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()

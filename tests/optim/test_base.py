@@ -10,6 +10,7 @@ import pytest
 
 from armtune.errors import OptimizationError
 from armtune.optim import Result, algorithm_names, get_algorithm, minimize, register
+from armtune.optim.base import unregister
 from armtune.optim.dbo import DBO
 from armtune.problems import get_problem
 
@@ -97,7 +98,11 @@ def test_user_registration():
         name = "tiny"
 
     register("tiny-dbo", Tiny, pop_size=8)
-    assert "tiny-dbo" in algorithm_names()
-    assert get_algorithm("tiny-dbo").pop_size == 8
-    with pytest.raises(OptimizationError, match="built-in"):
-        register("dbo", Tiny)
+    try:
+        assert "tiny-dbo" in algorithm_names()
+        assert get_algorithm("tiny-dbo").pop_size == 8
+        with pytest.raises(OptimizationError, match="built-in"):
+            register("dbo", Tiny)
+    finally:
+        unregister("tiny-dbo")
+    assert "tiny-dbo" not in algorithm_names()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from armtune.optim import minimize
-from armtune.optim.baselines import rank_values, reflect
+from armtune.optim.baselines import rank_values
 from armtune.optim.problem import order
 from armtune.problems import get_problem
 
@@ -19,12 +19,6 @@ def test_rank_values_order_like_the_keys():
     np.testing.assert_array_equal(v[[0, 2]], [5.0, 2.0])
     assert np.all(np.isfinite(v))
     np.testing.assert_array_equal(rank_values(np.zeros(2), np.array([3.0, 1.0])), [3.0, 1.0])
-
-
-def test_reflect_folds_into_the_unit_interval():
-    np.testing.assert_allclose(
-        reflect(np.array([-0.25, 0.5, 1.25, 2.5, -1.5, 1.0])), [0.25, 0.5, 0.75, 0.5, 0.5, 1.0]
-    )
 
 
 def test_de_counts_every_trial_and_uses_native_constraints():

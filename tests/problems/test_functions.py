@@ -53,7 +53,7 @@ def test_dbo_multiplicative_bias_shows_on_shifted_problems():
     )
     assert plain.f < 1e-30
     assert shifted.f > 1e-10  # twenty orders of magnitude worse
-    # a translation-invariant baseline does not care
-    a = minimize(get_problem("sphere", dim=10), "cmaes", rng=np.random.default_rng(0), max_evals=6000)
-    b = minimize(get_problem("shifted-sphere", dim=10), "cmaes", rng=np.random.default_rng(0), max_evals=6000)
-    assert a.f < 1e-12 and b.f < 1e-12
+    # a translation-invariant baseline (SciPy DE) does not care: same order of magnitude either way
+    a = minimize(get_problem("sphere", dim=10), "de", rng=np.random.default_rng(0), max_evals=4000)
+    b = minimize(get_problem("shifted-sphere", dim=10), "de", rng=np.random.default_rng(0), max_evals=4000)
+    assert 0.1 < a.f / b.f < 10

@@ -126,13 +126,12 @@ class Evaluator:
         Xr, f, G = self._objective(X)
         self.last_f, self.last_G = f, G
         n = Xr.shape[0]
+        fast = False
         if self._fast:
             fk = f if problem.sign > 0 else -f
             i = int(fk.argmin())
             lo, hi = float(fk[i]), float(fk[fk.argmax()])
             fast = math.isfinite(lo) and math.isfinite(hi)
-        else:
-            fast = False
         if fast:
             cv = self._zeros.get(n)
             if cv is None:
@@ -141,27 +140,70 @@ class Evaluator:
             if self.best_cv == 0.0 and not lo < self.best_fk:
                 self.n_evals += n
                 return cv, fk
-            violation = cv
-        else:
-            a = assess(problem, f, G)
-            cv, fk = self.handling.keys(problem, a)
-            if a.nonfinite.any():
-                self.n_nonfinite += int(a.nonfinite.sum())
-            violation = a.violation
+            self._improve_feasible(Xr, f, G, fk)
+            self.n_evals += n
+            return cv, fk
+        a = assess(problem, f, G)
+        cv, fk = self.handling.keys(problem, a)
+        if a.nonfinite.any():
+            self.n_nonfinite += int(a.nonfinite.sum())
         cand = np.flatnonzero(better(cv, fk, self.best_cv, self.best_fk))
         if cand.size:
-            sign = problem.sign
-            for i in cand:
-                c, k = float(cv[i]), float(fk[i])
-                if c < self.best_cv or (c == self.best_cv and k < self.best_fk):
-                    self.best_cv, self.best_fk = c, k
-                    self.best_x = Xr[i].copy()
-                    self.best_f = float(f[i])
-                    self.best_violation = float(violation[i])
-                    self.best_g = G[i].copy()
-                    self._imp.append((self.n_evals + int(i) + 1, sign * k, self.best_f, self.best_violation))
+            self._improve(cand, Xr, f, G, cv, fk, a.violation)
         self.n_evals += n
         return cv, fk
+
+    def _improve_feasible(self, Xr: FloatArray, f: FloatArray, G: FloatArray, fk: FloatArray) -> None:
+        """:meth:`_improve` for a batch of finite values of an unconstrained problem (all ``cv = 0``)."""
+        if self.best_cv == 0.0:
+            cand = np.flatnonzero(fk < self.best_fk).tolist()
+            bk = self.best_fk
+        else:
+            cand = list(range(fk.shape[0]))
+            bk = math.inf
+        fkl = fk.tolist()
+        sign = self.problem.sign
+        base = self.n_evals + 1
+        last = -1
+        for i in cand:
+            k = fkl[i]
+            if k < bk:
+                bk, last = k, i
+                self._imp.append((base + i, sign * k, sign * k, 0.0))
+        self.best_cv, self.best_fk = 0.0, bk
+        self.best_x = Xr[last].copy()
+        self.best_f = float(f[last])
+        self.best_violation = 0.0
+        self.best_g = G[last].copy()
+
+    def _improve(
+        self,
+        cand: NDArray[np.intp],
+        Xr: FloatArray,
+        f: FloatArray,
+        G: FloatArray,
+        cv: FloatArray,
+        fk: FloatArray,
+        violation: FloatArray,
+    ) -> None:
+        """Walk the candidate rows in evaluation order; record each new best-so-far (per evaluation)."""
+        sign = self.problem.sign
+        bc, bk = self.best_cv, self.best_fk
+        cvl, fkl, fl, vl = cv[cand].tolist(), fk[cand].tolist(), f[cand].tolist(), violation[cand].tolist()
+        last = -1
+        base = self.n_evals + 1
+        for j, i in enumerate(cand.tolist()):
+            c, k = cvl[j], fkl[j]
+            if c < bc or (c == bc and k < bk):
+                bc, bk, last = c, k, j
+                self._imp.append((base + i, sign * k, fl[j], vl[j]))
+        if last >= 0:
+            i = int(cand[last])
+            self.best_cv, self.best_fk = bc, bk
+            self.best_x = Xr[i].copy()
+            self.best_f = fl[last]
+            self.best_violation = vl[last]
+            self.best_g = G[i].copy()
 
     @property
     def best_fitness(self) -> float:
@@ -341,6 +383,11 @@ def register(name: str, cls: type[Algorithm], **defaults: Any) -> None:
     if key in _BUILTIN:
         raise OptimizationError(f"register: {name!r} is a built-in algorithm name; pick another")
     _USER[key] = (cls, dict(defaults))
+
+
+def unregister(name: str) -> None:
+    """Remove a user-registered algorithm (built-ins cannot be removed)."""
+    _USER.pop(name.lower(), None)
 
 
 def algorithm_names() -> tuple[str, ...]:

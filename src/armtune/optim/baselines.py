@@ -9,8 +9,8 @@ design is chosen and the histories are recorded exactly as for the other algorit
   feasibility rule (a feasible trial beats an infeasible one; infeasible ones by componentwise
   violation); every trial is evaluated once, through the evaluator. Under a penalty the penalised value
   is the energy.
-* :class:`CMAES` drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube (bounds by mirror
-  reflection of the samples into the cube, the genotypes are told), with IPOP restarts (population
+* :class:`CMAES` drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube (bounds by ``cma``'s
+  own ``BoundTransform``), with IPOP restarts (population
   doubled after each of ``cma``'s own stops) until
   the budget is spent. CMA-ES only ranks, so each generation is told a value that orders it by the run's
   constraint handling (feasible by objective, then the rest by key order). The normal draws come from the
@@ -284,6 +284,7 @@ class CMAES(Algorithm):
         rng = self._rng
         d = self._problem.dim
         opts = {
+            "bounds": [0.0, 1.0],
             "popsize": self._lam,
             "verbose": -9,
             "seed": np.nan,
@@ -302,18 +303,13 @@ class CMAES(Algorithm):
             U = np.asarray(self._es.ask(), dtype=float)
         self._U = U
         lo, hi = self._problem.lower, self._problem.upper
-        return clip(lo + reflect(U) * (hi - lo), lo, hi)
+        return clip(lo + U * (hi - lo), lo, hi)
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self._es.tell(list(self._U), rank_values(cv, fk).tolist())
         return True
-
-
-def reflect(U: FloatArray) -> FloatArray:
-    """Fold any real ``U`` into ``[0, 1]`` by mirror reflection at the bounds (triangle wave of period 2)."""
-    return 1.0 - np.abs(np.mod(U, 2.0) - 1.0)
 
 
 def rank_values(cv: FloatArray, fk: FloatArray) -> FloatArray:

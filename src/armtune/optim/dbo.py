@@ -75,9 +75,9 @@ def sine_factor(frac: float | FloatArray, k: float = 1.2) -> float | FloatArray:
     Equal to ``(1 + cos(pi (t/T)^k)) / 2``: 1 at ``t = 0``, 0 at ``t = T``, above the linear factor
     early on for ``k >= 1``.
     """
-    if np.ndim(frac):
-        return 0.5 * (1.0 + np.sin(0.5 * np.pi + np.pi * np.asarray(frac, dtype=float) ** k))
-    return 0.5 * (1.0 + math.sin(0.5 * math.pi + math.pi * float(frac) ** k))
+    if isinstance(frac, float) or np.ndim(frac) == 0:
+        return 0.5 * (1.0 + math.sin(0.5 * math.pi + math.pi * float(frac) ** k))
+    return 0.5 * (1.0 + np.sin(0.5 * np.pi + np.pi * np.asarray(frac, dtype=float) ** k))
 
 
 # --- role split -----------------------------------------------------------------------------
@@ -189,9 +189,9 @@ def area(center: FloatArray, R: float, lower: FloatArray, upper: FloatArray) -> 
     -------
     lo, hi : ndarray, shape of ``center``
     """
-    both = np.multiply.outer(np.array((1.0 - R, 1.0 + R)), center)
-    both = clip(both, lower, upper)
-    return both[0], both[1]
+    lo = center * (1.0 - R)
+    hi = center * (1.0 + R)
+    return np.minimum(np.maximum(lo, lower), upper), np.minimum(np.maximum(hi, lower), upper)
 
 
 def breeding(
@@ -427,6 +427,8 @@ class DBO(Algorithm):
         self._sl_thief = slice(n_brood + n_small, self.pop_size - n_roll)
         n_rest = self.pop_size - n_roll
         self._centres = np.empty((2, problem.dim))
+        self._lo2 = np.ascontiguousarray(np.broadcast_to(self._lo, (2, problem.dim)))
+        self._hi2 = np.ascontiguousarray(np.broadcast_to(self._hi, (2, problem.dim)))
         self._lo_roll = np.ascontiguousarray(np.broadcast_to(self._lo, (n_roll, problem.dim)))
         self._hi_roll = np.ascontiguousarray(np.broadcast_to(self._hi, (n_roll, problem.dim)))
         self._lo_rest = np.ascontiguousarray(np.broadcast_to(self._lo, (n_rest, problem.dim)))
@@ -456,14 +458,16 @@ class DBO(Algorithm):
         roll = u[0].tolist()
         if self.obstacle_draw == "shared":
             roll = [roll[0]] * n_roll
-        if not all(r < self.roll_prob for r in roll):
+        dancing = [i for i, r in enumerate(roll) if not r < self.roll_prob]
+        if dancing:
             if self.angle == "continuous":
                 theta = np.pi * u[2]
             else:
                 theta = rng.integers(1, 181, n_roll) * (np.pi / 180.0)
-            mask = np.array([r < self.roll_prob for r in roll])
-            x = np.where(mask[:, None], x, dance(p, q, theta, skip_degenerate=self.angle == "continuous"))
-        return clip(x, self._lo_roll, self._hi_roll)
+            y = dance(p, q, theta, skip_degenerate=self.angle == "continuous")
+            for i in dancing:
+                x[i] = y[i]
+        return np.minimum(np.maximum(x, self._lo_roll), self._hi_roll)
 
     def _ask_rest(self) -> FloatArray:
         rng = self._rng
@@ -475,7 +479,7 @@ class DBO(Algorithm):
         centres = self._centres
         centres[0] = x_star
         centres[1] = x_best
-        lo, hi = area(centres, R, self._lo, self._hi)
+        lo, hi = area(centres, R, self._lo2, self._hi2)
         u = rng.random((2 * n_brood + n_small, d))
         z = rng.standard_normal(n_small + n_thief * d)
         a, b = n_roll + n_brood, n_roll + n_brood + n_small
@@ -486,7 +490,7 @@ class DBO(Algorithm):
                 stealing(self.p[b:], x_star, x_best, z[n_small:].reshape(n_thief, d), self.S),
             )
         )
-        return clip(out, self._lo_rest, self._hi_rest)
+        return np.minimum(np.maximum(out, self._lo_rest), self._hi_rest)
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         X = self._pending
@@ -512,20 +516,28 @@ class DBO(Algorithm):
         return True
 
     def _select(self) -> None:
-        """Greedy selection and memory (step 7): ``q <- p``, then ``p_i <- x_i`` where the trial is better."""
+        """Greedy selection and memory (step 7): ``q <- p``, then ``p_i <- x_i`` where the trial is better.
+
+        The global best can only move to a trial (every old ``p_i`` is no better than ``X^b``), so it is
+        taken over the trials: the same beetle the reference loop over ``p`` finds.
+        """
         self.q = self.p
+        cv_x, f_x = self.cv_x, self.f_x
         if self.memory == "personal-best":
-            cv_x, f_x, cv_p, f_p = self.cv_x, self.f_x, self.cv_p, self.f_p
-            imp = (cv_x < cv_p) | ((cv_x == cv_p) & (f_x < f_p))
+            cv_p, f_p = self.cv_p, self.f_p
+            if cv_x[cv_x.argmax()] > 0.0 or cv_p[cv_p.argmax()] > 0.0:
+                imp = (cv_x < cv_p) | ((cv_x == cv_p) & (f_x < f_p))
+                self.cv_p = np.where(imp, cv_x, cv_p)
+            else:
+                imp = f_x < f_p
             self.p = np.where(imp[:, None], self.x, self.p)
-            self.cv_p = np.where(imp, cv_x, cv_p)
             self.f_p = np.where(imp, f_x, f_p)
         else:
-            self.p, self.cv_p, self.f_p = self.x.copy(), self.cv_x.copy(), self.f_x.copy()
-        i = argbest(self.cv_p, self.f_p)
-        c, k = self.cv_p[i], self.f_p[i]
+            self.p, self.cv_p, self.f_p = self.x.copy(), cv_x.copy(), f_x.copy()
+        i = argbest(cv_x, f_x)
+        c, k = cv_x[i], f_x[i]
         if c < self.cv_b or (c == self.cv_b and k < self.f_b):
-            self.xb, self.cv_b, self.f_b = self.p[i].copy(), float(c), float(k)
+            self.xb, self.cv_b, self.f_b = self.x[i].copy(), float(c), float(k)
 
 
 class IDBO(DBO):

@@ -38,6 +38,9 @@ from armtune.errors import InvalidBoundsError, OptimizationError
 
 FloatArray = NDArray[np.float64]
 
+_EMPTY_G = np.zeros((1024, 0))
+_EMPTY_G.setflags(write=False)
+
 #: Relative feasibility tolerance: a design is feasible when every scaled constraint ``g_i / s_i <= tol``.
 FEASIBILITY_TOL = 1e-6
 
@@ -300,13 +303,12 @@ class FunctionProblem(Problem):
     def _evaluate(self, X: FloatArray) -> tuple[FloatArray, FloatArray]:
         n = X.shape[0]
         if self._vectorized:
-            f = np.asarray(self._objective(X), dtype=float).reshape(-1)
-            G = (
-                np.asarray(self._constraints(X), dtype=float).reshape(n, self.n_constraints)
-                if self._constraints is not None
-                else np.zeros((n, 0))
-            )
-            return f, G
+            f = self._objective(X)
+            if not (isinstance(f, np.ndarray) and f.dtype == np.float64 and f.ndim == 1):
+                f = np.asarray(f, dtype=float).reshape(-1)
+            if self._constraints is None:
+                return f, _EMPTY_G[:n] if n <= _EMPTY_G.shape[0] else np.zeros((n, 0))
+            return f, np.asarray(self._constraints(X), dtype=float).reshape(n, self.n_constraints)
         f = np.array([float(self._objective(x)) for x in X], dtype=float)  # type: ignore[arg-type]
         if self._constraints is None:
             return f, np.zeros((n, 0))

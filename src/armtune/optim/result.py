@@ -13,7 +13,7 @@ floats are written with ``repr``), which the Table 1 checkpoints rely on.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -159,6 +159,17 @@ class Result:
         if self.history is None:
             return np.full(np.shape(evals), np.nan)
         return self.history.best_at(evals, what)
+
+    def compact(self) -> Result:
+        """A copy without the per-iteration history (the per-evaluation steps, which are exact, are kept)."""
+        if self.history is None:
+            return self
+        h = self.history
+        empty_i, empty_f = np.empty(0, dtype=np.int64), np.empty(0)
+        hist = History(
+            empty_i, empty_i, empty_f, empty_f, empty_f, h.imp_evals, h.imp_fitness, h.imp_f, h.imp_violation
+        )
+        return replace(self, history=hist)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary that :meth:`from_dict` turns back into an identical result."""

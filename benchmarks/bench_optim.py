@@ -1,0 +1,95 @@
+"""Optimiser overhead: each optimiser's own cost per objective evaluation, beside niapy's GWO.
+
+The objective is trivial, a sphere ``sum((x - 1)**2)`` centred off the origin (so that no optimiser
+drifts into subnormal numbers, whose arithmetic is slow), vectorised for armtune and per point for
+niapy, which evaluates one point at a time; so the time is the optimiser's bookkeeping and update rules.
+Population 30, dimensions 2 and 30, 15,000 evaluations, box [-10, 10]^d; every timing is the best of
+``REPEATS`` runs, and niapy's ``GreyWolfOptimizer`` is measured in the same process, on the same
+problem and budget.
+
+Run: ``python benchmarks/bench_optim.py``. The last line is
+``overhead_ratio = <niapy GWO cost per evaluation / ours>`` for the *worse* of our GWO and I-DBO (the
+smaller of the two ratios over both dimensions); the target is at least 10.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from niapy.algorithms.basic import GreyWolfOptimizer
+from niapy.problems import Problem as NiaProblem
+from niapy.task import Task
+
+from armtune.optim import FunctionProblem, minimize
+
+POP = 30
+EVALS = 15000
+DIMS = (2, 30)
+REPEATS = 5
+OURS = ("gwo", "idbo", "dbo", "pso", "bka", "de", "cmaes")
+
+
+def _sphere(X: np.ndarray) -> np.ndarray:
+    Y = X - 1.0
+    return np.einsum("ij,ij->i", Y, Y)
+
+
+class _Sphere(NiaProblem):
+    def __init__(self, dim: int) -> None:
+        super().__init__(dim, -10.0, 10.0)
+
+    def _evaluate(self, x: np.ndarray) -> float:
+        y = x - 1.0
+        return float(np.dot(y, y))
+
+
+def niapy_cost(dim: int) -> float:
+    """Best-of-REPEATS seconds per evaluation of niapy's GWO."""
+    best = np.inf
+    for k in range(REPEATS):
+        task = Task(problem=_Sphere(dim), max_evals=EVALS)
+        alg = GreyWolfOptimizer(population_size=POP, seed=k)
+        t = time.perf_counter()
+        alg.run(task)
+        best = min(best, (time.perf_counter() - t) / task.evals)
+    return best
+
+
+def our_cost(name: str, dim: int) -> float:
+    """Best-of-REPEATS seconds per evaluation of one of our optimisers."""
+    problem = FunctionProblem(_sphere, [-10.0] * dim, [10.0] * dim, vectorized=True)
+    best = np.inf
+    for k in range(REPEATS):
+        rng = np.random.default_rng(k)
+        t = time.perf_counter()
+        res = minimize(problem, name, rng=rng, max_evals=EVALS, pop_size=POP)
+        best = min(best, (time.perf_counter() - t) / res.n_evals)
+    return best
+
+
+def main() -> None:
+    minimize(
+        FunctionProblem(_sphere, [-1.0] * 2, [1.0] * 2, vectorized=True),
+        "idbo",
+        rng=np.random.default_rng(0),
+        max_evals=600,
+    )  # warm imports
+    ratios = {}
+    print(f"cost per evaluation [us], population {POP}, {EVALS} evaluations, best of {REPEATS}")
+    for dim in DIMS:
+        ref = niapy_cost(dim)
+        print(f"d = {dim:2d}: niapy GWO             {ref * 1e6:8.2f} us")
+        for name in OURS:
+            c = our_cost(name, dim)
+            ratios[(name, dim)] = ref / c
+            print(
+                f"d = {dim:2d}: armtune {name:6s}        {c * 1e6:8.2f} us   (niapy GWO / ours = "
+                f"{ref / c:6.1f})"
+            )
+    worst = min(ratios[(n, d)] for n in ("gwo", "idbo") for d in DIMS)
+    print(f"overhead_ratio = {worst:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,734 @@
+"""The paper's Table 1, redone: I-DBO against DBO, GWO, BKA, PSO, SciPy DE and CMA-ES on the four
+engineering problems, under the feasibility rules (standard formulations, true objective over feasible
+runs) and under the paper's penalty (the paper's formulations, penalised values beside the paper's).
+
+A thin layer over :mod:`armtune.optim`: every run is ``minimize(problem, algorithm, rng=..., max_evals=...,
+handling=...)`` with run ``i`` seeded by ``SeedSequence(seed).spawn(runs)[i]`` (the same child for every
+algorithm, so runs pair by seed). Runs are checkpointed one by one (a JSON file per cell, written to a
+temporary file and moved into place with ``os.replace``); ``resume=True`` loads the finished runs and
+computes only the missing ones. Every table is computed from the checkpointed records, so a resumed
+experiment writes bit-identical tables.
+
+Outputs in ``out_dir``: ``config.json`` (resolved configuration, algorithm and handling parameters,
+versions), ``table1.csv`` (one row per handling, problem and algorithm), ``runs.csv`` (one row per run),
+``tests.json`` (Friedman and Wilcoxon), ``table1.md`` (the tables with the paper's values and a closing
+note), ``timings.csv`` (wall times, the only file a resumed run does not reproduce bit for bit), and the
+figures ``fig3_initial_population.png``, ``fig4_convergence_factor.png``,
+``fig5_convergence_<handling>.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armtune._version import __version__
+from armtune.errors import ConfigError, ResultsError
+from armtune.optim import Result, algorithm_names, get_algorithm, get_handling, minimize
+from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
+from armtune.optim.stats import friedman, scores, spawn_generators, summarize, wilcoxon_pairwise
+from armtune.problems import TABLE1_PROBLEMS, engineering_names, get_problem
+
+EXPERIMENT_ID = "table1-v1"
+DEFAULT_SEED = 20250331
+DEFAULT_ALGORITHMS = ("idbo", "dbo", "gwo", "bka", "pso", "de", "cmaes", "idbo-gps-only", "idbo-sine-only")
+DEFAULT_HANDLING = ("deb", "paper-penalty")
+#: Algorithms whose population size is left to the library's default (SciPy 15 d, cma 4 + 3 ln d).
+OWN_POPULATION = ("de", "cmaes")
+ABLATION = ("dbo", "idbo-gps-only", "idbo-sine-only", "idbo")
+
+
+def formulation_for(handling: str) -> str:
+    """The paper's penalty runs on the paper's formulations; every other handling on the standard ones."""
+    return "paper" if handling == "paper-penalty" else "standard"
+
+
+@dataclass(frozen=True)
+class Table1Config:
+    """Resolved parameters of a Table 1 experiment.
+
+    Attributes
+    ----------
+    runs : int
+        Independent runs per algorithm, problem and handling.
+    evals : int
+        Objective evaluations per run.
+    seed : int
+        Root seed; run ``i`` uses ``SeedSequence(seed).spawn(runs)[i]``.
+    algorithms, problems, handling : tuple of str
+        Registered algorithm names, engineering problem names, constraint handling names.
+    pop_size : int
+        Population of every algorithm except those in :data:`OWN_POPULATION`.
+    experiment : str
+        Versioned experiment id.
+    """
+
+    runs: int = 30
+    evals: int = 15000
+    seed: int = DEFAULT_SEED
+    algorithms: tuple[str, ...] = DEFAULT_ALGORITHMS
+    problems: tuple[str, ...] = TABLE1_PROBLEMS
+    handling: tuple[str, ...] = DEFAULT_HANDLING
+    pop_size: int = 30
+    experiment: str = EXPERIMENT_ID
+
+    def __post_init__(self) -> None:
+        for name in ("runs", "evals", "pop_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ConfigError(f"table1: {name} must be a positive integer, got {v!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ConfigError(f"table1: seed must be a non-negative integer, got {self.seed!r}")
+        for name, allowed in (
+            ("algorithms", algorithm_names()),
+            ("problems", engineering_names()),
+            ("handling", HANDLING_NAMES),
+        ):
+            values = tuple(getattr(self, name))
+            object.__setattr__(self, name, values)
+            if not values:
+                raise ConfigError(f"table1: {name} is empty; allowed: {', '.join(allowed)}")
+            bad = [v for v in values if v not in allowed]
+            if bad:
+                raise ConfigError(f"table1: unknown {name} {bad}; allowed: {', '.join(allowed)}")
+            if len(set(values)) != len(values):
+                raise ConfigError(f"table1: {name} has duplicates: {list(values)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (tuples as lists)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    def params_for(self, algorithm: str) -> dict[str, Any]:
+        """Keyword arguments for :func:`minimize` beyond the name."""
+        return {} if algorithm in OWN_POPULATION else {"pop_size": self.pop_size}
+
+
+Cell = tuple[str, str, str]
+
+
+@dataclass(frozen=True)
+class Table1Progress:
+    """What the ``progress`` callback of :func:`run_table1` sees after each run.
+
+    Attributes
+    ----------
+    done, total : int
+        Finished runs (including resumed ones) and all runs.
+    handling, problem, algorithm : str
+    run : int
+        Run index.
+    fitness : float
+        The run's best handled value (problem's sense).
+    best : float
+        Best handled value in this cell so far.
+    feasible : bool
+        Whether the run's best design is feasible.
+    resumed : bool
+        Loaded from the checkpoint rather than computed.
+    """
+
+    done: int
+    total: int
+    handling: str
+    problem: str
+    algorithm: str
+    run: int
+    fitness: float
+    best: float
+    feasible: bool
+    resumed: bool
+
+
+@dataclass
+class Table1Result:
+    """Everything :func:`run_table1` computed.
+
+    Attributes
+    ----------
+    config : Table1Config
+    out_dir : Path
+    results : dict
+        ``(handling, problem, algorithm) -> list of Result`` (per-iteration histories dropped).
+    rows : list of dict
+        One summary row per cell (the rows of ``table1.csv``).
+    tests : dict
+        Friedman and Wilcoxon results (the content of ``tests.json``).
+    files : dict
+        Name -> path of every file written.
+    """
+
+    config: Table1Config
+    out_dir: Path
+    results: dict[Cell, list[Result]]
+    rows: list[dict[str, Any]]
+    tests: dict[str, Any]
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def frame(self) -> Any:
+        """The summary rows as a :class:`pandas.DataFrame`."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
+    def row(self, handling: str, problem: str, algorithm: str) -> dict[str, Any]:
+        """The summary row of one cell."""
+        for r in self.rows:
+            if (r["handling"], r["problem"], r["algorithm"]) == (handling, problem, algorithm):
+                return r
+        raise KeyError((handling, problem, algorithm))
+
+
+# --- files ----------------------------------------------------------------------------------
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _cell_file(ckpt: Path, cell: Cell) -> Path:
+    return ckpt / ("__".join(cell) + ".json")
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": sys.version.split()[0], "armtune": __version__}
+    for name in ("numpy", "scipy", "cma"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def _run_one(config: dict[str, Any], cell: Cell, run: int) -> dict[str, Any]:
+    """One run of a cell, as a JSON-ready record (top-level so that worker processes can run it)."""
+    cfg = Table1Config(**{k: tuple(v) if isinstance(v, list) else v for k, v in config.items()})
+    handling, problem, algorithm = cell
+    prob = get_problem(problem, formulation=formulation_for(handling))
+    rng = spawn_generators(cfg.seed, cfg.runs)[run]
+    res = minimize(
+        prob, algorithm, rng=rng, max_evals=cfg.evals, handling=handling, **cfg.params_for(algorithm)
+    )
+    return res.compact().to_dict()
+
+
+# --- the experiment -------------------------------------------------------------------------
+def run_table1(
+    out_dir: str | Path,
+    *,
+    runs: int = 30,
+    evals: int = 15000,
+    seed: int = DEFAULT_SEED,
+    algorithms: Sequence[str] = DEFAULT_ALGORITHMS,
+    problems: Sequence[str] = TABLE1_PROBLEMS,
+    handling: Sequence[str] = DEFAULT_HANDLING,
+    pop_size: int = 30,
+    resume: bool = False,
+    overwrite: bool = False,
+    workers: int = 1,
+    figures: bool = True,
+    progress: Callable[[Table1Progress], None] | None = None,
+) -> Table1Result:
+    """Run (or resume) the Table 1 experiment and write its tables and figures.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Results folder (created).
+    runs, evals, seed, algorithms, problems, handling, pop_size
+        See :class:`Table1Config`.
+    resume : bool
+        Continue from the checkpoint in ``out_dir`` (its configuration must match).
+    overwrite : bool
+        Discard an existing checkpoint instead of refusing to start.
+    workers : int
+        Processes for the runs (1: in this process). Results do not depend on it.
+    figures : bool
+        Write the PNG figures.
+    progress : callable, optional
+        Called with a :class:`Table1Progress` after each run (resumed runs first).
+
+    Returns
+    -------
+    Table1Result
+
+    Raises
+    ------
+    ConfigError
+        For a bad configuration, a checkpoint of another configuration, or an existing checkpoint
+        without ``resume`` or ``overwrite``.
+    ResultsError
+        For an unreadable checkpoint.
+    """
+    cfg = Table1Config(
+        runs=runs,
+        evals=evals,
+        seed=seed,
+        algorithms=tuple(algorithms),
+        problems=tuple(problems),
+        handling=tuple(handling),
+        pop_size=pop_size,
+    )
+    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+        raise ConfigError(f"table1: workers must be a positive integer, got {workers!r}")
+    out = Path(out_dir)
+    ckpt = out / "checkpoint"
+    ckpt.mkdir(parents=True, exist_ok=True)
+    cfg_file = ckpt / "config.json"
+    if cfg_file.exists():
+        if resume:
+            try:
+                old = json.loads(cfg_file.read_text())
+            except (OSError, json.JSONDecodeError) as exc:
+                raise ResultsError(f"cannot read checkpoint configuration {cfg_file}: {exc}") from None
+            if old != cfg.to_dict():
+                diff = sorted(k for k in set(old) | set(cfg.to_dict()) if old.get(k) != cfg.to_dict().get(k))
+                raise ConfigError(
+                    f"the checkpoint in {ckpt} was made with other settings ({', '.join(diff)}); resume with "
+                    "the same settings, or start afresh with overwrite"
+                )
+        elif overwrite:
+            for f in ckpt.glob("*.json"):
+                f.unlink()
+        else:
+            raise ConfigError(
+                f"{out} already holds a Table 1 checkpoint; pass resume to continue it or overwrite to "
+                "discard it"
+            )
+    _atomic_write(cfg_file, json.dumps(cfg.to_dict(), indent=1))
+
+    cells: list[Cell] = [(h, p, a) for h in cfg.handling for p in cfg.problems for a in cfg.algorithms]
+    done: dict[Cell, dict[int, dict[str, Any]]] = {}
+    for cell in cells:
+        path = _cell_file(ckpt, cell)
+        if resume and path.exists():
+            try:
+                records = json.loads(path.read_text())
+            except (OSError, json.JSONDecodeError) as exc:
+                raise ResultsError(f"cannot read checkpoint {path}: {exc}") from None
+            done[cell] = {int(k): v for k, v in records.items() if int(k) < cfg.runs}
+        else:
+            done[cell] = {}
+    total = len(cells) * cfg.runs
+    count = 0
+    best: dict[Cell, float] = {}
+
+    def note(cell: Cell, run: int, rec: dict[str, Any], resumed: bool) -> None:
+        nonlocal count
+        count += 1
+        maximize = get_problem(cell[1], formulation=formulation_for(cell[0])).maximize
+        prev = best.get(cell)
+        fit = float(rec["fitness"])
+        best[cell] = fit if prev is None else (max(prev, fit) if maximize else min(prev, fit))
+        if progress is not None:
+            progress(
+                Table1Progress(
+                    count,
+                    total,
+                    *cell,
+                    run=run,
+                    fitness=fit,
+                    best=best[cell],
+                    feasible=rec["feasible"],
+                    resumed=resumed,
+                )
+            )
+
+    for cell in cells:
+        for run in sorted(done[cell]):
+            note(cell, run, done[cell][run], True)
+
+    def store(cell: Cell, run: int, rec: dict[str, Any]) -> None:
+        done[cell][run] = rec
+        body = {str(k): done[cell][k] for k in sorted(done[cell])}
+        _atomic_write(_cell_file(ckpt, cell), json.dumps(body))
+        note(cell, run, rec, False)
+
+    todo = [(cell, run) for cell in cells for run in range(cfg.runs) if run not in done[cell]]
+    config = cfg.to_dict()
+    if workers == 1:
+        for cell, run in todo:
+            store(cell, run, _run_one(config, cell, run))
+    elif todo:
+        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+            futures = {pool.submit(_run_one, config, cell, run): (cell, run) for cell, run in todo}
+            for fut in as_completed(futures):
+                cell, run = futures[fut]
+                store(cell, run, fut.result())
+
+    results = {cell: [Result.from_dict(done[cell][i]) for i in range(cfg.runs)] for cell in cells}
+    rows = _summary_rows(cfg, results)
+    tests = _tests(cfg, results)
+    res = Table1Result(cfg, out, results, rows, tests)
+    _write_outputs(res, figures)
+    return res
+
+
+# --- analysis -------------------------------------------------------------------------------
+def _cell_scores(handling: str, runs: Sequence[Result], maximize: bool) -> np.ndarray:
+    if handling == "deb":
+        return scores(runs, maximize=maximize)
+    v = np.array([r.fitness for r in runs], dtype=float)
+    v = -v if maximize else v
+    return np.where(np.isfinite(v), v, np.finfo(float).max / 4)
+
+
+def _summary_rows(cfg: Table1Config, results: dict[Cell, list[Result]]) -> list[dict[str, Any]]:
+    rows = []
+    for h in cfg.handling:
+        for p in cfg.problems:
+            prob = get_problem(p, formulation=formulation_for(h))
+            std_prob = get_problem(p)
+            for a in cfg.algorithms:
+                runs = results[(h, p, a)]
+                value = "f" if h == "deb" else "fitness"
+                s = summarize(runs, maximize=prob.maximize, value=value)
+                fits = summarize(runs, maximize=prob.maximize, value="fitness")
+                top = runs[fits.best_run]
+                row: dict[str, Any] = {
+                    "handling": h,
+                    "problem": p,
+                    "formulation": formulation_for(h),
+                    "algorithm": a,
+                    "runs": len(runs),
+                    "feasible_runs": s.n_feasible,
+                    "value": value,
+                    "best": s.best,
+                    "worst": s.worst,
+                    "mean": s.mean,
+                    "median": s.median,
+                    "std": s.std,
+                    "best_run": s.best_run,
+                    "best_fitness": fits.best,
+                    "f_at_best_fitness": top.f,
+                    "violation_at_best_fitness": top.violation,
+                    "feasible_at_best_fitness": top.feasible,
+                    "x_at_best_fitness": " ".join(f"{v:.10g}" for v in top.x),
+                    "known_optimum": std_prob.f_opt,
+                    "paper_value": prob.paper_value,  # type: ignore[attr-defined]
+                    "mean_evals": float(np.mean([r.n_evals for r in runs])),
+                }
+                if h == "deb":
+                    row["gap_to_optimum"] = (
+                        (s.best - std_prob.f_opt) / abs(std_prob.f_opt) if s.n_feasible else np.nan
+                    )
+                    row["rel_error_vs_paper"] = np.nan
+                else:
+                    row["gap_to_optimum"] = np.nan
+                    row["rel_error_vs_paper"] = (fits.best - prob.paper_value) / abs(prob.paper_value)  # type: ignore[attr-defined]
+                rows.append(row)
+    return rows
+
+
+def _tests(cfg: Table1Config, results: dict[Cell, list[Result]]) -> dict[str, Any]:
+    out: dict[str, Any] = {"friedman": {}, "wilcoxon": {}, "ablation": {}, "friedman_over_problems": {}}
+    ref = "idbo" if "idbo" in cfg.algorithms else cfg.algorithms[0]
+    for h in cfg.handling:
+        per_problem_median: dict[str, list[float]] = {a: [] for a in cfg.algorithms}
+        for p in cfg.problems:
+            maximize = get_problem(p, formulation=formulation_for(h)).maximize
+            table = {a: _cell_scores(h, results[(h, p, a)], maximize) for a in cfg.algorithms}
+            key = f"{h}/{p}"
+            if len(cfg.algorithms) >= 3 and cfg.runs >= 2:
+                fr = friedman(table)
+                out["friedman"][key] = asdict(fr)
+            if len(cfg.algorithms) >= 2:
+                out["wilcoxon"][key] = [
+                    {**asdict(r), "verdict": r.verdict} for r in wilcoxon_pairwise(table, ref)
+                ]
+            abl = {a: table[a] for a in ABLATION if a in table}
+            if "dbo" in abl and len(abl) >= 2:
+                out["ablation"][key] = [
+                    {**asdict(r), "verdict": r.verdict} for r in wilcoxon_pairwise(abl, "dbo")
+                ]
+            for a in cfg.algorithms:
+                per_problem_median[a].append(float(np.median(table[a])))
+        if len(cfg.algorithms) >= 3 and len(cfg.problems) >= 2:
+            # scores differ in scale between problems; ranks within each problem make them comparable
+            out["friedman_over_problems"][h] = asdict(friedman(per_problem_median))
+    return out
+
+
+# --- output ---------------------------------------------------------------------------------
+def _fmt(v: Any, digits: int = 10) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (float, np.floating)):
+        if np.isnan(v):
+            return "-"
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    import csv
+    import io
+
+    buf = io.StringIO()
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow(
+                {k: (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for k, v in r.items()}
+            )
+    _atomic_write(path, buf.getvalue())
+
+
+def _run_rows(res: Table1Result) -> list[dict[str, Any]]:
+    out = []
+    for (h, p, a), runs in res.results.items():
+        for i, r in enumerate(runs):
+            out.append(
+                {
+                    "handling": h,
+                    "problem": p,
+                    "algorithm": a,
+                    "run": i,
+                    "f": r.f,
+                    "fitness": r.fitness,
+                    "violation": r.violation,
+                    "feasible": r.feasible,
+                    "n_evals": r.n_evals,
+                    "n_iters": r.n_iters,
+                    "n_nonfinite": r.n_nonfinite,
+                    "seed_spawn_key": r.seed.get("spawn_key", [None])[0] if r.seed.get("spawn_key") else "",
+                    "x": " ".join(repr(float(v)) for v in r.x),
+                }
+            )
+    return out
+
+
+def timing_rows(res: Table1Result) -> list[dict[str, Any]]:
+    """Wall time of each cell's runs (total and per run) [s]; the only non-deterministic numbers."""
+    out = []
+    for (h, p, a), runs in res.results.items():
+        w = np.array([r.wall_time for r in runs])
+        out.append(
+            {
+                "handling": h,
+                "problem": p,
+                "algorithm": a,
+                "total_s": float(w.sum()),
+                "mean_per_run_s": float(w.mean()),
+                "us_per_eval": float(w.sum() / sum(r.n_evals for r in runs) * 1e6),
+            }
+        )
+    return out
+
+
+def _write_outputs(res: Table1Result, figures: bool) -> None:
+    out, cfg = res.out_dir, res.config
+    config = {
+        "experiment": cfg.experiment,
+        "config": cfg.to_dict(),
+        "algorithms": {a: get_algorithm(a, **cfg.params_for(a)).params() for a in cfg.algorithms},
+        "handling": {h: get_handling(h).params() for h in cfg.handling},
+        "feasibility_tolerance": FEASIBILITY_TOL,
+        "versions": _versions(),
+    }
+    files = {
+        "config": out / "config.json",
+        "table": out / "table1.csv",
+        "runs": out / "runs.csv",
+        "tests": out / "tests.json",
+        "markdown": out / "table1.md",
+        "timings": out / "timings.csv",
+    }
+    _atomic_write(files["config"], json.dumps(config, indent=1))
+    _write_csv(files["table"], res.rows)
+    _write_csv(files["runs"], _run_rows(res))
+    _atomic_write(files["tests"], json.dumps(res.tests, indent=1, default=float))
+    _atomic_write(files["markdown"], markdown(res))
+    _write_csv(files["timings"], timing_rows(res))
+    if figures:
+        files.update(_figures(res))
+    res.files = files
+
+
+def _figures(res: Table1Result) -> dict[str, Path]:
+    from armtune.plotting.optim import plot_convergence, plot_convergence_factors, plot_initial_populations
+
+    out, cfg = res.out_dir, res.config
+    files = {"fig3": out / "fig3_initial_population.png", "fig4": out / "fig4_convergence_factor.png"}
+    plot_initial_populations(files["fig3"])
+    plot_convergence_factors(files["fig4"])
+    for h in cfg.handling:
+        curves = {p: {a: res.results[(h, p, a)] for a in cfg.algorithms} for p in cfg.problems}
+        optima = {p: get_problem(p).f_opt for p in cfg.problems} if h == "deb" else None
+        maximize = {p: get_problem(p, formulation=formulation_for(h)).maximize for p in cfg.problems}
+        path = out / f"fig5_convergence_{h}.png"
+        plot_convergence(
+            curves, path, optima=optima, maximize=maximize, title=f"Table 1 runs, handling = {h}"
+        )
+        files[f"fig5_{h}"] = path
+    return files
+
+
+def _verdict_word(v: str) -> str:
+    return {"better": "wins", "worse": "loses", "no significant difference": "ties"}[v]
+
+
+def closing_note(res: Table1Result) -> str:
+    """Plain-language summary: where I-DBO wins and loses (feasibility rules), and the ablation."""
+    cfg = res.config
+    lines = []
+    if "deb" not in cfg.handling or "idbo" not in cfg.algorithms:
+        return "No closing note: it needs the feasibility-rules runs of I-DBO."
+    lines.append(
+        f"Under the feasibility rules, {cfg.runs} runs of {cfg.evals} evaluations each, Wilcoxon signed-rank "
+        "tests paired by seed, Holm-corrected at 5 %:"
+    )
+    n_win = n_lose = 0
+    for p in cfg.problems:
+        verdicts: dict[str, list[str]] = {"wins": [], "loses": [], "ties": []}
+        for r in res.tests["wilcoxon"].get(f"deb/{p}", []):
+            verdicts[_verdict_word(r["verdict"])].append(r["other"])
+        n_win += len(verdicts["wins"])
+        n_lose += len(verdicts["loses"])
+        parts = [f"wins against {', '.join(verdicts['wins']) or 'none'}"]
+        parts.append(f"loses against {', '.join(verdicts['loses']) or 'none'}")
+        if verdicts["ties"]:
+            parts.append(f"no significant difference from {', '.join(verdicts['ties'])}")
+        lines.append(f"- {p}: I-DBO " + "; ".join(parts) + ".")
+    lines.append(f"In all, {n_win} significant wins and {n_lose} significant losses.")
+    abl = [(p, res.tests["ablation"].get(f"deb/{p}", [])) for p in cfg.problems]
+    if any(a for _, a in abl):
+        lines.append("")
+        lines.append("Ablation (each variant against DBO; mean of the true objective over feasible runs):")
+        for p, rs in abl:
+            if not rs:
+                continue
+            dbo_mean = res.row("deb", p, "dbo")["mean"]
+            parts = []
+            for r in rs:
+                m = res.row("deb", p, r["other"])["mean"]
+                verdict = {"better": "worse than DBO", "worse": "better than DBO"}.get(
+                    r["verdict"], "no significant difference"
+                )
+                parts.append(f"{r['other']} {_fmt(m, 8)} ({verdict}, p = {r['pvalue_holm']:.2g})")
+            lines.append(f"- {p}: DBO {_fmt(dbo_mean, 8)}; " + "; ".join(parts) + ".")
+    return "\n".join(lines)
+
+
+def markdown(res: Table1Result) -> str:
+    """The Markdown report: tables under each handling, the paper's values, tests and the closing note."""
+    cfg = res.config
+    L = [
+        f"# Table 1 redone ({cfg.experiment})",
+        "",
+        f"{cfg.runs} independent runs per cell, {cfg.evals} objective evaluations each (equal evaluations, "
+        f"not equal iterations), seed {cfg.seed} (run i: `SeedSequence({cfg.seed}).spawn({cfg.runs})[i]`), "
+        f"population {cfg.pop_size} (SciPy DE and CMA-ES: their defaults). Feasible means every scaled "
+        f"constraint g_i/s_i <= {FEASIBILITY_TOL:g}.",
+        "",
+    ]
+    for h in cfg.handling:
+        if h == "paper-penalty":
+            L += [
+                "## Under the paper's penalty f + 1000 sum max(0, g)^2 (the paper's formulations)",
+                "",
+                "Values are penalised fitnesses (the I-beam is maximised with the printed g2), as in the "
+                "paper's Table 1; 'f' and 'max viol.' describe the design behind the best value.",
+                "",
+            ]
+        else:
+            L += [
+                f"## Under {'the feasibility rules (Deb)' if h == 'deb' else h} (standard formulations)",
+                "",
+                "Statistics of the true objective over the feasible runs. The paper's printed 'best' is a "
+                "penalised value of another formulation (see the next section), shown for reference only.",
+                "",
+            ]
+        for p in cfg.problems:
+            prob = get_problem(p, formulation=formulation_for(h))
+            L.append(
+                f"### {p}: known optimum {get_problem(p).f_opt:.10g}, paper's best {prob.paper_value:.10g}"  # type: ignore[attr-defined]
+                + (" (maximised)" if prob.maximize else "")
+            )
+            L.append("")
+            fr = res.tests["friedman"].get(f"{h}/{p}")
+            wil = {r["other"]: r for r in res.tests["wilcoxon"].get(f"{h}/{p}", [])}
+            if h == "paper-penalty":
+                L.append(
+                    "| algorithm | best | rel. error vs paper | f at best | max viol. | feasible | mean | "
+                    "median | worst | std | mean rank | vs I-DBO (Holm p) |"
+                )
+                L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+            else:
+                L.append(
+                    "| algorithm | best | gap to optimum | mean | median | worst | std | feasible runs | "
+                    "mean rank | vs I-DBO (Holm p) |"
+                )
+                L.append("|---|---|---|---|---|---|---|---|---|---|")
+            for a in cfg.algorithms:
+                r = res.row(h, p, a)
+                rank = _fmt(fr["mean_ranks"][a], 3) if fr else "-"
+                w = wil.get(a)
+                vs = "-" if w is None else f"{_verdict_word(w['verdict'])} ({w['pvalue_holm']:.2g})"
+                if h == "paper-penalty":
+                    L.append(
+                        f"| {a} | {_fmt(r['best_fitness'])} | {_fmt(r['rel_error_vs_paper'], 3)} | "
+                        f"{_fmt(r['f_at_best_fitness'])} | {_fmt(r['violation_at_best_fitness'], 3)} | "
+                        f"{'yes' if r['feasible_at_best_fitness'] else '**INFEASIBLE**'} | "
+                        f"{_fmt(r['mean'])} | "
+                        f"{_fmt(r['median'])} | {_fmt(r['worst'])} | {_fmt(r['std'], 4)} | {rank} | {vs} |"
+                    )
+                else:
+                    L.append(
+                        f"| {a} | {_fmt(r['best'])} | {_fmt(r['gap_to_optimum'], 3)} | {_fmt(r['mean'])} | "
+                        f"{_fmt(r['median'])} | {_fmt(r['worst'])} | {_fmt(r['std'], 4)} | "
+                        f"{r['feasible_runs']}/{r['runs']} | {rank} | {vs} |"
+                    )
+            L.append(
+                "| paper (I-DBO, printed) | "
+                + _fmt(prob.paper_value)  # type: ignore[attr-defined]
+                + " |"
+                + " |" * (11 if h == "paper-penalty" else 9)
+            )
+            if fr:
+                L.append("")
+                L.append(f"Friedman test over {fr['n_blocks']} paired runs: p = {fr['pvalue']:.3g}.")
+            L.append("")
+        fo = res.tests["friedman_over_problems"].get(h)
+        if fo:
+            L.append(
+                f"Friedman test over the {fo['n_blocks']} problems (median scores): p = {fo['pvalue']:.3g}; "
+                "mean "
+                "ranks "
+                + ", ".join(f"{a} {v:.2f}" for a, v in sorted(fo["mean_ranks"].items(), key=lambda t: t[1]))
+                + "."
+            )
+            L.append("")
+    L += ["## Closing note", "", closing_note(res), ""]
+    L.append(
+        "Wall times are in `timings.csv` (kept out of this file so that a resumed run writes it bit for bit)."
+    )
+    L.append("")
+    return "\n".join(L)
+
+
+__all__ = [
+    "DEFAULT_ALGORITHMS",
+    "DEFAULT_HANDLING",
+    "DEFAULT_SEED",
+    "EXPERIMENT_ID",
+    "Table1Config",
+    "Table1Progress",
+    "Table1Result",
+    "closing_note",
+    "formulation_for",
+    "markdown",
+    "run_table1",
+]

@@ -1,0 +1,163 @@
+"""Figures of the optimiser study: the paper's Fig. 3 (good point set vs random), Fig. 4 (convergence
+factors) and Fig. 5 (convergence curves), plus a single run's convergence curve.
+
+matplotlib's object-oriented API on the Agg canvas (no pyplot, no global state), so it runs headless.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from armtune.optim.dbo import linear_factor, sine_factor
+from armtune.optim.init import good_point_population, random_population
+from armtune.optim.result import Result
+
+__all__ = ["plot_convergence", "plot_convergence_factors", "plot_initial_populations", "plot_result"]
+
+
+def _new(figsize: tuple[float, float], ncols: int = 1, nrows: int = 1) -> tuple[Figure, Any]:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    return fig, axes
+
+
+def _save(fig: Figure, path: str | Path | None, dpi: int) -> Figure:
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=dpi, metadata={"Software": None})
+    return fig
+
+
+def plot_initial_populations(
+    path: str | Path | None = None, *, n: int = 100, seed: int = 0, prime: str | int = "paper", dpi: int = 120
+) -> Figure:
+    """Good-point-set vs uniform random initial population of ``n`` points in ``[0, 1]^2`` (Fig. 3).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        PNG to write.
+    n : int
+        Points.
+    seed : int
+        Seed of the random population.
+    prime : {"paper", "classical"} or int
+        Good-point-set prime (7 and the classical choice agree in 2-D).
+    """
+    lo, hi = np.zeros(2), np.ones(2)
+    gps = good_point_population(n, lo, hi, prime)
+    rnd = random_population(n, lo, hi, np.random.default_rng(seed))
+    fig, ax = _new((8.0, 4.0), ncols=2)
+    for a, X, title in ((ax[0, 0], gps, "good point set (eq. 12-13)"), (ax[0, 1], rnd, "uniform random")):
+        a.scatter(X[:, 0], X[:, 1], s=10)
+        a.set_title(f"{title}, {n} points")
+        a.set_xlim(0, 1)
+        a.set_ylim(0, 1)
+        a.set_aspect("equal")
+        a.set_xlabel("x1")
+        a.set_ylabel("x2")
+    return _save(fig, path, dpi)
+
+
+def plot_convergence_factors(
+    path: str | Path | None = None, *, ks: Sequence[float] = (0.5, 1.0, 1.2, 2.0, 3.0), dpi: int = 120
+) -> Figure:
+    """Sine convergence factor ``(1 + cos(pi (t/T)^k)) / 2`` for several ``k``, and ``1 - t/T`` (Fig. 4)."""
+    frac = np.linspace(0.0, 1.0, 501)
+    fig, ax = _new((6.0, 4.0))
+    a = ax[0, 0]
+    a.plot(frac, linear_factor(frac), "k--", label="DBO: 1 - t/T")
+    for k in ks:
+        a.plot(frac, sine_factor(frac, k), label=f"I-DBO sine, k = {k:g}" + (" (paper)" if k == 1.2 else ""))
+    a.set_xlabel("t / T")
+    a.set_ylabel("convergence factor R")
+    a.legend()
+    a.grid(alpha=0.3)
+    return _save(fig, path, dpi)
+
+
+def _median_curve(runs: Sequence[Result], grid: np.ndarray, maximize: bool) -> np.ndarray:
+    vals = np.array([r.best_at(grid, "fitness") for r in runs], dtype=float)
+    viol = np.array([r.best_at(grid, "violation") for r in runs], dtype=float)
+    vals[~(viol <= 1e-6)] = np.nan
+    out = np.full(grid.shape, np.nan)
+    some = ~np.all(np.isnan(vals), axis=0)
+    if some.any():
+        out[some] = np.nanmedian(vals[:, some], axis=0)
+    return out
+
+
+def plot_convergence(
+    curves: Mapping[str, Mapping[str, Sequence[Result]]],
+    path: str | Path | None = None,
+    *,
+    optima: Mapping[str, float] | None = None,
+    maximize: Mapping[str, bool] | None = None,
+    title: str = "",
+    dpi: int = 120,
+) -> Figure:
+    """Median best-so-far (feasible designs only) against evaluations, one panel per problem (Fig. 5).
+
+    Parameters
+    ----------
+    curves : mapping problem -> mapping algorithm -> runs
+    optima : mapping problem -> known optimum, optional
+        If given (minimisation), the panels show the gap ``f - f*`` on a log scale.
+    maximize : mapping problem -> bool, optional
+    """
+    names = list(curves)
+    ncols = min(2, len(names)) or 1
+    nrows = int(np.ceil(len(names) / ncols)) or 1
+    fig, ax = _new((6.0 * ncols, 4.0 * nrows), ncols=ncols, nrows=nrows)
+    for k, prob in enumerate(names):
+        a = ax[k // ncols, k % ncols]
+        mx = bool(maximize and maximize.get(prob, False))
+        f_star = None if optima is None else optima.get(prob)
+        for alg, runs in curves[prob].items():
+            if not runs:
+                continue
+            n = max(r.n_evals for r in runs)
+            grid = np.unique(np.linspace(1, n, 300).astype(int))
+            med = _median_curve(runs, grid, mx)
+            if f_star is not None and not mx:
+                gap = np.maximum(med - f_star, 1e-12 * max(abs(f_star), 1e-300))
+                a.plot(grid, gap, label=alg)
+            else:
+                a.plot(grid, med, label=alg)
+        if f_star is not None and not mx:
+            a.set_yscale("log")
+            a.set_ylabel("median best-so-far f - f* (feasible)")
+        else:
+            a.set_ylabel("median best-so-far (feasible)")
+        a.set_xlabel("objective evaluations")
+        a.set_title(prob)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    for k in range(len(names), nrows * ncols):
+        ax[k // ncols, k % ncols].set_visible(False)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path, dpi)
+
+
+def plot_result(result: Result, ax: Any = None, path: str | Path | None = None, dpi: int = 120) -> Figure:
+    """Best-so-far handled fitness of one run against evaluations."""
+    if ax is None:
+        fig, axes = _new((6.0, 4.0))
+        ax = axes[0, 0]
+    else:
+        fig = ax.figure
+    y = result.history_evals
+    ax.plot(np.arange(1, y.size + 1), y)
+    ax.set_xlabel("objective evaluations")
+    ax.set_ylabel(f"best-so-far fitness [{result.handling}]")
+    ax.set_title(f"{result.algorithm} on {result.problem}")
+    ax.grid(alpha=0.3)
+    return _save(fig, path, dpi)
