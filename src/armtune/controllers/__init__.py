@@ -2,6 +2,16 @@
 
 from armtune.controllers.base import Controller, ParameterSpec, Scheduling
 from armtune.controllers.cascade import CascadePD
+from armtune.controllers.fuzzy_pd import FuzzyPD, scaling_from_run
 from armtune.controllers.pd import ComputedTorquePD, IndependentJointPD
 
-__all__ = ["CascadePD", "ComputedTorquePD", "Controller", "IndependentJointPD", "ParameterSpec", "Scheduling"]
+__all__ = [
+    "CascadePD",
+    "ComputedTorquePD",
+    "Controller",
+    "FuzzyPD",
+    "IndependentJointPD",
+    "ParameterSpec",
+    "Scheduling",
+    "scaling_from_run",
+]

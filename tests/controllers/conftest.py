@@ -1,0 +1,40 @@
+"""Plants and short motions shared by the controller tests (each simulate call is a few ms once compiled)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from armtune.robot import xarm6
+from armtune.trajectories import via_point_spline
+
+
+@pytest.fixture(scope="session")
+def arm():
+    """The xArm6 with 0.05 kg m^2 armature per joint, which makes the wrist controllable."""
+    return xarm6(armature=0.05)
+
+
+@pytest.fixture(scope="session")
+def motion(arm):
+    """2 s through four via points around the ready pose and back, 1 ms step (2001 samples)."""
+    ready = arm.configurations["ready"]
+    points = np.stack(
+        [
+            ready,
+            ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5],
+            ready + [0.5, 0.1, -0.15, 0.6, 0.2, -0.4],
+            ready,
+        ]
+    )
+    return via_point_spline(np.array([0.0, 0.7, 1.4, 2.0]), points, dt=1e-3)
+
+
+@pytest.fixture(scope="session")
+def short_motion(arm):
+    """0.3 s through three via points around the ready pose (301 samples), for the reference engine."""
+    ready = arm.configurations["ready"]
+    points = np.stack(
+        [ready, ready + [0.2, -0.1, 0.15, 0.3, -0.2, 0.4], ready + [0.3, 0.05, -0.1, 0.5, 0.1, -0.3]]
+    )
+    return via_point_spline(np.array([0.0, 0.15, 0.3]), points, dt=1e-3)
