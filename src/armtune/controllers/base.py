@@ -8,6 +8,7 @@ scheduler on or off) runs in one kernel call, one parameter row each.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,6 +110,10 @@ class Controller:
     def param_space(cls) -> tuple[ParameterSpec, ...]:
         """Parameters a tuner may vary, with bounds (the paper's search box for the PD gains)."""
         return (ParameterSpec("kp", 0.0, 200.0, "1/s^2"), ParameterSpec("kd", 0.0, 200.0, "1/s"))
+
+    def with_gains(self, kp: Any, kd: Any) -> Controller:
+        """A copy with new base gains ``kp, kd`` (scalars or per-joint vectors); the rest unchanged."""
+        return dataclasses.replace(self, kp=kp, kd=kd)  # type: ignore[type-var]
 
     def describe(self) -> str:
         """One line naming the law and gains."""

@@ -69,104 +69,153 @@ N_METRICS = 11
 #   kp (n), kd (n), e_max (n), de_max (n), alpha, rate
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def friction(visc, coul, vs, v, f, df):
     """Joint friction ``f = b v + F_c tanh(v / v_s)`` and its derivative ``df`` (n,)."""
     for j in range(v.shape[0]):
-        th = np.tanh(v[j] / vs)
-        f[j] = visc[j] * v[j] + coul[j] * th
-        df[j] = visc[j] + coul[j] * (1.0 - th * th) / vs
+        if coul[j] != 0.0:
+            y = v[j] / vs
+            e = np.exp(-2.0 * abs(y))
+            th = (1.0 - e) / (1.0 + e)
+            if y < 0.0:
+                th = -th
+            f[j] = visc[j] * v[j] + coul[j] * th
+            df[j] = visc[j] + coul[j] * (1.0 - th * th) / vs
+        else:
+            f[j] = visc[j] * v[j]
+            df[j] = visc[j]
 
 
-@njit(cache=True)
-def _log_cosh(y):
-    a = abs(y)
-    return a + np.log1p(np.exp(-2.0 * a)) - np.log(2.0)
+@njit(cache=True, inline="always")
+def _evaluate(M, v, x, c, r, visc, coul, vs, f, df, g, with_potential):
+    """Residual ``g = M (x - v) + c f(x) - r`` of the implicit friction equation, ``f`` and ``df`` at x.
 
-
-@njit(cache=True)
-def _potential(M, v, x, c, r, visc, coul, vs):
-    n = v.shape[0]
-    s = 0.0
-    for i in range(n):
-        di = x[i] - v[i]
-        acc = 0.0
-        for j in range(n):
-            acc += M[i, j] * (x[j] - v[j])
-        s += 0.5 * di * acc - r[i] * x[i]
-        s += c * (0.5 * visc[i] * x[i] * x[i] + coul[i] * vs * _log_cosh(x[i] / vs))
-    return s
-
-
-@njit(cache=True)
-def implicit_velocity(M, v, c, r, visc, coul, vs, x, work):
-    """Solve ``M (x - v) + c f(x) = r`` for ``x`` (n,) by damped Newton; False if it fails.
-
-    The left side is the gradient of a strictly convex potential, so Newton's step with a
-    backtracking line search on that potential converges from any start.
+    Returns ``(max |g|, size of the terms of g, potential)`` (the potential only if
+    ``with_potential``, else 0): the potential
+    ``phi = 1/2 (x - v)^T M (x - v) + c sum_j (b_j x_j^2 / 2 + F_j v_s log cosh(x_j / v_s)) - r^T x``
+    is strictly convex with gradient ``g``, the merit function of the Newton iteration (log cosh is
+    evaluated as log1p(2 sinh^2(y/2)) near zero, where the textbook form cancels to noise).
     """
     n = v.shape[0]
-    f = work[0]
-    df = work[1]
-    rhs = work[2]
-    dx = work[3]
-    xt = work[4]
-    A = np.empty((n, n))
+    gnorm = 0.0
+    scale = 1e-300
+    phi = 0.0
+    for j in range(n):
+        if coul[j] != 0.0:
+            y = x[j] / vs
+            a = abs(y)
+            e = np.exp(-2.0 * a)
+            th = (1.0 - e) / (1.0 + e)
+            if y < 0.0:
+                th = -th
+            f[j] = visc[j] * x[j] + coul[j] * th
+            df[j] = visc[j] + coul[j] * (1.0 - th * th) / vs
+            if with_potential:
+                if a < 1.0:
+                    sh = np.sinh(0.5 * y)
+                    lc = np.log1p(2.0 * sh * sh)
+                else:
+                    lc = a + np.log1p(e) - 0.6931471805599453
+                phi += c * (0.5 * visc[j] * x[j] * x[j] + coul[j] * vs * lc)
+        else:
+            f[j] = visc[j] * x[j]
+            df[j] = visc[j]
+            phi += c * 0.5 * visc[j] * x[j] * x[j]
     for i in range(n):
-        x[i] = v[i]
-    for _it in range(50):
-        friction(visc, coul, vs, x, f, df)
-        gnorm = 0.0
+        s = c * f[i] - r[i]
+        a = abs(c * f[i]) + abs(r[i])
+        mi = 0.0
+        for j in range(n):
+            t = M[i, j] * (x[j] - v[j])
+            mi += t
+            a += abs(t)
+        s += mi
+        g[i] = s
+        phi += 0.5 * (x[i] - v[i]) * mi - r[i] * x[i]
+        gnorm = max(gnorm, abs(s))
+        scale = max(scale, a)
+    return gnorm, scale, phi
+
+
+@njit(cache=True)
+def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
+    """Solve ``M (x - v) + c f(x) = r`` for ``x`` (n,) by damped Newton from the guess in ``x``.
+
+    The left side is the gradient of a strictly convex potential (:func:`_evaluate`). Full Newton
+    steps are taken while each halves the residual (the usual case: quadratic convergence, two or
+    three steps, and no potential to evaluate); once one does not, the iteration switches for good
+    to Newton with a backtracking (Armijo) line search on the potential, which converges from any
+    start. It stops when the residual is at roundoff level relative to its terms, or after a full
+    step shorter than 1e-9 (which then leaves an error of about 1e-16). Returns False if it fails.
+    ``work`` (8, n) and ``A`` (n, n) are scratch.
+    """
+    n = v.shape[0]
+    f, df, g, dx, xt, ft, dft, gt = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
+    gnorm, scale, phi = _evaluate(M, v, x, c, r, visc, coul, vs, f, df, g, False)
+    guarded = False
+    for _it in range(80):
+        if gnorm <= 1e-14 * scale:
+            return True
         for i in range(n):
-            g = c * f[i] - r[i]
             for j in range(n):
-                g += M[i, j] * (x[j] - v[j])
                 A[i, j] = M[i, j]
             A[i, i] += c * df[i]
-            rhs[i] = -g
-            gnorm = max(gnorm, abs(g))
-        if gnorm <= 1e-13 * (1.0 + np.max(np.abs(r))):
-            return True
-        if not cholesky_solve(A, rhs, dx):
+            xt[i] = -g[i]
+        if not cholesky_solve(A, xt, dx):
             return False
-        phi0 = _potential(M, v, x, c, r, visc, coul, vs)
-        slope = 0.0
-        for i in range(n):
-            slope -= rhs[i] * dx[i]
         step = 1.0
         accepted = False
-        for _ls in range(40):
+        if not guarded:
             for i in range(n):
-                xt[i] = x[i] + step * dx[i]
-            if _potential(M, v, xt, c, r, visc, coul, vs) <= phi0 + 1e-4 * step * slope + 1e-15 * abs(phi0):
+                xt[i] = x[i] + dx[i]
+            gtn, ts, phit = _evaluate(M, v, xt, c, r, visc, coul, vs, ft, dft, gt, False)
+            if gtn <= 0.5 * gnorm:
                 accepted = True
-                break
-            step *= 0.5
-        for i in range(n):
-            x[i] = xt[i]
+            else:
+                guarded = True
+                gnorm, scale, phi = _evaluate(M, v, x, c, r, visc, coul, vs, f, df, g, True)
+        if guarded:
+            slope = 0.0
+            for i in range(n):
+                slope += g[i] * dx[i]
+            for _ls in range(40):
+                for i in range(n):
+                    xt[i] = x[i] + step * dx[i]
+                gtn, ts, phit = _evaluate(M, v, xt, c, r, visc, coul, vs, ft, dft, gt, True)
+                if phit <= phi + 1e-4 * step * slope + 1e-15 * abs(phi):
+                    accepted = True
+                    break
+                step *= 0.5
+        big = 1.0
         small = 0.0
         for i in range(n):
             small = max(small, abs(step * dx[i]))
-        if small <= 1e-14 * (1.0 + np.max(np.abs(x))):
-            return True
+            big = max(big, abs(x[i]))
         if not accepted:
-            return False
-    return False
+            return gnorm <= 1e-10 * scale or small <= 1e-12 * big
+        for i in range(n):
+            x[i], f[i], df[i], g[i] = xt[i], ft[i], dft[i], gt[i]
+        gnorm, scale, phi = gtn, ts, phit
+        if step == 1.0 and small <= 1e-9 * big:
+            return True
+    return gnorm <= 1e-10 * scale
 
 
 SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
 
 
 @njit(cache=True)
-def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work):
+def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A):
     """Advance ``M v' = -f(v)`` (q frozen) by ``tau_f`` [s] with 2-stage SDIRK; result in ``v``."""
     n = v.shape[0]
     g = SDIRK_GAMMA
-    if not implicit_velocity(M, v, g * tau_f, zero, visc, coul, vs, x, work):
+    for i in range(n):
+        x[i] = v[i]
+    if not implicit_velocity(M, v, g * tau_f, zero, visc, coul, vs, x, work, A):
         return False
     for i in range(n):
         w[i] = v[i] + (1.0 - g) / g * (x[i] - v[i])
-    if not implicit_velocity(M, w, g * tau_f, zero, visc, coul, vs, x, work):
+    if not implicit_velocity(M, w, g * tau_f, zero, visc, coul, vs, x, work, A):
         return False
     for i in range(n):
         v[i] = x[i]
@@ -183,13 +232,15 @@ def _accel(q, v, tau, S, P, arm, W, M, h, rhs, out):
 
 
 @njit(cache=True)
-def plant_step(integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_friction, scratch, work):
+def plant_step(
+    integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_friction, scratch, work, M, A
+):
     """Advance ``(q, v)`` in place by one plant step of ``h_step`` [s] under held ``tau`` and ``W``.
 
-    Returns False when a linear solve fails (a non-SPD inertia: the state has gone bad).
+    Returns False when a linear solve fails (a non-SPD inertia: the state has gone bad). ``scratch``
+    (13, n), ``work`` (8, n), ``M`` and ``A`` (n, n) are preallocated scratch.
     """
     n = q.shape[0]
-    M = np.empty((n, n))
     h = scratch[0]
     rhs = scratch[1]
     k1q, k1v = scratch[2], scratch[3]
@@ -207,7 +258,9 @@ def plant_step(integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_
         for i in range(n):
             rhs[i] = h_step * (tau[i] - h[i])
         if has_friction:
-            if not implicit_velocity(M, v, h_step, rhs, visc, coul, vs, xv, work):
+            for i in range(n):
+                xv[i] = v[i]
+            if not implicit_velocity(M, v, h_step, rhs, visc, coul, vs, xv, work, A):
                 return False
         else:
             if not cholesky_solve(M, rhs, xv):
@@ -220,7 +273,7 @@ def plant_step(integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_
         return True
     if has_friction:
         mass_matrix(q, S, P, arm, M)
-        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work):
+        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A):
             return False
     if not _accel(q, v, tau, S, P, arm, W, M, h, rhs, k1v):
         return False
@@ -247,7 +300,7 @@ def plant_step(integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_
         v[i] += h_step / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
     if has_friction:
         mass_matrix(q, S, P, arm, M)
-        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work):
+        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A):
             return False
     return True
 
@@ -351,7 +404,9 @@ def run_one(
     raw = np.ones((2, n))
     filt = np.ones((2, n))
     scratch = np.zeros((13, n))
-    work = np.zeros((5, n))
+    work = np.zeros((8, n))
+    Mp = np.empty((n, n))
+    Ap = np.empty((n, n))
     h_sub = dt / substeps
     acc = metrics[b]
     for j in range(n):
@@ -453,6 +508,8 @@ def run_one(
                 has_friction,
                 scratch,
                 work,
+                Mp,
+                Ap,
             )
             if not ok:
                 break

@@ -46,7 +46,10 @@ def _solve_implicit(
     def potential(x: np.ndarray) -> float:
         d = x - v
         a = np.abs(x / vs)
-        logcosh = a + np.log1p(np.exp(-2.0 * a)) - np.log(2.0)
+        near = np.minimum(a, 1.0)
+        logcosh = np.where(
+            a < 1.0, np.log1p(2.0 * np.sinh(0.5 * near) ** 2), a + np.log1p(np.exp(-2.0 * a)) - np.log(2.0)
+        )
         return float(
             0.5 * d @ M @ d - r @ x + c * np.sum(0.5 * robot.viscous * x**2 + robot.coulomb * vs * logcosh)
         )

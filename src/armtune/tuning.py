@@ -1,0 +1,401 @@
+"""The one bridge from a gain vector to a cost: decode, simulate the whole population, score.
+
+A :class:`TuningProblem` is an :class:`armtune.optim.Problem` whose objective runs closed-loop
+simulations: each row of the population matrix becomes a controller (:class:`GainSpace`), the whole
+population is simulated as one batch by the compiled kernel on a fixed, seeded :class:`Scenario`
+(same motion, same disturbance realisation, same plant), and :class:`Cost` turns each candidate's
+metrics into a number. A candidate that diverges, leaves its joint limits or breaks the error bound
+costs +inf, which the optimiser treats as infeasible and counts; the rest of the population is
+unaffected. Any registered optimiser can tune (``algorithm="de"`` or ``"cmaes"`` for the baselines).
+
+Long runs lose nothing: :func:`tune` can keep an evaluation log on disk (written atomically after
+every population). The objective is deterministic, so resuming replays the optimiser from its seed
+and answers the logged evaluations from the log: the resumed run ends bit-identical to an
+uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armtune.controllers.base import Controller
+from armtune.disturbances import Disturbance
+from armtune.errors import OptimizationError, ResultsError
+from armtune.optim import IterationInfo, Problem, Result, minimize
+from armtune.robot.model import RobotModel
+from armtune.sim import SimulationResult, simulate
+from armtune.trajectories import Trajectory
+
+COST_METRICS = ("IAE", "IAE_sum", "ISE", "ISE_sum", "ITAE", "ITAE_sum", "ITSE", "ITSE_sum")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What every candidate is simulated on: plant, nominal model, motion, disturbance, integrator.
+
+    Attributes
+    ----------
+    plant : RobotModel or tuple of RobotModel
+        The true arm (one for all, or one per candidate of a fixed batch size).
+    nominal : RobotModel
+        The controller's model.
+    reference : Trajectory
+        The motion to track.
+    disturbance : Disturbance or None
+        The fixed realisation (shared by all candidates).
+    integrator : str
+    substeps : int
+    friction_velocity : float
+        Coulomb smoothing speed [rad/s].
+    error_bound : float
+        Candidates whose tracking error exceeds this are stopped [rad].
+    """
+
+    plant: RobotModel | tuple[RobotModel, ...]
+    nominal: RobotModel
+    reference: Trajectory
+    disturbance: Disturbance | None = None
+    integrator: str = "rk4"
+    substeps: int = 1
+    friction_velocity: float = 0.01
+    error_bound: float = np.pi
+
+    def simulate(self, controllers: Sequence[Controller], *, record: bool = False) -> SimulationResult:
+        """Simulate a batch of controllers on this scenario."""
+        return simulate(
+            self.plant if isinstance(self.plant, RobotModel) else list(self.plant),
+            self.reference,
+            list(controllers),
+            nominal=self.nominal,
+            disturbance=self.disturbance,
+            integrator=self.integrator,
+            substeps=self.substeps,
+            record=record,
+            friction_velocity=self.friction_velocity,
+            error_bound=self.error_bound,
+        )
+
+
+@dataclass(frozen=True)
+class Cost:
+    """Scalar cost of a candidate from its simulation metrics.
+
+    ``cost = sum_j metric_j + effort_weight * sum_j effort_sq_j + saturation_weight * sum_j t_sat_j``.
+
+    Attributes
+    ----------
+    metric : str
+        ``"IAE"`` (trapezoid integral, rad s) or ``"IAE_sum"`` (the paper's per-sample sum, rad), or
+        any of the ISE/ITAE/ITSE variants.
+    effort_weight : float
+        Weight on the control effort integral of tau^2 [per N^2 m^2 s].
+    saturation_weight : float
+        Weight on the time spent at the torque limits [per s].
+    """
+
+    metric: str = "IAE"
+    effort_weight: float = 0.0
+    saturation_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.metric not in COST_METRICS:
+            allowed = ", ".join(COST_METRICS)
+            raise OptimizationError(f"unknown cost metric {self.metric!r}; use one of {allowed}")
+        if not (self.effort_weight >= 0 and self.saturation_weight >= 0):
+            raise OptimizationError("cost weights must be non-negative")
+
+    def __call__(self, result: SimulationResult) -> np.ndarray:
+        """Cost per candidate, shape (B,); +inf for failed candidates."""
+        cost = result.metric(self.metric).astype(float)
+        if self.effort_weight:
+            cost = cost + self.effort_weight * result.metric("effort_sq")
+        if self.saturation_weight:
+            cost = cost + self.saturation_weight * result.saturation_time.sum(axis=1)
+        return np.where(result.ok, cost, np.inf)
+
+
+@dataclass(frozen=True)
+class GainSpace:
+    """How a search vector becomes a controller.
+
+    Attributes
+    ----------
+    template : Controller
+        The controller whose base gains are tuned (for :class:`~armtune.controllers.fuzzy_pd.FuzzyPD`,
+        its base PD's gains; the scheduler stays as given).
+    per_joint : bool
+        False: one shared ``(Kp, Kd)`` pair, the paper's search (2 dimensions). True: a pair per
+        joint (``2 n`` dimensions, all Kp then all Kd).
+    kp_bounds, kd_bounds : tuple of float
+        Search box; the paper's is ``[0, 200]`` for both.
+    """
+
+    template: Controller
+    per_joint: bool = False
+    kp_bounds: tuple[float, float] = (0.0, 200.0)
+    kd_bounds: tuple[float, float] = (0.0, 200.0)
+
+    def dim(self, n: int) -> int:
+        """Search dimension for an ``n``-joint arm."""
+        return 2 * n if self.per_joint else 2
+
+    def bounds(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds, shape (dim,) each."""
+        k = n if self.per_joint else 1
+        lo = np.r_[np.full(k, self.kp_bounds[0]), np.full(k, self.kd_bounds[0])]
+        hi = np.r_[np.full(k, self.kp_bounds[1]), np.full(k, self.kd_bounds[1])]
+        return lo, hi
+
+    def names(self, n: int) -> tuple[str, ...]:
+        """Variable names (``kp``, ``kd`` or ``kp1..kpn``, ``kd1..kdn``)."""
+        if not self.per_joint:
+            return ("kp", "kd")
+        return tuple(f"kp{j + 1}" for j in range(n)) + tuple(f"kd{j + 1}" for j in range(n))
+
+    def decode(self, x: np.ndarray, n: int) -> Controller:
+        """The controller of search vector ``x`` (dim,)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.dim(n),):
+            raise OptimizationError(f"a gain vector must have {self.dim(n)} entries, got shape {x.shape}")
+        if self.per_joint:
+            return self.template.with_gains(x[:n].copy(), x[n:].copy())
+        return self.template.with_gains(float(x[0]), float(x[1]))
+
+
+class EvaluationLog:
+    """Evaluated candidates and their costs, kept in a JSON file written atomically.
+
+    Keys are the exact bytes of each candidate (hex of its float64 representation), so a replayed run
+    finds exactly the rows it evaluated before.
+    """
+
+    def __init__(self, path: Path | None, meta: dict[str, Any]) -> None:
+        self.path = path
+        self.meta = meta
+        self.costs: dict[str, float] = {}
+
+    @staticmethod
+    def key(x: np.ndarray) -> str:
+        return np.ascontiguousarray(x, dtype=np.float64).tobytes().hex()
+
+    def load(self) -> None:
+        if self.path is None or not self.path.is_file():
+            raise ResultsError(f"no checkpoint to resume at {self.path}; run without --resume first")
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ResultsError(f"checkpoint {self.path} is unreadable: {exc}") from None
+        if data.get("meta") != self.meta:
+            raise ResultsError(
+                f"checkpoint {self.path} belongs to another run (different scenario, space, algorithm or "
+                "seed); remove it or run without --resume"
+            )
+        self.costs = {k: float(v) for k, v in data["costs"].items()}
+
+    def save(self) -> None:
+        if self.path is None:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        payload = {"meta": self.meta, "costs": {k: repr(v) for k, v in self.costs.items()}}
+        fd, tmp = tempfile.mkstemp(dir=self.path.parent, suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(payload, fh)
+        os.replace(tmp, self.path)
+
+
+class TuningProblem(Problem):
+    """Minimise a :class:`Cost` of closed-loop simulations over a :class:`GainSpace`.
+
+    Each call of ``evaluate(X)`` simulates the rows of ``X`` that the log does not know as one batch.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    space : GainSpace
+    cost : Cost
+    log : EvaluationLog, optional
+    """
+
+    def __init__(
+        self, scenario: Scenario, space: GainSpace, cost: Cost | None = None, log: EvaluationLog | None = None
+    ) -> None:
+        n = scenario.nominal.n
+        lo, hi = space.bounds(n)
+        super().__init__(lo, hi, name="closed-loop tuning", variable_names=space.names(n))
+        self.scenario = scenario
+        self.space = space
+        self.cost = cost or Cost()
+        self.log = log or EvaluationLog(None, {})
+        self.simulations = 0
+        self.simulation_time = 0.0
+        self.failures = 0
+
+    def controllers(self, X: np.ndarray) -> list[Controller]:
+        """The controllers of the rows of ``X`` (n, dim)."""
+        n = self.scenario.nominal.n
+        return [self.space.decode(x, n) for x in np.atleast_2d(X)]
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        keys = [EvaluationLog.key(x) for x in X]
+        todo = [i for i, k in enumerate(keys) if k not in self.log.costs]
+        if todo:
+            t0 = time.perf_counter()
+            res = self.scenario.simulate(self.controllers(X[todo]))
+            self.simulation_time += time.perf_counter() - t0
+            self.simulations += len(todo)
+            costs = self.cost(res)
+            self.failures += int(np.sum(~np.isfinite(costs)))
+            for i, c in zip(todo, costs, strict=True):
+                self.log.costs[keys[i]] = float(c)
+            self.log.save()
+        f = np.array([self.log.costs[k] for k in keys])
+        return f, np.zeros((len(X), 0))
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """Outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    x : ndarray, shape (dim,)
+        Best search vector.
+    controller : Controller
+        The best controller.
+    cost : float
+        Its cost.
+    optimizer : Result
+        The optimiser's result (histories, evaluations, seed).
+    simulations : int
+        Closed-loop simulations run in this process (replayed ones from a checkpoint excluded).
+    simulation_time : float
+        Wall time spent simulating [s].
+    wall_time : float
+        Total wall time [s].
+    failures : int
+        Candidates that diverged or were stopped (cost +inf).
+    names : tuple of str
+        Variable names.
+    """
+
+    x: np.ndarray
+    controller: Controller
+    cost: float
+    optimizer: Result
+    simulations: int
+    simulation_time: float
+    wall_time: float
+    failures: int
+    names: tuple[str, ...] = field(default_factory=tuple)
+
+    def convergence(self) -> tuple[np.ndarray, np.ndarray]:
+        """Best cost so far per iteration: (evaluations spent, best cost), each shape (k,)."""
+        h = self.optimizer.history
+        return np.asarray(h.iter_evals), np.asarray(h.iter_f)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        return {
+            "x": dict(zip(self.names, map(float, self.x), strict=True)),
+            "cost": self.cost,
+            "controller": self.controller.describe(),
+            "evaluations": int(self.optimizer.n_evals),
+            "iterations": int(self.optimizer.n_iters),
+            "simulations": self.simulations,
+            "simulation_time_s": self.simulation_time,
+            "wall_time_s": self.wall_time,
+            "failures": self.failures,
+            "seed": self.optimizer.seed,
+        }
+
+
+def tune(
+    scenario: Scenario,
+    space: GainSpace,
+    *,
+    rng: np.random.Generator,
+    algorithm: str = "idbo",
+    population: int = 30,
+    iterations: int | None = 10,
+    max_evals: int | None = None,
+    cost: Cost | None = None,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    callback: Callable[[IterationInfo], bool | None] | None = None,
+    seed: int | None = None,
+    **params: Any,
+) -> TuningResult:
+    """Tune a controller's gains on a scenario with a population optimiser.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    space : GainSpace
+    rng : numpy.random.Generator
+        Drives the optimiser (required).
+    algorithm : str
+        A registered optimiser name (``"idbo"``, ``"dbo"``, ``"gwo"``, ``"bka"``, ``"pso"``, ``"de"``,
+        ``"cmaes"``).
+    population : int
+        Population size (the paper's 30).
+    iterations : int, optional
+        Iterations (the paper's 10: 30 + 30 x 10 = 330 simulations for DBO). Ignored when
+        ``max_evals`` is given.
+    max_evals : int, optional
+        Budget in simulations (use it to compare algorithms at equal cost; BKA spends 2N per
+        iteration).
+    cost : Cost, optional
+        Default: total integral IAE.
+    checkpoint : path, optional
+        JSON evaluation log, written after every population.
+    resume : bool
+        Continue from ``checkpoint`` (bit-identical to an uninterrupted run with the same seed).
+    callback : callable, optional
+        Called after every iteration with an :class:`~armtune.optim.IterationInfo`; True stops.
+    seed : int, optional
+        Recorded in the checkpoint's identity (use the seed ``rng`` came from).
+    **params
+        Algorithm parameters.
+    """
+    if max_evals is None and iterations is None:
+        raise OptimizationError("give a budget: iterations or max_evals")
+    path = Path(checkpoint) if checkpoint is not None else None
+    meta = {
+        "algorithm": algorithm,
+        "population": population,
+        "iterations": iterations,
+        "max_evals": max_evals,
+        "seed": seed,
+        "cost": repr(cost or Cost()),
+        "space": repr((type(space.template).__name__, space.per_joint, space.kp_bounds, space.kd_bounds)),
+        "params": repr(sorted(params.items())),
+    }
+    log = EvaluationLog(path, meta)
+    if resume:
+        log.load()
+    problem = TuningProblem(scenario, space, cost, log)
+    t0 = time.perf_counter()
+    budget = {"max_evals": max_evals} if max_evals is not None else {"max_iters": iterations}
+    result = minimize(problem, algorithm, rng=rng, callback=callback, pop_size=population, **budget, **params)
+    wall = time.perf_counter() - t0
+    n = scenario.nominal.n
+    return TuningResult(
+        x=np.asarray(result.x, dtype=float),
+        controller=space.decode(result.x, n),
+        cost=float(result.f),
+        optimizer=result,
+        simulations=problem.simulations,
+        simulation_time=problem.simulation_time,
+        wall_time=wall,
+        failures=problem.failures,
+        names=space.names(n),
+    )

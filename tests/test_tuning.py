@@ -1,0 +1,139 @@
+"""The tuning bridge: gain vectors to batched simulations to costs, any optimiser, resumable."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from armtune.controllers import CascadePD, ComputedTorquePD, IndependentJointPD
+from armtune.errors import OptimizationError, ResultsError
+from armtune.robot import xarm6
+from armtune.trajectories import via_point_spline
+from armtune.tuning import Cost, GainSpace, Scenario, TuningProblem, tune
+
+from .sim.conftest import rough_disturbance
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    arm = xarm6(armature=0.05)
+    ready = arm.configurations["ready"]
+    points = np.stack([ready, ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5], ready])
+    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
+    dist = rough_disturbance(len(motion.t), 6, np.random.default_rng(5))
+    plant = xarm6(armature=0.05, friction=True).replace(viscous=np.full(6, 0.1), coulomb=np.full(6, 0.05))
+    return Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
+
+
+def test_gain_space_decodes_shared_and_per_joint():
+    shared = GainSpace(ComputedTorquePD())
+    assert shared.dim(6) == 2 and shared.names(6) == ("kp", "kd")
+    c = shared.decode(np.array([120.0, 30.0]), 6)
+    assert isinstance(c, ComputedTorquePD) and c.kp == 120.0 and c.kd == 30.0
+    per = GainSpace(CascadePD(model_state="measured"), per_joint=True, kp_bounds=(1.0, 50.0))
+    lo, hi = per.bounds(6)
+    np.testing.assert_array_equal(lo, [1.0] * 6 + [0.0] * 6)
+    np.testing.assert_array_equal(hi, [50.0] * 6 + [200.0] * 6)
+    x = np.arange(1.0, 13.0)
+    c = per.decode(x, 6)
+    assert c.model_state == "measured"
+    np.testing.assert_array_equal(c.gains(6)[0], x[:6])
+    np.testing.assert_array_equal(c.gains(6)[1], x[6:])
+    with pytest.raises(OptimizationError, match="12 entries"):
+        per.decode(np.zeros(2), 6)
+
+
+def test_problem_cost_equals_direct_simulation(scenario):
+    space = GainSpace(ComputedTorquePD())
+    problem = TuningProblem(scenario, space, Cost("IAE_sum", effort_weight=1e-4, saturation_weight=2.0))
+    X = np.array([[100.0, 20.0], [150.0, 60.0], [30.0, 5.0]])
+    f, G = problem.evaluate(X)
+    assert G.shape == (3, 0)
+    res = scenario.simulate([ComputedTorquePD(kp=k, kd=d) for k, d in X])
+    expected = res.metric("IAE_sum") + 1e-4 * res.metric("effort_sq") + 2.0 * res.saturation_time.sum(1)
+    np.testing.assert_allclose(f, expected, rtol=1e-14)
+    assert problem.simulations == 3
+    problem.evaluate(X[:2])
+    assert problem.simulations == 3  # known rows are not simulated again
+
+
+def test_diverging_candidates_cost_inf_and_the_run_goes_on(scenario):
+    strict = dataclasses.replace(scenario, error_bound=0.1)
+    space = GainSpace(IndependentJointPD(), kp_bounds=(0.0, 400.0), kd_bounds=(0.0, 20.0))
+    problem = TuningProblem(strict, space)
+    f, _ = problem.evaluate(np.array([[300.0, 10.0], [0.0, 0.0]]))
+    assert np.isfinite(f[0]) and np.isinf(f[1])
+    assert problem.failures == 1
+    res = tune(strict, space, rng=np.random.default_rng(3), population=8, iterations=2)
+    assert np.isfinite(res.cost)
+    assert res.optimizer.n_evals == 24
+
+
+@pytest.mark.parametrize("algorithm", ["idbo", "gwo", "de", "cmaes"])
+def test_any_optimizer_tunes_and_reports_the_true_cost(scenario, algorithm):
+    space = GainSpace(ComputedTorquePD())
+    res = tune(
+        scenario, space, rng=np.random.default_rng(11), algorithm=algorithm, population=8, max_evals=40
+    )
+    again = Cost()(scenario.simulate([res.controller]))[0]
+    assert res.cost == pytest.approx(again, rel=1e-14)
+    evals, best = res.convergence()
+    assert np.all(np.diff(best) <= 0) and np.all(np.diff(evals) > 0)
+    assert res.optimizer.n_evals <= 40
+    baseline = Cost()(scenario.simulate([ComputedTorquePD(kp=25.0, kd=10.0)]))[0]
+    assert res.cost < baseline
+
+
+def test_same_seed_same_tuning_and_resume_is_bit_identical(scenario, tmp_path):
+    space = GainSpace(ComputedTorquePD(), per_joint=True)
+    kwargs = dict(population=6, iterations=4, seed=21)
+    full = tune(scenario, space, rng=np.random.default_rng(21), **kwargs)
+    again = tune(scenario, space, rng=np.random.default_rng(21), **kwargs)
+    np.testing.assert_array_equal(full.x, again.x)
+    other = tune(scenario, space, rng=np.random.default_rng(22), **kwargs)
+    assert not np.array_equal(full.x, other.x)
+
+    ckpt = tmp_path / "tuning.json"
+    stopped = tune(
+        scenario,
+        space,
+        rng=np.random.default_rng(21),
+        checkpoint=ckpt,
+        callback=lambda info: info.iteration >= 2,
+        **kwargs,
+    )
+    assert stopped.optimizer.n_iters < 4
+    resumed = tune(scenario, space, rng=np.random.default_rng(21), checkpoint=ckpt, resume=True, **kwargs)
+    np.testing.assert_array_equal(resumed.x, full.x)
+    assert resumed.cost == full.cost
+    np.testing.assert_array_equal(resumed.optimizer.history.iter_f, full.optimizer.history.iter_f)
+    assert resumed.simulations < full.simulations
+    with pytest.raises(ResultsError, match="another run"):
+        tune(
+            scenario,
+            space,
+            rng=np.random.default_rng(21),
+            checkpoint=ckpt,
+            resume=True,
+            population=6,
+            iterations=5,
+            seed=21,
+        )
+    with pytest.raises(ResultsError, match="no checkpoint"):
+        tune(
+            scenario,
+            space,
+            rng=np.random.default_rng(21),
+            checkpoint=tmp_path / "none.json",
+            resume=True,
+            **kwargs,
+        )
+
+
+def test_bad_cost_and_budget():
+    with pytest.raises(OptimizationError, match="unknown cost metric"):
+        Cost("MSE")
+    with pytest.raises(OptimizationError, match="non-negative"):
+        Cost(effort_weight=-1.0)
