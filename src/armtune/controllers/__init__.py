@@ -3,6 +3,7 @@
 from armtune.controllers.base import Controller, ParameterSpec, Scheduling
 from armtune.controllers.cascade import CascadePD
 from armtune.controllers.fuzzy_pd import FuzzyPD, scaling_from_run
+from armtune.controllers.ilc import GainSchedule, ILCResult, IterativeLearningPD, QFilter, ilc_gains
 from armtune.controllers.pd import ComputedTorquePD, IndependentJointPD
 
 __all__ = [
@@ -10,8 +11,13 @@ __all__ = [
     "ComputedTorquePD",
     "Controller",
     "FuzzyPD",
+    "GainSchedule",
+    "ILCResult",
     "IndependentJointPD",
+    "IterativeLearningPD",
     "ParameterSpec",
+    "QFilter",
     "Scheduling",
+    "ilc_gains",
     "scaling_from_run",
 ]

@@ -1,0 +1,573 @@
+"""Iterative learning control: the paper's eq. (17) over repeated trials of the same motion.
+
+Trial ``j`` applies ``tau^j = Kp^j e^j + Kd^j de^j + Q[tau^{j-1}]``: an independent-joint PD on the
+current error (no model, no gravity compensation) plus, as a feed-forward, the zero-phase filtered
+torque the arm received in the previous trial. ``tau^0`` is zero or the nominal computed torque along
+the reference. Each trial is one :func:`armtune.simulate` call from the same initial state, under the
+same (repeating) disturbance realisation; what is learned between trials, the feed-forward, is
+explicit and comes back in the :class:`ILCResult`.
+
+Why the trials converge (and when they do not)
+----------------------------------------------
+For one joint with inertia ``M`` and a torque ``tau*`` that would track exactly, the torque deficit
+``d^j = tau* - tau^j`` obeys ``d^j = (1 - K P) d^{j-1}`` with ``K P = (Kd s + Kp) / (M s^2 + Kd s + Kp)``,
+so in the trial domain ``|d^j(iw)| / |d^{j-1}(iw)| = M w^2 / |Kp - M w^2 + i Kd w|``. It is below 1 at
+every frequency, a monotone decrease of the error trial after trial, when ``Kd^2 > 2 Kp M``;
+it tends to 1 at high frequency, where nothing is learned but noise and rounding accumulate, hence
+the Q-filter. At a 1 kHz control rate the velocity feedback itself is stable only for
+``Kd dt / M < 2``: with gains growing by ``beta(j)``, ``beta Kd dt / M_jj < 2`` for every joint. Both
+conditions tie the gains to each joint's inertia, which on the xArm6 spans two orders of magnitude
+(the wrist's M66 is about 1.4e-4 kg m^2 without armature): the paper's gains as one scalar pair for
+all joints give ``Kd dt / M66`` of about 1100 (3.2 with 0.05 kg m^2 armature), and the wrist
+diverges at once (or, with armature, its error grows trial after trial). A moderate shared pair can
+satisfy both conditions only where armature makes the wrist heavy. :func:`ilc_gains` sizes
+per-joint gains from M(q) along the motion; its default ``omega = 20 rad/s`` was the best of 20, 25
+and 30 on a 2 s xArm6 motion under the repeating 'paper' disturbance: a stiffer loop reaches the
+floor set by the (repeating) encoder noise sooner, but the floor is higher.
+
+The paper's Lyapunov function (eq. 20) is not in our reference. We record an energy-like trial
+functional instead (our reading): ``V^j = integral of (1/2 de^T M(q_d) de + 1/2 e^T Kp^1 e) dt``,
+kinetic energy of the error motion plus the potential of the first trial's PD spring (fixed over the
+trials so that the gain growth does not change V by itself).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from armtune.controllers.base import per_joint
+from armtune.controllers.pd import IndependentJointPD
+from armtune.disturbances import Disturbance
+from armtune.errors import ControllerError
+from armtune.robot.model import RobotModel
+from armtune.trajectories import Trajectory
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from armtune.sim.result import SimulationResult
+
+INITIAL = ("zero", "nominal")
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """The gain growth ``beta(j)`` over trials ``j = 1, 2, ...`` (``beta(1) = 1``), capped.
+
+    Parameters
+    ----------
+    growth : float
+        ``"linear"``: ``beta(j) = 1 + growth (j - 1)``; ``"geometric"``: ``(1 + growth)^(j - 1)``.
+        0 keeps the gains constant.
+    cap : float
+        Upper bound on beta (>= 1).
+    kind : {"linear", "geometric"}
+    """
+
+    growth: float = 0.25
+    cap: float = 3.0
+    kind: str = "linear"
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.growth) and self.growth >= 0.0):
+            raise ControllerError(f"growth must be a non-negative finite number, got {self.growth!r}")
+        if not (math.isfinite(self.cap) and self.cap >= 1.0):
+            raise ControllerError(f"cap must be a finite number >= 1, got {self.cap!r}")
+        if self.kind not in ("linear", "geometric"):
+            raise ControllerError(f"kind must be 'linear' or 'geometric', got {self.kind!r}")
+
+    def __call__(self, j: int) -> float:
+        if j < 1:
+            raise ControllerError(f"trials count from 1, got {j}")
+        grown = 1.0 + self.growth * (j - 1) if self.kind == "linear" else (1.0 + self.growth) ** (j - 1)
+        return float(min(self.cap, grown))
+
+    @property
+    def peak(self) -> float:
+        """The largest beta the schedule reaches (its cap, or 1 without growth)."""
+        return self.cap if self.growth > 0.0 else 1.0
+
+
+@dataclass(frozen=True)
+class QFilter:
+    """Zero-phase low-pass Q-filter of the learned torque: Butterworth run forward and backward.
+
+    Parameters
+    ----------
+    cutoff : float
+        Cutoff frequency [Hz] of the single-pass filter (filtfilt squares its magnitude response).
+    order : int
+        Butterworth order of the single pass.
+    """
+
+    cutoff: float = 20.0
+    order: int = 2
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.cutoff) and self.cutoff > 0.0):
+            raise ControllerError(f"cutoff must be a positive frequency in Hz, got {self.cutoff!r}")
+        if not (isinstance(self.order, int) and 1 <= self.order <= 8):
+            raise ControllerError(f"order must be an integer from 1 to 8, got {self.order!r}")
+
+    def __call__(self, tau: np.ndarray, dt: float) -> np.ndarray:
+        """``tau`` (T, n) filtered along time with :func:`scipy.signal.filtfilt` [N m]."""
+        from scipy.signal import butter, filtfilt
+
+        nyquist = 0.5 / dt
+        if self.cutoff >= nyquist:
+            raise ControllerError(
+                f"cutoff {self.cutoff} Hz is not below the Nyquist frequency {nyquist:g} Hz of dt = {dt}"
+            )
+        b, a = butter(self.order, self.cutoff / nyquist)
+        pad = 3 * max(len(a), len(b))
+        if tau.shape[0] <= pad:
+            raise ControllerError(f"the Q-filter needs more than {pad} samples, got {tau.shape[0]}")
+        return filtfilt(b, a, tau, axis=0)
+
+
+@dataclass(frozen=True)
+class ILCGains:
+    """Per-joint learning gains sized to the inertia along a motion (see :func:`ilc_gains`).
+
+    Attributes
+    ----------
+    kp, kd : ndarray, shape (n,)
+        First-trial stiffness [N m/rad] and damping [N m s/rad].
+    m_min, m_max : ndarray, shape (n,)
+        Range of the diagonal inertia ``M_jj(q_d(t))`` along the motion [kg m^2].
+    """
+
+    kp: np.ndarray
+    kd: np.ndarray
+    m_min: np.ndarray
+    m_max: np.ndarray
+
+    def monotone_margin(self) -> np.ndarray:
+        """``Kd^2 / (2 Kp M_max)`` per joint: above 1 means monotone convergence (per-joint model)."""
+        with np.errstate(divide="ignore"):
+            return self.kd**2 / (2.0 * self.kp * self.m_max)
+
+    def stability_number(self, beta: float, dt: float) -> np.ndarray:
+        """``beta Kd dt / M_min`` per joint: the velocity loop at step ``dt`` is stable below 2."""
+        return beta * self.kd * dt / self.m_min
+
+
+def inertia_along(robot: RobotModel, reference: Trajectory) -> np.ndarray:
+    """The inertia matrix ``M(q_d(t))`` at every reference sample, shape (T, n, n) [kg m^2]."""
+    from armtune.robot.reference import mass_matrix
+
+    return np.stack([mass_matrix(robot, q) for q in reference.q])
+
+
+def ilc_gains(
+    robot: RobotModel,
+    reference: Trajectory,
+    *,
+    omega: float = 20.0,
+    zeta: float = 1.0,
+    beta_max: float = 3.0,
+    stability: float = 1.0,
+) -> ILCGains:
+    """Per-joint learning gains from the diagonal inertia along the motion.
+
+    ``Kp_j = omega^2 M_max,j`` and ``Kd_j = 2 zeta omega M_max,j``: each joint's PD behaves like a
+    second-order loop of natural frequency ``omega`` and damping ``zeta`` at its heaviest. Where the
+    damping would break the sampled-loop condition ``beta_max Kd_j dt / M_min,j <= stability`` (< 2),
+    Kd is lowered to meet it and Kp to keep ``Kd^2 >= 2 Kp M_max`` (monotone convergence).
+
+    Parameters
+    ----------
+    robot : RobotModel
+        The model whose inertia sizes the gains (the controller's nominal model).
+    reference : Trajectory
+        The repeated motion; its step ``dt`` is the control period.
+    omega : float
+        Natural frequency of each joint's loop at the first trial [rad/s].
+    zeta : float
+        Damping ratio; ``zeta > 1/sqrt(2)`` gives ``Kd^2 > 2 Kp M``.
+    beta_max : float
+        The largest gain factor the schedule will reach.
+    stability : float
+        Bound on ``beta_max Kd dt / M_min`` (below the limit 2, for margin).
+
+    Returns
+    -------
+    ILCGains
+    """
+    for name, val in (("omega", omega), ("zeta", zeta), ("beta_max", beta_max), ("stability", stability)):
+        if not (math.isfinite(val) and val > 0.0):
+            raise ControllerError(f"{name} must be positive and finite, got {val!r}")
+    if beta_max < 1.0 or stability >= 2.0:
+        raise ControllerError(f"need beta_max >= 1 and stability < 2, got {beta_max} and {stability}")
+    M = inertia_along(robot, reference)
+    diag = np.diagonal(M, axis1=1, axis2=2)
+    m_min, m_max = diag.min(axis=0), diag.max(axis=0)
+    kp = omega**2 * m_max
+    kd = 2.0 * zeta * omega * m_max
+    kd_cap = stability * m_min / (beta_max * reference.dt)
+    capped = kd > kd_cap
+    kd = np.where(capped, kd_cap, kd)
+    kp = np.where(capped, np.minimum(kp, kd**2 / (2.0 * m_max)), kp)
+    return ILCGains(kp=kp, kd=kd, m_min=m_min, m_max=m_max)
+
+
+@dataclass(frozen=True, eq=False)
+class ILCResult:
+    """What a run of :meth:`IterativeLearningPD.run` produced, trial by trial.
+
+    Per-trial arrays have one row per trial run (trial numbers in ``trial``); totals sum (IAE, ISE,
+    V) or take the maximum (max |e|) over joints, ``rms`` is over all samples and joints.
+
+    Attributes
+    ----------
+    trial : ndarray, shape (N,)
+        1, 2, ..., N.
+    beta : ndarray, shape (N,)
+        Gain factor of each trial.
+    kp, kd : ndarray, shape (N, n)
+        Gains of each trial [N m/rad, N m s/rad].
+    status : tuple of str, length N
+        The simulator's status per trial; the run stops after a trial that is not ``"ok"``.
+    iae, ise, max_abs, rms, V : ndarray, shape (N,)
+        Total IAE [rad s], ISE [rad^2 s], max |e| [rad], RMS error [rad], and the trial functional
+        V [J s] (see the module docstring); +inf for a failed trial.
+    iae_joint, ise_joint, max_abs_joint, rms_joint, V_joint : ndarray, shape (N, n)
+        The same per joint.
+    initial : ndarray, shape (T, n)
+        tau^0 [N m].
+    feedforward : ndarray, shape (T, n)
+        The learned torque tau^N: the applied torque of the last successful trial [N m]; the next
+        trial would use its Q-filtered version, :attr:`next_feedforward`.
+    next_feedforward : ndarray, shape (T, n)
+    last : SimulationResult
+        The last trial's run (recorded).
+    runs : tuple of SimulationResult
+        Every trial's run when asked for (``keep_runs=True``), else empty.
+    dt : float
+        Control period [s].
+    """
+
+    trial: np.ndarray
+    beta: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    status: tuple[str, ...]
+    iae: np.ndarray
+    ise: np.ndarray
+    max_abs: np.ndarray
+    rms: np.ndarray
+    V: np.ndarray
+    iae_joint: np.ndarray
+    ise_joint: np.ndarray
+    max_abs_joint: np.ndarray
+    rms_joint: np.ndarray
+    V_joint: np.ndarray
+    initial: np.ndarray
+    feedforward: np.ndarray
+    next_feedforward: np.ndarray
+    last: SimulationResult
+    dt: float
+    runs: tuple[SimulationResult, ...] = field(default=())
+
+    _NORMS = ("iae", "ise", "max_abs", "rms", "V")
+
+    @property
+    def trials(self) -> int:
+        """Number of trials run."""
+        return len(self.trial)
+
+    @property
+    def converged_ok(self) -> bool:
+        """Whether every trial ran to the end."""
+        return all(s == "ok" for s in self.status)
+
+    def norm(self, name: str = "iae") -> np.ndarray:
+        """A per-trial total by name: ``iae``, ``ise``, ``max_abs``, ``rms`` or ``V``."""
+        if name not in self._NORMS:
+            raise ControllerError(f"unknown trial norm {name!r}; use one of {', '.join(self._NORMS)}")
+        return getattr(self, name)
+
+    def relative(self, name: str = "iae") -> np.ndarray:
+        """A per-trial total divided by its trial-1 value."""
+        values = self.norm(name)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return values / values[0]
+
+    def is_monotone(self, name: str = "iae") -> bool:
+        """Whether the norm falls strictly from every trial to the next."""
+        values = self.norm(name)
+        return bool(np.all(np.isfinite(values)) and np.all(np.diff(values) < 0.0))
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per trial: trial, beta, status, the totals, and each joint's IAE."""
+        import pandas as pd
+
+        data: dict[str, Any] = {"trial": self.trial, "beta": self.beta, "status": list(self.status)}
+        for name in self._NORMS:
+            data[name] = self.norm(name)
+            data[f"{name}_rel"] = self.relative(name)
+        for j in range(self.iae_joint.shape[1]):
+            data[f"iae{j + 1}"] = self.iae_joint[:, j]
+        return pd.DataFrame(data)
+
+    def plot(self, path: str | Path, **kwargs: Any) -> Path:
+        """Write the error norms per trial (:func:`armtune.plotting.ilc.plot_ilc`) to ``path``."""
+        from armtune.plotting.ilc import plot_ilc
+
+        return plot_ilc(self, path, **kwargs)
+
+
+@dataclass(frozen=True)
+class IterativeLearningPD:
+    """The eq. (17) learning controller: PD on the current trial's error plus last trial's torque.
+
+    Parameters
+    ----------
+    kp, kd : float or array_like, shape (n,)
+        First-trial stiffness [N m/rad] and damping [N m s/rad], per joint (see :func:`ilc_gains`)
+        or shared scalars (which diverge on a light wrist: see the module docstring).
+    schedule : GainSchedule or callable, optional
+        ``beta(j)``: trial j uses ``beta(j) kp`` and ``beta(j) kd`` (default :class:`GainSchedule`,
+        linear growth 0.25 per trial up to 3).
+    q_filter : QFilter or None
+        Applied to the learned torque before it is fed forward (default 20 Hz, order 2); None
+        feeds it forward unfiltered.
+    initial : {"zero", "nominal"}
+        tau^0: zero, or the nominal computed torque ``M0(q_d) qdd_d + C0 qd_d + G0(q_d)``.
+
+    Notes
+    -----
+    The paper's eq. (17), ``tau^j = Kp^j e^j + Kd^j de^j + tau^{j-1}``, with ``e = q_d - q``: each trial
+    is an :class:`~armtune.controllers.pd.IndependentJointPD` without gravity compensation and with
+    ``feedforward = Q[tau^{j-1}]``, where ``tau^{j-1}`` is trial j-1's applied (saturated) torque.
+    """
+
+    kp: Any
+    kd: Any
+    schedule: Callable[[int], float] | None = None
+    q_filter: QFilter | None = field(default_factory=QFilter)
+    initial: str = "zero"
+
+    def __post_init__(self) -> None:
+        if self.initial not in INITIAL:
+            raise ControllerError(f"initial must be one of {INITIAL}, got {self.initial!r}")
+        if self.schedule is not None and not callable(self.schedule):
+            raise ControllerError(
+                f"schedule must be callable (j -> beta), got {type(self.schedule).__name__}"
+            )
+        if self.q_filter is not None and not isinstance(self.q_filter, QFilter):
+            raise ControllerError(f"q_filter must be a QFilter or None, got {type(self.q_filter).__name__}")
+
+    @classmethod
+    def from_inertia(
+        cls,
+        robot: RobotModel,
+        reference: Trajectory,
+        *,
+        omega: float = 20.0,
+        zeta: float = 1.0,
+        schedule: GainSchedule = GainSchedule(),
+        q_filter: QFilter | None = QFilter(),
+        initial: str = "zero",
+        stability: float = 1.0,
+    ) -> IterativeLearningPD:
+        """Per-joint gains from :func:`ilc_gains` for this motion, sized for the schedule's peak.
+
+        ``q_filter=None`` feeds the learned torque forward unfiltered.
+        """
+        if not isinstance(schedule, GainSchedule):
+            raise ControllerError(f"schedule must be a GainSchedule here, got {type(schedule).__name__}")
+        g = ilc_gains(robot, reference, omega=omega, zeta=zeta, beta_max=schedule.peak, stability=stability)
+        return cls(g.kp, g.kd, schedule, q_filter, initial)
+
+    def beta(self, j: int) -> float:
+        """The gain factor of trial ``j`` (1-based)."""
+        beta = float((self.schedule if self.schedule is not None else GainSchedule())(j))
+        if not (math.isfinite(beta) and beta > 0.0):
+            raise ControllerError(f"the schedule gave beta({j}) = {beta!r}; it must be positive and finite")
+        return beta
+
+    def gains(self, j: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Trial ``j``'s per-joint gains ``(beta(j) kp, beta(j) kd)``, shape (n,) each."""
+        kp = per_joint(self.kp, n, "kp")
+        kd = per_joint(self.kd, n, "kd")
+        if np.any(kp < 0.0) or np.any(kd < 0.0):
+            raise ControllerError(f"learning gains must be non-negative, got kp={kp}, kd={kd}")
+        b = self.beta(j)
+        return b * kp, b * kd
+
+    def controller(self, j: int, n: int) -> IndependentJointPD:
+        """The feedback part of trial ``j``: independent-joint PD without gravity compensation."""
+        kp, kd = self.gains(j, n)
+        return IndependentJointPD(kp=kp, kd=kd, gravity_compensation=False)
+
+    def filter(self, tau: np.ndarray, dt: float) -> np.ndarray:
+        """Q[tau]: the feed-forward made from a learned torque (T, n) [N m]."""
+        return tau.copy() if self.q_filter is None else self.q_filter(tau, dt)
+
+    def run(
+        self,
+        plant: RobotModel,
+        reference: Trajectory,
+        *,
+        trials: int = 10,
+        nominal: RobotModel | None = None,
+        disturbance: Disturbance | None = None,
+        feedforward: np.ndarray | None = None,
+        keep_runs: bool = False,
+        **simulate_options: Any,
+    ) -> ILCResult:
+        """Run ``trials`` repetitions of ``reference``, learning the feed-forward between them.
+
+        Parameters
+        ----------
+        plant : RobotModel
+            The arm (its friction and armature act).
+        reference : Trajectory
+            The repeated motion; every trial starts from its initial state (or ``q0``, ``qd0`` in
+            ``simulate_options``).
+        trials : int
+            Number of trials (>= 1).
+        nominal : RobotModel, optional
+            The controller's model: for ``initial="nominal"`` and for V's inertia (default: plant).
+        disturbance : Disturbance, optional
+            The realisation, the same in every trial (a repeating disturbance).
+        feedforward : ndarray, shape (T, n), optional
+            A tau^0 of one's own [N m] (e.g. the feed-forward of an earlier run); overrides
+            ``initial``.
+        keep_runs : bool
+            Keep every trial's SimulationResult in the result.
+        **simulate_options
+            Passed to :func:`armtune.simulate` (``integrator``, ``substeps``, ``q0``, ...).
+
+        Returns
+        -------
+        ILCResult
+        """
+        from armtune.sim import simulate
+
+        if not isinstance(trials, int | np.integer) or trials < 1:
+            raise ControllerError(f"trials must be a positive integer, got {trials!r}")
+        for key in ("record", "feedforward", "engine"):
+            if key in simulate_options:
+                raise ControllerError(f"{key!r} is set by the learning loop; do not pass it")
+        nom = nominal if nominal is not None else plant
+        T, n, dt = len(reference.t), reference.n, float(reference.dt)
+        if feedforward is not None:
+            tau0 = np.array(feedforward, dtype=float)
+            if tau0.shape != (T, n) or not np.all(np.isfinite(tau0)):
+                raise ControllerError(
+                    f"feedforward must be a finite (T, n) = ({T}, {n}) array, got {tau0.shape}"
+                )
+        elif self.initial == "nominal":
+            tau0 = _nominal_torque(nom, reference)
+        else:
+            tau0 = np.zeros((T, n))
+        M = inertia_along(nom, reference)
+        kp1, _ = self.gains(1, n)
+        learned = tau0
+        rows: dict[str, list[Any]] = {k: [] for k in ("beta", "kp", "kd", "status", "joint")}
+        runs: list[SimulationResult] = []
+        last = None
+        for j in range(1, int(trials) + 1):
+            ctrl = self.controller(j, n)
+            ff = self.filter(learned, dt)
+            res = simulate(
+                plant,
+                reference,
+                [ctrl],
+                nominal=nominal,
+                disturbance=disturbance,
+                feedforward=ff,
+                record=True,
+                **simulate_options,
+            )
+            rows["beta"].append(self.beta(j))
+            rows["kp"].append(np.asarray(ctrl.kp, dtype=float))
+            rows["kd"].append(np.asarray(ctrl.kd, dtype=float))
+            rows["status"].append(res.status[0])
+            rows["joint"].append(_trial_norms(res, M, kp1))
+            if keep_runs:
+                runs.append(res)
+            last = res
+            if res.status[0] != "ok":
+                break
+            assert res.tau is not None
+            learned = res.tau[0].copy()
+        assert last is not None
+        joint = np.stack(rows["joint"])
+        iae_j, ise_j, max_j, ms_j, v_j = (joint[:, i] for i in range(5))
+        return ILCResult(
+            trial=np.arange(1, len(rows["beta"]) + 1),
+            beta=np.array(rows["beta"]),
+            kp=np.stack(rows["kp"]),
+            kd=np.stack(rows["kd"]),
+            status=tuple(rows["status"]),
+            iae=iae_j.sum(axis=1),
+            ise=ise_j.sum(axis=1),
+            max_abs=max_j.max(axis=1),
+            rms=np.sqrt(ms_j.mean(axis=1)),
+            V=v_j.sum(axis=1),
+            iae_joint=iae_j,
+            ise_joint=ise_j,
+            max_abs_joint=max_j,
+            rms_joint=np.sqrt(ms_j),
+            V_joint=v_j,
+            initial=tau0,
+            feedforward=learned,
+            next_feedforward=self.filter(learned, dt),
+            last=last,
+            dt=dt,
+            runs=tuple(runs),
+        )
+
+
+def _nominal_torque(robot: RobotModel, reference: Trajectory) -> np.ndarray:
+    from armtune.robot.reference import inverse_dynamics
+
+    return np.stack(
+        [
+            inverse_dynamics(robot, q, qd, qdd)
+            for q, qd, qdd in zip(reference.q, reference.qd, reference.qdd, strict=True)
+        ]
+    )
+
+
+def _trial_norms(res: SimulationResult, M: np.ndarray, kp1: np.ndarray) -> np.ndarray:
+    """Per-joint IAE, ISE, max |e|, mean e^2 and V of one recorded trial, shape (5, n); inf if it failed."""
+    n = M.shape[1]
+    if res.status[0] != "ok":
+        return np.full((5, n), np.inf)
+    assert res.qd is not None
+    e = res.error[0]
+    ed = res.qd_ref - res.qd[0]
+    # per-joint share of the kinetic term: de_i (M de)_i / 2 sums to de^T M de / 2
+    kinetic = 0.5 * ed * np.einsum("kij,kj->ki", M, ed)
+    density = kinetic + 0.5 * kp1 * e * e
+    V = np.trapezoid(density, dx=res.dt, axis=0)
+    return np.stack(
+        [
+            res.metrics["IAE"][0],
+            res.metrics["ISE"][0],
+            res.metrics["max_abs_error"][0],
+            np.mean(e * e, axis=0),
+            V,
+        ]
+    )
+
+
+__all__ = [
+    "GainSchedule",
+    "ILCGains",
+    "ILCResult",
+    "IterativeLearningPD",
+    "QFilter",
+    "ilc_gains",
+    "inertia_along",
+]
