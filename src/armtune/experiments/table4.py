@@ -1,0 +1,590 @@
+"""The paper's Table 4, redone: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance.
+
+A thin layer over the library. The three controllers share the motion (the paper's circle through
+inverse kinematics), the disturbance realisation and the plant:
+
+* **PD**: computed torque (eq. 4, or the cascade of eq. 6-8 when ``law = "cascade"``) with fixed
+  gains ``pd_kp, pd_kd``. The paper does not say which gains its PD and fuzzy-PD rows use; we use
+  Kp = 100, Kd = 20 by default, a critically damped loop at 10 rad/s (the sensible hand-tuned
+  baseline; the paper's own DBO gains on eq. 4 are reported as a separate reading).
+* **fuzzy-PD**: the same base gains, multiplied online by the fuzzy scheduler (rule table
+  ``rules``, inputs scaled per joint from the PD run), low-pass filtered (eq. 29).
+* **DBO-fuzzy-PD**: the same scheduler over base gains tuned by I-DBO in the paper's search box
+  [0, 200]^2 with the paper's budget (population 30, 10 iterations), cost = the per-sample IAE sum
+  of the authors' code (or any :class:`~armtune.tuning.Cost`).
+
+Then the same three controllers (no re-tuning) over ``robustness_seeds`` disturbance realisations and
+plants with a random +-``mass_spread`` mass mismatch each: mean and spread.
+
+The default plant is the xArm6 with 0.05 kg m^2 of armature on every joint (known to the nominal
+model too: the reflected rotor inertia of harmonic drives, which makes the light wrist controllable)
+and xarm_description's joint friction (viscous 1.0 N m s/rad, Coulomb 1.0 N m), which the nominal
+model omits. With that friction the wrist joints dominate the error, as joint 6 does in the paper.
+
+Outputs in ``out_dir``: ``config.json``, ``table4.csv`` (controller x joint x metric), ``table4.md``
+(ours beside the paper's), ``robustness.csv``, ``metrics.json``, ``series.npz``, ``tuning.json`` and the
+checkpoint ``checkpoint/tuning.json`` (resume), and figures ``fig8_reference.png``,
+``fig9_pd_tracking.png``, ``fig10_rules.png``, ``fig11_dbo_fuzzy_pd_tracking.png``, ``fig12_gains.png``,
+``fig13_torque.png``, ``convergence.png``, ``iae_per_joint.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armtune.controllers import CascadePD, ComputedTorquePD, Controller
+from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.disturbances import make_disturbance, mass_mismatch_models
+from armtune.errors import ConfigError
+from armtune.robot import RobotModel, load_robot
+from armtune.sim import SimulationResult, simulate
+from armtune.trajectories import Trajectory, paper_circle
+from armtune.tuning import Cost, GainSpace, Scenario, TuningResult, tune
+
+EXPERIMENT_ID = "table4-v1"
+ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+#: The paper's Table 4 (totals over six joints) and what it prints per joint.
+PAPER_TABLE4: dict[str, dict[str, Any]] = {
+    "DBO-fuzzy-PD": {
+        "ISE": 0.0384,
+        "IAE": 0.1843,
+        "IAE_joints": [0.0007, 0.0003, 0.0014, 0.0064, 0.0085, 0.1670],
+    },
+    "fuzzy-PD": {"ISE": 0.0595, "IAE": 0.2332},
+    "PD": {"ISE": 3.4140, "IAE": 1.9876, "ISE_joint6": 3.2525, "IAE_joint6": 1.4545},
+}
+PAPER_GAINS = (120.2798, 157.9241)
+METRICS = ("ISE", "IAE", "ISE_sum", "IAE_sum", "ITAE", "max_abs_error")
+
+
+@dataclass(frozen=True)
+class Table4Config:
+    """Resolved parameters of the Table 4 experiment (see the module docstring)."""
+
+    robot: str = "xarm6"
+    armature: float = 0.05
+    plant_viscous: float = 1.0
+    plant_coulomb: float = 1.0
+    friction_velocity: float = 0.01
+    law: str = "parallel"
+    model_state: str = "desired"
+    pd_kp: float = 100.0
+    pd_kd: float = 20.0
+    rules: str = "critical"
+    alpha: float = 0.05
+    scaling_quantile: float = 0.9
+    disturbance: str = "paper"
+    disturbance_seed: int = 0
+    optimizer: str = "idbo"
+    population: int = 30
+    iterations: int = 10
+    tuning_seed: int = 1
+    cost: str = "IAE_sum"
+    effort_weight: float = 0.0
+    kp_bounds: tuple[float, float] = (0.0, 200.0)
+    kd_bounds: tuple[float, float] = (0.0, 200.0)
+    robustness_seeds: int = 20
+    mass_spread: float = 0.1
+    robustness_seed: int = 100
+    duration: float = 10.0
+    n_via: int = 11
+    dt: float = 1e-3
+    integrator: str = "rk4"
+    substeps: int = 1
+    experiment: str = EXPERIMENT_ID
+
+    def __post_init__(self) -> None:
+        if self.law not in ("parallel", "cascade"):
+            raise ConfigError(f"table4: law must be 'parallel' or 'cascade', got {self.law!r}")
+        for name in ("population", "iterations", "n_via", "substeps"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise ConfigError(f"table4: {name} must be a positive integer, got {v!r}")
+        if int(self.robustness_seeds) != self.robustness_seeds or self.robustness_seeds < 0:
+            raise ConfigError(
+                f"table4: robustness_seeds must be a non-negative integer, got {self.robustness_seeds!r}"
+            )
+        for name in ("armature", "plant_viscous", "plant_coulomb", "effort_weight", "mass_spread"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ConfigError(
+                    f"table4: {name} must be a non-negative number, got {getattr(self, name)!r}"
+                )
+        for name in ("pd_kp", "pd_kd", "duration", "dt", "friction_velocity"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ConfigError(f"table4: {name} must be a positive number, got {getattr(self, name)!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class Table4Progress:
+    """What the ``progress`` callback sees: a stage name and, while tuning, the best cost so far."""
+
+    stage: str
+    iteration: int = 0
+    iterations: int = 0
+    best: float = float("nan")
+
+
+@dataclass(frozen=True)
+class Table4Result:
+    """Everything the experiment computed (arrays per controller in ``ROWS`` order)."""
+
+    config: Table4Config
+    out_dir: Path
+    controllers: dict[str, Controller]
+    paper_run: dict[str, SimulationResult]
+    tuning: TuningResult
+    robustness: dict[str, dict[str, np.ndarray]]
+    readings: dict[str, dict[str, float]]
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def total(self, row: str, metric: str) -> float:
+        return float(self.paper_run[row].metric(metric)[0])
+
+    def per_joint(self, row: str, metric: str) -> np.ndarray:
+        return self.paper_run[row].metric(metric, total=False)[0]
+
+
+def build_models(cfg: Table4Config) -> tuple[RobotModel, RobotModel]:
+    """(nominal, plant): the robot with armature; the plant adds the unmodelled joint friction."""
+    nominal = load_robot(cfg.robot, armature=cfg.armature)
+    nominal = nominal.replace(viscous=np.zeros(nominal.n), coulomb=np.zeros(nominal.n))
+    plant = nominal.replace(
+        viscous=np.full(nominal.n, cfg.plant_viscous), coulomb=np.full(nominal.n, cfg.plant_coulomb)
+    )
+    return nominal, plant
+
+
+def base_controller(cfg: Table4Config, kp: float, kd: float) -> Controller:
+    """The fixed-gain law of the experiment."""
+    if cfg.law == "cascade":
+        return CascadePD(kp=kp, kd=kd, model_state=cfg.model_state)
+    return ComputedTorquePD(kp=kp, kd=kd, model_state=cfg.model_state)
+
+
+def _atomic_json(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2, default=_json_default)
+    os.replace(tmp, path)
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _robustness(
+    cfg: Table4Config, nominal: RobotModel, reference: Trajectory, controllers: dict[str, Controller]
+) -> dict[str, dict[str, np.ndarray]]:
+    N = int(cfg.robustness_seeds)
+    if N == 0:
+        return {}
+    root = np.random.SeedSequence(cfg.robustness_seed)
+    dist_seq, mass_seq = root.spawn(2)
+    friction = {
+        "viscous": np.full(nominal.n, cfg.plant_viscous),
+        "coulomb": np.full(nominal.n, cfg.plant_coulomb),
+    }
+    plants = [
+        p.replace(**friction)
+        for p in mass_mismatch_models(nominal, mass_seq, spread=cfg.mass_spread, count=N)
+    ]
+    T = len(reference.t)
+    dist = make_disturbance(
+        cfg.disturbance, T=T, n=nominal.n, dt=reference.dt, rng=np.random.default_rng(dist_seq), batch=N
+    )
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for row, ctrl in controllers.items():
+        res = simulate(
+            plants,
+            reference,
+            [ctrl] * N,
+            nominal=nominal,
+            disturbance=dist,
+            record=False,
+            integrator=cfg.integrator,
+            substeps=cfg.substeps,
+            friction_velocity=cfg.friction_velocity,
+        )
+        out[row] = {m: res.metric(m) for m in METRICS} | {"ok": res.ok.astype(float)}
+    return out
+
+
+def _readings(cfg: Table4Config, scenario: Scenario) -> dict[str, dict[str, float]]:
+    """The paper's tuned gains under both readings of the PD law (eq. 4 parallel vs eq. 6-8 cascade)."""
+    out = {}
+    for name, ctrl in (
+        ("paper gains, eq. 4 (parallel)", ComputedTorquePD(kp=PAPER_GAINS[0], kd=PAPER_GAINS[1])),
+        ("paper gains, eq. 6-8 (cascade)", CascadePD(kp=PAPER_GAINS[0], kd=PAPER_GAINS[1])),
+    ):
+        res = scenario.simulate([ctrl])
+        out[name] = {m: float(res.metric(m)[0]) for m in METRICS} | {"status": res.status[0]}
+    return out
+
+
+def run_table4(
+    out_dir: str | Path,
+    config: Table4Config | None = None,
+    *,
+    resume: bool = False,
+    figures: bool = True,
+    progress: Callable[[Table4Progress], None] | None = None,
+) -> Table4Result:
+    """Run (or resume) the Table 4 experiment and write its tables and figures.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Results folder (created).
+    config : Table4Config, optional
+        Defaults: the paper's budget and our documented scenario.
+    resume : bool
+        Continue the tuning from ``out_dir/checkpoint/tuning.json`` (bit-identical end result).
+    figures : bool
+        Write the PNG figures.
+    progress : callable, optional
+        Called with :class:`Table4Progress` at every stage and tuning iteration.
+    """
+    cfg = config or Table4Config()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    note = progress or (lambda p: None)
+    note(Table4Progress("reference motion (IK through the circle)"))
+    nominal, plant = build_models(cfg)
+    reference = paper_circle(nominal, duration=cfg.duration, n_via=cfg.n_via, dt=cfg.dt)
+    dist = make_disturbance(
+        cfg.disturbance,
+        T=len(reference.t),
+        n=nominal.n,
+        dt=reference.dt,
+        rng=np.random.default_rng(cfg.disturbance_seed),
+    )
+    scenario = Scenario(
+        plant=plant,
+        nominal=nominal,
+        reference=reference,
+        disturbance=dist,
+        integrator=cfg.integrator,
+        substeps=cfg.substeps,
+        friction_velocity=cfg.friction_velocity,
+    )
+    note(Table4Progress("PD run (scales the fuzzy inputs)"))
+    pd = base_controller(cfg, cfg.pd_kp, cfg.pd_kd)
+    pd_run = scenario.simulate([pd], record=True)
+    fuzzy = FuzzyPD.from_run(pd, pd_run, rules=cfg.rules, quantile=cfg.scaling_quantile, alpha=cfg.alpha)
+
+    def on_iteration(info: Any) -> None:
+        note(Table4Progress("tuning", info.iteration, cfg.iterations, float(info.f)))
+
+    note(Table4Progress("tuning", 0, cfg.iterations))
+    tuned = tune(
+        scenario,
+        GainSpace(fuzzy, kp_bounds=tuple(cfg.kp_bounds), kd_bounds=tuple(cfg.kd_bounds)),
+        rng=np.random.default_rng(cfg.tuning_seed),
+        algorithm=cfg.optimizer,
+        population=cfg.population,
+        iterations=cfg.iterations,
+        cost=Cost(cfg.cost, effort_weight=cfg.effort_weight),
+        checkpoint=out / "checkpoint" / "tuning.json",
+        resume=resume,
+        callback=on_iteration,
+        seed=cfg.tuning_seed,
+    )
+    controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy, "DBO-fuzzy-PD": tuned.controller}
+    note(Table4Progress("final runs"))
+    scheduled = scenario.simulate([fuzzy, tuned.controller], record=True)
+    paper_run = {"PD": pd_run, "fuzzy-PD": _pick(scheduled, 0), "DBO-fuzzy-PD": _pick(scheduled, 1)}
+    note(Table4Progress(f"robustness ({cfg.robustness_seeds} seeds, +-{100 * cfg.mass_spread:g} % mass)"))
+    robustness = _robustness(cfg, nominal, reference, controllers)
+    note(Table4Progress("readings of the paper's gains"))
+    readings = _readings(cfg, scenario)
+    result = Table4Result(cfg, out, controllers, paper_run, tuned, robustness, readings)
+    note(Table4Progress("writing tables and figures"))
+    _write(result, reference, figures)
+    return result
+
+
+def _pick(res: SimulationResult, b: int) -> SimulationResult:
+    """Candidate ``b`` of a recorded result as a one-candidate result."""
+    import dataclasses
+
+    def cut(a: np.ndarray | None) -> np.ndarray | None:
+        return None if a is None else a[b : b + 1]
+
+    return dataclasses.replace(
+        res,
+        status=(res.status[b],),
+        fail_step=res.fail_step[b : b + 1],
+        metrics={k: v[b : b + 1] for k, v in res.metrics.items()},
+        saturation_time=res.saturation_time[b : b + 1],
+        controllers=(res.controllers[b],),
+        q=cut(res.q),
+        qd=cut(res.qd),
+        tau=cut(res.tau),
+        tau_disturbance=cut(res.tau_disturbance),
+        gains=cut(res.gains),
+    )
+
+
+def _fmt(x: float) -> str:
+    if not np.isfinite(x):
+        return str(x)
+    return f"{x:.4g}"
+
+
+def table_rows(res: Table4Result) -> list[dict[str, Any]]:
+    """One row per controller, joint (1..n and 'total') and metric."""
+    rows = []
+    for row in ROWS:
+        run = res.paper_run[row]
+        for m in METRICS:
+            per = run.metric(m, total=False)[0]
+            for j, v in enumerate(per):
+                rows.append({"controller": row, "joint": str(j + 1), "metric": m, "value": float(v)})
+            rows.append({"controller": row, "joint": "total", "metric": m, "value": float(run.metric(m)[0])})
+    return rows
+
+
+def markdown(res: Table4Result) -> str:
+    """Table 4 (ours beside the paper's), per-joint IAE, robustness, readings, and the tuning."""
+    cfg, n = res.config, len(res.per_joint("PD", "IAE"))
+    t = res.tuning
+    lines = [
+        f"# Table 4 ({cfg.experiment}): PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle",
+        "",
+        f"Plant: {cfg.robot} with armature {cfg.armature:g} kg m^2 (in the nominal model too) and "
+        f"unmodelled joint friction (viscous {cfg.plant_viscous:g} N m s/rad, Coulomb "
+        f"{cfg.plant_coulomb:g} N m); '{cfg.disturbance}' disturbance (seed {cfg.disturbance_seed}); "
+        f"{cfg.integrator} at {cfg.dt * 1e3:g} ms; law: {cfg.law} "
+        f"({'eq. 4' if cfg.law == 'parallel' else 'eq. 6-8'}), model on the {cfg.model_state} state.",
+        f"PD and fuzzy-PD gains: Kp = {cfg.pd_kp:g}, Kd = {cfg.pd_kd:g} (our choice: the paper does not "
+        f"say). Rule table '{cfg.rules}', alpha = {cfg.alpha:g}. DBO-fuzzy-PD base gains tuned by "
+        f"{cfg.optimizer} "
+        f"(population {cfg.population}, {cfg.iterations} iterations, cost {cfg.cost}"
+        + (f" + {cfg.effort_weight:g} x effort" if cfg.effort_weight else "")
+        + f"): Kp = {t.x[0]:.4f}, Kd = {t.x[1]:.4f} (paper: {PAPER_GAINS[0]}, {PAPER_GAINS[1]}).",
+        "",
+        "## Totals over the six joints, paper scenario",
+        "",
+        "ISE and IAE are trapezoid integrals over time [rad^2 s, rad s]; the *_sum columns are the "
+        "per-sample sums of the authors' code at the 1 kHz control rate [rad^2, rad] (they scale with the "
+        "logging rate, which the paper does not give).",
+        "",
+        "| controller | ISE (ours) | IAE (ours) | ISE_sum (ours) | IAE_sum (ours) | ISE (paper) "
+        "| IAE (paper) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in ROWS:
+        p = PAPER_TABLE4[row]
+        lines.append(
+            f"| {row} | {_fmt(res.total(row, 'ISE'))} | {_fmt(res.total(row, 'IAE'))} | "
+            f"{_fmt(res.total(row, 'ISE_sum'))} | {_fmt(res.total(row, 'IAE_sum'))} | "
+            f"{p['ISE']} | {p['IAE']} |"
+        )
+    ratio = res.total("PD", "IAE") / res.total("DBO-fuzzy-PD", "IAE")
+    lines += [
+        "",
+        f"PD / DBO-fuzzy-PD total IAE: ours {ratio:.2f}, paper {1.9876 / 0.1843:.2f}.",
+        "",
+        "## Per joint (IAE, rad s)",
+        "",
+        "| controller | " + " | ".join(f"joint {j + 1}" for j in range(n)) + " |",
+        "|---|" + "---|" * n,
+    ]
+    for row in ROWS:
+        lines.append(f"| {row} | " + " | ".join(_fmt(v) for v in res.per_joint(row, "IAE")) + " |")
+    lines.append(
+        "| DBO-fuzzy-PD (paper) | "
+        + " | ".join(str(v) for v in PAPER_TABLE4["DBO-fuzzy-PD"]["IAE_joints"])
+        + " |"
+    )
+    share = res.per_joint("PD", "IAE")[-1] / res.total("PD", "IAE")
+    lines += [
+        "",
+        f"Joint {n}'s share of the PD row's IAE: ours {100 * share:.0f} %, paper "
+        f"{100 * 1.4545 / 1.9876:.0f} %.",
+        "",
+    ]
+    if res.robustness:
+        lines += [
+            f"## Robustness: {cfg.robustness_seeds} disturbance seeds x +-{100 * cfg.mass_spread:g} % "
+            "mass mismatch (same gains, no re-tuning)",
+            "",
+            "| controller | IAE mean | IAE std | IAE min | IAE max | ISE mean | ISE std | runs ok |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for row in ROWS:
+            r = res.robustness[row]
+            iae, ise = r["IAE"], r["ISE"]
+            lines.append(
+                f"| {row} | {_fmt(iae.mean())} | {_fmt(iae.std())} | {_fmt(iae.min())} | {_fmt(iae.max())} | "
+                f"{_fmt(ise.mean())} | {_fmt(ise.std())} | {int(r['ok'].sum())}/{len(iae)} |"
+            )
+        lines.append("")
+    lines += ["## Orderings", ""]
+    for name, check in ordering(res).items():
+        lines.append(f"- {name}: {'holds' if check else 'does NOT hold'}")
+    lines += [
+        "",
+        "## The paper's tuned gains under both readings of its PD law",
+        "",
+        "| reading | IAE | ISE | max abs error | status |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in res.readings.items():
+        lines.append(
+            f"| {name} | {_fmt(r['IAE'])} | {_fmt(r['ISE'])} | {_fmt(r['max_abs_error'])} | {r['status']} |"
+        )
+    lines += [
+        "",
+        "## Tuning",
+        "",
+        f"{t.optimizer.n_evals} evaluations in {t.optimizer.n_iters} iterations, {t.simulations} simulations "
+        f"run in this process ({t.failures} candidates stopped as failed), {t.wall_time:.1f} s.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def ordering(res: Table4Result) -> dict[str, bool]:
+    """Whether DBO-fuzzy-PD < fuzzy-PD < PD holds, for IAE and ISE, on the paper scenario and on the mean."""
+    checks = {}
+    for m in ("IAE", "ISE"):
+        a, b, c = (res.total(r, m) for r in ("DBO-fuzzy-PD", "fuzzy-PD", "PD"))
+        checks[f"{m}, paper scenario: DBO-fuzzy-PD < fuzzy-PD < PD"] = bool(a < b < c)
+        if res.robustness:
+            a, b, c = (float(res.robustness[r][m].mean()) for r in ("DBO-fuzzy-PD", "fuzzy-PD", "PD"))
+            checks[f"{m}, mean over seeds: DBO-fuzzy-PD < fuzzy-PD < PD"] = bool(a < b < c)
+    return checks
+
+
+def _write(res: Table4Result, reference: Trajectory, figures: bool) -> None:
+    out = res.out_dir
+    files = res.files
+    _atomic_json(out / "config.json", res.config.to_dict())
+    import csv
+
+    with open(out / "table4.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=["controller", "joint", "metric", "value"])
+        w.writeheader()
+        w.writerows(table_rows(res))
+    files["table4.csv"] = out / "table4.csv"
+    if res.robustness:
+        with open(out / "robustness.csv", "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["controller", "seed", *METRICS, "ok"])
+            for row in ROWS:
+                r = res.robustness[row]
+                for s in range(len(r["IAE"])):
+                    w.writerow([row, s, *(repr(float(r[m][s])) for m in METRICS), int(r["ok"][s])])
+        files["robustness.csv"] = out / "robustness.csv"
+    (out / "table4.md").write_text(markdown(res), encoding="utf-8")
+    files["table4.md"] = out / "table4.md"
+    metrics = {
+        row: {m: {"total": res.total(row, m), "joints": res.per_joint(row, m)} for m in METRICS}
+        for row in ROWS
+    }
+    _atomic_json(
+        out / "metrics.json",
+        {
+            "experiment": res.config.experiment,
+            "paper_scenario": metrics,
+            "paper": PAPER_TABLE4,
+            "readings": res.readings,
+            "ordering": ordering(res),
+            "controllers": {k: v.describe() for k, v in res.controllers.items()},
+        },
+    )
+    _atomic_json(
+        out / "tuning.json",
+        res.tuning.as_dict()
+        | {"convergence": {"evals": res.tuning.convergence()[0], "best": res.tuning.convergence()[1]}},
+    )
+    series: dict[str, np.ndarray] = {
+        "t": reference.t,
+        "q_ref": reference.q,
+        "qd_ref": reference.qd,
+        "tau_ideal": res.paper_run["PD"].tau_ideal,
+        "wrench": res.paper_run["PD"].disturbance.wrench[0],
+    }
+    for row in ROWS:
+        run = res.paper_run[row]
+        key = row.replace("-", "_")
+        series[f"{key}_q"], series[f"{key}_tau"] = run.q[0], run.tau[0]
+        if run.gains is not None:
+            series[f"{key}_gains"] = run.gains[0]
+    np.savez_compressed(out / "series.npz", **series)
+    files["series.npz"] = out / "series.npz"
+    if figures:
+        _figures(res, reference)
+
+
+def _figures(res: Table4Result, reference: Trajectory) -> None:
+    from armtune.plotting.fuzzy import plot_rule_surfaces
+    from armtune.plotting.table4 import plot_bars, plot_convergence, plot_gains, plot_torques
+    from armtune.plotting.trajectories import plot_trajectory
+
+    out, files = res.out_dir, res.files
+    nominal, _ = build_models(res.config)
+    files["fig8"] = plot_trajectory(
+        reference,
+        out / "fig8_reference.png",
+        robot=nominal,
+        title="Fig. 8: reference q, qd, qdd and jerk (paper circle through IK)",
+    )
+    files["fig9"] = res.paper_run["PD"].plot(
+        out / "fig9_pd_tracking.png", title="Fig. 9: tracking under disturbance, PD"
+    )
+    fuzzy = res.controllers["fuzzy-PD"]
+    assert isinstance(fuzzy, FuzzyPD)
+    files["fig10"] = plot_rule_surfaces(fuzzy.rules, out / "fig10_rules.png")
+    files["fig11"] = res.paper_run["DBO-fuzzy-PD"].plot(
+        out / "fig11_dbo_fuzzy_pd_tracking.png", title="Fig. 11: tracking under disturbance, DBO-fuzzy-PD"
+    )
+    tuned = res.controllers["DBO-fuzzy-PD"]
+    n = reference.n
+    kp, kd = tuned.gains(n)
+    files["fig12"] = plot_gains(
+        res.paper_run["DBO-fuzzy-PD"],
+        out / "fig12_gains.png",
+        kp=kp,
+        kd=kd,
+        title="Fig. 12: DBO-fuzzy-PD gains, raw (thin) and after the eq. (29) filter (thick)",
+    )
+    files["fig13"] = plot_torques(
+        res.paper_run["DBO-fuzzy-PD"],
+        out / "fig13_torque.png",
+        title="Fig. 13: DBO-fuzzy-PD torque against the ideal computed torque",
+    )
+    evals, best = res.tuning.convergence()
+    files["convergence"] = plot_convergence(
+        evals,
+        best,
+        out / "convergence.png",
+        label=res.config.optimizer,
+        ylabel=f"best {res.config.cost}",
+        title="DBO-fuzzy-PD tuning: best cost per iteration",
+    )
+    files["iae_per_joint"] = plot_bars(
+        {row: res.per_joint(row, "IAE") for row in ROWS},
+        out / "iae_per_joint.png",
+        ylabel="IAE [rad s]",
+        title="IAE per joint, paper scenario",
+    )

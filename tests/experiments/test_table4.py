@@ -1,0 +1,83 @@
+"""The Table 4 experiment end to end on a small budget, and its bit-identical resume after a kill."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from armtune.errors import ConfigError
+from armtune.experiments.table4 import PAPER_TABLE4, ROWS, Table4Config, markdown, ordering, run_table4
+
+SMALL = Table4Config(population=6, iterations=3, robustness_seeds=3)
+
+
+class Killed(Exception):
+    pass
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    return run_table4(tmp_path_factory.mktemp("t4"), SMALL)
+
+
+def test_table4_writes_tables_and_figures(small_run):
+    res = small_run
+    out = res.out_dir
+    names = ["table4.csv", "table4.md", "robustness.csv", "metrics.json", "series.npz", "config.json"]
+    names += ["fig8_reference.png", "fig9_pd_tracking.png", "fig10_rules.png", "fig12_gains.png"]
+    names += ["fig11_dbo_fuzzy_pd_tracking.png", "fig13_torque.png", "convergence.png"]
+    for name in names:
+        assert (out / name).stat().st_size > 100, name
+    metrics = json.loads((out / "metrics.json").read_text())
+    for row in ROWS:
+        total = metrics["paper_scenario"][row]["IAE"]["total"]
+        assert total == pytest.approx(sum(metrics["paper_scenario"][row]["IAE"]["joints"]), rel=1e-12)
+        assert total == pytest.approx(res.total(row, "IAE"), rel=1e-15)
+    md = markdown(res)
+    for row in ROWS:
+        assert str(PAPER_TABLE4[row]["IAE"]) in md
+    series = np.load(out / "series.npz")
+    np.testing.assert_array_equal(series["PD_q"], res.paper_run["PD"].q[0])
+    assert res.tuning.optimizer.n_evals == 6 * 4
+
+
+def test_table4_controllers_share_the_scenario_and_the_scheduler(small_run):
+    res = small_run
+    fz, tuned = res.controllers["fuzzy-PD"], res.controllers["DBO-fuzzy-PD"]
+    assert fz.rules is tuned.rules or fz.rules == tuned.rules
+    np.testing.assert_array_equal(fz.scheduling(6).e_max, tuned.scheduling(6).e_max)
+    assert fz.kp == SMALL.pd_kp and fz.kd == SMALL.pd_kd
+    assert 0.0 <= tuned.kp <= 200.0 and 0.0 <= tuned.kd <= 200.0
+    np.testing.assert_array_equal(
+        res.paper_run["PD"].disturbance.wrench, res.paper_run["DBO-fuzzy-PD"].disturbance.wrench
+    )
+    # the tuned controller is at least as good as the starting scheduler on the tuning cost
+    assert res.total("DBO-fuzzy-PD", "IAE_sum") <= res.total("fuzzy-PD", "IAE_sum")
+    assert set(ordering(res)) >= {"IAE, paper scenario: DBO-fuzzy-PD < fuzzy-PD < PD"}
+    assert res.robustness["PD"]["IAE"].shape == (3,)
+
+
+def test_killed_table4_resumes_bit_identical(small_run, tmp_path):
+    def kill(p):
+        if p.stage == "tuning" and p.iteration == 2:
+            raise Killed
+
+    with pytest.raises(Killed):
+        run_table4(tmp_path, SMALL, progress=kill)
+    assert (tmp_path / "checkpoint" / "tuning.json").is_file()
+    resumed = run_table4(tmp_path, SMALL, resume=True)
+    np.testing.assert_array_equal(resumed.tuning.x, small_run.tuning.x)
+    assert (tmp_path / "table4.csv").read_text() == (small_run.out_dir / "table4.csv").read_text()
+    assert (tmp_path / "robustness.csv").read_text() == (small_run.out_dir / "robustness.csv").read_text()
+    assert resumed.tuning.simulations < small_run.tuning.simulations
+
+
+def test_bad_config_names_the_field():
+    with pytest.raises(ConfigError, match="law"):
+        Table4Config(law="serial")
+    with pytest.raises(ConfigError, match="population"):
+        Table4Config(population=0)
+    with pytest.raises(ConfigError, match="plant_coulomb"):
+        Table4Config(plant_coulomb=-1.0)
