@@ -85,9 +85,10 @@ def test_constant_table_factor_is_one_to_rounding_only():
 def test_kernel_agrees_with_reference_engine(arm, short_motion, rng, name, friction, rate):
     T = len(short_motion.t)
     dist = make_disturbance("paper", T=T, n=6, dt=1e-3, rng=rng, scale=20.0)
-    # viscous friction only: the implicit friction step is the simulator's and tested there
     plant = ModelMismatch(
-        mass_scale=[1.08, 0.95, 1.05, 0.9, 1.1, 1.2], viscous=0.5 if friction else 0.0
+        mass_scale=[1.08, 0.95, 1.05, 0.9, 1.1, 1.2],
+        viscous=0.5 if friction else 0.0,
+        coulomb=0.5 if friction else 0.0,
     ).apply(arm)
     ctrl = FuzzyPD(BASES[name](), "critical", e_max=0.004, de_max=0.05, alpha=0.2, rate=rate)
     kwargs = dict(nominal=arm, disturbance=dist, q0=short_motion.q[0] + 0.005)

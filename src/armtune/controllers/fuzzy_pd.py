@@ -64,8 +64,11 @@ class FuzzyPD(Controller):
     Notes
     -----
     Eq. (10) (product inference, centre average) gives the raw factors; eq. (29) is the low-pass
-    filter on them. With all factors 1 (``SchedulerRules.ones()``) this is the base controller
-    exactly. Use :meth:`from_run` to derive ``e_max``, ``de_max`` from a run of the base controller.
+    filter on them. With all factors 1 (``SchedulerRules.ones()``) this is the base controller, to
+    rounding: the compiled centre average of a constant table is 1 within 4 ulp, not exactly. A
+    level of 1 at (ZO, ZO) is not an output of exactly 1 at ``e = de = 0`` either, since the
+    neighbouring sets still fire there at ``0.5^4``: the shipped tables give a Kp factor of 1.021
+    on track. Use :meth:`from_run` to derive ``e_max``, ``de_max`` from a run of the base controller.
     """
 
     base: Controller

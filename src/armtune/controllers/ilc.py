@@ -25,6 +25,14 @@ per-joint gains from M(q) along the motion; its default ``omega = 20 rad/s`` was
 and 30 on a 2 s xArm6 motion under the repeating 'paper' disturbance: a stiffer loop reaches the
 floor set by the (repeating) encoder noise sooner, but the floor is higher.
 
+Measured (2 s, four via points, xArm6 with 0.05 kg m^2 armature, the 'paper' disturbance repeated
+in every trial, defaults: per-joint gains, beta up to 3, 20 Hz Q-filter): from ``tau^0 = 0`` IAE,
+ISE, RMS and V fall strictly over 10 trials, IAE to 0.07 % of trial 1, max |e| to 1.0 %. From the
+nominal computed torque the error reaches about 1 % of trial 1 by trial 7 and then creeps up: the
+learning tracks the repeating encoder noise, so the paper's claim of a fall in every trial fails
+there. Without the Q-filter on the armature-free arm the error is least near trial 15 and grows
+after it. Constant gains still converge here (0.44 % after 10 trials), only slower.
+
 The paper's Lyapunov function (eq. 20) is not in our reference. We record an energy-like trial
 functional instead (our reading): ``V^j = integral of (1/2 de^T M(q_d) de + 1/2 e^T Kp^1 e) dt``,
 kinetic energy of the error motion plus the potential of the first trial's PD spring (fixed over the
