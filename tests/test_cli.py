@@ -50,3 +50,44 @@ def test_demo_bad_preset_is_one_line_and_status_2(tmp_path):
     assert result.exit_code == 2
     assert "unknown disturbance preset" in result.output
     assert "Traceback" not in result.output
+
+
+def test_simulate_command_writes_metrics(tmp_path):
+    import json
+
+    result = runner.invoke(
+        app,
+        [
+            "simulate",
+            "--controller",
+            "cascade",
+            "--kp",
+            "120.28",
+            "--kd",
+            "157.92",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data["status"] == "ok"
+    assert abs(sum(data["joints"]["IAE"]) - data["totals"]["IAE"]) < 1e-12
+    assert (tmp_path / "tracking.png").stat().st_size > 10_000
+
+
+def test_tune_command_and_bad_controller(tmp_path):
+    import json
+
+    result = runner.invoke(
+        app, ["tune", "--controller", "pd", "--budget", "20", "--population", "5", "--out", str(tmp_path)]
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads((tmp_path / "tuning.json").read_text())
+    assert data["evaluations"] <= 20 and set(data["x"]) == {"kp", "kd"}
+    assert (tmp_path / "convergence.png").is_file()
+    bad = runner.invoke(app, ["simulate", "--controller", "lqr", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "unknown controller" in bad.output
+    bad = runner.invoke(app, ["simulate", "--kp", "fast", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "--kp" in bad.output

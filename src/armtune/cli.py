@@ -366,5 +366,201 @@ def bench_optimizers(
     console.print(f"results: {res.out_dir} ({', '.join(sorted(p.name for p in res.files.values()))})")
 
 
+CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")
+
+
+def _gains(text: str, name: str) -> Any:
+    """A scalar or a comma-separated per-joint list of gains."""
+    from armtune.errors import ControllerError
+
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ControllerError(f"--{name} must be a number or a comma-separated list, got {text!r}") from None
+    if not values:
+        raise ControllerError(f"--{name} is empty")
+    return values[0] if len(values) == 1 else values
+
+
+def _scenario(
+    robot: str, armature: float, viscous: float, coulomb: float, disturbance: str, seed: int
+) -> Any:
+    """The Table 4 scenario with the command line's settings."""
+    import numpy as np
+
+    from armtune.disturbances import make_disturbance
+    from armtune.experiments.table4 import Table4Config, build_models
+    from armtune.trajectories import paper_circle
+    from armtune.tuning import Scenario
+
+    cfg = Table4Config(
+        robot=robot,
+        armature=armature,
+        plant_viscous=viscous,
+        plant_coulomb=coulomb,
+        disturbance=disturbance,
+        disturbance_seed=seed,
+    )
+    nominal, plant = build_models(cfg)
+    motion = paper_circle(nominal)
+    dist = make_disturbance(
+        disturbance, T=len(motion.t), n=nominal.n, dt=motion.dt, rng=np.random.default_rng(seed)
+    )
+    return Scenario(plant=plant, nominal=nominal, reference=motion, disturbance=dist)
+
+
+def _controller(kind: str, kp: Any, kd: Any, rules: str, scenario: Any) -> Any:
+    from armtune.controllers import CascadePD, ComputedTorquePD, IndependentJointPD
+    from armtune.controllers.fuzzy_pd import FuzzyPD
+    from armtune.errors import ControllerError
+
+    if kind not in CONTROLLERS:
+        raise ControllerError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLERS)}")
+    if kind == "ij-pd":
+        return IndependentJointPD(kp=kp, kd=kd)
+    base = CascadePD(kp=kp, kd=kd) if kind.startswith("cascade") else ComputedTorquePD(kp=kp, kd=kd)
+    if "fuzzy" not in kind:
+        return base
+    run = scenario.simulate([base], record=True)
+    return FuzzyPD.from_run(base, run, rules=rules, quantile=0.9)
+
+
+_ROBOT = typer.Option("xarm6", help="Robot: 'xarm6' or the path of a URDF file.")
+_ARMATURE = typer.Option(0.05, help="Reflected rotor inertia on every joint [kg m^2].")
+_VISCOUS = typer.Option(1.0, help="Unmodelled viscous joint friction of the plant [N m s/rad].")
+_COULOMB = typer.Option(1.0, help="Unmodelled Coulomb joint friction of the plant [N m].")
+_DIST = typer.Option("paper", help="Disturbance preset: paper or none.")
+
+
+@app.command("simulate")
+@handle_errors
+def simulate_cmd(
+    controller: str = typer.Option("pd", help=f"One of {', '.join(CONTROLLERS)}."),
+    kp: str = typer.Option("100", help="Kp: a number or one per joint, comma-separated."),
+    kd: str = typer.Option("20", help="Kd: a number or one per joint, comma-separated."),
+    rules: str = typer.Option("critical", help="Fuzzy rule table: critical, overdamped or a TOML/CSV path."),
+    robot: str = _ROBOT,
+    armature: float = _ARMATURE,
+    viscous: float = _VISCOUS,
+    coulomb: float = _COULOMB,
+    disturbance: str = _DIST,
+    seed: int = typer.Option(0, help="Seed of the disturbance draw."),
+    out: str = typer.Option("results/simulate", "--out", help="Results folder."),
+    as_json: bool = typer.Option(False, "--json", help="Print the metrics as JSON only."),
+) -> None:
+    """Simulate one controller on the paper's circle (Table 4 scenario); write plot and metrics."""
+    import json
+    from pathlib import Path
+
+    scenario = _scenario(robot, armature, viscous, coulomb, disturbance, seed)
+    ctrl = _controller(controller, _gains(kp, "kp"), _gains(kd, "kd"), rules, scenario)
+    res = scenario.simulate([ctrl], record=True)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    names = ("IAE", "ISE", "IAE_sum", "ISE_sum", "ITAE", "max_abs_error")
+    data = {
+        "controller": ctrl.describe(),
+        "status": res.status[0],
+        "totals": {m: float(res.metric(m)[0]) for m in names},
+        "joints": {m: res.metric(m, total=False)[0].tolist() for m in names},
+        "saturation_time_s": res.saturation_time[0].tolist(),
+    }
+    (folder / "metrics.json").write_text(json.dumps(data, indent=2))
+    res.plot(folder / "tracking.png")
+    if as_json:
+        console.print_json(json.dumps(data))
+        return
+    table = Table(title=ctrl.describe())
+    table.add_column("metric")
+    for j in range(res.q_ref.shape[1]):
+        table.add_column(f"joint {j + 1}", justify="right")
+    table.add_column("total", justify="right")
+    for m in names:
+        table.add_row(m, *(f"{v:.4g}" for v in data["joints"][m]), f"{data['totals'][m]:.4g}")
+    console.print(table)
+    console.print(f"status: {res.status[0]}; results: {folder} (tracking.png, metrics.json)")
+
+
+@app.command()
+@handle_errors
+def tune(
+    controller: str = typer.Option("fuzzy-pd", help=f"One of {', '.join(CONTROLLERS)}."),
+    optimizer: str = typer.Option("idbo", help="Registered optimiser (idbo, dbo, gwo, bka, pso, de, cmaes)."),
+    budget: int = typer.Option(330, help="Closed-loop simulations (objective evaluations)."),
+    population: int = typer.Option(30, help="Population size."),
+    per_joint: bool = typer.Option(False, "--per-joint", help="Tune a (Kp, Kd) pair per joint (12-D)."),
+    cost: str = typer.Option("IAE_sum", help="Cost metric: IAE_sum (the authors' code), IAE, ISE, ..."),
+    effort_weight: float = typer.Option(0.0, help="Weight of the control effort in the cost."),
+    rules: str = typer.Option("critical", help="Fuzzy rule table for the fuzzy controllers."),
+    robot: str = _ROBOT,
+    armature: float = _ARMATURE,
+    viscous: float = _VISCOUS,
+    coulomb: float = _COULOMB,
+    disturbance: str = _DIST,
+    seed: int = typer.Option(1, help="Seed of the optimiser."),
+    disturbance_seed: int = typer.Option(0, help="Seed of the disturbance draw."),
+    out: str = typer.Option("results/tune", "--out", help="Results folder (checkpoint inside)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue a stopped run from its checkpoint."),
+) -> None:
+    """Tune a controller's base gains with an optimiser on the paper's circle (Table 4 scenario)."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from armtune.plotting.table4 import plot_convergence
+    from armtune.tuning import Cost, GainSpace
+    from armtune.tuning import tune as run_tune
+
+    scenario = _scenario(robot, armature, viscous, coulomb, disturbance, disturbance_seed)
+    template = _controller(controller, 100.0, 20.0, rules, scenario)
+    folder = Path(out)
+    with _progress_bar() as bar:
+        task = bar.add_task(f"tuning {controller} with {optimizer}", total=budget)
+
+        def progress(info: Any) -> None:
+            bar.update(
+                task,
+                completed=min(info.n_evals, budget),
+                description=f"tuning {controller} with {optimizer}: best {cost} {info.f:.6g}",
+            )
+
+        try:
+            res = run_tune(
+                scenario,
+                GainSpace(template, per_joint=per_joint),
+                rng=np.random.default_rng(seed),
+                algorithm=optimizer,
+                population=population,
+                max_evals=budget,
+                cost=Cost(cost, effort_weight=effort_weight),
+                checkpoint=folder / "checkpoint.json",
+                resume=resume,
+                callback=progress,
+                seed=seed,
+            )
+        except KeyboardInterrupt:
+            err_console.print(
+                f"stopped; the evaluations so far are saved. Resume with: armtune tune --out {out} "
+                "--resume (and the same options)"
+            )
+            raise typer.Exit(130) from None
+    (folder / "tuning.json").write_text(json.dumps(res.as_dict(), indent=2, default=float))
+    evals, best = res.convergence()
+    plot_convergence(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
+    final = scenario.simulate([res.controller], record=True)
+    final.plot(folder / "tracking.png")
+    table = Table(title=f"tuned {controller} ({optimizer}, {res.optimizer.n_evals} evaluations)")
+    table.add_column("parameter")
+    table.add_column("value", justify="right")
+    for name, value in zip(res.names, res.x, strict=True):
+        table.add_row(name, f"{value:.4f}")
+    table.add_row(f"cost ({cost})", f"{res.cost:.6g}")
+    table.add_row("IAE [rad s]", f"{final.metric('IAE')[0]:.6g}")
+    table.add_row("wall time [s]", f"{res.wall_time:.1f}")
+    console.print(table)
+    console.print(f"results: {folder} (tuning.json, convergence.png, tracking.png, checkpoint.json)")
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()

@@ -205,20 +205,30 @@ def _plant_arrays(req: Request) -> tuple[np.ndarray, ...]:
     return P, arm, visc, coul
 
 
+def _kernel_array(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+    """A writable C-contiguous copy if needed: Numba compiles a separate specialisation for
+    read-only or non-contiguous arrays (tens of seconds), so every kernel argument is normalised."""
+    a = np.asarray(a, dtype=dtype)
+    if a.flags.writeable and a.flags.c_contiguous:
+        return a
+    return np.array(a, dtype=dtype, order="C", copy=True)
+
+
 def run_kernel(req: Request, dynamics: str = "generated") -> SimulationResult:
     """Run a validated request on the compiled kernel."""
     kernel = load_kernel(req.nominal, dynamics)
     ref, nom, dist = req.reference, req.nominal, req.disturbance
     T, n, B = len(ref.t), nom.n, req.batch
-    S = pack_structure(nom)
-    Pn = pack_inertials(nom)
-    armn = np.ascontiguousarray(nom.armature)
-    qr, qdr, qddr = (np.ascontiguousarray(a) for a in (ref.q, ref.qd, ref.qdd))
+    A = _kernel_array
+    S = A(pack_structure(nom))
+    Pn = A(pack_inertials(nom))
+    armn = A(nom.armature)
+    qr, qdr, qddr = (A(a) for a in (ref.q, ref.qd, ref.qdd))
     M0d = np.empty((T, n, n))
     h0d = np.empty((T, n))
     tau_ideal = np.empty((T, n))
     kernel.nominal_on_reference(qr, qdr, qddr, S, Pn, armn, M0d, h0d, tau_ideal)
-    Pp, armp, visc, coul = _plant_arrays(req)
+    Pp, armp, visc, coul = (A(a) for a in _plant_arrays(req))
     status = np.zeros(B, dtype=np.int64)
     fail = np.full(B, -1, dtype=np.int64)
     metrics = np.zeros((B, kernel.N_METRICS, n))
@@ -226,7 +236,7 @@ def run_kernel(req: Request, dynamics: str = "generated") -> SimulationResult:
     shape = (B, T, n) if req.record else (1, 1, n)
     Q, QD, TAU, TAUD = (np.zeros(shape) for _ in range(4))
     AUX = np.zeros((B, T, 4 * n) if req.record else (1, 1, 4 * n))
-    law, mode, fuzzy = req.structure
+    law, mode, fuzzy = (int(x) for x in req.structure)
     lower = np.where(np.isfinite(nom.lower), nom.lower, -1e300)
     upper = np.where(np.isfinite(nom.upper), nom.upper, 1e300)
     kernel.run_batch(
@@ -240,31 +250,31 @@ def run_kernel(req: Request, dynamics: str = "generated") -> SimulationResult:
         armp,
         visc,
         coul,
-        req.friction_velocity,
+        float(req.friction_velocity),
         Pn,
         armn,
         law,
         mode,
-        fuzzy,
-        req.cpar,
-        req.centers,
-        req.sigma,
-        req.rules,
-        req.feedforward,
-        np.ascontiguousarray(dist.wrench),
-        np.ascontiguousarray(dist.q_noise),
-        np.ascontiguousarray(dist.qd_noise),
-        np.ascontiguousarray(dist.q_quantum),
-        np.ascontiguousarray(dist.qd_quantum),
-        req.q0,
-        req.qd0,
-        lower,
-        upper,
-        np.ascontiguousarray(nom.effort_limit),
-        req.limit_margin,
-        req.error_bound,
-        req.dt,
-        req.substeps,
+        bool(fuzzy),
+        A(req.cpar),
+        A(req.centers),
+        A(req.sigma),
+        A(req.rules),
+        A(req.feedforward),
+        A(dist.wrench),
+        A(dist.q_noise),
+        A(dist.qd_noise),
+        A(dist.q_quantum),
+        A(dist.qd_quantum),
+        A(req.q0),
+        A(req.qd0),
+        A(lower),
+        A(upper),
+        A(nom.effort_limit),
+        float(req.limit_margin),
+        float(req.error_bound),
+        float(req.dt),
+        int(req.substeps),
         INTEGRATORS[req.integrator],
         status,
         fail,

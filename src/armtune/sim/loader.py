@@ -2,9 +2,10 @@
 
 The kernel source (:mod:`armtune.sim.kernel`) is a template whose dynamics block is replaced by code
 generated for the robot's kinematic chain. The resulting module is written to the cache folder
-under a name that hashes its full text and the source of every armtune module it calls, so Numba's
-on-disk cache (keyed by file) can never serve a stale compilation; a second process loads the
-machine code instead of compiling it again.
+under a name that hashes its full text and the source of every armtune function it calls (whole
+modules, and the compiled fuzzy core :func:`armtune.fuzzy.schedule_factors` alone, so editing the rest
+of :mod:`armtune.fuzzy` does not force a recompile), so Numba's on-disk cache (keyed by file) can never
+serve a stale compilation; a second process loads the machine code instead of compiling it again.
 
 The cache folder is ``$ARMTUNE_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/armtune`` or
 ``~/.cache/armtune``.
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import inspect
 import os
 import sys
 import tempfile
@@ -24,12 +26,13 @@ from types import ModuleType
 import numba
 
 from armtune.errors import SimulationError
+from armtune.fuzzy import schedule_factors
 from armtune.robot.model import RobotModel
 from armtune.sim.codegen import generate_dynamics
 
 _BEGIN = "# >>> dynamics"
 _END = "# <<< dynamics"
-_DEPENDENCIES = ("sim/kernel.py", "sim/dynamics.py", "sim/codegen.py", "controllers/laws.py", "fuzzy.py")
+_DEPENDENCIES = ("sim/kernel.py", "sim/dynamics.py", "sim/codegen.py", "controllers/laws.py")
 _LOADED: dict[str, ModuleType] = {}
 
 
@@ -75,6 +78,7 @@ def load_kernel(robot: RobotModel, dynamics: str = "generated") -> ModuleType:
     digest = hashlib.sha256(text.encode())
     for rel in _DEPENDENCIES:
         digest.update(_source(rel).encode())
+    digest.update(inspect.getsource(schedule_factors.py_func).encode())
     digest.update(numba.__version__.encode())
     digest.update(sys.version.encode())
     name = f"armtune_kernel_{dynamics}_{digest.hexdigest()[:20]}"
