@@ -273,6 +273,7 @@ def test_idbo_switches_and_registry_ablation():
     off = IDBO(good_point_set=False, sine_factor=False)
     assert (off.init, off.convergence) == ("random", "linear")
     assert get_algorithm("idbo", gps_prime="classical").gps_prime == "classical"
+    assert get_algorithm("idbo-classical-gps").gps_prime == "classical"
 
 
 def test_idbo_starts_from_the_good_point_set_whatever_the_seed():

@@ -12,7 +12,18 @@ BUILTIN = algorithm_names()
 
 
 def test_registry_lists_the_paper_algorithms_and_the_baselines():
-    for name in ("dbo", "idbo", "idbo-gps-only", "idbo-sine-only", "gwo", "bka", "pso", "de", "cmaes"):
+    for name in (
+        "dbo",
+        "idbo",
+        "idbo-gps-only",
+        "idbo-sine-only",
+        "idbo-classical-gps",
+        "gwo",
+        "bka",
+        "pso",
+        "de",
+        "cmaes",
+    ):
         assert name in BUILTIN
 
 

@@ -366,6 +366,7 @@ _BUILTIN: dict[str, tuple[str, str, dict[str, Any]]] = {
     "idbo": ("armtune.optim.dbo", "IDBO", {}),
     "idbo-gps-only": ("armtune.optim.dbo", "IDBO", {"sine_factor": False}),
     "idbo-sine-only": ("armtune.optim.dbo", "IDBO", {"good_point_set": False}),
+    "idbo-classical-gps": ("armtune.optim.dbo", "IDBO", {"gps_prime": "classical"}),
     "gwo": ("armtune.optim.gwo", "GWO", {}),
     "bka": ("armtune.optim.bka", "BKA", {}),
     "pso": ("armtune.optim.pso", "PSO", {}),

@@ -411,7 +411,9 @@ class DBO(Algorithm):
         """Convergence factor ``R`` at iteration ``t`` (1-based)."""
         T = self._horizon.iterations
         frac = min(t / T, 1.0) if T is not None else self._horizon.fraction(t)
-        return 1.0 - frac if self.convergence == "linear" else sine_factor(frac, self.k_sine)
+        if self.convergence == "linear":
+            return 1.0 - frac
+        return 0.5 * (1.0 + math.sin(0.5 * math.pi + math.pi * frac**self.k_sine))  # sine_factor, inlined
 
     # --- ask/tell ---
     def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
@@ -419,12 +421,9 @@ class DBO(Algorithm):
         self._rng = rng
         self._horizon = horizon
         self._lo, self._hi = problem.lower, problem.upper
-        n_roll, n_brood, n_small, _ = self.roles
+        n_roll = self.roles[0]
         self._sl_roll = slice(0, n_roll)
         self._sl_rest = slice(n_roll, self.pop_size)
-        self._sl_brood = slice(0, n_brood)
-        self._sl_small = slice(n_brood, n_brood + n_small)
-        self._sl_thief = slice(n_brood + n_small, self.pop_size - n_roll)
         n_rest = self.pop_size - n_roll
         self._centres = np.empty((2, problem.dim))
         self._lo2 = np.ascontiguousarray(np.broadcast_to(self._lo, (2, problem.dim)))
@@ -452,7 +451,8 @@ class DBO(Algorithm):
         rng = self._rng
         n_roll = self.roles[0]
         p, q = self.p[:n_roll], self.q[:n_roll]
-        worst = self.x[argworst(self.cv_x, self.f_x)]
+        cv_x = self.cv_x
+        worst = self.x[self.f_x.argmax() if cv_x[cv_x.argmax()] == 0.0 else argworst(cv_x, self.f_x)]
         u = rng.random((3 if self.angle == "continuous" else 2, n_roll))
         x = ball_rolling(p, q, worst, natural_coefficient(u[1], self.lam), self.k, self.b)
         roll = u[0].tolist()
@@ -474,7 +474,8 @@ class DBO(Algorithm):
         n_roll, n_brood, n_small, n_thief = self.roles
         d = self._problem.dim
         R = self.factor(self._t + 1)
-        x_star = self.x[argbest(self.cv_x, self.f_x)]
+        cv_x = self.cv_x
+        x_star = self.x[self.f_x.argmin() if cv_x[cv_x.argmax()] == 0.0 else argbest(cv_x, self.f_x)]
         x_best = self.xb
         centres = self._centres
         centres[0] = x_star
