@@ -223,10 +223,19 @@ class TuningProblem(Problem):
     space : GainSpace
     cost : Cost
     log : EvaluationLog, optional
+    reuse : bool
+        Answer rows already simulated in this run from the log (the objective is deterministic, so a
+        candidate clipped to the same corner twice costs one simulation). False simulates every
+        evaluation except those replayed from a loaded checkpoint (for timing the full budget).
     """
 
     def __init__(
-        self, scenario: Scenario, space: GainSpace, cost: Cost | None = None, log: EvaluationLog | None = None
+        self,
+        scenario: Scenario,
+        space: GainSpace,
+        cost: Cost | None = None,
+        log: EvaluationLog | None = None,
+        reuse: bool = True,
     ) -> None:
         n = scenario.nominal.n
         lo, hi = space.bounds(n)
@@ -238,6 +247,8 @@ class TuningProblem(Problem):
         self.simulations = 0
         self.simulation_time = 0.0
         self.failures = 0
+        self.reuse = bool(reuse)
+        self._replayable = frozenset(self.log.costs)
 
     def controllers(self, X: np.ndarray) -> list[Controller]:
         """The controllers of the rows of ``X`` (n, dim)."""
@@ -246,7 +257,8 @@ class TuningProblem(Problem):
 
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         keys = [EvaluationLog.key(x) for x in X]
-        todo = [i for i, k in enumerate(keys) if k not in self.log.costs]
+        known = self.log.costs if self.reuse else self._replayable
+        todo = [i for i, k in enumerate(keys) if k not in known]
         if todo:
             t0 = time.perf_counter()
             res = self.scenario.simulate(self.controllers(X[todo]))
@@ -332,6 +344,7 @@ def tune(
     resume: bool = False,
     callback: Callable[[IterationInfo], bool | None] | None = None,
     seed: int | None = None,
+    reuse: bool = True,
     **params: Any,
 ) -> TuningResult:
     """Tune a controller's gains on a scenario with a population optimiser.
@@ -363,6 +376,8 @@ def tune(
         Called after every iteration with an :class:`~armtune.optim.IterationInfo`; True stops.
     seed : int, optional
         Recorded in the checkpoint's identity (use the seed ``rng`` came from).
+    reuse : bool
+        See :class:`TuningProblem`.
     **params
         Algorithm parameters.
     """
@@ -382,7 +397,7 @@ def tune(
     log = EvaluationLog(path, meta)
     if resume:
         log.load()
-    problem = TuningProblem(scenario, space, cost, log)
+    problem = TuningProblem(scenario, space, cost, log, reuse=reuse)
     t0 = time.perf_counter()
     budget = {"max_evals": max_evals} if max_evals is not None else {"max_iters": iterations}
     result = minimize(problem, algorithm, rng=rng, callback=callback, pop_size=population, **budget, **params)

@@ -70,7 +70,7 @@ def test_kernel_agrees_with_reference_engine(arm, short_motion, rng, name):
     assert _compare(k, r) < 1e-9
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "semi_implicit_euler"])
+@pytest.mark.parametrize("integrator", ["rk4", "rk4_sdirk2", "semi_implicit_euler"])
 def test_integrators_and_substeps_agree_with_reference(arm, short_motion, rng, integrator):
     T = len(short_motion.t)
     dist = rough_disturbance(T, 6, rng)
@@ -199,7 +199,7 @@ def test_integrators_converge_at_their_orders(arm, short_motion):
     ctrl = [ComputedTorquePD(kp=100.0, kd=20.0)]
     q0 = short_motion.q[0] + 0.05
     fine = simulate(arm, short_motion, ctrl, q0=q0, substeps=64).q[0, -1]
-    for integrator, expected_ratio in (("rk4", 16.0), ("semi_implicit_euler", 2.0)):
+    for integrator, expected_ratio in (("rk4", 16.0), ("rk4_sdirk2", 16.0), ("semi_implicit_euler", 2.0)):
         errs = [
             np.max(
                 np.abs(
@@ -237,6 +237,9 @@ def test_stiff_wrist_friction_stays_stable_and_accurate_at_1ms(arm, short_motion
     np.testing.assert_allclose(coarse.metric("IAE", total=False), fine.metric("IAE", total=False), rtol=0.03)
     errs = [np.max(np.abs(runs[s].q[0] - fine.q[0])) for s in (1, 2, 4)]
     assert errs[0] / errs[1] > 1.7 and errs[1] / errs[2] > 1.7
+    # the second-order friction half-steps buy nothing under stick-slip: same error at 1 ms
+    sdirk = simulate(plant, short_motion, ctrl, nominal=arm, integrator="rk4_sdirk2")
+    np.testing.assert_allclose(np.max(np.abs(sdirk.q[0] - fine.q[0])), errs[0], rtol=0.2)
 
 
 def test_flange_metrics_from_series(arm, short_motion):
@@ -287,3 +290,27 @@ def arm_ideal(arm, motion, k):
     from armtune.robot import inverse_dynamics
 
     return inverse_dynamics(arm, motion.q[k], motion.qd[k], motion.qdd[k])
+
+
+def test_friction_half_steps_orders_with_smooth_friction(arm, short_motion):
+    """Viscous friction only (smooth): backward-Euler halves are first order, SDIRK2 halves second."""
+    plant = xarm6(armature=0.02).replace(viscous=np.full(6, 2.0))
+    nominal = xarm6(armature=0.02)
+    ctrl = [ComputedTorquePD(kp=100.0, kd=20.0)]
+    q0 = short_motion.q[0] + 0.05
+    fine = simulate(plant, short_motion, ctrl, nominal=nominal, q0=q0, substeps=64, integrator="rk4_sdirk2")
+    fine = fine.q[0]
+    for integrator, expected in (("rk4", 2.0), ("rk4_sdirk2", 4.0)):
+        errs = [
+            np.max(
+                np.abs(
+                    simulate(
+                        plant, short_motion, ctrl, nominal=nominal, q0=q0, substeps=s, integrator=integrator
+                    ).q[0]
+                    - fine
+                )
+            )
+            for s in (1, 2, 4)
+        ]
+        for r in (errs[0] / errs[1], errs[1] / errs[2]):
+            assert 0.75 * expected < r < 1.3 * expected, (integrator, errs)

@@ -22,7 +22,7 @@ from armtune.sim.loader import load_kernel
 from armtune.sim.result import SimulationResult, metrics_rows
 from armtune.trajectories import Trajectory
 
-INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1}
+INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1, "rk4_sdirk2": 2}
 
 
 @dataclass(frozen=True)
@@ -338,8 +338,10 @@ def simulate(
         The controller's model (default: the plant). Must share the plant's kinematics.
     disturbance : Disturbance, optional
         Pre-sampled flange wrench and sensor noise (default: none), shared or per candidate.
-    integrator : {"rk4", "semi_implicit_euler"}
-        Plant integrator; friction is treated implicitly by both (see :mod:`armtune.sim.kernel`).
+    integrator : {"rk4", "rk4_sdirk2", "semi_implicit_euler"}
+        Plant integrator; friction is treated implicitly by all (see :mod:`armtune.sim.kernel`):
+        RK4 with backward-Euler friction half-steps, with second-order SDIRK friction half-steps, or
+        semi-implicit Euler.
     substeps : int
         Plant steps per control period.
     record : bool

@@ -13,14 +13,16 @@ Plant step
 ----------
 Friction (viscous ``b v`` plus Coulomb ``F_c tanh(v / v_s)``) on a light joint is stiff: ``b / M_jj``
 reaches 7,000 1/s on the xArm6 wrist, beyond explicit RK4's stability limit at 1 ms. So friction is
-always treated implicitly: ``"rk4"`` is classical RK4 on the rigid-body dynamics with the friction
-split off symmetrically (Strang splitting: half a step of friction, the RK4 step, half a step
-again), the friction half-steps ``M(q) v' = -f(v)`` solved by the two-stage L-stable SDIRK method
-of Alexander (1977), so the whole step is second order and stable however stiff the friction; and
-``"semi_implicit_euler"`` solves ``M (v+ - v) + h f(v+) = h (tau - b + J^T W)`` and then moves
-``q+ = q + h v+`` (first order). Each implicit equation is solved by Newton's method with a line
-search on its convex potential, which converges for any step. Without friction, ``"rk4"`` is exactly
-classical RK4.
+always treated implicitly. ``"rk4"`` is classical RK4 on the rigid-body dynamics with the friction
+split off symmetrically (Strang splitting: half a step of friction ``M(q) v' = -f(v)``, the RK4 step,
+half a step again), each friction half-step by backward Euler (L-stable). ``"rk4_sdirk2"`` solves the
+friction half-steps with the two-stage L-stable SDIRK of Alexander (1977) instead: second order
+where the friction is smooth, twice the implicit solves. Under stick-slip (a joint that sticks and
+slips, as the xArm6 wrist does with its URDF friction) both are first order and their errors at
+1 ms agree to a few percent, so the default is the cheaper one. ``"semi_implicit_euler"`` solves
+``M (v+ - v) + h f(v+) = h (tau - b + J^T W)`` and then moves ``q+ = q + h v+`` (first order). Each
+implicit equation is solved by Newton's method with a line search on its convex potential, which
+converges for any step. Without friction, ``"rk4"`` is exactly classical RK4.
 
 References
 ----------
@@ -52,6 +54,7 @@ from armtune.sim.dynamics import bias, cholesky_solve, mass_matrix
 
 RK4 = 0
 SEMI_IMPLICIT_EULER = 1
+RK4_SDIRK2 = 2
 
 OK = 0
 DIVERGED = 1
@@ -87,20 +90,24 @@ def friction(visc, coul, vs, v, f, df):
 
 
 @njit(cache=True, inline="always")
-def _evaluate(M, v, x, c, r, visc, coul, vs, f, df, g, with_potential):
+def _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, with_potential):
     """Residual ``g = M (x - v) + c f(x) - r`` of the implicit friction equation, ``f`` and ``df`` at x.
 
-    Returns ``(max |g|, size of the terms of g, potential)`` (the potential only if
-    ``with_potential``, else 0): the potential
+    Returns ``(max |g|, a bound on the size of its terms, potential)`` (the potential only if
+    ``with_potential``, else 0); ``mmax`` is ``max |M_ij|`` and ``d`` scratch. The potential
     ``phi = 1/2 (x - v)^T M (x - v) + c sum_j (b_j x_j^2 / 2 + F_j v_s log cosh(x_j / v_s)) - r^T x``
     is strictly convex with gradient ``g``, the merit function of the Newton iteration (log cosh is
     evaluated as log1p(2 sinh^2(y/2)) near zero, where the textbook form cancels to noise).
     """
     n = v.shape[0]
-    gnorm = 0.0
-    scale = 1e-300
     phi = 0.0
+    dmax = 0.0
+    fmax = 0.0
+    rmax = 0.0
     for j in range(n):
+        d[j] = x[j] - v[j]
+        dmax = max(dmax, abs(d[j]))
+        rmax = max(rmax, abs(r[j]))
         if coul[j] != 0.0:
             y = x[j] / vs
             a = abs(y)
@@ -120,20 +127,20 @@ def _evaluate(M, v, x, c, r, visc, coul, vs, f, df, g, with_potential):
         else:
             f[j] = visc[j] * x[j]
             df[j] = visc[j]
-            phi += c * 0.5 * visc[j] * x[j] * x[j]
+            if with_potential:
+                phi += c * 0.5 * visc[j] * x[j] * x[j]
+        fmax = max(fmax, abs(f[j]))
+    gnorm = 0.0
     for i in range(n):
-        s = c * f[i] - r[i]
-        a = abs(c * f[i]) + abs(r[i])
         mi = 0.0
         for j in range(n):
-            t = M[i, j] * (x[j] - v[j])
-            mi += t
-            a += abs(t)
-        s += mi
+            mi += M[i, j] * d[j]
+        s = mi + c * f[i] - r[i]
         g[i] = s
-        phi += 0.5 * (x[i] - v[i]) * mi - r[i] * x[i]
         gnorm = max(gnorm, abs(s))
-        scale = max(scale, a)
+        if with_potential:
+            phi += 0.5 * d[i] * mi - r[i] * x[i]
+    scale = n * mmax * dmax + c * fmax + rmax + 1e-300
     return gnorm, scale, phi
 
 
@@ -146,12 +153,18 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
     three steps, and no potential to evaluate); once one does not, the iteration switches for good
     to Newton with a backtracking (Armijo) line search on the potential, which converges from any
     start. It stops when the residual is at roundoff level relative to its terms, or after a full
-    step shorter than 1e-9 (which then leaves an error of about 1e-16). Returns False if it fails.
-    ``work`` (8, n) and ``A`` (n, n) are scratch.
+    step shorter than 1e-7 [rad/s] relative (at quadratic convergence, with the curvature of the
+    tanh friction at v_s = 0.01 rad/s, that leaves an error below 1e-12). Returns False if it fails.
+    ``work`` (9, n) and ``A`` (n, n) are scratch.
     """
     n = v.shape[0]
     f, df, g, dx, xt, ft, dft, gt = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
-    gnorm, scale, phi = _evaluate(M, v, x, c, r, visc, coul, vs, f, df, g, False)
+    d = work[8]
+    mmax = 0.0
+    for i in range(n):
+        for j in range(n):
+            mmax = max(mmax, abs(M[i, j]))
+    gnorm, scale, phi = _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, False)
     guarded = False
     for _it in range(80):
         if gnorm <= 1e-14 * scale:
@@ -168,12 +181,12 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
         if not guarded:
             for i in range(n):
                 xt[i] = x[i] + dx[i]
-            gtn, ts, phit = _evaluate(M, v, xt, c, r, visc, coul, vs, ft, dft, gt, False)
+            gtn, ts, phit = _evaluate(M, mmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d, False)
             if gtn <= 0.5 * gnorm:
                 accepted = True
             else:
                 guarded = True
-                gnorm, scale, phi = _evaluate(M, v, x, c, r, visc, coul, vs, f, df, g, True)
+                gnorm, scale, phi = _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, True)
         if guarded:
             slope = 0.0
             for i in range(n):
@@ -181,7 +194,7 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
             for _ls in range(40):
                 for i in range(n):
                     xt[i] = x[i] + step * dx[i]
-                gtn, ts, phit = _evaluate(M, v, xt, c, r, visc, coul, vs, ft, dft, gt, True)
+                gtn, ts, phit = _evaluate(M, mmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d, True)
                 if phit <= phi + 1e-4 * step * slope + 1e-15 * abs(phi):
                     accepted = True
                     break
@@ -196,7 +209,7 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
         for i in range(n):
             x[i], f[i], df[i], g[i] = xt[i], ft[i], dft[i], gt[i]
         gnorm, scale, phi = gtn, ts, phit
-        if step == 1.0 and small <= 1e-9 * big:
+        if step == 1.0 and small <= 1e-7 * big:
             return True
     return gnorm <= 1e-10 * scale
 
@@ -205,12 +218,22 @@ SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
 
 
 @njit(cache=True)
-def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A):
-    """Advance ``M v' = -f(v)`` (q frozen) by ``tau_f`` [s] with 2-stage SDIRK; result in ``v``."""
+def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A, second_order):
+    """Advance ``M v' = -f(v)`` (q frozen) by ``tau_f`` [s]; result in ``v``.
+
+    Backward Euler (one implicit solve, L-stable, first order), or with ``second_order`` the
+    two-stage L-stable SDIRK of Alexander (two solves, second order).
+    """
     n = v.shape[0]
-    g = SDIRK_GAMMA
     for i in range(n):
         x[i] = v[i]
+    if not second_order:
+        if not implicit_velocity(M, v, tau_f, zero, visc, coul, vs, x, work, A):
+            return False
+        for i in range(n):
+            v[i] = x[i]
+        return True
+    g = SDIRK_GAMMA
     if not implicit_velocity(M, v, g * tau_f, zero, visc, coul, vs, x, work, A):
         return False
     for i in range(n):
@@ -223,8 +246,10 @@ def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A):
 
 
 @njit(cache=True)
-def _accel(q, v, tau, S, P, arm, W, M, h, rhs, out):
-    mass_matrix(q, S, P, arm, M)
+def _accel(q, v, tau, S, P, arm, W, M, h, rhs, out, known):
+    """Accelerations ``M(q)^-1 (tau - C qd - G + J^T W)``; ``M`` already holds M(q) when ``known``."""
+    if not known:
+        mass_matrix(q, S, P, arm, M)
     bias(q, v, S, P, arm, W, h)
     for i in range(q.shape[0]):
         rhs[i] = tau[i] - h[i]
@@ -233,12 +258,14 @@ def _accel(q, v, tau, S, P, arm, W, M, h, rhs, out):
 
 @njit(cache=True)
 def plant_step(
-    integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_friction, scratch, work, M, A
+    integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_friction, scratch, work, M, A, Mq, cached
 ):
     """Advance ``(q, v)`` in place by one plant step of ``h_step`` [s] under held ``tau`` and ``W``.
 
     Returns False when a linear solve fails (a non-SPD inertia: the state has gone bad). ``scratch``
-    (13, n), ``work`` (8, n), ``M`` and ``A`` (n, n) are preallocated scratch.
+    (13, n), ``work`` (9, n), ``M`` and ``A`` (n, n) are preallocated scratch; ``Mq`` (n, n) holds
+    M(q) at the current ``q`` when ``cached[0]`` is set (the closing friction half-step computes it,
+    the next step's opening half and first RK4 stage reuse it).
     """
     n = q.shape[0]
     h = scratch[0]
@@ -252,55 +279,60 @@ def plant_step(
     zero = scratch[12]
     for i in range(n):
         zero[i] = 0.0
+    if cached[0] == 0.0:
+        mass_matrix(q, S, P, arm, Mq)
+        cached[0] = 1.0
+    second = integrator == RK4_SDIRK2
     if integrator == SEMI_IMPLICIT_EULER:
-        mass_matrix(q, S, P, arm, M)
         bias(q, v, S, P, arm, W, h)
         for i in range(n):
             rhs[i] = h_step * (tau[i] - h[i])
         if has_friction:
             for i in range(n):
                 xv[i] = v[i]
-            if not implicit_velocity(M, v, h_step, rhs, visc, coul, vs, xv, work, A):
+            if not implicit_velocity(Mq, v, h_step, rhs, visc, coul, vs, xv, work, A):
                 return False
         else:
-            if not cholesky_solve(M, rhs, xv):
+            if not cholesky_solve(Mq, rhs, xv):
                 return False
             for i in range(n):
                 xv[i] += v[i]
         for i in range(n):
             v[i] = xv[i]
             q[i] += h_step * v[i]
+        cached[0] = 0.0
         return True
     if has_friction:
-        mass_matrix(q, S, P, arm, M)
-        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A):
+        if not friction_flow(Mq, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A, second):
             return False
-    if not _accel(q, v, tau, S, P, arm, W, M, h, rhs, k1v):
+    if not _accel(q, v, tau, S, P, arm, W, Mq, h, rhs, k1v, True):
         return False
     for i in range(n):
         k1q[i] = v[i]
         qt[i] = q[i] + 0.5 * h_step * k1q[i]
         vt[i] = v[i] + 0.5 * h_step * k1v[i]
-    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k2v):
+    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k2v, False):
         return False
     for i in range(n):
         k2q[i] = vt[i]
         qt[i] = q[i] + 0.5 * h_step * k2q[i]
         vt[i] = v[i] + 0.5 * h_step * k2v[i]
-    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k3v):
+    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k3v, False):
         return False
     for i in range(n):
         k3q[i] = vt[i]
         qt[i] = q[i] + h_step * k3q[i]
         vt[i] = v[i] + h_step * k3v[i]
-    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k4v):
+    if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k4v, False):
         return False
     for i in range(n):
         q[i] += h_step / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + vt[i])
         v[i] += h_step / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
+    cached[0] = 0.0
     if has_friction:
-        mass_matrix(q, S, P, arm, M)
-        if not friction_flow(M, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A):
+        mass_matrix(q, S, P, arm, Mq)
+        cached[0] = 1.0
+        if not friction_flow(Mq, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A, second):
             return False
     return True
 
@@ -404,9 +436,11 @@ def run_one(
     raw = np.ones((2, n))
     filt = np.ones((2, n))
     scratch = np.zeros((13, n))
-    work = np.zeros((8, n))
+    work = np.zeros((9, n))
     Mp = np.empty((n, n))
     Ap = np.empty((n, n))
+    Mq = np.empty((n, n))
+    cached = np.zeros(1)
     h_sub = dt / substeps
     acc = metrics[b]
     for j in range(n):
@@ -510,6 +544,8 @@ def run_one(
                 work,
                 Mp,
                 Ap,
+                Mq,
+                cached,
             )
             if not ok:
                 break

@@ -75,9 +75,13 @@ def _solve_implicit(
 _GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
 
 
-def _friction_flow(robot: RobotModel, M: np.ndarray, v: np.ndarray, tau_f: float, vs: float) -> np.ndarray:
-    """``M v' = -f(v)`` over ``tau_f`` [s] by Alexander's 2-stage SDIRK (L-stable, order 2)."""
+def _friction_flow(
+    robot: RobotModel, M: np.ndarray, v: np.ndarray, tau_f: float, vs: float, second_order: bool
+) -> np.ndarray:
+    """``M v' = -f(v)`` over ``tau_f`` [s]: backward Euler, or Alexander's 2-stage SDIRK (order 2)."""
     zero = np.zeros_like(v)
+    if not second_order:
+        return _solve_implicit(robot, M, v, tau_f, zero, vs)
     v1 = _solve_implicit(robot, M, v, _GAMMA * tau_f, zero, vs)
     k1 = (v1 - v) / (_GAMMA * tau_f)
     return _solve_implicit(robot, M, v + (1.0 - _GAMMA) * tau_f * k1, _GAMMA * tau_f, zero, vs)
@@ -89,13 +93,14 @@ def _step(
     vs = req.friction_velocity
     wrench = W if np.any(W != 0.0) else None
     has_friction = bool(np.any(robot.viscous != 0.0) or np.any(robot.coulomb != 0.0))
+    second = req.integrator == "rk4_sdirk2"
     if req.integrator == "semi_implicit_euler":
         rhs = h * (tau - pin_ref.inverse_dynamics(robot, q, v, np.zeros(robot.n), wrench))
         M = pin_ref.mass_matrix(robot, q)
         v = _solve_implicit(robot, M, v, h, rhs, vs) if has_friction else v + np.linalg.solve(M, rhs)
         return q + h * v, v
     if has_friction:
-        v = _friction_flow(robot, pin_ref.mass_matrix(robot, q), v, 0.5 * h, vs)
+        v = _friction_flow(robot, pin_ref.mass_matrix(robot, q), v, 0.5 * h, vs, second)
 
     def acc(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
         return pin_ref.forward_dynamics(robot, qq, vv, tau, wrench)
@@ -107,7 +112,7 @@ def _step(
     q = q + h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
     v = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
     if has_friction:
-        v = _friction_flow(robot, pin_ref.mass_matrix(robot, q), v, 0.5 * h, vs)
+        v = _friction_flow(robot, pin_ref.mass_matrix(robot, q), v, 0.5 * h, vs, second)
     return q, v
 
 

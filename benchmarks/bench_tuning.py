@@ -1,0 +1,80 @@
+"""Wall time of the paper's full tuning budget: I-DBO, population 30, 10 iterations = 330 simulations.
+
+The job is the Table 4 experiment's DBO-fuzzy-PD search: the xArm6 on the paper's 10 s circle at
+1 kHz with RK4, the 'paper' disturbance on, unmodelled joint friction in the plant, base gains in
+[0, 200]^2, the whole population simulated as one batch by the compiled kernel. Every one of the 330
+evaluations is simulated (``reuse=False``: no answering repeated candidates from the log). The
+kernel is compiled (or loaded from its cache) before the clock starts.
+
+Baseline in the same run: one simulation of the same scenario by the plain Python + Pinocchio loop
+of ``bench_sim.py``, times 330 (what the same budget costs without the kernel).
+
+Run: ``python benchmarks/bench_tuning.py``. The last line is ``paper_budget_tuning_s = <seconds>``
+(target: under 20).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from armtune.controllers import ComputedTorquePD
+from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.disturbances import make_disturbance
+from armtune.experiments.table4 import Table4Config, build_models
+from armtune.trajectories import paper_circle
+from armtune.tuning import Cost, GainSpace, Scenario, tune
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_sim import naive_run
+
+
+def main() -> None:
+    cfg = Table4Config()
+    nominal, plant = build_models(cfg)
+    motion = paper_circle(nominal)
+    dist = make_disturbance("paper", T=len(motion.t), n=nominal.n, dt=motion.dt, rng=np.random.default_rng(0))
+    scenario = Scenario(plant=plant, nominal=nominal, reference=motion, disturbance=dist)
+    pd = ComputedTorquePD(kp=100.0, kd=20.0)
+    fuzzy = FuzzyPD.from_run(pd, scenario.simulate([pd], record=True), rules="critical", quantile=0.9)
+    t0 = time.perf_counter()
+    scenario.simulate([fuzzy] * 2)
+    print(f"warm-up (kernel load or compile): {time.perf_counter() - t0:.2f} s")
+
+    t0 = time.perf_counter()
+    res = tune(
+        scenario,
+        GainSpace(fuzzy),
+        rng=np.random.default_rng(1),
+        algorithm="idbo",
+        population=30,
+        iterations=10,
+        cost=Cost("IAE_sum"),
+        reuse=False,
+    )
+    wall = time.perf_counter() - t0
+    print(
+        f"I-DBO tuning: {res.optimizer.n_evals} evaluations, {res.simulations} simulations, "
+        f"{res.failures} stopped as failed, best Kp = {res.x[0]:.3f}, Kd = {res.x[1]:.3f}, "
+        f"cost {res.cost:.6g}"
+    )
+    print(
+        f"kernel: {wall:.2f} s wall ({res.simulation_time:.2f} s simulating), "
+        f"{res.simulations / res.simulation_time:.1f} simulations/s"
+    )
+
+    t0 = time.perf_counter()
+    naive_run(nominal, motion, dist, 100.0, 20.0)
+    naive = time.perf_counter() - t0
+    print(
+        f"baseline: plain Python + Pinocchio, one simulation {naive:.2f} s (frictionless plant, PD), "
+        f"x 330 = {330 * naive:.0f} s; ratio {330 * naive / wall:.1f}x"
+    )
+    print(f"paper_budget_tuning_s = {wall:.2f}")
+
+
+if __name__ == "__main__":
+    main()
