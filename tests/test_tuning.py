@@ -137,3 +137,28 @@ def test_bad_cost_and_budget():
         Cost("MSE")
     with pytest.raises(OptimizationError, match="non-negative"):
         Cost(effort_weight=-1.0)
+
+
+def test_rule_levels_can_be_tuned_and_stay_symmetric(scenario):
+    from armtune.controllers.fuzzy_pd import FuzzyPD
+    from armtune.tuning import symmetric_cells
+
+    cells = symmetric_cells(5)
+    assert len(cells) == 12 and (2, 2) not in cells
+    fz = FuzzyPD(ComputedTorquePD(), rules="critical", e_max=0.01, de_max=0.1)
+    space = GainSpace(fz, tune_rules=True)
+    assert space.dim(6) == 2 + 24
+    assert space.names(6)[2] == "kp[NL,NL]"
+    x = np.r_[150.0, 30.0, np.linspace(0.5, 2.0, 24)]
+    c = space.decode(x, 6)
+    for table in (c.rules.kp, c.rules.kd):
+        np.testing.assert_array_equal(table, table[::-1, ::-1])
+        assert table[2, 2] == 1.0
+    assert c.rules.kp[0, 0] == 0.5 and c.rules.kd[cells[-1]] == 2.0
+    assert c.kp == 150.0 and c.kd == 30.0
+    res = tune(scenario, space, rng=np.random.default_rng(4), population=6, iterations=1)
+    assert res.optimizer.n_evals == 12 and np.isfinite(res.cost)
+    with pytest.raises(OptimizationError, match="FuzzyPD"):
+        GainSpace(ComputedTorquePD(), tune_rules=True)
+    with pytest.raises(OptimizationError, match="not a box"):
+        GainSpace(ComputedTorquePD(), kp_bounds=(10.0, 1.0))

@@ -489,6 +489,9 @@ def tune(
     budget: int = typer.Option(330, help="Closed-loop simulations (objective evaluations)."),
     population: int = typer.Option(30, help="Population size."),
     per_joint: bool = typer.Option(False, "--per-joint", help="Tune a (Kp, Kd) pair per joint (12-D)."),
+    tune_rules: bool = typer.Option(
+        False, "--tune-rules", help="Also tune the fuzzy rule levels (symmetric tables, 24 more dimensions)."
+    ),
     cost: str = typer.Option("IAE_sum", help="Cost metric: IAE_sum (the authors' code), IAE, ISE, ..."),
     effort_weight: float = typer.Option(0.0, help="Weight of the control effort in the cost."),
     rules: str = typer.Option("critical", help="Fuzzy rule table for the fuzzy controllers."),
@@ -528,7 +531,7 @@ def tune(
         try:
             res = run_tune(
                 scenario,
-                GainSpace(template, per_joint=per_joint),
+                GainSpace(template, per_joint=per_joint, tune_rules=tune_rules),
                 rng=np.random.default_rng(seed),
                 algorithm=optimizer,
                 population=population,

@@ -123,6 +123,21 @@ class Cost:
         return np.where(result.ok, cost, np.inf)
 
 
+def symmetric_cells(m: int) -> list[tuple[int, int]]:
+    """Representative rule cells of an ``m x m`` table symmetric under ``(e, de) -> (-e, -de)``.
+
+    Cell ``(i, j)`` is tied to ``(m - 1 - i, m - 1 - j)``; the centre ``(ZO, ZO)`` is excluded (its
+    factor stays 1, so the scheduler leaves the tuned PD alone on track). ``(m*m - 1) / 2`` cells.
+    """
+    cells = []
+    for i in range(m):
+        for j in range(m):
+            k, kk = i * m + j, (m - 1 - i) * m + (m - 1 - j)
+            if k < kk:
+                cells.append((i, j))
+    return cells
+
+
 @dataclass(frozen=True)
 class GainSpace:
     """How a search vector becomes a controller.
@@ -131,44 +146,109 @@ class GainSpace:
     ----------
     template : Controller
         The controller whose base gains are tuned (for :class:`~armtune.controllers.fuzzy_pd.FuzzyPD`,
-        its base PD's gains; the scheduler stays as given).
+        its base PD's gains; the scheduler stays as given unless ``tune_rules``).
     per_joint : bool
         False: one shared ``(Kp, Kd)`` pair, the paper's search (2 dimensions). True: a pair per
         joint (``2 n`` dimensions, all Kp then all Kd).
     kp_bounds, kd_bounds : tuple of float
         Search box; the paper's is ``[0, 200]`` for both.
+    tune_rules : bool
+        Also tune the output levels of a FuzzyPD template's rule tables: the free levels of tables
+        kept symmetric under ``(e, de) -> (-e, -de)`` with factor 1 at ``(ZO, ZO)`` (12 per table for
+        five sets, 24 in all), in ``rule_bounds``. Monotonicity between neighbours is not imposed.
+    rule_bounds : tuple of float
+        Bounds of the tuned factor levels.
     """
 
     template: Controller
     per_joint: bool = False
     kp_bounds: tuple[float, float] = (0.0, 200.0)
     kd_bounds: tuple[float, float] = (0.0, 200.0)
+    tune_rules: bool = False
+    rule_bounds: tuple[float, float] = (0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        for name in ("kp_bounds", "kd_bounds", "rule_bounds"):
+            lo, hi = getattr(self, name)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+                raise OptimizationError(
+                    f"{name} = {getattr(self, name)} is not a box: need finite lower <= upper"
+                )
+        if self.tune_rules and self._rules() is None:
+            raise OptimizationError("tune_rules needs a FuzzyPD template (a controller with rule tables)")
+
+    def _rules(self) -> Any:
+        return getattr(self.template, "rules", None) if hasattr(self.template, "with_rules") else None
+
+    def _cells(self) -> list[tuple[int, int]]:
+        rules = self._rules()
+        return symmetric_cells(rules.sets.m) if self.tune_rules and rules is not None else []
 
     def dim(self, n: int) -> int:
         """Search dimension for an ``n``-joint arm."""
-        return 2 * n if self.per_joint else 2
+        return (2 * n if self.per_joint else 2) + 2 * len(self._cells())
 
     def bounds(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds, shape (dim,) each."""
         k = n if self.per_joint else 1
-        lo = np.r_[np.full(k, self.kp_bounds[0]), np.full(k, self.kd_bounds[0])]
-        hi = np.r_[np.full(k, self.kp_bounds[1]), np.full(k, self.kd_bounds[1])]
+        r = 2 * len(self._cells())
+        lo = np.r_[
+            np.full(k, self.kp_bounds[0]), np.full(k, self.kd_bounds[0]), np.full(r, self.rule_bounds[0])
+        ]
+        hi = np.r_[
+            np.full(k, self.kp_bounds[1]), np.full(k, self.kd_bounds[1]), np.full(r, self.rule_bounds[1])
+        ]
         return lo, hi
 
     def names(self, n: int) -> tuple[str, ...]:
-        """Variable names (``kp``, ``kd`` or ``kp1..kpn``, ``kd1..kdn``)."""
-        if not self.per_joint:
-            return ("kp", "kd")
-        return tuple(f"kp{j + 1}" for j in range(n)) + tuple(f"kd{j + 1}" for j in range(n))
+        """Variable names (``kp``, ``kd`` or ``kp1..kpn``, ``kd1..kdn``; rule cells ``kp[NS,PL]``...)."""
+        gains = (
+            ("kp", "kd")
+            if not self.per_joint
+            else (tuple(f"kp{j + 1}" for j in range(n)) + tuple(f"kd{j + 1}" for j in range(n)))
+        )
+        cells = self._cells()
+        if not cells:
+            return tuple(gains)
+        labels = self._rules().sets.labels
+        return tuple(gains) + tuple(
+            f"{out}[{labels[i]},{labels[j]}]" for out in ("kp", "kd") for i, j in cells
+        )
 
     def decode(self, x: np.ndarray, n: int) -> Controller:
         """The controller of search vector ``x`` (dim,)."""
         x = np.asarray(x, dtype=float)
         if x.shape != (self.dim(n),):
             raise OptimizationError(f"a gain vector must have {self.dim(n)} entries, got shape {x.shape}")
-        if self.per_joint:
-            return self.template.with_gains(x[:n].copy(), x[n:].copy())
-        return self.template.with_gains(float(x[0]), float(x[1]))
+        k = n if self.per_joint else 1
+        kp, kd = x[:k], x[k : 2 * k]
+        ctrl = (
+            self.template.with_gains(kp.copy(), kd.copy())
+            if self.per_joint
+            else self.template.with_gains(float(kp[0]), float(kd[0]))
+        )
+        cells = self._cells()
+        if not cells:
+            return ctrl
+        from armtune.fuzzy import SchedulerRules
+
+        rules = self._rules()
+        m = rules.sets.m
+        tables = []
+        levels = x[2 * k :]
+        for o in range(2):
+            t = np.ones((m, m))
+            for c, (i, j) in enumerate(cells):
+                t[i, j] = t[m - 1 - i, m - 1 - j] = levels[o * len(cells) + c]
+            tables.append(t)
+        tuned = SchedulerRules(
+            tables[0],
+            tables[1],
+            rules.sets,
+            name=f"{rules.name or 'rules'}-tuned",
+            description="rule levels tuned by armtune.tuning",
+        )
+        return ctrl.with_rules(tuned)  # type: ignore[attr-defined]
 
 
 class EvaluationLog:
@@ -391,7 +471,16 @@ def tune(
         "max_evals": max_evals,
         "seed": seed,
         "cost": repr(cost or Cost()),
-        "space": repr((type(space.template).__name__, space.per_joint, space.kp_bounds, space.kd_bounds)),
+        "space": repr(
+            (
+                type(space.template).__name__,
+                space.per_joint,
+                space.kp_bounds,
+                space.kd_bounds,
+                space.tune_rules,
+                space.rule_bounds,
+            )
+        ),
         "params": repr(sorted(params.items())),
     }
     log = EvaluationLog(path, meta)
