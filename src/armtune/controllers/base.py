@@ -118,3 +118,25 @@ class Controller:
     def describe(self) -> str:
         """One line naming the law and gains."""
         return f"{type(self).__name__}(law={self.law}, mode={self.mode}, kp={self.kp}, kd={self.kd})"
+
+
+_MODEL_STATES = {"desired": "ct_desired", "measured": "ct_measured"}
+
+
+class ComputedTorqueModel:
+    """Mixin of the computed-torque laws: where the nominal model is evaluated.
+
+    ``model_state = "desired"`` evaluates M0, C0 and G0 on the reference (the paper's eq. 4 and 9 as
+    the authors' code does; computed once per trajectory), ``"measured"`` on the measured state (the
+    textbook computed torque).
+    """
+
+    model_state: str = "desired"
+
+    def __post_init__(self) -> None:
+        if self.model_state not in _MODEL_STATES:
+            raise ControllerError(f"model_state must be 'desired' or 'measured', got {self.model_state!r}")
+
+    @property
+    def mode(self) -> str:
+        return _MODEL_STATES[self.model_state]

@@ -12,14 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from armtune.controllers.base import Controller
-from armtune.errors import ControllerError
-
-_STATES = {"desired": "ct_desired", "measured": "ct_measured"}
+from armtune.controllers.base import ComputedTorqueModel, Controller
 
 
 @dataclass(frozen=True)
-class CascadePD(Controller):
+class CascadePD(ComputedTorqueModel, Controller):
     """Cascaded position/velocity PD with computed torque.
 
     Parameters
@@ -36,11 +33,3 @@ class CascadePD(Controller):
     kd: Any = 157.9241
     model_state: str = "desired"
     law = "cascade"
-
-    def __post_init__(self) -> None:
-        if self.model_state not in _STATES:
-            raise ControllerError(f"model_state must be 'desired' or 'measured', got {self.model_state!r}")
-
-    @property
-    def mode(self) -> str:  # type: ignore[override]
-        return _STATES[self.model_state]

@@ -11,14 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from armtune.controllers.base import Controller, ParameterSpec
-from armtune.errors import ControllerError
-
-_STATES = {"desired": "ct_desired", "measured": "ct_measured"}
+from armtune.controllers.base import ComputedTorqueModel, Controller, ParameterSpec
 
 
 @dataclass(frozen=True)
-class ComputedTorquePD(Controller):
+class ComputedTorquePD(ComputedTorqueModel, Controller):
     """``tau = M0(x)(qdd_d + Kd e' + Kp e) + C0(x) qd + G0(x)`` with ``e = q_d - q``.
 
     Parameters
@@ -35,14 +32,6 @@ class ComputedTorquePD(Controller):
     kd: Any = 20.0
     model_state: str = "desired"
     law = "parallel"
-
-    def __post_init__(self) -> None:
-        if self.model_state not in _STATES:
-            raise ControllerError(f"model_state must be 'desired' or 'measured', got {self.model_state!r}")
-
-    @property
-    def mode(self) -> str:  # type: ignore[override]
-        return _STATES[self.model_state]
 
 
 @dataclass(frozen=True)
