@@ -565,5 +565,18 @@ def tune(
     console.print(f"results: {folder} (tuning.json, convergence.png, tracking.png, checkpoint.json)")
 
 
+@app.command()
+@handle_errors
+def report(
+    results_dir: str = typer.Argument(..., help="A results folder: one experiment's, or a reproduce run's."),
+    out: str = typer.Option("", "--out", help="Where to write the page (default RESULTS_DIR/report.html)."),
+) -> None:
+    """Build one self-contained HTML page (figures, tables, paper-vs-ours, config) that opens offline."""
+    from armtune.report import build_report
+
+    page = build_report(results_dir, out=out or None)
+    console.print(str(page), highlight=False, soft_wrap=True)
+
+
 if __name__ == "__main__":  # pragma: no cover
     app()
