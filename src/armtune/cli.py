@@ -14,6 +14,7 @@ from typing import Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from armtune._version import __version__
@@ -43,7 +44,7 @@ def handle_errors(func: F) -> F:
         except ArmtuneError as exc:
             if _STATE["debug"]:
                 raise
-            err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+            err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
         except KeyboardInterrupt:
             err_console.print("interrupted", highlight=False)
@@ -364,6 +365,260 @@ def bench_optimizers(
             table.add_row(p, *cells, f"{rows[0]['paper_value']:.10g}")
         console.print(table)
     console.print(f"results: {res.out_dir} ({', '.join(sorted(p.name for p in res.files.values()))})")
+
+
+# --- reproduce, run, config (issue 6) --------------------------------------------------------
+class _StepBars:
+    """Rich progress bars for :class:`~armtune.experiments.runner.StepProgress` events: one bar per
+    experiment, restarted (with its ETA) at every new step; the best cost so far beside it."""
+
+    def __init__(self, progress: Any) -> None:
+        self.progress = progress
+        self.tasks: dict[str, Any] = {}
+        self.steps: dict[str, str] = {}
+
+    def __call__(self, p: Any) -> None:
+        best = f"best {p.best_label} {p.best:.6g}".replace("  ", " ") if p.best is not None else ""
+        fields = {"exp": p.experiment, "best": best}
+        task = self.tasks.get(p.experiment)
+        if task is None:
+            self.tasks[p.experiment] = self.progress.add_task(p.detail, total=p.total, **fields)
+        elif p.step == "done":
+            self.progress.update(task, total=1, completed=1, description=p.detail, **fields)
+            self.progress.console.print(f"{p.experiment}: {p.detail}", highlight=False, markup=False)
+        elif self.steps.get(p.experiment) != p.step:
+            self.progress.reset(task, total=p.total, completed=p.done or 0, description=p.detail, **fields)
+        else:
+            self.progress.update(task, total=p.total, completed=p.done or 0, description=p.detail, **fields)
+        self.steps[p.experiment] = p.step
+
+
+class _StepLines:
+    """Without a terminal (logs, pipes): one line per new step and per finished experiment."""
+
+    def __init__(self) -> None:
+        self.steps: dict[str, str] = {}
+
+    def __call__(self, p: Any) -> None:
+        if self.steps.get(p.experiment) != p.step:
+            err_console.print(f"{p.experiment}: {p.detail}", highlight=False, markup=False, soft_wrap=True)
+        self.steps[p.experiment] = p.step
+
+
+def _step_bars() -> Any:
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn("[bold]{task.fields[exp]:<6}"),
+        TextColumn("{task.description}"),
+        BarColumn(bar_width=24),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[best]}"),
+        TimeElapsedColumn(),
+        TextColumn("eta"),
+        TimeRemainingColumn(),
+        console=err_console,
+        transient=True,
+    )
+
+
+def _print_summaries(summaries: Any) -> None:
+    out = console if console.is_terminal else Console(width=150)
+    for s in summaries:
+        for h in s.tables:
+            table = Table(title=escape(f"{h.title} [{s.id}, {s.budget} budget]"), title_justify="left")
+            for i, col in enumerate(h.columns):
+                table.add_column(escape(col), justify="left" if i == 0 else "right")
+            for row in h.rows:
+                table.add_row(*map(escape, row))
+            out.print(table)
+            for n in h.notes:
+                out.print(n, markup=False, highlight=False)
+            out.print()
+
+
+def _run_and_report(
+    job: Callable[[Any], Any], folder: str, report: bool, quiet: bool, as_json: bool, resume_hint: str
+) -> None:
+    """Run ``job(progress)`` with bars (unless quiet/JSON), then the tables, the report and the paths."""
+    import json
+    import time
+
+    from armtune.experiments.runner import build_report_if_available
+
+    t0 = time.perf_counter()
+    try:
+        if quiet or as_json:
+            outcome = job(None)
+        elif not err_console.is_terminal:
+            outcome = job(_StepLines())
+        else:
+            with _step_bars() as bars:
+                outcome = job(_StepBars(bars))
+    except KeyboardInterrupt:
+        err_console.print(
+            f"interrupted; the finished work is saved in {folder}. Resume with: {resume_hint}",
+            highlight=False,
+            soft_wrap=True,
+        )
+        raise typer.Exit(130) from None
+    outcomes = getattr(outcome, "outcomes", (outcome,))
+    page, note = build_report_if_available(folder) if report else (None, "report skipped (--no-report)")
+    wall = time.perf_counter() - t0
+    if as_json:
+        data = {
+            "results": str(folder),
+            "status": "complete",
+            "wall_time_s": wall,
+            "report": None if page is None else str(page),
+            "report_note": note,
+            "experiments": [o.to_dict() for o in outcomes],
+        }
+        sys.stdout.write(json.dumps(data, indent=2, default=str) + "\n")
+        return
+    if not quiet:
+        _print_summaries(o.summary for o in outcomes)
+        for o in outcomes:
+            state = "kept from an earlier run" if o.status == "skipped" else f"{o.wall_time_s:.0f} s"
+            console.print(f"{o.id}: {o.folder} ({state})", highlight=False, soft_wrap=True)
+        console.print(f"wall time {wall:.0f} s", highlight=False)
+    console.print(f"results: {folder}", highlight=False, soft_wrap=True)
+    if page is not None:
+        console.print(f"report: {page}", highlight=False, soft_wrap=True)
+    elif note and not quiet:
+        err_console.print(note, highlight=False, soft_wrap=True)
+
+
+_RESUME = typer.Option(False, "--resume", help="Continue a stopped run in --out (a complete one is kept).")
+_OVERWRITE = typer.Option(False, "--overwrite", help="Delete an earlier run in --out and start afresh.")
+_QUIET = typer.Option(False, "-q", "--quiet", help="No progress bars or tables; print only the paths.")
+_JSON = typer.Option(False, "--json", help="Print a machine-readable summary on stdout, nothing else.")
+_REPORT = typer.Option(True, "--report/--no-report", help="Build report.html in the results folder.")
+
+
+@app.command()
+@handle_errors
+def reproduce(
+    experiments: list[str] = typer.Argument(
+        None, help="Experiments to run (table1, table4, ilc; default all).", show_default=False
+    ),
+    full: bool = typer.Option(False, "--full", help="The paper's budgets (Table 1 alone: about 20 min)."),
+    out: str = typer.Option("", "--out", help="Results folder [default: results/reproduce(-full)]."),
+    resume: bool = _RESUME,
+    overwrite: bool = _OVERWRITE,
+    quiet: bool = _QUIET,
+    as_json: bool = _JSON,
+    report: bool = _REPORT,
+) -> None:
+    """Reproduce the paper: Table 1 (Figs. 3-5), Table 4 (Figs. 8-13) and the ILC trial curve.
+
+    The quick budget takes a few minutes on two cores (a fresh install adds about a minute to compile
+    the simulation kernel); --full runs the paper's budgets. Prints the paper-vs-ours tables.
+    """
+    import shlex
+
+    from armtune.experiments.runner import reproduce as run_reproduce
+
+    budget = "full" if full else "quick"
+    folder = out or ("results/reproduce-full" if full else "results/reproduce")
+    names = list(experiments or [])
+    hint = " ".join(
+        ["armtune reproduce", *map(shlex.quote, names), *(["--full"] if full else [])]
+        + ["--out", shlex.quote(folder), "--resume"]
+    )
+    _run_and_report(
+        lambda progress: run_reproduce(
+            folder, names or None, budget=budget, resume=resume, overwrite=overwrite, progress=progress
+        ),
+        folder,
+        report,
+        quiet,
+        as_json,
+        hint,
+    )
+
+
+@app.command("run")
+@handle_errors
+def run_cmd(
+    config: str = typer.Argument(..., help="An experiment TOML file (start from 'armtune config show')."),
+    out: str = typer.Option("", "--out", help="Results folder [default: results/<file name>]."),
+    resume: bool = _RESUME,
+    overwrite: bool = _OVERWRITE,
+    quiet: bool = _QUIET,
+    as_json: bool = _JSON,
+    report: bool = _REPORT,
+) -> None:
+    """Run your own experiment file (robot or URDF, motion, disturbance, controller, optimiser, budget)."""
+    import shlex
+    from pathlib import Path
+
+    from armtune.experiments.registry import load_config
+    from armtune.experiments.runner import run_config
+
+    cfg = load_config(config)
+    folder = out or str(Path("results") / Path(config).stem)
+    hint = f"armtune run {shlex.quote(config)} --out {shlex.quote(folder)} --resume"
+    _run_and_report(
+        lambda progress: run_config(cfg, folder, resume=resume, overwrite=overwrite, progress=progress),
+        folder,
+        report,
+        quiet,
+        as_json,
+        hint,
+    )
+
+
+config_app = typer.Typer(
+    help="Experiment configurations: list, show (a file to start from) and check.", no_args_is_help=True
+)
+app.add_typer(config_app, name="config")
+
+
+@config_app.command("list")
+@handle_errors
+def config_list() -> None:
+    """The registered experiments and what they reproduce."""
+    from armtune.experiments.registry import EXPERIMENTS
+
+    table = Table(title="registered experiments")
+    for col in ("name", "id", "reproduces", "title"):
+        table.add_column(col)
+    for e in EXPERIMENTS.values():
+        table.add_row(e.name, e.id, e.outputs, e.title)
+    console.print(table)
+
+
+@config_app.command("show")
+@handle_errors
+def config_show(
+    experiment: str = typer.Argument(..., help="Experiment name or id (table1, table4, ilc)."),
+    full: bool = typer.Option(False, "--full", help="The paper's budget instead of the quick one."),
+) -> None:
+    """Print a registered experiment's resolved config as TOML (save it, edit it, 'armtune run' it)."""
+    from armtune.experiments.registry import shipped_config, to_toml
+
+    cfg = shipped_config(experiment, "full" if full else "quick")
+    sys.stdout.write(to_toml(cfg, "Save this file, edit it and run it with: armtune run FILE --out DIR"))
+
+
+@config_app.command("check")
+@handle_errors
+def config_check(config: str = typer.Argument(..., help="An experiment TOML file.")) -> None:
+    """Validate an experiment file without running it."""
+    from armtune.experiments.registry import load_config
+
+    cfg = load_config(config)
+    console.print(
+        f"{config}: a valid {cfg.experiment} config (budget {cfg.budget!r})", highlight=False, soft_wrap=True
+    )
 
 
 CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")

@@ -1,4 +1,10 @@
 """Experiments that reproduce the paper's tables and figures, each a thin, versioned layer over the library.
 
 ``table1`` (``table1-v1``): the optimisers on the four engineering problems (the paper's Table 1).
+``table4`` (``table4-v1``): PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle (Table 4, Figs. 8-13).
+``ilc`` (``ilc-v1``): iterative learning (eq. 17) over repeated trials of the circle.
+
+:mod:`~armtune.experiments.registry` holds the versioned ids and the shipped TOML configs (validated by
+:mod:`~armtune.experiments.schema`); :mod:`~armtune.experiments.runner` runs them into results folders
+(``armtune run``, ``armtune reproduce``) with the headline tables of :mod:`~armtune.experiments.summary`.
 """

@@ -16,7 +16,7 @@ Outputs in ``out_dir``: ``config.json``, ``ilc.csv`` (one row per trial and vari
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -99,8 +99,12 @@ def run_ilc(
     *,
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
+    extra_formats: Sequence[str] = (),
 ) -> ILCExperimentResult:
-    """Run the ILC experiment and write its table and figure (see the module docstring)."""
+    """Run the ILC experiment and write its table and figure (see the module docstring).
+
+    ``extra_formats`` (e.g. ``("svg",)``) adds figure formats beside the PNG.
+    """
     cfg = config or ILCConfig()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -140,7 +144,7 @@ def run_ilc(
     shared = shared_learner.run(plant, reference, trials=cfg.trials, nominal=nominal, disturbance=dist)
     res = ILCExperimentResult(cfg, out, learned, shared)
     note("writing tables and figures")
-    _write(res, figures)
+    _write(res, figures, tuple(extra_formats))
     return res
 
 
@@ -177,7 +181,7 @@ def markdown(res: ILCExperimentResult) -> str:
     return "\n".join(lines)
 
 
-def _write(res: ILCExperimentResult, figures: bool) -> None:
+def _write(res: ILCExperimentResult, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
     out, files = res.out_dir, res.files
     (out / "config.json").write_text(json.dumps(res.config.to_dict(), indent=2))
     frames = []
@@ -201,4 +205,4 @@ def _write(res: ILCExperimentResult, figures: bool) -> None:
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
     np.savez_compressed(out / "feedforward.npz", t=res.learned.last.t, feedforward=res.learned.feedforward)
     if figures:
-        files["ilc_trials"] = res.learned.plot(out / "ilc_trials.png")
+        files["ilc_trials"] = res.learned.plot(out / "ilc_trials.png", extra_formats=extra_formats)

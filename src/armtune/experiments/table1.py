@@ -239,6 +239,7 @@ def run_table1(
     workers: int = 1,
     figures: bool = True,
     progress: Callable[[Table1Progress], None] | None = None,
+    extra_formats: Sequence[str] = (),
 ) -> Table1Result:
     """Run (or resume) the Table 1 experiment and write its tables and figures.
 
@@ -258,6 +259,14 @@ def run_table1(
         Write the PNG figures.
     progress : callable, optional
         Called with a :class:`Table1Progress` after each run (resumed runs first).
+    extra_formats : sequence of str
+        Further figure formats written beside each PNG, e.g. ``("svg",)``.
+
+    Notes
+    -----
+    An interruption (Ctrl-C, ``KeyboardInterrupt``) cancels the runs not yet started, lets the running
+    ones finish and checkpoints them, then propagates; ``resume=True`` continues from there. Worker
+    processes ignore SIGINT, so a Ctrl-C at the terminal reaches only this process.
 
     Returns
     -------
@@ -361,18 +370,45 @@ def run_table1(
         for cell, run in todo:
             store(cell, run, _run_one(config, cell, run))
     elif todo:
-        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
-            futures = {pool.submit(_run_one, config, cell, run): (cell, run) for cell, run in todo}
-            for fut in as_completed(futures):
-                cell, run = futures[fut]
-                store(cell, run, fut.result())
+        _run_pool(todo, config, int(workers), store)
 
     results = {cell: [Result.from_dict(done[cell][i]) for i in range(cfg.runs)] for cell in cells}
     rows = _summary_rows(cfg, results)
     tests = _tests(cfg, results)
     res = Table1Result(cfg, out, results, rows, tests)
-    _write_outputs(res, figures)
+    _write_outputs(res, figures, tuple(extra_formats))
     return res
+
+
+def _ignore_sigint() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_pool(
+    todo: Sequence[tuple[Cell, int]],
+    config: dict[str, Any],
+    workers: int,
+    store: Callable[[Cell, int, dict[str, Any]], None],
+) -> None:
+    """Run ``todo`` in worker processes, storing each run as it completes; on interruption keep what ran."""
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+    futures = {pool.submit(_run_one, config, cell, run): (cell, run) for cell, run in todo}
+    stored: set[Any] = set()
+    try:
+        for fut in as_completed(futures):
+            store(*futures[fut], fut.result())
+            stored.add(fut)
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        pool.shutdown(wait=True)
+        for fut, (cell, run) in futures.items():
+            if fut not in stored and fut.done() and not fut.cancelled() and fut.exception() is None:
+                store(cell, run, fut.result())
+        raise
+    pool.shutdown(wait=True)
 
 
 # --- analysis -------------------------------------------------------------------------------
@@ -528,7 +564,7 @@ def timing_rows(res: Table1Result) -> list[dict[str, Any]]:
     return out
 
 
-def _write_outputs(res: Table1Result, figures: bool) -> None:
+def _write_outputs(res: Table1Result, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
     out, cfg = res.out_dir, res.config
     config = {
         "experiment": cfg.experiment,
@@ -553,24 +589,29 @@ def _write_outputs(res: Table1Result, figures: bool) -> None:
     _atomic_write(files["markdown"], markdown(res))
     _write_csv(files["timings"], timing_rows(res))
     if figures:
-        files.update(_figures(res))
+        files.update(_figures(res, extra_formats))
     res.files = files
 
 
-def _figures(res: Table1Result) -> dict[str, Path]:
+def _figures(res: Table1Result, extra_formats: tuple[str, ...] = ()) -> dict[str, Path]:
     from armtune.plotting.optim import plot_convergence, plot_convergence_factors, plot_initial_populations
 
     out, cfg = res.out_dir, res.config
     files = {"fig3": out / "fig3_initial_population.png", "fig4": out / "fig4_convergence_factor.png"}
-    plot_initial_populations(files["fig3"])
-    plot_convergence_factors(files["fig4"])
+    plot_initial_populations(files["fig3"], extra_formats=extra_formats)
+    plot_convergence_factors(files["fig4"], extra_formats=extra_formats)
     for h in cfg.handling:
         curves = {p: {a: res.results[(h, p, a)] for a in cfg.algorithms} for p in cfg.problems}
         optima = {p: get_problem(p).f_opt for p in cfg.problems} if h == "deb" else None
         maximize = {p: get_problem(p, formulation=formulation_for(h)).maximize for p in cfg.problems}
         path = out / f"fig5_convergence_{h}.png"
         plot_convergence(
-            curves, path, optima=optima, maximize=maximize, title=f"Table 1 runs, handling = {h}"
+            curves,
+            path,
+            optima=optima,
+            maximize=maximize,
+            title=f"Table 1 runs, handling = {h}",
+            extra_formats=extra_formats,
         )
         files[f"fig5_{h}"] = path
     return files

@@ -33,7 +33,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -246,6 +246,7 @@ def run_table4(
     resume: bool = False,
     figures: bool = True,
     progress: Callable[[Table4Progress], None] | None = None,
+    extra_formats: Sequence[str] = (),
 ) -> Table4Result:
     """Run (or resume) the Table 4 experiment and write its tables and figures.
 
@@ -261,6 +262,8 @@ def run_table4(
         Write the PNG figures.
     progress : callable, optional
         Called with :class:`Table4Progress` at every stage and tuning iteration.
+    extra_formats : sequence of str
+        Further figure formats written beside each PNG, e.g. ``("svg",)``.
     """
     cfg = config or Table4Config()
     out = Path(out_dir)
@@ -317,7 +320,7 @@ def run_table4(
     readings = _readings(cfg, scenario)
     result = Table4Result(cfg, out, controllers, paper_run, tuned, robustness, readings)
     note(Table4Progress("writing tables and figures"))
-    _write(result, reference, figures)
+    _write(result, reference, figures, tuple(extra_formats))
     return result
 
 
@@ -475,7 +478,9 @@ def ordering(res: Table4Result) -> dict[str, bool]:
     return checks
 
 
-def _write(res: Table4Result, reference: Trajectory, figures: bool) -> None:
+def _write(
+    res: Table4Result, reference: Trajectory, figures: bool, extra_formats: tuple[str, ...] = ()
+) -> None:
     out = res.out_dir
     files = res.files
     _atomic_json(out / "config.json", res.config.to_dict())
@@ -533,10 +538,10 @@ def _write(res: Table4Result, reference: Trajectory, figures: bool) -> None:
     np.savez_compressed(out / "series.npz", **series)
     files["series.npz"] = out / "series.npz"
     if figures:
-        _figures(res, reference)
+        _figures(res, reference, extra_formats)
 
 
-def _figures(res: Table4Result, reference: Trajectory) -> None:
+def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str, ...] = ()) -> None:
     from armtune.plotting.fuzzy import plot_rule_surfaces
     from armtune.plotting.table4 import plot_bars, plot_convergence, plot_gains, plot_torques
     from armtune.plotting.trajectories import plot_trajectory
@@ -548,15 +553,20 @@ def _figures(res: Table4Result, reference: Trajectory) -> None:
         out / "fig8_reference.png",
         robot=nominal,
         title="Fig. 8: reference q, qd, qdd and jerk (paper circle through IK)",
+        extra_formats=extra_formats,
     )
     files["fig9"] = res.paper_run["PD"].plot(
-        out / "fig9_pd_tracking.png", title="Fig. 9: tracking under disturbance, PD"
+        out / "fig9_pd_tracking.png",
+        title="Fig. 9: tracking under disturbance, PD",
+        extra_formats=extra_formats,
     )
     fuzzy = res.controllers["fuzzy-PD"]
     assert isinstance(fuzzy, FuzzyPD)
-    files["fig10"] = plot_rule_surfaces(fuzzy.rules, out / "fig10_rules.png")
+    files["fig10"] = plot_rule_surfaces(fuzzy.rules, out / "fig10_rules.png", extra_formats=extra_formats)
     files["fig11"] = res.paper_run["DBO-fuzzy-PD"].plot(
-        out / "fig11_dbo_fuzzy_pd_tracking.png", title="Fig. 11: tracking under disturbance, DBO-fuzzy-PD"
+        out / "fig11_dbo_fuzzy_pd_tracking.png",
+        title="Fig. 11: tracking under disturbance, DBO-fuzzy-PD",
+        extra_formats=extra_formats,
     )
     tuned = res.controllers["DBO-fuzzy-PD"]
     n = reference.n
@@ -567,11 +577,13 @@ def _figures(res: Table4Result, reference: Trajectory) -> None:
         kp=kp,
         kd=kd,
         title="Fig. 12: DBO-fuzzy-PD gains, raw (thin) and after the eq. (29) filter (thick)",
+        extra_formats=extra_formats,
     )
     files["fig13"] = plot_torques(
         res.paper_run["DBO-fuzzy-PD"],
         out / "fig13_torque.png",
         title="Fig. 13: DBO-fuzzy-PD torque against the ideal computed torque",
+        extra_formats=extra_formats,
     )
     evals, best = res.tuning.convergence()
     files["convergence"] = plot_convergence(
@@ -581,10 +593,12 @@ def _figures(res: Table4Result, reference: Trajectory) -> None:
         label=res.config.optimizer,
         ylabel=f"best {res.config.cost}",
         title="DBO-fuzzy-PD tuning: best cost per iteration",
+        extra_formats=extra_formats,
     )
     files["iae_per_joint"] = plot_bars(
         {row: res.per_joint(row, "IAE") for row in ROWS},
         out / "iae_per_joint.png",
         ylabel="IAE [rad s]",
         title="IAE per joint, paper scenario",
+        extra_formats=extra_formats,
     )

@@ -7,6 +7,7 @@ Object-oriented matplotlib on the Agg canvas (no pyplot state), so it runs headl
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -33,11 +34,13 @@ def plot_memberships(
     *,
     title: str | None = None,
     dpi: int = 120,
+    extra_formats: Sequence[str] = (),
 ) -> Path:
     """Write the membership functions of every input (one panel each) to ``path``.
 
     Each panel shows the Gaussian sets over the input's normalised universe, labelled at their
-    centres, with the crossing level of neighbouring sets marked.
+    centres, with the crossing level of neighbouring sets marked. ``extra_formats``: see
+    :func:`armtune.plotting.sim.save_figure`.
     """
     if isinstance(rules, GaussianSets):
         named = [("normalised input", rules)]
@@ -67,7 +70,7 @@ def plot_memberships(
     axes[0].legend(ncol=min(6, len(named[0][1].labels) + 1), fontsize="small", loc="lower center")
     name = getattr(rules, "name", "")
     fig.suptitle(title or f"Membership functions{f' of {name!r}' if name else ''}", fontsize=10)
-    return save_figure(fig, path, dpi)
+    return save_figure(fig, path, dpi, extra_formats)
 
 
 def plot_rule_surfaces(
@@ -78,11 +81,13 @@ def plot_rule_surfaces(
     title: str | None = None,
     cmap: str = "viridis",
     dpi: int = 120,
+    extra_formats: Sequence[str] = (),
 ) -> Path:
     """Write each output of a two-input system as a 3-D surface (top row) and a rule heat map (bottom row).
 
     The surface is the crisp output over the normalised inputs (the paper's Fig. 10); the heat map
     shows the rule levels, one annotated cell per (input 1 set, input 2 set), rows for input 1.
+    ``extra_formats``: see :func:`armtune.plotting.sim.save_figure`.
 
     Raises
     ------
@@ -124,4 +129,4 @@ def plot_rule_surfaces(
         fig.colorbar(im, ax=hm, shrink=0.8)
     label = system.name or "fuzzy system"
     fig.suptitle(title or f"Rule tables of {label!r}", fontsize=10)
-    return save_figure(fig, path, dpi)
+    return save_figure(fig, path, dpi, extra_formats)

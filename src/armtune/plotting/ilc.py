@@ -5,6 +5,7 @@ Object-oriented matplotlib on the Agg canvas (no pyplot state), so it runs headl
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,11 +28,19 @@ _LABELS = {
 }
 
 
-def plot_ilc(result: ILCResult, path: str | Path, *, title: str | None = None, dpi: int = 120) -> Path:
+def plot_ilc(
+    result: ILCResult,
+    path: str | Path,
+    *,
+    title: str | None = None,
+    dpi: int = 120,
+    extra_formats: Sequence[str] = (),
+) -> Path:
     """Write two panels to ``path``: every norm relative to trial 1, and each joint's IAE, per trial.
 
     Both on a log scale; failed trials (infinite norms) are left out. The 10 % line marks the
-    acceptance level of the learning (error norm below a tenth of trial 1's).
+    acceptance level of the learning (error norm below a tenth of trial 1's). ``extra_formats``: see
+    :func:`armtune.plotting.sim.save_figure`.
     """
     trial = result.trial
     fig = Figure(figsize=(10, 4.2), layout="constrained")
@@ -62,4 +71,4 @@ def plot_ilc(result: ILCResult, path: str | Path, *, title: str | None = None, d
         f"({100 * last:.2g} % of trial 1) over {result.trials} trials",
         fontsize=10,
     )
-    return save_figure(fig, path, dpi)
+    return save_figure(fig, path, dpi, extra_formats)

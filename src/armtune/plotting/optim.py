@@ -2,6 +2,7 @@
 factors) and Fig. 5 (convergence curves), plus a single run's convergence curve.
 
 matplotlib's object-oriented API on the Agg canvas (no pyplot, no global state), so it runs headless.
+The figure functions take ``extra_formats`` (e.g. ``("svg",)``): further files beside the PNG.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from matplotlib.figure import Figure
 from armtune.optim.dbo import linear_factor, sine_factor
 from armtune.optim.init import good_point_population, random_population
 from armtune.optim.result import Result
+from armtune.plotting.sim import save_extra_formats
 
 __all__ = ["plot_convergence", "plot_convergence_factors", "plot_initial_populations", "plot_result"]
 
@@ -28,15 +30,22 @@ def _new(figsize: tuple[float, float], ncols: int = 1, nrows: int = 1) -> tuple[
     return fig, axes
 
 
-def _save(fig: Figure, path: str | Path | None, dpi: int) -> Figure:
+def _save(fig: Figure, path: str | Path | None, dpi: int, extra_formats: Sequence[str] = ()) -> Figure:
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=dpi, metadata={"Software": None})
+        save_extra_formats(fig, path, dpi, extra_formats)
     return fig
 
 
 def plot_initial_populations(
-    path: str | Path | None = None, *, n: int = 100, seed: int = 0, prime: str | int = "paper", dpi: int = 120
+    path: str | Path | None = None,
+    *,
+    n: int = 100,
+    seed: int = 0,
+    prime: str | int = "paper",
+    dpi: int = 120,
+    extra_formats: Sequence[str] = (),
 ) -> Figure:
     """Good-point-set vs uniform random initial population of ``n`` points in ``[0, 1]^2`` (Fig. 3).
 
@@ -63,11 +72,15 @@ def plot_initial_populations(
         a.set_aspect("equal")
         a.set_xlabel("x1")
         a.set_ylabel("x2")
-    return _save(fig, path, dpi)
+    return _save(fig, path, dpi, extra_formats)
 
 
 def plot_convergence_factors(
-    path: str | Path | None = None, *, ks: Sequence[float] = (0.5, 1.0, 1.2, 2.0, 3.0), dpi: int = 120
+    path: str | Path | None = None,
+    *,
+    ks: Sequence[float] = (0.5, 1.0, 1.2, 2.0, 3.0),
+    dpi: int = 120,
+    extra_formats: Sequence[str] = (),
 ) -> Figure:
     """Sine convergence factor ``(1 + cos(pi (t/T)^k)) / 2`` for several ``k``, and ``1 - t/T`` (Fig. 4)."""
     frac = np.linspace(0.0, 1.0, 501)
@@ -80,7 +93,7 @@ def plot_convergence_factors(
     a.set_ylabel("convergence factor R")
     a.legend()
     a.grid(alpha=0.3)
-    return _save(fig, path, dpi)
+    return _save(fig, path, dpi, extra_formats)
 
 
 def _median_curve(runs: Sequence[Result], grid: np.ndarray, maximize: bool) -> np.ndarray:
@@ -102,6 +115,7 @@ def plot_convergence(
     maximize: Mapping[str, bool] | None = None,
     title: str = "",
     dpi: int = 120,
+    extra_formats: Sequence[str] = (),
 ) -> Figure:
     """Median best-so-far (feasible designs only) against evaluations, one panel per problem (Fig. 5).
 
@@ -144,7 +158,7 @@ def plot_convergence(
         ax[k // ncols, k % ncols].set_visible(False)
     if title:
         fig.suptitle(title)
-    return _save(fig, path, dpi)
+    return _save(fig, path, dpi, extra_formats)
 
 
 def plot_result(result: Result, ax: Any = None, path: str | Path | None = None, dpi: int = 120) -> Figure:

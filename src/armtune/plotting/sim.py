@@ -5,6 +5,7 @@ Object-oriented matplotlib on the Agg canvas (no pyplot state), so it runs headl
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -15,16 +16,48 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     from armtune.sim.result import SimulationResult
 
-__all__ = ["plot_tracking", "save_figure"]
+__all__ = ["plot_tracking", "save_extra_formats", "save_figure"]
 
 
-def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Render ``fig`` to ``path`` (format from the suffix), creating parent folders."""
+def save_figure(fig: Figure, path: str | Path, dpi: int = 120, extra_formats: Sequence[str] = ()) -> Path:
+    """Render ``fig`` to ``path`` (format from the suffix), creating parent folders.
+
+    Parameters
+    ----------
+    fig : Figure
+    path : str or Path
+        Output file; its suffix picks the format.
+    dpi : int
+        Resolution of raster formats.
+    extra_formats : sequence of str
+        Further formats written beside ``path`` with the same stem, e.g. ``("svg",)`` writes
+        ``name.svg`` next to ``name.png`` (vector files carry no date, so reruns give the same text).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=dpi)
+    save_extra_formats(fig, path, dpi, extra_formats)
     return path
+
+
+def save_extra_formats(fig: Figure, path: str | Path, dpi: int, extra_formats: Sequence[str]) -> None:
+    """Write ``fig`` in each of ``extra_formats`` beside ``path`` (same stem), not ``path`` itself."""
+    path = Path(path)
+    for fmt in extra_formats:
+        fmt = str(fmt).lstrip(".").lower()
+        extra = path.with_suffix(f".{fmt}")
+        if extra != path:
+            fig.savefig(extra, dpi=dpi, metadata=_VECTOR_METADATA.get(fmt))
+
+
+#: Metadata that keeps vector output free of timestamps.
+_VECTOR_METADATA: dict[str, dict[str, None]] = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
 
 
 def plot_tracking(
@@ -34,11 +67,13 @@ def plot_tracking(
     candidate: int = 0,
     title: str | None = None,
     dpi: int = 120,
+    extra_formats: Sequence[str] = (),
 ) -> Path:
     """Write a three-panel tracking plot of one candidate of ``result`` to ``path``.
 
     Panels: reference (dashed) and actual joint angles [rad]; tracking error ``q_ref - q`` [rad];
-    applied torque (solid) and the ideal nominal computed torque (dotted) [N m].
+    applied torque (solid) and the ideal nominal computed torque (dotted) [N m]. ``extra_formats``: see
+    :func:`save_figure`.
     """
     assert result.q is not None and result.tau is not None
     t, n = result.t, result.q_ref.shape[1]
@@ -65,4 +100,4 @@ def plot_tracking(
     fig.suptitle(
         title or f"{result.controllers[candidate]}\nIAE {iae:.4g} rad s, status {status}", fontsize=10
     )
-    return save_figure(fig, path, dpi)
+    return save_figure(fig, path, dpi, extra_formats)

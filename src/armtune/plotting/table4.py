@@ -1,7 +1,8 @@
 """Figures of the Table 4 experiment: adapted gains (Fig. 12), adaptive vs ideal torque (Fig. 13),
 the tuner's convergence curve, and the per-joint comparison of the controllers.
 
-Object-oriented matplotlib on the Agg canvas (no pyplot state).
+Object-oriented matplotlib on the Agg canvas (no pyplot state). Every function takes ``extra_formats``
+(e.g. ``("svg",)``), written beside the PNG by :func:`armtune.plotting.sim.save_figure`.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ def plot_gains(
     kp: Sequence[float] | None = None,
     kd: Sequence[float] | None = None,
     title: str = "",
+    extra_formats: Sequence[str] = (),
 ) -> Path:
     """Fig. 12: the scheduler's Kp and Kd per joint over time, raw (thin) and low-pass filtered (thick).
 
@@ -56,10 +58,17 @@ def plot_gains(
         title or "Adapted gains: raw scheduler output (thin) and after the eq. (29) filter (thick)",
         fontsize=10,
     )
-    return save_figure(fig, path)
+    return save_figure(fig, path, extra_formats=extra_formats)
 
 
-def plot_torques(result: SimulationResult, path: str | Path, *, candidate: int = 0, title: str = "") -> Path:
+def plot_torques(
+    result: SimulationResult,
+    path: str | Path,
+    *,
+    candidate: int = 0,
+    title: str = "",
+    extra_formats: Sequence[str] = (),
+) -> Path:
     """Fig. 13: applied (adaptive) torque against the ideal nominal computed torque, per joint."""
     assert result.tau is not None
     t, n = result.t, result.q_ref.shape[1]
@@ -75,7 +84,7 @@ def plot_torques(result: SimulationResult, path: str | Path, *, candidate: int =
     for ax in axes[-2:]:
         ax.set_xlabel("time [s]")
     fig.suptitle(title or "Adaptive vs ideal computed torque", fontsize=10)
-    return save_figure(fig, path)
+    return save_figure(fig, path, extra_formats=extra_formats)
 
 
 def plot_convergence(
@@ -86,6 +95,7 @@ def plot_convergence(
     label: str = "I-DBO",
     ylabel: str = "best cost",
     title: str = "",
+    extra_formats: Sequence[str] = (),
 ) -> Path:
     """The tuner's best cost against the number of closed-loop simulations."""
     fig = Figure(figsize=(7, 4.5), layout="constrained")
@@ -96,11 +106,17 @@ def plot_convergence(
     ax.grid(True, alpha=0.3)
     ax.legend()
     ax.set_title(title or "Tuning convergence", fontsize=10)
-    return save_figure(fig, path)
+    return save_figure(fig, path, extra_formats=extra_formats)
 
 
 def plot_bars(
-    values: Mapping[str, np.ndarray], path: str | Path, *, ylabel: str, title: str = "", log: bool = True
+    values: Mapping[str, np.ndarray],
+    path: str | Path,
+    *,
+    ylabel: str,
+    title: str = "",
+    log: bool = True,
+    extra_formats: Sequence[str] = (),
 ) -> Path:
     """Per-joint bars of one metric for several controllers (``values[name]`` shape (n,))."""
     fig = Figure(figsize=(8, 4.5), layout="constrained")
@@ -118,4 +134,4 @@ def plot_bars(
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend()
     ax.set_title(title, fontsize=10)
-    return save_figure(fig, path)
+    return save_figure(fig, path, extra_formats=extra_formats)

@@ -14,6 +14,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from armtune.errors import TrajectoryError
+from armtune.plotting.sim import save_figure
 from armtune.robot.model import RobotModel
 from armtune.trajectories import Trajectory
 
@@ -35,6 +36,7 @@ def plot_trajectory(
     joint_labels: Sequence[str] | None = None,
     title: str | None = None,
     dpi: int = 120,
+    extra_formats: Sequence[str] = (),
 ) -> Path:
     """Write a four-panel plot of q, qd, qdd and jerk of every joint against time.
 
@@ -53,6 +55,9 @@ def plot_trajectory(
         Figure title.
     dpi : int
         Resolution of raster formats.
+    extra_formats : sequence of str
+        Further formats written beside ``path`` (e.g. ``("svg",)``), as
+        :func:`armtune.plotting.sim.save_figure` does.
 
     Returns
     -------
@@ -87,5 +92,4 @@ def plot_trajectory(
     axes[0].legend(ncol=min(n, 6), fontsize="small", loc="upper center", bbox_to_anchor=(0.5, 1.35))
     if title:
         fig.suptitle(title)
-    fig.savefig(out, dpi=dpi)
-    return out
+    return save_figure(fig, out, dpi, extra_formats)

@@ -1,0 +1,259 @@
+"""The registry of versioned experiments and their configuration files.
+
+Every paper experiment is registered under a versioned id (``table1-v1``, ``table4-v1``, ``ilc-v1``);
+a change that alters the numbers it reports bumps the version, so a results folder always says which
+definition produced it. Each ships a TOML file in ``armtune/experiments/configs/`` holding the
+paper's budget (``full``), with a ``[quick]`` table of overrides for the quick budget of
+``armtune reproduce``; :func:`shipped_config` resolves either. :func:`load_config` reads and validates
+a user's own file, :func:`to_toml` writes a resolved config back as commented TOML that
+:func:`load_config` accepts (``armtune config show``, and ``config.toml`` in every results folder).
+
+Experiment files name their experiment in a top-level ``experiment`` key; the bare name (``"table4"``)
+means the current version.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from pydantic import BaseModel
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from armtune.errors import ConfigError
+from armtune.experiments.schema import (
+    ExperimentConfigFile,
+    ILCConfigFile,
+    Table1ConfigFile,
+    Table4ConfigFile,
+    format_value,
+    validate,
+)
+
+BUDGETS = ("quick", "full")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A registered experiment.
+
+    Attributes
+    ----------
+    name : str
+        Short name, also the subfolder of ``armtune reproduce`` (``"table4"``).
+    version : int
+        Bumped by every change that alters the reported numbers.
+    title : str
+        One line for tables and reports.
+    schema : type
+        The pydantic model of its TOML file.
+    outputs : str
+        What it reproduces (tables and figures of the paper).
+    """
+
+    name: str
+    version: int
+    title: str
+    schema: type[ExperimentConfigFile]
+    outputs: str
+
+    @property
+    def id(self) -> str:
+        """The versioned id, ``name-vN``."""
+        return f"{self.name}-v{self.version}"
+
+
+EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
+    {
+        "table1": Experiment(
+            "table1",
+            1,
+            "Table 1: I-DBO against DBO, GWO, BKA and baselines on four engineering problems",
+            Table1ConfigFile,
+            "Table 1, Figs. 3-5",
+        ),
+        "table4": Experiment(
+            "table4",
+            1,
+            "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance",
+            Table4ConfigFile,
+            "Table 4, Figs. 8-13",
+        ),
+        "ilc": Experiment(
+            "ilc",
+            1,
+            "Iterative learning (eq. 17): the error over repeated trials of the circle",
+            ILCConfigFile,
+            "the ILC trial curve (eq. 17, 20-28)",
+        ),
+    }
+)
+
+
+def experiment_names() -> tuple[str, ...]:
+    """Registered names, in the paper's order."""
+    return tuple(EXPERIMENTS)
+
+
+def experiment_ids() -> tuple[str, ...]:
+    """Registered versioned ids."""
+    return tuple(e.id for e in EXPERIMENTS.values())
+
+
+def get_experiment(key: str) -> Experiment:
+    """An experiment by name (``"table4"``) or versioned id (``"table4-v1"``).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name or version; the message lists the registered ids.
+    """
+    for exp in EXPERIMENTS.values():
+        if key in (exp.name, exp.id):
+            return exp
+    name = str(key).rsplit("-v", 1)[0]
+    hint = f" ({name} is at {EXPERIMENTS[name].id})" if name in EXPERIMENTS else ""
+    raise ConfigError(f"unknown experiment {key!r}{hint}; registered: {', '.join(experiment_ids())}")
+
+
+# --- reading --------------------------------------------------------------------------------
+def _configs_dir() -> Any:
+    return resources.files("armtune") / "experiments" / "configs"
+
+
+def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def parse_config(data: Mapping[str, Any], source: str, base_dir: Path | None = None) -> ExperimentConfigFile:
+    """Validate parsed TOML ``data`` (its ``experiment`` key picks the schema).
+
+    Parameters
+    ----------
+    data : mapping
+        The file's content.
+    source : str
+        How error messages name it.
+    base_dir : Path, optional
+        Folder that relative paths in it are resolved against (default: the working directory).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the field, its value and what is allowed.
+    """
+    if "experiment" not in data:
+        raise ConfigError(
+            f'config {source}: experiment: missing; start the file with experiment = "<id>", one of '
+            f"{', '.join(experiment_ids())}"
+        )
+    key = data["experiment"]
+    if not isinstance(key, str):
+        raise ConfigError(f"config {source}: experiment = {format_value(key)}: must be a string")
+    try:
+        exp = get_experiment(key)
+    except ConfigError:
+        raise ConfigError(
+            f"config {source}: experiment = {format_value(key)}: unknown experiment; registered: "
+            f"{', '.join(experiment_ids())}"
+        ) from None
+    return validate(exp.schema, {**data, "experiment": exp.id}, source, base_dir)
+
+
+def _read_toml(path: Path, source: str) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"config {source}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"config {source}: is a folder, not a TOML file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"config {source}: cannot read it ({exc})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config {source}: not valid TOML: {exc}") from None
+
+
+def load_config(path: str | Path) -> ExperimentConfigFile:
+    """Read and validate a user's experiment file (relative paths in it: against its folder)."""
+    p = Path(path)
+    data = _read_toml(p, str(path))
+    if "quick" in data and isinstance(data.get("quick"), dict):
+        raise ConfigError(
+            f"config {path}: quick = a table: the [quick] overrides belong to the shipped files only; "
+            "resolve them with 'armtune config show NAME'"
+        )
+    return parse_config(data, str(path), p.parent.resolve())
+
+
+def shipped_config(name: str, budget: str = "quick") -> ExperimentConfigFile:
+    """A registered experiment's shipped config at the ``quick`` or ``full`` (paper's) budget."""
+    exp = get_experiment(name)
+    if budget not in BUDGETS:
+        raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    res = _configs_dir() / f"{exp.name}.toml"
+    with resources.as_file(res) as path:
+        data = _read_toml(Path(path), f"{exp.name}.toml (shipped)")
+        base_dir = Path(path).parent
+    quick = data.pop("quick", {})
+    if budget == "quick":
+        data = _merge(data, quick)
+    data["budget"] = budget
+    return parse_config(data, f"{exp.name} ({budget}, shipped)", base_dir)
+
+
+# --- writing --------------------------------------------------------------------------------
+def _comment(model: type[BaseModel], key: str) -> str:
+    field = model.model_fields.get(key)
+    return f"  # {field.description}" if field is not None and field.description else ""
+
+
+def to_toml(cfg: ExperimentConfigFile, header: str = "") -> str:
+    """The resolved config as TOML with a comment per key (valid input to :func:`load_config`)."""
+    exp = get_experiment(cfg.experiment)
+    lines = [f"# {exp.id}: {exp.title}", f"# reproduces {exp.outputs}"]
+    if header:
+        lines += [f"# {h}" if h else "#" for h in header.splitlines()]
+    lines.append("")
+    model = type(cfg)
+    sections: list[tuple[str, BaseModel]] = []
+    for key in model.model_fields:
+        value = getattr(cfg, key)
+        if isinstance(value, BaseModel):
+            sections.append((key, value))
+        else:
+            lines.append(f"{key} = {format_value(value)}{_comment(model, key)}")
+    sections.sort(key=lambda item: item[0] in cfg.NEUTRAL)
+    for key, section in sections:
+        doc = (type(section).__doc__ or "").strip().splitlines()
+        lines += ["", *(f"# {doc[0]}" for _ in doc[:1]), f"[{key}]"]
+        for name in type(section).model_fields:
+            lines.append(f"{name} = {format_value(getattr(section, name))}{_comment(type(section), name)}")
+    return "\n".join(lines) + "\n"
+
+
+__all__ = [
+    "BUDGETS",
+    "EXPERIMENTS",
+    "Experiment",
+    "experiment_ids",
+    "experiment_names",
+    "get_experiment",
+    "load_config",
+    "parse_config",
+    "shipped_config",
+    "to_toml",
+]

@@ -1,0 +1,322 @@
+"""The headline paper-vs-ours tables of each experiment, as plain data.
+
+An experiment's full tables live in its own Markdown files (``table1.md``, ``table4.md``, ``ilc.md``);
+this module picks the few rows a reader compares first (the paper's printed numbers beside ours) into
+:class:`Headline` tables of preformatted cells, so that the terminal (Rich, at the CLI's edge), the
+``summary.md`` files and the README render the same cells. A :class:`Summary` also carries the raw
+key numbers for ``--json``. Both round-trip through JSON (``summary.json``), so a finished experiment
+that ``--resume`` skips is summarised from disk.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from armtune.experiments.ilc import ILCExperimentResult
+    from armtune.experiments.table1 import Table1Result
+    from armtune.experiments.table4 import Table4Result
+
+#: The algorithms of the paper's Table 1, in its order (the headline shows these; table1.md has all).
+PAPER_ALGORITHMS = ("idbo", "dbo", "gwo", "bka")
+
+
+@dataclass(frozen=True)
+class Headline:
+    """One small table: a title, column names, rows of formatted cells and notes below it."""
+
+    title: str
+    columns: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"title": self.title, "columns": list(self.columns), "rows": [list(r) for r in self.rows]} | {
+            "notes": list(self.notes)
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Headline:
+        return cls(
+            str(d["title"]),
+            tuple(d["columns"]),
+            tuple(tuple(r) for r in d["rows"]),
+            tuple(d.get("notes", ())),
+        )
+
+    def markdown(self, level: int = 3) -> str:
+        """A pipe table under a heading, then the notes."""
+        esc = [[c.replace("|", "\\|") for c in row] for row in (self.columns, *self.rows)]
+        lines = [f"{'#' * level} {self.title}", "", "| " + " | ".join(esc[0]) + " |"]
+        lines.append("|" + "---|" * len(self.columns))
+        lines += ["| " + " | ".join(r) + " |" for r in esc[1:]]
+        if self.notes:
+            lines.append("")
+            lines += list(self.notes)
+        return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The headline of one experiment run."""
+
+    name: str
+    id: str
+    title: str
+    budget: str
+    tables: tuple[Headline, ...]
+    numbers: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "id": self.id,
+            "title": self.title,
+            "budget": self.budget,
+            "tables": [t.to_dict() for t in self.tables],
+            "numbers": self.numbers,
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Summary:
+        return cls(
+            d["name"],
+            d["id"],
+            d["title"],
+            d["budget"],
+            tuple(Headline.from_dict(t) for t in d["tables"]),
+            dict(d.get("numbers", {})),
+        )
+
+    def markdown(self, level: int = 2) -> str:
+        parts = [f"{'#' * level} {self.title} ({self.id}, {self.budget} budget)", ""]
+        parts += [t.markdown(level + 1) for t in self.tables]
+        return "\n".join(parts)
+
+
+def fmt(x: Any, digits: int = 4) -> str:
+    """A number in ``digits`` significant digits; ``-`` for NaN/None, ``inf`` kept."""
+    if x is None:
+        return "-"
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    x = float(x)
+    if np.isnan(x):
+        return "-"
+    if not np.isfinite(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.{digits}g}"
+
+
+# --- Table 1 --------------------------------------------------------------------------------
+def _shown(algorithms: Sequence[str]) -> list[str]:
+    shown = [a for a in PAPER_ALGORITHMS if a in algorithms]
+    return shown or list(algorithms[:4])
+
+
+def table1_summary(res: Table1Result, budget: str) -> Summary:
+    """Best value per problem under the paper's penalty (beside the paper's) and under Deb's rules."""
+    from armtune.problems import get_problem
+
+    cfg = res.config
+    algs = _shown(cfg.algorithms)
+    ref = "idbo" if "idbo" in cfg.algorithms else algs[0]
+    tables, numbers = [], {"runs": cfg.runs, "evals": cfg.evals, "seed": cfg.seed}
+    budget_note = (
+        f"{cfg.runs} runs x {cfg.evals} evaluations per cell, seed {cfg.seed}; all {len(cfg.algorithms)} "
+        "algorithms, means, medians and tests in table1.md."
+    )
+    if "paper-penalty" in cfg.handling:
+        rows, nums = [], {}
+        for p in cfg.problems:
+            r0 = res.row("paper-penalty", p, ref)
+            cells = [p, fmt(r0["paper_value"], 10)]
+            cells += [fmt(res.row("paper-penalty", p, a)["best_fitness"], 10) for a in algs]
+            cells += [fmt(r0["rel_error_vs_paper"], 3), "yes" if r0["feasible_at_best_fitness"] else "no"]
+            rows.append(tuple(cells))
+            nums[p] = {"paper": r0["paper_value"]} | {
+                a: res.row("paper-penalty", p, a)["best_fitness"] for a in algs
+            }
+        tables.append(
+            Headline(
+                "Table 1 under the paper's penalty f + 1000 sum max(0, g)^2 (its formulations): best value",
+                ("problem", "paper (I-DBO)", *algs, f"{ref} vs paper", f"{ref} design feasible"),
+                tuple(rows),
+                (budget_note,),
+            )
+        )
+        numbers["paper-penalty"] = nums
+    if "deb" in cfg.handling:
+        rows, nums = [], {}
+        for p in cfg.problems:
+            r0 = res.row("deb", p, ref)
+            cells = [p, fmt(get_problem(p).f_opt, 10)]
+            cells += [fmt(res.row("deb", p, a)["best"], 10) for a in algs]
+            cells += [fmt(r0["gap_to_optimum"], 3), f"{r0['feasible_runs']}/{r0['runs']}"]
+            rows.append(tuple(cells))
+            nums[p] = {"known_optimum": get_problem(p).f_opt} | {
+                a: res.row("deb", p, a)["best"] for a in algs
+            }
+        tables.append(
+            Headline(
+                "Table 1 under the feasibility rules (standard formulations): best f over feasible runs",
+                ("problem", "known optimum", *algs, f"{ref} gap", f"{ref} feasible runs"),
+                tuple(rows),
+                (
+                    "The paper prints penalised values of its own formulations (table above); here the "
+                    "standard problems are solved with Deb's rules and compared with their known optima.",
+                ),
+            )
+        )
+        numbers["deb"] = nums
+    return Summary(
+        "table1",
+        cfg.experiment,
+        "Table 1: optimisers on four engineering problems",
+        budget,
+        tuple(tables),
+        numbers,
+    )
+
+
+# --- Table 4 --------------------------------------------------------------------------------
+def table4_summary(res: Table4Result, budget: str) -> Summary:
+    """Totals over the six joints beside the paper's, the tuned gains and the orderings."""
+    from armtune.experiments.table4 import PAPER_GAINS, PAPER_TABLE4, ROWS, ordering
+
+    cfg = res.config
+    rows, numbers = [], {}
+    for row in reversed(ROWS):
+        p = PAPER_TABLE4[row]
+        rob = res.robustness.get(row) if res.robustness else None
+        spread = f"{fmt(rob['IAE'].mean())} +- {fmt(rob['IAE'].std(), 2)}" if rob is not None else "-"
+        rows.append(
+            (
+                row,
+                fmt(p["ISE"]),
+                fmt(res.total(row, "ISE")),
+                fmt(p["IAE"]),
+                fmt(res.total(row, "IAE")),
+                fmt(res.total(row, "IAE_sum")),
+                spread,
+            )
+        )
+        numbers[row] = {m: res.total(row, m) for m in ("ISE", "IAE", "ISE_sum", "IAE_sum")} | {
+            "paper_ISE": p["ISE"],
+            "paper_IAE": p["IAE"],
+        }
+        if rob is not None:
+            numbers[row] |= {
+                "robustness_IAE_mean": float(rob["IAE"].mean()),
+                "robustness_IAE_std": float(rob["IAE"].std()),
+            }
+    kp, kd = (float(v) for v in res.tuning.x[:2])
+    ratio = res.total("PD", "IAE") / res.total("DBO-fuzzy-PD", "IAE")
+    paper_ratio = PAPER_TABLE4["PD"]["IAE"] / PAPER_TABLE4["DBO-fuzzy-PD"]["IAE"]
+    checks = ordering(res)
+    held = [k.split(": ")[0] for k, v in checks.items() if v]
+    failed = [k.split(": ")[0] for k, v in checks.items() if not v]
+    notes = [
+        f"ISE [rad^2 s] and IAE [rad s] are integrals over the {cfg.duration:g} s motion; IAE_sum [rad] is "
+        f"the per-sample sum at {1e-3 / cfg.dt:g} kHz that the authors' code minimises. Robustness: "
+        f"{cfg.robustness_seeds} disturbance draws x +-{100 * cfg.mass_spread:g} % link mass, same gains.",
+        f"Tuned base gains ({cfg.optimizer}, population {cfg.population}, {cfg.iterations} iterations): "
+        f"Kp = {kp:.4g}, Kd = {kd:.4g}; paper: Kp = {PAPER_GAINS[0]}, Kd = {PAPER_GAINS[1]}. PD / "
+        f"DBO-fuzzy-PD total IAE: ours {ratio:.2f}, paper {paper_ratio:.2f}.",
+        "Ordering DBO-fuzzy-PD < fuzzy-PD < PD: "
+        + (f"holds for {'; '.join(held)}" if held else "holds nowhere")
+        + (f"; does not hold for {'; '.join(failed)}." if failed else "."),
+    ]
+    numbers |= {"tuned_gains": [kp, kd], "paper_gains": list(PAPER_GAINS), "ordering": checks}
+    table = Headline(
+        "Table 4: totals over the six joints under disturbance",
+        (
+            "controller",
+            "ISE paper",
+            "ISE ours",
+            "IAE paper",
+            "IAE ours",
+            "IAE_sum ours",
+            "IAE over realisations",
+        ),
+        tuple(rows),
+        tuple(notes),
+    )
+    return Summary(
+        "table4", cfg.experiment, "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD", budget, (table,), numbers
+    )
+
+
+# --- ILC ------------------------------------------------------------------------------------
+def ilc_summary(res: ILCExperimentResult, budget: str) -> Summary:
+    """Trial 1 against the last trial, for the per-joint gains and the paper's shared gain pair."""
+    cfg = res.config
+    verdicts = res.verdicts()
+    rows = []
+    for name, r in (("per-joint gains", res.learned), ("shared scalar pair (paper's style)", res.shared)):
+        v = verdicts["per-joint gains" if r is res.learned else "shared scalar pair"]
+        rel = v["final_iae_relative"]
+        rows.append(
+            (
+                name,
+                f"{v['trials_ok']}/{cfg.trials}",
+                fmt(r.iae[0]),
+                fmt(r.iae[-1]),
+                f"{100 * rel:.3g} %" if np.isfinite(rel) else "diverged",
+                fmt(v["iae_monotone"]),
+                fmt(v["V_monotone"]),
+            )
+        )
+    table = Headline(
+        f"Iterative learning (eq. 17): IAE [rad s] over {cfg.trials} trials of the circle",
+        (
+            "gains",
+            "trials ok",
+            "IAE trial 1",
+            f"IAE trial {cfg.trials}",
+            "last / first",
+            "IAE falls every trial",
+            "V falls every trial",
+        ),
+        tuple(rows),
+        (
+            "The paper claims the error falls trial after trial (its Lyapunov argument, eq. 20-28) and "
+            "prints no numbers; the shared pair is its tuned Kp = 120.28, Kd = 157.92 for every joint.",
+        ),
+    )
+    numbers = {"iae": [float(x) for x in res.learned.iae], "iae_shared": [float(x) for x in res.shared.iae]}
+    return Summary(
+        "ilc",
+        cfg.experiment,
+        "Iterative learning control",
+        budget,
+        (table,),
+        numbers | {"verdicts": verdicts},
+    )
+
+
+def summary_markdown(summaries: Sequence[Summary], title: str = "", preamble: str = "") -> str:
+    """``summary.md``: a title, a preamble and every experiment's headline tables."""
+    parts = []
+    if title:
+        parts += [f"# {title}", ""]
+    if preamble:
+        parts += [preamble, ""]
+    parts += [s.markdown(2) for s in summaries]
+    return "\n".join(parts)
+
+
+__all__ = [
+    "PAPER_ALGORITHMS",
+    "Headline",
+    "Summary",
+    "fmt",
+    "ilc_summary",
+    "summary_markdown",
+    "table1_summary",
+    "table4_summary",
+]

@@ -1,0 +1,171 @@
+"""Experiment configs: the registry, the shipped TOML files, validation messages and the TOML round trip."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from armtune.errors import ConfigError
+from armtune.experiments.ilc import ILCConfig
+from armtune.experiments.registry import (
+    EXPERIMENTS,
+    experiment_ids,
+    get_experiment,
+    load_config,
+    parse_config,
+    shipped_config,
+    to_toml,
+)
+from armtune.experiments.schema import Table4ConfigFile
+from armtune.experiments.table1 import EXPERIMENT_ID as T1_ID
+from armtune.experiments.table1 import Table1Config
+from armtune.experiments.table4 import EXPERIMENT_ID as T4_ID
+from armtune.experiments.table4 import Table4Config
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def test_registry_ids_match_the_experiment_modules():
+    assert experiment_ids() == (T1_ID, T4_ID, "ilc-v1")
+    assert get_experiment("table4") is get_experiment("table4-v1") is EXPERIMENTS["table4"]
+    with pytest.raises(ConfigError, match=r"table4 is at table4-v1"):
+        get_experiment("table4-v7")
+
+
+@pytest.mark.parametrize("name", list(EXPERIMENTS))
+@pytest.mark.parametrize("budget", ["quick", "full"])
+def test_shipped_configs_round_trip_through_toml(name, budget, tmp_path):
+    cfg = shipped_config(name, budget)
+    assert cfg.budget == budget
+    text = to_toml(cfg)
+    tomllib.loads(text)
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    again = load_config(path)
+    assert again == cfg
+    assert again.to_config() == cfg.to_config()
+
+
+def test_full_budgets_are_the_dataclass_defaults_and_quick_is_smaller():
+    assert shipped_config("table4", "full").to_config() == Table4Config()
+    assert shipped_config("ilc", "full").to_config() == ILCConfig()
+    assert shipped_config("table1", "full").to_config() == Table1Config()
+    quick = shipped_config("table1", "quick").to_config()
+    assert quick.runs * quick.evals < Table1Config().runs * Table1Config().evals
+    q4 = shipped_config("table4", "quick").to_config()
+    assert (q4.population, q4.iterations) == (30, 10)
+    assert q4.robustness_seeds < Table4Config().robustness_seeds
+
+
+def test_partial_file_takes_the_paper_defaults():
+    cfg = parse_config({"experiment": "table4", "optimizer": {"population": 12}}, "x.toml")
+    assert cfg.experiment == T4_ID
+    assert cfg.to_config() == Table4Config(population=12)
+
+
+def test_identity_ignores_output_and_budget_label():
+    a = parse_config({"experiment": "table4", "output": {"svg": False}, "budget": "mine"}, "a")
+    b = parse_config({"experiment": "table4"}, "b")
+    assert a.identity() == b.identity()
+    c = parse_config({"experiment": "table4", "optimizer": {"seed": 2}}, "c")
+    assert c.identity() != b.identity()
+
+
+def test_paths_resolve_against_the_config_folder(tmp_path):
+    urdf = tmp_path / "arms" / "mine.urdf"
+    urdf.parent.mkdir()
+    urdf.write_text("<robot name='x'/>")
+    rules = tmp_path / "my_rules.toml"
+    rules.write_text("")
+    path = tmp_path / "exp.toml"
+    path.write_text(
+        'experiment = "table4"\n[robot]\nname = "arms/mine.urdf"\n[fuzzy]\nrules = "my_rules.toml"\n'
+    )
+    cfg = load_config(path)
+    assert isinstance(cfg, Table4ConfigFile)
+    assert cfg.robot.name == str(urdf.resolve())
+    assert cfg.fuzzy.rules == str(rules.resolve())
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"optimizer": {"population": 0}}, "optimizer.population = 0: must be an integer >= 4"),
+        ({"optimizer": {"population": 30.0}}, "optimizer.population = 30.0: must be an integer"),
+        ({"optimizer": {"kd_bounds": [0.0]}}, "optimizer.kd_bounds = [0.0]: must be [lower, upper]"),
+        ({"optimizer": {"cost": "IAE2"}}, "optimizer.cost = \"IAE2\": must be one of 'IAE'"),
+        ({"optimizer": {"name": "sgd"}}, 'optimizer.name = "sgd": must be one of'),
+        (
+            {"disturbance": {"preset": "storm"}},
+            "disturbance.preset = \"storm\": must be one of 'none', 'paper'",
+        ),
+        ({"simulation": {"integrator": "euler"}}, 'simulation.integrator = "euler": must be one of'),
+        ({"robustness": {"mass_spread": 1.0}}, "robustness.mass_spread = 1.0: must be a number < 1"),
+        ({"fuzzy": {"alpha": 0.0}}, "fuzzy.alpha = 0.0: must be a number > 0"),
+        ({"fuzzy": {"rules": "steep"}}, "fuzzy.rules = \"steep\": must be one of 'critical', 'overdamped'"),
+        ({"motion": {"n_via": 2}}, "motion.n_via = 2: must be an integer >= 3"),
+        ({"output": {"svg": "yes"}}, 'output.svg = "yes": must be true or false'),
+        ({"robot": "xarm6"}, 'robot = "xarm6": must be a table ([robot] with keys name, armature)'),
+        ({"robot": {"name": "ur5"}}, 'robot.name = "ur5": not a registered robot (xarm6)'),
+        ({"plant": {"viscous": -1}}, "plant.viscous = -1: must be a number >= 0"),
+        ({"optimizer": {"seed": 1, "sed": 2}}, "optimizer.sed = 2: unknown field; allowed: name, population"),
+    ],
+)
+def test_messages_name_field_value_and_what_is_allowed(data, message):
+    with pytest.raises(ConfigError) as info:
+        parse_config({"experiment": "table4", **data}, "my.toml")
+    text = str(info.value)
+    assert text.startswith("config my.toml: ")
+    assert message in text
+    assert "\n" not in text
+
+
+def test_table1_and_ilc_messages():
+    with pytest.raises(ConfigError, match=r"benchmark\.algorithms = \[\"idbo\", \"adam\"\]: unknown 'adam'"):
+        parse_config({"experiment": "table1", "benchmark": {"algorithms": ["idbo", "adam"]}}, "t1")
+    with pytest.raises(ConfigError, match=r"benchmark\.handling = .*: has duplicates"):
+        parse_config({"experiment": "table1", "benchmark": {"handling": ["deb", "deb"]}}, "t1")
+    with pytest.raises(ConfigError, match=r"learning\.trials = 1: must be an integer >= 2"):
+        parse_config({"experiment": "ilc", "learning": {"trials": 1}}, "ilc")
+    with pytest.raises(ConfigError, match=r"learning\.initial = \"warm\": must be 'zero' or 'nominal'"):
+        parse_config({"experiment": "ilc", "learning": {"initial": "warm"}}, "ilc")
+
+
+def test_several_problems_are_counted_in_one_line():
+    with pytest.raises(ConfigError, match=r"\(and 2 more problems\)$"):
+        parse_config(
+            {"experiment": "table4", "optimizer": {"population": 0, "iterations": 0, "seed": -1}}, "x"
+        )
+
+
+def test_experiment_key_is_required_and_checked(tmp_path):
+    with pytest.raises(ConfigError, match=r"experiment: missing"):
+        parse_config({}, "x")
+    with pytest.raises(
+        ConfigError, match=r"experiment = \"table9\": unknown experiment; registered: table1-v1"
+    ):
+        parse_config({"experiment": "table9"}, "x")
+    with pytest.raises(ConfigError, match=r"experiment = 4: must be a string"):
+        parse_config({"experiment": 4}, "x")
+
+
+def test_shipped_quick_overrides_are_refused_in_a_user_file(tmp_path):
+    path = tmp_path / "q.toml"
+    path.write_text('experiment = "table4"\n[quick.robustness]\nseeds = 1\n')
+    with pytest.raises(ConfigError, match=r"\[quick\] overrides belong to the shipped files"):
+        load_config(path)
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(ConfigError, match=r"config .*nope\.toml: no such file"):
+        load_config(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text('experiment = "table4"\n[optimizer\npopulation = 4\n')
+    with pytest.raises(ConfigError, match=r"not valid TOML: .*line 2"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match=r"is a folder"):
+        load_config(tmp_path)

@@ -1,0 +1,175 @@
+"""Results folders: manifest, resolved config, summaries, SVG figures, resume and interruption, reproduce."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+
+from armtune.errors import ConfigError
+from armtune.experiments import runner
+from armtune.experiments.registry import load_config, parse_config
+from armtune.experiments.runner import read_manifest, reproduce, run_config
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+TINY = {
+    "table1": {
+        "experiment": "table1",
+        "budget": "tiny",
+        "benchmark": {
+            "runs": 3,
+            "evals": 300,
+            "algorithms": ["idbo", "dbo", "gwo"],
+            "problems": ["three-bar-truss"],
+            "handling": ["deb", "paper-penalty"],
+        },
+        "execution": {"workers": 1},
+    },
+    "ilc": {
+        "experiment": "ilc",
+        "budget": "tiny",
+        "learning": {"trials": 2},
+        "output": {"figures": False},
+    },
+}
+CONTRACT = (
+    "experiment",
+    "version",
+    "title",
+    "wall_time_s",
+    "armtune_version",
+    "dependencies",
+    "git_commit",
+    "budget",
+)
+
+
+def tiny(name: str, **sections):
+    data = json.loads(json.dumps(TINY[name]))
+    for k, v in sections.items():
+        data.setdefault(k, {}).update(v)
+    return parse_config(data, f"tiny {name}")
+
+
+def test_experiment_folder_holds_the_contract(tmp_path):
+    out = tmp_path / "t1"
+    seen = []
+    outcome = run_config(tiny("table1"), out, progress=seen.append)
+    assert outcome.status == "complete"
+    m = read_manifest(out)
+    for key in CONTRACT:
+        assert key in m
+    assert (m["experiment"], m["id"], m["version"], m["status"], m["budget"]) == (
+        "table1",
+        "table1-v1",
+        1,
+        "complete",
+        "tiny",
+    )
+    assert set(m["dependencies"]) >= {
+        "numpy",
+        "scipy",
+        "pin",
+        "numba",
+        "matplotlib",
+        "pandas",
+        "typer",
+        "rich",
+    }
+    assert m["seeds"] == {"seed": 20250331}
+    assert m["machine"]["cpu_count"] >= 1 and m["started"] and m["finished"]
+    assert m["git_commit"] is None or len(m["git_commit"]) == 40
+    assert load_config(out / "config.toml") == tiny("table1")
+    tomllib.loads((out / "config.toml").read_text())
+    md = (out / "summary.md").read_text()
+    assert "| problem | paper (I-DBO) | idbo | dbo | gwo |" in md
+    assert "| three-bar-truss | 259.8050467 |" in md
+    for name in ("table1.csv", "table1.md", "fig3_initial_population.png", "fig3_initial_population.svg"):
+        assert (out / name).is_file(), name
+        assert name in m["files"]
+    svg = (out / "fig5_convergence_deb.svg").read_text()
+    assert svg.lstrip().startswith("<?xml") and "<dc:date>" not in svg
+    assert seen[-1].step == "done" and seen[-1].experiment == "table1"
+    assert any(p.step == "runs" and p.total == 18 and p.best is not None for p in seen)
+
+
+def test_existing_folder_needs_resume_or_overwrite(tmp_path):
+    out = tmp_path / "ilc"
+    first = run_config(tiny("ilc"), out)
+    with pytest.raises(ConfigError, match=r"already holds a ilc run \(complete\); pass --resume"):
+        run_config(tiny("ilc"), out)
+    kept = run_config(tiny("ilc"), out, resume=True)
+    assert kept.status == "skipped" and kept.summary == first.summary
+    with pytest.raises(ConfigError, match=r"another configuration \(learning\.trials differ\)"):
+        run_config(tiny("ilc", learning={"trials": 3}), out, resume=True)
+    again = run_config(tiny("ilc", output={"svg": False}), out, overwrite=True)
+    assert again.status == "complete" and read_manifest(out)["sessions"] == 1
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match=r"files armtune did not write"):
+        run_config(tiny("ilc"), tmp_path / "mine", overwrite=True)
+
+
+def test_failed_start_leaves_no_folder(tmp_path):
+    cfg = parse_config({"experiment": "ilc", "motion": {"duration": 2.0}}, "fast")
+    with pytest.raises(
+        ConfigError, match=r"motion\.duration = 2\.0, motion\.n_via = 11: no reference motion"
+    ):
+        run_config(cfg, tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+
+
+def test_interrupted_table1_keeps_its_runs_and_resumes_bit_identically(tmp_path):
+    cfg = tiny("table1", execution={"workers": 2}, output={"figures": False})
+    run_config(cfg, tmp_path / "ref")
+    count = {"n": 0}
+
+    def stop(p):
+        if p.step == "runs" and p.done:
+            count["n"] += 1
+            if count["n"] == 5:
+                raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_config(cfg, tmp_path / "cut", progress=stop)
+    assert read_manifest(tmp_path / "cut")["status"] == "interrupted"
+    cells = list((tmp_path / "cut" / "checkpoint").glob("*__*.json"))
+    stored = sum(len(json.loads(c.read_text())) for c in cells)
+    assert 5 <= stored < 18
+    run_config(cfg, tmp_path / "cut", resume=True)
+    m = read_manifest(tmp_path / "cut")
+    assert (m["status"], m["sessions"], m["resumed"]) == ("complete", 2, True)
+    for name in ("table1.csv", "runs.csv", "table1.md", "tests.json"):
+        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "ref" / name).read_bytes(), name
+
+
+def test_reproduce_writes_the_top_folder(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "shipped_config", lambda name, budget: tiny(name, output={"figures": False}))
+    top = tmp_path / "all"
+    res = reproduce(top, ["table1", "ilc"])
+    m = read_manifest(top)
+    assert (m["experiment"], m["experiments"], m["status"], m["budget"]) == (
+        "reproduce",
+        ["table1", "ilc"],
+        "complete",
+        "quick",
+    )
+    for key in CONTRACT:
+        assert key in m
+    for name in m["experiments"]:
+        assert read_manifest(top / name)["status"] == "complete"
+    summary = (top / "summary.md").read_text()
+    assert summary.startswith("# armtune reproduce: paper vs ours")
+    assert "Table 1 under the paper's penalty" in summary and "Iterative learning (eq. 17)" in summary
+    assert [o.name for o in res.outcomes] == ["table1", "ilc"]
+    with pytest.raises(ConfigError, match=r"all/table1 already holds"):
+        reproduce(top, ["table1"])
+    again = reproduce(top, ["ilc", "table1"], resume=True)
+    assert {o.status for o in again.outcomes} == {"skipped"}
+    with pytest.raises(ConfigError, match=r"unknown experiment 'fig99'"):
+        reproduce(top, ["fig99"])
