@@ -212,12 +212,21 @@ def read_manifest(folder: str | Path) -> dict[str, Any] | None:
         return None
 
 
+def kernel_cache() -> dict[str, Any]:
+    """The compiled-kernel cache folder and whether it held no kernel yet (a run that compiles it)."""
+    from armtune.sim.loader import cache_dir
+
+    folder = cache_dir()
+    return {"dir": str(folder), "empty_at_start": not any(folder.glob("armtune_kernel_*.py"))}
+
+
 def _provenance() -> dict[str, Any]:
     return {
         "armtune_version": __version__,
         "dependencies": dependency_versions(),
         **git_state(),
         "machine": machine(),
+        "kernel_cache": kernel_cache(),
         "command": " ".join(shlex.quote(a) for a in sys.argv),
     }
 
@@ -630,6 +639,7 @@ __all__ = [
     "build_report_if_available",
     "dependency_versions",
     "git_state",
+    "kernel_cache",
     "machine",
     "read_manifest",
     "reproduce",

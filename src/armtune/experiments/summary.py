@@ -54,9 +54,8 @@ class Headline:
         lines = [f"{'#' * level} {self.title}", "", "| " + " | ".join(esc[0]) + " |"]
         lines.append("|" + "---|" * len(self.columns))
         lines += ["| " + " | ".join(r) + " |" for r in esc[1:]]
-        if self.notes:
-            lines.append("")
-            lines += list(self.notes)
+        for note in self.notes:
+            lines += ["", note]
         return "\n".join(lines) + "\n"
 
 
