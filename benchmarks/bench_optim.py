@@ -5,7 +5,9 @@ drifts into subnormal numbers, whose arithmetic is slow), vectorised for armtune
 niapy, which evaluates one point at a time; so the time is the optimiser's bookkeeping and update rules.
 Population 30, dimensions 2 and 30, 15,000 evaluations, box [-10, 10]^d; every timing is the best of
 ``REPEATS`` runs, and niapy's ``GreyWolfOptimizer`` is measured in the same process, on the same
-problem and budget.
+problem and budget. The repeats are interleaved (each round times niapy and then every optimiser of
+ours once), so a change in machine load during the run affects both sides of each ratio alike, and
+every optimiser runs once untimed first (imports, compiled kernels loaded from Numba's cache).
 
 Run: ``python benchmarks/bench_optim.py``. The last line is
 ``overhead_ratio = <niapy GWO cost per evaluation / ours>`` for the *worse* of our GWO and I-DBO (the
@@ -26,7 +28,7 @@ from armtune.optim import FunctionProblem, minimize
 POP = 30
 EVALS = 15000
 DIMS = (2, 30)
-REPEATS = 5
+REPEATS = 7
 OURS = ("gwo", "idbo", "dbo", "pso", "bka", "de", "cmaes")
 
 
@@ -44,44 +46,45 @@ class _Sphere(NiaProblem):
         return float(np.dot(y, y))
 
 
-def niapy_cost(dim: int) -> float:
-    """Best-of-REPEATS seconds per evaluation of niapy's GWO."""
-    best = np.inf
-    for k in range(REPEATS):
-        task = Task(problem=_Sphere(dim), max_evals=EVALS)
-        alg = GreyWolfOptimizer(population_size=POP, seed=k)
-        t = time.perf_counter()
-        alg.run(task)
-        best = min(best, (time.perf_counter() - t) / task.evals)
-    return best
+def niapy_run(dim: int, seed: int) -> float:
+    """Seconds per evaluation of one run of niapy's GWO."""
+    task = Task(problem=_Sphere(dim), max_evals=EVALS)
+    alg = GreyWolfOptimizer(population_size=POP, seed=seed)
+    t = time.perf_counter()
+    alg.run(task)
+    return (time.perf_counter() - t) / task.evals
 
 
-def our_cost(name: str, dim: int) -> float:
-    """Best-of-REPEATS seconds per evaluation of one of our optimisers."""
+def our_run(name: str, dim: int, seed: int, evals: int = EVALS) -> float:
+    """Seconds per evaluation of one run of one of our optimisers."""
     problem = FunctionProblem(_sphere, [-10.0] * dim, [10.0] * dim, vectorized=True)
-    best = np.inf
+    rng = np.random.default_rng(seed)
+    t = time.perf_counter()
+    res = minimize(problem, name, rng=rng, max_evals=evals, pop_size=POP)
+    return (time.perf_counter() - t) / res.n_evals
+
+
+def costs(dim: int) -> tuple[float, dict[str, float]]:
+    """Best-of-REPEATS seconds per evaluation: niapy's GWO and each of ours, timed in interleaved rounds."""
+    for name in OURS:  # warm-up, untimed
+        our_run(name, dim, 0, evals=20 * POP)
+    ref = np.inf
+    ours = dict.fromkeys(OURS, np.inf)
     for k in range(REPEATS):
-        rng = np.random.default_rng(k)
-        t = time.perf_counter()
-        res = minimize(problem, name, rng=rng, max_evals=EVALS, pop_size=POP)
-        best = min(best, (time.perf_counter() - t) / res.n_evals)
-    return best
+        ref = min(ref, niapy_run(dim, k))
+        for name in OURS:
+            ours[name] = min(ours[name], our_run(name, dim, k))
+    return ref, ours
 
 
 def main() -> None:
-    minimize(
-        FunctionProblem(_sphere, [-1.0] * 2, [1.0] * 2, vectorized=True),
-        "idbo",
-        rng=np.random.default_rng(0),
-        max_evals=600,
-    )  # warm imports
     ratios = {}
     print(f"cost per evaluation [us], population {POP}, {EVALS} evaluations, best of {REPEATS}")
     for dim in DIMS:
-        ref = niapy_cost(dim)
+        ref, ours = costs(dim)
         print(f"d = {dim:2d}: niapy GWO             {ref * 1e6:8.2f} us")
         for name in OURS:
-            c = our_cost(name, dim)
+            c = ours[name]
             ratios[(name, dim)] = ref / c
             print(
                 f"d = {dim:2d}: armtune {name:6s}        {c * 1e6:8.2f} us   (niapy GWO / ours = "

@@ -38,6 +38,7 @@ from armtune.optim.result import History, Result
 from armtune.optim.termination import Horizon, Termination
 
 FloatArray = NDArray[np.float64]
+_F8 = np.dtype(np.float64)  # native float64 arrays carry this very object (an identity test is cheap)
 
 
 @dataclass(frozen=True)
@@ -109,14 +110,23 @@ class Evaluator:
         Xr = problem.repair(X) if problem._needs_repair else X
         f, G = problem._evaluate(Xr)
         n = Xr.shape[0]
+        m = problem.n_constraints
+        if (
+            isinstance(f, np.ndarray)
+            and f.shape == (n,)
+            and f.dtype is _F8
+            and isinstance(G, np.ndarray)
+            and G.shape == (n, m)
+        ):
+            return Xr, f, G
         if not (isinstance(f, np.ndarray) and f.shape == (n,) and f.dtype == np.float64):
             f = np.asarray(f, dtype=float).reshape(-1)
-        if not (isinstance(G, np.ndarray) and G.shape == (n, problem.n_constraints)):
+        if not (isinstance(G, np.ndarray) and G.shape == (n, m)):
             G = np.asarray(G, dtype=float).reshape(n, -1) if np.size(G) else np.zeros((n, 0))
-        if f.shape != (n,) or G.shape != (n, problem.n_constraints):
+        if f.shape != (n,) or G.shape != (n, m):
             raise OptimizationError(
                 f"{problem.name}: _evaluate returned shapes {f.shape} and {G.shape}, expected ({n},) and "
-                f"({n}, {problem.n_constraints})"
+                f"({n}, {m})"
             )
         return Xr, f, G
 
@@ -126,23 +136,19 @@ class Evaluator:
         Xr, f, G = self._objective(X)
         self.last_f, self.last_G = f, G
         n = Xr.shape[0]
-        fast = False
         if self._fast:
             fk = f if problem.sign > 0 else -f
-            i = int(fk.argmin())
+            i = fk.argmin()
             lo, hi = float(fk[i]), float(fk[fk.argmax()])
-            fast = math.isfinite(lo) and math.isfinite(hi)
-        if fast:
-            cv = self._zeros.get(n)
-            if cv is None:
-                cv = self._zeros[n] = np.zeros(n)
-                cv.setflags(write=False)
-            if self.best_cv == 0.0 and not lo < self.best_fk:
+            if math.isfinite(lo) and math.isfinite(hi):
+                cv = self._zeros.get(n)
+                if cv is None:
+                    cv = self._zeros[n] = np.zeros(n)
+                    cv.setflags(write=False)
+                if self.best_cv != 0.0 or lo < self.best_fk:
+                    self._improve_feasible(Xr, f, G, fk)
                 self.n_evals += n
                 return cv, fk
-            self._improve_feasible(Xr, f, G, fk)
-            self.n_evals += n
-            return cv, fk
         a = assess(problem, f, G)
         cv, fk = self.handling.keys(problem, a)
         if a.nonfinite.any():
@@ -330,6 +336,7 @@ class Algorithm(ABC):
         init_pending = self.evals_init() > 0
         n_iters = 0
         max_evals, max_iters, max_time = termination.max_evals, termination.max_iters, termination.max_time
+        target = termination.target
         while True:
             X = self.ask()
             if max_evals is not None and evaluator.n_evals + X.shape[0] > max_evals:
@@ -349,7 +356,7 @@ class Algorithm(ABC):
                     return n_iters, "max_iters"
                 if max_evals is not None and evaluator.n_evals + self.evals_per_iter() > max_evals:
                     return n_iters, "max_evals"
-            if evaluator.reached(termination.target):
+            if target is not None and evaluator.reached(target):
                 return n_iters, "target"
             if max_time is not None and time.perf_counter() - t0 >= max_time:
                 return n_iters, "max_time"

@@ -31,6 +31,18 @@ The role split is proportional to the population, 20 % : 20 % : 23.3 % : 36.7 % 
 I-DBO (:class:`IDBO`) is DBO with the good-point-set initialisation (eq. 12-13) and the sine
 convergence factor ``R = (1 + cos(pi (t/T)^k)) / 2`` with ``k = 1.2`` (eq. 15), each switchable.
 
+Implementation. The arithmetic of every rule is compiled with Numba (:mod:`armtune.optim._kernels`): the
+public rules below wrap it, and the class runs one fused kernel per batch (worst / local best, the rule
+of each role, clipping) and one for storing a batch with the greedy selection. With a population of 30
+the NumPy formulation was bound by per-call overhead (~70 NumPy calls of ~2 us per iteration); measured
+with ``benchmarks/bench_optim.py`` (trivial objective, 15,000 evaluations, the same run's niapy GWO at
+66-72 us per evaluation) the cost per evaluation fell from 6.4 / 7.3 us to about 2.9 / 3.7 us at
+d = 2 / 30, most of what remains being the evaluator, the two evaluation batches per iteration and the
+random draws. The draws are unchanged NumPy ``Generator`` calls in the order documented in
+:class:`DBO`, and the kernels repeat the NumPy operations in order, so seeded results are bit-identical
+to the former NumPy implementation (``tests/optim/test_kernels.py``). The first use in a process loads
+the kernels from Numba's cache (about a second, once; compiling them after a change, about 10 s).
+
 References
 ----------
 J. Xue and B. Shen, "Dung beetle optimizer: a new meta-heuristic algorithm for global optimization",
@@ -48,17 +60,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
-from armtune.optim.base import Algorithm, clip
+from armtune.optim import _kernels as K
+from armtune.optim.base import Algorithm
 from armtune.optim.init import gps_prime as _gps_prime
 from armtune.optim.init import initial_population
-from armtune.optim.problem import Problem, argbest, argworst
+from armtune.optim.problem import Problem, argbest
 from armtune.optim.termination import Horizon
 
 FloatArray = NDArray[np.float64]
 
 #: Fractions of ball-rolling, brood, small and thief beetles (6:6:7:11 of 30).
 DBO_ROLE_FRACTIONS = (6 / 30, 6 / 30, 7 / 30, 11 / 30)
-_DEGENERATE_ANGLES = (0.0, 0.5 * math.pi, math.pi)
 
 
 # --- schedules ------------------------------------------------------------------------------
@@ -117,7 +129,22 @@ def role_counts(n: int, fractions: ArrayLike = DBO_ROLE_FRACTIONS) -> tuple[int,
     return int(counts[0]), int(counts[1]), int(counts[2]), int(counts[3])
 
 
-# --- update rules (pure) --------------------------------------------------------------------
+# --- update rules (pure; the arithmetic is compiled, see armtune.optim._kernels) ---------------
+def _f64(a: ArrayLike, shape: tuple[int, ...] | None = None) -> FloatArray:
+    """``a`` as a C-contiguous float64 array (broadcast to ``shape`` when given), the kernels' input type."""
+    a = np.asarray(a, dtype=np.float64)
+    if shape is not None and a.shape != shape:
+        a = np.broadcast_to(a, shape)
+    return np.ascontiguousarray(a)
+
+
+def _rows(p: ArrayLike) -> FloatArray:
+    p = _f64(p)
+    if p.ndim != 2:
+        raise OptimizationError(f"positions must have shape (n, d), got {p.shape}")
+    return p
+
+
 def natural_coefficient(eta: ArrayLike, lam: float = 0.1) -> FloatArray:
     """The natural coefficient ``alpha = 1`` if ``eta > lambda`` else ``-1`` (Xue & Shen, Algorithm 2)."""
     return np.where(eta > lam, 1.0, -1.0)
@@ -139,12 +166,11 @@ def ball_rolling(
     k, b : float
         Deflection coefficient (0.1) and constant (0.3).
     """
-    x = p - worst
-    np.abs(x, out=x)
-    x *= b
-    x += p
-    x += (alpha * k)[:, None] * q
-    return x
+    p = _rows(p)
+    n, d = p.shape
+    out = np.empty((n, d))
+    K.ball_rolling(p, _f64(q, (n, d)), _f64(worst, (d,)), _f64(alpha, (n,)), float(k), float(b), out)
+    return out
 
 
 def dance(p: FloatArray, q: FloatArray, theta: FloatArray, skip_degenerate: bool = True) -> FloatArray:
@@ -159,15 +185,12 @@ def dance(p: FloatArray, q: FloatArray, theta: FloatArray, skip_degenerate: bool
     theta : ndarray, shape (n,)
         Angles [rad].
     """
-    x = p - q
-    np.abs(x, out=x)
-    x *= np.tan(theta)[:, None]
-    x += p
-    if skip_degenerate:
-        still = [i for i, t in enumerate(theta.tolist()) if t in _DEGENERATE_ANGLES]
-        if still:
-            x[still] = p[still]
-    return x
+    p = _rows(p)
+    n, d = p.shape
+    theta = _f64(theta, (n,))
+    out = np.empty((n, d))
+    K.dance(p, _f64(q, (n, d)), theta, np.tan(theta), bool(skip_degenerate), out)
+    return out
 
 
 def area(center: FloatArray, R: float, lower: FloatArray, upper: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -189,9 +212,11 @@ def area(center: FloatArray, R: float, lower: FloatArray, upper: FloatArray) -> 
     -------
     lo, hi : ndarray, shape of ``center``
     """
-    lo = center * (1.0 - R)
-    hi = center * (1.0 + R)
-    return np.minimum(np.maximum(lo, lower), upper), np.minimum(np.maximum(hi, lower), upper)
+    c = np.asarray(center, dtype=np.float64)
+    c2 = _f64(c.reshape(-1, c.shape[-1]) if c.ndim else c.reshape(1, 1))
+    lo, hi = np.empty(c2.shape), np.empty(c2.shape)
+    K.area(c2, float(R), _f64(lower, c2.shape), _f64(upper, c2.shape), lo, hi)
+    return lo.reshape(c.shape), hi.reshape(c.shape)
 
 
 def breeding(
@@ -214,13 +239,19 @@ def breeding(
     b1, b2 : ndarray, shape (n, d)
         Independent U(0,1) draws.
     """
-    x = p - lb_star
-    x *= b1
-    y = p - ub_star
-    y *= b2
-    x += y
-    x += x_star
-    return clip(x, lb_star, ub_star)
+    p = _rows(p)
+    n, d = p.shape
+    out = np.empty((n, d))
+    K.breeding(
+        _f64(x_star, (d,)),
+        p,
+        _f64(lb_star, (d,)),
+        _f64(ub_star, (d,)),
+        _f64(b1, (n, d)),
+        _f64(b2, (n, d)),
+        out,
+    )
+    return out
 
 
 def foraging(p: FloatArray, lb_b: FloatArray, ub_b: FloatArray, c1: FloatArray, c2: FloatArray) -> FloatArray:
@@ -236,13 +267,11 @@ def foraging(p: FloatArray, lb_b: FloatArray, ub_b: FloatArray, c1: FloatArray, 
     c2 : ndarray, shape (n, d)
         U(0,1) draws.
     """
-    x = p - lb_b
-    x *= c1[:, None]
-    y = p - ub_b
-    y *= c2
-    x += y
-    x += p
-    return x
+    p = _rows(p)
+    n, d = p.shape
+    out = np.empty((n, d))
+    K.foraging(p, _f64(lb_b, (d,)), _f64(ub_b, (d,)), _f64(c1, (n,)), _f64(c2, (n, d)), out)
+    return out
 
 
 def stealing(
@@ -260,15 +289,11 @@ def stealing(
     S : float
         Constant, 0.5.
     """
-    x = p - x_star
-    np.abs(x, out=x)
-    y = p - x_best
-    np.abs(y, out=y)
-    x += y
-    x *= g
-    x *= S
-    x += x_best
-    return x
+    p = _rows(p)
+    n, d = p.shape
+    out = np.empty((n, d))
+    K.stealing(p, _f64(x_star, (d,)), _f64(x_best, (d,)), _f64(g, (n, d)), float(S), out)
+    return out
 
 
 # --- the algorithm --------------------------------------------------------------------------
@@ -416,22 +441,22 @@ class DBO(Algorithm):
         return 0.5 * (1.0 + math.sin(0.5 * math.pi + math.pi * frac**self.k_sine))  # sine_factor, inlined
 
     # --- ask/tell ---
+    # Hot path: one fused compiled kernel per batch (armtune.optim._kernels), with few array arguments
+    # (each costs ~0.2 us to unbox): the keys (cv, fk) of trials and personal bests live in (2, N) arrays
+    # whose rows are ``cv_x, f_x`` and ``cv_p, f_p``, the box in a (2, d) array.
     def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
         self._problem = problem
         self._rng = rng
         self._horizon = horizon
         self._lo, self._hi = problem.lower, problem.upper
+        self._box = np.stack((problem.lower, problem.upper))
         n_roll = self.roles[0]
-        self._sl_roll = slice(0, n_roll)
-        self._sl_rest = slice(n_roll, self.pop_size)
-        n_rest = self.pop_size - n_roll
-        self._centres = np.empty((2, problem.dim))
-        self._lo2 = np.ascontiguousarray(np.broadcast_to(self._lo, (2, problem.dim)))
-        self._hi2 = np.ascontiguousarray(np.broadcast_to(self._hi, (2, problem.dim)))
-        self._lo_roll = np.ascontiguousarray(np.broadcast_to(self._lo, (n_roll, problem.dim)))
-        self._hi_roll = np.ascontiguousarray(np.broadcast_to(self._hi, (n_roll, problem.dim)))
-        self._lo_rest = np.ascontiguousarray(np.broadcast_to(self._lo, (n_rest, problem.dim)))
-        self._hi_rest = np.ascontiguousarray(np.broadcast_to(self._hi, (n_rest, problem.dim)))
+        self._n_rest = self.pop_size - n_roll
+        self._no_angles = np.zeros((2, n_roll))
+        self._areas = np.empty((4, problem.dim))
+        self._continuous = self.angle == "continuous"
+        self._shared = self.obstacle_draw == "shared"
+        self._greedy = self.memory == "personal-best"
         self._t = 0
         self._phase = "init"
         self._pending: FloatArray | None = None
@@ -450,95 +475,95 @@ class DBO(Algorithm):
     def _ask_roll(self) -> FloatArray:
         rng = self._rng
         n_roll = self.roles[0]
-        p, q = self.p[:n_roll], self.q[:n_roll]
-        cv_x = self.cv_x
-        worst = self.x[self.f_x.argmax() if cv_x[cv_x.argmax()] == 0.0 else argworst(cv_x, self.f_x)]
-        u = rng.random((3 if self.angle == "continuous" else 2, n_roll))
-        x = ball_rolling(p, q, worst, natural_coefficient(u[1], self.lam), self.k, self.b)
-        roll = u[0].tolist()
-        if self.obstacle_draw == "shared":
-            roll = [roll[0]] * n_roll
-        dancing = [i for i, r in enumerate(roll) if not r < self.roll_prob]
-        if dancing:
-            if self.angle == "continuous":
-                theta = np.pi * u[2]
+        continuous, shared = self._continuous, self._shared
+        u = rng.random((3 if continuous else 2, n_roll))
+        rp = self.roll_prob
+        # does any ball-roller dance? (uniform draws are never NaN, so "not max < rp" is "any not r < rp")
+        if not (u[0, 0] if shared else max(u[0].tolist())) < rp:
+            angles = np.empty((2, n_roll))  # theta and tan(theta); tan stays NumPy's (see _kernels)
+            if continuous:
+                np.multiply(np.pi, u[2], out=angles[0])
             else:
-                theta = rng.integers(1, 181, n_roll) * (np.pi / 180.0)
-            y = dance(p, q, theta, skip_degenerate=self.angle == "continuous")
-            for i in dancing:
-                x[i] = y[i]
-        return np.minimum(np.maximum(x, self._lo_roll), self._hi_roll)
+                np.multiply(rng.integers(1, 181, n_roll), np.pi / 180.0, out=angles[0])
+            np.tan(angles[0], out=angles[1])
+        else:
+            angles = self._no_angles
+        out = np.empty((n_roll, self._problem.dim))
+        K.roll_batch(
+            self.x,
+            self._kx,
+            self.p,
+            self.q,
+            u,
+            shared,
+            rp,
+            angles,
+            continuous,
+            self.k,
+            self.b,
+            self.lam,
+            self._box,
+            out,
+        )
+        return out
 
     def _ask_rest(self) -> FloatArray:
         rng = self._rng
         n_roll, n_brood, n_small, n_thief = self.roles
         d = self._problem.dim
         R = self.factor(self._t + 1)
-        cv_x = self.cv_x
-        x_star = self.x[self.f_x.argmin() if cv_x[cv_x.argmax()] == 0.0 else argbest(cv_x, self.f_x)]
-        x_best = self.xb
-        centres = self._centres
-        centres[0] = x_star
-        centres[1] = x_best
-        lo, hi = area(centres, R, self._lo2, self._hi2)
         u = rng.random((2 * n_brood + n_small, d))
         z = rng.standard_normal(n_small + n_thief * d)
-        a, b = n_roll + n_brood, n_roll + n_brood + n_small
-        out = np.concatenate(
-            (
-                breeding(x_star, self.p[n_roll:a], lo[0], hi[0], u[:n_brood], u[n_brood : 2 * n_brood]),
-                foraging(self.p[a:b], lo[1], hi[1], z[:n_small], u[2 * n_brood :]),
-                stealing(self.p[b:], x_star, x_best, z[n_small:].reshape(n_thief, d), self.S),
-            )
+        out = np.empty((self._n_rest, d))
+        K.rest_batch(
+            self.x, self._kx, self.p, self.xb, R, self._box, u, z, n_roll, n_brood, self.S, self._areas, out
         )
-        return np.minimum(np.maximum(out, self._lo_rest), self._hi_rest)
+        return out
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         X = self._pending
         assert X is not None
+        cv, fk = _f64(cv), _f64(fk)
         if self._phase == "init":
-            self.x, self.cv_x, self.f_x = X.copy(), cv.copy(), fk.copy()
-            self.p, self.cv_p, self.f_p = X.copy(), cv.copy(), fk.copy()
+            self.x = _f64(X).copy()
+            self._kx = np.stack((cv, fk))
+            self.cv_x, self.f_x = self._kx[0], self._kx[1]
+            self.p = self.x.copy()
+            self._kp = self._kx.copy()
+            self.cv_p, self.f_p = self._kp[0], self._kp[1]
             self.q = self.p
             i = argbest(cv, fk)
-            self.xb, self.cv_b, self.f_b = X[i].copy(), float(cv[i]), float(fk[i])
+            self.xb, self.cv_b, self.f_b = self.x[i].copy(), float(cv[i]), float(fk[i])
             self._phase = "roll"
             return True
         if self._phase == "roll":
-            sl = self._sl_roll
-            self.x[sl], self.cv_x[sl], self.f_x[sl] = X, cv, fk
+            K.store(self.x, self._kx, 0, X, cv, fk)
             self._phase = "rest"
             return False
-        sl = self._sl_rest
-        self.x[sl], self.cv_x[sl], self.f_x[sl] = X, cv, fk
-        self._select()
+        # step 7, greedy selection and memory: q <- p, then p_i <- x_i where the trial is better. The global
+        # best can only move to a trial (every old p_i is no better than X^b), so it is taken over the
+        # trials: the same beetle the reference loop over p finds.
+        p_new = np.empty_like(self.p)
+        i = K.store_select(
+            self.x,
+            self._kx,
+            self.roles[0],
+            X,
+            cv,
+            fk,
+            self.p,
+            self._kp,
+            self._greedy,
+            self.cv_b,
+            self.f_b,
+            p_new,
+        )
+        self.q, self.p = self.p, p_new
+        if i >= 0:
+            self.xb, self.cv_b, self.f_b = self.x[i].copy(), float(self.cv_x[i]), float(self.f_x[i])
         self._t += 1
         self._phase = "roll"
         return True
-
-    def _select(self) -> None:
-        """Greedy selection and memory (step 7): ``q <- p``, then ``p_i <- x_i`` where the trial is better.
-
-        The global best can only move to a trial (every old ``p_i`` is no better than ``X^b``), so it is
-        taken over the trials: the same beetle the reference loop over ``p`` finds.
-        """
-        self.q = self.p
-        cv_x, f_x = self.cv_x, self.f_x
-        if self.memory == "personal-best":
-            cv_p, f_p = self.cv_p, self.f_p
-            if cv_x[cv_x.argmax()] > 0.0 or cv_p[cv_p.argmax()] > 0.0:
-                imp = (cv_x < cv_p) | ((cv_x == cv_p) & (f_x < f_p))
-                self.cv_p = np.where(imp, cv_x, cv_p)
-            else:
-                imp = f_x < f_p
-            self.p = np.where(imp[:, None], self.x, self.p)
-            self.f_p = np.where(imp, f_x, f_p)
-        else:
-            self.p, self.cv_p, self.f_p = self.x.copy(), cv_x.copy(), f_x.copy()
-        i = argbest(cv_x, f_x)
-        c, k = cv_x[i], f_x[i]
-        if c < self.cv_b or (c == self.cv_b and k < self.f_b):
-            self.xb, self.cv_b, self.f_b = self.x[i].copy(), float(c), float(k)
 
 
 class IDBO(DBO):

@@ -14,6 +14,10 @@ Leaders (``leader_update``):
   alpha does *not* push the old alpha down to beta. The leaders persist across iterations.
 * ``"ranked"``: the three best points seen so far (the paper's "save the first three best solutions").
 
+The move (with its clipping) and the reference leader update are compiled with Numba
+(:mod:`armtune.optim._kernels`, where the measured speed-up is noted), in the operation order of the
+former NumPy expressions, so seeded results are unchanged bit for bit.
+
 References
 ----------
 S. Mirjalili, S. M. Mirjalili, A. Lewis, "Grey wolf optimizer", Adv. Eng. Softw. 69 (2014) 46-61
@@ -28,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError
+from armtune.optim import _kernels as K
 from armtune.optim.base import Algorithm, clip
 from armtune.optim.init import random_population
 from armtune.optim.problem import Problem, order
@@ -58,17 +63,25 @@ def gwo_positions(X: FloatArray, leaders: FloatArray, a: float, r1: FloatArray, 
     Returns
     -------
     ndarray, shape (n, d)
+
+    Notes
+    -----
+    Compiled (:func:`armtune.optim._kernels.gwo_positions`), in the operation order of
+    ``L - (2 a r1 - a) |2 r2 L - X|`` summed over the leaders and divided by 3.
     """
-    A = r1 * (2.0 * a)
-    A -= a
-    L = leaders[:, None, :]
-    D = r2 * 2.0
-    D *= L
-    D -= X
-    np.abs(D, out=D)
-    D *= A
-    np.subtract(L, D, out=D)
-    return D.sum(axis=0) / 3.0
+    X = _f64(X)
+    n, d = X.shape
+    out = np.empty((n, d))
+    K.gwo_positions(X, _f64(leaders, (3, d)), float(a), _f64(r1, (3, n, d)), _f64(r2, (3, n, d)), out)
+    return out
+
+
+def _f64(a: object, shape: tuple[int, ...] | None = None) -> FloatArray:
+    """``a`` as a C-contiguous float64 array (broadcast to ``shape`` when given), the kernels' input type."""
+    a = np.asarray(a, dtype=np.float64)
+    if shape is not None and a.shape != shape:
+        a = np.broadcast_to(a, shape)
+    return np.ascontiguousarray(a)
 
 
 def update_leaders_reference(
@@ -82,19 +95,13 @@ def update_leaders_reference(
     """``GWO.m``'s sequential leader update, in place on ``lead_x`` (3, d), ``lead_cv``, ``lead_fk`` (lists).
 
     Wolf ``i`` becomes alpha if better than alpha; beta if alpha < wolf < beta; delta if
-    alpha, beta < wolf < delta ("<" in the key order of :mod:`armtune.optim.problem`).
+    alpha, beta < wolf < delta ("<" in the key order of :mod:`armtune.optim.problem`). Compiled
+    (:func:`armtune.optim._kernels.gwo_leaders_reference`); ``lead_x``, a float array, is updated in place.
     """
-    dcv, dfk = lead_cv[2], lead_fk[2]
-    cand = np.flatnonzero((cv < dcv) | ((cv == dcv) & (fk < dfk)))
-    for i in cand.tolist():
-        c, k = float(cv[i]), float(fk[i])
-        ac, ak, bc, bk, dc, dk = lead_cv[0], lead_fk[0], lead_cv[1], lead_fk[1], lead_cv[2], lead_fk[2]
-        if c < ac or (c == ac and k < ak):
-            lead_x[0], lead_cv[0], lead_fk[0] = X[i], c, k
-        elif (ac < c or (ac == c and ak < k)) and (c < bc or (c == bc and k < bk)):
-            lead_x[1], lead_cv[1], lead_fk[1] = X[i], c, k
-        elif (bc < c or (bc == c and bk < k)) and (c < dc or (c == dc and k < dk)):
-            lead_x[2], lead_cv[2], lead_fk[2] = X[i], c, k
+    lc, lf = np.array(lead_cv, dtype=np.float64), np.array(lead_fk, dtype=np.float64)
+    K.gwo_leaders_reference(_f64(X), _f64(cv), _f64(fk), lead_x, lc, lf)
+    lead_cv[:] = lc.tolist()
+    lead_fk[:] = lf.tolist()
 
 
 def update_leaders_ranked(
@@ -151,24 +158,34 @@ class GWO(Algorithm):
         self._horizon = horizon
         self._lo = np.ascontiguousarray(np.broadcast_to(problem.lower, (self.pop_size, problem.dim)))
         self._hi = np.ascontiguousarray(np.broadcast_to(problem.upper, (self.pop_size, problem.dim)))
+        self._lo1, self._hi1 = _f64(problem.lower), _f64(problem.upper)
         self.X = random_population(self.pop_size, problem.lower, problem.upper, rng)
+        self._clipped = False
         self.leaders = np.zeros((3, problem.dim))
         self.leader_cv = [np.inf] * 3
         self.leader_fk = [np.inf] * 3
+        self._lead_cv = np.full(3, np.inf)
+        self._lead_fk = np.full(3, np.inf)
         self._l = 0
-        self._update = (
-            update_leaders_reference if self.leader_update == "reference" else update_leaders_ranked
-        )
+        self._reference = self.leader_update == "reference"
 
     def ask(self) -> FloatArray:
-        self.X = clip(self.X, self._lo, self._hi)
+        if not self._clipped:  # the initial population; later positions are clipped by the move kernel
+            self.X = clip(self.X, self._lo, self._hi)
+            self._clipped = True
         return self.X
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
-        self._update(self.X, cv, fk, self.leaders, self.leader_cv, self.leader_fk)
+        if self._reference:
+            K.gwo_leaders_reference(self.X, _f64(cv), _f64(fk), self.leaders, self._lead_cv, self._lead_fk)
+            self.leader_cv, self.leader_fk = self._lead_cv.tolist(), self._lead_fk.tolist()
+        else:
+            update_leaders_ranked(self.X, cv, fk, self.leaders, self.leader_cv, self.leader_fk)
         T = self._horizon.iterations
         a = gwo_a(self._l / T if T is not None else self._horizon.fraction(self._l))
         r = self._rng.random((2, 3, *self.X.shape))
-        self.X = gwo_positions(self.X, self.leaders, a, r[0], r[1])
+        X = np.empty(self.X.shape)
+        K.gwo_step(self.X, self.leaders, a, r, self._lo1, self._hi1, X)
+        self.X = X
         self._l += 1
         return True

@@ -38,6 +38,7 @@ from armtune.errors import InvalidBoundsError, OptimizationError
 
 FloatArray = NDArray[np.float64]
 
+_F8 = np.dtype(np.float64)  # native float64 arrays carry this very object (an identity test is cheap)
 _EMPTY_G = np.zeros((1024, 0))
 _EMPTY_G.setflags(write=False)
 
@@ -304,7 +305,7 @@ class FunctionProblem(Problem):
         n = X.shape[0]
         if self._vectorized:
             f = self._objective(X)
-            if not (isinstance(f, np.ndarray) and f.dtype == np.float64 and f.ndim == 1):
+            if not (isinstance(f, np.ndarray) and f.dtype is _F8 and f.ndim == 1):
                 f = np.asarray(f, dtype=float).reshape(-1)
             if self._constraints is None:
                 return f, _EMPTY_G[:n] if n <= _EMPTY_G.shape[0] else np.zeros((n, 0))
