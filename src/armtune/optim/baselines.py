@@ -238,7 +238,9 @@ class CMAES(Algorithm):
     Notes
     -----
     Evaluations: ``lambda`` per generation, none before the first. Each restart draws its start from
-    the run's generator; ``cma``'s sampler draws from it too.
+    the run's generator; ``cma``'s sampler draws from it too. ``cma``'s eigendecompositions run with
+    one BLAS thread (threadpoolctl): on a 2-core machine OpenBLAS's threading made a 30 x 30 ``eigh``
+    about 100 times slower (16 ms against 0.14 ms).
     """
 
     name: ClassVar[str] = "cmaes"
@@ -270,10 +272,13 @@ class CMAES(Algorithm):
         return int(self._lam or 0)
 
     def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
+        from threadpoolctl import ThreadpoolController
+
         self._rng = rng
         self._problem = problem
         self._es: Any = None
         self.n_restarts = -1
+        self._blas = ThreadpoolController()
 
     def _start(self) -> None:
         import cma
@@ -298,7 +303,7 @@ class CMAES(Algorithm):
     def ask(self) -> FloatArray:
         if self._es is None or (self.restarts and self._es.stop()):
             self._start()
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), self._blas.limit(limits=1, user_api="blas"):
             warnings.simplefilter("ignore")
             U = np.asarray(self._es.ask(), dtype=float)
         self._U = U
@@ -306,7 +311,7 @@ class CMAES(Algorithm):
         return clip(lo + U * (hi - lo), lo, hi)
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), self._blas.limit(limits=1, user_api="blas"):
             warnings.simplefilter("ignore")
             self._es.tell(list(self._U), rank_values(cv, fk).tolist())
         return True
