@@ -509,8 +509,12 @@ def reproduce(
     experiments: list[str] = typer.Argument(
         None, help="Experiments to run (table1, table4, ilc; default all).", show_default=False
     ),
-    full: bool = typer.Option(False, "--full", help="The paper's budgets (Table 1 alone: about 20 min)."),
-    out: str = typer.Option("", "--out", help="Results folder [default: results/reproduce(-full)]."),
+    full: bool = typer.Option(
+        False, "--full", help="The paper's budgets (about 11 min on two cores, Table 1 most of it)."
+    ),
+    out: str = typer.Option(
+        "", "--out", help="Results folder (default results/reproduce, with --full results/reproduce-full)."
+    ),
     resume: bool = _RESUME,
     overwrite: bool = _OVERWRITE,
     quiet: bool = _QUIET,
@@ -549,7 +553,9 @@ def reproduce(
 @handle_errors
 def run_cmd(
     config: str = typer.Argument(..., help="An experiment TOML file (start from 'armtune config show')."),
-    out: str = typer.Option("", "--out", help="Results folder [default: results/<file name>]."),
+    out: str = typer.Option(
+        "", "--out", help="Results folder (default results/ and the file's name without .toml)."
+    ),
     resume: bool = _RESUME,
     overwrite: bool = _OVERWRITE,
     quiet: bool = _QUIET,

@@ -424,7 +424,6 @@ def run_config(
     resume: bool = False,
     overwrite: bool = False,
     progress: ProgressFn | None = None,
-    _action: str | None = None,
 ) -> ExperimentOutcome:
     """Run one validated experiment config into ``out_dir``.
 
@@ -452,9 +451,15 @@ def run_config(
         Propagated after the manifest is marked ``interrupted`` (the checkpoints are on disk).
     """
     folder = Path(out_dir)
+    return _run_in(cfg, folder, _check_folder(folder, cfg, resume, overwrite), progress)
+
+
+def _run_in(
+    cfg: ExperimentConfigFile, folder: Path, action: str, progress: ProgressFn | None
+) -> ExperimentOutcome:
+    """:func:`run_config` once :func:`_check_folder` has said what to do with ``folder``."""
     exp = get_experiment(cfg.experiment)
     note = progress or (lambda p: None)
-    action = _action or _check_folder(folder, cfg, resume, overwrite)
     if action == "skip":
         summary = Summary.from_dict(json.loads((folder / "summary.json").read_text(encoding="utf-8")))
         note(StepProgress(exp.name, "done", "complete already (kept)", 1, 1))
@@ -577,7 +582,7 @@ def reproduce(
     outcomes = []
     try:
         for key, cfg, action in zip(keys, cfgs, actions, strict=True):
-            outcomes.append(run_config(cfg, top / key, progress=progress, _action=action))
+            outcomes.append(_run_in(cfg, top / key, action, progress))
     except KeyboardInterrupt:
         manifest("interrupted", finished=_now(), done=[o.name for o in outcomes])
         raise
