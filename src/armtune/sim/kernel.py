@@ -100,6 +100,7 @@ def _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, with_potential):
     evaluated as log1p(2 sinh^2(y/2)) near zero, where the textbook form cancels to noise).
     """
     n = v.shape[0]
+    friction(visc, coul, vs, x, f, df)
     phi = 0.0
     dmax = 0.0
     fmax = 0.0
@@ -108,28 +109,18 @@ def _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, with_potential):
         d[j] = x[j] - v[j]
         dmax = max(dmax, abs(d[j]))
         rmax = max(rmax, abs(r[j]))
-        if coul[j] != 0.0:
-            y = x[j] / vs
-            a = abs(y)
-            e = np.exp(-2.0 * a)
-            th = (1.0 - e) / (1.0 + e)
-            if y < 0.0:
-                th = -th
-            f[j] = visc[j] * x[j] + coul[j] * th
-            df[j] = visc[j] + coul[j] * (1.0 - th * th) / vs
-            if with_potential:
+        fmax = max(fmax, abs(f[j]))
+        if with_potential:
+            phi += c * 0.5 * visc[j] * x[j] * x[j]
+            if coul[j] != 0.0:
+                y = x[j] / vs
+                a = abs(y)
                 if a < 1.0:
                     sh = np.sinh(0.5 * y)
                     lc = np.log1p(2.0 * sh * sh)
                 else:
-                    lc = a + np.log1p(e) - 0.6931471805599453
-                phi += c * (0.5 * visc[j] * x[j] * x[j] + coul[j] * vs * lc)
-        else:
-            f[j] = visc[j] * x[j]
-            df[j] = visc[j]
-            if with_potential:
-                phi += c * 0.5 * visc[j] * x[j] * x[j]
-        fmax = max(fmax, abs(f[j]))
+                    lc = a + np.log1p(np.exp(-2.0 * a)) - 0.6931471805599453
+                phi += c * coul[j] * vs * lc
     gnorm = 0.0
     for i in range(n):
         mi = 0.0

@@ -116,11 +116,10 @@ def _step(
     return q, v
 
 
-def series_metrics(t: np.ndarray, e: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
+def series_metrics(t: np.ndarray, e: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """The kernel's metric rows (:data:`METRIC_NAMES`) computed by :mod:`armtune.metrics` from series.
 
-    ``e`` (T, n) errors [rad], ``tau`` (T - 1, n) held torques [N m]; ``dt`` is unused (the metrics
-    read the times) and kept for symmetry with the kernel.
+    ``e`` (T, n) errors [rad], ``tau`` (T - 1, n) held torques [N m], ``t`` (T,) times [s].
     """
     sums = tracking_metrics(t, e, kind="sum", tau=tau)
     ints = tracking_metrics(t, e, kind="integral", tau=tau)
@@ -225,7 +224,7 @@ def run_reference(req: Request) -> SimulationResult:
             continue
         Q[b, T - 1], QD[b, T - 1], TAU[b, T - 1] = q, v, tau
         TAUD[b, T - 1], AUX[b, T - 1] = TAUD[b, T - 2], AUX[b, T - 2]
-        metrics[b] = series_metrics(ref.t - ref.t[0], qr - Q[b], TAU[b, : T - 1], dt)
+        metrics[b] = series_metrics(ref.t - ref.t[0], qr - Q[b], TAU[b, : T - 1])
     from armtune.sim.result import metrics_rows
 
     rec = req.record
