@@ -23,21 +23,15 @@ import numpy as np
 
 from armtune.controllers import ComputedTorquePD
 from armtune.controllers.fuzzy_pd import FuzzyPD
-from armtune.disturbances import make_disturbance
-from armtune.experiments.table4 import Table4Config, build_models
-from armtune.trajectories import paper_circle
-from armtune.tuning import Cost, GainSpace, Scenario, tune
+from armtune.experiments.table4 import Table4Config, build_scenario
+from armtune.tuning import Cost, GainSpace, tune
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sim import naive_run
 
 
 def main() -> None:
-    cfg = Table4Config()
-    nominal, plant = build_models(cfg)
-    motion = paper_circle(nominal)
-    dist = make_disturbance("paper", T=len(motion.t), n=nominal.n, dt=motion.dt, rng=np.random.default_rng(0))
-    scenario = Scenario(plant=plant, nominal=nominal, reference=motion, disturbance=dist)
+    scenario = build_scenario(Table4Config())
     pd = ComputedTorquePD(kp=100.0, kd=20.0)
     fuzzy = FuzzyPD.from_run(pd, scenario.simulate([pd], record=True), rules="critical", quantile=0.9)
     t0 = time.perf_counter()
@@ -67,7 +61,7 @@ def main() -> None:
     )
 
     t0 = time.perf_counter()
-    naive_run(nominal, motion, dist, 100.0, 20.0)
+    naive_run(scenario.nominal, scenario.reference, scenario.disturbance, 100.0, 20.0)
     naive = time.perf_counter() - t0
     print(
         f"baseline: plain Python + Pinocchio, one simulation {naive:.2f} s (frictionless plant, PD), "

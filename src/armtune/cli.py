@@ -647,12 +647,7 @@ def _scenario(
     robot: str, armature: float, viscous: float, coulomb: float, disturbance: str, seed: int
 ) -> Any:
     """The Table 4 scenario with the command line's settings."""
-    import numpy as np
-
-    from armtune.disturbances import make_disturbance
-    from armtune.experiments.table4 import Table4Config, build_models
-    from armtune.trajectories import paper_circle
-    from armtune.tuning import Scenario
+    from armtune.experiments.table4 import Table4Config, build_scenario
 
     cfg = Table4Config(
         robot=robot,
@@ -662,12 +657,7 @@ def _scenario(
         disturbance=disturbance,
         disturbance_seed=seed,
     )
-    nominal, plant = build_models(cfg)
-    motion = paper_circle(nominal)
-    dist = make_disturbance(
-        disturbance, T=len(motion.t), n=nominal.n, dt=motion.dt, rng=np.random.default_rng(seed)
-    )
-    return Scenario(plant=plant, nominal=nominal, reference=motion, disturbance=dist)
+    return build_scenario(cfg)
 
 
 def _controller(kind: str, kp: Any, kd: Any, rules: str, scenario: Any) -> Any:

@@ -165,6 +165,28 @@ def build_models(cfg: Table4Config) -> tuple[RobotModel, RobotModel]:
     return nominal, plant
 
 
+def build_scenario(cfg: Table4Config) -> Scenario:
+    """The paper scenario: plant and nominal model, the circle through IK, the fixed disturbance draw."""
+    nominal, plant = build_models(cfg)
+    reference = paper_circle(nominal, duration=cfg.duration, n_via=cfg.n_via, dt=cfg.dt)
+    dist = make_disturbance(
+        cfg.disturbance,
+        T=len(reference.t),
+        n=nominal.n,
+        dt=reference.dt,
+        rng=np.random.default_rng(cfg.disturbance_seed),
+    )
+    return Scenario(
+        plant=plant,
+        nominal=nominal,
+        reference=reference,
+        disturbance=dist,
+        integrator=cfg.integrator,
+        substeps=cfg.substeps,
+        friction_velocity=cfg.friction_velocity,
+    )
+
+
 def base_controller(cfg: Table4Config, kp: float, kd: float) -> Controller:
     """The fixed-gain law of the experiment."""
     if cfg.law == "cascade":
@@ -270,24 +292,8 @@ def run_table4(
     out.mkdir(parents=True, exist_ok=True)
     note = progress or (lambda p: None)
     note(Table4Progress("reference motion (IK through the circle)"))
-    nominal, plant = build_models(cfg)
-    reference = paper_circle(nominal, duration=cfg.duration, n_via=cfg.n_via, dt=cfg.dt)
-    dist = make_disturbance(
-        cfg.disturbance,
-        T=len(reference.t),
-        n=nominal.n,
-        dt=reference.dt,
-        rng=np.random.default_rng(cfg.disturbance_seed),
-    )
-    scenario = Scenario(
-        plant=plant,
-        nominal=nominal,
-        reference=reference,
-        disturbance=dist,
-        integrator=cfg.integrator,
-        substeps=cfg.substeps,
-        friction_velocity=cfg.friction_velocity,
-    )
+    scenario = build_scenario(cfg)
+    nominal, reference = scenario.nominal, scenario.reference
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
     pd = base_controller(cfg, cfg.pd_kp, cfg.pd_kd)
     pd_run = scenario.simulate([pd], record=True)
