@@ -245,6 +245,22 @@ def test_checkpoint_of_an_older_armtune_is_refused(short_config, tmp_path):
         _stop_early(short_config.build(), tmp_path, resume=True)
 
 
+def test_checkpoint_of_an_earlier_solver_revision_is_refused(short_config, tmp_path):
+    import json
+
+    scn = short_config.build()
+    _stop_early(scn, tmp_path)
+    path = tmp_path / "ckpt.json"
+    data = json.loads(path.read_text())
+    ident = data["meta"]["scenario"]
+    assert ident["parts"]["solver"] == "2"
+    del ident["parts"]["solver"]  # as written before the revision was recorded
+    ident["fingerprint"] = "0" * 64
+    path.write_text(json.dumps(data))
+    with pytest.raises(ResultsError, match=r"scenario differs \(solver revision 1 -> 2\)"):
+        _stop_early(scn, tmp_path, resume=True)
+
+
 def test_cost_weights_on_torque_rate_and_feedback_effort(scenario):
     res = scenario.simulate([ComputedTorquePD(kp=k, kd=d) for k, d in ((100.0, 20.0), (180.0, 90.0))])
     cost = Cost("IAE", torque_rate_weight=1e-6, feedback_weight=0.5)(res)

@@ -70,10 +70,11 @@ def _main_case(arm, short_motion, sensing):
 
 def test_off_values_reproduce_the_loop_without_sensing(arm, short_motion):
     base = _main_case(arm, short_motion, None)
-    # main's numbers (to 1e-13: the same operations; bit for bit on the machine that recorded them)
-    np.testing.assert_allclose(base.metrics["IAE"][0], _hex(MAIN_IAE), rtol=1e-13, atol=0)
-    np.testing.assert_allclose(base.metrics["effort_sq"][0], _hex(MAIN_EFFORT_SQ), rtol=1e-13, atol=0)
-    np.testing.assert_allclose(base.q[0, -1], _hex(MAIN_Q_END), rtol=1e-13, atol=0)
+    # main's numbers before the realistic loop, to 1e-11: the warm-started friction solve since
+    # then finds the same roots to its tolerance (about 1e-12), not bit for bit
+    np.testing.assert_allclose(base.metrics["IAE"][0], _hex(MAIN_IAE), rtol=1e-11, atol=0)
+    np.testing.assert_allclose(base.metrics["effort_sq"][0], _hex(MAIN_EFFORT_SQ), rtol=1e-11, atol=0)
+    np.testing.assert_allclose(base.q[0, -1], _hex(MAIN_Q_END), rtol=1e-11, atol=0)
     offs = (
         Sensing(),
         Sensing(velocity="noisy", velocity_cutoff=40.0, velocity_order=2),

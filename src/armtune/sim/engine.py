@@ -39,6 +39,16 @@ def _plant_arrays(req: Request) -> tuple[np.ndarray, ...]:
     return P, arm, visc, coul
 
 
+SOLVER_REVISION = 2
+"""Revision of the simulated numbers' method, recorded in every :meth:`Scenario.identity`.
+
+Raised when a change to the integrator or its implicit solves moves results beyond bit identity,
+so that a checkpoint written before it refuses to resume instead of mixing two revisions: 1 is the
+first wave (each friction solve started from the velocity it corrects), 2 the warm-started friction
+solve (the same roots to the solver's tolerance, about 1e-12, other last digits).
+"""
+
+
 def _kernel_array(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     """A writable C-contiguous copy if needed: Numba compiles a separate specialisation for
     read-only or non-contiguous arrays (tens of seconds), so every kernel argument is normalised."""

@@ -86,34 +86,38 @@ N_METRICS = 13
 
 @njit(cache=True, inline="always")
 def friction(visc, coul, vs, v, f, df):
-    """Joint friction ``f = b v + F_c tanh(v / v_s)`` and its derivative ``df`` (n,)."""
+    """Joint friction ``f = b v + F_c tanh(v / v_s)`` and its derivative ``df`` (n,).
+
+    ``tanh`` is ``(1 - e) / (1 + e)`` with ``e = exp(-2 |y|)``; from ``|y| >= 19`` on, ``e < 5.6e-17``
+    and both ``1 - e`` and ``1 + e`` round to 1, so ``tanh = 1`` exactly and the ``exp`` is skipped.
+    """
+    ivs = 1.0 / vs
     for j in range(v.shape[0]):
         if coul[j] != 0.0:
-            y = v[j] / vs
-            e = np.exp(-2.0 * abs(y))
-            th = (1.0 - e) / (1.0 + e)
+            y = v[j] * ivs
+            a = abs(y)
+            th = 1.0
+            if a < 19.0:
+                e = np.exp(-2.0 * a)
+                th = (1.0 - e) / (1.0 + e)
             if y < 0.0:
                 th = -th
             f[j] = visc[j] * v[j] + coul[j] * th
-            df[j] = visc[j] + coul[j] * (1.0 - th * th) / vs
+            df[j] = visc[j] + coul[j] * (1.0 - th * th) * ivs
         else:
             f[j] = visc[j] * v[j]
             df[j] = visc[j]
 
 
 @njit(cache=True, inline="always")
-def _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, with_potential):
+def _residual(M, nmax, v, x, c, r, visc, coul, vs, f, df, g, d):
     """Residual ``g = M (x - v) + c f(x) - r`` of the implicit friction equation, ``f`` and ``df`` at x.
 
-    Returns ``(max |g|, a bound on the size of its terms, potential)`` (the potential only if
-    ``with_potential``, else 0); ``mmax`` is ``max |M_ij|`` and ``d`` scratch. The potential
-    ``phi = 1/2 (x - v)^T M (x - v) + c sum_j (b_j x_j^2 / 2 + F_j v_s log cosh(x_j / v_s)) - r^T x``
-    is strictly convex with gradient ``g``, the merit function of the Newton iteration (log cosh is
-    evaluated as log1p(2 sinh^2(y/2)) near zero, where the textbook form cancels to noise).
+    Returns ``(max |g|, a bound on the size of its terms)``; ``nmax`` is ``n max |M_ij|`` and ``d``
+    scratch (``x - v`` on return).
     """
     n = v.shape[0]
     friction(visc, coul, vs, x, f, df)
-    phi = 0.0
     dmax = 0.0
     fmax = 0.0
     rmax = 0.0
@@ -122,17 +126,6 @@ def _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, with_potential):
         dmax = max(dmax, abs(d[j]))
         rmax = max(rmax, abs(r[j]))
         fmax = max(fmax, abs(f[j]))
-        if with_potential:
-            phi += c * 0.5 * visc[j] * x[j] * x[j]
-            if coul[j] != 0.0:
-                y = x[j] / vs
-                a = abs(y)
-                if a < 1.0:
-                    sh = np.sinh(0.5 * y)
-                    lc = np.log1p(2.0 * sh * sh)
-                else:
-                    lc = a + np.log1p(np.exp(-2.0 * a)) - 0.6931471805599453
-                phi += c * coul[j] * vs * lc
     gnorm = 0.0
     for i in range(n):
         mi = 0.0
@@ -141,23 +134,50 @@ def _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, with_potential):
         s = mi + c * f[i] - r[i]
         g[i] = s
         gnorm = max(gnorm, abs(s))
-        if with_potential:
-            phi += 0.5 * d[i] * mi - r[i] * x[i]
-    scale = n * mmax * dmax + c * fmax + rmax + 1e-300
-    return gnorm, scale, phi
+    return gnorm, nmax * dmax + c * fmax + rmax + 1e-300
+
+
+@njit(cache=True)
+def _potential(M, v, x, c, r, visc, coul, vs):
+    """``phi = 1/2 (x - v)^T M (x - v) + c sum_j (b_j x_j^2 / 2 + F_j v_s log cosh(x_j / v_s)) - r^T x``.
+
+    Strictly convex with gradient :func:`_residual`'s ``g``: the merit function of the guarded Newton
+    iteration (log cosh is evaluated as log1p(2 sinh^2(y/2)) near zero, where the textbook form
+    cancels to noise).
+    """
+    n = v.shape[0]
+    phi = 0.0
+    for j in range(n):
+        phi += c * 0.5 * visc[j] * x[j] * x[j]
+        if coul[j] != 0.0:
+            y = x[j] / vs
+            a = abs(y)
+            if a < 1.0:
+                sh = np.sinh(0.5 * y)
+                lc = np.log1p(2.0 * sh * sh)
+            else:
+                lc = a + np.log1p(np.exp(-2.0 * a)) - 0.6931471805599453
+            phi += c * coul[j] * vs * lc
+    for i in range(n):
+        mi = 0.0
+        for j in range(n):
+            mi += M[i, j] * (x[j] - v[j])
+        phi += 0.5 * (x[i] - v[i]) * mi - r[i] * x[i]
+    return phi
 
 
 @njit(cache=True)
 def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
     """Solve ``M (x - v) + c f(x) = r`` for ``x`` (n,) by damped Newton from the guess in ``x``.
 
-    The left side is the gradient of a strictly convex potential (:func:`_evaluate`). Full Newton
+    The left side is the gradient of a strictly convex potential (:func:`_potential`). Full Newton
     steps are taken while each halves the residual (the usual case: quadratic convergence, two or
     three steps, and no potential to evaluate); once one does not, the iteration switches for good
     to Newton with a backtracking (Armijo) line search on the potential, which converges from any
-    start. It stops when the residual is at roundoff level relative to its terms, or after a full
+    start. It stops when the residual is at roundoff level relative to its terms, or with a full
     step shorter than 1e-7 [rad/s] relative (at quadratic convergence, with the curvature of the
-    tanh friction at v_s = 0.01 rad/s, that leaves an error below 1e-12). Returns False if it fails.
+    tanh friction at v_s = 0.01 rad/s, that leaves an error below 1e-12; the residual after that
+    last step is not evaluated). Returns False if it fails.
     ``work`` (9, n) and ``A`` (n, n) are scratch.
     """
     n = v.shape[0]
@@ -167,7 +187,9 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
     for i in range(n):
         for j in range(n):
             mmax = max(mmax, abs(M[i, j]))
-    gnorm, scale, phi = _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, False)
+    nmax = n * mmax
+    gnorm, scale = _residual(M, nmax, v, x, c, r, visc, coul, vs, f, df, g, d)
+    phi = 0.0
     guarded = False
     for _it in range(80):
         if gnorm <= 1e-14 * scale:
@@ -182,14 +204,22 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
         step = 1.0
         accepted = False
         if not guarded:
+            small = 0.0
+            big = 1.0
             for i in range(n):
                 xt[i] = x[i] + dx[i]
-            gtn, ts, phit = _evaluate(M, mmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d, False)
+                small = max(small, abs(dx[i]))
+                big = max(big, abs(x[i]))
+            if small <= 1e-7 * big:
+                for i in range(n):
+                    x[i] = xt[i]
+                return True
+            gtn, ts = _residual(M, nmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d)
             if gtn <= 0.5 * gnorm:
                 accepted = True
             else:
                 guarded = True
-                gnorm, scale, phi = _evaluate(M, mmax, v, x, c, r, visc, coul, vs, f, df, g, d, True)
+                phi = _potential(M, v, x, c, r, visc, coul, vs)
         if guarded:
             slope = 0.0
             for i in range(n):
@@ -197,9 +227,11 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
             for _ls in range(40):
                 for i in range(n):
                     xt[i] = x[i] + step * dx[i]
-                gtn, ts, phit = _evaluate(M, mmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d, True)
+                gtn, ts = _residual(M, nmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d)
+                phit = _potential(M, v, xt, c, r, visc, coul, vs)
                 if phit <= phi + 1e-4 * step * slope + 1e-15 * abs(phi):
                     accepted = True
+                    phi = phit
                     break
                 step *= 0.5
         big = 1.0
@@ -211,7 +243,7 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
             return gnorm <= 1e-10 * scale or small <= 1e-12 * big
         for i in range(n):
             x[i], f[i], df[i], g[i] = xt[i], ft[i], dft[i], gt[i]
-        gnorm, scale, phi = gtn, ts, phit
+        gnorm, scale = gtn, ts
         if step == 1.0 and small <= 1e-7 * big:
             return True
     return gnorm <= 1e-10 * scale
@@ -221,25 +253,31 @@ SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
 
 
 @njit(cache=True)
-def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A, second_order):
+def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A, second_order, last):
     """Advance ``M v' = -f(v)`` (q frozen) by ``tau_f`` [s]; result in ``v``.
 
     Backward Euler (one implicit solve, L-stable, first order), or with ``second_order`` the
-    two-stage L-stable SDIRK of Alexander (two solves, second order).
+    two-stage L-stable SDIRK of Alexander (two solves, second order). ``last`` (n,) is the warm
+    start: the first solve starts from ``v + last`` and leaves its own change ``x - v`` there. Along
+    a run the change varies slowly from step to step, so the guess is close and Newton needs about
+    two iterations instead of three or four from ``v`` (the root is the same to the solver's
+    tolerance, about 1e-12).
     """
     n = v.shape[0]
     for i in range(n):
-        x[i] = v[i]
+        x[i] = v[i] + last[i]
     if not second_order:
         if not implicit_velocity(M, v, tau_f, zero, visc, coul, vs, x, work, A):
             return False
         for i in range(n):
+            last[i] = x[i] - v[i]
             v[i] = x[i]
         return True
     g = SDIRK_GAMMA
     if not implicit_velocity(M, v, g * tau_f, zero, visc, coul, vs, x, work, A):
         return False
     for i in range(n):
+        last[i] = x[i] - v[i]
         w[i] = v[i] + (1.0 - g) / g * (x[i] - v[i])
     if not implicit_velocity(M, w, g * tau_f, zero, visc, coul, vs, x, work, A):
         return False
@@ -266,7 +304,9 @@ def plant_step(
     """Advance ``(q, v)`` in place by one plant step of ``h_step`` [s] under held ``tau`` and ``W``.
 
     Returns False when a linear solve fails (a non-SPD inertia: the state has gone bad). ``scratch``
-    (13, n), ``work`` (9, n), ``M`` and ``A`` (n, n) are preallocated scratch; ``Mq`` (n, n) holds
+    (15, n), ``work`` (9, n), ``M`` and ``A`` (n, n) are preallocated scratch; rows 13 and 14 of
+    ``scratch`` carry the warm starts of the opening and closing friction solves (or of the
+    semi-implicit step) from one step to the next, zero at the start of a run. ``Mq`` (n, n) holds
     M(q) at the current ``q`` when ``cached[0]`` is set (the closing friction half-step computes it,
     the next step's opening half and first RK4 stage reuse it).
     """
@@ -291,10 +331,13 @@ def plant_step(
         for i in range(n):
             rhs[i] = h_step * (tau[i] - h[i])
         if FRICTION and has_friction:
+            last = scratch[13]
             for i in range(n):
-                xv[i] = v[i]
+                xv[i] = v[i] + last[i]
             if not implicit_velocity(Mq, v, h_step, rhs, visc, coul, vs, xv, work, A):
                 return False
+            for i in range(n):
+                last[i] = xv[i] - v[i]
         else:
             if not cholesky_solve(Mq, rhs, xv):
                 return False
@@ -306,7 +349,7 @@ def plant_step(
         cached[0] = 0.0
         return True
     if FRICTION and has_friction:
-        if not friction_flow(Mq, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A, second):
+        if not friction_flow(Mq, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A, second, scratch[13]):
             return False
     if not _accel(q, v, tau, S, P, arm, W, Mq, h, rhs, k1v, True):
         return False
@@ -335,7 +378,7 @@ def plant_step(
     if FRICTION and has_friction:
         mass_matrix(q, S, P, arm, Mq)
         cached[0] = 1.0
-        if not friction_flow(Mq, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A, second):
+        if not friction_flow(Mq, v, 0.5 * h_step, visc, coul, vs, xv, qt, zero, work, A, second, scratch[14]):
             return False
     return True
 
@@ -401,7 +444,7 @@ def run_one(b, ref, plant, ctl, sens, dist, out):
     zn = np.zeros(n)
     raw = np.ones((2, n))
     filt = np.ones((2, n))
-    scratch = np.zeros((13, n))
+    scratch = np.zeros((15, n))
     work = np.zeros((9, n))
     Mp = np.empty((n, n))
     Ap = np.empty((n, n))
@@ -625,7 +668,7 @@ def replay_dynamics(ref, plant, Q, QD, TAU, W, b, qn, vn):
     pp, pa, pf = _row(plant.P, b), _row(plant.arm, b), _row(plant.visc, b)
     Pb, armb, viscb, coulb = plant.P[pp], plant.arm[pa], plant.visc[pf], plant.coul[pf]
     has_friction = FRICTION and _has_friction(plant.visc, plant.coul, pf)
-    scratch = np.zeros((13, n))
+    scratch = np.zeros((15, n))
     work = np.zeros((9, n))
     Mp = np.empty((n, n))
     Ap = np.empty((n, n))

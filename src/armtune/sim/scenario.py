@@ -19,7 +19,9 @@ numbers, part by part, so that a checkpoint can tell which part of a scenario ch
 * ``motion``: the sampled reference (t, q, qd, qdd) and its step;
 * ``disturbance``: the wrench, the sensor noise, the quantisation steps and the step;
 * ``simulation``: every simulator option of the ``[simulation]`` section (integrator, substeps,
-  Coulomb smoothing speed, error bound, ...).
+  Coulomb smoothing speed, error bound, ...);
+* ``solver``: the revision of the engine's numerical method (:data:`armtune.sim.engine.SOLVER_REVISION`),
+  so that a checkpoint written by an armtune whose solver gave other last digits does not resume.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from armtune.motions import Motion, PaperCircleMotion
 from armtune.robot.model import ARRAY_FIELDS, RobotModel
 from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, Section, one_of
 from armtune.sections import resolve_file as _resolve_file
-from armtune.sim.engine import simulate
+from armtune.sim.engine import SOLVER_REVISION, simulate
 from armtune.sim.result import SimulationResult
 from armtune.sim.sensing import Sensing
 from armtune.trajectories import Trajectory
@@ -304,6 +306,7 @@ class Scenario:
                 dist.wrench, dist.q_noise, dist.qd_noise, dist.q_quantum, dist.qd_quantum, float(dist.dt)
             ),
             "simulation": digest(self.options.simulate_options()),
+            "solver": str(SOLVER_REVISION),
         }
 
     @property
@@ -328,6 +331,9 @@ def identity_difference(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
     out = []
     for part in dict.fromkeys([*a, *b]):
         if a.get(part) == b.get(part):
+            continue
+        if part == "solver":
+            out.append(f"solver revision {a.get(part, '1')} -> {b.get(part, '1')}")
             continue
         if part in sa or part in sb:
             if sa.get(part) != sb.get(part):
