@@ -44,7 +44,7 @@ _RULES_PACKAGE_DIR = "data/rules"
 
 
 @njit
-def schedule_factors(e, ed, e_max, de_max, centers, sigma, rules, raw):
+def schedule_factors(e, ed, e_max, de_max, centers, sigma, rules, raw, mx, my):
     """Gain factors of a two-input (e, de) fuzzy scheduler, per joint.
 
     Parameters
@@ -59,6 +59,8 @@ def schedule_factors(e, ed, e_max, de_max, centers, sigma, rules, raw):
         Output level of each rule: ``rules[o, i, j]`` for e in set i and de in set j.
     raw : ndarray, shape (n_out, n)
         Output: the centre-average ``sum_ij mu_i(x) mu_j(y) r_oij / sum_ij mu_i(x) mu_j(y)``.
+    mx, my : ndarray, shape (m,)
+        Scratch for the memberships (the caller's, so that a control step allocates nothing).
 
     Notes
     -----
@@ -67,8 +69,6 @@ def schedule_factors(e, ed, e_max, de_max, centers, sigma, rules, raw):
     n = e.shape[0]
     m = centers.shape[0]
     n_out = rules.shape[0]
-    mx = np.empty(m)
-    my = np.empty(m)
     for j in range(n):
         x = min(max(e[j] / e_max[j], -1.0), 1.0)
         y = min(max(ed[j] / de_max[j], -1.0), 1.0)

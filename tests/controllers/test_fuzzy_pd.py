@@ -68,6 +68,8 @@ def test_constant_table_factor_is_one_to_rounding_only():
             sets.sigma,
             np.ones((2, 5, 5)),
             raw,
+            np.empty(5),
+            np.empty(5),
         )
         assert np.all(np.abs(raw - 1.0) <= 4 * np.finfo(float).eps)
         off += int(np.sum(raw != 1.0))

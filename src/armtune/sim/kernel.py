@@ -443,6 +443,8 @@ def run_one(b, ref, plant, ctl, sens, dist, out):
     zero6 = np.zeros(6)
     zn = np.zeros(n)
     raw = np.ones((2, n))
+    mx = np.empty(ctl.centers.shape[0])
+    my = np.empty(ctl.centers.shape[0])
     filt = np.ones((2, n))
     scratch = np.zeros((15, n))
     work = np.zeros((9, n))
@@ -512,7 +514,7 @@ def run_one(b, ref, plant, ctl, sens, dist, out):
             e[j] = qr[k, j] - qm[j]
             ed[j] = qdr[k, j] - vm[j]
         if FUZZY and fuzzy:
-            schedule_factors(e, ed, e_max, de_max, ctl.centers, ctl.sigma, rules[pt], raw)
+            schedule_factors(e, ed, e_max, de_max, ctl.centers, ctl.sigma, rules[pt], raw, mx, my)
             filter_factors(k, alpha, rate, dt, raw, filt)
             for j in range(n):
                 kpe[j] = kp[j] * filt[0, j]

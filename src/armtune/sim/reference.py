@@ -177,6 +177,7 @@ def run_reference(req: Request) -> SimulationResult:
         wr, nq, nqd = pick(dist.wrench), pick(dist.q_noise), pick(dist.qd_noise)
         ff = pick(req.feedforward) if req.feedforward.shape[1] == T else None
         raw, filt = np.ones((2, n)), np.ones((2, n))
+        mx, my = np.empty(len(req.centers)), np.empty(len(req.centers))
         g, tau, sat = np.empty(n), np.empty(n), np.zeros(n, dtype=np.bool_)
         qm_prev, sections = q - v * dt, [v.copy() for _ in range(sens.filter_order)]
         commands: list[np.ndarray] = []
@@ -197,7 +198,7 @@ def run_reference(req: Request) -> SimulationResult:
             e, ed = qr[k] - qm, qdr[k] - vm
             kpe, kde = kp, kd
             if fuzzy:
-                _schedule(e, ed, e_max, de_max, req.centers, req.sigma, rules, raw)
+                _schedule(e, ed, e_max, de_max, req.centers, req.sigma, rules, raw, mx, my)
                 _filter_factors(k, alpha, rate, dt, raw, filt)
                 kpe, kde = kp * filt[0], kd * filt[1]
             _gain_term(law, kpe, kde, e, ed, g)
