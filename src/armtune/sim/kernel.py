@@ -85,8 +85,10 @@ N_METRICS = 13
 
 
 @njit(cache=True, inline="always")
-def friction(visc, coul, vs, v, f, df):
-    """Joint friction ``f = b v + F_c tanh(v / v_s)`` and its derivative ``df`` (n,).
+def friction(visc, coul, vs, v, W, fr, dfr):
+    """Joint friction ``f = b v + F_c tanh(v / v_s)`` and its derivative ``df`` at ``v`` (n,), into rows
+    ``fr`` and ``dfr`` of ``W`` (rows of one scratch array rather than views of it: a view per
+    call costs reference counting in the innermost loop).
 
     ``tanh`` is ``(1 - e) / (1 + e)`` with ``e = exp(-2 |y|)``; from ``|y| >= 19`` on, ``e < 5.6e-17``
     and both ``1 - e`` and ``1 + e`` round to 1, so ``tanh = 1`` exactly and the ``exp`` is skipped.
@@ -102,37 +104,37 @@ def friction(visc, coul, vs, v, f, df):
                 th = (1.0 - e) / (1.0 + e)
             if y < 0.0:
                 th = -th
-            f[j] = visc[j] * v[j] + coul[j] * th
-            df[j] = visc[j] + coul[j] * (1.0 - th * th) * ivs
+            W[fr, j] = visc[j] * v[j] + coul[j] * th
+            W[dfr, j] = visc[j] + coul[j] * (1.0 - th * th) * ivs
         else:
-            f[j] = visc[j] * v[j]
-            df[j] = visc[j]
+            W[fr, j] = visc[j] * v[j]
+            W[dfr, j] = visc[j]
 
 
 @njit(cache=True, inline="always")
-def _residual(M, nmax, v, x, c, r, visc, coul, vs, f, df, g, d):
+def _residual(M, nmax, v, x, c, r, visc, coul, vs, W, fr, dfr, gr):
     """Residual ``g = M (x - v) + c f(x) - r`` of the implicit friction equation, ``f`` and ``df`` at x.
 
-    Returns ``(max |g|, a bound on the size of its terms)``; ``nmax`` is ``n max |M_ij|`` and ``d``
-    scratch (``x - v`` on return).
+    ``f``, ``df`` and ``g`` go to rows ``fr``, ``dfr`` and ``gr`` of ``W`` (9, n), ``x - v`` to row 8.
+    Returns ``(max |g|, a bound on the size of its terms)``; ``nmax`` is ``n max |M_ij|``.
     """
     n = v.shape[0]
-    friction(visc, coul, vs, x, f, df)
+    friction(visc, coul, vs, x, W, fr, dfr)
     dmax = 0.0
     fmax = 0.0
     rmax = 0.0
     for j in range(n):
-        d[j] = x[j] - v[j]
-        dmax = max(dmax, abs(d[j]))
+        W[8, j] = x[j] - v[j]
+        dmax = max(dmax, abs(W[8, j]))
         rmax = max(rmax, abs(r[j]))
-        fmax = max(fmax, abs(f[j]))
+        fmax = max(fmax, abs(W[fr, j]))
     gnorm = 0.0
     for i in range(n):
         mi = 0.0
         for j in range(n):
-            mi += M[i, j] * d[j]
-        s = mi + c * f[i] - r[i]
-        g[i] = s
+            mi += M[i, j] * W[8, j]
+        s = mi + c * W[fr, i] - r[i]
+        W[gr, i] = s
         gnorm = max(gnorm, abs(s))
     return gnorm, nmax * dmax + c * fmax + rmax + 1e-300
 
@@ -181,14 +183,12 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
     ``work`` (9, n) and ``A`` (n, n) are scratch.
     """
     n = v.shape[0]
-    f, df, g, dx, xt, ft, dft, gt = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
-    d = work[8]
     mmax = 0.0
     for i in range(n):
         for j in range(n):
             mmax = max(mmax, abs(M[i, j]))
     nmax = n * mmax
-    gnorm, scale = _residual(M, nmax, v, x, c, r, visc, coul, vs, f, df, g, d)
+    gnorm, scale = _residual(M, nmax, v, x, c, r, visc, coul, vs, work, 0, 1, 2)
     phi = 0.0
     guarded = False
     for _it in range(80):
@@ -197,9 +197,9 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
         for i in range(n):
             for j in range(n):
                 A[i, j] = M[i, j]
-            A[i, i] += c * df[i]
-            xt[i] = -g[i]
-        if not cholesky_solve(A, xt, dx):
+            A[i, i] += c * work[1, i]
+            work[4, i] = -work[2, i]
+        if not cholesky_solve(A, work[4], work[3]):
             return False
         step = 1.0
         accepted = False
@@ -207,14 +207,14 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
             small = 0.0
             big = 1.0
             for i in range(n):
-                xt[i] = x[i] + dx[i]
-                small = max(small, abs(dx[i]))
+                work[4, i] = x[i] + work[3, i]
+                small = max(small, abs(work[3, i]))
                 big = max(big, abs(x[i]))
             if small <= 1e-7 * big:
                 for i in range(n):
-                    x[i] = xt[i]
+                    x[i] = work[4, i]
                 return True
-            gtn, ts = _residual(M, nmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d)
+            gtn, ts = _residual(M, nmax, v, work[4], c, r, visc, coul, vs, work, 5, 6, 7)
             if gtn <= 0.5 * gnorm:
                 accepted = True
             else:
@@ -223,12 +223,12 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
         if guarded:
             slope = 0.0
             for i in range(n):
-                slope += g[i] * dx[i]
+                slope += work[2, i] * work[3, i]
             for _ls in range(40):
                 for i in range(n):
-                    xt[i] = x[i] + step * dx[i]
-                gtn, ts = _residual(M, nmax, v, xt, c, r, visc, coul, vs, ft, dft, gt, d)
-                phit = _potential(M, v, xt, c, r, visc, coul, vs)
+                    work[4, i] = x[i] + step * work[3, i]
+                gtn, ts = _residual(M, nmax, v, work[4], c, r, visc, coul, vs, work, 5, 6, 7)
+                phit = _potential(M, v, work[4], c, r, visc, coul, vs)
                 if phit <= phi + 1e-4 * step * slope + 1e-15 * abs(phi):
                     accepted = True
                     phi = phit
@@ -237,12 +237,12 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
         big = 1.0
         small = 0.0
         for i in range(n):
-            small = max(small, abs(step * dx[i]))
+            small = max(small, abs(step * work[3, i]))
             big = max(big, abs(x[i]))
         if not accepted:
             return gnorm <= 1e-10 * scale or small <= 1e-12 * big
         for i in range(n):
-            x[i], f[i], df[i], g[i] = xt[i], ft[i], dft[i], gt[i]
+            x[i], work[0, i], work[1, i], work[2, i] = work[4, i], work[5, i], work[6, i], work[7, i]
         gnorm, scale = gtn, ts
         if step == 1.0 and small <= 1e-7 * big:
             return True
