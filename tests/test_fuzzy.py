@@ -177,7 +177,9 @@ def test_compiled_scheduler_equals_numpy_system(rng):
         e_max = rng.uniform(0.01, 0.06, 6)
         de_max = rng.uniform(0.1, 0.6, 6)
         raw = np.empty((2, 6))
-        schedule_factors(e, ed, e_max, de_max, sets.centers, sets.sigma, rules.levels, raw)
+        schedule_factors(
+            e, ed, e_max, de_max, sets.centers, sets.sigma, rules.levels, raw, np.empty(5), np.empty(5)
+        )
         kp, kd = rules.factors(e, ed, e_max, de_max)
         assert np.max(np.abs(raw - np.stack([kp, kd]))) < 1e-14
         assert np.any(np.abs(e / e_max) > 1.0)
