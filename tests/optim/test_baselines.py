@@ -51,6 +51,7 @@ def test_pycma_engine_is_unchanged_under_its_new_name():
 
 
 def test_cmaes_batched_sampling_is_the_packages_ask_and_pycmas_transform():
+    import cmaes
     from cma.transformations import BoxConstraintsLinQuadTransformation
 
     from armtune.optim.base import get_algorithm
@@ -74,8 +75,11 @@ def test_cmaes_batched_sampling_is_the_packages_ask_and_pycmas_transform():
         def randn(self, n: int) -> np.ndarray:
             return self.g.standard_normal(n)
 
-    es._rng = Randn()
-    by_ask = np.array([es.ask() for _ in range(alg._lam)])
+    ref = cmaes.CMA(es.mean, es.sigma, population_size=alg._lam, seed=0)  # the package, on our state
+    ref._C = es.C.copy()
+    ref._B, ref._D = es.eigen()  # the decomposition cached for this generation (bitwise the package's)
+    ref._rng = Randn()
+    by_ask = np.array([ref.ask() for _ in range(alg._lam)])
     alg._rng.bit_generator.state = state
     np.testing.assert_allclose(alg.sample(), by_ask, rtol=0, atol=1e-12)
     Y = 0.6 * np.random.default_rng(1).standard_normal((40, 7)) + 0.5

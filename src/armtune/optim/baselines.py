@@ -12,14 +12,18 @@ design is chosen and the histories are recorded exactly as for the other algorit
 * :class:`CMAES` (``"cmaes"``) is the CMA-ES of the ``cmaes`` package (the light implementation that
   Optuna uses) with IPOP restarts, sampled in one batch per generation. The search is pycma's: the
   distribution lives in an unbounded genotype space and every sample is mapped into the unit cube by
-  pycma's own lin-quad boundary transformation (``cma.transformations.BoxConstraintsLinQuadTransformation``,
-  identity on [0.05, 0.95], applied to the whole population in one call), then scaled to the box; the
+  pycma's lin-quad boundary transformation (identity on [0.05, 0.95]), then scaled to the box; the
   genotypes are told. ``cmaes``' per-point ``ask`` (one ``B diag(D) z`` and a resampling loop per
   sample) is replaced by one ``(lambda, d)`` draw from the run's generator and one matrix product,
-  ``m + sigma Z (B D)^T``, the same formula over the same eigendecomposition, so the package's
-  update (``tell``) and stopping rules (``should_stop``) run unchanged. Over 30 seeds on the four
+  ``m + sigma Z (B D)^T``, the same formula over the same eigendecomposition. The update (``tell``),
+  the stopping rules (``should_stop``) and the transformation are our ports in
+  :mod:`armtune.optim.cma`, bitwise equal to ``cmaes`` 0.13.1's and pycma's (tested generation by
+  generation against both packages): the packages' Python overhead per generation (sorting tuples,
+  per-solution asserts, ``np.all`` wrappers, pycma re-deriving its bounds) was most of a run's cost.
+  With the one-BLAS-thread limit entered once per run instead of around every ask and tell, a
+  pressure-vessel run (15,000 evaluations) takes 0.32 s instead of 0.53 s. Over 30 seeds on the four
   Table 1 problems and both handlings its final values are indistinguishable from the pycma engine's
-  (Mann-Whitney U, ``benchmarks/bench_cmaes.py``) at about a third of its time.
+  in all cells but one (Mann-Whitney U, ``benchmarks/bench_cmaes.py``).
 * :class:`PyCMAES` (``"cmaes-pycma"``) drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube
   (bounds by ``cma``'s own ``BoundTransform``), with IPOP restarts (population doubled after each of
   ``cma``'s own stops) until the budget is spent: the engine of ``table1-v1``. Its cost is pycma's
@@ -50,6 +54,7 @@ from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
 from armtune.optim.base import Algorithm, Callback, Evaluator, clip
+from armtune.optim.cma import CMAState, linquad_unit
 from armtune.optim.init import random_population
 from armtune.optim.problem import FeasibilityRules, Problem, order
 from armtune.optim.termination import Horizon, Termination
@@ -332,7 +337,7 @@ class PyCMAES(Algorithm):
 
 
 class CMAES(PyCMAES):
-    """CMA-ES (``cmaes`` package) with IPOP restarts and pycma's boundary transformation (``"cmaes"``).
+    """CMA-ES (``cmaes`` 0.13.1's rules, ported) with IPOP restarts and pycma's boundary map (``"cmaes"``).
 
     Parameters
     ----------
@@ -341,7 +346,7 @@ class CMAES(PyCMAES):
     sigma0 : float
         Initial step size in units of the box width.
     restarts : bool
-        Restart (from a uniform random mean, population times ``incpopsize``) when ``cmaes`` stops.
+        Restart (from a uniform random mean, population times ``incpopsize``) when ``cmaes``' rules stop.
     incpopsize : int
         Population factor per restart.
 
@@ -349,57 +354,69 @@ class CMAES(PyCMAES):
     -----
     Evaluations: ``lambda`` per generation, none before the first. Per generation the run's generator
     gives one ``(lambda, d)`` standard normal draw ``Z``; the genotypes are ``Y = m + sigma Z (B D)^T``
-    with ``C = B D^2 B^T`` from ``cmaes.CMA``'s own eigendecomposition (the formula of its ``ask``), and
-    the designs are ``lb + T(Y) (ub - lb)`` with ``T`` pycma's lin-quad map onto [0, 1]. The genotypes
-    and the ranking values go to ``cmaes.CMA.tell``; a restart follows ``cmaes.CMA.should_stop`` (its
-    TolFun, TolX, NoEffectAxis, NoEffectCoord, ConditionCov and TolXUp). Each restart draws its mean
-    from the run's generator. ``cmaes``' own random state is never used (its seed is a constant 0).
-    The batched sampling reads ``CMA._mean``, ``_sigma`` and ``_eigen_decomposition()``, whose
-    agreement with ``CMA.ask`` is tested for the pinned ``cmaes`` versions. The linear algebra runs
-    with one BLAS thread (threadpoolctl), as for :class:`PyCMAES`: without it a 30-dimensional run cost
-    920 us per evaluation on the loaded 2-core VM.
+    with ``C = B D^2 B^T`` from the state's eigendecomposition (the formula of ``cmaes.CMA.ask``), and
+    the designs are ``lb + T(Y) (ub - lb)`` with ``T`` pycma's lin-quad map onto [0, 1]
+    (:func:`~armtune.optim.cma.linquad_unit`). The genotypes and the ranking values go to
+    :meth:`CMAState.tell <armtune.optim.cma.CMAState.tell>`; a restart follows its ``should_stop``
+    (``cmaes``' TolFun, TolX, NoEffectAxis, NoEffectCoord, ConditionCov and TolXUp), both bitwise the
+    ``cmaes`` package's. Each restart draws its mean from the run's generator.
+
+    The whole run, the evaluations included, runs with one BLAS thread (threadpoolctl, entered once in
+    :meth:`run`): without it a 30-dimensional run cost 920 us per evaluation on the loaded 2-core VM,
+    and entering the limit around every ask and tell cost about 0.08 s of a 0.5 s pressure-vessel run.
     """
 
     name: ClassVar[str] = "cmaes"
 
-    def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
-        from cma.transformations import BoxConstraintsLinQuadTransformation
+    def run(
+        self,
+        problem: Problem,
+        evaluator: Evaluator,
+        termination: Termination,
+        rng: np.random.Generator,
+        callback: Callback | None,
+        t0: float,
+    ) -> tuple[int, str]:
+        """:meth:`Algorithm.run` under one BLAS thread (the objective's own BLAS calls too)."""
+        from threadpoolctl import ThreadpoolController
 
-        super().setup(problem, rng, horizon)
-        self._tf = BoxConstraintsLinQuadTransformation([[0.0, 1.0]])
+        with ThreadpoolController().limit(limits=1, user_api="blas"):
+            return super().run(problem, evaluator, termination, rng, callback, t0)
+
+    def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
+        self._rng = rng
+        self._problem = problem
+        self._es: Any = None
+        self.n_restarts = -1
 
     def _start(self) -> None:
-        import cmaes
-
         self.n_restarts += 1
         if self.n_restarts:
             self._lam = self._lam * self.incpopsize
         d = self._problem.dim
-        self._es = cmaes.CMA(self._rng.random(d), self.sigma0, population_size=self._lam, seed=0)
+        self._es = CMAState(self._rng.random(d), self.sigma0, population_size=self._lam)
 
     def sample(self) -> FloatArray:
         """Genotypes of the next generation, ``(lambda, d)``: ``m + sigma Z (B D)^T``, ``Z`` from the run."""
         es = self._es
-        B, D = es._eigen_decomposition()
+        B, D = es.eigen()
         Z = self._rng.standard_normal((self._lam, self._problem.dim))
-        return es._mean + es._sigma * (Z @ (B * D).T)
+        return es.mean + es.sigma * (Z @ (B * D).T)
 
     def to_unit(self, Y: FloatArray) -> FloatArray:
         """pycma's lin-quad boundary transformation of genotypes ``Y`` ``(n, d)`` into ``[0, 1]^d``."""
-        return np.asarray(self._tf(Y.ravel()), dtype=float).reshape(Y.shape)
+        return linquad_unit(Y)
 
     def ask(self) -> FloatArray:
-        with self._blas.limit(limits=1, user_api="blas"):
-            if self._es is None or (self.restarts and self._es.should_stop()):
-                self._start()
-            Y = self.sample()
+        if self._es is None or (self.restarts and self._es.should_stop()):
+            self._start()
+        Y = self.sample()
         self._U = Y
         lo, hi = self._problem.lower, self._problem.upper
-        return clip(lo + self.to_unit(Y) * (hi - lo), lo, hi)
+        return clip(lo + linquad_unit(Y) * (hi - lo), lo, hi)
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
-        with self._blas.limit(limits=1, user_api="blas"):
-            self._es.tell(list(zip(self._U, rank_values(cv, fk).tolist(), strict=True)))
+        self._es.tell(self._U, rank_values(cv, fk))
         return True
 
 

@@ -1,0 +1,277 @@
+"""A lean CMA-ES state, bit-identical to ``cmaes.CMA`` 0.13.1, and pycma's lin-quad map onto [0, 1].
+
+Why hand-written: the ``"cmaes"`` baseline of :mod:`armtune.optim.baselines` spends most of its time in
+the package's per-generation Python overhead, not in its arithmetic. On the pressure vessel (d = 4,
+``lambda = 8`` with IPOP doubling, 15,000 evaluations, about 1,800 generations a run) a cProfile gave
+per run ``cmaes.CMA.tell`` 0.23 s (sorting a list of tuples with a key, one assert per solution,
+``np.diag`` products, ``einsum``), ``should_stop`` 0.16 s (``np.all``/``np.any`` wrappers, the
+``eigh`` of the cached decomposition) and pycma's ``BoxConstraintsLinQuadTransformation.__call__``
+0.07 s (bound arrays re-derived, five masks per call), against 0.165 s for a whole SciPy DE run.
+
+:class:`CMAState` keeps the package's parameters (its ``__init__`` formulas copied: weights with the
+negative ones, ``c1``, ``cmu``, ``c_sigma``, ``d_sigma``, ``cc``, ``chi_n``, the stopping thresholds
+and the function-value history) and does the same floating-point operations in the same order where
+the rounding depends on it (``np.sum(y_k[:mu].T * w[:mu], axis=1)``, ``np.linalg.norm``'s ``dot`` and
+``sqrt``, the C update's order of terms, ``np.exp``, the ``einsum`` of the rank-mu update); what goes
+is bookkeeping: one stable ``argsort`` of the values (the order of Python's stable ``list.sort`` by
+value) instead of sorting ``(x, value)`` tuples, one bounds check per generation, scalar constants
+computed once, ``ndarray`` methods instead of the ``np.all``/``np.max`` wrappers, and ``B * v`` for the
+products ``B @ diag(v)``, which are exact (one non-zero product per element), so bitwise the same.
+Learning-rate adaptation, bounds and resampling (all off in ``"cmaes"``) are not ported.
+
+:func:`linquad_unit` is pycma's lin-quad transformation for the bounds [0, 1] with its constants
+(margins 0.05) precomputed and the identity region short-cut, the same operations element by element.
+
+The tests drive :class:`CMAState` and ``cmaes.CMA`` with the same solutions and compare mean, sigma,
+C and the paths with ``np.array_equal`` every generation, and :func:`linquad_unit` with pycma's.
+
+References
+----------
+N. Hansen, "The CMA evolution strategy: a tutorial", arXiv:1604.00772 (the equation numbers below).
+M. Nomura, M. Shibata, "cmaes: a simple yet practical Python library for CMA-ES", arXiv:2402.01373.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armtune.errors import OptimizationError
+
+FloatArray = NDArray[np.float64]
+
+_EPS = 1e-8  # cmaes' floor for negative eigenvalues and in the negative weights' norms
+_MEAN_MAX = 1e32
+_SIGMA_MAX = 1e32
+
+
+class CMAState:
+    """CMA-ES distribution and update of ``cmaes.CMA`` 0.13.1 (no bounds, no learning-rate adaptation).
+
+    Parameters
+    ----------
+    mean : ndarray, shape (d,)
+        Initial mean (genotype units; copied).
+    sigma : float
+        Initial step size (genotype units).
+    population_size : int, optional
+        ``lambda``; default ``4 + floor(3 ln d)``.
+
+    Attributes
+    ----------
+    mean, sigma, C, p_sigma, pc
+        The distribution ``N(mean, sigma^2 C)`` and the evolution paths, as ``cmaes.CMA``'s ``_mean``,
+        ``_sigma``, ``_C``, ``_p_sigma`` and ``_pc``.
+    generation : int
+        Number of updates so far.
+    """
+
+    def __init__(self, mean: FloatArray, sigma: float, population_size: int | None = None) -> None:
+        if not sigma > 0:
+            raise OptimizationError(f"CMA-ES sigma must be positive, got {sigma!r}")
+        if not np.all(np.abs(mean) < _MEAN_MAX):
+            raise OptimizationError(f"CMA-ES mean must be below {_MEAN_MAX} in absolute value")
+        n_dim = len(mean)
+        if n_dim < 1:
+            raise OptimizationError("CMA-ES needs at least one dimension")
+        if population_size is None:
+            population_size = 4 + math.floor(3 * math.log(n_dim))
+        if population_size < 1:
+            raise OptimizationError(f"CMA-ES population must be positive, got {population_size!r}")
+        mu = population_size // 2
+
+        weights_prime = np.array(
+            [math.log((population_size + 1) / 2) - math.log(i + 1) for i in range(population_size)]
+        )
+        mu_eff = (np.sum(weights_prime[:mu]) ** 2) / np.sum(weights_prime[:mu] ** 2)
+        mu_eff_minus = (np.sum(weights_prime[mu:]) ** 2) / np.sum(weights_prime[mu:] ** 2)
+        alpha_cov = 2
+        c1 = alpha_cov / ((n_dim + 1.3) ** 2 + mu_eff)
+        cmu = min(
+            1 - c1 - 1e-8,
+            alpha_cov * (mu_eff - 2 + 1 / mu_eff) / ((n_dim + 2) ** 2 + alpha_cov * mu_eff / 2),
+        )
+        with np.errstate(divide="ignore"):  # cmu = 0 for lambda < 4: inf, as in the package
+            min_alpha = min(
+                1 + c1 / cmu,
+                1 + (2 * mu_eff_minus) / (mu_eff + 2),
+                (1 - c1 - cmu) / (n_dim * cmu),
+            )
+        positive_sum = np.sum(weights_prime[weights_prime > 0])
+        negative_sum = np.sum(np.abs(weights_prime[weights_prime < 0]))
+        weights = np.where(
+            weights_prime >= 0,
+            1 / positive_sum * weights_prime,
+            min_alpha / negative_sum * weights_prime,
+        )
+        c_sigma = (mu_eff + 2) / (n_dim + mu_eff + 5)
+        d_sigma = 1 + 2 * max(0, math.sqrt((mu_eff - 1) / (n_dim + 1)) - 1) + c_sigma
+        cc = (4 + mu_eff / n_dim) / (n_dim + 4 + 2 * mu_eff / n_dim)
+
+        self.dim = n_dim
+        self.popsize = population_size
+        self.mu = mu
+        self.mu_eff = mu_eff
+        self.c1, self.cmu, self.c_sigma, self.d_sigma, self.cc = c1, cmu, c_sigma, d_sigma, cc
+        self.chi_n = math.sqrt(n_dim) * (1.0 - (1.0 / (4.0 * n_dim)) + 1.0 / (21.0 * (n_dim**2)))
+        self.weights = weights
+        self._w_mu = weights[:mu]
+        self._neg = weights < 0  # the package's ``np.where(weights >= 0, 1, ...)``
+        self._sum_w = np.sum(weights)
+        self._ps_decay = 1 - c_sigma
+        self._ps_gain = math.sqrt(c_sigma * (2 - c_sigma) * mu_eff)
+        self._sigma_rate = c_sigma / d_sigma
+        self._pc_decay = 1 - cc
+        self._pc_gain = math.sqrt(cc * (2 - cc) * mu_eff)
+        self._h_right = (1.4 + 2 / (n_dim + 1)) * self.chi_n
+        # (eq. 47)'s factor of C, for h_sigma = 1 and h_sigma = 0 (delta_h_sigma = (1 - h) cc (2 - cc))
+        self._c_decay = {h: 1 + c1 * ((1 - h) * cc * (2 - cc)) - c1 - cmu * self._sum_w for h in (1.0, 0.0)}
+
+        self.p_sigma = np.zeros(n_dim)
+        self.pc = np.zeros(n_dim)
+        self.mean = mean.copy()
+        self.C = np.eye(n_dim)
+        self.sigma = sigma
+        self._B: FloatArray | None = None
+        self._D: FloatArray | None = None
+        self.generation = 0
+
+        self.tolx = 1e-12 * sigma
+        self.tolxup = 1e4
+        self.tolfun = 1e-12
+        self.tolconditioncov = 1e14
+        self.funhist_term = 10 + math.ceil(30 * n_dim / population_size)
+        self.funhist_values = np.zeros(self.funhist_term * 2)
+
+    def eigen(self) -> tuple[FloatArray, FloatArray]:
+        """``(B, D)`` with ``C = B diag(D^2) B^T``, cached until the next :meth:`tell`.
+
+        As ``cmaes.CMA._eigen_decomposition``: C is symmetrised, decomposed by ``eigh``, negative
+        eigenvalues are raised to 1e-8 and C is rebuilt from the decomposition.
+        """
+        if self._B is not None and self._D is not None:
+            return self._B, self._D
+        C = (self.C + self.C.T) / 2
+        D2, B = np.linalg.eigh(C)
+        D = np.sqrt(np.where(D2 < 0, _EPS, D2) if D2.min() < 0 else D2)
+        self.C = np.dot(B * D**2, B.T)
+        self._B, self._D = B, D
+        return B, D
+
+    def tell(self, Y: FloatArray, values: FloatArray) -> None:
+        """Update the distribution from one generation: genotypes ``Y`` (lambda, d) and their values.
+
+        Smaller values are better; ties keep the order of ``Y`` (stable sort, as the package's).
+        """
+        if Y.shape != (self.popsize, self.dim) or values.shape != (self.popsize,):
+            raise OptimizationError(
+                f"CMA-ES tell needs ({self.popsize}, {self.dim}) genotypes and {self.popsize} values, got "
+                f"{Y.shape} and {values.shape}"
+            )
+        if not np.abs(Y).max() < _MEAN_MAX:
+            raise OptimizationError(f"CMA-ES genotypes must be below {_MEAN_MAX} in absolute value")
+        self.generation += 1
+        idx = np.argsort(values, kind="stable")
+        i = 2 * (self.generation % self.funhist_term)
+        self.funhist_values[i] = values[idx[0]]
+        self.funhist_values[i + 1] = values[idx[-1]]
+
+        B, D = self.eigen()
+        self._B, self._D = None, None
+
+        y_k = (Y[idx] - self.mean) / self.sigma
+        y_w = np.add.reduce(y_k[: self.mu].T * self._w_mu, axis=1)  # np.sum's reduction (eq. 41)
+        self.mean += self.sigma * y_w
+
+        C_2 = np.dot(B * (1 / D), B.T)  # C^(-1/2)
+        self.p_sigma = self._ps_decay * self.p_sigma + self._ps_gain * C_2.dot(y_w)
+        norm_p_sigma = np.sqrt(self.p_sigma.dot(self.p_sigma))
+        self.sigma *= np.exp(self._sigma_rate * (norm_p_sigma / self.chi_n - 1))
+        self.sigma = min(self.sigma, _SIGMA_MAX)
+
+        h_left = norm_p_sigma / math.sqrt(1 - self._ps_decay ** (2 * (self.generation + 1)))
+        h_sigma = 1.0 if h_left < self._h_right else 0.0
+        self.pc = self._pc_decay * self.pc + h_sigma * self._pc_gain * y_w  # (eq. 45)
+
+        Cy = C_2.dot(y_k.T)
+        w_io = self.weights * np.where(
+            self._neg, self.dim / (np.sqrt(np.add.reduce(Cy * Cy, axis=0)) ** 2 + _EPS), 1
+        )  # (eq. 46)
+        rank_one = np.outer(self.pc, self.pc)
+        rank_mu = np.add.reduce(w_io.reshape(-1, 1, 1) * np.einsum("...i,...j->...ij", y_k, y_k), axis=0)
+        self.C = self._c_decay[h_sigma] * self.C + self.c1 * rank_one + self.cmu * rank_mu  # (eq. 47)
+
+    def should_stop(self) -> bool:
+        """``cmaes.CMA.should_stop``: TolFun, TolX, TolXUp, NoEffectCoord, NoEffectAxis, ConditionCov."""
+        B, D = self.eigen()
+        dC = np.diagonal(self.C)
+        sigma = self.sigma
+        if self.generation > self.funhist_term:
+            h = self.funhist_values
+            if h.max() - h.min() < self.tolfun:
+                return True
+        if (sigma * dC < self.tolx).all() and (sigma * self.pc < self.tolx).all():
+            return True
+        d_max = D.max()
+        if sigma * d_max > self.tolxup:
+            return True
+        mean = self.mean
+        if (mean == mean + (0.2 * sigma * np.sqrt(dC))).any():
+            return True
+        i = self.generation % self.dim
+        if (mean == mean + (0.1 * sigma * D[i] * B[:, i])).all():
+            return True
+        return bool(d_max / D.min() > self.tolconditioncov)
+
+
+_LB, _UB = 0.0, 1.0
+_AL = min([(_UB - _LB) / 2, max((1, abs(_LB))) / 20])  # pycma's margin_width2: 0.05
+_AU = min([(_UB - _LB) / 2, max((1, abs(_UB))) / 20])
+_FAR_LO = _LB - 2 * _AL - (_UB - _LB) / 2.0  # beyond these, shift by whole periods
+_FAR_HI = _UB + 2 * _AU + (_UB - _LB) / 2.0
+_PERIOD = 2 * (_UB - _LB + _AL + _AU)
+_OUT_LO = _LB - _AL  # beyond these, mirror
+_OUT_HI = _UB + _AU
+_LIN_LO = _LB + _AL  # the identity on [0.05, 0.95]
+_LIN_HI = _UB - _AU
+
+
+def _range(y: FloatArray) -> tuple[float, float]:
+    """``(min, max)`` of ``y``; ``(-inf, inf)`` where it holds a NaN (so that no step is skipped)."""
+    lo, hi = y.min(), y.max()
+    return (lo, hi) if lo <= hi else (-math.inf, math.inf)
+
+
+def linquad_unit(Y: FloatArray) -> FloatArray:
+    """pycma's ``BoxConstraintsLinQuadTransformation([[0, 1]])`` of genotypes ``Y`` (any shape), bitwise.
+
+    Identity on [0.05, 0.95], quadratic to the bounds 0 and 1 (reached at -0.05 and 1.05), mirrored
+    beyond and periodic with period 2.2; returns a new array (``Y`` is not changed).
+    """
+    y = np.array(Y, dtype=float)
+    lo, hi = _range(y)
+    if lo >= _LIN_LO and hi <= _LIN_HI:
+        return y
+    if lo < _FAR_LO or hi > _FAR_HI:
+        idx = (y < _FAR_LO) | (y > _FAR_HI)
+        y[idx] -= _PERIOD * ((y[idx] - _FAR_LO) // _PERIOD)
+        lo, hi = _range(y)
+        if lo < _FAR_LO or hi > _FAR_HI:  # the shift of a huge value lost its precision
+            lo, hi = -math.inf, math.inf
+    # the mirrors map (1.05, 1.6] onto [0.5, 1.05) and [-0.6, -0.05) onto (-0.05, 0.5], so lo and hi
+    # still tell which of the later steps can apply
+    if hi > _OUT_HI:
+        idx = y > _OUT_HI
+        y[idx] -= 2 * (y[idx] - _UB - _AU)
+    if lo < _OUT_LO:
+        idx = y < _OUT_LO
+        y[idx] += 2 * (_LB - _AL - y[idx])
+    if lo < _LIN_LO:
+        idx = y < _LIN_LO
+        y[idx] = _LB + (y[idx] - (_LB - _AL)) ** 2 / 4 / _AL
+    if hi > _LIN_HI:
+        idx = y > _LIN_HI
+        y[idx] = _UB - (y[idx] - (_UB + _AU)) ** 2 / 4 / _AU
+    return y
