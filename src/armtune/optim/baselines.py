@@ -388,6 +388,7 @@ class CMAES(PyCMAES):
         self._problem = problem
         self._es: Any = None
         self.n_restarts = -1
+        self._span = problem.upper - problem.lower
 
     def _start(self) -> None:
         self.n_restarts += 1
@@ -413,7 +414,7 @@ class CMAES(PyCMAES):
         Y = self.sample()
         self._U = Y
         lo, hi = self._problem.lower, self._problem.upper
-        return clip(lo + linquad_unit(Y) * (hi - lo), lo, hi)
+        return clip(lo + linquad_unit(Y) * self._span, lo, hi)
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         self._es.tell(self._U, rank_values(cv, fk))
@@ -429,8 +430,7 @@ def rank_values(cv: FloatArray, fk: FloatArray) -> FloatArray:
     good = (cv == 0.0) & np.isfinite(fk)
     if good.all():
         return fk.copy()
-    out = np.empty_like(fk)
-    out[good] = fk[good]
+    out = fk.copy()
     base = float(fk[good].max()) if good.any() else 0.0
     bad = np.flatnonzero(~good)
     ranks = np.empty(bad.size)

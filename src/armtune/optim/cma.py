@@ -187,7 +187,7 @@ class CMAState:
 
         C_2 = np.dot(B * (1 / D), B.T)  # C^(-1/2)
         self.p_sigma = self._ps_decay * self.p_sigma + self._ps_gain * C_2.dot(y_w)
-        norm_p_sigma = np.sqrt(self.p_sigma.dot(self.p_sigma))
+        norm_p_sigma = math.sqrt(self.p_sigma.dot(self.p_sigma))  # np.linalg.norm's, correctly rounded
         self.sigma *= np.exp(self._sigma_rate * (norm_p_sigma / self.chi_n - 1))
         self.sigma = min(self.sigma, _SIGMA_MAX)
 
@@ -256,7 +256,8 @@ def linquad_unit(Y: FloatArray) -> FloatArray:
         return y
     if lo < _FAR_LO or hi > _FAR_HI:
         idx = (y < _FAR_LO) | (y > _FAR_HI)
-        y[idx] -= _PERIOD * ((y[idx] - _FAR_LO) // _PERIOD)
+        z = y[idx]
+        y[idx] = z - _PERIOD * ((z - _FAR_LO) // _PERIOD)
         lo, hi = _range(y)
         if lo < _FAR_LO or hi > _FAR_HI:  # the shift of a huge value lost its precision
             lo, hi = -math.inf, math.inf
@@ -264,10 +265,12 @@ def linquad_unit(Y: FloatArray) -> FloatArray:
     # still tell which of the later steps can apply
     if hi > _OUT_HI:
         idx = y > _OUT_HI
-        y[idx] -= 2 * (y[idx] - _UB - _AU)
+        z = y[idx]
+        y[idx] = z - 2 * (z - _UB - _AU)
     if lo < _OUT_LO:
         idx = y < _OUT_LO
-        y[idx] += 2 * (_LB - _AL - y[idx])
+        z = y[idx]
+        y[idx] = z + 2 * (_LB - _AL - z)
     if lo < _LIN_LO:
         idx = y < _LIN_LO
         y[idx] = _LB + (y[idx] - (_LB - _AL)) ** 2 / 4 / _AL
