@@ -16,12 +16,17 @@ from armtune.optim.cma import CMAState, linquad_unit
 from armtune.problems import get_problem
 
 
+def _bits(a) -> bytes:
+    """The bytes of ``a`` as float64: equal bytes are equal bits, the sign of a zero included."""
+    return np.asarray(a, dtype=np.float64).tobytes()
+
+
 def _assert_same(ref: cmaes.CMA, ours: CMAState) -> None:
-    assert np.array_equal(ref._mean, ours.mean)
-    assert ref._sigma == ours.sigma
-    assert np.array_equal(ref._C, ours.C)
-    assert np.array_equal(ref._p_sigma, ours.p_sigma)
-    assert np.array_equal(ref._pc, ours.pc)
+    assert np.array_equal(ref._mean, ours.mean) and _bits(ref._mean) == _bits(ours.mean)
+    assert ref._sigma == ours.sigma and _bits(ref._sigma) == _bits(ours.sigma)
+    assert np.array_equal(ref._C, ours.C) and _bits(ref._C) == _bits(ours.C)
+    assert _bits(ref._p_sigma) == _bits(ours.p_sigma)
+    assert _bits(ref._pc) == _bits(ours.pc)
     assert ref.generation == ours.generation
 
 
@@ -41,7 +46,7 @@ def _drive(f, m0, lam, gens, seed=0, restart=True):
         _assert_same(ref, ours)  # should_stop rebuilt C from its eigendecomposition
         B, D = ref._eigen_decomposition()
         B2, D2 = ours.eigen()
-        assert np.array_equal(B, B2) and np.array_equal(D, D2)
+        assert _bits(B) == _bits(B2) and _bits(D) == _bits(D2)
         if stop:
             stops.append(g)
             if not restart:
@@ -213,12 +218,12 @@ def test_linquad_is_pycmas_bitwise():
             ref = tf(Y.ravel().copy())
         assert np.array_equal(Y, Y0)
         assert U.shape == Y.shape
-        assert np.array_equal(U.ravel(), ref, equal_nan=True), Y
+        assert _bits(U.ravel()) == _bits(ref), Y
         if not huge:
             assert np.all((U >= 0) & (U <= 1))
     with np.errstate(all="ignore"):
         Y = np.array([[np.nan, 1.2, -0.3, 0.5], [np.inf, -np.inf, 1.0, 0.02]])
-        assert np.array_equal(linquad_unit(Y).ravel(), tf(Y.ravel().copy()), equal_nan=True)
+        assert _bits(linquad_unit(Y).ravel()) == _bits(tf(Y.ravel().copy()))
     inner = np.linspace(0.05, 0.95, 50)
     assert np.array_equal(linquad_unit(inner), inner)  # the identity on [0.05, 0.95]
 

@@ -21,9 +21,9 @@ design is chosen and the histories are recorded exactly as for the other algorit
   generation against both packages): the packages' Python overhead per generation (sorting tuples,
   per-solution asserts, ``np.all`` wrappers, pycma re-deriving its bounds) was most of a run's cost.
   With the one-BLAS-thread limit entered once per run instead of around every ask and tell, a
-  pressure-vessel run (15,000 evaluations) takes 0.32 s instead of 0.53 s. Over 30 seeds on the four
-  Table 1 problems and both handlings its final values are indistinguishable from the pycma engine's
-  in all cells but one (Mann-Whitney U, ``benchmarks/bench_cmaes.py``).
+  pressure-vessel run (15,000 evaluations) takes 0.26 s instead of 0.44 s (SciPy DE: 0.14 s).
+  Its search is the pycma engine's, not its numbers: the packages' learning rates and stopping rules
+  differ (``benchmarks/bench_cmaes.py`` compares the final values over 30 seeds per Table 1 cell).
 * :class:`PyCMAES` (``"cmaes-pycma"``) drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube
   (bounds by ``cma``'s own ``BoundTransform``), with IPOP restarts (population doubled after each of
   ``cma``'s own stops) until the budget is spent: the engine of ``table1-v1``. Its cost is pycma's
@@ -362,8 +362,10 @@ class CMAES(PyCMAES):
     ``cmaes`` package's. Each restart draws its mean from the run's generator.
 
     The whole run, the evaluations included, runs with one BLAS thread (threadpoolctl, entered once in
-    :meth:`run`): without it a 30-dimensional run cost 920 us per evaluation on the loaded 2-core VM,
-    and entering the limit around every ask and tell cost about 0.08 s of a 0.5 s pressure-vessel run.
+    :meth:`run`, left when the run ends): without it a 30-dimensional run cost 920 us per evaluation
+    on the loaded 2-core VM, and entering the limit around every ask and tell (about 10 us each, two
+    a generation) cost about 0.04 s of a 0.44 s pressure-vessel run. The objective's own BLAS calls
+    run under the limit too; the numbers are the same (Table 1 and ``armtune tune`` outputs compared).
     """
 
     name: ClassVar[str] = "cmaes"

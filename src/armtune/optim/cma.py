@@ -1,29 +1,34 @@
 """A lean CMA-ES state, bit-identical to ``cmaes.CMA`` 0.13.1, and pycma's lin-quad map onto [0, 1].
 
-Why hand-written: the ``"cmaes"`` baseline of :mod:`armtune.optim.baselines` spends most of its time in
-the package's per-generation Python overhead, not in its arithmetic. On the pressure vessel (d = 4,
-``lambda = 8`` with IPOP doubling, 15,000 evaluations, about 1,800 generations a run) a cProfile gave
-per run ``cmaes.CMA.tell`` 0.23 s (sorting a list of tuples with a key, one assert per solution,
-``np.diag`` products, ``einsum``), ``should_stop`` 0.16 s (``np.all``/``np.any`` wrappers, the
+Why hand-written: the ``"cmaes"`` baseline of :mod:`armtune.optim.baselines` spent most of its time in
+the packages' per-generation Python overhead, not in their arithmetic. On the pressure vessel (d = 4,
+``lambda = 8`` with IPOP doubling, 15,000 evaluations, about 1,800 generations a run) a cProfile of the
+package engine gave per run ``cmaes.CMA.tell`` 0.24 s (sorting a list of tuples with a key, one assert
+per solution, ``np.diag`` products), ``should_stop`` 0.17 s (``np.all``/``np.any`` wrappers, the
 ``eigh`` of the cached decomposition) and pycma's ``BoxConstraintsLinQuadTransformation.__call__``
-0.07 s (bound arrays re-derived, five masks per call), against 0.165 s for a whole SciPy DE run.
+0.08 s (bound arrays re-derived, five masks per call), against about 0.15 s for a whole SciPy DE run.
+With this module a run takes 0.26 s instead of 0.44 s (median of 15 seeds, both engines and DE
+interleaved in one process on the 2-core VM, DE 0.14 s): ``benchmarks/bench_optim.py``'s
+``cmaes_over_de`` went from 3.0-3.3 to 1.6-2.0.
 
 :class:`CMAState` keeps the package's parameters (its ``__init__`` formulas copied: weights with the
 negative ones, ``c1``, ``cmu``, ``c_sigma``, ``d_sigma``, ``cc``, ``chi_n``, the stopping thresholds
 and the function-value history) and does the same floating-point operations in the same order where
-the rounding depends on it (``np.sum(y_k[:mu].T * w[:mu], axis=1)``, ``np.linalg.norm``'s ``dot`` and
-``sqrt``, the C update's order of terms, ``np.exp``, the ``einsum`` of the rank-mu update); what goes
-is bookkeeping: one stable ``argsort`` of the values (the order of Python's stable ``list.sort`` by
-value) instead of sorting ``(x, value)`` tuples, one bounds check per generation, scalar constants
-computed once, ``ndarray`` methods instead of the ``np.all``/``np.max`` wrappers, and ``B * v`` for the
-products ``B @ diag(v)``, which are exact (one non-zero product per element), so bitwise the same.
-Learning-rate adaptation, bounds and resampling (all off in ``"cmaes"``) are not ported.
+the rounding depends on it (``y_k[:mu].T * w[:mu]`` reduced along axis 1, ``np.linalg.norm``'s ``dot``
+and correctly rounded square root, the C update's order of terms, ``np.exp``, the ``einsum`` of the
+rank-mu update); what goes is bookkeeping: one stable ``argsort`` of the values (the order of Python's
+stable ``list.sort`` by value) instead of sorting ``(x, value)`` tuples, one bounds check per
+generation instead of one per solution, scalar constants computed once, ``ndarray`` methods instead of
+the ``np.all``/``np.max`` wrappers, and ``B * v`` for the products ``B @ diag(v)`` (one non-zero product
+per element). Learning-rate adaptation, bounds and resampling (all off in ``"cmaes"``) are not ported.
 
 :func:`linquad_unit` is pycma's lin-quad transformation for the bounds [0, 1] with its constants
-(margins 0.05) precomputed and the identity region short-cut, the same operations element by element.
+(margins 0.05) precomputed, the identity region short-cut and steps skipped where the range of the
+values shows they change nothing: the same operations element by element.
 
-The tests drive :class:`CMAState` and ``cmaes.CMA`` with the same solutions and compare mean, sigma,
-C and the paths with ``np.array_equal`` every generation, and :func:`linquad_unit` with pycma's.
+The tests drive :class:`CMAState` and ``cmaes.CMA`` with the same solutions (d = 2 to 30, several
+population sizes, ties, every stopping rule) and compare the bytes of mean, sigma, C, the paths and
+the eigendecomposition every generation, and :func:`linquad_unit`'s bytes with pycma's.
 
 References
 ----------
