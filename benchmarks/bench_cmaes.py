@@ -1,6 +1,7 @@
 """The two CMA-ES engines side by side: same search, final values, time per run.
 
-``"cmaes"`` (the ``cmaes`` package, batched sampling, pycma's boundary transformation) against
+``"cmaes"`` (the ``cmaes`` package's update and stopping rules, ported bitwise in
+:mod:`armtune.optim.cma`, batched sampling, pycma's boundary transformation) against
 ``"cmaes-pycma"`` (pycma's ``CMAEvolutionStrategy``, the engine of ``table1-v1``), on the four Table 1
 problems under both of Table 1's handlings (the feasibility rules on the standard formulations, the
 paper's penalty on the paper's), at Table 1's budget (15,000 evaluations) and seeds (run ``i`` uses

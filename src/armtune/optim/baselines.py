@@ -23,7 +23,11 @@ design is chosen and the histories are recorded exactly as for the other algorit
   With the one-BLAS-thread limit entered once per run instead of around every ask and tell, a
   pressure-vessel run (15,000 evaluations) takes 0.26 s instead of 0.44 s (SciPy DE: 0.14 s).
   Its search is the pycma engine's, not its numbers: the packages' learning rates and stopping rules
-  differ (``benchmarks/bench_cmaes.py`` compares the final values over 30 seeds per Table 1 cell).
+  differ. Over 30 seeds per Table 1 cell (Mann-Whitney U, ``benchmarks/bench_cmaes.py``, pycma 4.6.0)
+  seven of the eight cells are indistinguishable; on the pressure vessel under the feasibility rules
+  this engine ends lower (median 5885.58 against 5887.16, p = 1e-5): pycma's larger step-size
+  learning rate (``c_sigma`` 0.48 against 0.40 at d = 4, lambda = 8) converges more slowly there,
+  and its ``tolupsigma`` restarts it after about 1,400 generations.
 * :class:`PyCMAES` (``"cmaes-pycma"``) drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube
   (bounds by ``cma``'s own ``BoundTransform``), with IPOP restarts (population doubled after each of
   ``cma``'s own stops) until the budget is spent: the engine of ``table1-v1``. Its cost is pycma's
