@@ -9,7 +9,7 @@ per solution, ``np.diag`` products), ``should_stop`` 0.17 s (``np.all``/``np.any
 0.08 s (bound arrays re-derived, five masks per call), against about 0.15 s for a whole SciPy DE run.
 With this module a run takes 0.26 s instead of 0.44 s (median of 15 seeds, both engines and DE
 interleaved in one process on the 2-core VM, DE 0.14 s): ``benchmarks/bench_optim.py``'s
-``cmaes_over_de`` went from 3.0-3.3 to 1.6-2.0.
+``cmaes_over_de`` went from 2.8-3.3 to 1.6-2.0 (four runs each, busy VM).
 
 :class:`CMAState` keeps the package's parameters (its ``__init__`` formulas copied: weights with the
 negative ones, ``c1``, ``cmu``, ``c_sigma``, ``d_sigma``, ``cc``, ``chi_n``, the stopping thresholds
