@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import math
 import warnings
 
@@ -12,6 +11,8 @@ import pytest
 from cma.transformations import BoxConstraintsLinQuadTransformation
 
 from armtune.optim import minimize
+from armtune.optim.base import clip
+from armtune.optim.baselines import PyCMAES, rank_values
 from armtune.optim.cma import CMAState, linquad_unit
 from armtune.problems import get_problem
 
@@ -228,111 +229,87 @@ def test_linquad_is_pycmas_bitwise():
     assert np.array_equal(linquad_unit(inner), inner)  # the identity on [0.05, 0.95]
 
 
-def _digest(h) -> str:
-    m = hashlib.sha256()
-    for name in (
-        "iter_index",
-        "iter_evals",
-        "iter_fitness",
-        "iter_f",
-        "iter_violation",
-        "imp_evals",
-        "imp_fitness",
-        "imp_f",
-        "imp_violation",
-    ):
-        a = np.ascontiguousarray(getattr(h, name))
-        m.update(a.dtype.str.encode())
-        m.update(a.tobytes())
-    return m.hexdigest()
+_HISTORY = (
+    "iter_index",
+    "iter_evals",
+    "iter_fitness",
+    "iter_f",
+    "iter_violation",
+    "imp_evals",
+    "imp_fitness",
+    "imp_f",
+    "imp_violation",
+)
 
 
-# minimize(problem, "cmaes", ...) with the cmaes-package engine (cmaes.CMA's tell and should_stop,
-# pycma's transformation; main at c146bb4): fitness, x, n_evals, n_iters, stop reason and a SHA-256
-# of the whole history (every array's dtype and bytes, in the order of _digest)
-REFERENCE = [
-    (
-        ("pressure-vessel", {}, 0, {"max_evals": 15000, "handling": "deb"}),
-        5885.775322435479,
-        [0.7784257712407705, 0.384776727446086, 40.33293357118352, 199.81475250181145],
-        (15000, 1875, "max_evals"),
-        "ee808ac5f22d7e93deee4968b6477962592e0033774845b7df6ccf6cad4f2b01",
-    ),
-    (
-        ("three-bar-truss", {}, 1, {"max_evals": 4000, "handling": "deb"}),
-        263.8958433764684,
-        [0.788675142543, 0.4082482679829953],
-        (3984, 446, "max_evals"),
-        "ba55309a19d209ac4a3ccbc040619420053b6489c25e87eb15a963b6eb7a87a1",
-    ),
-    (
-        ("speed-reducer", {}, 3, {"max_evals": 3000, "handling": "penalty"}),
-        2994.502479212535,
-        [
-            3.500009328454594,
-            0.700001827510737,
-            17.0,
-            7.301713802968025,
-            7.715431253090578,
-            3.3502183337215063,
-            5.28665604722379,
-        ],
-        (2997, 333, "max_evals"),
-        "6dc61ed76d0e5a54f67d4aa26f47e28f7abcdc8bb08be5a2ae9cb6c5c3312bc5",
-    ),
-    (
-        ("rosenbrock", {"dim": 10}, 2, {"max_evals": 6000}),
-        0.0008550856276196611,
-        [
-            1.000847456893009,
-            1.0003347087413523,
-            1.0005740008565276,
-            1.0003009335465833,
-            0.9997682632663079,
-            1.0000354682072228,
-            0.9992717250490379,
-            0.9972099960632939,
-            0.9932064470438249,
-            0.9872073639931429,
-        ],
-        (6000, 600, "max_evals"),
-        "779fa46f5b05d0a1f4133da96c5a00c80fe66d53576fd1fac332e8cb4eb38f8a",
-    ),
-    (
-        ("rastrigin", {"dim": 30}, 5, {"max_evals": 8000}),
-        46.76303538094422,
-        None,  # 30 coordinates: the history digest covers them
-        (7994, 571, "max_evals"),
-        "f824fabc24d3d92e3bf7fcc0751a602d4f1da2000a6af323231429fa7bf89bf7",
-    ),
-    (
-        ("sphere", {"dim": 2}, 4, {"max_evals": 3000, "pop_size": 6}),
-        3.195374194806299e-18,
-        [-4.5851322738599265e-10, -1.7277557162742596e-09],
-        (2970, 220, "max_evals"),
-        "271d41fd3a5bdc273725bbe1f2f90b1de92b9bd88df83358364db45ee5afb4e9",
-    ),
-    (
-        ("ackley", {"dim": 4}, 6, {"max_iters": 200, "restarts": False}),
-        7.179723482408917e-11,
-        [1.2811085525754606e-11, -3.157651917717885e-11, 2.5082158572331537e-12, 1.1006306976923952e-11],
-        (1600, 200, "max_iters"),
-        "2d4861b14eb1d53f6224b72a4249f29823fec4e76a69558dc39a604f4defab1d",
-    ),
+class _PackageEngine(PyCMAES):
+    """The former ``"cmaes"`` engine, as on main at c146bb4: the packages themselves.
+
+    ``cmaes.CMA`` 0.13.1 for tell and should_stop, the batched sampling ``m + sigma Z (B D)^T`` from its
+    ``_eigen_decomposition()``, pycma's ``BoxConstraintsLinQuadTransformation`` for the unit cube and the
+    one-BLAS-thread limit around each ask and tell. A live reference: the same BLAS kernels run both
+    engines, so the comparison holds on any CPU (``OPENBLAS_CORETYPE``), where pinned values would not.
+    """
+
+    name = "cmaes"
+
+    def setup(self, problem, rng, horizon):
+        super().setup(problem, rng, horizon)
+        self._tf = BoxConstraintsLinQuadTransformation([[0.0, 1.0]])
+
+    def _start(self):
+        self.n_restarts += 1
+        if self.n_restarts:
+            self._lam = self._lam * self.incpopsize
+        d = self._problem.dim
+        self._es = cmaes.CMA(self._rng.random(d), self.sigma0, population_size=self._lam, seed=0)
+
+    def ask(self):
+        with self._blas.limit(limits=1, user_api="blas"):
+            if self._es is None or (self.restarts and self._es.should_stop()):
+                self._start()
+            es = self._es
+            B, D = es._eigen_decomposition()
+            Z = self._rng.standard_normal((self._lam, self._problem.dim))
+            Y = es._mean + es._sigma * (Z @ (B * D).T)
+        self._U = Y
+        lo, hi = self._problem.lower, self._problem.upper
+        U = np.asarray(self._tf(Y.ravel()), dtype=float).reshape(Y.shape)
+        return clip(lo + U * (hi - lo), lo, hi)
+
+    def tell(self, cv, fk):
+        with self._blas.limit(limits=1, user_api="blas"):
+            self._es.tell(list(zip(self._U, rank_values(cv, fk).tolist(), strict=True)))
+        return True
+
+
+# (problem, its keywords, seed, minimize's options, the algorithm's parameters, the stop reason)
+MINIMIZE_CASES = [
+    ("pressure-vessel", {}, 0, {"max_evals": 15000, "handling": "deb"}, {}, "max_evals"),
+    ("three-bar-truss", {}, 1, {"max_evals": 4000, "handling": "deb"}, {}, "max_evals"),
+    ("speed-reducer", {}, 3, {"max_evals": 3000, "handling": "penalty"}, {}, "max_evals"),
+    ("rosenbrock", {"dim": 10}, 2, {"max_evals": 6000}, {}, "max_evals"),
+    ("rastrigin", {"dim": 30}, 5, {"max_evals": 8000}, {}, "max_evals"),
+    ("sphere", {"dim": 2}, 4, {"max_evals": 3000}, {"pop_size": 6}, "max_evals"),
+    ("ackley", {"dim": 4}, 6, {"max_iters": 200}, {"restarts": False}, "max_iters"),
 ]
 
 
 @pytest.mark.parametrize(
-    ("case", "fitness", "x", "counts", "digest"), REFERENCE, ids=[r[0][0] for r in REFERENCE]
+    ("name", "kw", "seed", "opts", "params", "reason"), MINIMIZE_CASES, ids=[c[0] for c in MINIMIZE_CASES]
 )
-def test_minimize_is_bitwise_the_cmaes_package_engine(case, fitness, x, counts, digest):
-    name, kw, seed, opts = case
-    res = minimize(get_problem(name, **kw), "cmaes", rng=np.random.default_rng(seed), **opts)
-    assert res.fitness == fitness and res.f == fitness
-    if x is not None:
-        assert res.x.tolist() == x
-    assert (res.n_evals, res.n_iters, res.stop_reason) == counts
-    assert _digest(res.history) == digest
+def test_minimize_is_bitwise_the_cmaes_package_engine(name, kw, seed, opts, params, reason):
+    p = get_problem(name, **kw)
+    ref = minimize(p, _PackageEngine(**params), rng=np.random.default_rng(seed), **opts)
+    res = minimize(p, "cmaes", rng=np.random.default_rng(seed), **opts, **params)
+    assert _bits(res.fitness) == _bits(ref.fitness) and _bits(res.f) == _bits(ref.f)
+    assert _bits(res.x) == _bits(ref.x) and _bits(res.violation) == _bits(ref.violation)
+    assert (res.n_evals, res.n_iters, res.stop_reason) == (ref.n_evals, ref.n_iters, ref.stop_reason)
+    assert res.stop_reason == reason and res.n_evals > 0.95 * opts.get("max_evals", 0)
+    for field in _HISTORY:
+        a, b = getattr(res.history, field), getattr(ref.history, field)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), field
+    assert len(res.history.imp_evals) > 5  # the runs improve many times: the histories compare a search
 
 
 def test_run_holds_one_blas_thread():
