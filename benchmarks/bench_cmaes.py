@@ -1,7 +1,8 @@
 """The two CMA-ES engines side by side: same search, final values, time per run.
 
 ``"cmaes"`` (the ``cmaes`` package's update and stopping rules, ported bitwise in
-:mod:`armtune.optim.cma`, batched sampling, pycma's boundary transformation) against
+:mod:`armtune.optim.cma`, with pycma's step-size learning rate and damping, batched sampling, pycma's
+boundary transformation; ``--step-size cmaes``: the package's own rate, ``table1-v2``'s engine) against
 ``"cmaes-pycma"`` (pycma's ``CMAEvolutionStrategy``, the engine of ``table1-v1``), on the four Table 1
 problems under both of Table 1's handlings (the feasibility rules on the standard formulations, the
 paper's penalty on the paper's), at Table 1's budget (15,000 evaluations) and seeds (run ``i`` uses
@@ -13,10 +14,10 @@ precision of Table 1's tables): where both engines converge to the optimum, the 
 in their last digits (round-off at the end of each engine's own stopping rules), a difference the raw
 test (printed too, ``raw p``) detects at 30 seeds and no reported figure shows.
 
-Run: ``python benchmarks/bench_cmaes.py [--runs 30] [--evals 15000]`` (about 6 minutes at the defaults
-on the 2-core development VM). The last lines are ``min_p_value = X`` (the smallest p-value over the
-eight cells), ``holm_min_p = X`` (that one Holm-corrected, i.e. times eight, at most 1; the engines
-are statistically indistinguishable at the 5 % level when it is above 0.05) and
+Run: ``python benchmarks/bench_cmaes.py [--runs 30] [--evals 15000] [--step-size pycma|cmaes]`` (about
+6 minutes at the defaults on the 2-core development VM). The last lines are ``min_p_value = X`` (the
+smallest p-value over the eight cells), ``holm_min_p = X`` (that one Holm-corrected, i.e. times eight,
+at most 1; the engines are statistically indistinguishable at the 5 % level when it is above 0.05) and
 ``cmaes_time_ratio = X`` (pycma's total time over ``cmaes``').
 """
 
@@ -50,15 +51,18 @@ def rounded(a: np.ndarray, digits: int = DIGITS) -> np.ndarray:
     return np.array([float(f"{v:.{digits - 1}e}") for v in a])
 
 
-def cell(problem: str, handling: str, formulation: str, runs: int, evals: int) -> dict[str, list[float]]:
+def cell(
+    problem: str, handling: str, formulation: str, runs: int, evals: int, step_size: str = "pycma"
+) -> dict[str, list[float]]:
     """Final handled values and wall times of both engines over ``runs`` seeds."""
     prob = get_problem(problem, formulation=formulation)
     out: dict[str, list[float]] = {f"{e}:{k}": [] for e in ENGINES for k in ("f", "t")}
+    params = {"cmaes": {"step_size": step_size}, "cmaes-pycma": {}}
     for i in range(runs):
         for e in ENGINES:
             rng = spawn_generators(SEED, runs)[i]
             t = time.perf_counter()
-            res = minimize(prob, e, rng=rng, max_evals=evals, handling=handling)
+            res = minimize(prob, e, rng=rng, max_evals=evals, handling=handling, **params[e])
             out[f"{e}:t"].append(time.perf_counter() - t)
             out[f"{e}:f"].append(res.fitness)
     return out
@@ -68,11 +72,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=30)
     ap.add_argument("--evals", type=int, default=15000)
+    ap.add_argument("--step-size", choices=("pycma", "cmaes"), default="pycma", help="cmaes' step_size")
     args = ap.parse_args()
     prob = get_problem("three-bar-truss")
     for e in ENGINES:  # warm-up: imports
         minimize(prob, e, rng=np.random.default_rng(0), max_evals=500)
-    print(f"{args.runs} seeds per cell, {args.evals} evaluations per run")
+    print(f"{args.runs} seeds per cell, {args.evals} evaluations per run, cmaes step_size={args.step_size}")
     print(
         f"{'handling':14s} {'problem':16s} {'median cmaes':>16s} {'median pycma':>16s} {'MWU p':>7s} "
         f"{'raw p':>7s} {'t cmaes [s]':>11s} {'t pycma [s]':>11s}"
@@ -80,7 +85,7 @@ def main() -> None:
     ps, tn, to = [], 0.0, 0.0
     for handling, formulation in HANDLING:
         for problem in TABLE1_PROBLEMS:
-            r = cell(problem, handling, formulation, args.runs, args.evals)
+            r = cell(problem, handling, formulation, args.runs, args.evals, args.step_size)
             a, b = np.array(r["cmaes:f"]), np.array(r["cmaes-pycma:f"])
             p, p_raw = mwu(rounded(a), rounded(b)), mwu(a, b)
             ps.append(p)

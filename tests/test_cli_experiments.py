@@ -144,7 +144,7 @@ def test_run_json_is_machine_readable(tmp_path):
     data = json.loads(result.stdout)
     assert data["status"] == "complete" and data["results"] == str(tmp_path / "o")
     (exp,) = data["experiments"]
-    assert exp["id"] == "table1-v2" and exp["summary"]["tables"][0]["columns"][0] == "problem"
+    assert exp["id"] == "table1-v3" and exp["summary"]["tables"][0]["columns"][0] == "problem"
     quiet = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "o"), "--resume", "-q"])
     assert quiet.exit_code == 0
     assert quiet.stdout.splitlines()[0] == f"results: {tmp_path / 'o'}"

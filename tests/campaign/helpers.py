@@ -14,7 +14,7 @@ import numpy as np
 from armtune.campaign import Seed, task_rng
 
 QUICK_TOML = """\
-experiment = "table1-v2"
+experiment = "table1-v3"
 budget = "campaign-test"
 
 [benchmark]

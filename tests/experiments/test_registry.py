@@ -148,7 +148,7 @@ def test_experiment_key_is_required_and_checked(tmp_path):
     with pytest.raises(ConfigError, match=r"experiment: missing"):
         parse_config({}, "x")
     with pytest.raises(
-        ConfigError, match=r"experiment = \"table9\": unknown experiment; registered: table1-v2"
+        ConfigError, match=r"experiment = \"table9\": unknown experiment; registered: table1-v3"
     ):
         parse_config({"experiment": "table9"}, "x")
     with pytest.raises(ConfigError, match=r"experiment = 4: must be a string"):
@@ -171,3 +171,23 @@ def test_file_errors(tmp_path):
         load_config(bad)
     with pytest.raises(ConfigError, match=r"is a folder"):
         load_config(tmp_path)
+
+
+def test_an_earlier_table1_version_is_still_accepted(tmp_path):
+
+    v2 = get_experiment("table1-v2")
+    assert (v2.id, v2.version, v2.slug, v2.runner) == (
+        "table1-v2",
+        2,
+        "table1",
+        get_experiment("table1").runner,
+    )
+    assert get_experiment("table1").id == "table1-v3" and "table1-v2" not in experiment_ids()
+    cfg = parse_config({"experiment": "table1-v2", "benchmark": {"runs": 2}}, "x")
+    assert cfg.experiment == "table1-v2" and cfg.to_config().params_for("cmaes") == {"step_size": "cmaes"}
+    assert parse_config({"experiment": "table1"}, "x").to_config().params_for("cmaes") == {}
+    path = tmp_path / "v2.toml"
+    path.write_text(to_toml(cfg))
+    assert load_config(path) == cfg and path.read_text().startswith("# table1-v2: ")
+    with pytest.raises(ConfigError, match=r"table1 is at table1-v3; table1-v2 is still accepted"):
+        get_experiment("table1-v1")

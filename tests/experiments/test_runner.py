@@ -76,8 +76,8 @@ def test_experiment_folder_holds_the_contract(tmp_path):
         assert key in m
     assert (m["experiment"], m["id"], m["version"], m["status"], m["budget"]) == (
         "table1",
-        "table1-v2",
-        2,
+        "table1-v3",
+        3,
         "complete",
         "tiny",
     )

@@ -109,3 +109,39 @@ def test_bad_configuration():
         Table1Config(runs=0)
     with pytest.raises(ConfigError, match="handling"):
         Table1Config(handling=("lagrange",))
+    with pytest.raises(ConfigError, match="table1-v3 or one of table1-v2"):
+        Table1Config(experiment="table1-v1")
+
+
+def test_v2_runs_cmaes_with_the_package_step_size_and_v3_with_pycmas(tmp_path):
+    from armtune.campaign import task_rng
+    from armtune.optim import minimize
+    from armtune.problems import get_problem
+
+    assert Table1Config().experiment == "table1-v3"
+    assert Table1Config().params_for("cmaes") == {}
+    assert Table1Config(experiment="table1-v2").params_for("cmaes") == {"step_size": "cmaes"}
+    for a in ("idbo", "de", "cmaes-pycma"):  # nothing else moves between v2 and v3
+        assert Table1Config(experiment="table1-v2").params_for(a) == Table1Config().params_for(a)
+    kw = {**SMALL, "algorithms": ("cmaes",), "problems": ("three-bar-truss",), "handling": ("deb",)}
+    v2 = run_table1(tmp_path / "v2", experiment="table1-v2", **kw)
+    v3 = run_table1(tmp_path / "v3", **kw)
+    for res, step_size in ((v2, "cmaes"), (v3, "pycma")):
+        cfg = json.loads((res.out_dir / "config.json").read_text())
+        assert cfg["experiment"] == res.config.experiment
+        assert cfg["algorithms"]["cmaes"]["step_size"] == step_size
+        for i, run in enumerate(res.results[("deb", "three-bar-truss", "cmaes")]):
+            ref = minimize(
+                get_problem("three-bar-truss"),
+                "cmaes",
+                rng=task_rng((SMALL["seed"], i)),
+                max_evals=SMALL["evals"],
+                step_size=step_size,
+            )
+            assert run.params["step_size"] == step_size
+            assert (run.f, run.n_evals) == (ref.f, ref.n_evals)
+            np.testing.assert_array_equal(run.x, ref.x)
+    assert (tmp_path / "v2" / "table1.md").read_text().startswith("# Table 1 redone (table1-v2)")
+    assert [r.f for r in v2.results[("deb", "three-bar-truss", "cmaes")]] != [
+        r.f for r in v3.results[("deb", "three-bar-truss", "cmaes")]
+    ]

@@ -258,3 +258,15 @@ def test_a_process_pool_after_simulating_here_gives_the_same_tables(tiny_run, tm
     run_tuners(tmp_path / "pool", tiny(), figures=False, workers=2)
     for name in TABLES:
         assert (tmp_path / "pool" / name).read_bytes() == (serial / name).read_bytes(), name
+
+
+def test_tuners_v1_keeps_the_cmaes_package_step_size_in_its_cmaes():
+    # the CMA-ES default moved to pycma's step-size rate with table1-v3; tuners-v1 keeps its definition
+    cfg = tiny(algorithms=["idbo-tuning", "cmaes"], budgets=[12], spaces=["shared"])
+    assert cfg.experiment == "tuners-v1"
+    assert task_config(cfg, ("shared", 12, "cmaes"))["params"] == {"step_size": "cmaes"}
+    assert "params" not in task_config(cfg, ("shared", 12, "idbo-tuning"))  # the other tasks as before
+    config = task_config(cfg, ("shared", 12, "cmaes"))
+    record = run_task(config, (cfg.comparison.seed, 0))
+    assert record["result"]["params"]["step_size"] == "cmaes"
+    assert record["simulations"] == 12 == record["result"]["n_evals"]

@@ -5,15 +5,17 @@ from __future__ import annotations
 import math
 import warnings
 
+import cma
 import cmaes
 import numpy as np
 import pytest
 from cma.transformations import BoxConstraintsLinQuadTransformation
 
+from armtune.errors import OptimizationError
 from armtune.optim import minimize
 from armtune.optim.base import clip
 from armtune.optim.baselines import PyCMAES, rank_values
-from armtune.optim.cma import CMAState, linquad_unit
+from armtune.optim.cma import CMAState, linquad_unit, pycma_step_size
 from armtune.problems import get_problem
 
 
@@ -31,7 +33,35 @@ def _assert_same(ref: cmaes.CMA, ours: CMAState) -> None:
     assert ref.generation == ours.generation
 
 
-def _drive(f, m0, lam, gens, seed=0, restart=True):
+def _pycma_step_size(d, lam):
+    """pycma's own ``(cs, damps)`` for dimension ``d`` and population ``lam``, read off an instance.
+
+    Without mirrored samples (``CMA_mirrors = 0``), as our engine: pycma's default mirrors only below
+    ``lambda = 6``, where its damping then differs.
+    """
+    opts = {"popsize": lam, "verbose": -9, "seed": 1, "CMA_mirrors": 0}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        es = cma.CMAEvolutionStrategy(np.full(d, 0.5), 0.3, opts)
+    assert es.sp.lam_mirr == 0 and es.popsize == lam
+    return es.adapt_sigma.cs, es.adapt_sigma.damps
+
+
+def _pair(m0, lam, step_size="pycma"):
+    """``cmaes.CMA`` and our state from the same start; the package told our ``c_sigma``, ``d_sigma``.
+
+    The package reads ``_c_sigma`` and ``_d_sigma`` only in ``tell`` (path, step size, ``h_sigma``), so
+    setting them after construction makes it the engine of ``step_size="pycma"``.
+    """
+    ref, ours = cmaes.CMA(m0, 0.3, population_size=lam, seed=0), CMAState(m0, 0.3, lam, step_size=step_size)
+    if step_size == "pycma":
+        ref._c_sigma, ref._d_sigma = ours.c_sigma, ours.d_sigma
+    else:
+        assert (ref._c_sigma, ref._d_sigma) == (ours.c_sigma, ours.d_sigma)
+    return ref, ours
+
+
+def _drive(f, m0, lam, gens, seed=0, restart=True, step_size="pycma"):
     """Sample from ``cmaes.CMA``'s distribution, tell both, compare every generation.
 
     Returns the generations at which both stopped. On a stop, both restart from the same new mean
@@ -39,7 +69,7 @@ def _drive(f, m0, lam, gens, seed=0, restart=True):
     """
     rng = np.random.default_rng(seed)
     d = len(m0)
-    ref, ours = cmaes.CMA(m0, 0.3, population_size=lam, seed=0), CMAState(m0, 0.3, lam)
+    ref, ours = _pair(m0, lam, step_size)
     stops = []
     for g in range(gens):
         stop = ref.should_stop()
@@ -53,7 +83,7 @@ def _drive(f, m0, lam, gens, seed=0, restart=True):
             if not restart:
                 break
             m0 = rng.random(d)
-            ref, ours = cmaes.CMA(m0, 0.3, population_size=lam, seed=0), CMAState(m0, 0.3, lam)
+            ref, ours = _pair(m0, lam, step_size)
             continue
         Y = ref._mean + ref._sigma * (rng.standard_normal((lam, d)) @ (B * D).T)
         v = f(Y, g)
@@ -85,20 +115,31 @@ def test_state_is_the_cmaes_package_generation_by_generation(d, lam, ties):
         assert stops  # the small cases stop and restart within the 300 generations
 
 
+@pytest.mark.parametrize(("d", "lam"), [(2, None), (4, 8), (10, None), (30, 32)])
+def test_state_with_the_packages_step_size_is_the_unchanged_package(d, lam):
+    lam = lam or 4 + math.floor(3 * math.log(d))
+    stops = _drive(_rotated_ellipsoid(d, 1e4, False), np.full(d, 0.5), lam, 300, step_size="cmaes")
+    if d == 2:
+        assert stops
+
+
 @pytest.mark.filterwarnings("ignore:divide by zero:RuntimeWarning")
+@pytest.mark.parametrize("step_size", ["pycma", "cmaes"])
 @pytest.mark.parametrize(("d", "lam"), [(1, None), (2, 2), (2, 3), (4, 8), (7, 11), (30, 14), (30, 200)])
-def test_parameters_are_the_packages(d, lam):
+def test_parameters_are_the_packages(d, lam, step_size):
     ref = cmaes.CMA(np.zeros(d), 0.25, population_size=lam, seed=0)
-    ours = CMAState(np.zeros(d), 0.25, lam)
+    ours = CMAState(np.zeros(d), 0.25, lam, step_size=step_size)
     assert np.array_equal(ref._weights, ours.weights)
+    same = (ours.c_sigma, ours.d_sigma) == (ref._c_sigma, ref._d_sigma)
+    assert same is (step_size == "cmaes")
+    if step_size == "pycma":
+        assert (ours.c_sigma, ours.d_sigma) == pycma_step_size(d, ref._popsize)
     for a, b in (
         ("_popsize", "popsize"),
         ("_mu", "mu"),
         ("_mu_eff", "mu_eff"),
         ("_c1", "c1"),
         ("_cmu", "cmu"),
-        ("_c_sigma", "c_sigma"),
-        ("_d_sigma", "d_sigma"),
         ("_cc", "cc"),
         ("_chi_n", "chi_n"),
         ("_tolx", "tolx"),
@@ -108,6 +149,32 @@ def test_parameters_are_the_packages(d, lam):
         ("_funhist_term", "funhist_term"),
     ):
         assert getattr(ref, a) == getattr(ours, b), a
+
+
+@pytest.mark.parametrize("d", [2, 3, 4, 5, 7, 10, 13, 30, 100])
+@pytest.mark.parametrize("lam", [None, 2, 3, 5, 6, 8, 9, 16, 64, 1000])
+def test_step_size_is_pycmas_own(d, lam):
+    lam = lam or 4 + math.floor(3 * math.log(d))
+    cs, damps = _pycma_step_size(d, lam)
+    ours = CMAState(np.zeros(d), 0.3, lam)
+    assert (ours.c_sigma, ours.d_sigma) == (cs, damps) == pycma_step_size(d, lam)  # bit for bit
+    assert _bits([ours.c_sigma, ours.d_sigma]) == _bits([cs, damps])
+    if lam >= 6:  # pycma's default options draw no mirrors there: its own defaults give the same
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            es = cma.CMAEvolutionStrategy(np.full(d, 0.5), 0.3, {"popsize": lam, "verbose": -9, "seed": 1})
+        assert (es.adapt_sigma.cs, es.adapt_sigma.damps) == (cs, damps)
+
+
+def test_step_size_rules_differ_where_documented():
+    ours, pkg = CMAState(np.zeros(4), 0.3, 8), CMAState(np.zeros(4), 0.3, 8, step_size="cmaes")
+    assert round(ours.c_sigma, 3) == 0.479 and round(pkg.c_sigma, 3) == 0.397  # d = 4, lambda = 8
+    assert ours.d_sigma - ours.c_sigma == pkg.d_sigma - pkg.c_sigma == 1.0  # mueff < n + 2: no mueff term
+    assert CMAState(np.zeros(2), 0.3, 16).c_sigma == 0.5  # pycma's cap
+    with pytest.raises(OptimizationError, match="step_size"):
+        CMAState(np.zeros(2), 0.3, step_size="pycma4")
+    with pytest.raises(OptimizationError, match="at least 2"):
+        CMAState(np.zeros(2), 0.3, 1)
 
 
 def _ranked(f):
@@ -167,7 +234,7 @@ def test_each_stop_rule_fires_at_the_packages_generation(rule):
     d, lam, f, m0 = STOP_CASES[rule]
     lam = lam or 4 + math.floor(3 * math.log(d))
     rng = np.random.default_rng(0)
-    ref, ours = cmaes.CMA(m0, 0.3, population_size=lam, seed=0), CMAState(m0, 0.3, lam)
+    ref, ours = _pair(m0, lam)
     for g in range(3000):
         stop = ref.should_stop()
         assert ours.should_stop() is stop
@@ -184,8 +251,6 @@ def test_each_stop_rule_fires_at_the_packages_generation(rule):
 
 
 def test_tell_checks_its_input():
-    from armtune.errors import OptimizationError
-
     s = CMAState(np.zeros(3), 0.3, 6)
     with pytest.raises(OptimizationError, match="genotypes"):
         s.tell(np.zeros((5, 3)), np.zeros(5))
@@ -247,11 +312,17 @@ class _PackageEngine(PyCMAES):
 
     ``cmaes.CMA`` 0.13.1 for tell and should_stop, the batched sampling ``m + sigma Z (B D)^T`` from its
     ``_eigen_decomposition()``, pycma's ``BoxConstraintsLinQuadTransformation`` for the unit cube and the
-    one-BLAS-thread limit around each ask and tell. A live reference: the same BLAS kernels run both
+    one-BLAS-thread limit around each ask and tell. With ``step_size="pycma"`` each ``cmaes.CMA`` gets
+    pycma's ``cs`` and ``damps``, read off a ``cma.CMAEvolutionStrategy`` of the same dimension and
+    population, as its ``_c_sigma`` and ``_d_sigma``. A live reference: the same BLAS kernels run both
     engines, so the comparison holds on any CPU (``OPENBLAS_CORETYPE``), where pinned values would not.
     """
 
     name = "cmaes"
+
+    def __init__(self, step_size, **params):
+        super().__init__(**params)
+        self.step_size = step_size
 
     def setup(self, problem, rng, horizon):
         super().setup(problem, rng, horizon)
@@ -263,6 +334,8 @@ class _PackageEngine(PyCMAES):
             self._lam = self._lam * self.incpopsize
         d = self._problem.dim
         self._es = cmaes.CMA(self._rng.random(d), self.sigma0, population_size=self._lam, seed=0)
+        if self.step_size == "pycma":
+            self._es._c_sigma, self._es._d_sigma = _pycma_step_size(d, self._lam)
 
     def ask(self):
         with self._blas.limit(limits=1, user_api="blas"):
@@ -295,13 +368,18 @@ MINIMIZE_CASES = [
 ]
 
 
+@pytest.mark.parametrize("step_size", ["pycma", "cmaes"])
 @pytest.mark.parametrize(
     ("name", "kw", "seed", "opts", "params", "reason"), MINIMIZE_CASES, ids=[c[0] for c in MINIMIZE_CASES]
 )
-def test_minimize_is_bitwise_the_cmaes_package_engine(name, kw, seed, opts, params, reason):
+def test_minimize_is_bitwise_the_cmaes_package_engine(name, kw, seed, opts, params, reason, step_size):
     p = get_problem(name, **kw)
-    ref = minimize(p, _PackageEngine(**params), rng=np.random.default_rng(seed), **opts)
-    res = minimize(p, "cmaes", rng=np.random.default_rng(seed), **opts, **params)
+    ref = minimize(p, _PackageEngine(step_size, **params), rng=np.random.default_rng(seed), **opts)
+    if step_size == "pycma":  # the default
+        res = minimize(p, "cmaes", rng=np.random.default_rng(seed), **opts, **params)
+    else:
+        res = minimize(p, "cmaes", rng=np.random.default_rng(seed), **opts, **params, step_size=step_size)
+    assert res.params["step_size"] == step_size
     assert _bits(res.fitness) == _bits(ref.fitness) and _bits(res.f) == _bits(ref.f)
     assert _bits(res.x) == _bits(ref.x) and _bits(res.violation) == _bits(ref.violation)
     assert (res.n_evals, res.n_iters, res.stop_reason) == (ref.n_evals, ref.n_iters, ref.stop_reason)

@@ -1,7 +1,8 @@
 """Experiments that reproduce the paper's tables and figures, each a thin, versioned layer over the library.
 
-``table1`` (``table1-v2``): the optimisers on the four engineering problems (the paper's Table 1); v2 runs
-CMA-ES on the ``cmaes`` package (v1's pycma engine is the algorithm ``cmaes-pycma``).
+``table1`` (``table1-v3``): the optimisers on the four engineering problems (the paper's Table 1); v3 runs
+CMA-ES on the ``cmaes`` package's rules with pycma's step-size rate (``table1-v2``, still accepted in a
+file, the package's own; v1's pycma engine is the algorithm ``cmaes-pycma``).
 ``table4`` (``table4-v1``): PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle (Table 4, Figs. 8-13).
 ``ilc`` (``ilc-v1``): iterative learning (eq. 17) over repeated trials of the circle.
 

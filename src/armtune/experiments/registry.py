@@ -1,12 +1,15 @@
 """The registry of versioned experiments and their configuration files.
 
-Every paper experiment is registered under a versioned id (``table1-v2``, ``table4-v1``, ``ilc-v1``);
+Every paper experiment is registered under a versioned id (``table1-v3``, ``table4-v1``, ``ilc-v1``);
 a change that alters the numbers it reports bumps the version, so a results folder always says which
-definition produced it. Each ships a TOML file in ``armtune/experiments/configs/`` holding the
-paper's budget (``full``), with a ``[quick]`` table of overrides for the quick budget of
-``armtune reproduce``; :func:`shipped_config` resolves either. :func:`load_config` reads and validates
-a user's own file, :func:`to_toml` writes a resolved config back as commented TOML that
-:func:`load_config` accepts (``armtune config show``, and ``config.toml`` in every results folder).
+definition produced it. An earlier version that the code can still run with its own definition stays
+accepted in a file (``experiment = "table1-v2"``: Table 1 with the ``cmaes`` package's step-size rule
+in its CMA-ES), and its results folder says that version. Each ships a TOML file in
+``armtune/experiments/configs/`` holding the paper's budget (``full``), with a ``[quick]`` table of
+overrides for the quick budget of ``armtune reproduce``; :func:`shipped_config` resolves either.
+:func:`load_config` reads and validates a user's own file, :func:`to_toml` writes a resolved config
+back as commented TOML that :func:`load_config` accepts (``armtune config show``, and ``config.toml``
+in every results folder).
 
 Experiment files name their experiment in a top-level ``experiment`` key; the bare name (``"table4"``)
 means the first registered version. A later version registered beside an earlier one (``table4-v2``
@@ -78,6 +81,10 @@ class Experiment:
     key : str, optional
         Its registry key, subfolder and shipped TOML name (default: ``name``); set for a version
         registered beside an earlier one of the same name (``"table4-v2"``).
+    earlier : tuple of int
+        Earlier versions still accepted in a file (``experiment = "table1-v2"``), run by the same
+        runner with that version's definition (which the experiment's config reads off its
+        ``experiment`` id); not shipped, not part of ``armtune reproduce``.
     """
 
     name: str
@@ -90,6 +97,7 @@ class Experiment:
     check: str | None = None
     campaign: bool = False
     key: str = ""
+    earlier: tuple[int, ...] = ()
 
     @property
     def id(self) -> str:
@@ -133,13 +141,14 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
     {
         "table1": Experiment(
             "table1",
-            2,
+            3,
             "Table 1: I-DBO against DBO, GWO, BKA and baselines on four engineering problems",
             Table1ConfigFile,
             "Table 1, Figs. 3-5",
             "armtune.experiments.runner:run_table1_config",
             "armtune.experiments.summary:table1_summary",
             campaign=True,
+            earlier=(2,),
         ),
         "table4": Experiment(
             "table4",
@@ -209,7 +218,8 @@ def experiment_ids() -> tuple[str, ...]:
 
 
 def get_experiment(key: str) -> Experiment:
-    """An experiment by name (``"table4"``) or versioned id (``"table4-v1"``).
+    """An experiment by name (``"table4"``) or versioned id (``"table4-v1"``, or an earlier version
+    still accepted: ``"table1-v2"``, returned with that ``version``).
 
     Raises
     ------
@@ -219,8 +229,16 @@ def get_experiment(key: str) -> Experiment:
     for exp in EXPERIMENTS.values():
         if key in (exp.slug, exp.name, exp.id):
             return exp
+    for exp in EXPERIMENTS.values():
+        for v in exp.earlier:
+            if key == f"{exp.name}-v{v}":
+                return dataclasses.replace(exp, version=v)
     name = str(key).rsplit("-v", 1)[0]
-    hint = f" ({name} is at {EXPERIMENTS[name].id})" if name in EXPERIMENTS else ""
+    hint = ""
+    if name in EXPERIMENTS:
+        exp = EXPERIMENTS[name]
+        also = "".join(f"; {exp.name}-v{v} is still accepted" for v in exp.earlier)
+        hint = f" ({name} is at {exp.id}{also})"
     raise ConfigError(f"unknown experiment {key!r}{hint}; registered: {', '.join(experiment_ids())}")
 
 

@@ -253,6 +253,7 @@ def run_table1_config(
         problems=c.problems,
         handling=c.handling,
         pop_size=c.pop_size,
+        experiment=c.experiment,
         resume=resume,
         workers=cfg.execution.workers,
         figures=cfg.output.figures,

@@ -148,6 +148,7 @@ class Table1ConfigFile(ExperimentConfigFile):
             problems=tuple(b.problems),
             handling=tuple(b.handling),
             pop_size=b.pop_size,
+            experiment=self.experiment,
         )
 
     def seeds(self) -> dict[str, int]:

@@ -48,7 +48,11 @@ from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
 from armtune.optim.stats import friedman, scores, summarize, wilcoxon_pairwise
 from armtune.problems import TABLE1_PROBLEMS, engineering_names, get_problem
 
-EXPERIMENT_ID = "table1-v2"
+EXPERIMENT_ID = "table1-v3"
+#: Earlier versions this code still runs, with the algorithm keywords that define them: table1-v2's
+#: CMA-ES has the ``cmaes`` package's step-size rule (v3: pycma's, see :class:`armtune.optim.cma.CMAState`).
+#: table1-v1's pycma engine is the algorithm ``cmaes-pycma``.
+EARLIER: Mapping[str, Mapping[str, Mapping[str, Any]]] = {"table1-v2": {"cmaes": {"step_size": "cmaes"}}}
 DEFAULT_SEED = 20250331
 DEFAULT_ALGORITHMS = ("idbo", "dbo", "gwo", "bka", "pso", "de", "cmaes", "idbo-gps-only", "idbo-sine-only")
 DEFAULT_HANDLING = ("deb", "paper-penalty")
@@ -79,7 +83,7 @@ class Table1Config:
     pop_size : int
         Population of every algorithm except those in :data:`OWN_POPULATION`.
     experiment : str
-        Versioned experiment id.
+        Versioned experiment id: :data:`EXPERIMENT_ID` or one of :data:`EARLIER`.
     """
 
     runs: int = 30
@@ -92,6 +96,11 @@ class Table1Config:
     experiment: str = EXPERIMENT_ID
 
     def __post_init__(self) -> None:
+        if self.experiment != EXPERIMENT_ID and self.experiment not in EARLIER:
+            raise ConfigError(
+                f"table1: experiment must be {EXPERIMENT_ID} or one of {', '.join(EARLIER)}, got "
+                f"{self.experiment!r}"
+            )
         for name in ("runs", "evals", "pop_size"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -118,8 +127,9 @@ class Table1Config:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     def params_for(self, algorithm: str) -> dict[str, Any]:
-        """Keyword arguments for :func:`minimize` beyond the name."""
-        return {} if algorithm in OWN_POPULATION else {"pop_size": self.pop_size}
+        """Keyword arguments for :func:`minimize` beyond the name (an earlier version's included)."""
+        own = {} if algorithm in OWN_POPULATION else {"pop_size": self.pop_size}
+        return own | dict(EARLIER.get(self.experiment, {}).get(algorithm, {}))
 
 
 Cell = tuple[str, str, str]
@@ -261,6 +271,7 @@ def run_table1(
     problems: Sequence[str] = TABLE1_PROBLEMS,
     handling: Sequence[str] = DEFAULT_HANDLING,
     pop_size: int = 30,
+    experiment: str = EXPERIMENT_ID,
     resume: bool = False,
     overwrite: bool = False,
     workers: int = 1,
@@ -275,7 +286,7 @@ def run_table1(
     ----------
     out_dir : str or Path
         Results folder (created).
-    runs, evals, seed, algorithms, problems, handling, pop_size
+    runs, evals, seed, algorithms, problems, handling, pop_size, experiment
         See :class:`Table1Config`.
     resume : bool
         Continue from the checkpoint in ``out_dir`` (its configuration must match).
@@ -321,6 +332,7 @@ def run_table1(
         problems=tuple(problems),
         handling=tuple(handling),
         pop_size=pop_size,
+        experiment=experiment,
     )
     if isinstance(workers, bool) or int(workers) != workers or workers < 1:
         raise ConfigError(f"table1: workers must be a positive integer, got {workers!r}")

@@ -74,6 +74,9 @@ DEFAULT_ALGORITHMS = ("idbo", "idbo-tuning", "dbo", "gwo", "bka", "pso", "de", "
 #: Algorithms that size their own population or batch (CMA-ES: 4 + 3 ln d; TPE, GP: their batch). DE runs
 #: with the comparison's population: SciPy's 15 d would spend 390 simulations per generation in 26-D.
 OWN_POPULATION = ("cmaes", "cmaes-pycma", "tpe", "gp")
+#: Algorithm keywords that tuners-v1 pins: its CMA-ES keeps the ``cmaes`` package's step-size rule, the
+#: default when tuners-v1 was defined (the default is now pycma's, from table1-v3 on), so its numbers stay.
+PINNED: Mapping[str, Mapping[str, Any]] = {"cmaes": {"step_size": "cmaes"}}
 #: The sections of the file that define the tuning problem (a task rebuilds it from them).
 PROBLEM_SECTIONS = ("robot", "plant", "motion", "disturbance", "simulation", "controller", "fuzzy")
 
@@ -178,6 +181,10 @@ class TunersConfig(ScenarioConfig, ExperimentConfigFile):
         return json.loads(
             json.dumps(self.model_dump(mode="json", include=set(PROBLEM_SECTIONS)), allow_nan=True)
         )
+
+    def params_for(self, algorithm: str) -> dict[str, Any]:
+        """The keywords :data:`PINNED` gives ``algorithm`` (passed to the optimiser; usually none)."""
+        return dict(PINNED.get(algorithm, {}))
 
     def population_for(self, algorithm: str) -> int | None:
         """The population (or batch) ``algorithm`` runs with."""
@@ -290,7 +297,8 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     ----------
     config : mapping
         ``problem`` (:meth:`TunersConfig.problem`), ``space``, ``algorithm``, ``budget`` (simulations),
-        ``population``, ``cost`` (:class:`~armtune.tuning.Cost` fields) and the bounds.
+        ``population``, ``params`` (only where :data:`PINNED` names the algorithm: its keywords),
+        ``cost`` (:class:`~armtune.tuning.Cost` fields) and the bounds.
     seed : tuple of int
         ``(root seed, s)``: the generator of ``SeedSequence(root).spawn(seeds)[s]``.
 
@@ -321,6 +329,7 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
             max_evals=int(config["budget"]),
             cost=Cost(**config["cost"]),
             reuse=False,
+            **config.get("params", {}),
         )
     return {
         "result": tuned.optimizer.compact().to_dict(),
@@ -353,6 +362,7 @@ def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
         "algorithm": algorithm,
         "budget": budget,
         "population": cfg.population_for(algorithm),
+        **({"params": cfg.params_for(algorithm)} if cfg.params_for(algorithm) else {}),
         "cost": {
             "metric": c.cost,
             "effort_weight": c.effort_weight,
@@ -691,7 +701,8 @@ def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, .
         "experiment": cfg.experiment,
         "config": json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True)),
         "algorithms": {
-            a: get_algorithm(a).params() | {"pop_size": cfg.population_for(a)} for a in c.algorithms
+            a: get_algorithm(a, **cfg.params_for(a)).params() | {"pop_size": cfg.population_for(a)}
+            for a in c.algorithms
         },
         "versions": runtime_versions(),
     }

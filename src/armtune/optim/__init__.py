@@ -10,10 +10,10 @@ and :func:`algorithm_names`, and :mod:`armtune.optim.stats` for repeated runs an
 Registered algorithms: the paper's ``idbo`` (and its ablations ``idbo-gps-only``, ``idbo-sine-only``,
 ``idbo-classical-gps``), ``idbo-tuning`` (the tuning default: classical prime, shifted good point set,
 translation-invariant regions; :mod:`armtune.optim.dbo`), ``dbo``, ``dbo-reference``, ``gwo``, ``bka``,
-``pso``, ``de`` and ``cmaes`` (``cmaes-pycma``, table1-v1's engine) in :mod:`armtune.optim.baselines`,
-and for expensive low-budget tuning ``random`` (:mod:`armtune.optim.random_search`), ``tpe`` and ``gp``
-(:mod:`armtune.optim.bayes`). A good-point-set start with constant or equal columns warns with
-:class:`GoodPointSetWarning`.
+``pso``, ``de`` and ``cmaes`` (with ``step_size="cmaes"`` table1-v2's engine; ``cmaes-pycma``,
+table1-v1's) in :mod:`armtune.optim.baselines`, and for expensive low-budget tuning ``random``
+(:mod:`armtune.optim.random_search`), ``tpe`` and ``gp`` (:mod:`armtune.optim.bayes`). A good-point-set
+start with constant or equal columns warns with :class:`GoodPointSetWarning`.
 """
 
 from armtune.optim.base import (

@@ -22,12 +22,15 @@ design is chosen and the histories are recorded exactly as for the other algorit
   per-solution asserts, ``np.all`` wrappers, pycma re-deriving its bounds) was most of a run's cost.
   With the one-BLAS-thread limit entered once per run instead of around every ask and tell, a
   pressure-vessel run (15,000 evaluations) takes 0.26 s instead of 0.44 s (SciPy DE: 0.14 s).
-  Its search is the pycma engine's, not its numbers: the packages' learning rates and stopping rules
-  differ. Over 30 seeds per Table 1 cell (Mann-Whitney U, ``benchmarks/bench_cmaes.py``, pycma 4.6.0)
-  seven of the eight cells are indistinguishable; on the pressure vessel under the feasibility rules
-  this engine ends lower (median 5885.58 against 5887.16, p = 1e-5): pycma's larger step-size
-  learning rate (``c_sigma`` 0.48 against 0.40 at d = 4, lambda = 8) converges more slowly there,
-  and its ``tolupsigma`` restarts it after about 1,400 generations.
+  Its step-size learning rate ``c_sigma`` and damping ``d_sigma`` are pycma's (``step_size="pycma"``,
+  the default from ``table1-v3`` on; :func:`~armtune.optim.cma.pycma_step_size`), everything else is
+  the ``cmaes`` package's. With the package's own two (``step_size="cmaes"``, ``table1-v2``'s engine)
+  seven of the eight Table 1 cells were indistinguishable from the pycma engine over 30 seeds
+  (Mann-Whitney U, ``benchmarks/bench_cmaes.py``, pycma 4.6.0), but on the pressure vessel under the
+  feasibility rules this engine ended lower (median 5885.58 against 5887.16, raw p = 1e-5, Holm
+  about 1e-4): pycma's larger ``c_sigma`` (0.479 against 0.397 at d = 4, lambda = 8) converges more
+  slowly there, and its ``tolupsigma`` restarts it after about 1,400 generations. With pycma's two
+  all eight cells are indistinguishable (Holm-corrected minimum p 0.17).
 * :class:`PyCMAES` (``"cmaes-pycma"``) drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube
   (bounds by ``cma``'s own ``BoundTransform``), with IPOP restarts (population doubled after each of
   ``cma``'s own stops) until the budget is spent: the engine of ``table1-v1``. Its cost is pycma's
@@ -58,7 +61,7 @@ from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
 from armtune.optim.base import Algorithm, Callback, Evaluator, clip
-from armtune.optim.cma import CMAState, linquad_unit
+from armtune.optim.cma import STEP_SIZE_RULES, CMAState, linquad_unit
 from armtune.optim.init import random_population
 from armtune.optim.problem import FeasibilityRules, Problem, order
 from armtune.optim.termination import Horizon, Termination
@@ -341,7 +344,8 @@ class PyCMAES(Algorithm):
 
 
 class CMAES(PyCMAES):
-    """CMA-ES (``cmaes`` 0.13.1's rules, ported) with IPOP restarts and pycma's boundary map (``"cmaes"``).
+    """CMA-ES (``cmaes`` 0.13.1's rules, pycma's step-size rate) with IPOP restarts and pycma's boundary
+    map (``"cmaes"``).
 
     Parameters
     ----------
@@ -353,6 +357,10 @@ class CMAES(PyCMAES):
         Restart (from a uniform random mean, population times ``incpopsize``) when ``cmaes``' rules stop.
     incpopsize : int
         Population factor per restart.
+    step_size : {"pycma", "cmaes"}
+        The step-size learning rate ``c_sigma`` and damping ``d_sigma``: pycma's (default, from
+        ``table1-v3`` on) or the ``cmaes`` package's (``table1-v2``'s CMA-ES); see
+        :class:`~armtune.optim.cma.CMAState`.
 
     Notes
     -----
@@ -363,7 +371,8 @@ class CMAES(PyCMAES):
     (:func:`~armtune.optim.cma.linquad_unit`). The genotypes and the ranking values go to
     :meth:`CMAState.tell <armtune.optim.cma.CMAState.tell>`; a restart follows its ``should_stop``
     (``cmaes``' TolFun, TolX, NoEffectAxis, NoEffectCoord, ConditionCov and TolXUp), both bitwise the
-    ``cmaes`` package's. Each restart draws its mean from the run's generator.
+    ``cmaes`` package's (with ``step_size="pycma"``: the package with its ``_c_sigma`` and ``_d_sigma``
+    set to pycma's). Each restart draws its mean from the run's generator.
 
     The whole run, the evaluations included, runs with one BLAS thread (threadpoolctl, entered once in
     :meth:`run`, left when the run ends): without it a 30-dimensional run cost 920 us per evaluation
@@ -373,6 +382,23 @@ class CMAES(PyCMAES):
     """
 
     name: ClassVar[str] = "cmaes"
+    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "sigma0", "restarts", "incpopsize", "step_size")
+
+    def __init__(
+        self,
+        pop_size: int | None = None,
+        *,
+        sigma0: float = 0.3,
+        restarts: bool = True,
+        incpopsize: int = 2,
+        step_size: str = "pycma",
+    ) -> None:
+        super().__init__(pop_size, sigma0=sigma0, restarts=restarts, incpopsize=incpopsize)
+        if step_size not in STEP_SIZE_RULES:
+            raise OptimizationError(
+                f"CMA-ES step_size must be one of {', '.join(STEP_SIZE_RULES)}, got {step_size!r}"
+            )
+        self.step_size = step_size
 
     def run(
         self,
@@ -401,7 +427,7 @@ class CMAES(PyCMAES):
         if self.n_restarts:
             self._lam = self._lam * self.incpopsize
         d = self._problem.dim
-        self._es = CMAState(self._rng.random(d), self.sigma0, population_size=self._lam)
+        self._es = CMAState(self._rng.random(d), self.sigma0, self._lam, step_size=self.step_size)
 
     def sample(self) -> FloatArray:
         """Genotypes of the next generation, ``(lambda, d)``: ``m + sigma Z (B D)^T``, ``Z`` from the run."""

@@ -1,4 +1,5 @@
-"""A lean CMA-ES state, bit-identical to ``cmaes.CMA`` 0.13.1, and pycma's lin-quad map onto [0, 1].
+"""A lean CMA-ES state, bit-identical to ``cmaes.CMA`` 0.13.1 (with pycma's step-size rate), and pycma's
+lin-quad map onto [0, 1].
 
 Why hand-written: the ``"cmaes"`` baseline of :mod:`armtune.optim.baselines` spent most of its time in
 the packages' per-generation Python overhead, not in their arithmetic. On the pressure vessel (d = 4,
@@ -12,23 +13,27 @@ interleaved in one process on the 2-core VM, DE 0.14 s): ``benchmarks/bench_opti
 ``cmaes_over_de`` went from 2.8-3.3 to 1.6-2.0 (four runs each, busy VM).
 
 :class:`CMAState` keeps the package's parameters (its ``__init__`` formulas copied: weights with the
-negative ones, ``c1``, ``cmu``, ``c_sigma``, ``d_sigma``, ``cc``, ``chi_n``, the stopping thresholds
-and the function-value history) and does the same floating-point operations in the same order where
-the rounding depends on it (``y_k[:mu].T * w[:mu]`` reduced along axis 1, ``np.linalg.norm``'s ``dot``
-and correctly rounded square root, the C update's order of terms, ``np.exp``, the ``einsum`` of the
-rank-mu update); what goes is bookkeeping: one stable ``argsort`` of the values (the order of Python's
-stable ``list.sort`` by value) instead of sorting ``(x, value)`` tuples, one bounds check per
-generation instead of one per solution, scalar constants computed once, ``ndarray`` methods instead of
-the ``np.all``/``np.max`` wrappers, and ``B * v`` for the products ``B @ diag(v)`` (one non-zero product
-per element). Learning-rate adaptation, bounds and resampling (all off in ``"cmaes"``) are not ported.
+negative ones, ``c1``, ``cmu``, ``cc``, ``chi_n``, the stopping thresholds and the function-value
+history) except, by default, the step-size learning rate ``c_sigma`` and damping ``d_sigma``, which
+are pycma's (:func:`pycma_step_size`; the package's with ``step_size="cmaes"``), and does the same
+floating-point operations in the same order where the rounding depends on it (``y_k[:mu].T * w[:mu]``
+reduced along axis 1, ``np.linalg.norm``'s ``dot`` and correctly rounded square root, the C update's
+order of terms, ``np.exp``, the ``einsum`` of the rank-mu update); what goes is bookkeeping: one
+stable ``argsort`` of the values (the order of Python's stable ``list.sort`` by value) instead of
+sorting ``(x, value)`` tuples, one bounds check per generation instead of one per solution, scalar
+constants computed once, ``ndarray`` methods instead of the ``np.all``/``np.max`` wrappers, and
+``B * v`` for the products ``B @ diag(v)`` (one non-zero product per element). Learning-rate
+adaptation, bounds and resampling (all off in ``"cmaes"``) are not ported.
 
 :func:`linquad_unit` is pycma's lin-quad transformation for the bounds [0, 1] with its constants
 (margins 0.05) precomputed, the identity region short-cut and steps skipped where the range of the
 values shows they change nothing: the same operations element by element.
 
-The tests drive :class:`CMAState` and ``cmaes.CMA`` with the same solutions (d = 2 to 30, several
-population sizes, ties, every stopping rule) and compare the bytes of mean, sigma, C, the paths and
-the eigendecomposition every generation, and :func:`linquad_unit`'s bytes with pycma's.
+The tests drive :class:`CMAState` and ``cmaes.CMA`` (its ``_c_sigma`` and ``_d_sigma`` set to ours)
+with the same solutions (d = 2 to 30, several population sizes, ties, every stopping rule) and compare
+the bytes of mean, sigma, C, the paths and the eigendecomposition every generation, compare
+:func:`pycma_step_size` with ``cma.CMAEvolutionStrategy``'s own values, and :func:`linquad_unit`'s
+bytes with pycma's.
 
 References
 ----------
@@ -52,8 +57,54 @@ _MEAN_MAX = 1e32
 _SIGMA_MAX = 1e32
 
 
+#: The step-size rules of :class:`CMAState`: pycma's ``c_sigma`` and damping, or the ``cmaes`` package's.
+STEP_SIZE_RULES = ("pycma", "cmaes")
+
+
+def pycma_step_size(n_dim: int, population_size: int) -> tuple[float, float]:
+    """pycma 4.6.0's CSA learning rate ``cs`` and damping ``damps`` for dimension ``n`` and ``lambda``.
+
+    ``cma/sigma_adaptation.py``, ``CMAAdaptSigmaCSA.compute_cs`` and ``compute_damps`` with the default
+    options and module settings (``_CSA_cs_max = 1/2``, ``_CSA_dampfac_mueff = 2``,
+    ``_CSA_dampfac_mueff_inner = 3``, ``_CSA_dampfac_mueff_attenuation_dimension = 9``,
+    ``CSA_damp_mueff_exponent = 1/2``) and no mirrored samples (``lam_mirr = 0``; this engine draws
+    none, pycma mirrors by default only for ``lambda < 6``)::
+
+        cs    = min(1/2, (mueff + 2) / (n + mueff + 3))
+        damps = 1 + 2 max(0, max(1, 3 (1 - 2^(-n/9))) sqrt((mueff - 1) / (n + 1)) - 1) + cs
+
+    against the ``cmaes`` package's ``(mueff + 2) / (n + mueff + 5)`` and
+    ``1 + 2 max(0, sqrt((mueff - 1) / (n + 1)) - 1) + c_sigma``: at d = 4, ``lambda = 8`` pycma's
+    ``cs`` is 0.479 against 0.397. ``mueff`` is pycma's (``cma/recombination_weights.py``,
+    ``RecombinationWeights``: Python sums over the normalised weights), the same number as the
+    package's up to the last bits; the operations are pycma's, in its order, so both values are
+    pycma's bit for bit (tested against ``cma.CMAEvolutionStrategy``'s ``adapt_sigma.cs`` and
+    ``adapt_sigma.damps``).
+    """
+    raw = [math.log((population_size + 1) / 2.0) - math.log(i) for i in range(1, population_size + 1)]
+    mu = sum(w > 0 for w in raw)
+    positive = sum(raw[:mu])
+    mueff = 1 / sum((w / positive) ** 2 for w in raw[:mu])
+    cs = min(1 / 2, (mueff + 2) / (n_dim + (mueff + 3)))
+    damp_in = max(1, 3 * (1 - 0.5 ** (n_dim / 9)))
+    damps = 0.5 + 1 / 2 + 2 * max(0, damp_in * ((mueff - 1) / (n_dim + 1)) ** 0.5 - 1) + cs
+    return cs, damps
+
+
 class CMAState:
     """CMA-ES distribution and update of ``cmaes.CMA`` 0.13.1 (no bounds, no learning-rate adaptation).
+
+    The engine's choice (``step_size="pycma"``, the default): the ``cmaes`` package's rules, with
+    pycma's step-size learning rate and damping (:func:`pycma_step_size`), so that the search is
+    pycma's where the two packages differ in the one parameter that moved the final values. With the
+    package's own ``c_sigma`` and ``d_sigma`` the ``benchmarks/bench_cmaes.py`` comparison with pycma
+    (Mann-Whitney U, 30 seeds per Table 1 cell) found the pressure vessel under the feasibility rules
+    different (Holm-corrected p about 1e-4, this engine lower); with pycma's two, all eight cells are
+    indistinguishable (Holm-corrected minimum p 0.17). Everything else (weights, ``c1``, ``cmu``,
+    ``cc``, ``h_sigma``'s threshold, the stopping rules) stays the package's: the two values replace
+    ``_c_sigma`` and ``_d_sigma`` where the package reads them (the evolution path, the step-size
+    update, ``h_sigma``'s normalisation), and the tests drive ``cmaes.CMA`` with those two attributes
+    set to ours. ``step_size="cmaes"`` is the package as it is (``table1-v2``'s CMA-ES).
 
     Parameters
     ----------
@@ -62,7 +113,9 @@ class CMAState:
     sigma : float
         Initial step size (genotype units).
     population_size : int, optional
-        ``lambda``; default ``4 + floor(3 ln d)``.
+        ``lambda`` (at least 2); default ``4 + floor(3 ln d)``.
+    step_size : {"pycma", "cmaes"}
+        Whose ``c_sigma`` and ``d_sigma``: pycma's (default) or the ``cmaes`` package's.
 
     Attributes
     ----------
@@ -73,7 +126,9 @@ class CMAState:
         Number of updates so far.
     """
 
-    def __init__(self, mean: FloatArray, sigma: float, population_size: int | None = None) -> None:
+    def __init__(
+        self, mean: FloatArray, sigma: float, population_size: int | None = None, *, step_size: str = "pycma"
+    ) -> None:
         if not sigma > 0:
             raise OptimizationError(f"CMA-ES sigma must be positive, got {sigma!r}")
         if not np.all(np.abs(mean) < _MEAN_MAX):
@@ -83,8 +138,12 @@ class CMAState:
             raise OptimizationError("CMA-ES needs at least one dimension")
         if population_size is None:
             population_size = 4 + math.floor(3 * math.log(n_dim))
-        if population_size < 1:
-            raise OptimizationError(f"CMA-ES population must be positive, got {population_size!r}")
+        if population_size < 2:  # lambda = 1 has no positive weight (mu = 0)
+            raise OptimizationError(f"CMA-ES population must be at least 2, got {population_size!r}")
+        if step_size not in STEP_SIZE_RULES:
+            raise OptimizationError(
+                f"CMA-ES step_size must be one of {', '.join(STEP_SIZE_RULES)}, got {step_size!r}"
+            )
         mu = population_size // 2
 
         weights_prime = np.array(
@@ -111,11 +170,15 @@ class CMAState:
             1 / positive_sum * weights_prime,
             min_alpha / negative_sum * weights_prime,
         )
-        c_sigma = (mu_eff + 2) / (n_dim + mu_eff + 5)
-        d_sigma = 1 + 2 * max(0, math.sqrt((mu_eff - 1) / (n_dim + 1)) - 1) + c_sigma
+        if step_size == "pycma":
+            c_sigma, d_sigma = pycma_step_size(n_dim, population_size)
+        else:
+            c_sigma = (mu_eff + 2) / (n_dim + mu_eff + 5)
+            d_sigma = 1 + 2 * max(0, math.sqrt((mu_eff - 1) / (n_dim + 1)) - 1) + c_sigma
         cc = (4 + mu_eff / n_dim) / (n_dim + 4 + 2 * mu_eff / n_dim)
 
         self.dim = n_dim
+        self.step_size = step_size
         self.popsize = population_size
         self.mu = mu
         self.mu_eff = mu_eff
