@@ -14,11 +14,17 @@ precision of Table 1's tables): where both engines converge to the optimum, the 
 in their last digits (round-off at the end of each engine's own stopping rules), a difference the raw
 test (printed too, ``raw p``) detects at 30 seeds and no reported figure shows.
 
-Run: ``python benchmarks/bench_cmaes.py [--runs 30] [--evals 15000] [--step-size pycma|cmaes]`` (about
-6 minutes at the defaults on the 2-core development VM). The last lines are ``min_p_value = X`` (the
+Run: ``python benchmarks/bench_cmaes.py [--runs 30] [--evals 15000] [--step-size pycma|cmaes]`` (5 min
+50 s at the defaults on the 2-core development VM). The last lines are ``min_p_value = X`` (the
 smallest p-value over the eight cells), ``holm_min_p = X`` (that one Holm-corrected, i.e. times eight,
 at most 1; the engines are statistically indistinguishable at the 5 % level when it is above 0.05) and
 ``cmaes_time_ratio = X`` (pycma's total time over ``cmaes``').
+
+Measured (pycma 4.6.0, cmaes 0.13.1): by default ``min_p_value = 0.0215`` (the pressure vessel under
+the feasibility rules, medians 5886.19 against 5887.16; every other cell p >= 0.97),
+``holm_min_p = 0.1720``, ``cmaes_time_ratio = 5.32``; with ``--step-size cmaes`` that cell differs
+(medians 5885.58 against 5887.16, p = 1.3e-5, ``holm_min_p = 0.0001``), the seven others not
+(p >= 0.17).
 """
 
 from __future__ import annotations

@@ -21,16 +21,19 @@ design is chosen and the histories are recorded exactly as for the other algorit
   generation against both packages): the packages' Python overhead per generation (sorting tuples,
   per-solution asserts, ``np.all`` wrappers, pycma re-deriving its bounds) was most of a run's cost.
   With the one-BLAS-thread limit entered once per run instead of around every ask and tell, a
-  pressure-vessel run (15,000 evaluations) takes 0.26 s instead of 0.44 s (SciPy DE: 0.14 s).
+  pressure-vessel run (15,000 evaluations) takes 0.26 s instead of 0.44 s (SciPy DE: 0.14 s; with
+  pycma's step-size rate ``bench_optim.py`` measured 0.43 s against DE's 0.25 s on a busier VM,
+  ``cmaes_over_de = 1.70``, and ``bench_cmaes.py`` the pycma engine 5.3 times as long).
   Its step-size learning rate ``c_sigma`` and damping ``d_sigma`` are pycma's (``step_size="pycma"``,
   the default from ``table1-v3`` on; :func:`~armtune.optim.cma.pycma_step_size`), everything else is
   the ``cmaes`` package's. With the package's own two (``step_size="cmaes"``, ``table1-v2``'s engine)
   seven of the eight Table 1 cells were indistinguishable from the pycma engine over 30 seeds
   (Mann-Whitney U, ``benchmarks/bench_cmaes.py``, pycma 4.6.0), but on the pressure vessel under the
-  feasibility rules this engine ended lower (median 5885.58 against 5887.16, raw p = 1e-5, Holm
-  about 1e-4): pycma's larger ``c_sigma`` (0.479 against 0.397 at d = 4, lambda = 8) converges more
-  slowly there, and its ``tolupsigma`` restarts it after about 1,400 generations. With pycma's two
-  all eight cells are indistinguishable (Holm-corrected minimum p 0.17).
+  feasibility rules this engine ended lower (median 5885.58 against 5887.16, p = 1.3e-5,
+  Holm-corrected 1.1e-4): pycma's larger ``c_sigma`` (0.479 against 0.397 at d = 4, lambda = 8)
+  converges more slowly there, and its ``tolupsigma`` restarts it after about 1,400 generations. With
+  pycma's two all eight cells are indistinguishable (that cell 5886.19 against 5887.16, p = 0.022,
+  the smallest of the eight; Holm-corrected 0.17).
 * :class:`PyCMAES` (``"cmaes-pycma"``) drives ``cma.CMAEvolutionStrategy`` by ask/tell in the unit cube
   (bounds by ``cma``'s own ``BoundTransform``), with IPOP restarts (population doubled after each of
   ``cma``'s own stops) until the budget is spent: the engine of ``table1-v1``. Its cost is pycma's

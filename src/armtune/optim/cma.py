@@ -9,8 +9,9 @@ per solution, ``np.diag`` products), ``should_stop`` 0.17 s (``np.all``/``np.any
 ``eigh`` of the cached decomposition) and pycma's ``BoxConstraintsLinQuadTransformation.__call__``
 0.08 s (bound arrays re-derived, five masks per call), against about 0.15 s for a whole SciPy DE run.
 With this module a run takes 0.26 s instead of 0.44 s (median of 15 seeds, both engines and DE
-interleaved in one process on the 2-core VM, DE 0.14 s): ``benchmarks/bench_optim.py``'s
-``cmaes_over_de`` went from 2.8-3.3 to 1.6-2.0 (four runs each, busy VM).
+interleaved in one process on the 2-core VM, DE 0.14 s; the package's step-size rule):
+``benchmarks/bench_optim.py``'s ``cmaes_over_de`` went from 2.8-3.3 to 1.6-2.0 (four runs each, busy
+VM), and is 1.70 with pycma's step-size rate (0.43 s against DE's 0.25 s a run, busy VM).
 
 :class:`CMAState` keeps the package's parameters (its ``__init__`` formulas copied: weights with the
 negative ones, ``c1``, ``cmu``, ``cc``, ``chi_n``, the stopping thresholds and the function-value
@@ -98,13 +99,14 @@ class CMAState:
     pycma's step-size learning rate and damping (:func:`pycma_step_size`), so that the search is
     pycma's where the two packages differ in the one parameter that moved the final values. With the
     package's own ``c_sigma`` and ``d_sigma`` the ``benchmarks/bench_cmaes.py`` comparison with pycma
-    (Mann-Whitney U, 30 seeds per Table 1 cell) found the pressure vessel under the feasibility rules
-    different (Holm-corrected p about 1e-4, this engine lower); with pycma's two, all eight cells are
-    indistinguishable (Holm-corrected minimum p 0.17). Everything else (weights, ``c1``, ``cmu``,
-    ``cc``, ``h_sigma``'s threshold, the stopping rules) stays the package's: the two values replace
-    ``_c_sigma`` and ``_d_sigma`` where the package reads them (the evolution path, the step-size
-    update, ``h_sigma``'s normalisation), and the tests drive ``cmaes.CMA`` with those two attributes
-    set to ours. ``step_size="cmaes"`` is the package as it is (``table1-v2``'s CMA-ES).
+    4.6.0 (Mann-Whitney U, 30 seeds per Table 1 cell) found the pressure vessel under the feasibility
+    rules different (median 5885.58 against pycma's 5887.16, p = 1.3e-5, Holm-corrected over the eight
+    cells 1.1e-4); with pycma's two all eight cells are indistinguishable (that cell: 5886.19 against
+    5887.16, p = 0.022, the smallest of the eight, Holm-corrected 0.17). Everything else (weights,
+    ``c1``, ``cmu``, ``cc``, ``h_sigma``'s threshold, the stopping rules) stays the package's: the two
+    values replace ``_c_sigma`` and ``_d_sigma`` where the package reads them (the evolution path, the
+    step-size update, ``h_sigma``'s normalisation), and the tests drive ``cmaes.CMA`` with those two
+    attributes set to ours. ``step_size="cmaes"`` is the package as it is (``table1-v2``'s CMA-ES).
 
     Parameters
     ----------
