@@ -140,6 +140,13 @@ def _residual(M, nmax, v, x, c, r, visc, coul, vs, W, fr, dfr, gr):
 
 
 @njit(cache=True)
+def _residual_guarded(M, nmax, v, x, c, r, visc, coul, vs, W, fr, dfr, gr):
+    """:func:`_residual` as a called function, for the guarded line search (rare): one compiled copy
+    instead of another inlined one keeps the kernel's compile time down."""
+    return _residual(M, nmax, v, x, c, r, visc, coul, vs, W, fr, dfr, gr)
+
+
+@njit(cache=True)
 def _potential(M, v, x, c, r, visc, coul, vs):
     """``phi = 1/2 (x - v)^T M (x - v) + c sum_j (b_j x_j^2 / 2 + F_j v_s log cosh(x_j / v_s)) - r^T x``.
 
@@ -227,7 +234,7 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
             for _ls in range(40):
                 for i in range(n):
                     work[4, i] = x[i] + step * work[3, i]
-                gtn, ts = _residual(M, nmax, v, work[4], c, r, visc, coul, vs, work, 5, 6, 7)
+                gtn, ts = _residual_guarded(M, nmax, v, work[4], c, r, visc, coul, vs, work, 5, 6, 7)
                 phit = _potential(M, v, work[4], c, r, visc, coul, vs)
                 if phit <= phi + 1e-4 * step * slope + 1e-15 * abs(phi):
                     accepted = True
