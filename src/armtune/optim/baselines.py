@@ -64,7 +64,7 @@ from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
 from armtune.optim.base import Algorithm, Callback, Evaluator, clip
-from armtune.optim.cma import STEP_SIZE_RULES, CMAState, linquad_unit
+from armtune.optim.cma import CMAState, check_step_size, linquad_unit
 from armtune.optim.init import random_population
 from armtune.optim.problem import FeasibilityRules, Problem, order
 from armtune.optim.termination import Horizon, Termination
@@ -397,11 +397,7 @@ class CMAES(PyCMAES):
         step_size: str = "pycma",
     ) -> None:
         super().__init__(pop_size, sigma0=sigma0, restarts=restarts, incpopsize=incpopsize)
-        if step_size not in STEP_SIZE_RULES:
-            raise OptimizationError(
-                f"CMA-ES step_size must be one of {', '.join(STEP_SIZE_RULES)}, got {step_size!r}"
-            )
-        self.step_size = step_size
+        self.step_size = check_step_size(step_size)
 
     def run(
         self,
@@ -449,7 +445,7 @@ class CMAES(PyCMAES):
         Y = self.sample()
         self._U = Y
         lo, hi = self._problem.lower, self._problem.upper
-        return clip(lo + linquad_unit(Y) * self._span, lo, hi)
+        return clip(lo + self.to_unit(Y) * self._span, lo, hi)
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         self._es.tell(self._U, rank_values(cv, fk))

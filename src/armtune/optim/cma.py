@@ -62,6 +62,15 @@ _SIGMA_MAX = 1e32
 STEP_SIZE_RULES = ("pycma", "cmaes")
 
 
+def check_step_size(step_size: str) -> str:
+    """``step_size`` if it names one of :data:`STEP_SIZE_RULES`, else an :class:`OptimizationError`."""
+    if step_size not in STEP_SIZE_RULES:
+        raise OptimizationError(
+            f"CMA-ES step_size must be one of {', '.join(STEP_SIZE_RULES)}, got {step_size!r}"
+        )
+    return step_size
+
+
 def pycma_step_size(n_dim: int, population_size: int) -> tuple[float, float]:
     """pycma 4.6.0's CSA learning rate ``cs`` and damping ``damps`` for dimension ``n`` and ``lambda``.
 
@@ -142,10 +151,7 @@ class CMAState:
             population_size = 4 + math.floor(3 * math.log(n_dim))
         if population_size < 2:  # lambda = 1 has no positive weight (mu = 0)
             raise OptimizationError(f"CMA-ES population must be at least 2, got {population_size!r}")
-        if step_size not in STEP_SIZE_RULES:
-            raise OptimizationError(
-                f"CMA-ES step_size must be one of {', '.join(STEP_SIZE_RULES)}, got {step_size!r}"
-            )
+        check_step_size(step_size)
         mu = population_size // 2
 
         weights_prime = np.array(

@@ -241,19 +241,34 @@ def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
                     phi = phit
                     break
                 step *= 0.5
-        big = 1.0
-        small = 0.0
-        for i in range(n):
-            small = max(small, abs(step * work[3, i]))
-            big = max(big, abs(x[i]))
-        if not accepted:
-            return gnorm <= 1e-10 * scale or small <= 1e-12 * big
+            big = 1.0
+            small = 0.0
+            for i in range(n):
+                small = max(small, abs(step * work[3, i]))
+                big = max(big, abs(x[i]))
+            if not accepted:
+                return gnorm <= 1e-10 * scale or small <= 1e-12 * big
         for i in range(n):
             x[i], work[0, i], work[1, i], work[2, i] = work[4, i], work[5, i], work[6, i], work[7, i]
         gnorm, scale = gtn, ts
-        if step == 1.0 and small <= 1e-7 * big:
+        if guarded and step == 1.0 and small <= 1e-7 * big:
             return True
     return gnorm <= 1e-10 * scale
+
+
+@njit(cache=True, inline="always")
+def warm_solve(M, v, c, r, visc, coul, vs, x, work, A, last):
+    """:func:`implicit_velocity` from the guess ``v + last``; leaves the solution's change ``x - v`` in
+    ``last`` (n,), the next step's guess: along a run it varies slowly from step to step, so Newton
+    needs about two iterations instead of three or four from ``v`` (the same root to the solver's
+    tolerance, about 1e-12)."""
+    for i in range(v.shape[0]):
+        x[i] = v[i] + last[i]
+    if not implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
+        return False
+    for i in range(v.shape[0]):
+        last[i] = x[i] - v[i]
+    return True
 
 
 SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
@@ -265,26 +280,19 @@ def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A, second_order
 
     Backward Euler (one implicit solve, L-stable, first order), or with ``second_order`` the
     two-stage L-stable SDIRK of Alexander (two solves, second order). ``last`` (n,) is the warm
-    start: the first solve starts from ``v + last`` and leaves its own change ``x - v`` there. Along
-    a run the change varies slowly from step to step, so the guess is close and Newton needs about
-    two iterations instead of three or four from ``v`` (the root is the same to the solver's
-    tolerance, about 1e-12).
+    start of the first solve (:func:`warm_solve`).
     """
     n = v.shape[0]
-    for i in range(n):
-        x[i] = v[i] + last[i]
     if not second_order:
-        if not implicit_velocity(M, v, tau_f, zero, visc, coul, vs, x, work, A):
+        if not warm_solve(M, v, tau_f, zero, visc, coul, vs, x, work, A, last):
             return False
         for i in range(n):
-            last[i] = x[i] - v[i]
             v[i] = x[i]
         return True
     g = SDIRK_GAMMA
-    if not implicit_velocity(M, v, g * tau_f, zero, visc, coul, vs, x, work, A):
+    if not warm_solve(M, v, g * tau_f, zero, visc, coul, vs, x, work, A, last):
         return False
     for i in range(n):
-        last[i] = x[i] - v[i]
         w[i] = v[i] + (1.0 - g) / g * (x[i] - v[i])
     if not implicit_velocity(M, w, g * tau_f, zero, visc, coul, vs, x, work, A):
         return False
@@ -338,13 +346,8 @@ def plant_step(
         for i in range(n):
             rhs[i] = h_step * (tau[i] - h[i])
         if FRICTION and has_friction:
-            last = scratch[13]
-            for i in range(n):
-                xv[i] = v[i] + last[i]
-            if not implicit_velocity(Mq, v, h_step, rhs, visc, coul, vs, xv, work, A):
+            if not warm_solve(Mq, v, h_step, rhs, visc, coul, vs, xv, work, A, scratch[13]):
                 return False
-            for i in range(n):
-                last[i] = xv[i] - v[i]
         else:
             if not cholesky_solve(Mq, rhs, xv):
                 return False
