@@ -43,7 +43,7 @@ FILE_FORMAT = "armtune-fuzzy-1"
 _RULES_PACKAGE_DIR = "data/rules"
 
 
-@njit
+@njit(_nrt=False)
 def schedule_factors(e, ed, e_max, de_max, centers, sigma, rules, raw, mx, my):
     """Gain factors of a two-input (e, de) fuzzy scheduler, per joint.
 

@@ -34,8 +34,9 @@ def _plain(arm, short_motion):
     return prepare(arm, short_motion, ctrls, q0=short_motion.q[0] + 0.01)
 
 
-def _full(arm, short_motion):
-    """Friction, mass mismatch, flange wrench, encoder noise, every sensing stage, fuzzy scheduling."""
+def _full(arm, short_motion, pick=slice(None)):
+    """Friction, mass mismatch, flange wrench, encoder noise, every sensing stage, fuzzy scheduling
+    (the two controllers, or those ``pick`` selects)."""
     plant = ModelMismatch(mass_scale=1.1, viscous=1.0, coulomb=0.5).apply(arm)
     dist = rough_disturbance(len(short_motion.t), 6, np.random.default_rng(3))
     base = ComputedTorquePD(kp=100.0, kd=20.0, model_state="measured")
@@ -47,7 +48,7 @@ def _full(arm, short_motion):
         velocity="difference", velocity_cutoff=80.0, velocity_order=2, delay=1, actuator_tau=0.002,
         torque_rate_limit=600.0,
     )  # fmt: skip
-    return prepare(plant, short_motion, ctrls, nominal=arm, disturbance=dist, sensing=sensing)
+    return prepare(plant, short_motion, ctrls[pick], nominal=arm, disturbance=dist, sensing=sensing)
 
 
 @pytest.fixture(autouse=True)
@@ -121,6 +122,53 @@ def test_threads_and_chunks_do_not_change_the_numbers(arm, short_motion):
     assert one.status == two.status
     for name in one.metrics:
         assert np.array_equal(one.metrics[name], two.metrics[name]), name
+
+
+def test_a_candidate_after_another_in_one_workspace_is_simulated_as_alone(arm, short_motion):
+    """run_range reuses one workspace for the candidates of its range: nothing of the first candidate
+    (warm starts, filter and lag states, metrics) may reach the second."""
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        pair = run_kernel(_full(arm, short_motion))
+        alone = run_kernel(_full(arm, short_motion, slice(1, 2)))
+        first = run_kernel(_full(arm, short_motion, slice(0, 1)))
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(pair.q[1], alone.q[0]) and np.array_equal(pair.tau[1], alone.tau[0])
+    assert np.array_equal(pair.gains[1], alone.gains[0])
+    for name in pair.metrics:
+        assert np.array_equal(pair.metrics[name][1], alone.metrics[name][0]), name
+    assert not np.array_equal(pair.q[0], pair.q[1])  # two different runs
+    assert np.array_equal(pair.q[0], first.q[0])
+
+
+def test_the_loop_is_compiled_without_reference_counting(arm, short_motion):
+    """The loop and the functions it calls per step run without Numba's reference counting (the kernel
+    module's docstring: it took a quarter of a simulation); losing the flag on one brings it back."""
+    from armtune.controllers import laws
+    from armtune.fuzzy import schedule_factors
+
+    kernel = load_kernel(arm, features=kernel_features(_plain(arm, short_motion)))
+    hot = [
+        kernel.run_one,
+        kernel._replay,
+        kernel.implicit_velocity,
+        kernel.friction_flow,
+        kernel._residual_guarded,
+        kernel._potential,
+        kernel.mass_matrix,
+        kernel._bias_free,
+        kernel._bias_wrench,
+        kernel.cholesky_solve,
+        laws.gain_term,
+        laws.mode_torque,
+        laws.saturate,
+        laws.filter_factors,
+        schedule_factors,
+    ]
+    for f in hot:
+        assert f.targetoptions.get("_nrt") is False, f.py_func.__name__
 
 
 def test_dynamics_replay_reproduces_the_kernel_states(arm, short_motion):

@@ -47,7 +47,7 @@ LAWS = {"parallel": LAW_PARALLEL, "cascade": LAW_CASCADE}
 MODES = {"ct_desired": CT_DESIRED, "ct_measured": CT_MEASURED, "pd_gravity": PD_GRAVITY, "pd_plain": PD_PLAIN}
 
 
-@njit
+@njit(_nrt=False)
 def gain_term(law, kp, kd, e, ed, g):
     """Fill ``g`` (n,) with the parallel or cascade PD term for per-joint gains ``kp, kd`` (n,)."""
     n = e.shape[0]
@@ -59,7 +59,7 @@ def gain_term(law, kp, kd, e, ed, g):
             g[j] = kd[j] * ed[j] + kp[j] * e[j]
 
 
-@njit
+@njit(_nrt=False)
 def mode_torque(mode, M, h, qdd_d, g, tau):
     """Fill ``tau`` (n,) from the gain term ``g``.
 
@@ -81,7 +81,7 @@ def mode_torque(mode, M, h, qdd_d, g, tau):
             tau[i] = g[i]
 
 
-@njit
+@njit(_nrt=False)
 def saturate(tau, limit, saturated):
     """Clip ``tau`` to ``[-limit, limit]`` in place; ``saturated[j]`` says whether joint j was clipped."""
     for j in range(tau.shape[0]):
@@ -110,13 +110,13 @@ def pack_row(kp, kd, e_max, de_max, alpha, rate):
     return row
 
 
-@njit
+@njit(inline="always")
 def unpack_row(row, n):
     """``(kp, kd, e_max, de_max, alpha, rate)`` of a parameter row (views of ``row``, shape (n,) each)."""
     return row[0:n], row[n : 2 * n], row[2 * n : 3 * n], row[3 * n : 4 * n], row[4 * n], row[4 * n + 1]
 
 
-@njit
+@njit(_nrt=False)
 def filter_factors(k, alpha, rate, dt, raw, filt):
     """Low-pass the scheduler's factors in place (eq. 29): ``filt`` (2, n) from ``raw`` (2, n) at step k.
 

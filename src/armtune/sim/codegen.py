@@ -227,7 +227,7 @@ def _emit_mass_matrix(chain: _Chain) -> str:
             tr.emit(f"M[{i}, {j}] = {src}")
             tr.emit(f"M[{j}, {i}] = M[{i}, {j}]")
     body = "\n".join(tr.lines)
-    return f"@njit(cache=True)\ndef mass_matrix(q, S, P, arm, M):\n{body}\n"
+    return f"@njit(cache=True, _nrt=False)\ndef mass_matrix(q, S, P, arm, M):\n{body}\n"
 
 
 def _child_inertia(
@@ -315,11 +315,11 @@ def _emit_bias(chain: _Chain, with_wrench: bool) -> str:
     body = "\n".join(tr.lines)
     name = "_bias_wrench" if with_wrench else "_bias_free"
     args = "q, qd, P, W, out" if with_wrench else "q, qd, P, out"
-    return f"@njit(cache=True)\ndef {name}({args}):\n{body}\n"
+    return f"@njit(cache=True, _nrt=False)\ndef {name}({args}):\n{body}\n"
 
 
 def _emit_cholesky(n: int) -> str:
-    lines = ["@njit(cache=True)", "def cholesky_solve(M, b, x):"]
+    lines = ["@njit(cache=True, _nrt=False)", "def cholesky_solve(M, b, x):"]
     for j in range(n):
         terms = " - ".join([f"M[{j}, {j}]"] + [f"L{j}_{k} * L{j}_{k}" for k in range(j)])
         lines.append(f"    d{j} = {terms}")

@@ -4,7 +4,19 @@ One Numba function, :func:`run_range`, simulates candidates ``lo`` to ``hi - 1``
 for T control samples, without the GIL (the engine runs disjoint ranges on threads). Everything a
 tuner needs (the metrics, the status of each candidate) is accumulated on the fly, so a batch needs
 no time-series memory unless asked to record it. The loop, the plant step and its RK4 stages are
-inlined into that one entry point, so Numba and LLVM compile them once.
+inlined into one function per candidate, :func:`run_one`, so Numba and LLVM compile them once.
+
+No reference counting in the loop
+---------------------------------
+Numba counts references to arrays: every view it creates, and every array passed into an inlined
+function, costs an atomic increment and decrement. In the loop (plant step, RK4 stages, friction
+solves, control law) that was about a quarter of a Table 4 simulation: 23 % of the samples of a
+``perf`` profile at the tuned gains fell on ``NRT_incref``/``NRT_decref``. So :func:`run_one`, the
+friction solver and every function they call on the hot path are compiled with Numba's
+``_nrt=False`` (no runtime: no allocation and no counting), and only borrow arrays that their NRT
+callers own: :func:`run_range` allocates one workspace per range and reuses it for each
+candidate, :func:`replay_dynamics` likewise. Such a function cannot allocate an array or return
+a new one (Numba refuses to compile either). The arithmetic is unchanged, bit for bit.
 
 This file is also a *template*: :mod:`armtune.sim.loader` writes a copy of it in which the block
 between the ``dynamics`` markers is replaced by straight-line code generated for one kinematic
@@ -139,14 +151,14 @@ def _residual(M, nmax, v, x, c, r, visc, coul, vs, W, fr, dfr, gr):
     return gnorm, nmax * dmax + c * fmax + rmax + 1e-300
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _residual_guarded(M, nmax, v, x, c, r, visc, coul, vs, W, fr, dfr, gr):
     """:func:`_residual` as a called function, for the guarded line search (rare): one compiled copy
     instead of another inlined one keeps the kernel's compile time down."""
     return _residual(M, nmax, v, x, c, r, visc, coul, vs, W, fr, dfr, gr)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _potential(M, v, x, c, r, visc, coul, vs):
     """``phi = 1/2 (x - v)^T M (x - v) + c sum_j (b_j x_j^2 / 2 + F_j v_s log cosh(x_j / v_s)) - r^T x``.
 
@@ -175,7 +187,7 @@ def _potential(M, v, x, c, r, visc, coul, vs):
     return phi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def implicit_velocity(M, v, c, r, visc, coul, vs, x, work, A):
     """Solve ``M (x - v) + c f(x) = r`` for ``x`` (n,) by damped Newton from the guess in ``x``.
 
@@ -274,7 +286,7 @@ def warm_solve(M, v, c, r, visc, coul, vs, x, work, A, last):
 SDIRK_GAMMA = 1.0 - 1.0 / np.sqrt(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def friction_flow(M, v, tau_f, visc, coul, vs, x, w, zero, work, A, second_order, last):
     """Advance ``M v' = -f(v)`` (q frozen) by ``tau_f`` [s]; result in ``v``.
 
@@ -410,9 +422,25 @@ def _has_friction(visc, coul, pf):
     return has
 
 
-@njit(cache=True, inline="always")
-def run_one(b, ref, plant, ctl, sens, dist, out):
-    """Simulate candidate ``b`` of the batch (see :func:`run_range`)."""
+# rows of run_one's workspace (N_ROWS, n), allocated once per range by run_range and reused
+(W_Q, W_V, W_QM, W_VM, W_E, W_ED, W_G, W_TAU, W_KPE, W_KDE, W_HN, W_H2, W_ZN) = range(13)
+W_RAW, W_FILT, W_QM_PREV, W_VSEC = 13, 15, 17, 18
+W_TAU_R, W_TAU_A, W_TAU_PREV = 20, 21, 22
+W_FIRST_ABS, W_FIRST_SQ, W_LAST_ABS, W_LAST_SQ, W_CACHED = 23, 24, 25, 26, 27
+W_SCRATCH, W_WORK = 28, 43
+N_ROWS = 52
+
+
+@njit(cache=True, _nrt=False)
+def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6):
+    """Simulate candidate ``b`` of the batch (see :func:`run_range`) in the workspace ``F``
+    (N_ROWS, n), ``Msq`` (4, n, n), ``hist`` (delay + 1, n), ``memb`` (2, m), ``sat`` (n,) bool and
+    ``zero6`` (6,) zeros, all re-initialised here.
+
+    Compiled without Numba's reference counting (``_nrt=False``): this function allocates nothing
+    and only borrows arrays its caller owns, so every view and every call passing an array is free
+    instead of two atomic operations (they took a quarter of a Table 4 simulation).
+    """
     qr, qdr, qddr, M0d, h0d, tau_ideal, dt = ref
     S, Pp, armp, visc, coul, vs = plant.S, plant.P, plant.arm, plant.visc, plant.coul, plant.vs
     law, mode, fuzzy, cpar, rules, ff = ctl.law, ctl.mode, ctl.fuzzy, ctl.cpar, ctl.rules, ctl.ff
@@ -436,54 +464,41 @@ def run_one(b, ref, plant, ctl, sens, dist, out):
     )
     use_ff = ff.shape[1] == T
     kp, kd, e_max, de_max, alpha, rate = unpack_row(cpar[pc], n)
-    q = plant.q0[pq].copy()
-    v = plant.qd0[pq].copy()
-    qm = np.empty(n)
-    vm = np.empty(n)
-    e = np.empty(n)
-    ed = np.empty(n)
-    g = np.empty(n)
-    tau = np.empty(n)
-    kpe = kp.copy()
-    kde = kd.copy()
-    sat = np.zeros(n, dtype=np.bool_)
-    Mn = np.empty((n, n))
-    hn = np.empty(n)
-    h2 = np.empty(n)
-    zero6 = np.zeros(6)
-    zn = np.zeros(n)
-    raw = np.ones((2, n))
-    mx = np.empty(ctl.centers.shape[0])
-    my = np.empty(ctl.centers.shape[0])
-    filt = np.ones((2, n))
-    scratch = np.zeros((15, n))
-    work = np.zeros((9, n))
-    Mp = np.empty((n, n))
-    Ap = np.empty((n, n))
-    Mq = np.empty((n, n))
-    cached = np.zeros(1)
+    for r in range(F.shape[0]):
+        for j in range(n):
+            F[r, j] = 0.0
+    for j in range(n):
+        sat[j] = False
+        F[W_Q, j] = plant.q0[pq, j]
+        F[W_V, j] = plant.qd0[pq, j]
+        F[W_KPE, j] = kp[j]
+        F[W_KDE, j] = kd[j]
+        for o in range(2):
+            F[W_RAW + o, j] = 1.0
+            F[W_FILT + o, j] = 1.0
+    q, v, qm, vm, e, ed, g, tau = F[W_Q], F[W_V], F[W_QM], F[W_VM], F[W_E], F[W_ED], F[W_G], F[W_TAU]
+    kpe, kde, hn, h2, zn = F[W_KPE], F[W_KDE], F[W_HN], F[W_H2], F[W_ZN]
+    raw, filt = F[W_RAW : W_RAW + 2], F[W_FILT : W_FILT + 2]
+    mx, my = memb[0], memb[1]
+    Mn, Mp, Ap, Mq = Msq[0], Msq[1], Msq[2], Msq[3]
+    scratch, work = F[W_SCRATCH : W_SCRATCH + 15], F[W_WORK : W_WORK + 9]
+    cached = F[W_CACHED, 0:1]
     h_sub = dt / substeps
     # realistic loop: previous measured position, filter sections, command history, lag state
     difference, order, fa = sens.difference, sens.order, sens.a
     delay, lag, fb, rate_limit = sens.delay, sens.lag, sens.b, sens.rate_limit
     limited = rate_limit < np.inf
-    qm_prev = np.empty(n)
-    vsec = np.empty((2, n))
+    qm_prev = F[W_QM_PREV]
+    vsec = F[W_VSEC : W_VSEC + 2]
     for j in range(n):
         vsec[0, j] = plant.qd0[pq, j]
         vsec[1, j] = plant.qd0[pq, j]
-    tau_r = np.empty(n)
-    hist = np.empty((delay + 1, n))
-    tau_a = np.empty(n)
-    tau_prev = np.empty(n)
+    tau_r, tau_a, tau_prev = F[W_TAU_R], F[W_TAU_A], F[W_TAU_PREV]
     acc = metrics[b]
     for j in range(n):
         for r in range(N_METRICS):
             acc[r, j] = 0.0
-    first_abs = np.zeros(n)
-    first_sq = np.zeros(n)
-    last_abs = np.zeros(n)
-    last_sq = np.zeros(n)
+    first_abs, first_sq, last_abs, last_sq = F[W_FIRST_ABS], F[W_FIRST_SQ], F[W_LAST_ABS], F[W_LAST_SQ]
     for k in range(T):
         t = k * dt
         for j in range(n):
@@ -660,9 +675,17 @@ def run_range(lo, hi, ref, plant, ctl, sens, dist, out):
     reference and the model terms on it, the plant and its integrator, the controllers, the
     realistic loop's sensing and actuation, the disturbance, and the outputs. The GIL is released,
     so threads may run disjoint ranges of one batch at once (:func:`armtune.sim.engine.run_kernel`).
+    The workspace of :func:`run_one` is allocated here, once per range.
     """
+    n = ref[0].shape[1]
+    F = np.zeros((N_ROWS, n))
+    Msq = np.zeros((4, n, n))
+    hist = np.zeros((sens.delay + 1, n))
+    memb = np.zeros((2, ctl.centers.shape[0]))
+    sat = np.zeros(n, dtype=np.bool_)
+    zero6 = np.zeros(6)
     for b in range(lo, hi):
-        run_one(b, ref, plant, ctl, sens, dist, out)
+        run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6)
 
 
 @njit(cache=True, nogil=True)
@@ -671,24 +694,27 @@ def replay_dynamics(ref, plant, Q, QD, TAU, W, b, qn, vn):
 
     From each state ``(Q[b, k], QD[b, k])`` of a recorded run (B, T, n), one control period of
     plant steps under the recorded torque ``TAU[b, k]`` and wrench ``W[k]`` (T, 6): the same
-    :func:`plant_step` calls as :func:`run_one` makes, with candidate ``b``'s plant rows. The end
-    states go to ``qn, vn`` (T - 1, n); for a run that was not stopped they equal
-    ``Q[b, 1:], QD[b, 1:]`` bit for bit. Returns False if a solve failed.
+    :func:`plant_step` calls as :func:`run_one` makes, with candidate ``b``'s plant rows, compiled
+    the same way (without reference counting, the workspace allocated here). The end states go to
+    ``qn, vn`` (T - 1, n); for a run that was not stopped they equal ``Q[b, 1:], QD[b, 1:]`` bit
+    for bit. Returns False if a solve failed.
     """
     n = qn.shape[1]
+    return _replay(ref, plant, Q, QD, TAU, W, b, qn, vn, np.zeros((25, n)), np.zeros((3, n, n)))
+
+
+@njit(cache=True, _nrt=False)
+def _replay(ref, plant, Q, QD, TAU, W, b, qn, vn, F, Msq):
+    """:func:`replay_dynamics` in the workspace ``F`` (25, n) and ``Msq`` (3, n, n)."""
     S, substeps = plant.S, plant.substeps
     pp, pa, pf = _row(plant.P, b), _row(plant.arm, b), _row(plant.visc, b)
     Pb, armb, viscb, coulb = plant.P[pp], plant.arm[pa], plant.visc[pf], plant.coul[pf]
     has_friction = FRICTION and _has_friction(plant.visc, plant.coul, pf)
-    scratch = np.zeros((15, n))
-    work = np.zeros((9, n))
-    Mp = np.empty((n, n))
-    Ap = np.empty((n, n))
-    Mq = np.empty((n, n))
-    cached = np.zeros(1)
+    scratch, work, cached = F[0:15], F[15:24], F[24, 0:1]
+    Mp, Ap, Mq = Msq[0], Msq[1], Msq[2]
     h_sub = ref.dt / substeps
     for k in range(qn.shape[0]):
-        for j in range(n):
+        for j in range(qn.shape[1]):
             qn[k, j] = Q[b, k, j]
             vn[k, j] = QD[b, k, j]
         cached[0] = 0.0
