@@ -357,10 +357,12 @@ def generate_dynamics(robot: RobotModel) -> str:
     The functions have the signatures of their generic twins in :mod:`armtune.sim.dynamics`
     (the structure array ``S`` is accepted and ignored: it is folded into the code). ``bias``
     reads the kernel module's feature flag ``WRENCH``: where it is False the wrench term is never
-    compiled (:mod:`armtune.sim.kernel`).
+    compiled (:mod:`armtune.sim.kernel`). ``N_JOINTS``, the chain's joint count, is the kernel's
+    compile-time loop bound (:func:`armtune.sim.kernel._joints`).
     """
     chain = _Chain(robot)
     parts = [
+        f"N_JOINTS = {robot.n}",
         _emit_mass_matrix(chain),
         _emit_bias(chain, with_wrench=False),
         _emit_bias(chain, with_wrench=True),
