@@ -178,12 +178,17 @@ def kernel_variant(req: Request) -> frozenset[str]:
 
 def _launch(kernel: ModuleType, bundles: tuple[tuple, ...], B: int) -> None:
     """Run the batch on ``numba.get_num_threads()`` threads (``NUMBA_NUM_THREADS``), in chunks taken
-    as threads free up (a candidate stopped early frees its thread), or in this thread for one."""
+    as threads free up (a candidate stopped early frees its thread), or in this thread for one.
+
+    A chunk is about ``B / (16 threads)`` candidates: a tuner's population of 30 goes one candidate
+    at a time, so the threads finish within one simulation of each other (with chunks of 4 on two
+    threads, one ran 16 simulations while the other ran 14); a chunk costs one ~10 us call.
+    """
     threads = min(numba.get_num_threads(), B)
     if threads <= 1:
         kernel.run_range(0, B, *bundles)
         return
-    chunk = max(1, -(-B // (4 * threads)))
+    chunk = max(1, -(-B // (16 * threads)))
     with ThreadPoolExecutor(threads) as pool:
         futures = [
             pool.submit(kernel.run_range, lo, min(lo + chunk, B), *bundles) for lo in range(0, B, chunk)
