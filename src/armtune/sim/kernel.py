@@ -439,8 +439,10 @@ def _has_friction(visc, coul, pf):
 W_RAW, W_FILT, W_QM_PREV, W_VSEC = 13, 15, 17, 18
 W_TAU_R, W_TAU_A, W_TAU_PREV = 20, 21, 22
 W_FIRST_ABS, W_FIRST_SQ, W_LAST_ABS, W_LAST_SQ, W_CACHED = 23, 24, 25, 26, 27
-W_SCRATCH, W_WORK = 28, 43
-N_ROWS = 52
+N_SCRATCH, N_WORK = 15, 9  # rows of plant_step's scratch and of implicit_velocity's work
+W_SCRATCH = 28
+W_WORK = W_SCRATCH + N_SCRATCH
+N_ROWS = W_WORK + N_WORK
 
 
 @njit(cache=True, _nrt=False)
@@ -494,7 +496,7 @@ def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6)
     raw, filt = F[W_RAW : W_RAW + 2], F[W_FILT : W_FILT + 2]
     mx, my = memb[0], memb[1]
     Mn, Mp, Ap, Mq = Msq[0], Msq[1], Msq[2], Msq[3]
-    scratch, work = F[W_SCRATCH : W_SCRATCH + 15], F[W_WORK : W_WORK + 9]
+    scratch, work = F[W_SCRATCH:W_WORK], F[W_WORK:N_ROWS]
     cached = F[W_CACHED, 0:1]
     h_sub = dt / substeps
     # realistic loop: previous measured position, filter sections, command history, lag state
@@ -713,17 +715,19 @@ def replay_dynamics(ref, plant, Q, QD, TAU, W, b, qn, vn):
     for bit. Returns False if a solve failed.
     """
     n = qn.shape[1]
-    return _replay(ref, plant, Q, QD, TAU, W, b, qn, vn, np.zeros((25, n)), np.zeros((3, n, n)))
+    F = np.zeros((N_SCRATCH + N_WORK + 1, n))
+    return _replay(ref, plant, Q, QD, TAU, W, b, qn, vn, F, np.zeros((3, n, n)))
 
 
 @njit(cache=True, _nrt=False)
 def _replay(ref, plant, Q, QD, TAU, W, b, qn, vn, F, Msq):
-    """:func:`replay_dynamics` in the workspace ``F`` (25, n) and ``Msq`` (3, n, n)."""
+    """:func:`replay_dynamics` in the workspace ``F`` (N_SCRATCH + N_WORK + 1, n) and ``Msq`` (3, n, n)."""
     S, substeps = plant.S, plant.substeps
     pp, pa, pf = _row(plant.P, b), _row(plant.arm, b), _row(plant.visc, b)
     Pb, armb, viscb, coulb = plant.P[pp], plant.arm[pa], plant.visc[pf], plant.coul[pf]
     has_friction = FRICTION and _has_friction(plant.visc, plant.coul, pf)
-    scratch, work, cached = F[0:15], F[15:24], F[24, 0:1]
+    w = N_SCRATCH + N_WORK
+    scratch, work, cached = F[0:N_SCRATCH], F[N_SCRATCH:w], F[w, 0:1]
     Mp, Ap, Mq = Msq[0], Msq[1], Msq[2]
     h_sub = ref.dt / substeps
     for k in range(qn.shape[0]):
