@@ -1,4 +1,5 @@
-"""scripts/update_readme.py: the README's results region is regenerated from reproduce folders."""
+"""scripts/update_readme.py: the results page and the README's headline table are regenerated from reproduce
+folders."""
 
 from __future__ import annotations
 
@@ -43,27 +44,51 @@ def _folder(path: Path, budget: str, value: str) -> Path:
     return path
 
 
-def test_region_is_rewritten_and_checked(update_readme, tmp_path):
+def _files(tmp_path: Path) -> tuple[Path, Path, list[str]]:
     readme = tmp_path / "README.md"
-    readme.write_text("# x\n\n<!-- results:begin -->\nold\n<!-- results:end -->\n\n## After\n")
+    readme.write_text("# x\n\n<!-- headline:begin -->\nold\n<!-- headline:end -->\n\n## After\n")
+    page = tmp_path / "results.md"
+    page.write_text("# Results\n\n<!-- results:begin -->\nold\n<!-- results:end -->\n\n## After\n")
+    return readme, page, ["--readme", str(readme), "--page", str(page)]
+
+
+def test_region_is_rewritten_and_checked(update_readme, tmp_path):
+    readme, page, opts = _files(tmp_path)
     quick = _folder(tmp_path / "q", "quick", "5.37")
     full = _folder(tmp_path / "f", "full", "5.36")
-    assert update_readme.main([str(quick), str(full), "--readme", str(readme), "--check"]) == 1
-    assert update_readme.main([str(quick), str(full), "--readme", str(readme)]) == 0
-    text = readme.read_text()
+    assert update_readme.main([str(quick), str(full), *opts, "--check"]) == 1
+    assert update_readme.main([str(quick), str(full), *opts]) == 0
+    text = page.read_text()
     assert "old" not in text and text.endswith("<!-- results:end -->\n\n## After\n")
     assert "### Quick budget: `armtune reproduce`" in text
     assert "### Full budget (the paper's): `armtune reproduce --full`" in text
     assert "| PD | 1.988 | 5.37 |" in text and "| PD | 1.988 | 5.36 |" in text
     assert "wall time 123 s (empty kernel cache: includes the one-time kernel compile) (table4 100 s)" in text
-    assert update_readme.main([str(quick), str(full), "--readme", str(readme), "--check"]) == 0
+    head = readme.read_text()
+    assert "old" not in head and head.endswith("<!-- headline:end -->\n\n## After\n")
+    assert "| PD | 1.988 | 5.36 |" in head and "5.37" not in head
+    assert "From `armtune reproduce --full` (full budget at commit `0123456789`):" in head
+    assert update_readme.main([str(quick), str(full), *opts, "--check"]) == 0
+    page.write_text(text.replace("5.36", "5.35"))
+    assert update_readme.main([str(quick), str(full), *opts, "--check"]) == 1
+
+
+def test_headline_comes_from_the_quick_folder_without_a_full_one(update_readme, tmp_path):
+    readme, page, opts = _files(tmp_path)
+    assert update_readme.main([str(_folder(tmp_path / "q", "quick", "5.37")), *opts]) == 0
+    assert "| PD | 1.988 | 5.37 |" in readme.read_text()
+    assert "Full budget" not in page.read_text()
 
 
 def test_refuses_folders_that_are_not_finished_reproduce_runs(update_readme, tmp_path):
-    readme = tmp_path / "README.md"
-    readme.write_text("<!-- results:begin -->\n<!-- results:end -->\n")
+    readme, page, opts = _files(tmp_path)
     with pytest.raises(SystemExit, match="not a finished"):
-        update_readme.main([str(tmp_path / "nothing"), "--readme", str(readme)])
+        update_readme.main([str(tmp_path / "nothing"), *opts])
+    quick = _folder(tmp_path / "q", "quick", "1")
+    page.write_text("no markers\n")
+    with pytest.raises(SystemExit, match="markers"):
+        update_readme.main([str(quick), *opts])
+    readme, page, opts = _files(tmp_path)
     readme.write_text("no markers\n")
     with pytest.raises(SystemExit, match="markers"):
-        update_readme.main([str(_folder(tmp_path / "q", "quick", "1")), "--readme", str(readme)])
+        update_readme.main([str(quick), *opts])
