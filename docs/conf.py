@@ -5,9 +5,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+SRC = Path(__file__).resolve().parents[1] / "src"
+if (SRC / "armtune").is_dir():
+    sys.path.insert(0, str(SRC))
 
-import armtune
+import armtune  # noqa: E402
 
 project = "armtune"
 author = "armtune contributors"

@@ -93,6 +93,32 @@ def test_docs_build_without_warnings(tmp_path):
         assert (tmp_path / "html" / f"{page.stem}.html").is_file(), page.name
 
 
+def test_a_broken_cross_reference_fails_the_build(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "conf.py").write_text((DOCS / "conf.py").read_text())
+    (src / "index.md").write_text("# Home\n\n```{toctree}\n:glob:\n\n*\n```\n")
+    (src / "page.md").write_text("# Page\n\nSee [the missing page](missing.md) and [home](index.md).\n")
+    cmd = [
+        sys.executable,
+        "-m",
+        "sphinx",
+        "-W",
+        "--keep-going",
+        "-b",
+        "html",
+        "-q",
+        str(src),
+        str(tmp_path / "out"),
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=_env())
+    assert proc.returncode != 0
+    assert "missing.md" in proc.stderr and "page.md" in proc.stderr
+    (src / "page.md").write_text("# Page\n\nSee [home](index.md).\n")
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=_env())
+    assert proc.returncode == 0, proc.stderr
+
+
 def _env() -> dict[str, str]:
     env = dict(os.environ)
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
