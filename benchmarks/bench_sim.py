@@ -35,21 +35,21 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.disturbances import make_disturbance
+from armtune.motion import paper_circle
 from armtune.robot import xarm6
-from armtune.robot.reference import bias, mass_matrix, pinocchio_model
-from armtune.trajectories import paper_circle
+from armtune.robot.pinocchio import bias, mass_matrix, pinocchio_model
 
 CHILD = """
 import sys, time
 t0 = time.perf_counter()
 import numpy as np
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.robot import xarm6
 from armtune.sim.engine import prepare, run_kernel
-from armtune.sim.loader import ALL_FEATURES
-from armtune.trajectories import minimum_jerk_move
+from armtune.sim.kernel.loader import ALL_FEATURES
+from armtune.motion import minimum_jerk_move
 robot = xarm6()
 motion = minimum_jerk_move(robot.q_zero, robot.configurations["ready"], 0.05)
 features = ALL_FEATURES if sys.argv[1] == "general" else None
@@ -76,7 +76,7 @@ def child_start(cache: str, variant: str = "specialised") -> tuple[float, float,
 def plain_overhead(robot, repeats: int = 7) -> float:
     """Median B = 1 time of the plain job's full loop over the dynamics-only replay of its steps."""
     from armtune.sim.engine import kernel_bundles, kernel_features, prepare, run_kernel
-    from armtune.sim.loader import load_kernel
+    from armtune.sim.kernel.loader import load_kernel
 
     motion = paper_circle(robot)
     ctrl = ComputedTorquePD(kp=100.0, kd=20.0)

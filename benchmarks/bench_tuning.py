@@ -32,12 +32,12 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from armtune.controllers import ComputedTorquePD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import ComputedTorquePD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.table4 import Table4Config
 from armtune.sim import simulate
 from armtune.sim.sensing import Sensing
-from armtune.tuning import Cost, GainSpace, tune
+from armtune.tuning.problem import Cost, GainSpace, tune
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sim import naive_run

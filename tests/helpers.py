@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from armtune.disturbances import Disturbance, measurement_noise, poisson_bump_wrench
+from armtune.motion import Trajectory, via_point_spline
 from armtune.robot import RobotModel, from_dh
 from armtune.robot.model import rot_x, rot_y, transform
-from armtune.trajectories import Trajectory, via_point_spline
 
 
 def random_states(robot: RobotModel, rng: np.random.Generator, count: int):

@@ -17,36 +17,28 @@ import armtune
 
 SRC = Path(armtune.__file__).resolve().parent
 
-#: Layer of each top-level module or package of armtune, lowest first (robot, signals and maths at
-#: the bottom; the command line and the package's lazy ``armtune.simulate`` on top).
+#: Layer of each top-level folder of armtune (a package), lowest first. A folder may import its own
+#: layer or a lower one. ``sim`` and ``analysis`` share a layer: the simulator scores its runs and checks
+#: its step with the analysis, and the step check reads a scenario's sensing. ``plotting`` sits below
+#: the experiments, which draw their figures with it.
+FOLDER_LAYERS: tuple[tuple[str, ...], ...] = (
+    ("robot", "motion", "disturbances", "optim", "problems"),
+    ("control",),
+    ("sim", "analysis"),
+    ("tuning",),
+    ("plotting", "campaign"),
+    ("experiments",),
+    ("results",),
+    ("cli",),
+)
+#: Layer of the modules at the package's root: the leaves every layer uses, and the package itself (its
+#: lazy ``armtune.simulate``) on top.
+ROOT_LAYERS: dict[str, int] = {"_version": 0, "errors": 0, "_io": 0, "sections": 1, "": len(FOLDER_LAYERS)}
 LAYERS: dict[str, int] = {
-    "_version": 0,
-    "errors": 0,
-    "_io": 0,
-    "sections": 1,
-    "robot": 1,
-    "kinematics": 1,
-    "trajectories": 1,
-    "motions": 1,
-    "disturbances": 1,
-    "fuzzy": 1,
-    "metrics": 1,
-    "optim": 1,
-    "problems": 1,
-    "controllers": 2,
-    "sim": 3,
-    "tuning": 4,
-    "robust": 4,
-    "pareto": 4,
-    "stability": 3,
-    "landscape": 4,
-    "plotting": 5,
-    "report": 5,
-    "campaign": 6,
-    "experiments": 6,
-    "cli": 7,
-    "": 7,
+    **ROOT_LAYERS,
+    **{name: level + 1 for level, names in enumerate(FOLDER_LAYERS) for name in names},
 }
+
 
 #: (importer, imported, function): the upward imports allowed, with the reason. A result object's
 #: ``plot()`` imports its plotting module when called, so that the result stays free of matplotlib.
@@ -54,9 +46,15 @@ ALLOWED = {
     ("armtune.optim.result", "armtune.plotting.optim", "plot"): "Result.plot() draws with plotting",
     ("armtune.sim.result", "armtune.plotting.sim", "plot"): "SimulationResult.plot() draws with plotting",
     ("armtune.sim.trials", "armtune.plotting.ilc", "plot"): "ILCResult.plot() draws with plotting",
-    ("armtune.pareto", "armtune.plotting.pareto", "plot"): "ParetoResult.plot() draws with plotting",
-    ("armtune.landscape", "armtune.plotting.stability", "plot"): "Landscape.plot() draws with plotting",
-    ("armtune.stability", "armtune.plotting.stability", "plot"): "StabilityReport.plot() draws with plotting",
+    ("armtune.tuning.pareto", "armtune.plotting.pareto", "plot"): "ParetoResult.plot() draws with plotting",
+    (
+        "armtune.tuning.cost_landscape",
+        "armtune.plotting.stability",
+        "plot",
+    ): "Landscape.plot() draws with plotting",
+    ("armtune.analysis.stability", "armtune.plotting.stability", "plot"): (
+        "StabilityReport.plot() draws with plotting"
+    ),
 }
 
 
@@ -115,18 +113,24 @@ def graph() -> dict[str, list[tuple[str, str | None]]]:
     return {m: _imports(m, p, set(mods)) for m, p in mods.items()}
 
 
-def test_every_top_level_module_has_a_layer():
-    tops = {p.relative_to(SRC).parts[0].removesuffix(".py") for p in SRC.rglob("*.py")}
-    tops.discard("__init__")
-    assert tops <= set(LAYERS), f"give these a layer: {sorted(tops - set(LAYERS))}"
+def test_every_top_level_folder_and_module_has_a_layer():
+    folders = {p.name for p in SRC.iterdir() if p.is_dir() and (p / "__init__.py").is_file()}
+    assert folders == {name for names in FOLDER_LAYERS for name in names}, (
+        f"give these a layer: {sorted(folders - set(LAYERS))}; "
+        f"gone: {sorted(set(LAYERS) - folders - set(ROOT_LAYERS))}"
+    )
+    modules = {p.stem for p in SRC.glob("*.py")} - {"__init__"}
+    assert modules <= set(ROOT_LAYERS), (
+        f"give these root modules a layer: {sorted(modules - set(ROOT_LAYERS))}"
+    )
 
 
 def test_the_parser_finds_lazy_relative_and_type_checking_imports(graph):
     # premises: imports inside functions and relative imports are seen, with their function
     assert ("armtune.plotting.sim", "plot") in graph["armtune.sim.result"]
     assert ("armtune.sim", "__getattr__") in graph["armtune"]
-    assert any(name == "armtune.controllers.base" for name, _ in graph["armtune.sim.engine"])
-    assert ("armtune.sim.scenario", "TYPE_CHECKING") in graph["armtune.sim.stepcheck"]
+    assert any(name == "armtune.control.base" for name, _ in graph["armtune.sim.engine"])
+    assert ("armtune.sim.scenario", "TYPE_CHECKING") in graph["armtune.analysis.stepcheck"]
 
 
 def test_no_layer_imports_a_higher_one(graph):

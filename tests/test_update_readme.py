@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from armtune.experiments.summary import Headline, Summary
+from armtune.results.summary import Headline, Summary
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "update_readme.py"
 

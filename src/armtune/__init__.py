@@ -1,8 +1,8 @@
 """armtune: precise robot-arm trajectory tracking.
 
-Model a manipulator (:mod:`armtune.robot`), plan smooth reference motions (:mod:`armtune.trajectories`),
+Model a manipulator (:mod:`armtune.robot`), plan smooth reference motions (:mod:`armtune.motion.trajectory`),
 simulate the closed loop under disturbances (:func:`armtune.simulate`), and tune its controllers with
-metaheuristics (:mod:`armtune.optim`, :mod:`armtune.tuning`).
+metaheuristics (:mod:`armtune.optim`, :mod:`armtune.tuning.problem`).
 
 ``armtune.simulate`` is imported on first use, so that ``import armtune`` (and the command line)
 stays fast: the simulator pulls in Numba.

@@ -3,7 +3,7 @@
 Every table of a config file (``[robot]``, ``[motion]``, ``[optimizer]``, ...) is a :class:`Section`:
 strict types (``30.0`` is not an integer, ``"30"`` not a number; an integer is a valid number),
 unknown keys forbidden, immutable. Sections are declared where what they configure lives (the motion
-kinds in :mod:`armtune.motions`, the scenario in :mod:`armtune.sim.scenario`, each experiment's own in
+kinds in :mod:`armtune.motion.kinds`, the scenario in :mod:`armtune.sim.scenario`, each experiment's own in
 its module); :mod:`armtune.experiments.schema` turns their validation errors into one-line messages.
 
 A path given in a section (a URDF file, a rule table) is resolved against the folder of the config

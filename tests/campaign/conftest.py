@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from armtune.experiments.registry import load_config
-from armtune.experiments.runner import run_config
+from armtune.results.runner import run_config
 
 from .helpers import QUICK_TOML, tables
 

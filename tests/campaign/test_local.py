@@ -186,7 +186,7 @@ def test_ray_missing_says_how_to_install(monkeypatch):
 def test_table1_two_local_workers_identical(tmp_path, quick_toml, reference):
     """The quick Table 1 on two local worker processes gives the reference's bytes."""
     from armtune.experiments.registry import load_config
-    from armtune.experiments.runner import run_config
+    from armtune.results.runner import run_config
 
     from .helpers import tables
 

@@ -20,7 +20,7 @@ from ray.cluster_utils import Cluster  # noqa: E402
 from armtune.campaign import RayExecutor, Task, canonical  # noqa: E402
 from armtune.errors import CampaignError  # noqa: E402
 from armtune.experiments.registry import load_config  # noqa: E402
-from armtune.experiments.runner import read_manifest, run_config  # noqa: E402
+from armtune.results.runner import read_manifest, run_config  # noqa: E402
 
 from . import helpers  # noqa: E402
 from .helpers import N_TASKS, tables  # noqa: E402

@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip("ray")
 
-from armtune.experiments.runner import read_manifest
+from armtune.results.runner import read_manifest
 
 from .helpers import tables
 

@@ -39,7 +39,7 @@ def test_quantisation_is_idempotent_on_grid_and_within_half_a_step(rng):
 
 
 def test_quantisation_rounds_to_the_nearest_step_just_below_and_above_half():
-    from armtune.controllers import laws
+    from armtune.control import laws
     from armtune.disturbances import quantize_value
 
     assert laws.quantize is quantize_value  # the loop's rounding is this one copy

@@ -31,7 +31,7 @@ from armtune.experiments.montecarlo import (
 from armtune.experiments.registry import parse_config, shipped_config
 from armtune.experiments.table4 import run_table4
 from armtune.robot.mismatch import random_mass_mismatch
-from armtune.robot.reference import mass_matrix
+from armtune.robot.pinocchio import mass_matrix
 
 TINY = MonteCarloConfig(
     motion={"kind": "sinusoid", "duration": 1.0, "amplitude": 0.2, "frequency": 1.0}

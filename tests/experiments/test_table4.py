@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.errors import ConfigError
 from armtune.experiments.schema import validate
 from armtune.experiments.table4 import PAPER_TABLE4, ROWS, Table4Config, markdown, ordering, run_table4
@@ -93,7 +93,7 @@ def test_table4_flange_errors_and_animation(small_run):
 
     from PIL import Image
 
-    from armtune.metrics import cartesian_metrics
+    from armtune.analysis.metrics import cartesian_metrics
 
     res, out = small_run, small_run.out_dir
     nominal = res.scenario.nominal
@@ -111,7 +111,7 @@ def test_table4_flange_errors_and_animation(small_run):
 
 
 def test_coarse_step_under_warn_runs_and_every_table_says_so(tmp_path):
-    from armtune.experiments.summary import table4_summary
+    from armtune.results.summary import table4_summary
 
     cfg = Table4Config().override(
         {

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.disturbances import tool_offset_wrench
 from armtune.errors import DisturbanceError
 from armtune.experiments.registry import experiment_names, get_experiment, shipped_config
@@ -112,8 +112,8 @@ def test_tiny_run_rows_are_what_they_say(tiny):
 
 
 def test_summary_flags_and_tables(tiny):
-    from armtune.experiments.summary import Summary, table4_v2_summary
     from armtune.experiments.table4_v2 import edge_flags
+    from armtune.results.summary import Summary, table4_v2_summary
 
     s = table4_v2_summary(tiny, "custom")
     assert Summary.from_dict(s.to_dict()) == s
@@ -131,9 +131,9 @@ def test_summary_flags_and_tables(tiny):
 def test_cli_stability_writes_region_and_margins(tiny, tmp_path):
     from typer.testing import CliRunner
 
+    from armtune.analysis.stability import LoopParameters, analyse, linearise
     from armtune.cli import app
     from armtune.experiments.registry import to_toml
-    from armtune.stability import LoopParameters, analyse, linearise
 
     path = tmp_path / "t4v2.toml"
     path.write_text(to_toml(tiny.config))

@@ -11,7 +11,6 @@ from scipy.stats import friedmanchisquare, rankdata
 
 from armtune.errors import ConfigError
 from armtune.experiments.registry import get_experiment, parse_config, shipped_config
-from armtune.experiments.summary import tuners_summary
 from armtune.experiments.tuners import (
     EXPERIMENT_ID,
     REALISTIC_LOOP,
@@ -23,7 +22,8 @@ from armtune.experiments.tuners import (
     statistics_table,
     task_config,
 )
-from armtune.tuning import Cost
+from armtune.results.summary import tuners_summary
+from armtune.tuning.problem import Cost
 
 #: 2 algorithms x 2 seeds x 20 simulations on a 1 s motion, 2-D and 12-D.
 TINY = {

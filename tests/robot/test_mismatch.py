@@ -13,7 +13,7 @@ from armtune.disturbances import (
     random_mass_mismatch,
 )
 from armtune.robot import inverse_dynamics, mass_matrix, xarm6
-from armtune.robot.reference import build_pinocchio
+from armtune.robot.pinocchio import build_pinocchio
 
 from ..helpers import random_arm, random_states
 

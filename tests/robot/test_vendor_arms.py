@@ -14,12 +14,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.disturbances import make_disturbance
+from armtune.motion import cartesian_shape, sinusoid, via_point_spline
 from armtune.robot import RobotModel, bias, fk, from_urdf, gravity, mass_matrix
 from armtune.sim import simulate
-from armtune.trajectories import cartesian_shape, sinusoid, via_point_spline
-from armtune.tuning import Cost, GainSpace, Scenario, tune
+from armtune.tuning.problem import Cost, GainSpace, Scenario, tune
 
 from ._vendor import ARMS, moving_mass
 

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armtune.controllers import CascadePD, ComputedTorquePD, IndependentJointPD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import CascadePD, ComputedTorquePD, IndependentJointPD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.disturbances import make_disturbance
 from armtune.errors import ControllerError
+from armtune.motion import minimum_jerk_move
 from armtune.robot import xarm6
 from armtune.sim import simulate
 from armtune.sim.check import check_controller
-from armtune.trajectories import minimum_jerk_move
 
 ALL = {
     "ct-desired": ComputedTorquePD(kp=100.0, kd=20.0),

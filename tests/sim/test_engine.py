@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armtune.controllers import CascadePD, ComputedTorquePD, IndependentJointPD
+from armtune.control import CascadePD, ComputedTorquePD, IndependentJointPD
 from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
+from armtune.motion import minimum_jerk_move
 from armtune.robot import jacobian, xarm6
 from armtune.robot.mismatch import ModelMismatch
 from armtune.sim import simulate
-from armtune.sim.reference import series_metrics
-from armtune.trajectories import minimum_jerk_move
+from armtune.sim.pinocchio_loop import series_metrics
 
 from ..helpers import rough_disturbance
 

@@ -8,13 +8,13 @@ import numba
 import numpy as np
 import pytest
 
-from armtune.controllers import ComputedTorquePD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import ComputedTorquePD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import SimulationError
 from armtune.robot.mismatch import ModelMismatch
 from armtune.sim import Sensing
 from armtune.sim.engine import kernel_bundles, kernel_features, kernel_variant, prepare, run_kernel
-from armtune.sim.loader import ALL_FEATURES, load_kernel
+from armtune.sim.kernel.loader import ALL_FEATURES, load_kernel
 
 from ..helpers import rough_disturbance
 
@@ -146,8 +146,8 @@ def test_a_candidate_after_another_in_one_workspace_is_simulated_as_alone(arm, s
 def test_the_loop_is_compiled_without_reference_counting(arm, short_motion):
     """The loop and the functions it calls per step run without Numba's reference counting (the kernel
     module's docstring: it took a quarter of a simulation); losing the flag on one brings it back."""
-    from armtune.controllers import laws
-    from armtune.fuzzy import schedule_factors
+    from armtune.control import laws
+    from armtune.control.fuzzy import schedule_factors
 
     kernel = load_kernel(arm, features=kernel_features(_plain(arm, short_motion)))
     hot = [

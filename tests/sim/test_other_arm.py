@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
+from armtune.motion import minimum_jerk_move
 from armtune.robot import from_urdf
 from armtune.sim import simulate
-from armtune.trajectories import minimum_jerk_move
 
 from ..helpers import THREE_JOINT_URDF as URDF
 

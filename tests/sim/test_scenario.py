@@ -8,11 +8,12 @@ import re
 import numpy as np
 import pytest
 
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.disturbances import make_disturbance
 from armtune.errors import ConfigError
 from armtune.experiments.schema import validate
-from armtune.motions import DEFAULT_KIND, MotionSpec, PaperCircleMotion, kinds
+from armtune.motion import paper_circle
+from armtune.motion.kinds import DEFAULT_KIND, MotionSpec, PaperCircleMotion, kinds
 from armtune.robot import load_robot
 from armtune.sim import simulate
 from armtune.sim.scenario import (
@@ -23,7 +24,6 @@ from armtune.sim.scenario import (
     identity_difference,
 )
 from armtune.sim.sensing import Sensing
-from armtune.trajectories import paper_circle
 
 
 @pytest.fixture(scope="module")

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from armtune.controllers import ComputedTorquePD, IndependentJointPD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import ComputedTorquePD, IndependentJointPD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
-from armtune.robot import reference as pin_ref
+from armtune.motion import via_point_spline
+from armtune.robot import pinocchio as pin_ref
 from armtune.robot.mismatch import ModelMismatch
 from armtune.sim import Sensing, simulate
-from armtune.trajectories import via_point_spline
 
 from ..helpers import rough_disturbance
 

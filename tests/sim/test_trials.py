@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armtune.controllers.ilc import GainSchedule, ILCGains, IterativeLearningPD, QFilter
+from armtune.control.ilc import GainSchedule, ILCGains, IterativeLearningPD, QFilter
 from armtune.disturbances import Disturbance, make_disturbance
 from armtune.errors import ControllerError
 from armtune.robot import mass_matrix, xarm6

@@ -6,7 +6,7 @@ state gives bit-identical arrays, and every candidate of a batch (a population b
 same realisation unless per-candidate realisations are asked for (a leading batch axis ``B``).
 
 * **Wrenches** act *on* the flange: force [N] then moment [N m], world-aligned axes, the moment about
-  the flange origin (the convention of :mod:`armtune.robot.reference`). The simulator maps sample ``k``
+  the flange origin (the convention of :mod:`armtune.robot.pinocchio`). The simulator maps sample ``k``
   through ``J(q)^T`` of the actual state and holds it over control step ``k`` (zero-order hold), so
   the impulse a signal delivers is ``sum_k w_k dt``. Generators: :func:`step_wrench`,
   :func:`impulse_wrench`, :func:`band_limited_wrench`, :func:`poisson_bump_wrench`; forces acting at

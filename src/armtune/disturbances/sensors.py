@@ -64,7 +64,7 @@ def quantize_value(x: float, quantum: float) -> float:
     """The quantisation rule, for one value: ``rint(x / quantum) * quantum``, ``x`` where ``quantum`` is 0.
 
     The one copy of the rule: :func:`quantize` applies it to arrays, and the simulation kernel and
-    the reference engine call it (through :mod:`armtune.controllers.laws`) on every measured sample.
+    the reference engine call it (through :mod:`armtune.control.laws`) on every measured sample.
     Rounding is to the nearest integer, halves to even (IEEE round-to-nearest).
     """
     if quantum > 0.0:

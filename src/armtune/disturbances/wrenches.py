@@ -1,7 +1,7 @@
 """Flange wrench generators: steps, impulses, band-limited noise and Poisson bumps.
 
 Wrenches act *on* the flange: force [N] then moment [N m], world-aligned axes, the moment about the
-flange origin (the convention of :mod:`armtune.robot.reference`). The simulator maps sample ``k``
+flange origin (the convention of :mod:`armtune.robot.pinocchio`). The simulator maps sample ``k``
 through ``J(q)^T`` of the actual state and holds it over control step ``k`` (zero-order hold), so the
 impulse a signal delivers is ``sum_k w_k dt``. Every draw comes from the caller's generator.
 """

@@ -7,6 +7,6 @@ file, the package's own; v1's pycma engine is the algorithm ``cmaes-pycma``).
 ``ilc`` (``ilc-v1``): iterative learning (eq. 17) over repeated trials of the circle.
 
 :mod:`~armtune.experiments.registry` holds the versioned ids and the shipped TOML configs (validated by
-:mod:`~armtune.experiments.schema`); :mod:`~armtune.experiments.runner` runs them into results folders
-(``armtune run``, ``armtune reproduce``) with the headline tables of :mod:`~armtune.experiments.summary`.
+:mod:`~armtune.experiments.schema`); :mod:`~armtune.results.runner` runs them into results folders
+(``armtune run``, ``armtune reproduce``) with the headline tables of :mod:`~armtune.results.summary`.
 """

@@ -1,7 +1,7 @@
 """Iterative learning control (the paper's eq. 17) over repeated trials of the reference circle.
 
 A thin layer over :func:`armtune.sim.trials.run_trials` of an
-:class:`armtune.controllers.ilc.IterativeLearningPD`: the Table 4 plant and motion,
+:class:`armtune.control.ilc.IterativeLearningPD`: the Table 4 plant and motion,
 the same disturbance realisation in every trial (a repeating disturbance), per-joint gains sized to
 each joint's inertia along the motion, growing by beta(j) to a cap, a zero-phase Q-filter on the
 learned torque. The paper's claim (its eq. 20-28) is that the error falls trial after trial; the
@@ -25,12 +25,12 @@ import numpy as np
 from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text
-from armtune.controllers.ilc import GainSchedule, IterativeLearningPD, QFilter
+from armtune.analysis.stepcheck import StepReport, estimate
+from armtune.control.ilc import GainSchedule, IterativeLearningPD, QFilter
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.robot.model import RobotModel
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.sim.stepcheck import StepReport, estimate
 from armtune.sim.trials import ILCResult, run_trials
 
 EXPERIMENT_ID = "ilc-v1"

@@ -54,8 +54,8 @@ from armtune.campaign import (
     resolve_executor,
     seed_sequence,
 )
-from armtune.controllers import Controller
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import Controller
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.disturbances import Disturbance, make_disturbance
 from armtune.errors import ConfigError
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
@@ -71,7 +71,7 @@ from armtune.robot.mismatch import ModelMismatch, mass_mismatch_models
 from armtune.robot.model import RobotModel
 from armtune.sections import Fraction, NonNegativeInt, PositiveInt, Section
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.tuning import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
 
 EXPERIMENT_ID = "montecarlo-v1"
 ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")

@@ -126,7 +126,7 @@ class Experiment:
             _resolve(self.check)(config)
 
     def summarize(self, result: Any, budget: str) -> Any:
-        """The registered headline of a run's result (a :class:`~armtune.experiments.summary.Summary`)."""
+        """The registered headline of a run's result (a :class:`~armtune.results.summary.Summary`)."""
         return _resolve(self.summary)(result, budget)
 
 
@@ -145,8 +145,8 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "Table 1: I-DBO against DBO, GWO, BKA and baselines on four engineering problems",
             Table1ConfigFile,
             "Table 1, Figs. 3-5",
-            "armtune.experiments.runner:run_table1_config",
-            "armtune.experiments.summary:table1_summary",
+            "armtune.results.runner:run_table1_config",
+            "armtune.results.summary:table1_summary",
             campaign=True,
             earlier=(2,),
         ),
@@ -156,8 +156,8 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance",
             Table4Config,
             "Table 4, Figs. 8-13",
-            "armtune.experiments.runner:run_table4_config",
-            "armtune.experiments.summary:table4_summary",
+            "armtune.results.runner:run_table4_config",
+            "armtune.results.summary:table4_summary",
             "armtune.experiments.table4:preflight",
         ),
         "table4-v2": Experiment(
@@ -166,8 +166,8 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "Table 4 on a realistic loop: best fixed PD, equivalent PD, landscape, stability, paper plant",
             Table4V2Config,
             "Table 4 with fair comparisons (item 5 and 7 of issue 9)",
-            "armtune.experiments.runner:run_table4_v2_config",
-            "armtune.experiments.summary:table4_v2_summary",
+            "armtune.results.runner:run_table4_v2_config",
+            "armtune.results.summary:table4_v2_summary",
             "armtune.experiments.table4_v2:preflight",
             key="table4-v2",
         ),
@@ -177,8 +177,8 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "Iterative learning (eq. 17): the error over repeated trials of the circle",
             ILCConfig,
             "the ILC trial curve (eq. 17, 20-28)",
-            "armtune.experiments.runner:run_ilc_config",
-            "armtune.experiments.summary:ilc_summary",
+            "armtune.results.runner:run_ilc_config",
+            "armtune.results.summary:ilc_summary",
             "armtune.experiments.ilc:preflight",
         ),
         "montecarlo": Experiment(
@@ -187,8 +187,8 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "Monte-Carlo robustness: Table 4's tuned controllers over disturbance and mass-mismatch draws",
             MonteCarloConfig,
             "the IAE distribution (CDF), mean, p95, CVaR_95 and ordering probabilities of Table 4's rows",
-            "armtune.experiments.runner:run_montecarlo_config",
-            "armtune.experiments.summary:montecarlo_summary",
+            "armtune.results.runner:run_montecarlo_config",
+            "armtune.results.summary:montecarlo_summary",
             "armtune.experiments.montecarlo:preflight",
             campaign=True,
         ),
@@ -198,8 +198,8 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "Tuner comparison: every optimiser on Table 4's tuning problem at equal simulation budgets",
             TunersConfig,
             "the tuner comparison of issue 9 (convergence curves, final costs, Friedman and Wilcoxon-Holm)",
-            "armtune.experiments.runner:run_tuners_config",
-            "armtune.experiments.summary:tuners_summary",
+            "armtune.results.runner:run_tuners_config",
+            "armtune.results.summary:tuners_summary",
             "armtune.experiments.tuners:preflight",
             campaign=True,
         ),

@@ -201,7 +201,7 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 
 def _untag(parts: Sequence[Any]) -> list[Any]:
     """The location without the tags of tagged unions (``motion.paper_circle.n_via`` -> ``motion.n_via``)."""
-    from armtune.motions import kinds
+    from armtune.motion.kinds import kinds
 
     return [p for i, p in enumerate(parts) if not (i > 0 and parts[i - 1] == "motion" and p in kinds())]
 
@@ -228,7 +228,7 @@ def format_value(value: Any) -> str:
 
 
 def _section_at(model: type[BaseModel], parts: Sequence[Any]) -> type[BaseModel] | None:
-    from armtune.motions import kinds
+    from armtune.motion.kinds import kinds
 
     for i, p in enumerate(parts):
         if isinstance(p, int):
@@ -263,7 +263,7 @@ def describe_error(model: type[BaseModel], err: Any) -> str:
     if kind == "missing":
         return f"{loc}: missing"
     if kind in ("union_tag_invalid", "union_tag_not_found"):
-        from armtune.motions import kinds
+        from armtune.motion.kinds import kinds
 
         allowed = ", ".join(repr(k) for k in kinds())
         if kind == "union_tag_not_found":

@@ -11,7 +11,7 @@ inverse kinematics), the disturbance realisation and the plant:
   ``rules``, inputs scaled per joint from the PD run), low-pass filtered (eq. 29).
 * **DBO-fuzzy-PD**: the same scheduler over base gains tuned by I-DBO in the paper's search box
   [0, 200]^2 with the paper's budget (population 30, 10 iterations), cost = the per-sample IAE sum
-  of the authors' code (or any :class:`~armtune.tuning.Cost`).
+  of the authors' code (or any :class:`~armtune.tuning.problem.Cost`).
 
 Then the same three controllers (no re-tuning) over ``[robustness] seeds`` disturbance realisations and
 plants with a random +-``mass_spread`` mass mismatch each: mean and spread.
@@ -40,11 +40,12 @@ from pydantic import Field, ValidationInfo, field_validator
 
 from armtune._io import atomic_write_json as _atomic_json
 from armtune._io import atomic_write_text
-from armtune.controllers import CascadePD, ComputedTorquePD, Controller
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
+from armtune.control import CascadePD, ComputedTorquePD, Controller
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.disturbances import make_disturbance
 from armtune.experiments.schema import ExperimentConfigFile
-from armtune.metrics import CARTESIAN_COLUMNS, cartesian_metrics
+from armtune.motion import Trajectory
 from armtune.robot.mismatch import mass_mismatch_models
 from armtune.sections import (
     Fraction,
@@ -58,8 +59,7 @@ from armtune.sections import (
 )
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.trajectories import Trajectory
-from armtune.tuning import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
 
 EXPERIMENT_ID = "table4-v1"
 ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
@@ -113,7 +113,7 @@ class FuzzySection(Section):
     @field_validator("rules")
     @classmethod
     def _rules(cls, value: str, info: ValidationInfo) -> str:
-        from armtune.fuzzy import available_rules
+        from armtune.control.rules import available_rules
 
         if value in available_rules():
             return value
@@ -155,7 +155,7 @@ class OptimizerSection(Section):
     @field_validator("cost")
     @classmethod
     def _cost(cls, value: str) -> str:
-        from armtune.tuning import COST_METRICS
+        from armtune.tuning.problem import COST_METRICS
 
         return one_of(value, COST_METRICS)
 

@@ -24,7 +24,7 @@ control delay, a current-loop lag and the torque limits. Its default values and 
 On this loop the integral IAE keeps falling with Kp up to the stability limit, and Kd buys little
 but noise: the cost trades IAE against the torque-rate (chatter) integral, ``IAE + w sum_j
 int (dtau_j/dt)^2 dt``, with ``w = 1e-7`` (1e6 N^2 m^2/s of chatter is worth 0.1 rad s of IAE).
-The box comes from the physics: :func:`armtune.stability.stability_region` on the scenario puts the
+The box comes from the physics: :func:`armtune.analysis.stability.stability_region` on the scenario puts the
 Kp limit near 6,100 1/s^2 and the Kd limit near 203 1/s, so the box is widened from the paper's
 [0, 200]^2 to [0, 8000] x [0, 250].
 
@@ -51,8 +51,8 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, field_validator
 
-from armtune.controllers import ComputedTorquePD, Controller
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import ComputedTorquePD, Controller
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import (
     METRICS,
@@ -79,7 +79,7 @@ from armtune.sim.scenario import (
     SimulationSection,
 )
 from armtune.sim.sensing import Sensing
-from armtune.tuning import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
 
 EXPERIMENT_ID = "table4-v2"
 ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
@@ -111,7 +111,7 @@ class OptimizerV2Section(OptimizerSection):
     )
 
     def build_cost(self) -> Cost:
-        """The :class:`~armtune.tuning.Cost` of this section."""
+        """The :class:`~armtune.tuning.problem.Cost` of this section."""
         return Cost(
             self.cost,
             effort_weight=self.effort_weight,
@@ -312,8 +312,8 @@ def run_table4_v2(
     extra_formats : sequence of str
         Further figure formats beside each PNG.
     """
-    from armtune.landscape import landscape
-    from armtune.stability import LoopParameters, analyse, linearise, stability_region
+    from armtune.analysis.stability import LoopParameters, analyse, linearise, stability_region
+    from armtune.tuning.cost_landscape import landscape
 
     cfg = config or Table4V2Config()
     out = Path(out_dir)

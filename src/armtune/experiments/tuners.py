@@ -6,7 +6,7 @@ the PD run) on the realistic loop of ``[simulation.sensing]`` (velocity from the
 difference through a low-pass filter, a control delay, an actuator lag), with a cost that adds the
 torque rate to the tracking error. On that loop the delay and the lag bound the gains from above, so
 the optimum lies inside the box instead of at its upper corner (where every optimiser ties). Three
-search spaces (:class:`~armtune.tuning.GainSpace`):
+search spaces (:class:`~armtune.tuning.problem.GainSpace`):
 
 * ``shared``: one (Kp, Kd) pair for every joint (2-D, the paper's search);
 * ``per-joint``: a pair per joint (12-D on the xArm6);
@@ -144,7 +144,7 @@ class ComparisonSection(Section):
     @field_validator("cost")
     @classmethod
     def _cost(cls, value: str) -> str:
-        from armtune.tuning import COST_METRICS
+        from armtune.tuning.problem import COST_METRICS
 
         return one_of(value, COST_METRICS)
 
@@ -207,7 +207,7 @@ def preflight(cfg: TunersConfig) -> Any:
     ConfigError
         One line naming the field.
     """
-    from armtune.controllers.fuzzy_pd import FuzzyPD
+    from armtune.control.fuzzy_pd import FuzzyPD
 
     cfg.check()
     scenario = cfg.build()
@@ -264,7 +264,7 @@ def task_config_bounds(cfg: TunersConfig) -> dict[str, Any]:
 @functools.lru_cache(maxsize=4)
 def _problem(key: str) -> tuple[Any, Any]:
     """Scenario and fuzzy template of a problem (cached per process: every task of a worker shares it)."""
-    from armtune.controllers.fuzzy_pd import FuzzyPD
+    from armtune.control.fuzzy_pd import FuzzyPD
 
     cfg = TunersConfig.model_validate({"experiment": EXPERIMENT_ID, **json.loads(key)})
     scenario = cfg.build()
@@ -278,7 +278,7 @@ def _problem(key: str) -> tuple[Any, Any]:
 
 def build_space(template: Any, space: str, config: Mapping[str, Any]) -> Any:
     """The :class:`~armtune.tuning.GainSpace` named ``space`` over ``template`` with the config's box."""
-    from armtune.tuning import GainSpace
+    from armtune.tuning.problem import GainSpace
 
     return GainSpace(
         template,
@@ -298,7 +298,7 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     config : mapping
         ``problem`` (:meth:`TunersConfig.problem`), ``space``, ``algorithm``, ``budget`` (simulations),
         ``population``, ``params`` (only where :data:`PINNED` names the algorithm: its keywords),
-        ``cost`` (:class:`~armtune.tuning.Cost` fields) and the bounds.
+        ``cost`` (:class:`~armtune.tuning.problem.Cost` fields) and the bounds.
     seed : tuple of int
         ``(root seed, s)``: the generator of ``SeedSequence(root).spawn(seeds)[s]``.
 
@@ -312,7 +312,7 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     """
     import warnings
 
-    from armtune.tuning import Cost, tune
+    from armtune.tuning.problem import Cost, tune
 
     scenario, template = _problem(json.dumps(config["problem"], sort_keys=True, allow_nan=True))
     space = build_space(template, config["space"], config)

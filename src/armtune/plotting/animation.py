@@ -177,7 +177,7 @@ def body_poses(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     """World poses of the base (index 0) and of every link frame (``1..n``), shape (T, n + 1, 4, 4) [m]."""
     import pinocchio as pin
 
-    from armtune.robot.reference import pinocchio_model
+    from armtune.robot.pinocchio import pinocchio_model
 
     model, data = pinocchio_model(robot)
     out = np.empty((len(q), robot.n + 1, 4, 4))
@@ -202,12 +202,12 @@ def arm_points(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (T, n + 2, 3)
         World positions [m]: row 0 the base frame, rows ``1..n`` the joint frames (Pinocchio's
-        forward kinematics, :func:`armtune.robot.reference.link_poses`), row ``n + 1`` the flange
-        (the translation of :func:`armtune.kinematics.fk`).
+        forward kinematics, :func:`armtune.robot.pinocchio.link_poses`), row ``n + 1`` the flange
+        (the translation of :func:`armtune.robot.kinematics.fk`).
     """
     import pinocchio as pin
 
-    from armtune.robot.reference import FLANGE_FRAME, pinocchio_model
+    from armtune.robot.pinocchio import FLANGE_FRAME, pinocchio_model
 
     arr = np.asarray(q, dtype=float)
     if arr.ndim != 2 or arr.shape[1] != robot.n or not np.all(np.isfinite(arr)):

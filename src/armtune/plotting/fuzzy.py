@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from armtune.control.fuzzy import FuzzySystem, GaussianSets
+from armtune.control.rules import SchedulerRules
 from armtune.errors import FuzzyError
-from armtune.fuzzy import FuzzySystem, GaussianSets, SchedulerRules
 from armtune.plotting.sim import save_figure
 
 __all__ = ["plot_memberships", "plot_rule_surfaces"]

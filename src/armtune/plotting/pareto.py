@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 from armtune.plotting.sim import save_figure
 
 if TYPE_CHECKING:
-    from armtune.pareto import ParetoResult
+    from armtune.tuning.pareto import ParetoResult
 
 __all__ = ["plot_pareto"]
 

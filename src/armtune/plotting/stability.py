@@ -17,8 +17,8 @@ from matplotlib.patches import Patch, Rectangle
 from armtune.plotting.sim import save_figure
 
 if TYPE_CHECKING:
-    from armtune.landscape import Landscape
-    from armtune.stability import StabilityRegion, StabilityReport
+    from armtune.analysis.stability import StabilityRegion, StabilityReport
+    from armtune.tuning.cost_landscape import Landscape
 
 __all__ = ["landscape_figure", "margins_figure", "plot_landscape", "plot_margins"]
 
@@ -143,7 +143,7 @@ def margins_figure(report: StabilityReport, *, title: str | None = None) -> Figu
     Unstable loops are drawn hatched in red; an infinite gain margin is drawn at the top of the axis
     and labelled.
     """
-    from armtune.stability import CASES
+    from armtune.analysis.stability import CASES
 
     lin = report.linearisation
     n = lin.n

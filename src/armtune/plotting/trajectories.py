@@ -14,9 +14,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from armtune.errors import TrajectoryError
+from armtune.motion import Trajectory
 from armtune.plotting.sim import save_figure
 from armtune.robot.model import RobotModel
-from armtune.trajectories import Trajectory
 
 __all__ = ["plot_trajectory"]
 

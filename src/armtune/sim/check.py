@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from armtune.controllers.base import Controller
+from armtune.control.base import Controller
 from armtune.disturbances import make_disturbance
 from armtune.errors import ControllerError
+from armtune.motion import minimum_jerk_move
 from armtune.robot import xarm6
 from armtune.robot.model import RobotModel
 from armtune.sim.engine import simulate
-from armtune.trajectories import minimum_jerk_move
 
 
 def check_controller(

@@ -3,7 +3,7 @@
 Pinocchio is the reference, but it cannot be called from inside a Numba kernel, and calling it from
 Python costs microseconds of overhead per call (the whole budget of a simulation step). So the kernel
 computes the dynamics itself, from the model's arrays, with the classic recursive algorithms written
-here; :mod:`armtune.sim.codegen` emits the same algorithms as straight-line code specialised to one
+here; :mod:`armtune.sim.kernel.codegen` emits the same algorithms as straight-line code specialised to one
 kinematic chain, which is several times faster. Both are tested against Pinocchio.
 
 Array layout (see :func:`pack_structure`, :func:`pack_inertials`):

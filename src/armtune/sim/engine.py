@@ -1,7 +1,7 @@
 """``simulate``: validate a closed-loop request, run it on the compiled kernel or the reference engine.
 
-The compiled kernel (:mod:`armtune.sim.kernel`) is the workhorse; the reference engine
-(:mod:`armtune.sim.reference`) runs the same controllers in a plain Python loop on Pinocchio and
+The compiled kernel (:mod:`armtune.sim.kernel.template`) is the workhorse; the reference engine
+(:mod:`armtune.sim.pinocchio_loop`) runs the same controllers in a plain Python loop on Pinocchio and
 exists to prove the kernel right. Both return a :class:`~armtune.sim.result.SimulationResult`.
 """
 
@@ -15,17 +15,24 @@ from types import ModuleType
 import numba
 import numpy as np
 
-from armtune.controllers.base import Controller
+from armtune.control.base import Controller
 from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
+from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
-from armtune.sim.bundles import ControlData, DisturbanceData, Outputs, PlantData, ReferenceData, SensingData
 from armtune.sim.dynamics import pack_inertials, pack_structure
-from armtune.sim.loader import ALL_FEATURES, load_kernel
+from armtune.sim.kernel.bundles import (
+    ControlData,
+    DisturbanceData,
+    Outputs,
+    PlantData,
+    ReferenceData,
+    SensingData,
+)
+from armtune.sim.kernel.loader import ALL_FEATURES, load_kernel
 from armtune.sim.request import INTEGRATORS, Request, prepare
 from armtune.sim.result import SimulationResult, metrics_rows
 from armtune.sim.sensing import Sensing
-from armtune.trajectories import Trajectory
 
 __all__ = ["INTEGRATORS", "Request", "kernel_features", "kernel_variant", "prepare", "run_kernel", "simulate"]
 
@@ -59,7 +66,7 @@ def _kernel_array(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
 
 
 def kernel_bundles(req: Request, kernel: ModuleType) -> tuple[tuple, ...]:
-    """The six argument bundles of ``kernel.run_range`` (:mod:`armtune.sim.bundles`) for a request.
+    """The six argument bundles of ``kernel.run_range`` (:mod:`armtune.sim.kernel.bundles`) for a request.
 
     Also allocates the outputs; the reference bundle's ``tau_ideal`` is the model torque on the
     reference the kernel computes here first.
@@ -141,7 +148,7 @@ def _zeros(a: np.ndarray) -> bool:
 
 
 def kernel_features(req: Request) -> frozenset[str]:
-    """The kernel features (:data:`armtune.sim.loader.FEATURES`) a request uses.
+    """The kernel features (:data:`armtune.sim.kernel.loader.FEATURES`) a request uses.
 
     A feature is left out only where its inputs are exactly off: friction coefficients all zero,
     wrench and sensor noise all +0.0, every sensing option at its off value, no gain scheduling.
@@ -204,7 +211,7 @@ def run_kernel(
 
     ``features`` picks the compiled variant: None (default) :func:`kernel_variant`, the one
     specialised to the request; a superset of its features runs the same numbers bit for bit (all
-    of :data:`armtune.sim.loader.FEATURES`: the general kernel).
+    of :data:`armtune.sim.kernel.loader.FEATURES`: the general kernel).
     """
     need = kernel_features(req)
     if features is None:
@@ -272,7 +279,7 @@ def simulate(
     disturbance : Disturbance, optional
         Pre-sampled flange wrench and sensor noise (default: none), shared or per candidate.
     integrator : {"rk4", "rk4_sdirk2", "semi_implicit_euler"}
-        Plant integrator; friction is treated implicitly by all (see :mod:`armtune.sim.kernel`):
+        Plant integrator; friction is treated implicitly by all (see :mod:`armtune.sim.kernel.template`):
         RK4 with backward-Euler friction half-steps, with second-order SDIRK friction half-steps, or
         semi-implicit Euler.
     substeps : int
@@ -326,7 +333,7 @@ def simulate(
     if engine == "kernel":
         return run_kernel(req, dynamics)
     if engine == "reference":
-        from armtune.sim.reference import run_reference
+        from armtune.sim.pinocchio_loop import run_reference
 
         return run_reference(req)
     raise SimulationError(f"engine must be 'kernel' or 'reference', got {engine!r}")

@@ -2,7 +2,7 @@
 
 :func:`prepare` checks every argument of :func:`armtune.sim.simulate` once and packs the controllers
 into parameter rows and scheduling tables; the compiled kernel (:mod:`armtune.sim.engine`) and the
-reference engine (:mod:`armtune.sim.reference`) both run the :class:`Request` it returns.
+reference engine (:mod:`armtune.sim.pinocchio_loop`) both run the :class:`Request` it returns.
 """
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from armtune.controllers.base import Controller, Scheduling
+from armtune.control.base import Controller, Scheduling
 from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
+from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
 from armtune.sim.sensing import Sensing
-from armtune.trajectories import Trajectory
 
 INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1, "rk4_sdirk2": 2}
 

@@ -14,8 +14,8 @@ from armtune.sim.sensing import Sensing
 if TYPE_CHECKING:
     import pandas as pd
 
+    from armtune.analysis.metrics import TrackingMetrics
     from armtune.disturbances import Disturbance
-    from armtune.metrics import TrackingMetrics
     from armtune.robot.model import RobotModel
     from armtune.sim.request import Request
 
@@ -197,7 +197,7 @@ class SimulationResult:
     def tracking_errors(self, candidate: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """One candidate's error ``q_ref - q`` [rad] and rate ``qd_ref - qd`` [rad/s], shape (T, n) each.
 
-        For :meth:`armtune.controllers.FuzzyPD.from_errors`: the candidate must have run to the end
+        For :meth:`armtune.control.FuzzyPD.from_errors`: the candidate must have run to the end
         of a recorded simulation.
         """
         self._require_series()
@@ -212,12 +212,12 @@ class SimulationResult:
         return self.q_ref - self.q[candidate], self.qd_ref - self.qd[candidate]
 
     def tracking(self, kind: str = "integral", robot: RobotModel | None = None) -> TrackingMetrics:
-        """Metrics of the recorded series by :func:`armtune.metrics.tracking_metrics`, all candidates.
+        """Metrics of the recorded series (:func:`armtune.analysis.metrics.tracking_metrics`), all candidates.
 
         With ``robot`` (the plant), the flange position error (RMS and max [m]) is included too.
         Failed candidates are +inf.
         """
-        from armtune.metrics import tracking_metrics
+        from armtune.analysis.metrics import tracking_metrics
 
         self._require_series()
         assert self.q is not None and self.tau is not None

@@ -5,7 +5,7 @@ motion, the disturbance realisation (wrench and, today, the sensor noise), the i
 substeps, the Coulomb smoothing speed, the error bound and the step-size check. Every experiment,
 the tuner and the CLI's ``simulate`` and ``tune`` build theirs from a :class:`ScenarioConfig`: the
 ``[robot]``, ``[plant]``, ``[motion]``, ``[disturbance]`` and ``[simulation]`` sections of a config
-file, declared once here (the motion kinds in :mod:`armtune.motions`). An option of the scenario is
+file, declared once here (the motion kinds in :mod:`armtune.motion.kinds`). An option of the scenario is
 one field of one section; :meth:`ScenarioConfig.build` and :meth:`Scenario.simulate` read it from
 there, nothing else repeats it.
 
@@ -36,17 +36,17 @@ from typing import Annotated, Any, ClassVar, Literal
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
-from armtune.controllers.base import Controller
+from armtune.control.base import Controller
 from armtune.disturbances import Disturbance, make_disturbance
 from armtune.errors import ConfigError, KinematicsError, ModelError, SimulationError, TrajectoryError
-from armtune.motions import Motion, PaperCircleMotion
+from armtune.motion import Trajectory
+from armtune.motion.kinds import Motion, PaperCircleMotion
 from armtune.robot.model import ARRAY_FIELDS, RobotModel
 from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, Section, one_of
 from armtune.sections import resolve_file as _resolve_file
 from armtune.sim.engine import SOLVER_REVISION, simulate
 from armtune.sim.result import SimulationResult
 from armtune.sim.sensing import Sensing
-from armtune.trajectories import Trajectory
 
 
 # --- fingerprints ---------------------------------------------------------------------------
@@ -249,7 +249,7 @@ class Scenario:
     @cached_property
     def path_inertia(self) -> tuple[np.ndarray, np.ndarray]:
         """Smallest diagonal inertia along the motion: (plants' minimum, nominal's), shape (n,) each."""
-        from armtune.sim.stepcheck import path_inertia
+        from armtune.analysis.stepcheck import path_inertia
 
         m = np.min([path_inertia(p, self.reference) for p in self.plants], axis=0)
         return m, path_inertia(self.nominal, self.reference)
@@ -257,11 +257,11 @@ class Scenario:
     def check_step(
         self, controllers: Sequence[Controller], mode: str | None = None, *, stability: bool = True
     ) -> Any:
-        """The step-size check of :mod:`armtune.sim.stepcheck` for ``controllers`` (``mode``: the
+        """The step-size check of :mod:`armtune.analysis.stepcheck` for ``controllers`` (``mode``: the
         ``[simulation] step_check`` by default; ``stability=False``: the modes only, a tuner's
         candidates); raises :class:`~armtune.errors.SimulationError` in mode ``"error"`` when the step
         is too coarse, returns the report otherwise (None if off)."""
-        from armtune.sim.stepcheck import check_step
+        from armtune.analysis.stepcheck import check_step
 
         mode = self.options.step_check if mode is None else mode
         return check_step(self, controllers, mode, stability=stability)
@@ -512,7 +512,7 @@ class ScenarioConfig(Section):
         reference = self.build_motion(nominal)
         rotations = None
         if any(self.disturbance.tool_offset):
-            from armtune.metrics import flange_poses
+            from armtune.analysis.metrics import flange_poses
 
             rotations = flange_poses(nominal, reference.q)[:, :3, :3]
         dist = self.disturbance.build(len(reference.t), nominal.n, reference.dt, rotations)

@@ -1,11 +1,11 @@
 """Repeated trials of one motion: the trial loop of iterative learning control (the paper's eq. 17).
 
-:func:`run_trials` runs an :class:`~armtune.controllers.ilc.IterativeLearningPD` over ``trials``
+:func:`run_trials` runs an :class:`~armtune.control.ilc.IterativeLearningPD` over ``trials``
 repetitions of a reference: each trial is one :func:`armtune.simulate` call from the same initial
 state under the same (repeating) disturbance realisation, and between trials the learner's update
-step (:meth:`~armtune.controllers.ilc.IterativeLearningPD.update`) turns the torque the arm received
+step (:meth:`~armtune.control.ilc.IterativeLearningPD.update`) turns the torque the arm received
 into the next trial's feed-forward. What is learned comes back explicit in the :class:`ILCResult`,
-with the trial-domain norms and the trial functional V^j (see :mod:`armtune.controllers.ilc`).
+with the trial-domain norms and the trial functional V^j (see :mod:`armtune.control.ilc`).
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armtune.controllers.ilc import IterativeLearningPD, inertia_along
+from armtune.control.ilc import IterativeLearningPD, inertia_along
 from armtune.disturbances import Disturbance
 from armtune.errors import ControllerError
+from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
 from armtune.sim.engine import simulate
 from armtune.sim.result import SimulationResult
-from armtune.trajectories import Trajectory
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -47,7 +47,7 @@ class ILCResult:
         The simulator's status per trial; the run stops after a trial that is not ``"ok"``.
     iae, ise, max_abs, rms, V : ndarray, shape (N,)
         Total IAE [rad s], ISE [rad^2 s], max |e| [rad], RMS error [rad], and the trial functional
-        V [J s] (see :mod:`armtune.controllers.ilc`); +inf for a failed trial.
+        V [J s] (see :mod:`armtune.control.ilc`); +inf for a failed trial.
     iae_joint, ise_joint, max_abs_joint, rms_joint, V_joint : ndarray, shape (N, n)
         The same per joint.
     initial : ndarray, shape (T, n)

@@ -1,0 +1,251 @@
+"""``armtune tune``: tune a controller's gains on a scenario (one objective, robust or Pareto)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import typer
+from rich.table import Table
+
+from armtune._io import atomic_write_json
+from armtune.cli.app import app, console, err_console, handle_errors
+from armtune.cli.progress import _progress_bar
+from armtune.cli.simulate import (
+    _ARMATURE,
+    _COULOMB,
+    _DIST,
+    _ROBOT,
+    _SCENARIO,
+    _T4,
+    _VISCOUS,
+    CONTROLLERS,
+    _controller,
+    _given,
+    _scenario,
+)
+
+
+@app.command()
+@handle_errors
+def tune(
+    controller: str = typer.Option("fuzzy-pd", help=f"One of {', '.join(CONTROLLERS)}."),
+    optimizer: str = typer.Option(
+        None, help=f"Registered optimiser (idbo, dbo, gwo, bka, pso, de, cmaes; {_T4}).", show_default=False
+    ),
+    budget: int = typer.Option(
+        None,
+        help="Closed-loop simulations (default: population x (iterations + 1) of the table4 schema).",
+        show_default=False,
+    ),
+    population: int = typer.Option(None, help=f"Population size ({_T4}).", show_default=False),
+    per_joint: bool = typer.Option(False, "--per-joint", help="Tune a (Kp, Kd) pair per joint (12-D)."),
+    tune_rules: bool = typer.Option(
+        False, "--tune-rules", help="Also tune the fuzzy rule levels (symmetric tables, 24 more dimensions)."
+    ),
+    cost: str = typer.Option(
+        None, help=f"Cost metric: IAE_sum (the authors' code), IAE, ISE, ... ({_T4}).", show_default=False
+    ),
+    effort_weight: float = typer.Option(
+        None, help=f"Weight of the control effort in the cost ({_T4}).", show_default=False
+    ),
+    rules: str = typer.Option(
+        None,
+        help="Fuzzy rule table of the fuzzy controllers (default: the table4 schema's).",
+        show_default=False,
+    ),
+    robot: str = _ROBOT,
+    armature: float = _ARMATURE,
+    viscous: float = _VISCOUS,
+    coulomb: float = _COULOMB,
+    disturbance: str = _DIST,
+    seed: int = typer.Option(None, help=f"Seed of the optimiser ({_T4}).", show_default=False),
+    disturbance_seed: int = typer.Option(
+        None, help=f"Seed of the disturbance draw ({_SCENARIO}).", show_default=False
+    ),
+    out: str = typer.Option("results/tune", "--out", help="Results folder (checkpoint inside)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue a stopped run from its checkpoint."),
+    pareto: bool = typer.Option(
+        False,
+        "--pareto",
+        help="The Pareto front of --objectives by NSGA-II (pymoo) instead (--optimizer, --cost unused).",
+    ),
+    objectives: str = typer.Option(
+        "IAE,torque_rate_sq",
+        help="The two objectives of --pareto, comma-separated (e.g. IAE,feedback_effort_sq).",
+    ),
+    robust: int = typer.Option(
+        0,
+        "--robust",
+        help="K > 0: the cost over K disturbance and mass-mismatch draws, simulated in one batch.",
+    ),
+    risk: str = typer.Option("mean", help="How --robust reduces the K costs: mean or cvar."),
+    alpha: float = typer.Option(0.9, help="CVaR level of --risk cvar, in [0, 1)."),
+    mass_spread: float = typer.Option(0.1, help="--robust link mass factors uniform in [1 - s, 1 + s]."),
+) -> None:
+    """Tune a controller's base gains with an optimiser on the paper's circle (Table 4 scenario).
+
+    --pareto writes the front (pareto.csv, pareto.json, pareto.png); --robust K tunes the mean or CVaR
+    over K draws (the disturbance preset and seed are the scenario's) and writes robust.png/csv.
+    """
+    from pathlib import Path
+
+    import numpy as np
+
+    from armtune.experiments.schema import validate
+    from armtune.experiments.table4 import ControllerSection, OptimizerSection
+    from armtune.plotting.table4 import plot_convergence
+    from armtune.sim.scenario import ScenarioConfig
+    from armtune.tuning.problem import Cost, GainSpace
+    from armtune.tuning.problem import tune as run_tune
+    from armtune.tuning.robust import Robustness
+
+    scenario = _scenario(robot, armature, viscous, coulomb, disturbance, disturbance_seed)
+    o = validate(
+        OptimizerSection,
+        _given(name=optimizer, population=population, seed=seed, cost=cost, effort_weight=effort_weight),
+        "(command-line options)",
+        None,
+    )
+    optimizer, population, seed, cost, effort_weight = o.name, o.population, o.seed, o.cost, o.effort_weight
+    budget = o.population * (o.iterations + 1) if budget is None else budget
+    drawn = ScenarioConfig().disturbance
+    rob = (
+        Robustness(
+            draws=robust,
+            mass_spread=mass_spread,
+            preset=drawn.preset if disturbance is None else disturbance,
+            seed=drawn.seed if disturbance_seed is None else disturbance_seed,
+            risk=risk,
+            alpha=alpha,
+        )
+        if robust
+        else None
+    )
+    base = ControllerSection()
+    template = _controller(controller, base.kp, base.kd, rules, scenario)
+    space = GainSpace(template, per_joint=per_joint, tune_rules=tune_rules)
+    folder = Path(out)
+    if pareto:
+        _tune_pareto(scenario, space, objectives, rob, population, budget, seed, folder, resume, out)
+        return
+    with _progress_bar() as bar:
+        task = bar.add_task(f"tuning {controller} with {optimizer}", total=budget)
+
+        def progress(info: Any) -> None:
+            bar.update(
+                task,
+                completed=min(info.n_evals, budget),
+                description=f"tuning {controller} with {optimizer}: best {cost} {info.f:.6g}",
+            )
+
+        try:
+            res = run_tune(
+                scenario,
+                space,
+                rng=np.random.default_rng(seed),
+                algorithm=optimizer,
+                population=population,
+                max_evals=budget,
+                cost=Cost(cost, effort_weight=effort_weight),
+                checkpoint=folder / "checkpoint.json",
+                resume=resume,
+                callback=progress,
+                seed=seed,
+                robust=rob,
+            )
+        except KeyboardInterrupt:
+            err_console.print(
+                f"stopped; the evaluations so far are saved. Resume with: armtune tune --out {out} "
+                "--resume (and the same options)"
+            )
+            raise typer.Exit(130) from None
+    atomic_write_json(folder / "tuning.json", res.as_dict() | {"timing": res.timing()})
+    evals, best = res.convergence()
+    plot_convergence(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
+    final = scenario.simulate([res.controller], record=True)
+    final.plot(folder / "tracking.png")
+    table = Table(title=f"tuned {controller} ({optimizer}, {res.optimizer.n_evals} evaluations)")
+    table.add_column("parameter")
+    table.add_column("value", justify="right")
+    for name, value in zip(res.names, res.x, strict=True):
+        table.add_row(name, f"{value:.4f}")
+    table.add_row(f"cost ({cost})", f"{res.cost:.6g}")
+    table.add_row("IAE [rad s]", f"{final.metric('IAE')[0]:.6g}")
+    table.add_row("wall time [s]", f"{res.wall_time:.1f}")
+    files = "tuning.json, convergence.png, tracking.png, checkpoint.json"
+    if rob is not None:
+        from armtune._io import atomic_write_text
+        from armtune.plotting.robust import plot_draw_costs
+        from armtune.tuning.robust import RobustScenario
+
+        draws = RobustScenario(scenario, rob).draw_values(
+            [res.controller], Cost(cost, effort_weight=effort_weight)
+        )[0]
+        lines = ["draw,cost", *(f"{k},{float(v)!r}" for k, v in enumerate(draws))]
+        atomic_write_text(folder / "robust.csv", "\n".join(lines) + "\n")
+        plot_draw_costs({"tuned": draws}, folder / "robust.png", alpha=alpha, ylabel=cost)
+        table.add_row(f"{cost} over draws: min / max", f"{draws.min():.6g} / {draws.max():.6g}")
+        files += ", robust.csv, robust.png"
+    console.print(table)
+    console.print(f"results: {folder} ({files})")
+
+
+def _tune_pareto(
+    scenario: Any,
+    space: Any,
+    objectives: str,
+    robust: Any,
+    population: int,
+    budget: int,
+    seed: int,
+    folder: Any,
+    resume: bool,
+    out: str,
+) -> None:
+    """``armtune tune --pareto``: :func:`armtune.tuning.pareto.tune_pareto`, then its files and table."""
+    import numpy as np
+
+    from armtune.tuning.pareto import tune_pareto
+
+    names = [o.strip() for o in objectives.split(",") if o.strip()]
+    with _progress_bar() as bar:
+        task = bar.add_task("NSGA-II Pareto front", total=budget)
+
+        def progress(p: Any) -> None:
+            bar.update(
+                task, completed=min(p.n_evals, budget), description=f"NSGA-II: front of {p.front_size}"
+            )
+
+        try:
+            res = tune_pareto(
+                scenario,
+                space,
+                names,
+                rng=np.random.default_rng(seed),
+                pop_size=population,
+                max_evals=budget,
+                checkpoint=folder / "pareto-checkpoint.json",
+                resume=resume,
+                callback=progress,
+                seed=seed,
+                robust=robust,
+            )
+        except KeyboardInterrupt:
+            err_console.print(
+                f"stopped; the evaluations so far are saved. Resume with: armtune tune --pareto --out {out} "
+                "--resume (and the same options)"
+            )
+            raise typer.Exit(130) from None
+    res.to_frame().to_csv(folder / "pareto.csv", index=False)
+    atomic_write_json(folder / "pareto.json", res.as_dict())
+    res.plot(folder / "pareto.png")
+    table = Table(title=f"Pareto front ({res.evaluations} evaluations, {len(res.F)} points)")
+    for name in res.names:
+        table.add_column(name, justify="right")
+    for name, unit in zip(res.objectives, res.units, strict=True):
+        table.add_column(f"{name} [{unit}]" if unit else name, justify="right")
+    table.add_column("knee")
+    for i, (x, f) in enumerate(zip(res.x, res.F, strict=True)):
+        table.add_row(*(f"{v:.4f}" for v in x), *(f"{v:.6g}" for v in f), "*" if i == res.knee else "")
+    console.print(table)
+    console.print(f"results: {folder} (pareto.csv, pareto.json, pareto.png, pareto-checkpoint.json)")

@@ -1,0 +1,721 @@
+"""Run registered experiments into results folders, resume them, and reproduce the whole paper.
+
+One experiment run writes one folder::
+
+    config.toml     the resolved configuration (``armtune run config.toml`` reruns it)
+    manifest.json   experiment id and version, title, budget, status, seeds, start/end time, wall time,
+                    armtune and dependency versions, git commit, machine, files, and ``timing``
+                    (the experiment's own wall times and per-process counts: the only place they live,
+                    so that the tables of a resumed run are byte-identical to an uninterrupted one)
+    summary.md      the headline paper-vs-ours tables (summary.json: the same as data)
+    ...             the experiment's own tables (*.md, *.csv), metrics.json, series (*.npz), figures
+                    (*.png and *.svg) and its checkpoint/ folder
+
+:func:`reproduce` writes one such folder per experiment under a top folder that holds its own
+``manifest.json`` (``experiment = "reproduce"``, ``experiments`` = the subfolder names) and
+``summary.md`` (every headline table).
+
+Nothing is lost to an interruption: Table 1 checkpoints every finished run and Table 4 every
+evaluated population (atomic writes); ``resume=True`` continues them with results bit-identical to an
+uninterrupted run, and skips an experiment whose folder already holds a complete run of the same
+configuration. A ``KeyboardInterrupt`` marks the manifest ``interrupted`` and propagates.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from armtune._io import DEPENDENCIES
+from armtune._io import atomic_write_json as _write_json
+from armtune._io import atomic_write_text as _atomic_text
+from armtune._io import package_versions as dependency_versions
+from armtune._version import __version__
+from armtune.campaign import Executor, ExecutorSpec
+from armtune.errors import ConfigError
+from armtune.experiments.registry import (
+    experiment_names,
+    get_experiment,
+    load_config,
+    shipped_config,
+    to_toml,
+)
+from armtune.experiments.schema import ExperimentConfigFile, Table1ConfigFile
+from armtune.results.summary import Summary, summary_markdown
+
+if TYPE_CHECKING:
+    from armtune.experiments.ilc import ILCConfig, ILCExperimentResult
+    from armtune.experiments.montecarlo import MonteCarloConfig, MonteCarloResult
+    from armtune.experiments.table1 import Table1Result
+    from armtune.experiments.table4 import Table4Config, Table4Result
+    from armtune.experiments.table4_v2 import Table4V2Config, Table4V2Result
+    from armtune.experiments.tuners import TunersConfig, TunersResult
+
+PAPER = (
+    "Improved DBO algorithm tunes fuzzy-PD controller for robot manipulator trajectory tracking "
+    "(doi 10.1177/17483026251331506)"
+)
+
+
+@dataclass(frozen=True)
+class StepProgress:
+    """What a ``progress`` callback sees.
+
+    Attributes
+    ----------
+    experiment : str
+        Experiment name.
+    step : str
+        Stable name of the current step (a new step restarts the bar and its ETA).
+    detail : str
+        Changing description.
+    done, total : int, optional
+        Units finished and in all (runs, iterations), None for a step without a count.
+    best : float, optional
+        Best cost so far, with ``best_label`` naming it.
+    """
+
+    experiment: str
+    step: str
+    detail: str = ""
+    done: int | None = None
+    total: int | None = None
+    best: float | None = None
+    best_label: str = ""
+
+
+ProgressFn = Callable[[StepProgress], None]
+#: Where campaigns run: an executor, a spec or name built with the config's workers, None for local.
+ExecutorChoice = Executor | ExecutorSpec | str | None
+
+
+@dataclass(frozen=True)
+class ExperimentOutcome:
+    """One experiment's run: its folder, status (``complete`` or ``skipped``), wall time, summary."""
+
+    name: str
+    id: str
+    folder: Path
+    status: str
+    wall_time_s: float
+    summary: Summary
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "id": self.id,
+            "folder": str(self.folder),
+            "status": self.status,
+            "wall_time_s": self.wall_time_s,
+            "summary": self.summary.to_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class ReproduceOutcome:
+    """Every experiment of a :func:`reproduce` call."""
+
+    folder: Path
+    budget: str
+    outcomes: tuple[ExperimentOutcome, ...]
+    wall_time_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "folder": str(self.folder),
+            "budget": self.budget,
+            "wall_time_s": self.wall_time_s,
+            "experiments": [o.to_dict() for o in self.outcomes],
+        }
+
+
+# --- provenance -----------------------------------------------------------------------------
+def _git(args: Sequence[str], cwd: Path) -> str | None:
+    try:
+        res = subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return res.stdout.strip() if res.returncode == 0 else None
+
+
+def git_state() -> dict[str, Any]:
+    """``git_commit`` (HEAD of the checkout armtune runs from, else None) and ``git_dirty``."""
+    pkg = Path(__file__).resolve().parents[1]
+    top = _git(["rev-parse", "--show-toplevel"], pkg)
+    if top is None or (Path(top) / "src" / "armtune").resolve() != pkg:
+        return {"git_commit": None, "git_dirty": None}
+    status = _git(["status", "--porcelain", "--untracked-files=no"], Path(top))
+    return {"git_commit": _git(["rev-parse", "HEAD"], Path(top)), "git_dirty": bool(status)}
+
+
+def machine() -> dict[str, Any]:
+    """Platform, Python and CPU count."""
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "python": sys.version.split()[0],
+        "python_implementation": platform.python_implementation(),
+        "cpu_count": os.cpu_count(),
+    }
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def read_manifest(folder: str | Path) -> dict[str, Any] | None:
+    """A results folder's manifest, or None if it has none (or an unreadable one)."""
+    path = Path(folder) / "manifest.json"
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def kernel_cache() -> dict[str, Any]:
+    """The compiled-kernel cache folder and whether it held no kernel yet (a run that compiles it)."""
+    from armtune.sim.kernel.loader import cache_dir
+
+    folder = cache_dir()
+    return {"dir": str(folder), "empty_at_start": not any(folder.glob("armtune_kernel_*.py"))}
+
+
+def _provenance() -> dict[str, Any]:
+    return {
+        "armtune_version": __version__,
+        "dependencies": dependency_versions(),
+        **git_state(),
+        "machine": machine(),
+        "kernel_cache": kernel_cache(),
+        "command": " ".join(shlex.quote(a) for a in sys.argv),
+    }
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(
+        str(p.relative_to(folder))
+        for p in folder.rglob("*")
+        if p.is_file() and "checkpoint" not in p.relative_to(folder).parts and not p.name.endswith(".tmp")
+    )
+
+
+# --- the experiments (their registry entries name these runners) -----------------------------
+def run_table1_config(
+    cfg: Table1ConfigFile, out: Path, resume: bool, note: ProgressFn, executor: ExecutorChoice = None
+) -> Table1Result:
+    """Table 1 from its config file, with progress events; its runs go to ``executor``."""
+    from armtune.experiments.table1 import run_table1
+
+    c = cfg.to_config()
+
+    def progress(p: Any) -> None:
+        note(
+            StepProgress(
+                "table1",
+                "runs",
+                f"{p.handling} {p.problem} {p.algorithm}",
+                p.done,
+                p.total,
+                float(p.best),
+                "in cell",
+            )
+        )
+
+    note(
+        StepProgress(
+            "table1",
+            "runs",
+            "starting the runs",
+            0,
+            len(c.handling) * len(c.problems) * len(c.algorithms) * c.runs,
+        )
+    )
+    res = run_table1(
+        out,
+        runs=c.runs,
+        evals=c.evals,
+        seed=c.seed,
+        algorithms=c.algorithms,
+        problems=c.problems,
+        handling=c.handling,
+        pop_size=c.pop_size,
+        experiment=c.experiment,
+        resume=resume,
+        workers=cfg.execution.workers,
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+        executor=executor,
+    )
+    note(StepProgress("table1", "write", "tables and figures written"))
+    return res
+
+
+def run_table4_config(cfg: Table4Config, out: Path, resume: bool, note: ProgressFn) -> Table4Result:
+    """Table 4 from its config file, with progress events."""
+    from armtune.experiments.table4 import run_table4
+
+    checkpoint = out / "checkpoint" / "tuning.json"
+    o = cfg.optimizer
+
+    def progress(p: Any) -> None:
+        if p.stage == "tuning":
+            best = float(p.best) if np.isfinite(p.best) else None
+            detail = f"tuning DBO-fuzzy-PD ({o.name}, population {o.population})"
+            note(StepProgress("table4", "tuning", detail, p.iteration, p.iterations, best, o.cost))
+            return
+        detail = p.stage
+        if p.stage.startswith("PD run"):
+            detail += "; a fresh install compiles the simulation kernel here (about a minute, once)"
+        note(StepProgress("table4", p.stage.split(" (")[0], detail))
+
+    return run_table4(
+        out,
+        cfg,
+        resume=resume and checkpoint.is_file(),
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+    )
+
+
+def run_table4_v2_config(cfg: Table4V2Config, out: Path, resume: bool, note: ProgressFn) -> Table4V2Result:
+    """Table 4 v2 from its config file, with the runner's progress events."""
+    from armtune.experiments.table4 import Table4Progress
+    from armtune.experiments.table4_v2 import run_table4_v2
+
+    o = cfg.optimizer
+
+    def progress(p: Table4Progress) -> None:
+        if p.stage.startswith("tuning"):
+            best = float(p.best) if np.isfinite(p.best) else None
+            note(
+                StepProgress(
+                    "table4-v2", p.stage, f"{p.stage} ({o.name})", p.iteration, p.iterations, best, "cost"
+                )
+            )
+            return
+        note(StepProgress("table4-v2", p.stage.split(" (")[0], p.stage))
+
+    return run_table4_v2(
+        out,
+        cfg,
+        resume=resume,
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+    )
+
+
+def run_ilc_config(cfg: ILCConfig, out: Path, resume: bool, note: ProgressFn) -> ILCExperimentResult:
+    """The ILC experiment from its config file, with progress events (it has no checkpoint)."""
+    from armtune.experiments.ilc import run_ilc
+
+    return run_ilc(
+        out,
+        cfg,
+        figures=cfg.output.figures,
+        progress=lambda s: note(StepProgress("ilc", s.split(",")[0], s)),
+        extra_formats=cfg.extra_formats,
+    )
+
+
+def run_montecarlo_config(
+    cfg: MonteCarloConfig, out: Path, resume: bool, note: ProgressFn, executor: ExecutorChoice = None
+) -> MonteCarloResult:
+    """The Monte-Carlo experiment from its config file, with progress events; its draws go to ``executor``."""
+    from armtune.experiments.montecarlo import run_montecarlo
+
+    def progress(p: Any) -> None:
+        if p.stage == "tuning":
+            best = float(p.best) if np.isfinite(p.best) else None
+            note(
+                StepProgress(
+                    "montecarlo", "tuning", "tuning DBO-fuzzy-PD", p.done, p.total, best, cfg.optimizer.cost
+                )
+            )
+        elif p.stage == "draws":
+            m = cfg.montecarlo
+            detail = f"{m.draws} draws in tasks of {m.chunk}"
+            note(StepProgress("montecarlo", "draws", detail, p.done, p.total))
+        else:
+            note(StepProgress("montecarlo", p.stage, p.stage))
+
+    return run_montecarlo(
+        out,
+        cfg,
+        resume=resume,
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+        executor=executor,
+    )
+
+
+def run_tuners_config(
+    cfg: TunersConfig, out: Path, resume: bool, note: ProgressFn, executor: ExecutorChoice = None
+) -> TunersResult:
+    """The tuner comparison from its config file, with progress events; its runs go to ``executor``."""
+    from armtune.experiments.tuners import cells, run_tuners
+
+    total = len(cells(cfg)) * cfg.comparison.seeds
+    best: dict[tuple[str, int], float] = {}
+
+    def progress(p: Any) -> None:
+        k = (p.space, p.budget)
+        best[k] = min(best.get(k, np.inf), p.cost)
+        detail = f"{p.space} {p.budget} simulations {p.algorithm} seed {p.seed}"
+        note(StepProgress("tuners", "runs", detail, p.done, total, best[k], "in space"))
+
+    note(StepProgress("tuners", "runs", "starting the runs", 0, total))
+    res = run_tuners(
+        out,
+        cfg,
+        resume=resume,
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+        executor=executor,
+    )
+    note(StepProgress("tuners", "write", "tables and figures written"))
+    return res
+
+
+# --- folders --------------------------------------------------------------------------------
+def _flat(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out |= _flat(v, f"{prefix}{k}.")
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _check_folder(folder: Path, cfg: ExperimentConfigFile, resume: bool, overwrite: bool) -> str:
+    """What to do with ``folder``: ``fresh``, ``overwrite``, ``resume`` or ``skip`` (or raise)."""
+    if not folder.exists() or (folder.is_dir() and not any(folder.iterdir())):
+        return "fresh"
+    if not folder.is_dir():
+        raise ConfigError(f"{folder} is a file; choose another --out")
+    name = get_experiment(cfg.experiment).name
+    manifest = read_manifest(folder)
+    ours = manifest is not None or (folder / "checkpoint").is_dir()
+    if overwrite:
+        if not ours:
+            raise ConfigError(f"{folder} holds files armtune did not write; choose another --out or empty it")
+        return "overwrite"
+    if not resume:
+        state = f" ({manifest.get('status', 'unknown')})" if manifest else ""
+        raise ConfigError(
+            f"{folder} already holds a {name} run{state}; pass --resume to continue it (a complete one is "
+            "kept) or --overwrite to start afresh"
+        )
+    if not ours:
+        raise ConfigError(f"{folder} holds files armtune did not write; choose another --out or empty it")
+    previous = folder / "config.toml"
+    if previous.is_file():
+        old = load_config(previous)
+        if type(old) is not type(cfg):
+            raise ConfigError(
+                f"{folder} holds a run of {old.experiment}, not {cfg.experiment}; choose another --out"
+            )
+        a, b = _flat(old.identity()), _flat(cfg.identity())
+        diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+        if diff:
+            raise ConfigError(
+                f"{folder} holds a run of another configuration ({', '.join(diff)} differ); resume with the "
+                "same config, or pass --overwrite to start afresh"
+            )
+    if manifest and manifest.get("status") == "complete" and (folder / "summary.json").is_file():
+        return "skip"
+    return "resume"
+
+
+def _manifest(cfg: ExperimentConfigFile, **extra: Any) -> dict[str, Any]:
+    exp = get_experiment(cfg.experiment)
+    return {
+        "experiment": exp.name,
+        "id": exp.id,
+        "version": exp.version,
+        "title": exp.title,
+        "reproduces": exp.outputs,
+        "paper": PAPER,
+        "budget": cfg.budget,
+        "seeds": cfg.seeds(),
+    } | extra
+
+
+def run_config(
+    cfg: ExperimentConfigFile,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: ProgressFn | None = None,
+    executor: ExecutorChoice = None,
+) -> ExperimentOutcome:
+    """Run one validated experiment config into ``out_dir``.
+
+    Parameters
+    ----------
+    cfg : ExperimentConfigFile
+        From :func:`~armtune.experiments.registry.load_config` or
+        :func:`~armtune.experiments.registry.shipped_config`.
+    out_dir : str or Path
+        The experiment's results folder.
+    resume : bool
+        Continue a stopped run in ``out_dir`` (same configuration required); a complete one is kept
+        and only summarised.
+    overwrite : bool
+        Delete a previous armtune run in ``out_dir`` first.
+    progress : callable, optional
+        Called with :class:`StepProgress` events.
+    executor : Executor, ExecutorSpec or str, optional
+        Where a campaign's tasks run (:mod:`armtune.campaign`; Table 1's runs): an executor (left
+        open), or a spec or name (``local``, ``ray``) built with the config's ``execution.workers``.
+        Default local. The numbers do not depend on it; other experiments run in this process.
+
+    Raises
+    ------
+    ConfigError
+        If ``out_dir`` holds another run and neither flag says what to do with it, or a run of another
+        configuration is to be resumed.
+    KeyboardInterrupt
+        Propagated after the manifest is marked ``interrupted`` (the checkpoints are on disk).
+    """
+    folder = Path(out_dir)
+    return _run_in(cfg, folder, _check_folder(folder, cfg, resume, overwrite), progress, executor)
+
+
+def _executor_label(executor: ExecutorChoice) -> str:
+    if isinstance(executor, Executor):
+        return executor.describe()
+    spec = ExecutorSpec(executor) if isinstance(executor, str) else executor or ExecutorSpec()
+    if spec.name == "ray":
+        return f"ray ({spec.address or 'started on this machine'})"
+    return spec.name
+
+
+def _run_in(
+    cfg: ExperimentConfigFile,
+    folder: Path,
+    action: str,
+    progress: ProgressFn | None,
+    executor: ExecutorChoice = None,
+) -> ExperimentOutcome:
+    """:func:`run_config` once :func:`_check_folder` has said what to do with ``folder``."""
+    exp = get_experiment(cfg.experiment)
+    note = progress or (lambda p: None)
+    if action == "skip":
+        summary = Summary.from_dict(json.loads((folder / "summary.json").read_text(encoding="utf-8")))
+        note(StepProgress(exp.name, "done", "complete already (kept)", 1, 1))
+        old = read_manifest(folder) or {}
+        return ExperimentOutcome(
+            exp.slug, exp.id, folder, "skipped", float(old.get("wall_time_s", 0.0)), summary
+        )
+    if action == "overwrite":
+        shutil.rmtree(folder)
+    previous = read_manifest(folder) if action == "resume" else None
+    folder.mkdir(parents=True, exist_ok=True)
+    rerun = f"armtune run {shlex.quote(str(folder / 'config.toml'))} --out {shlex.quote(str(folder))}"
+    _atomic_text(
+        folder / "config.toml",
+        to_toml(cfg, f"The resolved configuration of this run. Rerun it with:\n  {rerun}"),
+    )
+    started, t0 = _now(), time.perf_counter()
+    base = _manifest(
+        cfg,
+        started=started,
+        created=started,
+        resumed=action == "resume",
+        sessions=int((previous or {}).get("sessions", 0)) + 1,
+        executor=_executor_label(executor) if exp.campaign else "this process",
+        **_provenance(),
+    )
+    before = float((previous or {}).get("wall_time_total_s", 0.0))
+
+    def manifest(status: str, **extra: Any) -> None:
+        wall = time.perf_counter() - t0
+        _write_json(
+            folder / "manifest.json",
+            base | {"status": status, "wall_time_s": wall, "wall_time_total_s": before + wall} | extra,
+        )
+
+    manifest("running", finished=None)
+    try:
+        result = exp.run(cfg, folder, action == "resume", note, executor)
+        summary = exp.summarize(result, cfg.budget)
+    except KeyboardInterrupt:
+        manifest("interrupted", finished=_now())
+        raise
+    except BaseException as exc:
+        if (
+            action == "fresh"
+            and not (set(_files(folder)) - {"config.toml", "manifest.json"})
+            and not (folder / "checkpoint").exists()
+        ):
+            shutil.rmtree(folder, ignore_errors=True)
+        else:
+            manifest("failed", finished=_now(), error=f"{type(exc).__name__}: {exc}")
+        raise
+    _write_json(folder / "summary.json", summary.to_dict())
+    _atomic_text(folder / "summary.md", summary_markdown([summary], title=f"{exp.id}: paper vs ours"))
+    wall = time.perf_counter() - t0
+    timing = result.timing() if hasattr(result, "timing") else {}
+    manifest("complete", finished=_now(), files=_files(folder), timing=timing)
+    note(StepProgress(exp.name, "done", f"done in {wall:.0f} s", 1, 1))
+    return ExperimentOutcome(exp.slug, exp.id, folder, "complete", wall, summary)
+
+
+def run_file(
+    path: str | Path,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: ProgressFn | None = None,
+    executor: ExecutorChoice = None,
+) -> ExperimentOutcome:
+    """Load, validate and run a user's experiment TOML (see :func:`run_config`)."""
+    return run_config(
+        load_config(path), out_dir, resume=resume, overwrite=overwrite, progress=progress, executor=executor
+    )
+
+
+def reproduce(
+    out_dir: str | Path,
+    names: Sequence[str] | None = None,
+    *,
+    budget: str = "quick",
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: ProgressFn | None = None,
+    executor: ExecutorChoice = None,
+) -> ReproduceOutcome:
+    """Run the paper's experiments (default all, in the paper's order) on a shipped budget.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Top results folder; experiment ``name`` goes to ``out_dir/name``.
+    names : sequence of str, optional
+        Experiment names or ids (default :func:`~armtune.experiments.registry.experiment_names`).
+    budget : {"quick", "full"}
+        The quick budget (minutes) or the paper's.
+    resume, overwrite, progress, executor
+        As for :func:`run_config`, per experiment. Every folder is checked before anything runs.
+    """
+    keys = list(dict.fromkeys(get_experiment(n).slug for n in (names or experiment_names())))
+    cfgs = [shipped_config(k, budget) for k in keys]
+    top = Path(out_dir)
+    if top.exists() and not top.is_dir():
+        raise ConfigError(f"{top} is a file; choose another --out")
+    actions = [_check_folder(top / k, c, resume, overwrite) for k, c in zip(keys, cfgs, strict=True)]
+    top.mkdir(parents=True, exist_ok=True)
+    started, t0 = _now(), time.perf_counter()
+    base = {
+        "experiment": "reproduce",
+        "id": "reproduce",
+        "version": 1,
+        "title": f"Reproduction of the paper ({budget} budget): {', '.join(keys)}",
+        "paper": PAPER,
+        "budget": budget,
+        "experiments": keys,
+        "seeds": {k: c.seeds() for k, c in zip(keys, cfgs, strict=True)},
+        "started": started,
+        **_provenance(),
+    }
+
+    def manifest(status: str, **extra: Any) -> None:
+        _write_json(
+            top / "manifest.json", base | {"status": status, "wall_time_s": time.perf_counter() - t0} | extra
+        )
+
+    manifest("running", finished=None)
+    outcomes = []
+    try:
+        for key, cfg, action in zip(keys, cfgs, actions, strict=True):
+            outcomes.append(_run_in(cfg, top / key, action, progress, executor))
+    except KeyboardInterrupt:
+        manifest("interrupted", finished=_now(), done=[o.name for o in outcomes])
+        raise
+    except BaseException as exc:
+        manifest(
+            "failed", finished=_now(), done=[o.name for o in outcomes], error=f"{type(exc).__name__}: {exc}"
+        )
+        raise
+    wall = time.perf_counter() - t0
+    summaries = [o.summary for o in outcomes]
+    times = ", ".join(
+        f"{o.name} {o.wall_time_s:.0f} s" + (" (earlier)" if o.status == "skipped" else "") for o in outcomes
+    )
+    preamble = (
+        f"Paper: *{PAPER}*. Budget: **{budget}**. armtune {__version__}"
+        + (f", commit {base['git_commit'][:10]}" if base.get("git_commit") else "")
+        + f". Wall time {wall:.0f} s ({times}) on {os.cpu_count()} CPUs. Every experiment's full tables, "
+        "figures and configuration are in its subfolder."
+    )
+    _atomic_text(
+        top / "summary.md",
+        summary_markdown(summaries, title="armtune reproduce: paper vs ours", preamble=preamble),
+    )
+    _write_json(top / "summary.json", {"budget": budget, "experiments": [s.to_dict() for s in summaries]})
+    manifest(
+        "complete",
+        finished=_now(),
+        experiment_wall_times_s={o.name: o.wall_time_s for o in outcomes},
+        files=[p for p in _files(top) if "/" not in p],
+    )
+    return ReproduceOutcome(top, budget, tuple(outcomes), wall)
+
+
+def build_report_if_available(folder: str | Path) -> tuple[Path | None, str]:
+    """Build ``folder/report.html`` with :func:`armtune.results.report.build_report` if that module exists.
+
+    Returns
+    -------
+    (path or None, note)
+        The page, or None with a one-line reason (module missing, or the report failed).
+    """
+    try:
+        from armtune.results.report import build_report  # type: ignore[import-not-found, unused-ignore]
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("armtune.results.report",):
+            raise
+        return None, "no HTML report: this armtune has no armtune.results.report module"
+    try:
+        return Path(build_report(folder)), ""
+    except Exception as exc:  # the results are complete; a failing report must not hide them
+        return None, f"the HTML report failed ({type(exc).__name__}: {exc})"
+
+
+__all__ = [
+    "DEPENDENCIES",
+    "ExperimentOutcome",
+    "ReproduceOutcome",
+    "StepProgress",
+    "build_report_if_available",
+    "dependency_versions",
+    "git_state",
+    "kernel_cache",
+    "machine",
+    "read_manifest",
+    "reproduce",
+    "run_config",
+    "run_file",
+]

@@ -1,0 +1,67 @@
+"""Tuning a controller's gains on a scenario: the search space and cost, single-objective tuning,
+robust tuning over plant and disturbance draws, Pareto fronts and cost landscapes.
+"""
+
+from armtune.tuning.cost_landscape import (
+    Landscape,
+    landscape,
+)
+from armtune.tuning.pareto import (
+    UNITS,
+    ParetoProgress,
+    ParetoResult,
+    VectorLog,
+    knee_index,
+    non_dominated,
+    objective_label,
+    pareto_search,
+    tune_pareto,
+)
+from armtune.tuning.problem import (
+    COST_METRICS,
+    META_PARTS,
+    Cost,
+    EvaluationLog,
+    GainSpace,
+    TuningProblem,
+    TuningResult,
+    checkpoint_meta,
+    meta_difference,
+    tune,
+)
+from armtune.tuning.robust import (
+    RISKS,
+    Robustness,
+    RobustScenario,
+    risk_measure,
+    tail_weights,
+)
+
+__all__ = [
+    "COST_METRICS",
+    "META_PARTS",
+    "RISKS",
+    "UNITS",
+    "Cost",
+    "EvaluationLog",
+    "GainSpace",
+    "Landscape",
+    "ParetoProgress",
+    "ParetoResult",
+    "RobustScenario",
+    "Robustness",
+    "TuningProblem",
+    "TuningResult",
+    "VectorLog",
+    "checkpoint_meta",
+    "knee_index",
+    "landscape",
+    "meta_difference",
+    "non_dominated",
+    "objective_label",
+    "pareto_search",
+    "risk_measure",
+    "tail_weights",
+    "tune",
+    "tune_pareto",
+]

@@ -1,0 +1,580 @@
+"""The one bridge from a gain vector to a cost: decode, simulate the whole population, score.
+
+A :class:`TuningProblem` is an :class:`armtune.optim.Problem` whose objective runs closed-loop
+simulations: each row of the population matrix becomes a controller (:class:`GainSpace`), the whole
+population is simulated as one batch by the compiled kernel on a fixed, seeded
+:class:`~armtune.sim.scenario.Scenario` (same motion, same disturbance realisation, same plant),
+and :class:`Cost` turns each candidate's metrics into a number. A candidate that diverges, leaves
+its joint limits or breaks the error bound costs +inf, which the optimiser treats as infeasible and
+counts; the rest of the population is unaffected. Any registered optimiser can tune
+(``algorithm="de"`` or ``"cmaes"`` for the baselines). With ``robust=``
+(:class:`~armtune.tuning.robust.Robustness`) a candidate's cost is the mean or the CVaR over K disturbance
+and mass-mismatch draws, the population simulated as one batch of ``population x K``;
+:func:`armtune.tuning.pareto.tune_pareto` finds the front of two costs instead.
+
+Long runs lose nothing: :func:`tune` can keep an evaluation log on disk (written atomically after
+every population). The objective is deterministic, so resuming replays the optimiser from its seed
+and answers the logged evaluations from the log: the resumed run ends bit-identical to an
+uninterrupted one. The log records what it was computed on: the scenario's fingerprint
+(:meth:`~armtune.sim.scenario.Scenario.identity`), the gain space (with a digest of the template
+controller), the cost, the robust draws and the optimiser (algorithm, budget, seed, parameters); a
+resume against anything else is refused with one line naming what differs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armtune._io import atomic_write_text
+from armtune.control.base import Controller
+from armtune.control.rules import SchedulerRules
+from armtune.errors import OptimizationError, ResultsError
+from armtune.optim import IterationInfo, Problem, Result, minimize
+from armtune.sim import SimulationResult
+from armtune.sim.scenario import Scenario, digest, identity_difference
+from armtune.tuning.robust import Robustness, RobustScenario
+
+COST_METRICS = (
+    "IAE",
+    "IAE_sum",
+    "ISE",
+    "ISE_sum",
+    "ITAE",
+    "ITAE_sum",
+    "ITSE",
+    "ITSE_sum",
+    "torque_rate_sq",
+    "feedback_effort_sq",
+)
+
+
+@dataclass(frozen=True)
+class Cost:
+    """Scalar cost of a candidate from its simulation metrics.
+
+    ``cost = sum_j metric_j + effort_weight * sum_j effort_sq_j + saturation_weight * sum_j t_sat_j
+    + torque_rate_weight * sum_j torque_rate_sq_j + feedback_weight * sum_j feedback_effort_sq_j``.
+
+    Attributes
+    ----------
+    metric : str
+        ``"IAE"`` (trapezoid integral, rad s) or ``"IAE_sum"`` (the paper's per-sample sum, rad), or
+        any of the ISE/ITAE/ITSE variants, or ``"torque_rate_sq"``, ``"feedback_effort_sq"``.
+    effort_weight : float
+        Weight on the control effort integral of tau^2 [per N^2 m^2 s].
+    saturation_weight : float
+        Weight on the time spent at the torque limits [per s].
+    torque_rate_weight : float
+        Weight on the integral of the applied torque's squared rate (chatter) [per N^2 m^2 / s].
+    feedback_weight : float
+        Weight on the integral of ``(tau - tau_ideal)^2``, the effort beyond the model's
+        feed-forward on the reference [per N^2 m^2 s].
+    """
+
+    metric: str = "IAE"
+    effort_weight: float = 0.0
+    saturation_weight: float = 0.0
+    torque_rate_weight: float = 0.0
+    feedback_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.metric not in COST_METRICS:
+            allowed = ", ".join(COST_METRICS)
+            raise OptimizationError(f"unknown cost metric {self.metric!r}; use one of {allowed}")
+        for name in ("effort_weight", "saturation_weight", "torque_rate_weight", "feedback_weight"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise OptimizationError(f"cost {name} must be a non-negative finite number, got {value!r}")
+
+    def __call__(self, result: SimulationResult) -> np.ndarray:
+        """Cost per candidate, shape (B,); +inf for failed candidates."""
+        cost = result.metric(self.metric).astype(float)
+        if self.effort_weight:
+            cost = cost + self.effort_weight * result.metric("effort_sq")
+        if self.saturation_weight:
+            cost = cost + self.saturation_weight * result.saturation_time.sum(axis=1)
+        if self.torque_rate_weight:
+            cost = cost + self.torque_rate_weight * result.metric("torque_rate_sq")
+        if self.feedback_weight:
+            cost = cost + self.feedback_weight * result.metric("feedback_effort_sq")
+        return np.where(result.ok, cost, np.inf)
+
+
+@dataclass(frozen=True)
+class GainSpace:
+    """How a search vector becomes a controller.
+
+    Attributes
+    ----------
+    template : Controller
+        The controller whose base gains are tuned (for :class:`~armtune.control.fuzzy_pd.FuzzyPD`,
+        its base PD's gains; the scheduler stays as given unless ``tune_rules``).
+    per_joint : bool
+        False: one shared ``(Kp, Kd)`` pair, the paper's search (2 dimensions). True: a pair per
+        joint (``2 n`` dimensions, all Kp then all Kd).
+    kp_bounds, kd_bounds : tuple of float, optional
+        Search box. Default: the template's own, from its ``param_space()`` (the paper's ``[0, 200]``
+        for both gains of the computed-torque and cascade laws and a FuzzyPD on them; an
+        independent-joint PD's ``[0, 500]`` N m/rad and ``[0, 50]`` N m s/rad).
+    tune_rules : bool
+        Also tune the output levels of a FuzzyPD template's rule tables: the free levels of tables
+        kept symmetric under ``(e, de) -> (-e, -de)`` with factor 1 at ``(ZO, ZO)`` (12 per table for
+        five sets, 24 in all), in ``rule_bounds``. Monotonicity between neighbours is not imposed.
+    rule_bounds : tuple of float
+        Bounds of the tuned factor levels.
+    """
+
+    template: Controller
+    per_joint: bool = False
+    kp_bounds: tuple[float, float] | None = None
+    kd_bounds: tuple[float, float] | None = None
+    tune_rules: bool = False
+    rule_bounds: tuple[float, float] = (0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        if self.kp_bounds is None or self.kd_bounds is None:
+            specs = {p.name: p for p in self.template.param_space()}
+            for name in ("kp", "kd"):
+                if getattr(self, f"{name}_bounds") is not None:
+                    continue
+                if name not in specs:
+                    raise OptimizationError(
+                        f"{type(self.template).__name__}.param_space() has no {name!r}; give {name}_bounds"
+                    )
+                object.__setattr__(self, f"{name}_bounds", (float(specs[name].low), float(specs[name].high)))
+        for name in ("kp_bounds", "kd_bounds", "rule_bounds"):
+            lo, hi = getattr(self, name)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+                raise OptimizationError(
+                    f"{name} = {getattr(self, name)} is not a box: need finite lower <= upper"
+                )
+        if self.tune_rules and self._rules() is None:
+            raise OptimizationError("tune_rules needs a FuzzyPD template (a controller with rule tables)")
+
+    def _rules(self) -> Any:
+        return getattr(self.template, "rules", None) if hasattr(self.template, "with_rules") else None
+
+    def _cells(self) -> list[tuple[int, int]]:
+        rules = self._rules()
+        return SchedulerRules.symmetric_cells(rules.sets.m) if self.tune_rules and rules is not None else []
+
+    def dim(self, n: int) -> int:
+        """Search dimension for an ``n``-joint arm."""
+        return (2 * n if self.per_joint else 2) + 2 * len(self._cells())
+
+    def bounds(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds, shape (dim,) each."""
+        k = n if self.per_joint else 1
+        r = 2 * len(self._cells())
+        lo = np.r_[
+            np.full(k, self.kp_bounds[0]), np.full(k, self.kd_bounds[0]), np.full(r, self.rule_bounds[0])
+        ]
+        hi = np.r_[
+            np.full(k, self.kp_bounds[1]), np.full(k, self.kd_bounds[1]), np.full(r, self.rule_bounds[1])
+        ]
+        return lo, hi
+
+    def names(self, n: int) -> tuple[str, ...]:
+        """Variable names (``kp``, ``kd`` or ``kp1..kpn``, ``kd1..kdn``; rule cells ``kp[NS,PL]``...)."""
+        gains = (
+            ("kp", "kd")
+            if not self.per_joint
+            else (tuple(f"kp{j + 1}" for j in range(n)) + tuple(f"kd{j + 1}" for j in range(n)))
+        )
+        cells = self._cells()
+        if not cells:
+            return tuple(gains)
+        labels = self._rules().sets.labels
+        return tuple(gains) + tuple(
+            f"{out}[{labels[i]},{labels[j]}]" for out in ("kp", "kd") for i, j in cells
+        )
+
+    def decode(self, x: np.ndarray, n: int) -> Controller:
+        """The controller of search vector ``x`` (dim,)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.dim(n),):
+            raise OptimizationError(f"a gain vector must have {self.dim(n)} entries, got shape {x.shape}")
+        k = n if self.per_joint else 1
+        kp, kd = x[:k], x[k : 2 * k]
+        ctrl = (
+            self.template.with_gains(kp.copy(), kd.copy())
+            if self.per_joint
+            else self.template.with_gains(float(kp[0]), float(kd[0]))
+        )
+        cells = self._cells()
+        if not cells:
+            return ctrl
+        rules = self._rules()
+        levels = x[2 * k :]
+        tuned = SchedulerRules.symmetric(
+            levels[: len(cells)],
+            levels[len(cells) :],
+            rules.sets,
+            name=f"{rules.name or 'rules'}-tuned",
+            description="rule levels tuned by armtune.tuning.problem",
+        )
+        return ctrl.with_rules(tuned)  # type: ignore[attr-defined]
+
+
+class EvaluationLog:
+    """Evaluated candidates and their costs, kept in a JSON file written atomically.
+
+    Keys are the exact bytes of each candidate (hex of its float64 representation), so a replayed run
+    finds exactly the rows it evaluated before.
+    """
+
+    def __init__(self, path: Path | None, meta: dict[str, Any]) -> None:
+        self.path = path
+        self.meta = meta
+        self.costs: dict[str, float] = {}
+        self.simulations = 0
+        self.failures = 0
+
+    @staticmethod
+    def key(x: np.ndarray) -> str:
+        return np.ascontiguousarray(x, dtype=np.float64).tobytes().hex()
+
+    def load(self) -> None:
+        if self.path is None or not self.path.is_file():
+            raise ResultsError(f"no checkpoint to resume at {self.path}; run without --resume first")
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ResultsError(f"checkpoint {self.path} is unreadable: {exc}") from None
+        what = meta_difference(data.get("meta") or {}, self.meta)
+        if what:
+            raise ResultsError(
+                f"checkpoint {self.path}: {what}; remove it or run without --resume to start afresh"
+            )
+        self.costs = {k: self.decode(v) for k, v in data["costs"].items()}
+        counts = data.get("counts") or {}
+        self.simulations = int(counts.get("simulations", len(self.costs)))
+        self.failures = int(
+            counts.get("failures", sum(not np.all(np.isfinite(c)) for c in self.costs.values()))
+        )
+
+    @staticmethod
+    def decode(value: Any) -> Any:
+        """A logged value as stored (``repr`` of a float) back to the value."""
+        return float(value)
+
+    @staticmethod
+    def encode(value: Any) -> Any:
+        """A value as written to the log (``repr``, so that floats round-trip exactly)."""
+        return repr(value)
+
+    def save(self) -> None:
+        if self.path is None:
+            return
+        payload = {
+            "meta": self.meta,
+            "counts": {"simulations": self.simulations, "failures": self.failures},
+            "costs": {k: self.encode(v) for k, v in self.costs.items()},
+        }
+        atomic_write_text(self.path, json.dumps(payload))
+
+
+#: The parts of a checkpoint's identity, in the order a difference is reported.
+META_PARTS = ("scenario", "space", "cost", "robust", "optimizer")
+
+
+def _value_diff(old: Any, new: Any) -> str:
+    if not (isinstance(old, dict) and isinstance(new, dict)):
+        return f"{old!r} -> {new!r}"
+    out = []
+    for k in dict.fromkeys([*old, *new]):
+        if old.get(k) != new.get(k):
+            out.append(k if k.endswith("digest") else f"{k} {old.get(k)!r} -> {new.get(k)!r}")
+    return ", ".join(out)
+
+
+def meta_difference(old: dict[str, Any], new: dict[str, Any]) -> str:
+    """``"<part> differs (<what>)"`` for the first of :data:`META_PARTS` that differs, else ``""``."""
+    if "scenario" not in old:
+        return "written by an older armtune, without the scenario's fingerprint"
+    for part in META_PARTS:
+        a, b = old.get(part), new.get(part)
+        if a == b:
+            continue
+        what = identity_difference(a or {}, b or {}) if part == "scenario" else _value_diff(a, b)
+        return f"{part} differs ({what})"
+    return ""
+
+
+def checkpoint_meta(
+    scenario: Scenario,
+    space: GainSpace,
+    cost: Cost | Sequence[Cost],
+    optimizer: dict[str, Any],
+    robust: RobustScenario | None = None,
+) -> dict[str, Any]:
+    """The identity a checkpoint records (JSON-normalised): scenario, space, cost (or the objectives
+    of a Pareto run), the robust draws (K, spread, preset, seed, risk, alpha and the draws' digests;
+    None for a plain cost) and the optimiser."""
+    meta = {
+        "scenario": scenario.identity(),
+        "space": {
+            "template": type(space.template).__name__,
+            "template_digest": digest(space.template),
+            "per_joint": space.per_joint,
+            "kp_bounds": list(space.kp_bounds),
+            "kd_bounds": list(space.kd_bounds),
+            "tune_rules": space.tune_rules,
+            "rule_bounds": list(space.rule_bounds),
+        },
+        "cost": dataclasses.asdict(cost) if isinstance(cost, Cost) else [dataclasses.asdict(c) for c in cost],
+        "robust": None if robust is None else robust.identity(),
+        "optimizer": optimizer,
+    }
+    return json.loads(json.dumps(meta))
+
+
+class TuningProblem(Problem):
+    """Minimise a :class:`Cost` of closed-loop simulations over a :class:`GainSpace`.
+
+    Each call of ``evaluate(X)`` simulates the rows of ``X`` that the log does not know as one batch.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    space : GainSpace
+    cost : Cost
+    log : EvaluationLog, optional
+    reuse : bool
+        Answer rows already simulated in this run from the log (the objective is deterministic, so a
+        candidate clipped to the same corner twice costs one simulation). False simulates every
+        evaluation except those replayed from a loaded checkpoint (for timing the full budget).
+    robust : Robustness or RobustScenario, optional
+        Score each candidate by the mean or CVaR of its cost over K draws (:mod:`armtune.tuning.robust`):
+        the rows to simulate run as one batch of ``rows x K`` candidates.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        space: GainSpace,
+        cost: Cost | None = None,
+        log: EvaluationLog | None = None,
+        reuse: bool = True,
+        robust: Robustness | RobustScenario | None = None,
+    ) -> None:
+        n = scenario.nominal.n
+        lo, hi = space.bounds(n)
+        super().__init__(lo, hi, name="closed-loop tuning", variable_names=space.names(n))
+        self.scenario = scenario
+        self.space = space
+        self.cost = cost or Cost()
+        self.log = log or EvaluationLog(None, {})
+        self.simulations = 0
+        self.simulation_time = 0.0
+        self.failures = 0
+        self.reuse = bool(reuse)
+        self._replayable = frozenset(self.log.costs)
+        self.robust = RobustScenario(scenario, robust) if isinstance(robust, Robustness) else robust
+
+    def controllers(self, X: np.ndarray) -> list[Controller]:
+        """The controllers of the rows of ``X`` (n, dim)."""
+        n = self.scenario.nominal.n
+        return [self.space.decode(x, n) for x in np.atleast_2d(X)]
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        keys = [EvaluationLog.key(x) for x in X]
+        known = self.log.costs if self.reuse else self._replayable
+        todo = [i for i, k in enumerate(keys) if k not in known]
+        if todo:
+            t0 = time.perf_counter()
+            ctrls = self.controllers(X[todo])
+            if self.robust is None:
+                costs = self.cost(self.scenario.simulate(ctrls, stability=False))
+                simulated = len(todo)
+            else:
+                draws = self.robust.draw_values(ctrls, self.cost)
+                costs = self.robust.robustness.reduce(draws)
+                simulated = draws.size
+            self.simulation_time += time.perf_counter() - t0
+            self.simulations += simulated
+            failed = int(np.sum(~np.isfinite(costs)))
+            self.failures += failed
+            self.log.simulations += simulated
+            self.log.failures += failed
+            for i, c in zip(todo, costs, strict=True):
+                self.log.costs[keys[i]] = float(c)
+            self.log.save()
+        f = np.array([self.log.costs[k] for k in keys])
+        return f, np.zeros((len(X), 0))
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """Outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    x : ndarray, shape (dim,)
+        Best search vector.
+    controller : Controller
+        The best controller.
+    cost : float
+        Its cost.
+    optimizer : Result
+        The optimiser's result (histories, evaluations, seed).
+    simulations : int
+        Closed-loop simulations of the whole run, over every process that worked on it (a resumed
+        run adds those its checkpoint records).
+    simulation_time : float
+        Wall time spent simulating in this process [s].
+    wall_time : float
+        Total wall time of this process [s].
+    failures : int
+        Candidates that diverged or were stopped (cost +inf), over the whole run as ``simulations``.
+    names : tuple of str
+        Variable names.
+    simulations_here : int
+        Simulations run in this process (those replayed from a checkpoint excluded).
+    robustness : Robustness or None
+        The robust cost's draws and risk (None: the plain cost).
+    """
+
+    x: np.ndarray
+    controller: Controller
+    cost: float
+    optimizer: Result
+    simulations: int
+    simulation_time: float
+    wall_time: float
+    failures: int
+    names: tuple[str, ...] = field(default_factory=tuple)
+    simulations_here: int = 0
+    robustness: Robustness | None = None
+
+    def convergence(self) -> tuple[np.ndarray, np.ndarray]:
+        """Best cost so far per iteration: (evaluations spent, best cost), each shape (k,)."""
+        h = self.optimizer.history
+        return np.asarray(h.iter_evals), np.asarray(h.iter_f)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: what the run found, the same for a resumed run (no wall times)."""
+        return {
+            "x": dict(zip(self.names, map(float, self.x), strict=True)),
+            "cost": self.cost,
+            "controller": self.controller.describe(),
+            "evaluations": int(self.optimizer.n_evals),
+            "iterations": int(self.optimizer.n_iters),
+            "simulations": self.simulations,
+            "failures": self.failures,
+            "seed": self.optimizer.seed,
+            "robust": None if self.robustness is None else dataclasses.asdict(self.robustness),
+        }
+
+    def timing(self) -> dict[str, Any]:
+        """This process's share: simulations run here and wall times [s] (for a run's manifest)."""
+        return {
+            "simulations_this_process": self.simulations_here,
+            "simulation_time_s": self.simulation_time,
+            "wall_time_s": self.wall_time,
+        }
+
+
+def tune(
+    scenario: Scenario,
+    space: GainSpace,
+    *,
+    rng: np.random.Generator,
+    algorithm: str = "idbo",
+    population: int = 30,
+    iterations: int | None = 10,
+    max_evals: int | None = None,
+    cost: Cost | None = None,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    callback: Callable[[IterationInfo], bool | None] | None = None,
+    seed: int | None = None,
+    reuse: bool = True,
+    robust: Robustness | None = None,
+    **params: Any,
+) -> TuningResult:
+    """Tune a controller's gains on a scenario with a population optimiser.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    space : GainSpace
+    rng : numpy.random.Generator
+        Drives the optimiser (required).
+    algorithm : str
+        A registered optimiser name (``"idbo"``, ``"dbo"``, ``"gwo"``, ``"bka"``, ``"pso"``, ``"de"``,
+        ``"cmaes"``).
+    population : int
+        Population size (the paper's 30).
+    iterations : int, optional
+        Iterations (the paper's 10: 30 + 30 x 10 = 330 simulations for DBO). Ignored when
+        ``max_evals`` is given.
+    max_evals : int, optional
+        Budget in simulations (use it to compare algorithms at equal cost; BKA spends 2N per
+        iteration).
+    cost : Cost, optional
+        Default: total integral IAE.
+    checkpoint : path, optional
+        JSON evaluation log, written after every population.
+    resume : bool
+        Continue from ``checkpoint`` (bit-identical to an uninterrupted run with the same seed).
+    callback : callable, optional
+        Called after every iteration with an :class:`~armtune.optim.IterationInfo`; True stops.
+    seed : int, optional
+        Recorded in the checkpoint's identity (use the seed ``rng`` came from).
+    reuse : bool
+        See :class:`TuningProblem`.
+    robust : Robustness, optional
+        Tune the mean or CVaR of the cost over K disturbance and mass-mismatch draws
+        (:mod:`armtune.tuning.robust`); each population runs as one batch of ``population x K``
+        simulations, and the budget counts candidates (``simulations`` counts ``K`` per candidate).
+        The checkpoint records K, the spread, the preset, the seed, the risk and alpha.
+    **params
+        Algorithm parameters.
+    """
+    if max_evals is None and iterations is None:
+        raise OptimizationError("give a budget: iterations or max_evals")
+    path = Path(checkpoint) if checkpoint is not None else None
+    optimizer = {
+        "algorithm": algorithm,
+        "population": population,
+        "iterations": iterations,
+        "max_evals": max_evals,
+        "seed": seed,
+        "params": repr(sorted(params.items())),
+    }
+    draws = None if robust is None else RobustScenario(scenario, robust)
+    meta = checkpoint_meta(scenario, space, cost or Cost(), optimizer, draws) if path is not None else {}
+    n = scenario.nominal.n
+    # the box's upper corner is the fastest candidate: a step too coarse for it stops here, not mid-run;
+    # an unstable candidate is not a step problem, its simulation prices it
+    scenario.check_step([space.decode(space.bounds(n)[1], n)], stability=False)
+    log = EvaluationLog(path, meta)
+    if resume:
+        log.load()
+    problem = TuningProblem(scenario, space, cost, log, reuse=reuse, robust=draws)
+    t0 = time.perf_counter()
+    budget = {"max_evals": max_evals} if max_evals is not None else {"max_iters": iterations}
+    result = minimize(problem, algorithm, rng=rng, callback=callback, pop_size=population, **budget, **params)
+    wall = time.perf_counter() - t0
+    return TuningResult(
+        x=np.asarray(result.x, dtype=float),
+        controller=space.decode(result.x, n),
+        cost=float(result.f),
+        optimizer=result,
+        simulations=log.simulations,
+        simulation_time=problem.simulation_time,
+        wall_time=wall,
+        failures=log.failures,
+        names=space.names(n),
+        simulations_here=problem.simulations,
+        robustness=robust,
+    )
