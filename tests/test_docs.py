@@ -9,6 +9,7 @@ commands that take minutes (a whole reproduce), and the test counts them so that
 from __future__ import annotations
 
 import os
+import re
 import shlex
 import subprocess
 import sys
@@ -89,8 +90,17 @@ def test_docs_build_without_warnings(tmp_path):
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (tmp_path / "html" / "index.html").is_file()
+    unresolved = []
     for page in DOCS.glob("*.md"):
-        assert (tmp_path / "html" / f"{page.stem}.html").is_file(), page.name
+        html = (tmp_path / "html" / f"{page.stem}.html").read_text(encoding="utf-8")
+        for link, name in re.findall(
+            r'(<a [^>]*>)?<code class="xref py[^"]*"><span class="pre">([^<]*)', html
+        ):
+            if not link:
+                unresolved.append(f"{page.name}: {name}")
+    assert not unresolved, "Python cross-references of the pages that resolve to nothing:\n" + "\n".join(
+        unresolved
+    )
 
 
 def test_a_broken_cross_reference_fails_the_build(tmp_path):
