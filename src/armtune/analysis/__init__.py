@@ -1,0 +1,1 @@
+"""Analysis of tuned loops: tracking metrics, stability and the margins of the linearised joints."""
