@@ -18,9 +18,17 @@ A 3,000-simulation tuning of the same scenario follows: population 30 for 100 it
 with every evaluation simulated (3,030 simulations), on ``NUMBA_NUM_THREADS`` threads (default: one
 per core; the kernel hands a batch out to the threads in chunks as they free up).
 
+The timed tunings above run without margin requirements (``requirements=None``): they time the
+kernel. The requirements' own cost follows on table4-v2's realistic loop (filtered differenced
+velocity, two samples of delay, 2 ms lag): a batch of 30 fuzzy-PD candidates simulated alone, and
+simulated then checked (:class:`armtune.analysis.requirements.LoopRequirements`: 6 joints x 3
+inertia cases x 4 factor corners = 72 loops per candidate), alternating in the same run; and the
+same loops' margins by python-control (``armtune.stability.analyse_loop``, one loop at a time).
+
 Run: ``python benchmarks/bench_tuning.py``. The last lines are ``paper_budget_tuning_s = <seconds>``
-(target: under 20), ``tuning_3000_s = <seconds>`` (target: under 60) and ``sensing_overhead_ratio =
-<all on / off, per simulation>`` (target: at most 1.15).
+(target: under 20), ``tuning_3000_s = <seconds>`` (target: under 60), ``sensing_overhead_ratio =
+<all on / off, per simulation>`` (target: at most 1.15), ``margin_overhead_ratio = <simulate and
+check / simulate>`` (target: at most 1.05) and ``margins_speedup_vs_python_control = <per loop>``.
 """
 
 from __future__ import annotations
@@ -63,6 +71,7 @@ def main() -> None:
         iterations=10,
         cost=Cost("IAE_sum"),
         reuse=False,
+        requirements=None,
     )
     wall = time.perf_counter() - t0
     print(
@@ -92,6 +101,7 @@ def main() -> None:
         iterations=100,
         cost=Cost("IAE_sum"),
         reuse=False,
+        requirements=None,
     )
     wall_3000 = time.perf_counter() - t0
     print(
@@ -103,6 +113,9 @@ def main() -> None:
     print(f"paper_budget_tuning_s = {wall:.2f}")
     print(f"tuning_3000_s = {wall_3000:.2f}")
     print(f"sensing_overhead_ratio = {sensing_overhead(scenario, fuzzy):.3f}")
+    ratio, speedup = margin_overhead()
+    print(f"margin_overhead_ratio = {ratio:.4f}")
+    print(f"margins_speedup_vs_python_control = {speedup:.0f}")
 
 
 ALL_ON = Sensing(
@@ -141,6 +154,56 @@ def sensing_overhead(scenario, fuzzy, repeats: int = 7) -> float:
         f"all on {1e3 * on:.2f} ms per simulation ({ALL_ON})"
     )
     return on / off
+
+
+def margin_overhead(repeats: int = 7) -> tuple[float, float]:
+    """(simulate + requirement check) / simulate for one population of table4-v2, and the speed-up of
+    the batched margins over python-control's, per loop."""
+    from armtune.analysis.requirements import LoopRequirements, Requirements
+    from armtune.experiments.registry import shipped_config
+    from armtune.stability import CASES, analyse_loop
+
+    scenario = shipped_config("table4-v2", "full").build()
+    pd = ComputedTorquePD(kp=100.0, kd=20.0)
+    fuzzy = FuzzyPD.from_errors(
+        pd, *scenario.simulate([pd], record=True).tracking_errors(), rules="critical", quantile=0.9
+    )
+    grid = np.linspace(0.0, 1.0, 30)
+    gains = zip(300.0 + 2500.0 * grid, 25.0 + 120.0 * grid[::-1], strict=True)
+    batch = [fuzzy.with_gains(kp, kd) for kp, kd in gains]
+    t0 = time.perf_counter()
+    checks = LoopRequirements(Requirements(), scenario, fuzzy)
+    setup = time.perf_counter() - t0
+    loops = checks.margins(batch[:1]).phase_margin.size
+    scenario.simulate(batch[:2], stability=False)
+    checks.violations(batch)
+    sim, check = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        scenario.simulate(batch, stability=False)
+        t1 = time.perf_counter()
+        scenario.simulate(batch, stability=False)
+        t2 = time.perf_counter()
+        checks.violations(batch)
+        t3 = time.perf_counter()
+        sim += [t1 - t0, t2 - t1]
+        check.append(t3 - t2)
+    t_sim, t_check = float(np.median(sim)), float(np.median(check))
+    lin, loop = checks.linearisations[0], checks.loop
+    t0 = time.perf_counter()
+    count = 0
+    for j in range(lin.n):
+        for c in range(len(CASES)):
+            analyse_loop(1000.0, 60.0, lin.joint(j, c), loop, lin.law)
+            count += 1
+    per_pc = (time.perf_counter() - t0) / count
+    per_ours = t_check / (len(batch) * loops)
+    print(
+        f"requirements: {len(batch)} candidates x {loops} loops; setup (linearise, responses) {setup:.2f} s "
+        f"once per tuning; median of {repeats}: simulate {1e3 * t_sim:.1f} ms, check {1e3 * t_check:.2f} ms "
+        f"per batch; {1e6 * per_ours:.1f} us per loop, python-control {1e3 * per_pc:.1f} ms per loop"
+    )
+    return (t_sim + t_check) / t_sim, per_pc / per_ours
 
 
 if __name__ == "__main__":

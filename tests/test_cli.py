@@ -116,13 +116,17 @@ def test_tune_resume_against_another_scenario_or_cost_is_refused(tmp_path):
     base = ["tune", "--controller", "pd", "--budget", "8", "--population", "4", "--out", str(tmp_path)]
     first = runner.invoke(app, base)
     assert first.exit_code == 0, first.output
+    assert "requirements: PM >= 45 deg, GM >= 6 dB" in first.output
+    assert "smallest phase margin [deg]" in first.output and "meets the requirements" in first.output
     assert (tmp_path / "checkpoint.json").is_file()
     ckpt = f"checkpoint {tmp_path / 'checkpoint.json'}: "
     for extra, what in (
         (["--disturbance-seed", "3"], "scenario differs (disturbance seed 0 -> 3)"),
         (["--coulomb", "0"], "scenario differs (plant)"),
         (["--cost", "ISE"], "cost differs (metric 'IAE_sum' -> 'ISE')"),
-        (["--optimizer", "gwo"], "optimizer differs (algorithm 'idbo' -> 'gwo')"),
+        (["--optimizer", "gwo"], "optimizer differs (algorithm 'idbo-tuning' -> 'gwo')"),
+        (["--no-requirements"], "requirements differs ({'phase_margin_min': 45.0"),
+        (["--phase-margin-min", "50"], "requirements differs (phase_margin_min 45.0 -> 50.0)"),
     ):
         res = runner.invoke(app, [*base, "--resume", *extra])
         assert res.exit_code == 2, res.output

@@ -762,7 +762,10 @@ def simulate_cmd(
 def tune(
     controller: str = typer.Option("fuzzy-pd", help=f"One of {', '.join(CONTROLLERS)}."),
     optimizer: str = typer.Option(
-        None, help=f"Registered optimiser (idbo, dbo, gwo, bka, pso, de, cmaes; {_T4}).", show_default=False
+        None,
+        help="Registered optimiser (default idbo-tuning, the I-DBO that pins no gain; the paper's idbo, "
+        "dbo, gwo, bka, pso, de, cmaes...).",
+        show_default=False,
     ),
     budget: int = typer.Option(
         None,
@@ -813,24 +816,45 @@ def tune(
     risk: str = typer.Option("mean", help="How --robust reduces the K costs: mean or cvar."),
     alpha: float = typer.Option(0.9, help="CVaR level of --risk cvar, in [0, 1)."),
     mass_spread: float = typer.Option(0.1, help="--robust link mass factors uniform in [1 - s, 1 + s]."),
+    no_requirements: bool = typer.Option(
+        False, "--no-requirements", help="Tune the cost alone, without the margin requirements."
+    ),
+    phase_margin_min: float = typer.Option(45.0, help="Required phase margin of every joint loop [deg]."),
+    gain_margin_min: float = typer.Option(6.0, help="Required gain margin of every joint loop [dB]."),
+    disk_margin_min: float = typer.Option(
+        None, help="Required balanced disk margin (python-control's disk_margins) [-].", show_default=False
+    ),
+    ms_max: float = typer.Option(None, help="Largest sensitivity peak max |S| [-].", show_default=False),
+    requirements_mode: str = typer.Option(
+        "constraint", help="The requirements as hard constraints ('constraint') or a cost 'penalty'."
+    ),
 ) -> None:
     """Tune a controller's base gains with an optimiser on the paper's circle (Table 4 scenario).
 
-    --pareto writes the front (pareto.csv, pareto.json, pareto.png); --robust K tunes the mean or CVaR
-    over K draws (the disturbance preset and seed are the scenario's) and writes robust.png/csv.
+    By default every joint loop must meet PM >= 45 deg and GM >= 6 dB at the smallest, median and
+    largest inertia along the path (and on every --robust draw), as hard constraints;
+    --no-requirements tunes the cost alone. --pareto writes the front (pareto.csv, pareto.json,
+    pareto.png); --robust K tunes the mean or CVaR over K draws (the disturbance preset and seed are
+    the scenario's) and writes robust.png/csv.
     """
     from pathlib import Path
 
     import numpy as np
 
+    from armtune.analysis.requirements import LoopRequirements, Requirements
     from armtune.experiments.schema import validate
     from armtune.experiments.table4 import ControllerSection, OptimizerSection
     from armtune.plotting.table4 import plot_convergence
     from armtune.robust import Robustness
     from armtune.sim.scenario import ScenarioConfig
-    from armtune.tuning import Cost, GainSpace
+    from armtune.tuning import DEFAULT_ALGORITHM, Cost, GainSpace
     from armtune.tuning import tune as run_tune
 
+    requirements = (
+        None
+        if no_requirements
+        else Requirements(phase_margin_min, gain_margin_min, disk_margin_min, ms_max, requirements_mode)
+    )
     scenario = _scenario(robot, armature, viscous, coulomb, disturbance, disturbance_seed)
     o = validate(
         OptimizerSection,
@@ -838,7 +862,10 @@ def tune(
         "(command-line options)",
         None,
     )
+    named = optimizer is not None
     optimizer, population, seed, cost, effort_weight = o.name, o.population, o.seed, o.cost, o.effort_weight
+    if not named:
+        optimizer = DEFAULT_ALGORITHM
     budget = o.population * (o.iterations + 1) if budget is None else budget
     drawn = ScenarioConfig().disturbance
     rob = (
@@ -857,8 +884,15 @@ def tune(
     template = _controller(controller, base.kp, base.kd, rules, scenario)
     space = GainSpace(template, per_joint=per_joint, tune_rules=tune_rules)
     folder = Path(out)
+    console.print(
+        f"requirements: {requirements.describe()}"
+        if requirements is not None
+        else "requirements: off (--no-requirements): the gains are not checked for margins"
+    )
     if pareto:
-        _tune_pareto(scenario, space, objectives, rob, population, budget, seed, folder, resume, out)
+        _tune_pareto(
+            scenario, space, objectives, rob, population, budget, seed, folder, resume, out, requirements
+        )
         return
     with _progress_bar() as bar:
         task = bar.add_task(f"tuning {controller} with {optimizer}", total=budget)
@@ -884,6 +918,7 @@ def tune(
                 callback=progress,
                 seed=seed,
                 robust=rob,
+                requirements=requirements,
             )
         except KeyboardInterrupt:
             err_console.print(
@@ -902,8 +937,14 @@ def tune(
     for name, value in zip(res.names, res.x, strict=True):
         table.add_row(name, f"{value:.4f}")
     table.add_row(f"cost ({cost})", f"{res.cost:.6g}")
-    table.add_row("IAE [rad s]", f"{final.metric('IAE')[0]:.6g}")
-    table.add_row("wall time [s]", f"{res.wall_time:.1f}")
+    table.add_row("IAE \\[rad s]", f"{final.metric('IAE')[0]:.6g}")
+    checks = LoopRequirements(requirements or Requirements(), scenario, template)
+    m = checks.margins([res.controller])
+    table.add_row("smallest phase margin \\[deg]", f"{float(m.phase_margin.min()):.2f}")
+    table.add_row("smallest |gain margin| \\[dB]", f"{float(abs(m.gain_margin_db).min()):.2f}")
+    if requirements is not None:
+        table.add_row("meets the requirements", "yes" if res.feasible else "NO")
+    table.add_row("wall time \\[s]", f"{res.wall_time:.1f}")
     files = "tuning.json, convergence.png, tracking.png, checkpoint.json"
     if rob is not None:
         from armtune._io import atomic_write_text
@@ -933,6 +974,7 @@ def _tune_pareto(
     folder: Any,
     resume: bool,
     out: str,
+    requirements: Any = None,
 ) -> None:
     """``armtune tune --pareto``: :func:`armtune.pareto.tune_pareto`, then its files and table."""
     import numpy as np
@@ -961,6 +1003,7 @@ def _tune_pareto(
                 callback=progress,
                 seed=seed,
                 robust=robust,
+                requirements=requirements,
             )
         except KeyboardInterrupt:
             err_console.print(

@@ -36,11 +36,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from armtune.analysis.requirements import LoopRequirements, Requirements
 from armtune.controllers.base import Controller
 from armtune.errors import BudgetError, OptimizationError
 from armtune.robust import Robustness, RobustScenario
 from armtune.sim.scenario import Scenario
-from armtune.tuning import Cost, EvaluationLog, GainSpace, checkpoint_meta
+from armtune.tuning import DEFAULT_REQUIREMENTS, Cost, EvaluationLog, GainSpace, checkpoint_meta
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -270,14 +271,16 @@ def pareto_search(
     callback: Callable[[ParetoProgress], bool | None] | None = None,
     seed: int | None = None,
     simulations_per_evaluation: int = 1,
+    n_constraints: int = 0,
 ) -> ParetoResult:
     """NSGA-II on a batched two-objective function; the engine of :func:`tune_pareto`.
 
     Parameters
     ----------
     evaluate : callable
-        ``X`` (P, dim) to objectives (P, 2), +inf in a row whose candidate failed. Called once per
-        generation with the rows the log does not know.
+        ``X`` (P, dim) to objectives (P, 2), +inf in a row whose candidate failed, followed by
+        ``n_constraints`` constraint values ``g <= 0`` (P, 2 + m). Called once per generation with
+        the rows the log does not know.
     lower, upper : ndarray, shape (dim,)
         Search box.
     rng : numpy.random.Generator
@@ -301,6 +304,9 @@ def pareto_search(
     simulations_per_evaluation : int
         What one evaluation costs in simulations (K with robust draws), for the log's counts and
         :attr:`ParetoResult.simulations`.
+    n_constraints : int
+        Constraint columns after the objectives; the front holds only candidates meeting them all
+        (NSGA-II's constrained domination ranks the others by their total violation).
     """
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem as PymooProblem
@@ -326,21 +332,25 @@ def pareto_search(
     seen: dict[str, int] = {}
     order: list[np.ndarray] = []
     counts = {"evaluations": 0, "here": 0}
+    width = 2 + int(n_constraints)
+
+    def usable(F: np.ndarray) -> np.ndarray:
+        return np.all(np.isfinite(F[:, :2]), axis=1) & np.all(F[:, 2:] <= 0.0, axis=1)
 
     def batch(X: np.ndarray) -> np.ndarray:
         keys = [EvaluationLog.key(x) for x in X]
         todo = [i for i, k in enumerate(keys) if k not in log.costs]
         if todo:
             F = np.asarray(evaluate(X[todo]), dtype=float)
-            if F.shape != (len(todo), 2):
-                raise OptimizationError(f"evaluate returned shape {F.shape}, expected ({len(todo)}, 2)")
+            if F.shape != (len(todo), width):
+                raise OptimizationError(f"evaluate returned shape {F.shape}, expected ({len(todo)}, {width})")
             for i, f in zip(todo, F, strict=True):
                 log.costs[keys[i]] = tuple(float(v) for v in f)
             log.simulations += len(todo) * int(simulations_per_evaluation)
             counts["here"] += len(todo) * int(simulations_per_evaluation)
-            log.failures += int(np.sum(~np.all(np.isfinite(F), axis=1)))
+            log.failures += int(np.sum(~np.all(np.isfinite(F[:, :2]), axis=1)))
             log.save()
-        out = np.array([log.costs[k] for k in keys], dtype=float).reshape(len(X), 2)
+        out = np.array([log.costs[k] for k in keys], dtype=float).reshape(len(X), width)
         for x, k in zip(X, keys, strict=True):
             counts["evaluations"] += 1
             if k not in seen:
@@ -350,13 +360,15 @@ def pareto_search(
 
     class _Problem(PymooProblem):
         def __init__(self) -> None:
-            super().__init__(n_var=dim, n_obj=2, n_ieq_constr=1, xl=lower, xu=upper)
+            super().__init__(n_var=dim, n_obj=2, n_ieq_constr=width - 1, xl=lower, xu=upper)
 
         def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
-            F = batch(np.asarray(X, dtype=float))
+            V = batch(np.asarray(X, dtype=float))
+            F = V[:, :2]
             failed = ~np.all(np.isfinite(F), axis=1)
             out["F"] = np.where(failed[:, None], np.finfo(float).max, F)
-            out["G"] = np.where(failed, 1.0, -1.0)[:, None]
+            G = np.where(failed[:, None] | ~np.isfinite(V[:, 2:]), 1.0, V[:, 2:])
+            out["G"] = np.column_stack([np.where(failed, 1.0, -1.0), G])
 
     algorithm = NSGA2(
         pop_size=int(pop_size),
@@ -374,19 +386,22 @@ def pareto_search(
         done = gen
         if callback is not None:
             X_all = np.array(order)
-            F_all = np.array([log.costs[EvaluationLog.key(x)] for x in X_all])
-            ok = np.all(np.isfinite(F_all), axis=1)
-            front = F_all[ok][non_dominated(F_all[ok])] if ok.any() else np.zeros((0, 2))
+            V_all = np.array([log.costs[EvaluationLog.key(x)] for x in X_all]).reshape(-1, width)
+            ok = usable(V_all)
+            F_ok = V_all[ok, :2]
+            front = F_ok[non_dominated(F_ok)] if ok.any() else np.zeros((0, 2))
             if callback(ParetoProgress(gen, counts["evaluations"], len(front), front)):
                 break
     wall = time.perf_counter() - t0
     X_all = np.array(order, dtype=float).reshape(-1, dim)
-    F_all = np.array([log.costs[EvaluationLog.key(x)] for x in X_all], dtype=float).reshape(-1, 2)
-    ok = np.flatnonzero(np.all(np.isfinite(F_all), axis=1))
+    V_all = np.array([log.costs[EvaluationLog.key(x)] for x in X_all], dtype=float).reshape(-1, width)
+    F_all = V_all[:, :2]
+    ok = np.flatnonzero(usable(V_all))
     if len(ok) == 0:
+        why = "failed or missed the requirements" if n_constraints else "failed"
         raise OptimizationError(
-            f"no feasible candidate in {counts['evaluations']} evaluations: every one failed; "
-            "narrow the search box or check the scenario"
+            f"no feasible candidate in {counts['evaluations']} evaluations: every one {why}; "
+            "narrow the search box, relax the requirements or check the scenario"
         )
     idx = ok[non_dominated(F_all[ok])]
     idx = idx[np.lexsort((F_all[idx, 1], F_all[idx, 0]))]
@@ -424,6 +439,7 @@ def tune_pareto(
     callback: Callable[[ParetoProgress], bool | None] | None = None,
     seed: int | None = None,
     robust: Robustness | None = None,
+    requirements: Requirements | None = DEFAULT_REQUIREMENTS,
 ) -> ParetoResult:
     """The Pareto front of two costs over a gain space, by NSGA-II at a counted budget.
 
@@ -452,6 +468,9 @@ def tune_pareto(
     robust : Robustness, optional
         Each objective as the mean or CVaR over K draws (:mod:`armtune.robust`), simulated in one
         batch of ``offspring x K``.
+    requirements : Requirements, optional
+        Margins every joint loop must meet (as in :func:`armtune.tuning.tune`; default PM >= 45 deg,
+        GM >= 6 dB as constraints): the front holds only candidates that meet them. None: none.
 
     Returns
     -------
@@ -476,8 +495,18 @@ def tune_pareto(
         "seed": seed,
         "params": repr([("crossover", "sbx(eta=15, prob=0.9)"), ("mutation", "pm(eta=20)")]),
     }
-    meta = checkpoint_meta(scenario, space, costs, optimizer, draws) if checkpoint is not None else {}
+    meta = (
+        checkpoint_meta(scenario, space, costs, optimizer, draws, requirements)
+        if checkpoint is not None
+        else {}
+    )
     stats = {"time": 0.0}
+    checks = (
+        None
+        if requirements is None
+        else LoopRequirements(requirements, scenario, space.template, None if draws is None else draws.plants)
+    )
+    hard = requirements is not None and requirements.mode == "constraint"
 
     def scores(res: Any) -> np.ndarray:
         return np.stack([c(res) for c in costs], axis=-1)
@@ -491,7 +520,12 @@ def tune_pareto(
             values = draws.draw_values(ctrls, scores)
             F = draws.robustness.reduce(np.moveaxis(values, 1, -1))
         stats["time"] += time.perf_counter() - t0
-        return F
+        if checks is None:
+            return F
+        G = checks.violations(ctrls)
+        if hard:
+            return np.column_stack([F, G])
+        return F + checks.requirements.penalty(G)[:, None]
 
     t0 = time.perf_counter()
     res = pareto_search(
@@ -511,6 +545,7 @@ def tune_pareto(
         callback=callback,
         seed=seed,
         simulations_per_evaluation=1 if draws is None else draws.draws,
+        n_constraints=len(requirements.names) if hard and requirements is not None else 0,
     )
     return dataclasses.replace(
         res,

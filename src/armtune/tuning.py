@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from armtune._io import atomic_write_text
+from armtune.analysis.requirements import LoopRequirements, Requirements
 from armtune.controllers.base import Controller
 from armtune.errors import OptimizationError, ResultsError
 from armtune.fuzzy import SchedulerRules
@@ -41,6 +42,12 @@ from armtune.optim import IterationInfo, Problem, Result, minimize
 from armtune.robust import Robustness, RobustScenario
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, digest, identity_difference
+
+#: The optimiser :func:`tune` uses unless told: I-DBO with the classical good-point-set prime, a shifted
+#: set and translation-invariant areas, so that no coordinate starts or stays pinned at a bound.
+DEFAULT_ALGORITHM = "idbo-tuning"
+#: The margins :func:`tune` requires unless told.
+DEFAULT_REQUIREMENTS = Requirements()
 
 COST_METRICS = (
     "IAE",
@@ -235,6 +242,7 @@ class EvaluationLog:
         self.path = path
         self.meta = meta
         self.costs: dict[str, float] = {}
+        self.constraints: dict[str, list[float]] = {}
         self.simulations = 0
         self.failures = 0
 
@@ -255,6 +263,7 @@ class EvaluationLog:
                 f"checkpoint {self.path}: {what}; remove it or run without --resume to start afresh"
             )
         self.costs = {k: self.decode(v) for k, v in data["costs"].items()}
+        self.constraints = {k: [float(g) for g in v] for k, v in (data.get("constraints") or {}).items()}
         counts = data.get("counts") or {}
         self.simulations = int(counts.get("simulations", len(self.costs)))
         self.failures = int(
@@ -279,11 +288,13 @@ class EvaluationLog:
             "counts": {"simulations": self.simulations, "failures": self.failures},
             "costs": {k: self.encode(v) for k, v in self.costs.items()},
         }
+        if self.constraints:
+            payload["constraints"] = {k: [repr(float(g)) for g in v] for k, v in self.constraints.items()}
         atomic_write_text(self.path, json.dumps(payload))
 
 
 #: The parts of a checkpoint's identity, in the order a difference is reported.
-META_PARTS = ("scenario", "space", "cost", "robust", "optimizer")
+META_PARTS = ("scenario", "space", "cost", "robust", "requirements", "optimizer")
 
 
 def _value_diff(old: Any, new: Any) -> str:
@@ -315,10 +326,11 @@ def checkpoint_meta(
     cost: Cost | Sequence[Cost],
     optimizer: dict[str, Any],
     robust: RobustScenario | None = None,
+    requirements: Requirements | None = None,
 ) -> dict[str, Any]:
     """The identity a checkpoint records (JSON-normalised): scenario, space, cost (or the objectives
     of a Pareto run), the robust draws (K, spread, preset, seed, risk, alpha and the draws' digests;
-    None for a plain cost) and the optimiser."""
+    None for a plain cost), the margin requirements (absent: none) and the optimiser."""
     meta = {
         "scenario": scenario.identity(),
         "space": {
@@ -334,6 +346,8 @@ def checkpoint_meta(
         "robust": None if robust is None else robust.identity(),
         "optimizer": optimizer,
     }
+    if requirements is not None:
+        meta["requirements"] = requirements.identity()
     return json.loads(json.dumps(meta))
 
 
@@ -355,6 +369,10 @@ class TuningProblem(Problem):
     robust : Robustness or RobustScenario, optional
         Score each candidate by the mean or CVaR of its cost over K draws (:mod:`armtune.robust`):
         the rows to simulate run as one batch of ``rows x K`` candidates.
+    requirements : Requirements, optional
+        Margins every joint loop must meet (:mod:`armtune.analysis.requirements`), on the scenario's
+        plant or on every robust draw's: the problem's constraints (``mode="constraint"``), or a
+        penalty on the cost. None: no requirements.
     """
 
     def __init__(
@@ -365,10 +383,18 @@ class TuningProblem(Problem):
         log: EvaluationLog | None = None,
         reuse: bool = True,
         robust: Robustness | RobustScenario | None = None,
+        requirements: Requirements | None = None,
     ) -> None:
         n = scenario.nominal.n
         lo, hi = space.bounds(n)
-        super().__init__(lo, hi, name="closed-loop tuning", variable_names=space.names(n))
+        hard = requirements is not None and requirements.mode == "constraint"
+        super().__init__(
+            lo,
+            hi,
+            n_constraints=len(requirements.names) if hard and requirements is not None else 0,
+            name="closed-loop tuning",
+            variable_names=space.names(n),
+        )
         self.scenario = scenario
         self.space = space
         self.cost = cost or Cost()
@@ -379,6 +405,12 @@ class TuningProblem(Problem):
         self.reuse = bool(reuse)
         self._replayable = frozenset(self.log.costs)
         self.robust = RobustScenario(scenario, robust) if isinstance(robust, Robustness) else robust
+        self.requirements = requirements
+        self.checks: LoopRequirements | None = None
+        if requirements is not None:
+            plants = None if self.robust is None else self.robust.plants
+            self.checks = LoopRequirements(requirements, scenario, space.template, plants)
+        self.requirement_time = 0.0
 
     def controllers(self, X: np.ndarray) -> list[Controller]:
         """The controllers of the rows of ``X`` (n, dim)."""
@@ -401,6 +433,14 @@ class TuningProblem(Problem):
                 simulated = draws.size
             self.simulation_time += time.perf_counter() - t0
             self.simulations += simulated
+            if self.checks is not None:
+                t1 = time.perf_counter()
+                G = self.checks.violations(ctrls)
+                self.requirement_time += time.perf_counter() - t1
+                if self.n_constraints == 0:
+                    costs = costs + self.checks.requirements.penalty(G)
+                for i, g in zip(todo, G, strict=True):
+                    self.log.constraints[keys[i]] = [float(v) for v in g]
             failed = int(np.sum(~np.isfinite(costs)))
             self.failures += failed
             self.log.simulations += simulated
@@ -409,6 +449,8 @@ class TuningProblem(Problem):
                 self.log.costs[keys[i]] = float(c)
             self.log.save()
         f = np.array([self.log.costs[k] for k in keys])
+        if self.n_constraints:
+            return f, np.array([self.log.constraints[k] for k in keys], dtype=float)
         return f, np.zeros((len(X), 0))
 
 
@@ -441,6 +483,13 @@ class TuningResult:
         Simulations run in this process (those replayed from a checkpoint excluded).
     robustness : Robustness or None
         The robust cost's draws and risk (None: the plain cost).
+    requirements : Requirements or None
+        The margins the tuning required (None: none).
+    violations : ndarray, shape (m,)
+        The best candidate's relative shortfall per requirement (``requirements.names``; all ``<= 0``
+        when it meets them); empty without requirements.
+    requirement_time : float
+        Wall time spent checking requirements in this process [s].
     """
 
     x: np.ndarray
@@ -454,6 +503,14 @@ class TuningResult:
     names: tuple[str, ...] = field(default_factory=tuple)
     simulations_here: int = 0
     robustness: Robustness | None = None
+    requirements: Requirements | None = None
+    violations: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    requirement_time: float = 0.0
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the best candidate meets the requirements (True without requirements)."""
+        return bool(np.all(self.violations <= 0.0))
 
     def convergence(self) -> tuple[np.ndarray, np.ndarray]:
         """Best cost so far per iteration: (evaluations spent, best cost), each shape (k,)."""
@@ -462,7 +519,7 @@ class TuningResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary: what the run found, the same for a resumed run (no wall times)."""
-        return {
+        out = {
             "x": dict(zip(self.names, map(float, self.x), strict=True)),
             "cost": self.cost,
             "controller": self.controller.describe(),
@@ -473,6 +530,11 @@ class TuningResult:
             "seed": self.optimizer.seed,
             "robust": None if self.robustness is None else dataclasses.asdict(self.robustness),
         }
+        if self.requirements is not None:
+            out["requirements"] = self.requirements.identity()
+            out["feasible"] = self.feasible
+            out["violations"] = dict(zip(self.requirements.names, map(float, self.violations), strict=True))
+        return out
 
     def timing(self) -> dict[str, Any]:
         """This process's share: simulations run here and wall times [s] (for a run's manifest)."""
@@ -488,7 +550,7 @@ def tune(
     space: GainSpace,
     *,
     rng: np.random.Generator,
-    algorithm: str = "idbo",
+    algorithm: str = DEFAULT_ALGORITHM,
     population: int = 30,
     iterations: int | None = 10,
     max_evals: int | None = None,
@@ -499,6 +561,7 @@ def tune(
     seed: int | None = None,
     reuse: bool = True,
     robust: Robustness | None = None,
+    requirements: Requirements | None = DEFAULT_REQUIREMENTS,
     **params: Any,
 ) -> TuningResult:
     """Tune a controller's gains on a scenario with a population optimiser.
@@ -510,8 +573,9 @@ def tune(
     rng : numpy.random.Generator
         Drives the optimiser (required).
     algorithm : str
-        A registered optimiser name (``"idbo"``, ``"dbo"``, ``"gwo"``, ``"bka"``, ``"pso"``, ``"de"``,
-        ``"cmaes"``).
+        A registered optimiser name (default :data:`DEFAULT_ALGORITHM`, the I-DBO that starts no
+        coordinate pinned; the paper's exact ``"idbo"``, ``"dbo"``, ``"gwo"``, ``"bka"``, ``"pso"``,
+        ``"de"``, ``"cmaes"``...).
     population : int
         Population size (the paper's 30).
     iterations : int, optional
@@ -537,6 +601,10 @@ def tune(
         (:mod:`armtune.robust`); each population runs as one batch of ``population x K``
         simulations, and the budget counts candidates (``simulations`` counts ``K`` per candidate).
         The checkpoint records K, the spread, the preset, the seed, the risk and alpha.
+    requirements : Requirements, optional
+        Margins every joint loop must meet, at the inertia cases along the path, at a fuzzy-PD's
+        extreme factors and on every robust draw (default: :data:`DEFAULT_REQUIREMENTS`, PM >= 45 deg
+        and GM >= 6 dB as hard constraints). None tunes the cost alone.
     **params
         Algorithm parameters.
     """
@@ -552,7 +620,11 @@ def tune(
         "params": repr(sorted(params.items())),
     }
     draws = None if robust is None else RobustScenario(scenario, robust)
-    meta = checkpoint_meta(scenario, space, cost or Cost(), optimizer, draws) if path is not None else {}
+    meta = (
+        checkpoint_meta(scenario, space, cost or Cost(), optimizer, draws, requirements)
+        if path is not None
+        else {}
+    )
     n = scenario.nominal.n
     # the box's upper corner is the fastest candidate: a step too coarse for it stops here, not mid-run;
     # an unstable candidate is not a step problem, its simulation prices it
@@ -560,7 +632,7 @@ def tune(
     log = EvaluationLog(path, meta)
     if resume:
         log.load()
-    problem = TuningProblem(scenario, space, cost, log, reuse=reuse, robust=draws)
+    problem = TuningProblem(scenario, space, cost, log, reuse=reuse, robust=draws, requirements=requirements)
     t0 = time.perf_counter()
     budget = {"max_evals": max_evals} if max_evals is not None else {"max_iters": iterations}
     result = minimize(problem, algorithm, rng=rng, callback=callback, pop_size=population, **budget, **params)
@@ -577,4 +649,13 @@ def tune(
         names=space.names(n),
         simulations_here=problem.simulations,
         robustness=robust,
+        requirements=requirements,
+        violations=np.asarray(result.g, dtype=float)
+        if problem.n_constraints
+        else (
+            np.asarray(log.constraints[EvaluationLog.key(result.x)], dtype=float)
+            if requirements is not None
+            else np.zeros(0)
+        ),
+        requirement_time=problem.requirement_time,
     )

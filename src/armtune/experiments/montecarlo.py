@@ -336,6 +336,7 @@ def tune_table4(
         resume=resume,
         callback=callback,
         seed=o.seed,
+        requirements=None,
     )
     return {"PD": pd, "fuzzy-PD": fuzzy, "DBO-fuzzy-PD": tuned.controller}, tuned
 

@@ -377,6 +377,7 @@ def run_table4(
         resume=resume,
         callback=on_iteration,
         seed=o.seed,
+        requirements=None,
     )
     controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy, "DBO-fuzzy-PD": tuned.controller}
     note(Table4Progress("final runs"))

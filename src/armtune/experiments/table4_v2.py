@@ -350,6 +350,7 @@ def run_table4_v2(
             resume=resume and (out / "checkpoint" / f"tuning_{key}.json").is_file(),
             callback=on_iteration,
             seed=o.seed,
+            requirements=None,
         )
     note(Table4Progress("final runs"))
     best_pd, tuned_fuzzy = tunings["best fixed PD"].controller, tunings["DBO-fuzzy-PD"].controller

@@ -329,6 +329,7 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
             max_evals=int(config["budget"]),
             cost=Cost(**config["cost"]),
             reuse=False,
+            requirements=None,
             **config.get("params", {}),
         )
     return {
