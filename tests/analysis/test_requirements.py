@@ -76,12 +76,13 @@ def test_shortfalls_by_hand():
     m = _margins(pm, gm, stable, sensitivity_peak=ms)
     g = r.violations(m, joint_axis=1)
     db = 20 * np.log10([2.0, 1.5])
-    np.testing.assert_allclose(g[0], [0.5, 5 / 45, (6 - db[0]) / 6, 0.1 / 1.5], rtol=1e-12)
+    # the first candidate's joint 2 has an unstable loop: it counts with PM -180 deg and GM 0 dB
+    np.testing.assert_allclose(g[0], [0.5, 225 / 45, 1.0, 0.1 / 1.5], rtol=1e-12)
     # the second candidate: joint 1 short of GM, everything else met (largest negative shortfall)
     np.testing.assert_allclose(g[1], [0.0, -1 / 45, (6 - db[1]) / 6, -0.1 / 1.5], rtol=1e-12)
-    worst = r.violations(m)
-    np.testing.assert_allclose(worst[0, 1], 5 / 45)
-    expected = [0.5**2 + (5 / 45) ** 2 + (0.1 / 1.5) ** 2, ((6 - db[1]) / 6) ** 2]
+    worst = Requirements().violations(_margins(pm, gm, np.ones((2, 2, 2), bool)))
+    np.testing.assert_allclose(worst[:, 1], [5 / 45, -1 / 45])
+    expected = [0.5**2 + 5.0**2 + 1.0 + (0.1 / 1.5) ** 2, ((6 - db[1]) / 6) ** 2]
     np.testing.assert_allclose(r.penalty(g), expected, rtol=1e-12)
 
 
@@ -167,3 +168,15 @@ def test_robust_tuning_checks_every_draw(scenario):
     fields = ("phase_margin", "gain_margin", "gain_crossover", "phase_crossover", "stable")
     joined = Margins(*(np.concatenate([getattr(m, f) for m in per_draw], axis=2) for f in fields))
     np.testing.assert_array_equal(G, Requirements().violations(joined, joint_axis=3))
+
+
+def test_per_joint_tuning_with_the_defaults_meets_the_margins_off_the_bounds(scenario):
+    """The realistic loop leaves PM >= 45 deg up to Kp ~ 600 1/s^2: a box past it, the defaults' search
+    (idbo-tuning, the default requirements) ends interior and meets them on every joint and case."""
+    space = GainSpace(ComputedTorquePD(), per_joint=True, kp_bounds=(0.0, 1500.0), kd_bounds=(0.0, 150.0))
+    res = tune(scenario, space, rng=np.random.default_rng(1), population=30, iterations=15)
+    assert res.feasible and res.optimizer.algorithm == DEFAULT_ALGORITHM
+    m = LoopRequirements(Requirements(), scenario, space.template).margins([res.controller])
+    assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
+    lo, hi = space.bounds(6)
+    assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x

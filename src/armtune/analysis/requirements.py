@@ -128,7 +128,8 @@ class Requirements:
         -----
         Shortfalls: the fraction of unstable closed loops; ``(PM_min - PM) / PM_min``;
         ``(GM_min - |GM|) / GM_min`` in dB (bounds below 1 count as 1); ``(alpha_min - alpha) /
-        alpha_min``; ``(Ms - Ms_max) / Ms_max``.
+        alpha_min``; ``(Ms - Ms_max) / Ms_max``. An unstable loop counts with the worst margins there
+        are (PM -180 deg, GM 0 dB), so that no search trades a margin for instability.
         """
         B = m.phase_margin.shape[0]
 
@@ -138,10 +139,11 @@ class Requirements:
                 return x.reshape(B, 1, -1)
             return np.moveaxis(x, joint_axis, 1).reshape(B, x.shape[joint_axis], -1)
 
-        shortfalls = [1.0 - per_joint(m.stable).mean(axis=2)]
-        pm = per_joint(m.phase_margin).min(axis=2)
+        stable = per_joint(m.stable) > 0.5
+        shortfalls = [1.0 - stable.mean(axis=2)]
+        pm = np.where(stable, per_joint(m.phase_margin), -180.0).min(axis=2)
         shortfalls.append((self.phase_margin_min - pm) / max(self.phase_margin_min, 1.0))
-        gm = per_joint(np.abs(m.gain_margin_db)).min(axis=2)
+        gm = np.where(stable, per_joint(np.abs(m.gain_margin_db)), 0.0).min(axis=2)
         shortfalls.append((self.gain_margin_min - gm) / max(self.gain_margin_min, 1.0))
         if self.disk_margin_min is not None:
             if m.disk_margin is None:
