@@ -133,6 +133,8 @@ def test_tune_resume_against_another_scenario_or_cost_is_refused(tmp_path):
         line = " ".join(res.output.split())
         assert ckpt + what in line, line
         assert "Traceback" not in res.output
+        if extra == ["--no-requirements"]:
+            assert line.startswith("requirements: off (--no-requirements)"), line
     same = runner.invoke(app, [*base, "--resume"])
     assert same.exit_code == 0, same.output
 
