@@ -13,6 +13,7 @@ from armtune.controllers import ComputedTorquePD
 from armtune.controllers.fuzzy_pd import FuzzyPD
 from armtune.errors import OptimizationError
 from armtune.robot import xarm6
+from armtune.robot.library import load_robot
 from armtune.robust import Robustness
 from armtune.sim.scenario import Scenario
 from armtune.stability import LoopParameters, linearise
@@ -179,4 +180,25 @@ def test_per_joint_tuning_with_the_defaults_meets_the_margins_off_the_bounds(sce
     m = LoopRequirements(Requirements(), scenario, space.template).margins([res.controller])
     assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
     lo, hi = space.bounds(6)
+    assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
+
+
+def test_per_joint_tuning_of_the_panda_with_the_defaults_meets_the_margins():
+    from ..robot._vendor import ARMS
+
+    spec = ARMS["panda"]
+    arm = load_robot(spec.file, armature=0.05, **spec.kwargs())
+    ready = np.array(spec.ready)
+    points = np.stack([ready, ready + 0.2 * np.array([1, -1, 1, 1, -1, 1, 1]), ready])
+    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
+    dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
+    plant = arm.replace(viscous=np.full(arm.n, 1.0), coulomb=np.full(arm.n, 0.05))
+    sc = Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist).with_options(sensing=SENSING)
+    space = GainSpace(ComputedTorquePD(), per_joint=True, kp_bounds=(0.0, 1500.0), kd_bounds=(0.0, 150.0))
+    res = tune(sc, space, rng=np.random.default_rng(1), population=30, iterations=40)
+    assert res.feasible
+    m = LoopRequirements(Requirements(), sc, space.template).margins([res.controller])
+    assert m.phase_margin.shape == (1, 1, 1, 7, 3)
+    assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
+    lo, hi = space.bounds(arm.n)
     assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
