@@ -7,7 +7,9 @@ population is simulated as one batch by the compiled kernel on a fixed, seeded
 and :class:`Cost` turns each candidate's metrics into a number. A candidate that diverges, leaves
 its joint limits or breaks the error bound costs +inf, which the optimiser treats as infeasible and
 counts; the rest of the population is unaffected. Any registered optimiser can tune
-(``algorithm="de"`` or ``"cmaes"`` for the baselines). With ``robust=``
+(``algorithm="de"`` or ``"cmaes"`` for the baselines; the default is :data:`DEFAULT_ALGORITHM`). By
+default every joint loop must also meet margin requirements (:mod:`armtune.analysis.requirements`:
+PM >= 45 deg, GM >= 6 dB), the problem's constraints; ``requirements=None`` drops them. With ``robust=``
 (:class:`~armtune.robust.Robustness`) a candidate's cost is the mean or the CVaR over K disturbance
 and mass-mismatch draws, the population simulated as one batch of ``population x K``;
 :func:`armtune.pareto.tune_pareto` finds the front of two costs instead.

@@ -31,8 +31,9 @@ the reference):
   ``arccos((1 + g_min g_max) / (g_min + g_max))`` [deg] of ``control.disk_margins``.
 
 The margins say nothing by themselves about closed-loop stability (a loop with an unstable closed loop
-can show positive ones): :class:`Margins` also carries the spectral radius of the closed loop, the
-largest root modulus of ``den + a num_q + c num_v``, from batched companion-matrix eigenvalues.
+can show positive ones): :class:`Margins` also says whether the closed loop is stable, by the
+Schur-Cohn test of its characteristic polynomial ``den + a num_q + c num_v``, and on request gives its
+spectral radius (the largest root modulus, from batched companion-matrix eigenvalues).
 
 The frequency grid is log-spaced from ``LOWEST_THETA / dt`` to the Nyquist frequency, joined with an
 evenly spaced one; crossings closer together than its spacing, or below its first frequency, are not
