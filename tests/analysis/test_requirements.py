@@ -202,3 +202,27 @@ def test_per_joint_tuning_of_the_panda_with_the_defaults_meets_the_margins():
     assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
     lo, hi = space.bounds(arm.n)
     assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
+
+
+def test_pareto_front_holds_only_candidates_that_meet_the_requirements(scenario):
+    from armtune.pareto import tune_pareto
+
+    space = GainSpace(ComputedTorquePD(), kp_bounds=(0.0, 3000.0), kd_bounds=(0.0, 150.0))
+    res = tune_pareto(
+        scenario, space, ("IAE", "torque_rate_sq"), rng=np.random.default_rng(3), pop_size=10, n_gen=3
+    )
+    checks = LoopRequirements(Requirements(), scenario, space.template)
+    evaluated = checks.violations([space.decode(x, 6) for x in res.X_evaluated])
+    assert np.any(evaluated > 0) and len(res.F) >= 1  # the box holds candidates that miss them
+    front = checks.violations(list(res.controllers))
+    assert np.all(front <= 0)
+    free = tune_pareto(
+        scenario,
+        space,
+        ("IAE", "torque_rate_sq"),
+        rng=np.random.default_rng(3),
+        pop_size=10,
+        n_gen=3,
+        requirements=None,
+    )
+    assert np.any(checks.violations(list(free.controllers)) > 0)  # without them the front crosses the bounds
