@@ -23,7 +23,7 @@ kernel. The requirements' own cost follows on table4-v2's realistic loop (filter
 velocity, two samples of delay, 2 ms lag): a batch of 30 fuzzy-PD candidates simulated alone, and
 simulated then checked (:class:`armtune.analysis.requirements.LoopRequirements`: 6 joints x 3
 inertia cases x 4 factor corners = 72 loops per candidate), alternating in the same run; and the
-same loops' margins by python-control (``armtune.stability.analyse_loop``, one loop at a time).
+same loops' margins by python-control (``armtune.analysis.stability.analyse_loop``, one loop at a time).
 
 Run: ``python benchmarks/bench_tuning.py``. The last lines are ``paper_budget_tuning_s = <seconds>``
 (target: under 20), ``tuning_3000_s = <seconds>`` (target: under 60), ``sensing_overhead_ratio =
@@ -40,12 +40,12 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from armtune.controllers import ComputedTorquePD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import ComputedTorquePD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.table4 import Table4Config
 from armtune.sim import simulate
 from armtune.sim.sensing import Sensing
-from armtune.tuning import Cost, GainSpace, tune
+from armtune.tuning.problem import Cost, GainSpace, tune
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_sim import naive_run
@@ -160,8 +160,8 @@ def margin_overhead(repeats: int = 7) -> tuple[float, float]:
     """(simulate + requirement check) / simulate for one population of table4-v2, and the speed-up of
     the batched margins over python-control's, per loop."""
     from armtune.analysis.requirements import LoopRequirements, Requirements
+    from armtune.analysis.stability import CASES, analyse_loop
     from armtune.experiments.registry import shipped_config
-    from armtune.stability import CASES, analyse_loop
 
     scenario = shipped_config("table4-v2", "full").build()
     pd = ComputedTorquePD(kp=100.0, kd=20.0)

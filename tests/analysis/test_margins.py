@@ -5,15 +5,13 @@ from __future__ import annotations
 import math
 import warnings
 
-import control
 import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
+import control
 from armtune.analysis.margins import LOWEST_THETA, LoopBank, margins, margins_of, schur_stable
-from armtune.controllers import CascadePD, ComputedTorquePD
-from armtune.errors import ControllerError
-from armtune.stability import (
+from armtune.analysis.stability import (
     JointLoop,
     LoopParameters,
     analyse,
@@ -21,6 +19,8 @@ from armtune.stability import (
     linearise,
     loop_transfer,
 )
+from armtune.control import CascadePD, ComputedTorquePD
+from armtune.errors import ControllerError
 
 #: python-control's margins of an exact response on a grid are accurate to its spline; 3000 log-spaced
 #: points (a step of 0.3 %) give about 1e-10 relative, as doubling them shows.

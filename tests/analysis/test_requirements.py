@@ -9,16 +9,16 @@ import pytest
 
 from armtune.analysis.margins import Margins, margins_of
 from armtune.analysis.requirements import LoopRequirements, Requirements
-from armtune.controllers import ComputedTorquePD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.analysis.stability import LoopParameters, linearise
+from armtune.control import ComputedTorquePD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import OptimizationError
+from armtune.motion import via_point_spline
 from armtune.robot import xarm6
 from armtune.robot.library import load_robot
-from armtune.robust import Robustness
 from armtune.sim.scenario import Scenario
-from armtune.stability import LoopParameters, linearise
-from armtune.trajectories import via_point_spline
 from armtune.tuning import DEFAULT_ALGORITHM, DEFAULT_REQUIREMENTS, GainSpace, TuningProblem, tune
+from armtune.tuning.robust import Robustness
 
 from ..helpers import rough_disturbance
 
@@ -205,7 +205,7 @@ def test_per_joint_tuning_of_the_panda_with_the_defaults_meets_the_margins():
 
 
 def test_pareto_front_holds_only_candidates_that_meet_the_requirements(scenario):
-    from armtune.pareto import tune_pareto
+    from armtune.tuning import tune_pareto
 
     space = GainSpace(ComputedTorquePD(), kp_bounds=(0.0, 3000.0), kd_bounds=(0.0, 150.0))
     res = tune_pareto(

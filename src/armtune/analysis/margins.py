@@ -1,8 +1,8 @@
 """Phase, gain and disk margins of many joint loops at once, from their frequency response in closed form.
 
-Each joint's loop of :mod:`armtune.stability` (the ZOH-sampled plant ``m q'' + b q' = tau``, the delay
-of ``d`` samples, the first-order actuator lag and the velocity estimator) maps the commanded torque to
-the measured position and velocity through two rational functions of ``z``,
+Each joint's loop of :mod:`armtune.analysis.stability` (the ZOH-sampled plant ``m q'' + b q' = tau``,
+the delay of ``d`` samples, the first-order actuator lag and the velocity estimator) maps the
+commanded torque to the measured position and velocity through two rational functions of ``z``,
 
     G_q(z) = T(z) P_q(z),   G_v(z) = T(z) P_v(z) (ideal velocity) or T(z) (1 - 1/z) / dt F(z)^k P_q(z),
 
@@ -50,8 +50,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from armtune.analysis.stability import CASES, LAWS, STABILITY_TOL, JointLoop, Linearisation, LoopParameters
 from armtune.errors import ControllerError
-from armtune.stability import CASES, LAWS, STABILITY_TOL, JointLoop, Linearisation, LoopParameters
 
 __all__ = [
     "LOWEST_THETA",

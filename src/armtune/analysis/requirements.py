@@ -5,7 +5,7 @@ margin and the sensitivity peak) and how a tuner treats them: as hard constraint
 the optimisers rank candidates by Deb's feasibility rules: any feasible one beats any infeasible one,
 infeasible ones by their total violation) or as a soft penalty on the cost (``"penalty"``).
 :class:`LoopRequirements` checks them on every loop that matters for one controller: each joint at
-its smallest, median and largest inertia along the path (:func:`armtune.stability.linearise`), on
+its smallest, median and largest inertia along the path (:func:`armtune.analysis.stability.linearise`), on
 every plant given (the robust draws' mass-mismatched plants), and for a fuzzy-PD at the corners of
 the box of factors its scheduler can reach (its rule tables' smallest and largest Kp and Kd levels;
 the scheduler's centre-average output is a convex combination of its rule levels). A closed loop
@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 
 from armtune.analysis.margins import LoopBank, Margins, margins
-from armtune.controllers.base import Controller
+from armtune.analysis.stability import CASES, LoopParameters, linearise
+from armtune.control.base import Controller
 from armtune.errors import OptimizationError
 from armtune.robot.model import RobotModel
-from armtune.stability import CASES, LoopParameters, linearise
 
 __all__ = ["REQUIREMENT_MODES", "LoopRequirements", "Requirements"]
 
