@@ -19,6 +19,8 @@ from armtune.tuning.pareto import (
 )
 from armtune.tuning.problem import (
     COST_METRICS,
+    DEFAULT_ALGORITHM,
+    DEFAULT_REQUIREMENTS,
     META_PARTS,
     Cost,
     EvaluationLog,
@@ -39,6 +41,8 @@ from armtune.tuning.robust import (
 
 __all__ = [
     "COST_METRICS",
+    "DEFAULT_ALGORITHM",
+    "DEFAULT_REQUIREMENTS",
     "META_PARTS",
     "RISKS",
     "UNITS",
