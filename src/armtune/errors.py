@@ -76,6 +76,11 @@ class FuzzyError(ArmtuneError, ValueError):
     """A fuzzy system is malformed, or was given a non-finite input."""
 
 
+class FuzzyFileError(FuzzyError):
+    """A fuzzy system file (MATLAB .fis, fuzzylite .fll) is malformed, or holds a system that the
+    requested form cannot express; the message names the file, the line and the key."""
+
+
 class OptimizationError(ArmtuneError, ValueError):
     """An optimisation problem or algorithm setting is invalid (bounds, budget, population)."""
 

@@ -1,0 +1,1 @@
+"""Controllers and the fuzzy systems that schedule them."""

@@ -1,0 +1,219 @@
+"""armtune's fuzzy systems in MATLAB ``.fis`` and fuzzylite ``.fll`` files.
+
+armtune's :class:`~armtune.fuzzy.FuzzySystem` (and the scheduler's
+:class:`~armtune.fuzzy.SchedulerRules`) is the zero-order Sugeno system of the paper's eq. (10):
+Gaussian sets, every combination of one set per input a rule, product AND, weighted average of
+constant levels. As a file it is
+
+* ``Type='sugeno'``, ``AndMethod='prod'``, ``DefuzzMethod='wtaver'`` (and MATLAB's fixed
+  ``ImpMethod='prod'``, ``AggMethod='sum'``; ``OrMethod='probor'``, which no rule uses);
+* each input a ``gaussmf [sigma c]`` per set, named by its label, over the input's universe;
+* each output one ``constant`` per distinct level (``c1``, ``c2``, ... in increasing order), over
+  ``[min, max]`` of its levels;
+* the rules in row-major order of the sets (the last input varies fastest), weight 1, AND.
+
+Numbers are written in their shortest exact form, so the scheduler read back from its file is the
+same controller bit for bit. A file that armtune's system cannot express (Mamdani, another set
+type, a partial or weighted rule base, OR rules, ...) raises :class:`~armtune.errors.FuzzyFileError`
+naming the file, the line and the key; such a file is still read and evaluated as an
+:class:`~armtune.control.inference.InferenceSystem` (:func:`read_inference_system`).
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+
+from armtune.control.fis import read_fis, write_fis
+from armtune.control.fll import read_fll, write_fll
+from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable
+from armtune.errors import FuzzyError, FuzzyFileError
+from armtune.fuzzy import FuzzySystem, GaussianSets, SchedulerRules
+
+#: File suffixes of fuzzy systems armtune reads and writes.
+SUFFIXES = (".fis", ".fll", ".toml", ".csv")
+
+
+def to_inference_system(system: FuzzySystem | SchedulerRules) -> InferenceSystem:
+    """The Sugeno :class:`InferenceSystem` that computes what ``system`` computes (module notes)."""
+    fs = system.system if isinstance(system, SchedulerRules) else system
+    inputs = tuple(
+        Variable(
+            name,
+            sets.universe,
+            tuple(
+                MembershipFunction(lab, "gaussmf", (float(s), float(c)))
+                for lab, s, c in zip(sets.labels, sets.sigma, sets.centers, strict=True)
+            ),
+        )
+        for name, sets in zip(fs.input_names, fs.inputs, strict=True)
+    )
+    outputs, index = [], []
+    for o, name in enumerate(fs.output_names):
+        levels = np.unique(fs.rules[o])
+        lo, hi = float(levels[0]), float(levels[-1])
+        if lo == hi:
+            lo, hi = lo - 0.5, hi + 0.5
+        outputs.append(
+            Variable(
+                name,
+                (lo, hi),
+                tuple(MembershipFunction(f"c{j + 1}", "constant", (float(v),)) for j, v in enumerate(levels)),
+            )
+        )
+        index.append(np.searchsorted(levels, fs.rules[o]) + 1)
+    rules = tuple(
+        Rule(tuple(i + 1 for i in idx), tuple(int(ix[idx]) for ix in index))
+        for idx in itertools.product(*(range(s.m) for s in fs.inputs))
+    )
+    return InferenceSystem(
+        name=fs.name,
+        type="sugeno",
+        inputs=inputs,
+        outputs=tuple(outputs),
+        rules=rules,
+        and_method="prod",
+        or_method="probor",
+        imp_method="prod",
+        agg_method="sum",
+        defuzz_method="wtaver",
+        description=fs.description,
+    )
+
+
+def from_inference_system(isys: InferenceSystem) -> FuzzySystem:
+    """armtune's :class:`FuzzySystem` of a Sugeno system it can express.
+
+    Raises
+    ------
+    FuzzyFileError
+        For the first part of ``isys`` that armtune's system cannot express, naming the file, line
+        and key where ``isys`` was read from a file; the message says what to change.
+    """
+
+    def fail(part: str, message: str) -> FuzzyFileError:
+        return FuzzyFileError(f"{isys.where(part)}: {message}")
+
+    general = "it is still evaluated by armtune.control.inference.InferenceSystem"
+    if isys.type != "sugeno":
+        raise fail(
+            "type",
+            f"a {isys.type} system; armtune's fuzzy system (the scheduler's) is zero-order Sugeno with "
+            f"weighted-average defuzzification (Type='sugeno', DefuzzMethod='wtaver'); {general}",
+        )
+    if isys.and_method != "prod":
+        raise fail("and_method", f"{isys.and_method!r}; armtune's rules combine by product ('prod')")
+    if isys.defuzz_method != "wtaver":
+        raise fail(
+            "defuzz_method", f"{isys.defuzz_method!r}; armtune's system is the weighted average ('wtaver')"
+        )
+    inputs = []
+    for i, var in enumerate(isys.inputs, start=1):
+        for j, mf in enumerate(var.mfs, start=1):
+            if mf.kind != "gaussmf":
+                raise fail(f"input{i}.mf{j}", f"{mf.kind}; armtune's inputs have Gaussian sets (gaussmf)")
+        try:
+            inputs.append(
+                GaussianSets(
+                    [mf.params[1] for mf in var.mfs],
+                    [mf.params[0] for mf in var.mfs],
+                    tuple(mf.name for mf in var.mfs),
+                    var.range,
+                )
+            )
+        except FuzzyError as exc:
+            raise fail(f"input{i}", f"input {var.name!r}: {exc}") from None
+    for o, var in enumerate(isys.outputs, start=1):
+        for j, mf in enumerate(var.mfs, start=1):
+            if mf.kind != "constant":
+                raise fail(f"output{o}.mf{j}", f"{mf.kind}; armtune's output levels are constants")
+    shape = tuple(s.m for s in inputs)
+    rules = np.full((isys.n_outputs, *shape), np.nan)
+    for r, rule in enumerate(isys.rules, start=1):
+        if rule.connection != 1:
+            raise fail(f"rule{r}", "an OR rule; armtune's rules are AND (connection 1)")
+        if rule.weight != 1.0:
+            raise fail(f"rule{r}", f"weight {rule.weight:g}; armtune's rules have weight 1")
+        if any(i <= 0 for i in rule.antecedent):
+            raise fail(
+                f"rule{r}", "an input left out or negated; each armtune rule names one set of every input"
+            )
+        if any(i <= 0 for i in rule.consequent):
+            raise fail(f"rule{r}", "an output left out; each armtune rule gives a level of every output")
+        cell = tuple(i - 1 for i in rule.antecedent)
+        if not np.isnan(rules[(0, *cell)]):
+            raise fail(
+                f"rule{r}", "repeats the sets of an earlier rule; armtune has one rule per combination"
+            )
+        for o, c in enumerate(rule.consequent):
+            rules[(o, *cell)] = isys.outputs[o].mfs[c - 1].params[0]
+    missing = np.argwhere(np.isnan(rules[0]))
+    if missing.size:
+        labels = {v.name: s.labels[k] for v, s, k in zip(isys.inputs, inputs, missing[0], strict=True)}
+        raise fail("rules", f"no rule for {labels}; armtune's rule base has every combination of sets")
+    return FuzzySystem(
+        tuple(inputs),
+        rules,
+        tuple(v.name for v in isys.inputs),
+        tuple(v.name for v in isys.outputs),
+        isys.name,
+        isys.description,
+    )
+
+
+def read_inference_system(path: str | Path) -> InferenceSystem:
+    """Read a ``.fis`` or ``.fll`` file as a general :class:`InferenceSystem`."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".fis":
+        return read_fis(path)
+    if suffix == ".fll":
+        return read_fll(path)
+    raise FuzzyFileError(f"{path}: a fuzzy inference system file ends in .fis or .fll")
+
+
+def write_inference_system(system: InferenceSystem, path: str | Path) -> Path:
+    """Write a general :class:`InferenceSystem` as ``.fis`` or ``.fll`` (by the suffix)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".fis":
+        return write_fis(system, path)
+    if suffix == ".fll":
+        return write_fll(system, path)
+    raise FuzzyFileError(f"{path}: a fuzzy inference system file ends in .fis or .fll")
+
+
+def read_fuzzy_system(path: str | Path) -> FuzzySystem:
+    """armtune's :class:`FuzzySystem` from a ``.fis``, ``.fll`` or TOML rule file (by the suffix).
+
+    CSV rule files carry no sets; read them with :meth:`FuzzySystem.from_csv`.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".toml":
+        return FuzzySystem.from_toml(path)
+    if suffix in (".fis", ".fll"):
+        return from_inference_system(read_inference_system(path))
+    raise FuzzyFileError(f"{path}: armtune reads fuzzy systems from {', '.join(SUFFIXES[:3])} files")
+
+
+def write_fuzzy_system(system: FuzzySystem | SchedulerRules, path: str | Path) -> Path:
+    """Write armtune's system as ``.fis``, ``.fll``, TOML or CSV (by the suffix)."""
+    path = Path(path)
+    fs = system.system if isinstance(system, SchedulerRules) else system
+    suffix = path.suffix.lower()
+    if suffix == ".toml":
+        return fs.to_toml(path)
+    if suffix == ".csv":
+        return fs.to_csv(path)
+    if suffix in (".fis", ".fll"):
+        return write_inference_system(to_inference_system(fs), path)
+    raise FuzzyFileError(f"{path}: armtune writes fuzzy systems as {', '.join(SUFFIXES)}")
+
+
+def read_scheduler_rules(path: str | Path) -> SchedulerRules:
+    """The gain scheduler's rules from a ``.fis`` or ``.fll`` file (inputs e, de; outputs kp, kd)."""
+    path = Path(path)
+    return SchedulerRules.from_system(read_fuzzy_system(path), str(path))

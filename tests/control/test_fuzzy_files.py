@@ -1,0 +1,438 @@
+"""MATLAB .fis and fuzzylite .fll files: exact round trips, the paper's scheduler bit for bit,
+simpful and scikit-fuzzy as oracles of the general inference, one-line errors for bad files."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import itertools
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from armtune.control.fis import from_fis_text, read_fis, to_fis_text, write_fis
+from armtune.control.fll import from_fll_text, read_fll, to_fll_text
+from armtune.control.fuzzy_files import (
+    from_inference_system,
+    read_fuzzy_system,
+    read_scheduler_rules,
+    to_inference_system,
+    write_fuzzy_system,
+)
+from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable, defuzzify
+from armtune.errors import FuzzyError, FuzzyFileError
+from armtune.fuzzy import FuzzySystem, GaussianSets, SchedulerRules, available_rules
+
+sf = pytest.importorskip("simpful")
+
+#: Sets of every type on [0, 10]: (MATLAB type, parameters), three per input.
+SETS = {
+    "trimf": [(-5.0, 0.0, 5.0), (0.0, 5.0, 10.0), (5.0, 10.0, 15.0)],
+    "trapmf": [(-4.0, -1.0, 2.0, 5.0), (1.0, 4.0, 6.0, 9.0), (5.0, 8.0, 11.0, 14.0)],
+    "gaussmf": [(2.0, 0.0), (1.5, 5.0), (2.5, 10.0)],
+    "gauss2mf": [(1.0, -1.0, 2.0, 1.0), (1.5, 4.0, 1.0, 6.0), (2.0, 9.0, 1.0, 11.0)],
+    "gbellmf": [(2.0, 3.0, 0.0), (1.5, 2.0, 5.0), (2.5, 1.5, 10.0)],
+    "sigmf": [(-2.0, 2.5), (0.5, 5.0), (1.5, 7.5)],
+}
+OUT_RANGE = (0.0, 10.0)
+OUT_SETS = [("gaussmf", (1.5, 2.0)), ("trimf", (3.0, 5.0, 7.0)), ("trapmf", (6.0, 7.5, 9.0, 10.0))]
+
+
+def _scheduler() -> SchedulerRules:
+    return SchedulerRules.load("critical")
+
+
+def _general(kind: str, system_type: str, **methods: str) -> InferenceSystem:
+    """A two-input system with sets of type ``kind``, nine rules (AND) and one output."""
+    inputs = tuple(
+        Variable(
+            nm, (0.0, 10.0), tuple(MembershipFunction(f"A{j}", kind, p) for j, p in enumerate(SETS[kind]))
+        )
+        for nm in ("x1", "x2")
+    )
+    if system_type == "sugeno":
+        out_mfs = (
+            MembershipFunction("low", "constant", (1.0,)),
+            MembershipFunction("mid", "linear", (0.5, -0.25, 2.0)),
+            MembershipFunction("high", "constant", (8.5,)),
+        )
+    else:
+        out_mfs = tuple(MembershipFunction(f"B{j}", k, p) for j, (k, p) in enumerate(OUT_SETS))
+    rules = tuple(Rule((i + 1, j + 1), ((i + j) % 3 + 1,)) for i, j in itertools.product(range(3), range(3)))
+    defaults = (
+        {
+            "and_method": "prod",
+            "or_method": "probor",
+            "imp_method": "prod",
+            "agg_method": "sum",
+            "defuzz_method": "wtaver",
+        }
+        if system_type == "sugeno"
+        else {}
+    )
+    return InferenceSystem(
+        name=f"{kind}_{system_type}",
+        type=system_type,
+        inputs=inputs,
+        outputs=(Variable("y", OUT_RANGE, out_mfs),),
+        rules=rules,
+        **(defaults | methods),
+    )
+
+
+# --- simpful's model of the same system -----------------------------------------------------
+class _Bell(sf.fuzzy_sets.MF_object):
+    """scikit-fuzzy's generalised bell as a simpful membership function (simpful has none)."""
+
+    def __init__(self, a: float, b: float, c: float) -> None:
+        self.p = (a, b, c)
+
+    def _execute(self, x: float) -> float:
+        skfuzzy = pytest.importorskip("skfuzzy")
+        return float(skfuzzy.gbellmf(np.array([x]), *self.p)[0])
+
+
+def _simpful_set(kind: str, p: tuple[float, ...], term: str):
+    f = {
+        "trimf": lambda: sf.Triangular_MF(*p),
+        "trapmf": lambda: sf.Trapezoidal_MF(*p),
+        "gaussmf": lambda: sf.Gaussian_MF(mu=p[1], sigma=p[0]),
+        "gauss2mf": lambda: sf.DoubleGaussian_MF(mu1=p[1], sigma1=p[0], mu2=p[3], sigma2=p[2]),
+        "gbellmf": lambda: _Bell(*p),
+        "sigmf": lambda: sf.Sigmoid_MF(c=p[1], a=p[0]),
+    }[kind]()
+    return sf.FuzzySet(function=f, term=term)
+
+
+def _simpful(isys: InferenceSystem):
+    with contextlib.redirect_stdout(io.StringIO()):
+        fs = sf.FuzzySystem(
+            operators=["AND_PRODUCT"] if isys.and_method == "prod" else None, show_banner=False, verbose=False
+        )
+        for var in isys.inputs:
+            fs.add_linguistic_variable(
+                var.name,
+                sf.LinguisticVariable(
+                    [_simpful_set(mf.kind, mf.params, mf.name) for mf in var.mfs],
+                    universe_of_discourse=list(var.range),
+                ),
+            )
+        out = isys.outputs[0]
+        if isys.type == "sugeno":
+            for mf in out.mfs:
+                if mf.kind == "constant":
+                    fs.set_crisp_output_value(mf.name, mf.params[0])
+                else:
+                    a, b, k = mf.params
+                    fs.set_output_function(mf.name, f"{a!r}*x1 + {b!r}*x2 + {k!r}")
+        else:
+            fs.add_linguistic_variable(
+                out.name,
+                sf.LinguisticVariable(
+                    [_simpful_set(mf.kind, mf.params, mf.name) for mf in out.mfs],
+                    universe_of_discourse=list(out.range),
+                ),
+            )
+        join = " AND " if isys.rules[0].connection == 1 else " OR "
+        fs.add_rules(
+            [
+                "IF "
+                + join.join(
+                    f"({v.name} IS {v.mfs[i - 1].name})"
+                    for v, i in zip(isys.inputs, r.antecedent, strict=True)
+                )
+                + f" THEN ({out.name} IS {out.mfs[r.consequent[0] - 1].name})"
+                for r in isys.rules
+            ],
+            verbose=False,
+        )
+    return fs
+
+
+def _simpful_eval(isys: InferenceSystem, grid: np.ndarray) -> np.ndarray:
+    fs = _simpful(isys)
+    agg = {"max": max, "sum": sum, "probor": sf.simpful.probor}[isys.agg_method]
+    out = []
+    with contextlib.redirect_stdout(io.StringIO()):
+        for x1, x2 in grid:
+            fs.set_variable("x1", float(x1))
+            fs.set_variable("x2", float(x2))
+            if isys.type == "sugeno":
+                out.append(fs.Sugeno_inference(["y"])["y"])
+            else:
+                out.append(
+                    fs.Mamdani_inference(["y"], subdivisions=isys.points, aggregation_function=agg)["y"]
+                )
+    return np.array(out)
+
+
+GRID = np.array(list(itertools.product(np.linspace(0.0, 10.0, 9), np.linspace(0.3, 9.7, 8))))
+
+
+@pytest.mark.parametrize("kind", list(SETS))
+@pytest.mark.parametrize("and_method", ["prod", "min"])
+def test_sugeno_matches_simpful_for_every_set_type(kind, and_method):
+    isys = _general(kind, "sugeno", and_method=and_method)
+    read = from_fis_text(to_fis_text(isys), "oracle.fis")
+    got = read.evaluate(GRID)[:, 0]
+    want = _simpful_eval(read, GRID)
+    assert np.max(np.abs(got - want)) <= 1e-12
+    assert np.ptp(got) > 1.0  # the grid exercises the rules, not one constant
+
+
+@pytest.mark.parametrize("kind", list(SETS))
+@pytest.mark.parametrize(("and_method", "agg_method"), [("min", "max"), ("prod", "sum"), ("min", "probor")])
+def test_mamdani_centroid_matches_simpful_for_every_set_type(kind, and_method, agg_method):
+    isys = _general(kind, "mamdani", and_method=and_method, agg_method=agg_method, imp_method="min")
+    read = from_fis_text(to_fis_text(isys), "oracle.fis")
+    got = read.evaluate(GRID)[:, 0]
+    want = _simpful_eval(read, GRID)
+    assert np.max(np.abs(got - want)) <= 1e-12
+    assert np.ptp(got) > 1.0
+
+
+def test_or_rules_match_simpful():
+    base = _general("gaussmf", "mamdani")
+    isys = InferenceSystem(
+        **{**base.__dict__, "rules": tuple(Rule(r.antecedent, r.consequent, 1.0, 2) for r in base.rules)}
+    )
+    got = isys.evaluate(GRID)[:, 0]
+    assert np.max(np.abs(got - _simpful_eval(isys, GRID))) <= 1e-12
+
+
+@pytest.mark.parametrize("method", ["mom", "som", "lom"])
+def test_maximum_defuzzifiers_match_scikit_fuzzy(method):
+    skfuzzy = pytest.importorskip("skfuzzy")
+    isys = _general("trapmf", "mamdani", defuzz_method=method)
+    got = isys.evaluate(GRID)[:, 0]
+    y, mu = isys.aggregate(GRID)
+    want = np.array([skfuzzy.defuzz(y, m, method) for m in mu])
+    assert np.max(np.abs(got - want)) <= 1e-12
+    assert np.ptp(got) > 1.0
+
+
+def test_bisector_splits_the_sampled_area():
+    isys = _general("gaussmf", "mamdani", defuzz_method="bisector", imp_method="prod", agg_method="sum")
+    got = isys.evaluate(GRID)[:, 0]
+    y, mu = isys.aggregate(GRID)
+    for g, m in zip(got, mu, strict=True):
+        k = int(np.flatnonzero(y == g)[0])
+        assert m[: k + 1].sum() >= 0.5 * m.sum() > m[:k].sum()
+    # one symmetric set about a sample: the bisector is its centre
+    y = np.linspace(0.0, 10.0, 101)
+    assert defuzzify(y, np.exp(-0.5 * ((y - 4.0) / 1.3) ** 2), "bisector", 5.0) == 4.0
+
+
+def test_negation_and_left_out_inputs_follow_matlab():
+    base = _general("trimf", "sugeno")
+    isys = InferenceSystem(**{**base.__dict__, "rules": (Rule((-1, 0), (1,)), Rule((0, 2), (3,), 0.5))})
+    x = np.array([[2.0, 7.0], [8.0, 4.0]])
+    mu1 = isys.inputs[0].memberships(x[:, 0])[:, 0]
+    mu2 = isys.inputs[1].memberships(x[:, 1])[:, 1]
+    w = np.stack([1.0 - mu1, 0.5 * mu2], axis=1)
+    want = (w[:, 0] * 1.0 + w[:, 1] * 8.5) / w.sum(axis=1)
+    np.testing.assert_allclose(isys.evaluate(x)[:, 0], want, rtol=1e-15)
+    np.testing.assert_allclose(isys.firing(x), w, rtol=1e-15)
+
+
+def test_scheduler_matches_simpful_through_its_fis_file(tmp_path):
+    rules = _scheduler()
+    path = write_fuzzy_system(rules, tmp_path / "scheduler.fis")
+    isys = read_fis(path)
+    grid = np.array(list(itertools.product(np.linspace(-1, 1, 9), np.linspace(-1, 1, 9))))
+    got = isys.evaluate(grid)
+    from tests.test_fuzzy import simpful_eval, simpful_system
+
+    fs = simpful_system(rules.system)
+    want = np.array([simpful_eval(fs, rules.system, u) for u in grid])
+    assert np.max(np.abs(got - want)) <= 1e-12
+
+
+# --- round trips ----------------------------------------------------------------------------
+ALL = [(k, t) for k in SETS for t in ("sugeno", "mamdani")]
+
+
+@pytest.mark.parametrize(("kind", "system_type"), ALL)
+def test_fis_round_trip_is_exact(kind, system_type):
+    isys = _general(kind, system_type)
+    text = to_fis_text(isys)
+    again = from_fis_text(text, "a.fis")
+    assert to_fis_text(again) == text
+    assert again == isys
+    assert from_fis_text(to_fis_text(again)) == again
+
+
+@pytest.mark.parametrize("kind", list(SETS))
+def test_fll_round_trip_is_exact(kind):
+    for system_type in ("sugeno", "mamdani"):
+        isys = _general(kind, system_type)
+        if system_type == "mamdani":
+            isys = InferenceSystem(**{**isys.__dict__, "sampling": "midpoints", "points": 200})
+        text = to_fll_text(isys)
+        again = from_fll_text(text, "a.fll")
+        assert to_fll_text(again) == text
+        assert again == isys
+        np.testing.assert_array_equal(again.evaluate(GRID), isys.evaluate(GRID))
+
+
+def test_fll_centroid_samples_midpoints_like_fuzzylite():
+    isys = from_fll_text(
+        "Engine: m\nInputVariable: x\n  range: 0 1\n  term: A Triangle 0 0 1\n"
+        "OutputVariable: y\n  range: 0 4\n  aggregation: Maximum\n  defuzzifier: Centroid 4\n"
+        "  term: B Trapezoid 0 0 4 4\nRuleBlock:\n  conjunction: Minimum\n  implication: Minimum\n"
+        "  rule: if x is A then y is B\n",
+        "m.fll",
+    )
+    np.testing.assert_array_equal(isys.output_samples(isys.outputs[0]), [0.5, 1.5, 2.5, 3.5])
+    assert isys.evaluate([[0.25]])[0, 0] == 2.0
+
+
+def test_paper_scheduler_round_trips_bit_for_bit(tmp_path):
+    rules = _scheduler()
+    for suffix in (".fis", ".fll"):
+        path = write_fuzzy_system(rules, tmp_path / f"scheduler{suffix}")
+        back = read_scheduler_rules(path)
+        assert np.array_equal(back.kp, rules.kp) and np.array_equal(back.kd, rules.kd)
+        assert back.sets.same_as(rules.sets)
+        # the file written again from what was read is the same text
+        write_fuzzy_system(back, tmp_path / f"again{suffix}")
+        assert (tmp_path / f"again{suffix}").read_text() == path.read_text()
+    assert read_scheduler_rules(tmp_path / "scheduler.fll").description == rules.description
+    # read -> write -> read gives equal objects
+    isys = read_fis(tmp_path / "scheduler.fis")
+    assert read_fis(write_fis(isys, tmp_path / "b.fis")) == isys
+
+
+def test_general_fuzzy_system_round_trips(tmp_path):
+    sets = (
+        GaussianSets([-1.0, 0.3, 2.0], [0.4, 0.9, 0.7], ("lo", "mid", "hi"), (-1.0, 2.0)),
+        GaussianSets.uniform(4),
+    )
+    rng = np.random.default_rng(7)
+    fs = FuzzySystem(sets, rng.uniform(-3, 3, (3, 3, 4)), ("a", "b"), ("u", "v", "w"), "three")
+    for suffix in (".fis", ".fll"):
+        back = read_fuzzy_system(write_fuzzy_system(fs, tmp_path / f"s{suffix}"))
+        np.testing.assert_array_equal(back.rules, fs.rules)
+        assert all(b.same_as(s) for b, s in zip(back.inputs, fs.inputs, strict=True))
+        assert back.input_names == fs.input_names and back.output_names == fs.output_names
+        x = rng.uniform(-1.5, 2.5, (50, 2))
+        np.testing.assert_allclose(to_inference_system(fs).evaluate(x), fs.evaluate(x), rtol=0, atol=1e-13)
+
+
+def test_shipped_fis_files_are_the_shipped_tables():
+    folder = resources.files("armtune") / "data" / "rules"
+    for name in available_rules():
+        with resources.as_file(folder / f"{name}.fis") as p:
+            assert p.read_text() == to_fis_text(to_inference_system(SchedulerRules.load(name)))
+            back = read_scheduler_rules(p)
+        ref = SchedulerRules.load(name)
+        assert np.array_equal(back.levels, ref.levels) and back.sets.same_as(ref.sets)
+
+
+# --- what armtune's system cannot express, and malformed files -----------------------------
+def test_mamdani_file_is_refused_as_a_scheduler_with_its_line(tmp_path):
+    path = write_fis(_general("gaussmf", "mamdani"), tmp_path / "m.fis")
+    with pytest.raises(FuzzyFileError) as err:
+        read_fuzzy_system(path)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"{path}, line 3, Type: a mamdani system")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "line", "key"),
+    [
+        ("AndMethod='prod'", "AndMethod='min'", 8, "AndMethod"),
+        ("DefuzzMethod='wtaver'", "DefuzzMethod='wtsum'", 12, "DefuzzMethod"),
+        ("MF2='NS':'gaussmf',[0.21233045007200477 -0.5]", "MF2='NS':'gbellmf',[0.2 2 -0.5]", 19, "MF2"),
+        ("1 1, 3 7 (1) : 1", "1 1, 3 7 (0.5) : 1", 57, "[Rules]"),
+        ("1 2, 3 2 (1) : 1", "1 1, 3 2 (1) : 1", 58, "[Rules]"),
+        ("1 1, 3 7 (1) : 1", "1 1, 3 7 (1) : 2", 57, "[Rules]"),
+    ],
+)
+def test_scheduler_file_armtune_cannot_express(tmp_path, old, new, line, key):
+    text = to_fis_text(to_inference_system(_scheduler()))
+    assert text.splitlines()[line - 1] == old
+    path = tmp_path / "s.fis"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(FuzzyFileError) as err:
+        read_scheduler_rules(path)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "line", "key"),
+    [
+        ("Type='sugeno'", "Type='tsk'", 3, "Type"),
+        ("NumInputs=2", "NumInputs=two", 5, "NumInputs"),
+        ("NumRules=25", "NumRules=24", 7, "NumRules"),
+        ("AggMethod='sum'", "AggMethod='max'", 11, "AggMethod"),
+        ("Range=[-1 1]", "Range=[1 -1]", 16, "Range"),
+        ("MF1='NL':'gaussmf',[0.21233045007200477 -1]", "MF1='NL':'gaussmf',[-0.2 -1]", 18, "MF1"),
+        ("MF1='NL':'gaussmf',[0.21233045007200477 -1]", "MF1='NL':'gaussmf',[0.2]", 18, "MF1"),
+        ("MF1='NL':'gaussmf',[0.21233045007200477 -1]", "MF1='NL':'gaussmf',[0.2 x]", 18, "MF1"),
+        ("MF1='NL':'gaussmf',[0.21233045007200477 -1]", "MF1='NL':'blob',[0.2 1]", 18, "MF1"),
+        ("MF1='c1':'constant',[1]", "MF1='c1':'trimf',[0 1 2]", 38, "MF1"),
+        ("NumMFs=3", "NumMFs=4", 37, "NumMFs"),
+        ("Name='kp'", "Nom='kp'", 35, "Nom"),
+        ("1 1, 3 7 (1) : 1", "1 1 3 7 (1) : 1", 57, "[Rules]"),
+        ("1 1, 3 7 (1) : 1", "1 6, 3 7 (1) : 1", 57, "[Rules]"),
+        ("1 1, 3 7 (1) : 1", "1 1, 3 7 (1.5) : 1", 57, "[Rules]"),
+        ("1 1, 3 7 (1) : 1", "1 1, -3 7 (1) : 1", 57, "[Rules]"),
+    ],
+)
+def test_malformed_fis_names_line_and_key(tmp_path, old, new, line, key):
+    text = to_fis_text(to_inference_system(_scheduler()))
+    assert text.splitlines()[line - 1] == old
+    path = tmp_path / "bad.fis"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(FuzzyFileError) as err:
+        read_fis(path)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("  conjunction: AlgebraicProduct", "  conjunction: Einstein", "conjunction"),
+        ("  defuzzifier: WeightedAverage", "  defuzzifier: Bisector 100", "defuzzifier"),
+        ("  term: NL Gaussian -1 0.21233045007200477", "  term: NL Gaussian -1", "term"),
+        ("  term: NL Gaussian -1 0.21233045007200477", "  term: NL Cosine -1 0.2", "term"),
+        ("  lock-range: false", "  lock-range: true", "lock-range"),
+        ("  activation: General", "  activation: Highest 2", "activation"),
+        ("  rule: if e is NL and de is NL then", "  rule: if e is XX and de is NL then", "rule"),
+        ("  rule: if e is NL and de is NL then", "  rule: if e is NL or de is NL and e is NL then", "rule"),
+        ("  enabled: true", "  colour: red", "colour"),
+    ],
+)
+def test_malformed_fll_names_line_and_key(tmp_path, old, new, key):
+    text = to_fll_text(to_inference_system(_scheduler()))
+    lines = text.splitlines()
+    line = next(i for i, t in enumerate(lines, start=1) if t.startswith(old))
+    path = tmp_path / "bad.fll"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(FuzzyFileError) as err:
+        read_fll(path)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
+
+
+def test_writers_refuse_what_the_format_cannot_say():
+    mamdani = _general("gaussmf", "mamdani", defuzz_method="bisector")
+    with pytest.raises(FuzzyError, match="fuzzylite computes"):
+        to_fll_text(mamdani)
+    with pytest.raises(FuzzyError, match=r"write it as \.fll"):
+        to_fis_text(InferenceSystem(**{**mamdani.__dict__, "points": 200, "defuzz_method": "centroid"}))
+    with pytest.raises(FuzzyError, match="needs a <= b <= c"):
+        MembershipFunction("A", "trimf", (1.0, 0.0, 2.0))
+    with pytest.raises(FuzzyError, match="must be finite"):
+        _general("gaussmf", "sugeno").evaluate([[np.nan, 1.0]])
+
+
+def test_from_inference_system_keeps_the_levels_and_sets():
+    rules = _scheduler()
+    fs = from_inference_system(to_inference_system(rules))
+    np.testing.assert_array_equal(fs.rules, rules.system.rules)
+    assert fs.inputs[0].same_as(rules.sets) and fs.name == rules.name
