@@ -3,6 +3,8 @@ flag, and a tiny end-to-end run whose rows are re-simulated independently."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -124,8 +126,17 @@ def test_summary_flags_and_tables(tiny):
         assert e["on_edge"] == bool(np.any(d < 0.01)) and e["inside"] == bool(np.all(d >= 0.02))
         flagged = any("EDGE FLAG" in note for note in s.tables[0].notes)
         assert flagged == any(v["on_edge"] for v in edges.values()), row
+    # not the paper's motion: our paper-plant rows, without the paper's own rows and columns
     paper_rows = [r[0] for r in s.tables[1].rows]
-    assert "paper: PD" in paper_rows and "PD (paper's gains)" in paper_rows
+    assert "PD (paper's gains)" in paper_rows and "paper: PD" not in paper_rows
+    assert "IAE paper" not in s.tables[0].columns and "IAE" in s.tables[0].columns
+    # the same numbers on the paper's scenario sections: the paper's rows and column beside ours
+    shipped = shipped_config("table4", "full")
+    sections = {k: getattr(shipped, k) for k in ("robot", "motion", "disturbance")}
+    on_paper = dataclasses.replace(tiny, config=tiny.config.model_copy(update=sections))
+    sp = table4_v2_summary(on_paper, "custom")
+    assert "paper: PD" in [r[0] for r in sp.tables[1].rows] and "IAE paper" in sp.tables[0].columns
+    assert sp.tables[0].title == "Table 4 v2: the realistic loop, totals over the six joints"
 
 
 def test_cli_stability_writes_region_and_margins(tiny, tmp_path):

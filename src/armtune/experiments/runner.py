@@ -502,6 +502,22 @@ def run_config(
     return _run_in(cfg, folder, _check_folder(folder, cfg, resume, overwrite), progress, executor)
 
 
+def _summary_title(exp: Any, cfg: ExperimentConfigFile) -> str:
+    """``'<id>: paper vs ours'``, or on another arm, motion or disturbance than the paper's scenario
+    (that the shipped config of the experiment runs) ``'<id> on <robot>, <n> joints, <motion>'``."""
+    from armtune.experiments.paper import SCENARIO_SECTIONS, is_paper_scenario
+    from armtune.experiments.registry import shipped_config
+
+    if not all(hasattr(cfg, s) for s in SCENARIO_SECTIONS) or is_paper_scenario(cfg):
+        return f"{exp.id}: paper vs ours"
+    if not is_paper_scenario(
+        shipped_config(exp.id, cfg.budget if cfg.budget in ("quick", "full") else "full")
+    ):
+        return f"{exp.id}: paper vs ours"
+    motion = cfg.motion.title or cfg.motion.kind
+    return f"{exp.id} on {Path(cfg.robot.name).stem}: {motion}"
+
+
 def _executor_label(executor: ExecutorChoice) -> str:
     if isinstance(executor, Executor):
         return executor.describe()
@@ -574,7 +590,7 @@ def _run_in(
             manifest("failed", finished=_now(), error=f"{type(exc).__name__}: {exc}")
         raise
     _write_json(folder / "summary.json", summary.to_dict())
-    _atomic_text(folder / "summary.md", summary_markdown([summary], title=f"{exp.id}: paper vs ours"))
+    _atomic_text(folder / "summary.md", summary_markdown([summary], title=_summary_title(exp, cfg)))
     wall = time.perf_counter() - t0
     timing = result.timing() if hasattr(result, "timing") else {}
     manifest("complete", finished=_now(), files=_files(folder), timing=timing)

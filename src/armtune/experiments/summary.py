@@ -187,11 +187,15 @@ def table1_summary(res: Table1Result, budget: str) -> Summary:
 
 # --- Table 4 --------------------------------------------------------------------------------
 def table4_summary(res: Table4Result, budget: str) -> Summary:
-    """Totals over the six joints beside the paper's, the tuned gains and the orderings."""
+    """Totals over the joints (beside the paper's on the paper's scenario), the tuned gains and the
+    orderings."""
+    from armtune.experiments.paper import is_paper_scenario, scenario_words
     from armtune.experiments.table4 import PAPER_GAINS, PAPER_TABLE4, ROWS, ordering, outcome, step_note
 
     cfg = res.config
     o = cfg.optimizer
+    paper = is_paper_scenario(cfg)
+    n = len(res.per_joint("PD", "IAE"))
     rows, numbers = [], {}
     for row in reversed(ROWS):
         p = PAPER_TABLE4[row]
@@ -200,21 +204,15 @@ def table4_summary(res: Table4Result, budget: str) -> Summary:
         if rob is not None and not rob["ok"].all():
             spread += f" ({int(len(rob['ok']) - rob['ok'].sum())}/{len(rob['ok'])} stopped)"
         state = outcome(res.paper_run[row])
-        rows.append(
-            (
-                row if state == "ok" else f"{row} ({state})",
-                fmt(p["ISE"]),
-                fmt(res.total(row, "ISE")),
-                fmt(p["IAE"]),
-                fmt(res.total(row, "IAE")),
-                fmt(res.total(row, "IAE_sum")),
-                spread,
-            )
-        )
-        numbers[row] = {m: res.total(row, m) for m in ("ISE", "IAE", "ISE_sum", "IAE_sum")} | {
-            "paper_ISE": p["ISE"],
-            "paper_IAE": p["IAE"],
-        }
+        label = row if state == "ok" else f"{row} ({state})"
+        ours = (fmt(res.total(row, "ISE")), fmt(res.total(row, "IAE")), fmt(res.total(row, "IAE_sum")))
+        if paper:
+            rows.append((label, fmt(p["ISE"]), ours[0], fmt(p["IAE"]), ours[1], ours[2], spread))
+        else:
+            rows.append((label, *ours, spread))
+        numbers[row] = {m: res.total(row, m) for m in ("ISE", "IAE", "ISE_sum", "IAE_sum")}
+        if paper:
+            numbers[row] |= {"paper_ISE": p["ISE"], "paper_IAE": p["IAE"]}
         if rob is not None:
             numbers[row] |= {
                 "robustness_IAE_mean": float(rob["IAE"].mean()),
@@ -232,8 +230,12 @@ def table4_summary(res: Table4Result, budget: str) -> Summary:
         f"minimises. Robustness: {cfg.robustness.seeds} disturbance draws x "
         f"+-{100 * cfg.robustness.mass_spread:g} % link mass, same gains.",
         f"Tuned base gains ({o.name}, population {o.population}, {o.iterations} iterations): "
-        f"Kp = {kp:.4g}, Kd = {kd:.4g}; paper: Kp = {PAPER_GAINS[0]}, Kd = {PAPER_GAINS[1]}. PD / "
-        f"DBO-fuzzy-PD total IAE: ours {ratio:.2f}, paper {paper_ratio:.2f}.",
+        + (
+            f"Kp = {kp:.4g}, Kd = {kd:.4g}; paper: Kp = {PAPER_GAINS[0]}, Kd = {PAPER_GAINS[1]}. PD / "
+            f"DBO-fuzzy-PD total IAE: ours {ratio:.2f}, paper {paper_ratio:.2f}."
+            if paper
+            else f"Kp = {kp:.4g}, Kd = {kd:.4g}. PD / DBO-fuzzy-PD total IAE: {ratio:.2f}."
+        ),
         "Ordering DBO-fuzzy-PD < fuzzy-PD < PD: "
         + (f"holds for {'; '.join(held)}" if held else "holds nowhere")
         + (f"; does not hold for {'; '.join(failed)}." if failed else "."),
@@ -241,21 +243,17 @@ def table4_summary(res: Table4Result, budget: str) -> Summary:
     note = step_note(list(res.paper_run.values()))
     if note:
         notes.insert(0, note)
-    numbers |= {"tuned_gains": [kp, kd], "paper_gains": list(PAPER_GAINS), "ordering": checks}
-    table = Headline(
-        "Table 4: totals over the six joints under disturbance",
-        (
-            "controller",
-            "ISE paper",
-            "ISE ours",
-            "IAE paper",
-            "IAE ours",
-            "IAE_sum ours",
-            "IAE over realisations",
-        ),
-        tuple(rows),
-        tuple(notes),
-    )
+    numbers |= {"tuned_gains": [kp, kd]}
+    if paper:
+        numbers["paper_gains"] = list(PAPER_GAINS)
+    numbers["ordering"] = checks
+    if paper:
+        title = "Table 4: totals over the six joints under disturbance"
+        columns = ("ISE paper", "ISE ours", "IAE paper", "IAE ours", "IAE_sum ours")
+    else:
+        title = f"Table 4: totals over the {scenario_words(cfg, n)}, under disturbance"
+        columns = ("ISE", "IAE", "IAE_sum")
+    table = Headline(title, ("controller", *columns, "IAE over realisations"), tuple(rows), tuple(notes))
     return Summary(
         "table4", cfg.experiment, "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD", budget, (table,), numbers
     )
@@ -265,6 +263,7 @@ def table4_summary(res: Table4Result, budget: str) -> Summary:
 def table4_v2_summary(res: Table4V2Result, budget: str) -> Summary:
     """The rows beside the paper's, what scheduling adds on top of gain, the tuned gains against the
     box and the landscape (with the edge flag), and the paper plant beside the paper's Table 4."""
+    from armtune.experiments.paper import is_paper_scenario, scenario_words
     from armtune.experiments.table4 import PAPER_TABLE4
     from armtune.experiments.table4_v2 import (
         ROWS,
@@ -276,6 +275,8 @@ def table4_v2_summary(res: Table4V2Result, budget: str) -> Summary:
     )
 
     cfg, o = res.config, res.config.optimizer
+    on_paper = is_paper_scenario(cfg)
+    n = len(res.per_joint("PD", "IAE"))
     paper = {"PD": "PD", "fuzzy-PD": "fuzzy-PD", "DBO-fuzzy-PD": "DBO-fuzzy-PD"}
     rows, numbers = [], {}
     for row in ROWS:
@@ -285,7 +286,7 @@ def table4_v2_summary(res: Table4V2Result, budget: str) -> Summary:
         rows.append(
             (
                 row if state == "ok" else f"{row} ({state})",
-                fmt(p.get("IAE")),
+                *((fmt(p.get("IAE")),) if on_paper else ()),
                 fmt(res.total(row, "IAE")),
                 fmt(res.total(row, "ISE")),
                 fmt(res.total(row, "torque_rate_sq"), 3),
@@ -311,7 +312,11 @@ def table4_v2_summary(res: Table4V2Result, budget: str) -> Summary:
         f"{o.torque_rate_weight:g} x torque-rate integral; {o.name}, population {o.population}, "
         f"{o.iterations} iterations, box Kp [{o.kp_bounds[0]:g}, {o.kp_bounds[1]:g}] x Kd "
         f"[{o.kd_bounds[0]:g}, {o.kd_bounds[1]:g}] (stable Kp up to {fmt(lim['kp_max'])}, Kd up to "
-        f"{fmt(lim['kd_max'])}: beyond the paper's [0, 200]^2 in Kp).",
+        + (
+            f"{fmt(lim['kd_max'])}: beyond the paper's [0, 200]^2 in Kp)."
+            if on_paper
+            else f"{fmt(lim['kd_max'])})."
+        ),
         "What fuzzy scheduling adds on top of gain (IAE): fuzzy-PD vs PD "
         f"{100 * g['fuzzy_vs_PD_IAE']:+.1f} %, fuzzy-PD vs its equivalent PD "
         f"{100 * g['fuzzy_vs_equivalent_IAE']:+.1f} %; "
@@ -346,12 +351,12 @@ def table4_v2_summary(res: Table4V2Result, budget: str) -> Summary:
     numbers |= {"scheduling": g, "edges": edges, "stability": lim | {"phase_margin": pm, "gain_margin": gm}}
     tables = [
         Headline(
-            "Table 4 v2: the realistic loop, totals over the six joints",
+            "Table 4 v2: the realistic loop, totals over the six joints"
+            if on_paper
+            else f"Table 4 v2: the realistic loop, totals over the {scenario_words(cfg, n)}",
             (
                 "controller",
-                "IAE paper",
-                "IAE ours",
-                "ISE ours",
+                *(("IAE paper", "IAE ours", "ISE ours") if on_paper else ("IAE", "ISE")),
                 "torque rate",
                 "cost",
                 "IAE over realisations",
@@ -373,34 +378,38 @@ def table4_v2_summary(res: Table4V2Result, budget: str) -> Summary:
             )
             for r in pp
         ]
-        prow += [
-            (
-                "paper: PD",
-                fmt(p["PD"]["ISE"]),
-                fmt(p["PD"]["IAE"]),
-                f"{100 * p['PD']['IAE_joint6'] / p['PD']['IAE']:.0f} %",
-                fmt(p["PD"]["ISE"] / p["PD"]["IAE"], 3),
-            ),
-            (
-                "paper: fuzzy-PD",
-                fmt(p["fuzzy-PD"]["ISE"]),
-                fmt(p["fuzzy-PD"]["IAE"]),
-                "-",
-                fmt(p["fuzzy-PD"]["ISE"] / p["fuzzy-PD"]["IAE"], 3),
-            ),
-            (
-                "paper: DBO-fuzzy-PD",
-                fmt(p["DBO-fuzzy-PD"]["ISE"]),
-                fmt(p["DBO-fuzzy-PD"]["IAE"]),
-                f"{100 * p['DBO-fuzzy-PD']['IAE_joints'][-1] / p['DBO-fuzzy-PD']['IAE']:.0f} %",
-                fmt(p["DBO-fuzzy-PD"]["ISE"] / p["DBO-fuzzy-PD"]["IAE"], 3),
-            ),
-        ]
+        prow += (
+            []
+            if not on_paper
+            else [
+                (
+                    "paper: PD",
+                    fmt(p["PD"]["ISE"]),
+                    fmt(p["PD"]["IAE"]),
+                    f"{100 * p['PD']['IAE_joint6'] / p['PD']['IAE']:.0f} %",
+                    fmt(p["PD"]["ISE"] / p["PD"]["IAE"], 3),
+                ),
+                (
+                    "paper: fuzzy-PD",
+                    fmt(p["fuzzy-PD"]["ISE"]),
+                    fmt(p["fuzzy-PD"]["IAE"]),
+                    "-",
+                    fmt(p["fuzzy-PD"]["ISE"] / p["fuzzy-PD"]["IAE"], 3),
+                ),
+                (
+                    "paper: DBO-fuzzy-PD",
+                    fmt(p["DBO-fuzzy-PD"]["ISE"]),
+                    fmt(p["DBO-fuzzy-PD"]["IAE"]),
+                    f"{100 * p['DBO-fuzzy-PD']['IAE_joints'][-1] / p['DBO-fuzzy-PD']['IAE']:.0f} %",
+                    fmt(p["DBO-fuzzy-PD"]["ISE"] / p["DBO-fuzzy-PD"]["IAE"], 3),
+                ),
+            ]
+        )
         c = cfg.paper_plant
         tables.append(
             Headline(
                 "The paper's plant explained: no armature, no unmodelled friction, forces at a tool offset",
-                ("row", "ISE", "IAE", "joint 6 share of IAE", "ISE / IAE [rad]"),
+                ("row", "ISE", "IAE", f"joint {n} share of IAE", "ISE / IAE [rad]"),
                 tuple(prow),
                 (
                     f"Armature {c.armature:g}, friction {c.viscous:g}/{c.coulomb:g}, the paper's "

@@ -43,6 +43,7 @@ from armtune._io import atomic_write_text
 from armtune.controllers import CascadePD, ComputedTorquePD, Controller
 from armtune.controllers.fuzzy_pd import FuzzyPD
 from armtune.disturbances import make_disturbance
+from armtune.experiments.paper import is_paper_scenario, scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.metrics import CARTESIAN_COLUMNS, cartesian_metrics
 from armtune.robot.mismatch import mass_mismatch_models
@@ -454,13 +455,23 @@ def flange_errors(res: Table4Result) -> dict[str, dict[str, float]]:
 
 
 def markdown(res: Table4Result) -> str:
-    """Table 4 (ours beside the paper's), per-joint IAE, robustness, readings, and the tuning."""
+    """Table 4 (ours beside the paper's on the paper's scenario), per-joint IAE, robustness, readings,
+    and the tuning. On another arm, motion or disturbance: the run's numbers only, with its joint count
+    and motion."""
     cfg, n = res.config, len(res.per_joint("PD", "IAE"))
+    paper = is_paper_scenario(cfg)
     t = res.tuning
     c, o, sim = cfg.controller, cfg.optimizer, cfg.simulation
+    if paper:
+        head = [f"# Table 4 ({cfg.experiment}): PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle", ""]
+    else:
+        head = [
+            f"# Table 4 ({cfg.experiment}): PD, fuzzy-PD and DBO-fuzzy-PD, {scenario_words(cfg, n)}",
+            "",
+            f"Motion: {cfg.motion.describe()}.",
+        ]
     lines = [
-        f"# Table 4 ({cfg.experiment}): PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle",
-        "",
+        *head,
         f"Plant: {cfg.robot.name} with armature {cfg.robot.armature:g} kg m^2 (in the nominal model too) "
         f"and unmodelled joint friction (viscous {cfg.plant.viscous:g} N m s/rad, Coulomb "
         f"{cfg.plant.coulomb:g} N m); '{cfg.disturbance.preset}' disturbance (seed "
@@ -471,25 +482,32 @@ def markdown(res: Table4Result) -> str:
         f"tuned by {o.name} "
         f"(population {o.population}, {o.iterations} iterations, cost {o.cost}"
         + (f" + {o.effort_weight:g} x effort" if o.effort_weight else "")
-        + f"): Kp = {t.x[0]:.4f}, Kd = {t.x[1]:.4f} (paper: {PAPER_GAINS[0]}, {PAPER_GAINS[1]}).",
+        + f"): Kp = {t.x[0]:.4f}, Kd = {t.x[1]:.4f}"
+        + (f" (paper: {PAPER_GAINS[0]}, {PAPER_GAINS[1]})." if paper else "."),
         "",
-        "## Totals over the six joints, paper scenario",
+        "## Totals over the six joints, paper scenario" if paper else f"## Totals over the {n} joints",
         "",
         "ISE and IAE are trapezoid integrals over time [rad^2 s, rad s]; the *_sum columns are the "
-        "per-sample sums of the authors' code at the 1 kHz control rate [rad^2, rad] (they scale with the "
-        "logging rate, which the paper does not give).",
+        "per-sample sums of the authors' code at the 1 kHz control rate [rad^2, rad]"
+        + (" (they scale with the logging rate, which the paper does not give)." if paper else "."),
         "",
-        "| controller | ISE (ours) | IAE (ours) | ISE_sum (ours) | IAE_sum (ours) | ISE (paper) "
-        "| IAE (paper) |",
-        "|---|---|---|---|---|---|---|",
     ]
+    if paper:
+        lines += [
+            "| controller | ISE (ours) | IAE (ours) | ISE_sum (ours) | IAE_sum (ours) | ISE (paper) "
+            "| IAE (paper) |",
+            "|---|---|---|---|---|---|---|",
+        ]
+    else:
+        lines += ["| controller | ISE | IAE | ISE_sum | IAE_sum |", "|---|---|---|---|---|"]
     for row in ROWS:
-        p = PAPER_TABLE4[row]
-        lines.append(
+        cells = (
             f"| {row}{_stopped(res, row)} | {_fmt(res.total(row, 'ISE'))} | {_fmt(res.total(row, 'IAE'))} | "
-            f"{_fmt(res.total(row, 'ISE_sum'))} | {_fmt(res.total(row, 'IAE_sum'))} | "
-            f"{p['ISE']} | {p['IAE']} |"
+            f"{_fmt(res.total(row, 'ISE_sum'))} | {_fmt(res.total(row, 'IAE_sum'))} |"
         )
+        if paper:
+            cells += f" {PAPER_TABLE4[row]['ISE']} | {PAPER_TABLE4[row]['IAE']} |"
+        lines.append(cells)
     lines += [
         "",
         "Flange (Cartesian) tracking, through forward kinematics of the recorded and desired joint angles:",
@@ -503,7 +521,9 @@ def markdown(res: Table4Result) -> str:
     ratio = res.total("PD", "IAE") / res.total("DBO-fuzzy-PD", "IAE")
     lines += [
         "",
-        f"PD / DBO-fuzzy-PD total IAE: ours {ratio:.2f}, paper {1.9876 / 0.1843:.2f}.",
+        f"PD / DBO-fuzzy-PD total IAE: ours {ratio:.2f}, paper {1.9876 / 0.1843:.2f}."
+        if paper
+        else f"PD / DBO-fuzzy-PD total IAE: {ratio:.2f}.",
         "",
         "## Per joint (IAE, rad s)",
         "",
@@ -514,18 +534,21 @@ def markdown(res: Table4Result) -> str:
         lines.append(
             f"| {row}{_stopped(res, row)} | " + " | ".join(_fmt(v) for v in res.per_joint(row, "IAE")) + " |"
         )
-    lines.append(
-        "| DBO-fuzzy-PD (paper) | "
-        + " | ".join(str(v) for v in PAPER_TABLE4["DBO-fuzzy-PD"]["IAE_joints"])
-        + " |"
-    )
     share = res.per_joint("PD", "IAE")[-1] / res.total("PD", "IAE")
-    lines += [
-        "",
-        f"Joint {n}'s share of the PD row's IAE: ours {100 * share:.0f} %, paper "
-        f"{100 * 1.4545 / 1.9876:.0f} %.",
-        "",
-    ]
+    if paper:
+        lines.append(
+            "| DBO-fuzzy-PD (paper) | "
+            + " | ".join(str(v) for v in PAPER_TABLE4["DBO-fuzzy-PD"]["IAE_joints"])
+            + " |"
+        )
+        lines += [
+            "",
+            f"Joint {n}'s share of the PD row's IAE: ours {100 * share:.0f} %, paper "
+            f"{100 * 1.4545 / 1.9876:.0f} %.",
+            "",
+        ]
+    else:
+        lines += ["", f"Joint {n}'s share of the PD row's IAE: {100 * share:.0f} %.", ""]
     if res.robustness:
         lines += [
             f"## Robustness: {cfg.robustness.seeds} disturbance seeds x "
@@ -548,7 +571,9 @@ def markdown(res: Table4Result) -> str:
         lines.append(f"- {name}: {'holds' if check else 'does NOT hold'}")
     lines += [
         "",
-        "## The paper's tuned gains under both readings of its PD law",
+        "## The paper's tuned gains under both readings of its PD law"
+        if paper
+        else f"## The gains Kp = {PAPER_GAINS[0]}, Kd = {PAPER_GAINS[1]} under both readings of the PD law",
         "",
         "| reading | IAE | ISE | max abs error | status |",
         "|---|---|---|---|---|",
@@ -572,11 +597,13 @@ def markdown(res: Table4Result) -> str:
 
 
 def ordering(res: Table4Result) -> dict[str, bool]:
-    """Whether DBO-fuzzy-PD < fuzzy-PD < PD holds, for IAE and ISE, on the paper scenario and on the mean."""
+    """Whether DBO-fuzzy-PD < fuzzy-PD < PD holds, for IAE and ISE, on the run's scenario (the paper's,
+    or the user's arm and motion) and on the mean over realisations."""
     checks = {}
+    where = "paper scenario" if is_paper_scenario(res.config) else "this scenario"
     for m in ("IAE", "ISE"):
         a, b, c = (res.total(r, m) for r in ("DBO-fuzzy-PD", "fuzzy-PD", "PD"))
-        checks[f"{m}, paper scenario: DBO-fuzzy-PD < fuzzy-PD < PD"] = bool(a < b < c)
+        checks[f"{m}, {where}: DBO-fuzzy-PD < fuzzy-PD < PD"] = bool(a < b < c)
         if res.robustness:
             a, b, c = (float(res.robustness[r][m].mean()) for r in ("DBO-fuzzy-PD", "fuzzy-PD", "PD"))
             checks[f"{m}, mean over seeds: DBO-fuzzy-PD < fuzzy-PD < PD"] = bool(a < b < c)
@@ -612,17 +639,15 @@ def _write(
         row: {m: {"total": res.total(row, m), "joints": res.per_joint(row, m)} for m in METRICS}
         for row in ROWS
     }
-    _atomic_json(
-        out / "metrics.json",
-        {
-            "experiment": res.config.experiment,
-            "paper_scenario": metrics,
-            "paper": PAPER_TABLE4,
-            "readings": res.readings,
-            "ordering": ordering(res),
-            "controllers": {k: v.describe() for k, v in res.controllers.items()},
-        },
-    )
+    record: dict[str, Any] = {"experiment": res.config.experiment, "paper_scenario": metrics}
+    if is_paper_scenario(res.config):
+        record["paper"] = PAPER_TABLE4
+    record |= {
+        "readings": res.readings,
+        "ordering": ordering(res),
+        "controllers": {k: v.describe() for k, v in res.controllers.items()},
+    }
+    _atomic_json(out / "metrics.json", record)
     _atomic_json(
         out / "tuning.json",
         res.tuning.as_dict()
@@ -647,6 +672,13 @@ def _write(
         _figures(res, reference, extra_formats)
 
 
+def reference_title(cfg: Any, n: int) -> str:
+    """Fig. 8's title: the paper's circle on the paper's scenario, else the joint count and motion run."""
+    if is_paper_scenario(cfg):
+        return "Fig. 8: reference q, qd, qdd and jerk (paper circle through IK)"
+    return f"Fig. 8: reference q, qd, qdd and jerk ({scenario_words(cfg, n)})"
+
+
 def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str, ...] = ()) -> None:
     from armtune.plotting.fuzzy import plot_rule_surfaces
     from armtune.plotting.table4 import plot_bars, plot_convergence, plot_gains, plot_torques
@@ -658,7 +690,7 @@ def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str,
         reference,
         out / "fig8_reference.png",
         robot=nominal,
-        title="Fig. 8: reference q, qd, qdd and jerk (paper circle through IK)",
+        title=reference_title(res.config, reference.n),
         extra_formats=extra_formats,
     )
     files["fig9"] = res.paper_run["PD"].plot(
@@ -709,7 +741,9 @@ def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str,
         },
         out / "iae_per_joint.png",
         ylabel="IAE [rad s]",
-        title="IAE per joint, paper scenario",
+        title="IAE per joint, paper scenario"
+        if is_paper_scenario(res.config)
+        else f"IAE per joint, {scenario_words(res.config, reference.n)}",
         extra_formats=extra_formats,
     )
     from armtune.plotting.animation import run_animation

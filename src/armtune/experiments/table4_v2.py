@@ -53,6 +53,7 @@ from pydantic import Field, field_validator
 
 from armtune.controllers import ComputedTorquePD, Controller
 from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.experiments.paper import is_paper_scenario, scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import (
     METRICS,
@@ -508,8 +509,10 @@ def markdown(res: Table4V2Result) -> str:
     the stability limits and margins, robustness, and the paper plant beside the paper."""
     cfg, o, s = res.config, res.config.optimizer, res.config.simulation.sensing
     n = len(res.per_joint("PD", "IAE"))
+    paper = is_paper_scenario(cfg)
     lines = [
-        f"# Table 4 ({cfg.experiment}): the realistic loop and the fair comparisons",
+        f"# Table 4 ({cfg.experiment}): the realistic loop and the fair comparisons"
+        + ("" if paper else f", {scenario_words(cfg, n)}"),
         "",
         f"Plant: {cfg.robot.name}, armature {cfg.robot.armature:g} kg m^2, unmodelled friction (viscous "
         f"{cfg.plant.viscous:g} N m s/rad, Coulomb {cfg.plant.coulomb:g} N m); '{cfg.disturbance.preset}' "
@@ -524,7 +527,7 @@ def markdown(res: Table4V2Result) -> str:
         + f"; tuner {o.name}, population {o.population}, {o.iterations} iterations, box Kp in "
         f"[{o.kp_bounds[0]:g}, {o.kp_bounds[1]:g}], Kd in [{o.kd_bounds[0]:g}, {o.kd_bounds[1]:g}].",
         "",
-        "## Rows (totals over the joints)",
+        "## Rows (totals over the joints)" if paper else f"## Rows (totals over the {n} joints)",
         "",
         "| controller | Kp | Kd | IAE [rad s] | ISE [rad^2 s] | torque rate [N^2 m^2/s] | cost | status |",
         "|---|---|---|---|---|---|---|---|",
@@ -584,7 +587,7 @@ def markdown(res: Table4V2Result) -> str:
         + (
             " - the Kp limit lies far beyond the paper's [0, 200]^2, so the box is widened to the stable "
             "region."
-            if lim["kp_max"] > 200
+            if lim["kp_max"] > 200 and paper
             else "."
         ),
         f"Margins at the tuned gains: smallest phase margin "
@@ -617,7 +620,8 @@ def markdown(res: Table4V2Result) -> str:
             f"No armature ({pp.armature:g}), no unmodelled friction, the paper's ideal sensing, the flange "
             f"forces applied at a tool offset {pp.tool_offset} m (flange frame), {pp.dt * 1e3:g} ms.",
             "",
-            "| row | ISE | IAE | joint 6 share of IAE | ISE / IAE [rad] | joint 6 max error [rad] | status |",
+            f"| row | ISE | IAE | joint {n} share of IAE | ISE / IAE [rad] | joint {n} max error [rad] "
+            "| status |",
             "|---|---|---|---|---|---|---|",
         ]
         for r in paper_plant_rows(res):
@@ -626,17 +630,21 @@ def markdown(res: Table4V2Result) -> str:
                 f"{_fmt(r['ISE_over_IAE'], 3)} | {_fmt(r['max_error_joint6'], 3)} | {r['status']} |"
             )
         p = PAPER_TABLE4
-        lines += [
-            f"| paper: PD | {p['PD']['ISE']} | {p['PD']['IAE']} | "
-            f"{100 * p['PD']['IAE_joint6'] / p['PD']['IAE']:.0f} % | "
-            f"{p['PD']['ISE'] / p['PD']['IAE']:.3g} | - | - |",
-            f"| paper: fuzzy-PD | {p['fuzzy-PD']['ISE']} | {p['fuzzy-PD']['IAE']} | - | "
-            f"{p['fuzzy-PD']['ISE'] / p['fuzzy-PD']['IAE']:.3g} | - | - |",
-            f"| paper: DBO-fuzzy-PD | {p['DBO-fuzzy-PD']['ISE']} | {p['DBO-fuzzy-PD']['IAE']} | "
-            f"{100 * p['DBO-fuzzy-PD']['IAE_joints'][-1] / p['DBO-fuzzy-PD']['IAE']:.0f} % | "
-            f"{p['DBO-fuzzy-PD']['ISE'] / p['DBO-fuzzy-PD']['IAE']:.3g} | - | - |",
-            "",
-        ]
+        lines += (
+            []
+            if not paper
+            else [
+                f"| paper: PD | {p['PD']['ISE']} | {p['PD']['IAE']} | "
+                f"{100 * p['PD']['IAE_joint6'] / p['PD']['IAE']:.0f} % | "
+                f"{p['PD']['ISE'] / p['PD']['IAE']:.3g} | - | - |",
+                f"| paper: fuzzy-PD | {p['fuzzy-PD']['ISE']} | {p['fuzzy-PD']['IAE']} | - | "
+                f"{p['fuzzy-PD']['ISE'] / p['fuzzy-PD']['IAE']:.3g} | - | - |",
+                f"| paper: DBO-fuzzy-PD | {p['DBO-fuzzy-PD']['ISE']} | {p['DBO-fuzzy-PD']['IAE']} | "
+                f"{100 * p['DBO-fuzzy-PD']['IAE_joints'][-1] / p['DBO-fuzzy-PD']['IAE']:.0f} % | "
+                f"{p['DBO-fuzzy-PD']['ISE'] / p['DBO-fuzzy-PD']['IAE']:.3g} | - | - |",
+            ]
+        )
+        lines.append("")
     t = res.tunings
     lines += [
         "## Tuning",
@@ -689,7 +697,7 @@ def _write(res: Table4V2Result, figures: bool, extra_formats: tuple[str, ...]) -
             "edges": edge_flags(res),
             "stability": stability_limits(res),
             "paper_plant": paper_plant_rows(res),
-            "paper": PAPER_TABLE4,
+            **({"paper": PAPER_TABLE4} if is_paper_scenario(res.config) else {}),
             "controllers": {k: v.describe() for k, v in res.controllers.items()},
         },
     )
