@@ -99,12 +99,18 @@ class ControllerSection(Section):
         return ComputedTorquePD(kp=kp, kd=kd, model_state=self.model_state)
 
 
+#: Suffixes of rule files: armtune's TOML and CSV, MATLAB's .fis, fuzzylite's .fll.
+RULE_SUFFIXES = (".toml", ".csv", ".fis", ".fll")
+
+
 class FuzzySection(Section):
     """The fuzzy gain scheduler."""
 
     rules: str = Field(
         "critical",
-        description="rule table: 'critical', 'overdamped' or a .toml/.csv file (relative to this file)",
+        description=(
+            "rule table: 'critical', 'overdamped' or a .toml/.csv/.fis/.fll file (relative to this file)"
+        ),
     )
     alpha: Fraction = Field(0.05, description="eq. 29 low-pass coefficient per step (1: no filter)")
     scaling_quantile: Fraction = Field(
@@ -118,10 +124,11 @@ class FuzzySection(Section):
 
         if value in available_rules():
             return value
-        if Path(value).suffix.lower() in (".toml", ".csv") or "/" in value:
-            return resolve_file(value, info, "rule table", (".toml", ".csv"))
+        if Path(value).suffix.lower() in RULE_SUFFIXES or "/" in value:
+            return resolve_file(value, info, "rule table", RULE_SUFFIXES)
         raise ValueError(
-            f"must be one of {', '.join(repr(r) for r in available_rules())} or a .toml/.csv rule file"
+            f"must be one of {', '.join(repr(r) for r in available_rules())} or a .toml, .csv, .fis "
+            "or .fll rule file"
         )
 
 
