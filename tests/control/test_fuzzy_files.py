@@ -436,3 +436,38 @@ def test_from_inference_system_keeps_the_levels_and_sets():
     fs = from_inference_system(to_inference_system(rules))
     np.testing.assert_array_equal(fs.rules, rules.system.rules)
     assert fs.inputs[0].same_as(rules.sets) and fs.name == rules.name
+
+
+# --- the controller and the command line --------------------------------------------------------
+def test_scheduler_from_its_fis_file_is_the_same_controller_bit_for_bit(tmp_path):
+    from armtune.controllers import ComputedTorquePD
+    from armtune.controllers.fuzzy_pd import FuzzyPD
+    from armtune.sim.scenario import ScenarioConfig
+
+    motion = {"kind": "sinusoid", "duration": 0.4, "amplitude": 0.2, "frequency": 1.0, "phase": 0.3}
+    scenario = ScenarioConfig.model_validate({"motion": motion}, strict=False).build()
+    base = ComputedTorquePD(kp=100.0, kd=20.0)
+    rules = _scheduler()
+    from_file = read_scheduler_rules(write_fuzzy_system(rules, tmp_path / "scheduler.fis"))
+    a = FuzzyPD(base, rules=rules, e_max=0.002, de_max=0.02)
+    b = FuzzyPD(base, rules=from_file, e_max=0.002, de_max=0.02)
+    run = scenario.simulate([a, b], record=True)
+    assert np.array_equal(run.tau[0], run.tau[1]) and np.array_equal(run.gains[0], run.gains[1])
+    assert np.ptp(run.gains[0][:, :6]) > 0.1  # the scheduler moved the gains
+
+
+def test_config_check_names_the_line_of_a_bad_fis_file(tmp_path):
+    from typer.testing import CliRunner
+
+    from armtune.cli import app
+
+    runner = CliRunner()
+    shown = runner.invoke(app, ["config", "show", "table4"]).output
+    text = to_fis_text(to_inference_system(_scheduler()))
+    (tmp_path / "bad.fis").write_text(text.replace("AndMethod='prod'", "AndMethod='min'"))
+    path = tmp_path / "t.toml"
+    path.write_text(shown.replace('rules = "critical"', 'rules = "bad.fis"'))
+    checked = runner.invoke(app, ["config", "check", str(path)])
+    assert checked.exit_code == 2
+    lines = checked.output.strip().splitlines()
+    assert len(lines) == 1 and f"{tmp_path / 'bad.fis'}, line 8, AndMethod: 'min'" in lines[0], lines

@@ -125,7 +125,16 @@ class FuzzySection(Section):
         if value in available_rules():
             return value
         if Path(value).suffix.lower() in RULE_SUFFIXES or "/" in value:
-            return resolve_file(value, info, "rule table", RULE_SUFFIXES)
+            path = resolve_file(value, info, "rule table", RULE_SUFFIXES)
+            if Path(path).suffix.lower() in (".fis", ".fll"):
+                from armtune.control.fuzzy_files import read_scheduler_rules
+                from armtune.errors import FuzzyError
+
+                try:
+                    read_scheduler_rules(path)
+                except FuzzyError as exc:
+                    raise ValueError(str(exc)) from None
+            return path
         raise ValueError(
             f"must be one of {', '.join(repr(r) for r in available_rules())} or a .toml, .csv, .fis "
             "or .fll rule file"
