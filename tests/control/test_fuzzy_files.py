@@ -13,16 +13,16 @@ import pytest
 
 from armtune.control.fis import from_fis_text, read_fis, to_fis_text, write_fis
 from armtune.control.fll import from_fll_text, read_fll, to_fll_text
+from armtune.control.fuzzy import FuzzySystem, GaussianSets
 from armtune.control.fuzzy_files import (
     from_inference_system,
     read_fuzzy_system,
-    read_scheduler_rules,
     to_inference_system,
     write_fuzzy_system,
 )
 from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable, defuzzify
+from armtune.control.rules import SchedulerRules, available_rules
 from armtune.errors import FuzzyError, FuzzyFileError
-from armtune.fuzzy import FuzzySystem, GaussianSets, SchedulerRules, available_rules
 
 sf = pytest.importorskip("simpful")
 
@@ -242,7 +242,7 @@ def test_scheduler_matches_simpful_through_its_fis_file(tmp_path):
     isys = read_fis(path)
     grid = np.array(list(itertools.product(np.linspace(-1, 1, 9), np.linspace(-1, 1, 9))))
     got = isys.evaluate(grid)
-    from tests.test_fuzzy import simpful_eval, simpful_system
+    from tests.control.test_fuzzy import simpful_eval, simpful_system
 
     fs = simpful_system(rules.system)
     want = np.array([simpful_eval(fs, rules.system, u) for u in grid])
@@ -292,13 +292,13 @@ def test_paper_scheduler_round_trips_bit_for_bit(tmp_path):
     rules = _scheduler()
     for suffix in (".fis", ".fll"):
         path = write_fuzzy_system(rules, tmp_path / f"scheduler{suffix}")
-        back = read_scheduler_rules(path)
+        back = SchedulerRules.load(path)
         assert np.array_equal(back.kp, rules.kp) and np.array_equal(back.kd, rules.kd)
         assert back.sets.same_as(rules.sets)
         # the file written again from what was read is the same text
         write_fuzzy_system(back, tmp_path / f"again{suffix}")
         assert (tmp_path / f"again{suffix}").read_text() == path.read_text()
-    assert read_scheduler_rules(tmp_path / "scheduler.fll").description == rules.description
+    assert SchedulerRules.load(tmp_path / "scheduler.fll").description == rules.description
     # read -> write -> read gives equal objects
     isys = read_fis(tmp_path / "scheduler.fis")
     assert read_fis(write_fis(isys, tmp_path / "b.fis")) == isys
@@ -325,7 +325,7 @@ def test_shipped_fis_files_are_the_shipped_tables():
     for name in available_rules():
         with resources.as_file(folder / f"{name}.fis") as p:
             assert p.read_text() == to_fis_text(to_inference_system(SchedulerRules.load(name)))
-            back = read_scheduler_rules(p)
+            back = SchedulerRules.load(p)
         ref = SchedulerRules.load(name)
         assert np.array_equal(back.levels, ref.levels) and back.sets.same_as(ref.sets)
 
@@ -356,7 +356,7 @@ def test_scheduler_file_armtune_cannot_express(tmp_path, old, new, line, key):
     path = tmp_path / "s.fis"
     path.write_text(text.replace(old, new, 1))
     with pytest.raises(FuzzyFileError) as err:
-        read_scheduler_rules(path)
+        SchedulerRules.load(path)
     msg = str(err.value)
     assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
 
@@ -440,19 +440,20 @@ def test_from_inference_system_keeps_the_levels_and_sets():
 
 # --- the controller and the command line --------------------------------------------------------
 def test_scheduler_from_its_fis_file_is_the_same_controller_bit_for_bit(tmp_path):
-    from armtune.controllers import ComputedTorquePD
-    from armtune.controllers.fuzzy_pd import FuzzyPD
+    from armtune.control import ComputedTorquePD, FuzzyPD
     from armtune.sim.scenario import ScenarioConfig
 
     motion = {"kind": "sinusoid", "duration": 0.4, "amplitude": 0.2, "frequency": 1.0, "phase": 0.3}
     scenario = ScenarioConfig.model_validate({"motion": motion}, strict=False).build()
     base = ComputedTorquePD(kp=100.0, kd=20.0)
     rules = _scheduler()
-    from_file = read_scheduler_rules(write_fuzzy_system(rules, tmp_path / "scheduler.fis"))
+    from_file = SchedulerRules.load(write_fuzzy_system(rules, tmp_path / "scheduler.fis"))
     a = FuzzyPD(base, rules=rules, e_max=0.002, de_max=0.02)
     b = FuzzyPD(base, rules=from_file, e_max=0.002, de_max=0.02)
-    run = scenario.simulate([a, b], record=True)
-    assert np.array_equal(run.tau[0], run.tau[1]) and np.array_equal(run.gains[0], run.gains[1])
+    c = FuzzyPD(base, rules=str(tmp_path / "scheduler.fis"), e_max=0.002, de_max=0.02)
+    run = scenario.simulate([a, b, c], record=True)
+    for k in (1, 2):
+        assert np.array_equal(run.tau[0], run.tau[k]) and np.array_equal(run.gains[0], run.gains[k])
     assert np.ptp(run.gains[0][:, :6]) > 0.1  # the scheduler moved the gains
 
 
@@ -471,3 +472,14 @@ def test_config_check_names_the_line_of_a_bad_fis_file(tmp_path):
     assert checked.exit_code == 2
     lines = checked.output.strip().splitlines()
     assert len(lines) == 1 and f"{tmp_path / 'bad.fis'}, line 8, AndMethod: 'min'" in lines[0], lines
+
+
+def test_the_docs_page_shows_the_shipped_fis_file():
+    import re
+    from pathlib import Path
+
+    page = Path(__file__).resolve().parents[2] / "docs" / "fuzzy-files.md"
+    shown = re.search(r"```text\n(\[System\].*?)```", page.read_text(encoding="utf-8"), re.S)
+    assert shown is not None
+    with resources.as_file(resources.files("armtune") / "data" / "rules" / "critical.fis") as p:
+        assert shown.group(1) == p.read_text(encoding="utf-8")

@@ -1,7 +1,7 @@
 """armtune's fuzzy systems in MATLAB ``.fis`` and fuzzylite ``.fll`` files.
 
-armtune's :class:`~armtune.fuzzy.FuzzySystem` (and the scheduler's
-:class:`~armtune.fuzzy.SchedulerRules`) is the zero-order Sugeno system of the paper's eq. (10):
+armtune's :class:`~armtune.control.fuzzy.FuzzySystem` (and the scheduler's
+:class:`~armtune.control.rules.SchedulerRules`) is the zero-order Sugeno system of the paper's eq. (10):
 Gaussian sets, every combination of one set per input a rule, product AND, weighted average of
 constant levels. As a file it is
 
@@ -23,22 +23,32 @@ from __future__ import annotations
 
 import itertools
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from armtune.control.fis import read_fis, write_fis
 from armtune.control.fll import read_fll, write_fll
+from armtune.control.fuzzy import FuzzySystem, GaussianSets
 from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable
 from armtune.errors import FuzzyError, FuzzyFileError
-from armtune.fuzzy import FuzzySystem, GaussianSets, SchedulerRules
 
 #: File suffixes of fuzzy systems armtune reads and writes.
 SUFFIXES = (".fis", ".fll", ".toml", ".csv")
 
 
-def to_inference_system(system: FuzzySystem | SchedulerRules) -> InferenceSystem:
-    """The Sugeno :class:`InferenceSystem` that computes what ``system`` computes (module notes)."""
-    fs = system.system if isinstance(system, SchedulerRules) else system
+def _fuzzy_system(system: Any) -> FuzzySystem:
+    """``system`` itself, or the :class:`FuzzySystem` of a scheduler's rules (its ``.system``)."""
+    fs = system if isinstance(system, FuzzySystem) else getattr(system, "system", None)
+    if not isinstance(fs, FuzzySystem):
+        raise FuzzyError(f"expected a FuzzySystem or SchedulerRules, got {type(system).__name__}")
+    return fs
+
+
+def to_inference_system(system: Any) -> InferenceSystem:
+    """The Sugeno :class:`InferenceSystem` that computes what ``system`` (a :class:`FuzzySystem` or
+    :class:`~armtune.control.rules.SchedulerRules`) computes (module notes)."""
+    fs = _fuzzy_system(system)
     inputs = tuple(
         Variable(
             name,
@@ -199,10 +209,10 @@ def read_fuzzy_system(path: str | Path) -> FuzzySystem:
     raise FuzzyFileError(f"{path}: armtune reads fuzzy systems from {', '.join(SUFFIXES[:3])} files")
 
 
-def write_fuzzy_system(system: FuzzySystem | SchedulerRules, path: str | Path) -> Path:
-    """Write armtune's system as ``.fis``, ``.fll``, TOML or CSV (by the suffix)."""
+def write_fuzzy_system(system: Any, path: str | Path) -> Path:
+    """Write armtune's system (or a scheduler's rules) as ``.fis``, ``.fll``, TOML or CSV (by the suffix)."""
     path = Path(path)
-    fs = system.system if isinstance(system, SchedulerRules) else system
+    fs = _fuzzy_system(system)
     suffix = path.suffix.lower()
     if suffix == ".toml":
         return fs.to_toml(path)
@@ -211,9 +221,3 @@ def write_fuzzy_system(system: FuzzySystem | SchedulerRules, path: str | Path) -
     if suffix in (".fis", ".fll"):
         return write_inference_system(to_inference_system(fs), path)
     raise FuzzyFileError(f"{path}: armtune writes fuzzy systems as {', '.join(SUFFIXES)}")
-
-
-def read_scheduler_rules(path: str | Path) -> SchedulerRules:
-    """The gain scheduler's rules from a ``.fis`` or ``.fll`` file (inputs e, de; outputs kp, kd)."""
-    path = Path(path)
-    return SchedulerRules.from_system(read_fuzzy_system(path), str(path))

@@ -4,7 +4,7 @@
 with their membership functions, a rule list (antecedent set per input, ``0`` for "any" and a
 negative index for NOT; consequent set per output; weight; AND or OR), and the methods of each
 inference step. :meth:`InferenceSystem.evaluate` runs the inference vectorised over any number of
-input points in NumPy. armtune's own :class:`~armtune.fuzzy.FuzzySystem` is the zero-order Sugeno
+input points in NumPy. armtune's own :class:`~armtune.control.fuzzy.FuzzySystem` is the zero-order Sugeno
 case with Gaussian sets, a complete rule grid, product AND and weighted average;
 :mod:`armtune.control.fuzzy_files` converts between the two.
 

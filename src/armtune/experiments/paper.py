@@ -10,10 +10,38 @@ different disturbance draw) the tables, summaries, figures and report speak of t
 
 from __future__ import annotations
 
+import functools
+import json
+from importlib import resources
+from pathlib import Path
 from typing import Any
+
+import tomllib
 
 #: The config sections that make a scenario the paper's.
 SCENARIO_SECTIONS = ("robot", "motion", "disturbance")
+
+
+@functools.cache
+def _paper_sections() -> tuple[str, ...]:
+    """The shipped ``table4`` config's scenario sections, validated, as canonical JSON."""
+    from armtune.experiments.schema import validate
+    from armtune.sim.scenario import ScenarioConfig
+
+    shipped = resources.files("armtune") / "experiments" / "configs" / "table4.toml"
+    with resources.as_file(shipped) as path:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        cfg = validate(
+            ScenarioConfig,
+            {k: data[k] for k in SCENARIO_SECTIONS},
+            "table4.toml (shipped)",
+            Path(path).parent,
+        )
+    return tuple(_canonical(getattr(cfg, k)) for k in SCENARIO_SECTIONS)
+
+
+def _canonical(section: Any) -> str:
+    return json.dumps(section.model_dump(mode="json"), sort_keys=True)
 
 
 def is_paper_scenario(cfg: Any) -> bool:
@@ -22,15 +50,9 @@ def is_paper_scenario(cfg: Any) -> bool:
     ``True`` when its :data:`SCENARIO_SECTIONS` equal those of the shipped ``table4`` config;
     ``False`` for a config without them.
     """
-    from armtune.experiments.registry import shipped_config
-
     if not all(hasattr(cfg, s) for s in SCENARIO_SECTIONS):
         return False
-    shipped = shipped_config("table4", "full")
-    return all(
-        getattr(cfg, s).model_dump(mode="json") == getattr(shipped, s).model_dump(mode="json")
-        for s in SCENARIO_SECTIONS
-    )
+    return tuple(_canonical(getattr(cfg, s)) for s in SCENARIO_SECTIONS) == _paper_sections()
 
 
 def scenario_words(cfg: Any, n_joints: int) -> str:
