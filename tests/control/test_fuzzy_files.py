@@ -483,3 +483,27 @@ def test_the_docs_page_shows_the_shipped_fis_file():
     assert shown is not None
     with resources.as_file(resources.files("armtune") / "data" / "rules" / "critical.fis") as p:
         assert shown.group(1) == p.read_text(encoding="utf-8")
+
+
+def test_cli_converts_between_formats_and_names_the_bad_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from armtune.cli import app
+
+    runner = CliRunner()
+    fis, fll, toml = tmp_path / "s.fis", tmp_path / "s.fll", tmp_path / "s.toml"
+    for src, dst in (("critical", fis), (str(fis), fll), (str(fll), toml)):
+        done = runner.invoke(app, ["fuzzy-file", src, str(dst)])
+        assert done.exit_code == 0, done.output
+    with resources.as_file(resources.files("armtune") / "data" / "rules" / "critical.fis") as p:
+        assert fis.read_text() == p.read_text()
+    back = SchedulerRules.load(toml)
+    assert np.array_equal(back.levels, _scheduler().levels) and back.sets.same_as(_scheduler().sets)
+    mamdani = write_fis(_general("gbellmf", "mamdani"), tmp_path / "m.fis")
+    assert runner.invoke(app, ["fuzzy-file", str(mamdani), str(tmp_path / "m.fll")]).exit_code == 2
+    (tmp_path / "bad.fis").write_text(fis.read_text().replace("NumMFs=3", "NumMFs=4"))
+    bad = runner.invoke(app, ["fuzzy-file", str(tmp_path / "bad.fis"), str(tmp_path / "x.toml")])
+    assert bad.exit_code == 2
+    assert bad.output.strip().splitlines() == [
+        f"error: {tmp_path / 'bad.fis'}, line 37, NumMFs: says 4 but [Output1] has no MF4"
+    ]

@@ -13,5 +13,6 @@ from armtune.cli import simulate
 from armtune.cli import tune
 from armtune.cli import results
 from armtune.cli import stability
+from armtune.cli import fuzzy
 
-__all__ = ["app", "experiments", "info", "results", "simulate", "stability", "tune"]
+__all__ = ["app", "experiments", "fuzzy", "info", "results", "simulate", "stability", "tune"]

@@ -22,6 +22,7 @@ naming the file, the line and the key; such a file is still read and evaluated a
 from __future__ import annotations
 
 import itertools
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -221,3 +222,39 @@ def write_fuzzy_system(system: Any, path: str | Path) -> Path:
     if suffix in (".fis", ".fll"):
         return write_inference_system(to_inference_system(fs), path)
     raise FuzzyFileError(f"{path}: armtune writes fuzzy systems as {', '.join(SUFFIXES)}")
+
+
+def convert(source: str | Path, out: str | Path) -> Path:
+    """Write the fuzzy system of ``source`` to ``out``, in the format of ``out``'s suffix.
+
+    Parameters
+    ----------
+    source : str or Path
+        A shipped rule table's name (``'critical'``) or a ``.toml``, ``.csv`` (the scheduler's rows
+        ``e, de, kp, kd`` over the default sets), ``.fis`` or ``.fll`` file.
+    out : str or Path
+        ``.fis``, ``.fll``, ``.toml`` or ``.csv``. Between ``.fis`` and ``.fll`` any system the
+        formats share is converted (Mamdani included); to and from TOML and CSV, armtune's system.
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
+    src, dst = Path(source), Path(out)
+    s, d = src.suffix.lower(), dst.suffix.lower()
+    if d not in SUFFIXES:
+        raise FuzzyFileError(f"{dst}: armtune writes fuzzy systems as {', '.join(SUFFIXES)}")
+    if s in SUFFIXES and not src.is_file():
+        raise FuzzyFileError(f"no fuzzy system file at {src}")
+    if s in (".fis", ".fll") and d in (".fis", ".fll"):
+        return write_inference_system(read_inference_system(src), dst)
+    if s == ".csv":
+        return write_fuzzy_system(FuzzySystem.from_csv(src, n_inputs=2), dst)
+    if s in SUFFIXES:
+        return write_fuzzy_system(read_fuzzy_system(src), dst)
+    shipped = resources.files("armtune") / "data" / "rules" / f"{source}.toml"
+    if not shipped.is_file():
+        raise FuzzyFileError(f"{source!r} is neither a shipped rule table nor a {', '.join(SUFFIXES)} file")
+    with resources.as_file(shipped) as p:
+        return write_fuzzy_system(FuzzySystem.from_toml(p), dst)
