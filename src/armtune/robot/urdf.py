@@ -2,15 +2,11 @@
 
 The file is read twice: by :mod:`xml.etree` for checks that name the file, the link or joint and
 the element, and by Pinocchio's parser, which merges links attached by fixed joints into their
-parents (inertias by the parallel-axis theorem). ``base_link`` and ``tip_link`` pick the serial chain
-of revolute (or continuous) joints between two links; every other movable joint (past the tip, on a
-side branch such as a gripper's fingers or mimic joints, or before the base) is locked at a given
-position, by default 0 (a mimic joint follows its leader's locked position), with Pinocchio's
-:func:`pinocchio.buildReducedModel`, which welds the locked bodies onto the links that carry them.
-The model records what was locked in :attr:`RobotModel.locked` and in its ``source``. Joint
-placements, axes, inertials, limits and the ``<dynamics damping friction>`` values (as viscous and
-Coulomb friction) are then read back from the reduced model. URDF has no armature field, so it is an
-argument.
+parents (inertias by the parallel-axis theorem). The chain is then picked and the rest locked by
+:mod:`armtune.robot.chain` (``base_link``, ``tip_link``, ``locked``; a mimic joint follows its
+leader's locked position). The model records what was locked in :attr:`RobotModel.locked` and in
+its ``source``; the ``<dynamics damping friction>`` values become viscous and Coulomb friction. URDF
+has no armature field, so it is an argument.
 
 Decisions
 ---------
@@ -18,10 +14,12 @@ Decisions
   welded to a link that has mass (``panda_link8``, ``tool0``), and an error where it would be the
   only body a chain joint moves ("link X has no <inertial>"): a massless moving link makes the mass
   matrix singular or depends on numbers the file never gave.
-* Inertias are checked per URDF link. By default (strict) one that breaks the triangle inequality
-  is an error naming the file and link; ``lenient_inertia=True`` repairs any within 1 % of it
-  (:func:`repair_inertia`: same trace and principal axes, and ``I1 + I2 = I3`` exactly) with a
-  warning naming file and link; beyond 1 % it stays an error. Strict is the default because the
+* Inertias are checked per URDF link, for the links the chain moves (a bad inertia on a link
+  before the base, such as TIAGo's antennas, does not enter the arm's dynamics). By default
+  (strict) one that breaks the triangle inequality is an error naming the file and link;
+  ``lenient_inertia=True`` repairs any within 1 % of it (:func:`repair_inertia`: same trace and
+  principal axes, and ``I1 + I2 = I3`` exactly) with a warning naming file and link; beyond 1 % it
+  stays an error. Strict is the default because the
   repair changes the vendor's numbers.
 * ``q = 0`` outside a chain joint's limits is allowed (the Panda's joint 4); the default start of
   motions is :attr:`RobotModel.q_start` (``ready`` or the limits' midpoint).
@@ -41,7 +39,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from armtune.errors import ModelError, UnsupportedJointError, URDFError
+from armtune.errors import URDFError
+from armtune.robot.chain import Described, build_robot, moved_links, select_chain
 from armtune.robot.model import RobotModel
 
 __all__ = ["LENIENT_INERTIA_TOLERANCE", "from_urdf", "repair_inertia"]
@@ -112,88 +111,47 @@ def from_urdf(
     text, origin = _read(urdf)
     tree = _parse_xml(text, origin)
     info = _links_and_joints(tree, origin)
-    text = _check_inertials(tree, info, origin, lenient_inertia, text)
+    inertials = _read_inertials(info, origin)
+    pmodel = _pinocchio(text, origin)
+    described = Described(
+        origin=origin,
+        error=URDFError,
+        root=info["root"],
+        word="link",
+        mimic={
+            name: (leader, lambda x, m=mult, o=offset: m * x + o)
+            for name, (leader, mult, offset) in info["mimic"].items()
+            if leader is not None
+        },
+        massless=lambda link: (
+            "has no <inertial>" if info["links"][link].find("inertial") is None else "has mass 0"
+        ),
+    )
+    chain = select_chain(pmodel, described, base_link=base_link, tip_link=tip_link, locked=locked)
+    moved = set(moved_links(pmodel, chain))
+    if _check_inertias({k: v for k, v in inertials.items() if k in moved}, origin, lenient_inertia):
+        pmodel = _pinocchio(ET.tostring(tree, encoding="unicode"), origin)
+    return build_robot(
+        pmodel,
+        described,
+        chain,
+        armature=armature,
+        name=name,
+        gravity=gravity,
+        configurations=configurations,
+        source=source,
+        kind="URDF",
+    )
+
+
+def _pinocchio(text: str, origin: str) -> pin.Model:
     try:
-        pmodel = pin.buildModelFromXML(text)
+        return pin.buildModelFromXML(text)
     except (RuntimeError, ValueError, TypeError) as exc:
         raise URDFError(
             f"{origin} does not parse as URDF: {str(exc).strip().splitlines()[0].rstrip('.')}. "
             "Check that it is well-formed XML with <robot>, <link> and <joint> elements"
         ) from None
-    bodies = {f.name: f for f in pmodel.frames if f.type == pin.FrameType.BODY}
-    base_name = base_link if base_link is not None else info["root"]
-    base_frame = _body(bodies, base_name, "base_link", origin)
-    j_base = int(base_frame.parentJoint)
-    if tip_link is None:
-        chain = _default_chain(pmodel, j_base, origin, base_name)
-        tip_name = _child_link(pmodel, chain[-1], bodies) if chain else None
-    else:
-        tip_name = tip_link
-        j_tip = int(_body(bodies, tip_link, "tip_link", origin).parentJoint)
-        support = [int(j) for j in pmodel.supports[j_tip]]
-        if j_base not in support:
-            raise URDFError(
-                f"{origin}: base_link {base_name!r} is not on the path from the root to tip_link "
-                f"{tip_link!r}; pick a base_link that carries the tip"
-            )
-        chain = support[support.index(j_base) + 1 :]
-    if not chain:
-        raise URDFError(
-            f"{origin}: no movable joint between base_link {base_name!r} and tip_link {tip_name!r}; "
-            "pick links with revolute joints between them"
-        )
-    given = {str(k): float(v) for k, v in dict(locked or {}).items()}
-    known = [pmodel.names[j] for j in range(1, pmodel.njoints)]
-    for key, value in given.items():
-        if key not in known:
-            raise URDFError(
-                f"{origin}: locked names joint {key!r}, which is not a movable joint; joints are {known}"
-            )
-        if not math.isfinite(value):
-            raise URDFError(f"{origin}: locked position of joint {key!r} is {value}; give a finite number")
-    chain = [j for j in chain if pmodel.names[j] not in given]
-    if not chain:
-        raise URDFError(f"{origin}: every chain joint is locked; leave at least one free")
-    for j in chain:
-        _check_revolute(pmodel, j, origin, base_name, tip_name)
-    lock_ids = [j for j in range(1, pmodel.njoints) if j not in chain]
-    positions = _lock_positions(pmodel, lock_ids, given, info["mimic"])
-    q_ref = pin.neutral(pmodel)
-    for j in lock_ids:
-        jm = pmodel.joints[j]
-        value = positions[pmodel.names[j]]
-        if jm.nq == 1:
-            q_ref[jm.idx_q] = value
-        elif jm.nq == 2 and jm.nv == 1:
-            q_ref[jm.idx_q : jm.idx_q + 2] = (math.cos(value), math.sin(value))
-    reduced = pin.buildReducedModel(pmodel, lock_ids, q_ref) if lock_ids else pmodel
-    rdata = reduced.createData()
-    pin.framesForwardKinematics(reduced, rdata, pin.neutral(reduced))
-    base = rdata.oMf[reduced.getFrameId(base_name, pin.FrameType.BODY)].homogeneous
-    tip_frame = reduced.frames[reduced.getFrameId(tip_name, pin.FrameType.BODY)]
-    n = reduced.njoints - 1
-    if int(tip_frame.parentJoint) != n:
-        raise URDFError(f"{origin}: tip_link {tip_name!r} is not carried by the chain's last joint")
-    model = _chain_arrays(reduced, info, origin, base)
-    lock_note = ", ".join(f"{k} = {positions[k]:.6g}" for k in (pmodel.names[j] for j in lock_ids))
-    default_source = f"URDF {origin}, chain {base_name} -> {tip_name}" + (
-        f"; locked {lock_note}" if lock_ids else ""
-    )
-    try:
-        return RobotModel(
-            name=name or pmodel.name or "robot",
-            joint_names=tuple(reduced.names[1:]),
-            flange=tip_frame.placement.homogeneous,
-            base=base,
-            armature=np.broadcast_to(np.asarray(armature, dtype=float), (n,)).copy(),
-            gravity=gravity,
-            configurations=dict(configurations or {}),
-            source=source if source is not None else default_source,
-            locked={pmodel.names[j]: positions[pmodel.names[j]] for j in lock_ids},
-            **model,
-        )
-    except ModelError as exc:
-        raise type(exc)(f"{origin}: {exc}") from None
 
 
 def repair_inertia(inertia: np.ndarray) -> tuple[np.ndarray, float]:
@@ -258,7 +216,7 @@ def _links_and_joints(root: ET.Element, origin: str) -> dict[str, Any]:
         if not lname:
             raise URDFError(f"{origin}: a <link> has no name attribute")
         links[lname] = link
-    children, mimic, child_of = set(), {}, {}
+    children, mimic = set(), {}
     for joint in root.findall("joint"):
         jname = joint.get("name") or "?"
         for tag in ("parent", "child"):
@@ -269,7 +227,6 @@ def _links_and_joints(root: ET.Element, origin: str) -> dict[str, Any]:
                     f"{origin}: joint {jname} <{tag} link={got!r}> does not name a <link> of the file"
                 )
         children.add(joint.find("child").get("link"))  # type: ignore[union-attr]
-        child_of[jname] = joint.find("child").get("link")  # type: ignore[union-attr]
         limit = joint.find("limit")
         if limit is not None and joint.get("type") in ("revolute", "prismatic"):
             lo = _number(limit, "lower", f"joint {jname}", origin, 0.0)
@@ -286,14 +243,20 @@ def _links_and_joints(root: ET.Element, origin: str) -> dict[str, Any]:
                 _number(m, "multiplier", f"joint {jname}", origin, 1.0),
                 _number(m, "offset", f"joint {jname}", origin, 0.0),
             )
+    if not links:
+        raise URDFError(
+            f"{origin}: <robot> has no <link> elements (a xacro wrapper not expanded?); give a URDF "
+            "with the arm's links and joints"
+        )
     roots = [k for k in links if k not in children]
     if len(roots) != 1:
         raise URDFError(f"{origin}: the links must form one tree with one root, found roots {roots}")
-    return {"links": links, "root": roots[0], "mimic": mimic, "child_of": child_of}
+    return {"links": links, "root": roots[0], "mimic": mimic}
 
 
-def _check_inertials(root: ET.Element, info: dict, origin: str, lenient: bool, text: str) -> str:
-    repaired = False
+def _read_inertials(info: dict, origin: str) -> dict[str, ET.Element]:
+    """Every link's ``<inertia>`` element, its numbers and mass checked for form (name -> element)."""
+    out = {}
     for lname, link in info["links"].items():
         inertial = link.find("inertial")
         if inertial is None:
@@ -306,7 +269,18 @@ def _check_inertials(root: ET.Element, info: dict, origin: str, lenient: bool, t
         elem = inertial.find("inertia")
         if elem is None:
             continue
-        a = {k: _number(elem, k, where, origin, 0.0) for k in _INERTIA_KEYS}
+        for k in _INERTIA_KEYS:
+            _number(elem, k, where, origin, 0.0)
+        out[lname] = elem
+    return out
+
+
+def _check_inertias(elements: dict[str, ET.Element], origin: str, lenient: bool) -> bool:
+    """Check the given links' inertias (repairing them in place when lenient); whether any changed."""
+    repaired = False
+    for lname, elem in elements.items():
+        where = f"link {lname} <inertial>"
+        a = {k: float(elem.get(k, "0")) for k in _INERTIA_KEYS}
         inertia = np.array(
             [
                 [a["ixx"], a["ixy"], a["ixz"]],
@@ -342,120 +316,4 @@ def _check_inertials(root: ET.Element, info: dict, origin: str, lenient: bool, t
         for k, (r, c) in zip(_INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), strict=True):
             elem.set(k, repr(float(fixed[r, c])))
         repaired = True
-    return ET.tostring(root, encoding="unicode") if repaired else text
-
-
-# --- the chain ---------------------------------------------------------------------------------
-def _body(bodies: dict, name: str, what: str, origin: str):
-    if name not in bodies:
-        raise URDFError(f"{origin}: {what} {name!r} is not a link of the file; links are {list(bodies)}")
-    return bodies[name]
-
-
-def _is_revolute(jm) -> bool:
-    if jm.nv != 1:
-        return False
-    jdata = jm.createData()
-    jm.calc(jdata, np.array([1.0, 0.0]) if jm.nq == 2 else np.zeros(jm.nq))
-    S = np.asarray(jdata.S).reshape(6)
-    return bool(np.linalg.norm(S[:3]) < 1e-12 and np.linalg.norm(S[3:]) > 0.5)
-
-
-def _default_chain(pmodel: pin.Model, j_base: int, origin: str, base_name: str) -> list[int]:
-    def leads_to_revolute(j: int) -> bool:
-        return _is_revolute(pmodel.joints[j]) or any(leads_to_revolute(int(c)) for c in pmodel.children[j])
-
-    chain, j = [], j_base
-    while True:
-        ways = [int(c) for c in pmodel.children[j] if leads_to_revolute(int(c))]
-        if not ways:
-            return chain
-        if len(ways) > 1:
-            names = " and ".join(repr(pmodel.names[c]) for c in ways)
-            where = base_name if j == j_base else f"the link of joint {pmodel.names[j]!r}"
-            raise URDFError(
-                f"{origin}: joints {names} both start at {where}; armtune models serial chains only: "
-                "give tip_link to pick one (the other branch is then locked)"
-            )
-        j = ways[0]
-        chain.append(j)
-
-
-def _child_link(pmodel: pin.Model, j: int, bodies: dict) -> str:
-    return next(name for name, f in bodies.items() if int(f.parentJoint) == j)
-
-
-def _check_revolute(pmodel: pin.Model, j: int, origin: str, base: str, tip: str | None) -> None:
-    jm = pmodel.joints[j]
-    if _is_revolute(jm):
-        return
-    jname = pmodel.names[j]
-    kind = "prismatic" if jm.nv == 1 else f"{jm.nv}-DOF"
-    raise UnsupportedJointError(
-        f"{origin}: joint {jname} between {base} and {tip} is {kind} ({jm.shortname()}); armtune "
-        f"models revolute chains only: lock it (locked = {{{jname!r}: 0.0}}) or pick another tip_link"
-    )
-
-
-def _lock_positions(pmodel: pin.Model, lock_ids: list[int], given: dict, mimic: dict) -> dict[str, float]:
-    out = {}
-    for j in lock_ids:
-        name = pmodel.names[j]
-        if name in given:
-            out[name] = given[name]
-        elif name in mimic and mimic[name][0] is not None:
-            leader, mult, offset = mimic[name]
-            out[name] = mult * given.get(leader, 0.0) + offset
-        else:
-            out[name] = 0.0
-    return out
-
-
-def _chain_arrays(reduced: pin.Model, info: dict, origin: str, base: np.ndarray) -> dict[str, Any]:
-    placements, axes, masses, coms, inertias = [], [], [], [], []
-    lower, upper, vel, eff, visc, coul = [], [], [], [], [], []
-    base_inv = np.linalg.inv(base)
-    for j in range(1, reduced.njoints):
-        jm = reduced.joints[j]
-        jname = reduced.names[j]
-        jdata = jm.createData()
-        jm.calc(jdata, pin.neutral(reduced)[jm.idx_q : jm.idx_q + jm.nq])
-        axes.append(np.asarray(jdata.S).reshape(6)[3:])
-        T = reduced.jointPlacements[j].homogeneous
-        placements.append(base_inv @ T if j == 1 else T)
-        inertia = reduced.inertias[j]
-        if not inertia.mass > 0.0:
-            link = info["child_of"].get(jname, "?")
-            has = info["links"].get(link)
-            what = "has no <inertial>" if has is None or has.find("inertial") is None else "has mass 0"
-            raise URDFError(
-                f"{origin}: link {link} {what}, and joint {jname} moves it with nothing of mass welded "
-                "to it; give the link an <inertial> (mass, inertia) or lock the joint"
-            )
-        masses.append(inertia.mass)
-        coms.append(np.asarray(inertia.lever))
-        inertias.append(np.asarray(inertia.inertia))
-        iv = jm.idx_v
-        if jm.nq == 1:
-            lower.append(reduced.lowerPositionLimit[jm.idx_q])
-            upper.append(reduced.upperPositionLimit[jm.idx_q])
-        else:
-            lower.append(-np.inf)
-            upper.append(np.inf)
-        vel.append(reduced.velocityLimit[iv] if reduced.velocityLimit[iv] > 0 else np.inf)
-        eff.append(reduced.effortLimit[iv] if reduced.effortLimit[iv] > 0 else np.inf)
-        visc.append(reduced.damping[iv])
-        coul.append(reduced.friction[iv])
-    return {
-        "placements": np.stack(placements),
-        "axes": np.stack(axes),
-        "masses": np.asarray(masses),
-        "coms": np.stack(coms),
-        "inertias": np.stack(inertias),
-        "lower": np.asarray(lower),
-        "upper": np.asarray(upper),
-        "velocity_limit": np.asarray(vel),
-        "effort_limit": np.asarray(eff),
-        "viscous": np.asarray(visc),
-        "coulomb": np.asarray(coul),
-    }
+    return repaired
