@@ -13,7 +13,8 @@ Kinds today:
 * ``joint_via``: joint-space via points with times, optional boundary velocities
   (:func:`armtune.trajectories.via_point_spline`).
 * ``sinusoid``: a sinusoid per joint about the start pose, may start in motion
-  (:func:`armtune.trajectories.sinusoid`).
+  (:func:`armtune.trajectories.sinusoid`); with no other key a small swing of every joint (0.1 rad
+  at 0.5 Hz for 2 s), a first motion for any arm.
 * ``cartesian``: a circle, line or figure-eight of the flange relative to the start pose, tool
   orientation held, by multi-start IK (:func:`armtune.trajectories.cartesian_shape`).
 * ``csv``: a CSV file of samples or via points (:func:`armtune.trajectories.from_csv`).
@@ -135,9 +136,11 @@ class SinusoidMotion(MotionSpec):
 
     title: ClassVar[str] = "a sinusoid per joint"
     kind: Literal["sinusoid"] = Field("sinusoid", description="motion kind: 'sinusoid'")
-    duration: PositiveFloat = Field(description="length of the motion [s]")
-    amplitude: NumberOrList = Field(description="swing of each joint (one number or one per joint) [rad]")
-    frequency: NumberOrList = Field(description="frequency of each joint [Hz]")
+    duration: PositiveFloat = Field(2.0, description="length of the motion [s]")
+    amplitude: NumberOrList = Field(
+        0.1, description="swing of each joint (one number or one per joint) [rad]"
+    )
+    frequency: NumberOrList = Field(0.5, description="frequency of each joint [Hz]")
     phase: NumberOrList = Field(0.0, description="phase of each joint at t = 0 [rad]")
     offset: FloatList | None = Field(
         None, description="centre of each joint's swing [rad]; default the start pose"

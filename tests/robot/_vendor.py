@@ -8,6 +8,7 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 
 def robots_dir() -> Path:
@@ -76,3 +77,28 @@ def moving_mass(path: Path) -> float:
         for kind, child in children.get(link, []):
             stack.append((child, moving or kind != "fixed"))
     return total
+
+
+def full_state(model: pin.Model, robot, q: np.ndarray, qd: np.ndarray):
+    """The full file's configuration and velocity: chain joints at (q, qd), locked ones at rest.
+
+    Returns ``(q_full, v_full, sel)``, ``sel`` the velocity indices of the chain joints in order.
+    """
+    qf, vf, idx = pin.neutral(model), np.zeros(model.nv), []
+    for j in range(1, model.njoints):
+        jm, name = model.joints[j], model.names[j]
+        value = robot.joint_names.index(name) if name in robot.joint_names else None
+        x = q[value] if value is not None else robot.locked[name]
+        if jm.nq == 2:
+            qf[jm.idx_q : jm.idx_q + 2] = (np.cos(x), np.sin(x))
+        else:
+            qf[jm.idx_q] = x
+        if value is not None:
+            vf[jm.idx_v] = qd[value]
+            idx.append(jm.idx_v)
+    order = [
+        robot.joint_names.index(model.names[j])
+        for j in range(1, model.njoints)
+        if model.names[j] in robot.joint_names
+    ]
+    return qf, vf, np.array(idx)[np.argsort(order)]
