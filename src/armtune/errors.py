@@ -38,8 +38,12 @@ class URDFError(ModelError):
     """A URDF file does not parse, or describes something armtune cannot model."""
 
 
-class UnsupportedJointError(URDFError):
-    """A URDF joint type that armtune does not model (only revolute chains are supported)."""
+class MJCFError(ModelError):
+    """An MJCF file does not compile, or describes something armtune cannot model."""
+
+
+class UnsupportedJointError(URDFError, MJCFError):
+    """A joint type in the chain that armtune does not model (only revolute chains are supported)."""
 
 
 # --- kinematics and trajectories ------------------------------------------------------------

@@ -102,3 +102,40 @@ def full_state(model: pin.Model, robot, q: np.ndarray, qd: np.ndarray):
         if model.names[j] in robot.joint_names
     ]
     return qf, vf, np.array(idx)[np.argsort(order)]
+
+
+def _xml_precision(digits: int) -> int:
+    """Set the digits MuJoCo's XML writer prints (0: the shortest text that reads back exactly)."""
+    import ctypes
+
+    import mujoco
+
+    lib = ctypes.CDLL(next((Path(mujoco.__file__).parent).glob("libmujoco.so*")).as_posix())
+    before = lib._mjPRIVATE__get_xml_precision()
+    lib._mjPRIVATE__set_xml_precision(digits)
+    return before
+
+
+def mujoco_mjcf(urdf: Path, out: Path) -> Path:
+    """The MJCF that MuJoCo writes from a vendor URDF (``mj_saveLastXML``), every number exact.
+
+    Meshes are dropped (the inertials are given explicitly) and no fixed link is fused, so the
+    URDF's links are the MJCF's bodies. MuJoCo's writer prints six digits by default; the test
+    knob its own tests use makes it print each number exactly.
+    """
+    import mujoco
+
+    root = ET.parse(urdf).getroot()
+    for link in root.findall("link"):
+        for tag in ("visual", "collision"):
+            for elem in link.findall(tag):
+                link.remove(elem)
+    extra = ET.SubElement(root, "mujoco")
+    ET.SubElement(extra, "compiler", {"fusestatic": "false", "inertiafromgeom": "false"})
+    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    before = _xml_precision(0)
+    try:
+        mujoco.mj_saveLastXML(str(out), model)
+    finally:
+        _xml_precision(before)
+    return out

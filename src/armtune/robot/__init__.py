@@ -1,8 +1,10 @@
-"""Robot models: the frozen :class:`RobotModel`, its builders, the shipped arms, the reference dynamics."""
+"""Robot models: the frozen :class:`RobotModel`, its builders (D-H, URDF, MJCF), the shipped arms, the
+reference dynamics."""
 
 from armtune.robot.dh import dh_placement, from_dh
 from armtune.robot.library import load_robot, xarm6, xarm6_from_urdf, xarm6_urdf_path
 from armtune.robot.mjcf import to_mjcf
+from armtune.robot.mjcf_read import from_mjcf
 from armtune.robot.model import RobotModel, check_inertia
 from armtune.robot.reference import (
     bias,
@@ -27,6 +29,7 @@ __all__ = [
     "fk",
     "forward_dynamics",
     "from_dh",
+    "from_mjcf",
     "from_urdf",
     "gravity",
     "inverse_dynamics",

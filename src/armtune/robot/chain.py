@@ -100,9 +100,11 @@ def _body(bodies: dict, name: str, what: str, d: Described):
     return bodies[name]
 
 
-def child_link(pmodel: pin.Model, j: int) -> str:
-    """The link (body) that joint ``j`` carries first."""
-    return next(f.name for f in pmodel.frames if f.type == pin.FrameType.BODY and int(f.parentJoint) == j)
+def child_link(pmodel: pin.Model, j: int) -> str | None:
+    """The link (body) that joint ``j`` carries first (None: it shares one with the next joint)."""
+    return next(
+        (f.name for f in pmodel.frames if f.type == pin.FrameType.BODY and int(f.parentJoint) == j), None
+    )
 
 
 def _default_chain(pmodel: pin.Model, j_base: int, d: Described, base_name: str) -> list[int]:
@@ -149,7 +151,7 @@ def select_chain(
     j_base = int(_body(bodies, base_name, "base_link", d).parentJoint)
     if tip_link is None:
         chain = _default_chain(pmodel, j_base, d, base_name)
-        tip_name = child_link(pmodel, chain[-1]) if chain else base_name
+        tip_name = (child_link(pmodel, chain[-1]) or base_name) if chain else base_name
     else:
         tip_name = tip_link
         j_tip = int(_body(bodies, tip_link, "tip_link", d).parentJoint)
@@ -347,6 +349,11 @@ def _chain_arrays(reduced: pin.Model, full: pin.Model, d: Described, base: np.nd
         inertia = reduced.inertias[j]
         if not inertia.mass > 0.0:
             link = child_link(full, full.getJointId(jname))
+            if link is None:
+                raise d.error(
+                    f"{d.origin}: joint {jname} moves no {d.word} of its own (it shares its {d.word} with "
+                    f"the next joint); armtune models one joint per {d.word}: lock one of them"
+                )
             raise d.error(
                 f"{d.origin}: {d.word} {link} {d.massless(link)}, and joint {jname} moves it with nothing "
                 f"of mass welded to it; give the {d.word} a mass and inertia or lock the joint"

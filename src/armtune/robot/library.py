@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from armtune.robot.dh import from_dh
+from armtune.robot.mjcf_read import MJCF_SUFFIXES, from_mjcf
 from armtune.robot.model import RobotModel, rot_z, transform
 from armtune.robot.urdf import from_urdf
 
@@ -147,8 +148,16 @@ ROBOTS = {"xarm6": xarm6}
 
 
 def load_robot(name_or_path: str | Path, **kwargs: Any) -> RobotModel:
-    """A robot by registered name (``"xarm6"``) or from a URDF path."""
+    """A robot by registered name (``"xarm6"``), from a URDF path, or from an MJCF path (``.xml``).
+
+    ``kwargs`` go to the builder (:func:`xarm6`, :func:`~armtune.robot.from_urdf`,
+    :func:`~armtune.robot.from_mjcf`); ``armature=None`` means the builder's default.
+    """
     key = str(name_or_path)
+    if kwargs.get("armature", 0.0) is None and not key.lower().endswith(MJCF_SUFFIXES):
+        kwargs.pop("armature")
     if key.lower() in ROBOTS:
         return ROBOTS[key.lower()](**kwargs)
+    if key.lower().endswith(MJCF_SUFFIXES):
+        return from_mjcf(name_or_path, **kwargs)
     return from_urdf(name_or_path, **kwargs)

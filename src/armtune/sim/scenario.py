@@ -31,6 +31,7 @@ import hashlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
@@ -345,21 +346,27 @@ def identity_difference(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
 
 # --- the config sections --------------------------------------------------------------------
 class RobotSection(Section):
-    """The arm: a registered model or a URDF file."""
+    """The arm: a registered model, a URDF file or an MJCF file."""
 
     name: str = Field(
-        "xarm6", description="a registered robot ('xarm6') or the path of a URDF file (relative to this file)"
+        "xarm6",
+        description="a registered robot ('xarm6') or the path of a URDF (.urdf) or MJCF (.xml) file "
+        "(relative to this file)",
     )
     armature: NonNegativeFloat = Field(
         0.05,
-        description="reflected rotor inertia on every joint, in the plant and the nominal model [kg m^2]",
+        description="reflected rotor inertia on every joint, in the plant and the nominal model [kg m^2] "
+        "(an MJCF file's own armature when not given)",
     )
     base_link: str | None = Field(
-        None, description="URDF only: link the chain starts from (default: the root)"
+        None, description="URDF or MJCF: link (body) the chain starts from (default: the root)"
     )
-    tip_link: str | None = Field(None, description="URDF only: flange link, the chain's end (any link)")
+    tip_link: str | None = Field(
+        None, description="URDF or MJCF: flange link (body or site), the chain's end (any link)"
+    )
     locked: dict[str, float] = Field(
-        {}, description="URDF only: joints locked at these positions [rad or m] (off-chain ones lock at 0)"
+        {},
+        description="URDF or MJCF: joints locked at these positions [rad or m] (off-chain ones lock at 0)",
     )
     lenient_inertia: bool = Field(
         False, description="URDF only: repair inertias within 1 % of the triangle inequality (warns)"
@@ -372,12 +379,16 @@ class RobotSection(Section):
     @classmethod
     def _robot(cls, value: str, info: ValidationInfo) -> str:
         from armtune.robot.library import ROBOTS
+        from armtune.robot.mjcf_read import MJCF_SUFFIXES
 
         if value.lower() in ROBOTS:
             return value.lower()
+        if value.lower().endswith(MJCF_SUFFIXES):
+            return _resolve_file(value, info, "MJCF", MJCF_SUFFIXES)
         if not value.lower().endswith(".urdf") and "/" not in value:
             raise ValueError(
-                f"not a registered robot ({', '.join(sorted(ROBOTS))}) nor the path of a .urdf file"
+                f"not a registered robot ({', '.join(sorted(ROBOTS))}) nor the path of a .urdf or "
+                "MJCF .xml file"
             )
         return _resolve_file(value, info, "URDF", (".urdf",))
 
@@ -392,10 +403,19 @@ class RobotSection(Section):
             urdf["lenient_inertia"] = True
         if urdf and self.name in ROBOTS:
             raise ConfigError(
-                f"robot.{next(iter(urdf))} applies to URDF files only; robot.name = {self.name!r} is "
-                "a registered arm"
+                f"robot.{next(iter(urdf))} applies to URDF and MJCF files only; robot.name = "
+                f"{self.name!r} is a registered arm"
             )
-        model = load_robot(self.name, armature=self.armature, **urdf)
+        from armtune.robot.mjcf_read import MJCF_SUFFIXES
+
+        mjcf = self.name.lower().endswith(MJCF_SUFFIXES)
+        if mjcf and self.lenient_inertia:
+            raise ConfigError(
+                f"robot.lenient_inertia applies to URDF files only; {Path(self.name).name} is MJCF, "
+                "whose compiler checks inertias itself (balanceinertia)"
+            )
+        armature = None if mjcf and "armature" not in self.model_fields_set else self.armature
+        model = load_robot(self.name, armature=armature, **urdf)
         if self.ready is not None:
             if len(self.ready) != model.n:
                 raise ConfigError(
