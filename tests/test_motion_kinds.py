@@ -123,7 +123,7 @@ def test_robot_section_urdf_keys(tmp_path):
     np.testing.assert_array_equal(nominal.q_start, [0.1, 0.2])
     with pytest.raises(URDFError, match=r"three\.urdf: tip_link 'nowhere' is not a link"):
         _scenario({}, {"name": "three.urdf", "tip_link": "nowhere"}, base_dir=tmp_path).build_models()
-    with pytest.raises(ConfigError, match=r"robot\.tip_link applies to URDF files only"):
+    with pytest.raises(ConfigError, match=r"robot\.tip_link applies to URDF and MJCF files only"):
         _scenario({}, {"name": "xarm6", "tip_link": "link6"}).build_models()
     with pytest.raises(ConfigError, match=r"robot\.ready = \[0\.1\]: 1 angles; xArm6 needs 6"):
         _scenario({}, {"name": "xarm6", "ready": [0.1]}).build_models()
