@@ -15,12 +15,16 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from typer.testing import CliRunner
 
+from armtune.cli import app
 from armtune.errors import MJCFError, UnsupportedJointError
 from armtune.robot import bias, fk, from_mjcf, gravity, mass_matrix
 from armtune.robot.zoo import ZOO
 
 from ._vendor import full_state, mujoco_mjcf
+
+runner = CliRunner()
 
 #: The zoo arms whose URDF MuJoCo's importer accepts (it refuses bad inertias anywhere in a file,
 #: TIAGo's antennas and PR2's sensor mount among them).
@@ -236,3 +240,15 @@ def test_missing_file_and_text_input(tmp_path):
         from_mjcf(tmp_path / "nope.xml")
     robot = from_mjcf(FEATURES, tip_link="l3", locked={"j4": 0.0})
     assert robot.n == 3 and robot.source.startswith("MJCF the MJCF text, chain world -> l3; locked j4 = 0")
+
+
+def test_an_mjcf_arm_runs_through_armtune_run(tmp_path):
+    from .test_zoo import _config, run_tiny
+
+    arm = ZOO["so100"]
+    path = mujoco_mjcf(arm.file, tmp_path / "so100.xml")
+    # the file's own armature (none) unless [robot] armature is given: its small wrist then needs it
+    refused = runner.invoke(app, ["config", "check", _config(tmp_path, arm, file=path)])
+    assert refused.exit_code == 2 and "does not resolve the fastest mode" in refused.output
+    assert len(refused.output.strip().splitlines()) == 1
+    run_tiny(tmp_path, _config(tmp_path, arm, file=path, extra="armature = 0.05"), 5)

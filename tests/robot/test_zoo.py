@@ -36,12 +36,14 @@ def _robot(key: str):
     return _MODELS[key]
 
 
-def _config(tmp_path, arm, duration: float = 1.0) -> str:
-    lines = ['experiment = "table4"', "", "[robot]", f'name = "{arm.file}"']
+def _config(tmp_path, arm, duration: float = 1.0, file=None, extra: str = "") -> str:
+    lines = ['experiment = "table4"', "", "[robot]", f'name = "{file or arm.file}"', *extra.splitlines()]
     lines += [f'{k} = "{v}"' for k, v in (("base_link", arm.base_link), ("tip_link", arm.tip_link)) if v]
     if arm.ready is not None:
         lines.append(f"ready = {list(arm.ready)}")
     lines += ["", "[motion]", 'kind = "sinusoid"', f"duration = {duration}", ""]
+    lines += ["[optimizer]", "population = 4", "iterations = 1", "", "[robustness]", "seeds = 0", ""]
+    lines += ["[output]", "figures = false", ""]
     path = tmp_path / f"{arm.key}.toml"
     path.write_text("\n".join(lines))
     return str(path)
@@ -120,3 +122,24 @@ def test_the_zoo_covers_every_vendor_family():
     for arm in ZOO.values():
         assert arm.file.is_file(), arm.file
     assert robots_dir().is_dir()
+
+
+def run_tiny(tmp_path, config: str, n: int) -> dict:
+    """``armtune config check`` and ``armtune run`` of a tiny budget; the run's metrics."""
+    import json
+
+    checked = runner.invoke(app, ["config", "check", config])
+    assert checked.exit_code == 0, checked.output
+    out = tmp_path / "results"
+    ran = runner.invoke(app, ["run", config, "--out", str(out), "-q"])
+    assert ran.exit_code == 0, ran.output
+    scenario = json.loads((out / "metrics.json").read_text())["paper_scenario"]
+    for row in ("PD", "fuzzy-PD", "DBO-fuzzy-PD"):
+        iae = scenario[row]["IAE"]
+        assert len(iae["joints"]) == n and np.isfinite(iae["total"]) and iae["total"] > 0
+    assert (out / "report.html").is_file()
+    return scenario
+
+
+def test_the_so100_runs_with_a_motion_of_its_own(tmp_path):
+    run_tiny(tmp_path, _config(tmp_path, ZOO["so100"]), 5)

@@ -21,7 +21,7 @@ from armtune.errors import ModelError
 from armtune.robot.model import RobotModel
 from armtune.robot.urdf import from_urdf
 
-__all__ = ["UNMODELLED", "ZOO", "ZooArm", "robots_dir"]
+__all__ = ["UNMODELLED", "ZOO", "CatalogueRow", "ZooArm", "catalogue", "robots_dir"]
 
 
 def robots_dir() -> Path:
@@ -166,16 +166,16 @@ ZOO: dict[str, ZooArm] = _arms(
         "l_wrist_roll_link",
         _PR2_LEFT_READY,
     ),
-    ("finger_edu", "finger_edu_description/robots/finger_edu.urdf", None, None),
-    ("two_dofs", "asr_twodof_description/urdf/TwoDofs.urdf", None, None),
-    ("double_pendulum", "double_pendulum_description/urdf/double_pendulum_continuous.urdf", None, None),
+    ("finger_edu", "finger_edu_description/robots/finger_edu.urdf", None, "finger_tip_link"),
+    ("two_dofs", "asr_twodof_description/urdf/TwoDofs.urdf", None, "Tip"),
+    ("double_pendulum", "double_pendulum_description/urdf/double_pendulum_continuous.urdf", None, "link2"),
 )
 
 #: Chains of example-robot-data that cannot be modelled as shipped; loading one raises the error
 #: that says why (an empty file, a joint range of zero width, a prismatic or mimic joint in the chain).
 UNMODELLED: tuple[ZooArm, ...] = (
     ZooArm("ur3_empty", "ur_description/urdf/ur3.urdf", None, None),
-    ZooArm("double_pendulum", "double_pendulum_description/urdf/double_pendulum.urdf", None, None),
+    ZooArm("double_pendulum_zero_range", "double_pendulum_description/urdf/double_pendulum.urdf", None, None),
     ZooArm("tiago_with_torso_lift", "tiago_description/robots/tiago.urdf", None, "arm_tool_link"),
     ZooArm(
         "tiago_pro_finger",
@@ -184,3 +184,50 @@ UNMODELLED: tuple[ZooArm, ...] = (
         "gripper_left_fingertip_left_link",
     ),
 )
+
+
+@dataclass(frozen=True)
+class CatalogueRow:
+    """One arm ``armtune robots`` lists: where it comes from, its joints and chain, whether it loads."""
+
+    name: str
+    source: str
+    joints: int | None
+    base_link: str | None
+    tip_link: str | None
+    status: str
+
+
+def catalogue() -> list[CatalogueRow]:
+    """The registered arms, then every :data:`ZOO` and :data:`UNMODELLED` chain when installed.
+
+    Each is loaded to count its joints; ``status`` is ``"ok"`` or the one-line error that refuses
+    it. Without example-robot-data only the registered arms are listed.
+    """
+    from armtune.errors import ArmtuneError
+    from armtune.robot.library import ROBOTS
+
+    rows = []
+    for key, build in ROBOTS.items():
+        robot = build()
+        rows.append(CatalogueRow(key, "registered", robot.n, None, None, "ok"))
+    try:
+        folder = robots_dir()
+    except ModelError:
+        return rows
+    for arm in (*ZOO.values(), *UNMODELLED):
+        try:
+            robot, status = arm.load(), "ok"
+        except ArmtuneError as exc:
+            robot, status = None, str(exc)
+        rows.append(
+            CatalogueRow(
+                arm.key,
+                str(folder / arm.path),
+                None if robot is None else robot.n,
+                arm.base_link,
+                arm.tip_link,
+                status,
+            )
+        )
+    return rows
