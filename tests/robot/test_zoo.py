@@ -143,3 +143,23 @@ def run_tiny(tmp_path, config: str, n: int) -> dict:
 
 def test_the_so100_runs_with_a_motion_of_its_own(tmp_path):
     run_tiny(tmp_path, _config(tmp_path, ZOO["so100"]), 5)
+
+
+def test_the_docs_table_is_the_catalogue():
+    from pathlib import Path
+
+    from armtune.robot.zoo import catalogue
+
+    page = (Path(__file__).parents[2] / "docs" / "arms.md").read_text()
+    rows = {}
+    for line in page.splitlines():
+        cells = [c.strip().strip("`") for c in line.strip("|").split("|")]
+        if line.startswith("| `") and len(cells) == 6:
+            rows[cells[0]] = cells
+    listed = [r for r in catalogue() if r.source != "registered"]
+    assert set(rows) == {r.name for r in listed}
+    for r in listed:
+        _, path, joints, base, tip, status = rows[r.name]
+        assert r.source.endswith("/" + path) and base == (r.base_link or "root")
+        assert tip == (r.tip_link or "–") and joints == (str(r.joints) if r.joints else "–")
+        assert (status == "loads") == (r.status == "ok")
