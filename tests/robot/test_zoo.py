@@ -163,3 +163,15 @@ def test_the_docs_table_is_the_catalogue():
         assert r.source.endswith("/" + path) and base == (r.base_link or "root")
         assert tip == (r.tip_link or "–") and joints == (str(r.joints) if r.joints else "–")
         assert (status == "loads") == (r.status == "ok")
+
+
+def test_armtune_robots_lists_every_arm():
+    listed = runner.invoke(app, ["robots"])
+    assert listed.exit_code == 0, listed.output
+    lines = {line.split()[0]: line for line in listed.output.splitlines() if line and line[0] != " "}
+    assert "6 joints  registered" in lines["xarm6"]
+    for key, arm in ZOO.items():
+        assert f"{_robot(key).n} joints" in lines[key] and f"tip {arm.tip_link}" in lines[key]
+        assert lines[key].endswith(arm.path)
+    for arm in UNMODELLED:
+        assert "cannot be modelled: " + arm.file.name in lines[arm.key]
