@@ -4,17 +4,12 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-
-def robots_dir() -> Path:
-    """``share/example-robot-data/robots`` inside the installed wheel's cmeel prefix."""
-    dist = metadata.distribution("example-robot-data")
-    return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+from armtune.robot.zoo import robots_dir
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from armtune.sim import simulate
 from armtune.trajectories import cartesian_shape, sinusoid, via_point_spline
 from armtune.tuning import Cost, GainSpace, Scenario, tune
 
-from ._vendor import ARMS, moving_mass
+from ._vendor import ARMS, full_state, moving_mass
 
 _CACHE: dict[str, RobotModel] = {}
 
@@ -35,23 +35,6 @@ def _arm(key: str) -> RobotModel:
 @pytest.fixture(scope="module", params=list(ARMS))
 def vendor(request):
     return ARMS[request.param], _arm(request.param)
-
-
-def _full_state(model: pin.Model, robot: RobotModel, q: np.ndarray, qd: np.ndarray):
-    """The full file's configuration and velocity: chain joints at (q, qd), locked ones at rest."""
-    qf, vf, idx = pin.neutral(model), np.zeros(model.nv), []
-    for j in range(1, model.njoints):
-        jm, name = model.joints[j], model.names[j]
-        value = robot.joint_names.index(name) if name in robot.joint_names else None
-        x = q[value] if value is not None else robot.locked[name]
-        if jm.nq == 2:
-            qf[jm.idx_q : jm.idx_q + 2] = (np.cos(x), np.sin(x))
-        else:
-            qf[jm.idx_q] = x
-        if value is not None:
-            vf[jm.idx_v] = qd[value]
-            idx.append(jm.idx_v)
-    return qf, vf, np.array(idx)
 
 
 def _states(robot: RobotModel, rng: np.random.Generator, count: int):
@@ -79,7 +62,7 @@ def test_dynamics_match_raw_pinocchio_on_the_full_file(vendor, rng):
     worst = {"M": 0.0, "bias": 0.0, "G": 0.0, "fk": 0.0}
     tip = model.getFrameId(spec.tip_link)
     for q, qd in _states(robot, rng, 20):
-        qf, vf, sel = _full_state(model, robot, q, qd)
+        qf, vf, sel = full_state(model, robot, q, qd)
         M = pin.crba(model, data, qf)
         M = np.triu(M) + np.triu(M, 1).T
         b = pin.rnea(model, data, qf, vf, np.zeros(model.nv))
