@@ -350,13 +350,13 @@ class RobotSection(Section):
 
     name: str = Field(
         "xarm6",
-        description="a registered robot ('xarm6') or the path of a URDF (.urdf) or MJCF (.xml) file "
-        "(relative to this file)",
+        description="a registered robot ('xarm6'), or a URDF (.urdf) or MJCF (.xml) file relative to "
+        "this file",
     )
     armature: NonNegativeFloat = Field(
         0.05,
         description="reflected rotor inertia on every joint, in the plant and the nominal model [kg m^2] "
-        "(an MJCF file's own armature when not given)",
+        "(MJCF: the file's own if not given)",
     )
     base_link: str | None = Field(
         None, description="URDF or MJCF: link (body) the chain starts from (default: the root)"
