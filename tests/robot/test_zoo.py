@@ -175,3 +175,25 @@ def test_armtune_robots_lists_every_arm():
         assert lines[key].endswith(arm.path)
     for arm in UNMODELLED:
         assert "cannot be modelled: " + arm.file.name in lines[arm.key]
+
+
+@pytest.mark.parametrize(("base", "tip"), [(None, "gripper"), ("shoulder", "jaw"), (None, None)])
+def test_a_joint_named_like_a_link_loads_locked_or_in_the_chain(base, tip, rng):
+    """The SO-100's joint ``gripper`` moves link ``jaw`` and shares its name with link ``gripper``."""
+    arm = ZOO["so100"]
+    robot = arm.load(base_link=base, tip_link=tip)
+    assert ("gripper" in robot.joint_names) == (tip != "gripper")
+    assert ("shoulder_pan" in robot.locked) == (base == "shoulder")
+    model = pin.buildModelFromUrdf(str(arm.file))
+    data = model.createData()
+    lo, hi = robot.lower, robot.upper
+    for _ in range(5):
+        q, qd = rng.uniform(lo, hi), rng.normal(0.0, 1.0, robot.n)
+        qf, vf, sel = full_state(model, robot, q, qd)
+        M = pin.crba(model, data, qf)
+        M = np.triu(M) + np.triu(M, 1).T
+        np.testing.assert_allclose(mass_matrix(robot, q), M[np.ix_(sel, sel)], rtol=0, atol=1e-12)
+        b = pin.rnea(model, data, qf, vf, np.zeros(model.nv))
+        np.testing.assert_allclose(bias(robot, q, qd), b[sel], rtol=0, atol=1e-12)
+        G = pin.computeGeneralizedGravity(model, data, qf)
+        np.testing.assert_allclose(gravity(robot, q), G[sel], rtol=0, atol=1e-12)
