@@ -3,8 +3,8 @@ reference dynamics."""
 
 from armtune.robot.dh import dh_placement, from_dh
 from armtune.robot.library import load_robot, xarm6, xarm6_from_urdf, xarm6_urdf_path
-from armtune.robot.mjcf import to_mjcf
 from armtune.robot.mjcf_read import from_mjcf
+from armtune.robot.mjcf_write import to_mjcf
 from armtune.robot.model import RobotModel, check_inertia
 from armtune.robot.reference import (
     bias,

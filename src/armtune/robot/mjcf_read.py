@@ -3,7 +3,8 @@
 The file is compiled by MuJoCo's own compiler, then the compiled model's tree (body placements,
 joint anchors and axes, inertials, ranges, damping, friction loss, armature) is translated into a
 full :class:`pinocchio.Model`, from which :mod:`armtune.robot.chain` picks the chain between
-``base_link`` and ``tip_link`` (body or site names) and locks the rest, as for URDF.
+``base_link`` and ``tip_link`` (body or site names) and locks the rest, as for URDF. (Writing a
+model as MJCF is :mod:`armtune.robot.mjcf_write`.)
 
 Why MuJoCo's compiler and not Pinocchio's MJCF parser: MJCF is defined by what MuJoCo compiles.
 Vendor files (MuJoCo Menagerie's arms among them) lean on its defaults and ``childclass``,

@@ -1,4 +1,5 @@
-"""Write a :class:`~armtune.robot.model.RobotModel` as MuJoCo MJCF, the independent second engine.
+"""Write a :class:`~armtune.robot.model.RobotModel` as MuJoCo MJCF, the independent second engine
+(reading MJCF is :mod:`armtune.robot.mjcf_read`).
 
 The MJCF carries exactly the model's parameters: nested bodies at the joint placements, hinge joints
 about the model's axes, each link's inertial (mass, centre of mass, full inertia tensor), joint
