@@ -16,13 +16,13 @@ import pytest
 from typer.testing import CliRunner
 
 from armtune.cli import app
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.errors import ArmtuneError
-from armtune.motions import SinusoidMotion
+from armtune.motion import sinusoid
+from armtune.motion.kinds import SinusoidMotion
 from armtune.robot import bias, gravity, mass_matrix
 from armtune.robot.zoo import UNMODELLED, ZOO, robots_dir
 from armtune.sim import simulate
-from armtune.trajectories import sinusoid
 
 from ._vendor import full_state
 
