@@ -252,3 +252,9 @@ def test_an_mjcf_arm_runs_through_armtune_run(tmp_path):
     assert refused.exit_code == 2 and "does not resolve the fastest mode" in refused.output
     assert len(refused.output.strip().splitlines()) == 1
     run_tiny(tmp_path, _config(tmp_path, arm, file=path, extra="armature = 0.05"), 5)
+
+
+def test_without_mujoco_reading_mjcf_says_what_to_install(monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "mujoco", None)
+    with pytest.raises(MJCFError, match=r"^reading MJCF needs MuJoCo's compiler: pip install mujoco"):
+        from_mjcf(FEATURES)

@@ -33,9 +33,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
@@ -43,15 +42,24 @@ from armtune.errors import MJCFError
 from armtune.robot.chain import Described, build_robot, moved_links, select_chain
 from armtune.robot.model import RobotModel
 
+if TYPE_CHECKING:
+    import mujoco
+
 __all__ = ["MJCF_SUFFIXES", "from_mjcf"]
 
 #: File name endings read as MJCF.
 MJCF_SUFFIXES = (".xml", ".mjcf")
-_HINGE, _SLIDE, _BALL = (
-    int(mujoco.mjtJoint.mjJNT_HINGE),
-    int(mujoco.mjtJoint.mjJNT_SLIDE),
-    int(mujoco.mjtJoint.mjJNT_BALL),
-)
+
+
+def _mujoco() -> Any:
+    """The ``mujoco`` module (an optional dependency: ``pip install armtune[mjcf]``)."""
+    try:
+        import mujoco
+    except ImportError:
+        raise MJCFError(
+            "reading MJCF needs MuJoCo's compiler: pip install mujoco (or armtune[mjcf])"
+        ) from None
+    return mujoco
 
 
 def from_mjcf(
@@ -131,6 +139,7 @@ def from_mjcf(
 
 
 def _compile(mjcf: str | Path) -> tuple[mujoco.MjModel, str]:
+    mujoco = _mujoco()
     if isinstance(mjcf, str) and mjcf.lstrip().startswith("<"):
         load, arg, origin = mujoco.MjModel.from_xml_string, mjcf, "the MJCF text"
     else:
@@ -155,18 +164,20 @@ def _se3(pos: np.ndarray, quat: np.ndarray | None = None) -> pin.SE3:
     return pin.SE3(R, np.asarray(pos, dtype=float).copy())
 
 
-def _joint_model(kind: int, axis: np.ndarray):
-    if kind == _HINGE:
+def _joint_model(kind: Any, axis: np.ndarray):
+    mj = _mujoco().mjtJoint
+    if kind == int(mj.mjJNT_HINGE):
         return pin.JointModelRevoluteUnaligned(axis)
-    if kind == _SLIDE:
+    if kind == int(mj.mjJNT_SLIDE):
         return pin.JointModelPrismaticUnaligned(axis)
-    if kind == _BALL:
+    if kind == int(mj.mjJNT_BALL):
         return pin.JointModelSpherical()
     return pin.JointModelFreeFlyer()
 
 
 def _pinocchio(m: mujoco.MjModel) -> tuple[pin.Model, dict[str, int]]:
     """The full Pinocchio model of a compiled MJCF, and each body's MuJoCo id by frame name."""
+    hinge, slide = int(_mujoco().mjtJoint.mjJNT_HINGE), int(_mujoco().mjtJoint.mjJNT_SLIDE)
     model = pin.Model()
     model.name = m.names[: m.names.find(b"\0")].decode() or "robot"
     world = _name(m, "body", 0)
@@ -180,10 +191,10 @@ def _pinocchio(m: mujoco.MjModel) -> tuple[pin.Model, dict[str, int]]:
         for k in range(int(m.body_jntadr[b]), int(m.body_jntadr[b] + m.body_jntnum[b])):
             kind, axis, anchor = int(m.jnt_type[k]), np.array(m.jnt_axis[k]), np.array(m.jnt_pos[k])
             placement = F * _se3(anchor)
-            ref = float(m.qpos0[m.jnt_qposadr[k]]) if kind in (_HINGE, _SLIDE) else 0.0
-            if kind == _HINGE and ref:
+            ref = float(m.qpos0[m.jnt_qposadr[k]]) if kind in (hinge, slide) else 0.0
+            if kind == hinge and ref:
                 placement = placement * pin.SE3(pin.exp3(-ref * axis), np.zeros(3))
-            elif kind == _SLIDE and ref:
+            elif kind == slide and ref:
                 placement = placement * _se3(-ref * axis)
             limited = bool(m.jnt_limited[k])
             jid = model.addJoint(parent_joint, _joint_model(kind, axis), placement, _name(m, "joint", k))
@@ -236,6 +247,7 @@ def _pinocchio(m: mujoco.MjModel) -> tuple[pin.Model, dict[str, int]]:
 
 def _mimic(m: mujoco.MjModel) -> dict[str, tuple[str, Any]]:
     """``<equality><joint>`` constraints as mimic joints: follower -> (leader, position of leader)."""
+    mujoco = _mujoco()
     out = {}
     for e in range(m.neq):
         if int(m.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT) or not m.eq_active0[e]:
@@ -255,6 +267,7 @@ def _mimic(m: mujoco.MjModel) -> dict[str, tuple[str, Any]]:
 
 def _check_passive(m: mujoco.MjModel, pmodel: pin.Model, chain, origin: str, bodies: dict[str, int]) -> None:
     """Refuse the passive effects on the arm that armtune does not model, naming the element."""
+    mujoco = _mujoco()
     chain_names = {pmodel.names[j] for j in chain.joints}
     for k in range(m.njnt):
         jname = _name(m, "joint", k)
