@@ -11,6 +11,8 @@ as flange) against MuJoCo, and the one-line refusals.
 
 from __future__ import annotations
 
+import sys
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -255,6 +257,6 @@ def test_an_mjcf_arm_runs_through_armtune_run(tmp_path):
 
 
 def test_without_mujoco_reading_mjcf_says_what_to_install(monkeypatch):
-    monkeypatch.setitem(__import__("sys").modules, "mujoco", None)
+    monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(MJCFError, match=r"^reading MJCF needs MuJoCo's compiler: pip install mujoco"):
         from_mjcf(FEATURES)
