@@ -8,6 +8,7 @@ order ``armtune --help`` lists them.
 # ruff: noqa: I001
 from armtune.cli.app import app
 from armtune.cli import info
+from armtune.cli import robots
 from armtune.cli import experiments
 from armtune.cli import simulate
 from armtune.cli import tune
@@ -15,4 +16,4 @@ from armtune.cli import results
 from armtune.cli import stability
 from armtune.cli import fuzzy
 
-__all__ = ["app", "experiments", "fuzzy", "info", "results", "simulate", "stability", "tune"]
+__all__ = ["app", "experiments", "fuzzy", "info", "results", "robots", "simulate", "stability", "tune"]
