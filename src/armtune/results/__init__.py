@@ -1,0 +1,1 @@
+"""Results: what leaves a run (tuned gains, their check on a second simulator, exports)."""

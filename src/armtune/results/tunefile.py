@@ -1,0 +1,462 @@
+"""Tune your own arm from one file: ``armtune tune FILE.toml``.
+
+The file holds the scenario's sections of any experiment file (``[robot]`` with a registered arm or
+a URDF, ``[plant]``, ``[motion]``, ``[disturbance]``, ``[simulation]``, as
+:class:`~armtune.sim.scenario.ScenarioConfig` declares them) and an optional ``[tuning]`` section
+(:class:`TuningSection`: controller, which gains, box, optimiser, budget, seed, cost). Other
+sections of an experiment file (``[optimizer]``, ``[landscape]``, ...) belong to that experiment
+and are left out, and the result says which. :func:`tune_file` tunes and writes into a folder:
+
+* ``gains.json``: the tuned controller (gains per joint with units, and everything needed to rebuild
+  it: :mod:`armtune.results.controllers`), the stability margins per joint and inertia case, the
+  margin requirements and whether each joint meets them, the tracking metrics per joint, the
+  scenario's fingerprint, the seed, the resolved config and the package versions;
+* ``gains.csv``, ``margins.csv``, ``tracking.csv`` and ``tune.md``: the same as tables, by the arm's
+  own joint names;
+* ``config.toml`` (the resolved scenario and tuning), ``manifest.json``, ``convergence.png``,
+  ``tracking.png``, the checkpoint ``checkpoint/tuning.json`` and ``report.html``
+  (:func:`armtune.report.build_report`).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
+
+from armtune._io import DEPENDENCIES, atomic_write_csv, atomic_write_json, atomic_write_text, runtime_versions
+from armtune.controllers import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
+from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.errors import ConfigError
+from armtune.results.controllers import controller_record, gain_units
+from armtune.sections import (
+    Fraction,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    Section,
+    one_of,
+    resolve_file,
+)
+from armtune.sim.scenario import Scenario, ScenarioConfig
+from armtune.tuning import COST_METRICS, Cost, GainSpace, TuningResult, tune
+
+#: The controllers a tuning section may name.
+CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")
+#: The sections of a file that make the scenario.
+SCENARIO_SECTIONS = tuple(ScenarioConfig.model_fields)
+#: The margins a deployable loop should keep (the usual design targets).
+PHASE_MARGIN_MIN = 45.0
+GAIN_MARGIN_MIN_DB = 6.0
+
+Bounds = list[Annotated[float, Field(allow_inf_nan=False)]]
+
+
+def _box(value: list[float] | None) -> list[float] | None:
+    if value is not None and (len(value) != 2 or not (0 <= value[0] < value[1])):
+        raise ValueError("must be [lower, upper] with 0 <= lower < upper")
+    return value
+
+
+class TuningSection(Section):
+    """What to tune on the scenario: the controller, its gains, the optimiser and its budget."""
+
+    controller: str = Field("fuzzy-pd", description=f"one of {', '.join(CONTROLLERS)}")
+    kp: PositiveFloat = Field(
+        100.0, description="starting Kp (the fuzzy scaling run): 1/s^2, or N m/rad for ij-pd"
+    )
+    kd: PositiveFloat = Field(20.0, description="starting Kd: 1/s, or N m s/rad for ij-pd")
+    model_state: Literal["desired", "measured"] = Field(
+        "desired", description="state the computed-torque model terms are evaluated on"
+    )
+    per_joint: bool = Field(True, description="tune a (Kp, Kd) pair per joint (false: one shared pair)")
+    tune_rules: bool = Field(False, description="fuzzy only: also tune the symmetric rule levels")
+    kp_bounds: Bounds | None = Field(None, description="search interval of Kp (default: the law's box)")
+    kd_bounds: Bounds | None = Field(None, description="search interval of Kd (default: the law's box)")
+    rules: str = Field("critical", description="fuzzy rule table: 'critical', 'overdamped' or a file")
+    alpha: Fraction = Field(0.05, description="fuzzy factors' low-pass coefficient per step")
+    scaling_quantile: Fraction = Field(0.9, description="quantile of the starting run's |e|, |de| (fuzzy)")
+    optimizer: str = Field("idbo-classical-gps", description="registered optimiser")
+    population: Annotated[int, Field(ge=4)] = Field(10, description="population size")
+    budget: Annotated[int, Field(ge=4)] = Field(200, description="closed-loop simulations")
+    seed: NonNegativeInt = Field(1, description="seed of the optimiser")
+    cost: str = Field("IAE", description="tracking metric of the cost (IAE, ISE, IAE_sum, ...)")
+    effort_weight: NonNegativeFloat = Field(0.0, description="weight of the control effort integral")
+    torque_rate_weight: NonNegativeFloat = Field(
+        0.0, description="weight of the torque-rate integral [rad s per N^2 m^2/s]"
+    )
+
+    @field_validator("controller")
+    @classmethod
+    def _controller(cls, value: str) -> str:
+        return one_of(value, CONTROLLERS)
+
+    @field_validator("optimizer")
+    @classmethod
+    def _optimizer(cls, value: str) -> str:
+        from armtune.optim import algorithm_names
+
+        return one_of(value, algorithm_names())
+
+    @field_validator("cost")
+    @classmethod
+    def _cost(cls, value: str) -> str:
+        return one_of(value, COST_METRICS)
+
+    @field_validator("kp_bounds", "kd_bounds")
+    @classmethod
+    def _bounds(cls, value: list[float] | None) -> list[float] | None:
+        return _box(value)
+
+    @field_validator("rules")
+    @classmethod
+    def _rules(cls, value: str, info: ValidationInfo) -> str:
+        from armtune.fuzzy import available_rules
+
+        if value in available_rules():
+            return value
+        return resolve_file(value, info, "rule table", (".toml", ".csv"))
+
+    def build_cost(self) -> Cost:
+        return Cost(self.cost, effort_weight=self.effort_weight, torque_rate_weight=self.torque_rate_weight)
+
+    def template(self, scenario: Scenario) -> Controller:
+        """The controller to tune; a fuzzy one is scaled from a run of its base on ``scenario``."""
+        if self.controller == "ij-pd":
+            return IndependentJointPD(kp=self.kp, kd=self.kd)
+        cls = CascadePD if self.controller.startswith("cascade") else ComputedTorquePD
+        base = cls(kp=self.kp, kd=self.kd, model_state=self.model_state)
+        if "fuzzy" not in self.controller:
+            return base
+        e, de = scenario.simulate([base], record=True, stability=False).tracking_errors()
+        return FuzzyPD.from_errors(
+            base, e, de, rules=self.rules, quantile=self.scaling_quantile, alpha=self.alpha
+        )
+
+    def space(self, template: Controller) -> GainSpace:
+        return GainSpace(
+            template,
+            per_joint=self.per_joint,
+            kp_bounds=None if self.kp_bounds is None else tuple(self.kp_bounds),  # type: ignore[arg-type]
+            kd_bounds=None if self.kd_bounds is None else tuple(self.kd_bounds),  # type: ignore[arg-type]
+            tune_rules=self.tune_rules,
+        )
+
+
+class TuneFileConfig(ScenarioConfig):
+    """The sections ``armtune tune FILE`` reads: the scenario's and ``[tuning]``."""
+
+    tuning: TuningSection = Field(default_factory=TuningSection)
+
+
+@dataclass(frozen=True)
+class TuneFileResult:
+    """What :func:`tune_file` computed and wrote.
+
+    Attributes
+    ----------
+    config : TuneFileConfig
+    scenario : Scenario
+    tuning : TuningResult
+    gains : dict
+        The content of ``gains.json``.
+    out_dir : Path
+    ignored : tuple of str
+        The file's sections that are not the scenario's nor ``[tuning]``.
+    files : dict of str to Path
+    """
+
+    config: TuneFileConfig
+    scenario: Scenario
+    tuning: TuningResult
+    gains: dict[str, Any]
+    out_dir: Path
+    ignored: tuple[str, ...] = ()
+    files: dict[str, Path] = field(default_factory=dict)
+
+
+def read_tune_file(path: str | Path) -> tuple[TuneFileConfig, tuple[str, ...]]:
+    """The validated scenario and tuning sections of a TOML file, and the names of the sections left out.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file, the field, its value and what is allowed.
+    """
+    from armtune.experiments.registry import _read_toml
+    from armtune.experiments.schema import validate
+
+    p = Path(path)
+    data = _read_toml(p, str(path))
+    keep = (*SCENARIO_SECTIONS, "tuning")
+    used = {k: v for k, v in data.items() if k in keep}
+    ignored = tuple(k for k in data if k not in keep)
+    return validate(TuneFileConfig, used, str(path), p.parent.resolve()), ignored
+
+
+def _strip_none(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _strip_none(v) for k, v in value.items() if v is not None}
+    return value
+
+
+def config_toml(cfg: TuneFileConfig) -> str:
+    """The resolved config as TOML (valid input to :func:`read_tune_file`)."""
+    import tomli_w
+
+    return "# armtune tune: the resolved scenario and tuning sections\n" + tomli_w.dumps(
+        _strip_none(cfg.model_dump())
+    )
+
+
+def margins_rows(scenario: Scenario, controller: Controller) -> list[dict[str, Any]]:
+    """Each joint's linearised loop at each inertia case of the path: margins and whether they meet
+    :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB` (a fuzzy-PD at its base gains)."""
+    from armtune.stability import LoopParameters, analyse, linearise
+
+    loop = LoopParameters.from_sensing(scenario.options.sensing, scenario.dt)
+    lin = linearise(scenario.plants[0], scenario.reference, controller, nominal=scenario.nominal)
+    frame = analyse(lin, loop).to_frame()
+    rows = []
+    for r in frame.to_dict("records"):
+        pm, gm = float(r["phase_margin_deg"]), float(r["gain_margin_db"])
+        rows.append(
+            {
+                "joint": r["joint"],
+                "case": r["case"],
+                "inertia_kg_m2": float(r["inertia"]),
+                "stable": bool(r["stable"]),
+                "phase_margin_deg": pm,
+                "gain_margin_db": gm,
+                "meets": bool(r["stable"] and pm >= PHASE_MARGIN_MIN and gm >= GAIN_MARGIN_MIN_DB),
+            }
+        )
+    return rows
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.4g}" if np.isfinite(x) else str(x)
+
+
+def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list[dict[str, Any]]) -> str:
+    cfg, t, s = res.config.tuning, res.tuning, res.scenario
+    robot = s.nominal
+    g = res.gains
+    ku, du = g["controller"]["units"]["kp"], g["controller"]["units"]["kd"]
+    lines = [
+        f"# Tuned {cfg.controller} for {robot.name} ({robot.n} joints)",
+        "",
+        f"Robot: {Path(res.config.robot.name).name} ({', '.join(robot.joint_names)}); armature "
+        f"{res.config.robot.armature:g} kg m^2; plant friction viscous {res.config.plant.viscous:g} "
+        f"N m s/rad, Coulomb {res.config.plant.coulomb:g} N m; motion {res.config.motion.fields_text()}; "
+        f"disturbance '{res.config.disturbance.preset}' (seed {res.config.disturbance.seed}); "
+        f"{s.integrator} at {s.dt * 1e3:g} ms; sensing: {s.options.sensing.to_dict()}.",
+        "",
+        f"Optimiser {cfg.optimizer} (population {cfg.population}, {t.optimizer.n_evals} evaluations, seed "
+        f"{cfg.seed}), cost {cfg.cost}"
+        + (f" + {cfg.torque_rate_weight:g} x torque rate" if cfg.torque_rate_weight else "")
+        + (f" + {cfg.effort_weight:g} x effort" if cfg.effort_weight else "")
+        + f": {t.cost:.6g}. Scenario fingerprint {g['scenario']['fingerprint'][:16]}.",
+        "",
+        "## Gains",
+        "",
+        f"| joint | Kp [{ku}] | Kd [{du}] |",
+        "|---|---|---|",
+    ]
+    for name, v in g["gains"].items():
+        lines.append(f"| {name} | {v['kp']['value']:.6g} | {v['kd']['value']:.6g} |")
+    lines += [
+        "",
+        "## Tracking on the scenario",
+        "",
+        "| joint | IAE [rad s] | ISE [rad^2 s] | max abs error [rad] |",
+        "|---|---|---|---|",
+    ]
+    for r in tracking:
+        lines.append(f"| {r['joint']} | {_fmt(r['IAE'])} | {_fmt(r['ISE'])} | {_fmt(r['max_abs_error'])} |")
+    req = g["requirements"]
+    lines += [
+        "",
+        "## Stability margins per joint and inertia case",
+        "",
+        f"Each joint's loop linearised at the minimum, median and maximum of its inertia along the path "
+        f"(the loop's sensing, delay and lag included). Requirement: phase margin >= "
+        f"{req['phase_margin_min_deg']:g} deg and gain margin >= {req['gain_margin_min_db']:g} dB "
+        f"({'met on every joint and case' if req['met'] else 'NOT met everywhere'}).",
+        "",
+        "| joint | case | inertia [kg m^2] | stable | phase margin [deg] | gain margin [dB] | meets |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in margins:
+        lines.append(
+            f"| {r['joint']} | {r['case']} | {r['inertia_kg_m2']:.4g} | {'yes' if r['stable'] else 'no'} | "
+            f"{_fmt(r['phase_margin_deg'])} | {_fmt(r['gain_margin_db'])} | {'yes' if r['meets'] else 'no'} |"
+        )
+    if res.ignored:
+        lines += ["", f"Sections of the file not used here: {', '.join(res.ignored)}."]
+    return "\n".join(lines) + "\n"
+
+
+def tune_file(
+    path: str | Path,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    figures: bool = True,
+    callback: Callable[[Any], bool | None] | None = None,
+) -> TuneFileResult:
+    """Tune the controller of a file's ``[tuning]`` section on the file's scenario; write the results.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file with the scenario's sections and an optional ``[tuning]`` section.
+    out_dir : str or Path
+        The results folder (created).
+    resume : bool
+        Continue from ``out_dir/checkpoint/tuning.json``.
+    figures : bool
+        Write ``convergence.png`` and ``tracking.png``.
+    callback : callable, optional
+        Called after every optimiser iteration (:class:`~armtune.optim.IterationInfo`).
+
+    Raises
+    ------
+    ConfigError
+        A bad file (one line naming the field), or a robot that cannot do the motion.
+    """
+    t0 = time.perf_counter()
+    started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    cfg, ignored = read_tune_file(path)
+    tcfg = cfg.tuning
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scenario = cfg.build()
+    template = tcfg.template(scenario)
+    space = tcfg.space(template)
+    cost = tcfg.build_cost()
+    try:
+        res = tune(
+            scenario,
+            space,
+            rng=np.random.default_rng(tcfg.seed),
+            algorithm=tcfg.optimizer,
+            population=tcfg.population,
+            max_evals=tcfg.budget,
+            cost=cost,
+            checkpoint=out / "checkpoint" / "tuning.json",
+            resume=resume,
+            callback=callback,
+            seed=tcfg.seed,
+        )
+    except Exception as exc:
+        from armtune.errors import SimulationError
+
+        if isinstance(exc, SimulationError):
+            raise ConfigError(f"config {path}: simulation.{exc}") from None
+        raise
+    robot = scenario.nominal
+    n = robot.n
+    final = scenario.simulate([res.controller], record=True, stability=False)
+    kp, kd = res.controller.gains(n)
+    ku, du = gain_units(res.controller)
+    tracking = [
+        {
+            "joint": robot.joint_names[j],
+            **{m: float(final.metric(m, total=False)[0][j]) for m in ("IAE", "ISE", "max_abs_error")},
+        }
+        for j in range(n)
+    ]
+    margins = margins_rows(scenario, res.controller)
+    gains = {
+        "robot": {"name": robot.name, "source": cfg.robot.name, "joints": list(robot.joint_names), "n": n},
+        "controller": controller_record(res.controller, n),
+        "gains": {
+            robot.joint_names[j]: {
+                "kp": {"value": float(kp[j]), "unit": ku},
+                "kd": {"value": float(kd[j]), "unit": du},
+            }
+            for j in range(n)
+        },
+        "margins": margins,
+        "requirements": {
+            "phase_margin_min_deg": PHASE_MARGIN_MIN,
+            "gain_margin_min_db": GAIN_MARGIN_MIN_DB,
+            "enforced_by_tuner": False,
+            "met": all(r["meets"] for r in margins),
+        },
+        "tracking": {
+            "status": final.status[0],
+            "joints": tracking,
+            "cost": res.cost,
+            "cost_metric": tcfg.cost,
+        },
+        "scenario": scenario.identity(),
+        "seed": tcfg.seed,
+        "tuning": res.as_dict(),
+        "config": cfg.model_dump(mode="json"),
+        "versions": runtime_versions((*DEPENDENCIES, "mujoco")),
+    }
+    result = TuneFileResult(cfg, scenario, res, gains, out, ignored)
+    files = result.files
+    files["gains.json"] = atomic_write_json(out / "gains.json", gains)
+    files["gains.csv"] = atomic_write_csv(
+        out / "gains.csv",
+        [
+            {"joint": name, f"kp [{ku}]": v["kp"]["value"], f"kd [{du}]": v["kd"]["value"]}
+            for name, v in gains["gains"].items()
+        ],
+    )
+    files["margins.csv"] = atomic_write_csv(out / "margins.csv", margins)
+    files["tracking.csv"] = atomic_write_csv(out / "tracking.csv", tracking)
+    files["tune.md"] = atomic_write_text(out / "tune.md", _markdown(result, tracking, margins))
+    files["config.toml"] = atomic_write_text(out / "config.toml", config_toml(cfg))
+    if figures:
+        from armtune.plotting.table4 import plot_convergence
+
+        evals, best = res.convergence()
+        files["convergence.png"] = plot_convergence(
+            evals, best, out / "convergence.png", label=tcfg.optimizer, ylabel=f"best {tcfg.cost}"
+        )
+        files["tracking.png"] = final.plot(
+            out / "tracking.png", title=f"{robot.name}: tuned {tcfg.controller}"
+        )
+    files["manifest.json"] = atomic_write_json(
+        out / "manifest.json",
+        {
+            "experiment": "tune",
+            "title": f"{robot.name}: tuned {tcfg.controller}",
+            "status": "complete",
+            "seed": tcfg.seed,
+            "budget": f"{tcfg.budget} simulations",
+            "armtune_version": gains["versions"]["armtune"],
+            "versions": gains["versions"],
+            "created": started,
+            "wall_time_s": time.perf_counter() - t0,
+            "scenario": gains["scenario"],
+        },
+    )
+    from armtune.report import build_report
+
+    files["report.html"] = build_report(out)
+    return result
+
+
+__all__ = [
+    "CONTROLLERS",
+    "GAIN_MARGIN_MIN_DB",
+    "PHASE_MARGIN_MIN",
+    "TuneFileConfig",
+    "TuneFileResult",
+    "TuningSection",
+    "config_toml",
+    "margins_rows",
+    "read_tune_file",
+    "tune_file",
+]
