@@ -233,9 +233,12 @@ def command(
     ring,
     tau_a,
 ):
-    """The torque applied over step ``k`` [N m], in ``tau_a`` (n,): armtune's gain term, torque mode,
-    the feed-forward ``ff`` (n,) and saturation, then (``sensing_on``) the torque-rate limit, ``delay`` samples of delay (``ring``
-    (delay + 1, n)) and the actuator lag of coefficient ``fb`` (``lag``: whether there is one)."""
+    """The torque applied over step ``k`` [N m], in ``tau_a`` (n,).
+
+    armtune's gain term, torque mode, the feed-forward ``ff`` (n,) and saturation, then
+    (``sensing_on``) the torque-rate limit, ``delay`` samples of delay (``ring``, shape
+    (delay + 1, n)) and the actuator lag of coefficient ``fb`` (``lag``: whether there is one).
+    """
     n = qm.shape[0]
     kp, kd, e_max, de_max, alpha, rate = unpack_row(row, n)
     e = qr - qm
