@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from tests.robot._vendor import ARMS
 
 MOTIONS = {
@@ -25,3 +27,23 @@ def vendor_file(folder: Path, arm: str, tuning: str = "", extra: str = "") -> Pa
     path = folder / f"{arm}.toml"
     path.write_text(text)
     return path
+
+
+@pytest.fixture(scope="session")
+def table4_v2_folder(tmp_path_factory):
+    """A table4-v2 results folder (xArm6, the realistic loop, the 10 s paper circle) at a tiny budget."""
+    from armtune.experiments.registry import shipped_config
+    from armtune.experiments.runner import run_config
+
+    cfg = shipped_config("table4-v2").override(
+        {
+            "optimizer": {"population": 4, "iterations": 1},
+            "landscape": {"kp_points": 2, "kd_points": 2, "region_points": 5},
+            "robustness": {"seeds": 0},
+            "paper_plant": {"enabled": False},
+            "output": {"figures": False},
+        }
+    )
+    out = tmp_path_factory.mktemp("table4v2") / "out"
+    run_config(cfg, out)
+    return out
