@@ -760,6 +760,13 @@ def simulate_cmd(
 @app.command()
 @handle_errors
 def tune(
+    file: str = typer.Argument(
+        None,
+        help="A TOML file with the scenario's sections (robot, plant, motion, disturbance, simulation) and "
+        "a tuning section: tunes that arm, writes gains.json and a report (the options below are then the "
+        "file's; only --out and --resume apply).",
+        show_default=False,
+    ),
     controller: str = typer.Option("fuzzy-pd", help=f"One of {', '.join(CONTROLLERS)}."),
     optimizer: str = typer.Option(
         None, help=f"Registered optimiser (idbo, dbo, gwo, bka, pso, de, cmaes; {_T4}).", show_default=False
@@ -814,7 +821,7 @@ def tune(
     alpha: float = typer.Option(0.9, help="CVaR level of --risk cvar, in [0, 1)."),
     mass_spread: float = typer.Option(0.1, help="--robust link mass factors uniform in [1 - s, 1 + s]."),
 ) -> None:
-    """Tune a controller's base gains with an optimiser on the paper's circle (Table 4 scenario).
+    """Tune a controller's gains: on FILE's scenario (your arm), or with the options on the paper's circle.
 
     --pareto writes the front (pareto.csv, pareto.json, pareto.png); --robust K tunes the mean or CVaR
     over K draws (the disturbance preset and seed are the scenario's) and writes robust.png/csv.
@@ -831,6 +838,25 @@ def tune(
     from armtune.tuning import Cost, GainSpace
     from armtune.tuning import tune as run_tune
 
+    if file is not None:
+        flags = {
+            "--optimizer": optimizer, "--budget": budget, "--population": population, "--cost": cost,
+            "--effort-weight": effort_weight, "--rules": rules, "--robot": robot, "--armature": armature,
+            "--viscous": viscous, "--coulomb": coulomb, "--disturbance": disturbance, "--seed": seed,
+            "--disturbance-seed": disturbance_seed,
+        }  # fmt: skip
+        given = [k for k, v in flags.items() if v is not None]
+        given += [k for k, v in (("--per-joint", per_joint), ("--tune-rules", tune_rules)) if v]
+        given += [k for k, v in (("--pareto", pareto), ("--robust", robust)) if v]
+        given += ["--controller"] if controller != "fuzzy-pd" else []
+        if given:
+            from armtune.errors import ConfigError
+
+            raise ConfigError(
+                f"{file}: {given[0]} is set by the file's [tuning] section, not on the command line"
+            )
+        _tune_file(file, out, resume)
+        return
     scenario = _scenario(robot, armature, viscous, coulomb, disturbance, disturbance_seed)
     o = validate(
         OptimizerSection,
@@ -920,6 +946,62 @@ def tune(
         files += ", robust.csv, robust.png"
     console.print(table)
     console.print(f"results: {folder} ({files})")
+
+
+def _tune_file(file: str, out: str, resume: bool) -> None:
+    """``armtune tune FILE``: :func:`armtune.results.tunefile.tune_file`, then its gains and files."""
+    from armtune.results.tunefile import tune_file
+
+    with _progress_bar() as bar:
+        task = bar.add_task(f"tuning {file}", total=None)
+
+        def progress(info: Any) -> None:
+            bar.update(task, completed=info.n_evals, description=f"tuning {file}: best {info.f:.6g}")
+
+        try:
+            res = tune_file(file, out, resume=resume, callback=progress)
+        except KeyboardInterrupt:
+            err_console.print(f"stopped; resume with: armtune tune {file} --out {out} --resume")
+            raise typer.Exit(130) from None
+    g = res.gains
+    ku, du = g["controller"]["units"]["kp"], g["controller"]["units"]["kd"]
+    robot = res.scenario.nominal
+    table = Table(
+        title=f"{robot.name}: tuned {res.config.tuning.controller} "
+        f"({res.tuning.optimizer.n_evals} evaluations)"
+    )
+    for col in (
+        "joint",
+        f"Kp [{ku}]",
+        f"Kd [{du}]",
+        "IAE [rad s]",
+        "min phase margin [deg]",
+        "min gain margin [dB]",
+    ):
+        wide = max(len(n) for n in robot.joint_names) if col == "joint" else None
+        table.add_column(col, justify="left" if col == "joint" else "right", min_width=wide)
+    for j, name in enumerate(robot.joint_names):
+        rows = [r for r in g["margins"] if r["joint"] == name]
+        table.add_row(
+            name,
+            f"{g['gains'][name]['kp']['value']:.6g}",
+            f"{g['gains'][name]['kd']['value']:.6g}",
+            f"{g['tracking']['joints'][j]['IAE']:.4g}",
+            f"{min(r['phase_margin_deg'] for r in rows):.3g}",
+            f"{min(r['gain_margin_db'] for r in rows):.3g}",
+        )
+    console.print(table)
+    req = g["requirements"]
+    met = "met" if req["met"] else "NOT met on every joint and case"
+    console.print(
+        f"margins >= {req['phase_margin_min_deg']:g} deg, {req['gain_margin_min_db']:g} dB: {met}",
+        highlight=False,
+    )
+    if res.ignored:
+        console.print(f"not used from {file}: {', '.join(res.ignored)}", highlight=False, soft_wrap=True)
+    console.print(
+        f"results: {res.out_dir} (gains.json, tune.md, report.html)", highlight=False, soft_wrap=True
+    )
 
 
 def _tune_pareto(
@@ -1096,6 +1178,66 @@ def stability(
         soft_wrap=True,
     )
     console.print(f"figures: {fig_region}, {fig_margins}", highlight=False, soft_wrap=True)
+
+
+@app.command()
+@handle_errors
+def validate(
+    results_dir: str = typer.Argument(..., help="An 'armtune tune' folder or a table4 / table4-v2 folder."),
+    friction: str = typer.Option(
+        "viscous",
+        "--friction",
+        help="viscous: Coulomb friction 0 in both engines (one friction model); coulomb: kept, as "
+        "armtune's smoothed law and MuJoCo's friction loss.",
+    ),
+) -> None:
+    """Run the folder's tuned controllers on MuJoCo (a plant from the arm's URDF) beside armtune's own
+    run, disturbance-free; print the per-joint IAE of both and add the table to the report."""
+    from armtune.results.validate import AGREEMENT, validate_results
+
+    with console.status("rebuilding the tuned controllers and running them on MuJoCo..."):
+        res = validate_results(results_dir, friction=friction)  # type: ignore[arg-type]
+    table = Table(title=f"IAE on armtune and on MuJoCo ({res.friction} friction, no disturbance)")
+    for col in ("controller", "joint", "armtune [rad s]", "MuJoCo [rad s]", "difference [%]"):
+        table.add_column(col, justify="left" if col in ("controller", "joint") else "right")
+    for r in res.rows():
+        table.add_row(
+            r["controller"],
+            r["joint"],
+            f"{r['IAE_armtune']:.6g}",
+            f"{r['IAE_mujoco']:.6g}",
+            f"{100 * r['relative_difference']:+.3f}",
+        )
+    console.print(table)
+    verdict = "agree" if res.agree else "do NOT agree"
+    console.print(
+        f"largest difference {100 * res.worst:.3g} %: the engines {verdict} within {100 * AGREEMENT:g} %; "
+        f"written: {', '.join(str(p) for p in res.files.values())}",
+        highlight=False,
+        soft_wrap=True,
+    )
+    if res.friction == "viscous" and not res.agree:
+        raise typer.Exit(1)
+
+
+@app.command("export")
+@handle_errors
+def export_cmd(
+    results_dir: str = typer.Argument(..., help="An 'armtune tune' folder or a table4 / table4-v2 folder."),
+    fmt: str = typer.Option(..., "--format", help="ros2-control, mujoco or json."),
+    out: str = typer.Option("", "--out", help="Target folder (default RESULTS_DIR/export)."),
+    stride: int = typer.Option(
+        10, "--stride", help="ros2-control: every STRIDE-th sample as a trajectory point."
+    ),
+) -> None:
+    """Write the folder's tuned controllers as a ros2_control joint_trajectory_controller parameter file
+    and trajectory, an MJCF with actuators, or JSON (the mapping of each law is in the files)."""
+    from armtune.results.export import export_results
+
+    with console.status(f"rebuilding the tuned controllers and writing {fmt}..."):
+        files = export_results(results_dir, fmt, out=out or None, stride=stride)
+    for f in files:
+        console.print(str(f), highlight=False, soft_wrap=True)
 
 
 if __name__ == "__main__":  # pragma: no cover
