@@ -11,9 +11,17 @@ import json
 import numpy as np
 import pytest
 
+from armtune.controllers import CascadePD, ComputedTorquePD, IndependentJointPD
 from armtune.errors import ResultsError
-from armtune.results.tunefile import tune_file
-from armtune.results.validate import AGREEMENT, tuned_controllers, validate_results
+from armtune.results.mujoco_loop import mujoco_plant, run_mujoco
+from armtune.results.tunefile import read_tune_file, tune_file
+from armtune.results.validate import (
+    AGREEMENT,
+    tuned_controllers,
+    urdf_of,
+    validate_results,
+    validation_config,
+)
 
 from .conftest import vendor_file
 
@@ -101,4 +109,43 @@ def test_folders_without_tuned_controllers_fail_in_one_line(tmp_path):
 def test_a_table4_v2_folder_validates(table4_v2_folder):
     res = validate_results(table4_v2_folder, report=False)
     assert set(res.armtune) == {"best fixed PD", "DBO-fuzzy-PD"}
+    assert res.agree, res.markdown()
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [
+        IndependentJointPD(kp=400.0, kd=20.0),
+        IndependentJointPD(kp=400.0, kd=20.0, gravity_compensation=False),
+        ComputedTorquePD(kp=400.0, kd=40.0, model_state="measured"),
+        CascadePD(kp=20.0, kd=40.0),
+    ],
+    ids=["ij-pd-gravity", "ij-pd-plain", "ct-measured", "cascade"],
+)
+def test_every_torque_mode_agrees_on_the_panda(tmp_path, controller):
+    """The compiled law's other branches (measured-state model, gravity compensation, none, cascade)
+    on MuJoCo against armtune's kernel, the realistic loop on."""
+    path = vendor_file(tmp_path, "panda", "", extra=SENSING)
+    cfg, _ = read_tune_file(path)
+    scenario = validation_config(cfg).build()
+    plant = mujoco_plant(urdf_of(cfg), scenario.plants[0], dt=scenario.dt, frictionloss=False)
+    ours = scenario.simulate([controller], stability=False).metric("IAE", total=False)[0]
+    theirs = run_mujoco(scenario, controller, plant).metric("IAE")
+    np.testing.assert_allclose(theirs, ours, rtol=AGREEMENT)
+
+
+def test_a_table4_v1_folder_validates(tmp_path):
+    from armtune.experiments.registry import shipped_config
+    from armtune.experiments.runner import run_config
+
+    cfg = shipped_config("table4").override(
+        {
+            "optimizer": {"population": 4, "iterations": 1},
+            "robustness": {"seeds": 0},
+            "output": {"figures": False},
+        }
+    )
+    run_config(cfg, tmp_path / "t4")
+    res = validate_results(tmp_path / "t4", report=False)
+    assert list(res.armtune) == ["DBO-fuzzy-PD"]
     assert res.agree, res.markdown()

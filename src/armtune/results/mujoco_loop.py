@@ -43,6 +43,9 @@ from armtune.controllers.laws import (
 from armtune.errors import ResultsError
 from armtune.fuzzy import schedule_factors
 from armtune.robot.model import RobotModel
+from armtune.sim.dynamics import bias as nominal_bias
+from armtune.sim.dynamics import mass_matrix as nominal_mass_matrix
+from armtune.sim.dynamics import pack_inertials, pack_structure
 from armtune.sim.scenario import Scenario
 
 
@@ -276,6 +279,20 @@ def command(
             tau_a[j] += fb * (u - tau_a[j])
 
 
+#: The flange wrench of the nominal model's bias terms (none).
+NO_WRENCH = np.zeros(6)
+
+
+@njit(cache=True)
+def nominal_terms(qr, qdr, S, P, arm, M0d, h0d):
+    """The nominal ``M0(q_d)`` (T, n, n) and ``h0(q_d, qd_d)`` (T, n) along the reference, by armtune's
+    compiled CRBA and RNEA (:mod:`armtune.sim.dynamics`)."""
+    W = np.zeros(6)
+    for k in range(qr.shape[0]):
+        nominal_mass_matrix(qr[k], S, P, arm, M0d[k])
+        nominal_bias(qr[k], qdr[k], S, P, arm, W, h0d[k])
+
+
 @dataclass(frozen=True)
 class MujocoRun:
     """A closed-loop run on MuJoCo.
@@ -326,7 +343,6 @@ def run_mujoco(
     """
     import mujoco
 
-    from armtune.robot import bias, gravity, mass_matrix
     from armtune.sim.reference import series_metrics
     from armtune.sim.result import METRIC_NAMES, metrics_rows
 
@@ -339,10 +355,12 @@ def run_mujoco(
         centers, sigma, rules = np.zeros(1), np.ones(1), np.ones((2, 1, 1))
     else:
         centers, sigma, rules = sched.centers, sched.sigma, np.ascontiguousarray(sched.rules)
-    qr, qdr, qddr = ref.q, ref.qd, ref.qdd
-    M0d = np.stack([mass_matrix(nom, qr[k]) for k in range(T)])
-    h0d = np.stack([bias(nom, qr[k], qdr[k]) for k in range(T)])
+    qr, qdr, qddr = (np.ascontiguousarray(a, dtype=float) for a in (ref.q, ref.qd, ref.qdd))
+    S, P, arm = pack_structure(nom), pack_inertials(nom), np.ascontiguousarray(nom.armature, dtype=float)
+    M0d, h0d = np.empty((T, n, n)), np.empty((T, n))
+    nominal_terms(qr, qdr, S, P, arm, M0d, h0d)
     tau_ideal = np.einsum("kij,kj->ki", M0d, qddr) + h0d
+    zero, M_m, h_m = np.zeros(n), np.empty((n, n)), np.empty(n)
     ff = np.zeros((T, n)) if feedforward is None else np.asarray(feedforward, dtype=float)
     sens = scenario.options.sensing
     fa, fb, delay = sens.filter_coefficient(dt), sens.lag_coefficient(dt), sens.delay
@@ -360,26 +378,35 @@ def run_mujoco(
     data.qpos[plant.qadr], data.qvel[plant.vadr] = qr[0], qdr[0]
     qd0 = qdr[0].copy()
     status = "ok"
+    difference, n_sections, sensing_on, lag = (
+        sens.difference,
+        sens.filter_order,
+        not sens.is_off,
+        sens.actuator_tau > 0.0,
+    )
+    qadr, vadr = plant.qadr, plant.vadr
     for k in range(T - 1):
-        q, v = data.qpos[plant.qadr], data.qvel[plant.vadr]
+        q, v = data.qpos[qadr], data.qvel[vadr]
         Q[k] = q
-        measure(k, q, v, qd0, dt, sens.difference, fa, sens.filter_order, qm_prev, sections, qm, vm)
+        measure(k, q, v, qd0, dt, difference, fa, n_sections, qm_prev, sections, qm, vm)
         if mode == CT_MEASURED:
-            M, h = mass_matrix(nom, qm), bias(nom, qm, vm)
+            nominal_mass_matrix(qm, S, P, arm, M_m)
+            nominal_bias(qm, vm, S, P, arm, NO_WRENCH, h_m)
+            M, h = M_m, h_m
         elif mode == PD_GRAVITY:
-            M, h = M0d[k], gravity(nom, qm)
+            nominal_bias(qm, zero, S, P, arm, NO_WRENCH, h_m)
+            M, h = M0d[k], h_m
         else:
             M, h = M0d[k], h0d[k]
         command(
             k, qm, vm, qr[k], qdr[k], qddr[k], M, h, ff[k], law, mode, fuzzy, row, centers, sigma, rules,
-            dt, effort, not sens.is_off, rate_limit, delay, fb, sens.actuator_tau > 0.0,
+            dt, effort, sensing_on, rate_limit, delay, fb, lag,
             raw, filt, mx, my, g, tau, sat, tau_r, ring, tau_a,
         )  # fmt: skip
         TAU[k] = tau_a
-        data.qfrc_applied[plant.vadr] = tau_a
-        for _ in range(plant.substeps):
-            mujoco.mj_step(model, data)
-        qn = data.qpos[plant.qadr]
+        data.qfrc_applied[vadr] = tau_a
+        mujoco.mj_step(model, data, plant.substeps)
+        qn = data.qpos[qadr]
         if not np.all(np.isfinite(qn)):
             status = "diverged"
             break
