@@ -82,7 +82,7 @@ class TuningSection(Section):
     rules: str = Field("critical", description="fuzzy rule table: 'critical', 'overdamped' or a file")
     alpha: Fraction = Field(0.05, description="fuzzy factors' low-pass coefficient per step")
     scaling_quantile: Fraction = Field(0.9, description="quantile of the starting run's |e|, |de| (fuzzy)")
-    optimizer: str = Field("idbo-classical-gps", description="registered optimiser")
+    optimizer: str = Field("idbo-tuning", description="registered optimiser (the default pins no gain)")
     population: Annotated[int, Field(ge=4)] = Field(10, description="population size")
     budget: Annotated[int, Field(ge=4)] = Field(200, description="closed-loop simulations")
     seed: NonNegativeInt = Field(1, description="seed of the optimiser")
@@ -240,6 +240,22 @@ def margins_rows(scenario: Scenario, controller: Controller) -> list[dict[str, A
     return rows
 
 
+def _requirements(res: TuningResult, margins: list[dict[str, Any]]) -> dict[str, Any]:
+    """The margin requirements: the ones the tuner enforced when it did (its result records them),
+    and whether the tuned loops meet :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB`."""
+    enforced = getattr(res, "requirements", None)
+    out: dict[str, Any] = {
+        "phase_margin_min_deg": PHASE_MARGIN_MIN,
+        "gain_margin_min_db": GAIN_MARGIN_MIN_DB,
+        "enforced_by_tuner": enforced is not None,
+        "met": all(r["meets"] for r in margins),
+    }
+    if enforced is not None:
+        out["tuner"] = enforced.identity()
+        out["tuner_feasible"] = bool(res.feasible)  # type: ignore[attr-defined]
+    return out
+
+
 def _fmt(x: float) -> str:
     return f"{x:.4g}" if np.isfinite(x) else str(x)
 
@@ -385,12 +401,7 @@ def tune_file(
             for j in range(n)
         },
         "margins": margins,
-        "requirements": {
-            "phase_margin_min_deg": PHASE_MARGIN_MIN,
-            "gain_margin_min_db": GAIN_MARGIN_MIN_DB,
-            "enforced_by_tuner": False,
-            "met": all(r["meets"] for r in margins),
-        },
+        "requirements": _requirements(res, margins),
         "tracking": {
             "status": final.status[0],
             "joints": tracking,
