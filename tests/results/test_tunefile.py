@@ -14,6 +14,11 @@ from armtune.sim.scenario import ScenarioConfig
 
 from .conftest import vendor_file
 
+
+def _no_constants(name: str) -> None:
+    raise AssertionError(f"gains.json holds {name}, which strict JSON does not allow")
+
+
 KEYS = {"robot", "controller", "gains", "margins", "requirements", "tracking", "scenario", "seed", "versions"}
 
 
@@ -22,7 +27,7 @@ def test_tune_file_writes_gains_and_a_report_of_the_arm(tmp_path, arm, controlle
     path = vendor_file(tmp_path, arm, f'controller = "{controller}"\npopulation = 4\nbudget = 8\nseed = 3\n')
     out = tmp_path / "out"
     res = tune_file(path, out, figures=False)
-    gains = json.loads((out / "gains.json").read_text())
+    gains = json.loads((out / "gains.json").read_text(), parse_constant=_no_constants)  # strict JSON
     assert KEYS <= set(gains)
     robot = res.scenario.nominal
     n = robot.n

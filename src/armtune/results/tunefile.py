@@ -200,6 +200,18 @@ def read_tune_file(path: str | Path) -> tuple[TuneFileConfig, tuple[str, ...]]:
     return validate(TuneFileConfig, used, str(path), p.parent.resolve()), ignored
 
 
+def strict_json(value: Any) -> Any:
+    """``value`` with every non-finite float as the string ``"inf"``, ``"-inf"`` or ``"nan"`` (strict
+    JSON has no infinities: an infinite gain margin, an unlimited torque rate)."""
+    if isinstance(value, Mapping):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    if isinstance(value, float | np.floating) and not np.isfinite(value):
+        return str(float(value))
+    return value
+
+
 def _strip_none(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {k: _strip_none(v) for k, v in value.items() if v is not None}
@@ -416,7 +428,7 @@ def tune_file(
     }
     result = TuneFileResult(cfg, scenario, res, gains, out, ignored)
     files = result.files
-    files["gains.json"] = atomic_write_json(out / "gains.json", gains)
+    files["gains.json"] = atomic_write_json(out / "gains.json", strict_json(gains))
     files["gains.csv"] = atomic_write_csv(
         out / "gains.csv",
         [
@@ -469,5 +481,6 @@ __all__ = [
     "config_toml",
     "margins_rows",
     "read_tune_file",
+    "strict_json",
     "tune_file",
 ]
