@@ -59,6 +59,13 @@ def test_validate_and_export_the_tuned_folder(ur5_run):
         ran = runner.invoke(app, ["export", str(out), "--format", fmt])
         assert ran.exit_code == 0, ran.output
         assert (out / "export" / f"tuned{suffix}").is_file()
+    import mujoco
+    import yaml
+
+    model = mujoco.MjModel.from_xml_path(str(out / "export" / "tuned.xml"))
+    assert model.nu == 3 * 6 and model.nv == 6
+    params = yaml.safe_load((out / "export" / "tuned_controller.yaml").read_text())
+    assert params["joint_trajectory_controller"]["ros__parameters"]["joints"][0] == "shoulder_pan_joint"
 
 
 @pytest.mark.parametrize(
