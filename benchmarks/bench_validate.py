@@ -19,8 +19,8 @@ import time
 import mujoco
 import numpy as np
 
-from armtune.controllers import ComputedTorquePD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import ComputedTorquePD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.table4_v2 import REALISTIC
 from armtune.results.mujoco_loop import mujoco_plant, run_mujoco
 from armtune.robot import xarm6_urdf_path

@@ -33,7 +33,7 @@ def vendor_file(folder: Path, arm: str, tuning: str = "", extra: str = "") -> Pa
 def table4_v2_folder(tmp_path_factory):
     """A table4-v2 results folder (xArm6, the realistic loop, the 10 s paper circle) at a tiny budget."""
     from armtune.experiments.registry import shipped_config
-    from armtune.experiments.runner import run_config
+    from armtune.results.runner import run_config
 
     cfg = shipped_config("table4-v2").override(
         {

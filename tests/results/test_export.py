@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from armtune.controllers import IndependentJointPD
+from armtune.control import IndependentJointPD
 from armtune.errors import ResultsError
 from armtune.results.export import JTC_SCHEMA, export_results, joint_law
 from armtune.results.validate import tuned_controllers, validation_config

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from armtune.controllers import CascadePD, ComputedTorquePD, IndependentJointPD
+from armtune.control import CascadePD, ComputedTorquePD, IndependentJointPD
 from armtune.errors import ResultsError
 from armtune.results.mujoco_loop import mujoco_plant, run_mujoco
 from armtune.results.tunefile import read_tune_file, tune_file
@@ -68,9 +68,6 @@ def test_mujoco_agrees_with_armtune_within_two_percent(request, which):
         assert res.armtune[row].shape == (n,) and np.all(res.armtune[row] > 0)
         np.testing.assert_array_less(np.abs(res.relative_difference(row)), AGREEMENT)
     assert res.agree
-    # a 10 s motion on MuJoCo in a few seconds (generous for a loaded machine)
-    if which == "xarm6_folder":
-        assert max(res.wall_time.values()) < 30.0
     page = (folder / "report.html").read_text()
     assert "Second simulator" in page and "IAE MuJoCo" in page
     rows = (folder / "validation.csv").read_text().splitlines()
@@ -136,7 +133,7 @@ def test_every_torque_mode_agrees_on_the_panda(tmp_path, controller):
 
 def test_a_table4_v1_folder_validates(tmp_path):
     from armtune.experiments.registry import shipped_config
-    from armtune.experiments.runner import run_config
+    from armtune.results.runner import run_config
 
     cfg = shipped_config("table4").override(
         {

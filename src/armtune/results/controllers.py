@@ -13,10 +13,16 @@ from typing import Any
 
 import numpy as np
 
-from armtune.controllers import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import (
+    CascadePD,
+    ComputedTorquePD,
+    Controller,
+    FuzzySystem,
+    IndependentJointPD,
+    SchedulerRules,
+)
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import ResultsError
-from armtune.fuzzy import FuzzySystem, SchedulerRules
 
 #: Units of the base gains by torque mode: computed-torque laws shape the error dynamics, independent
 #: joints are stiffness and damping.

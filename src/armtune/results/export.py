@@ -16,7 +16,7 @@ with stiffness ``p`` [N m/rad], damping ``d`` [N m s/rad] and the feed-forward t
   on the measured state it is the value at zero error). The feedback ``M0(q_d)(Kp e + Kd ed)`` is
   approximated by its diagonal at one inertia: ``p_j = M0_jj Kp_j``, ``d_j = M0_jj Kd_j`` with
   ``M0_jj`` the nominal model's median diagonal inertia along the path (the stability picture's
-  median case, :func:`armtune.stability.linearise`). Dropped: the off-diagonal coupling ``M0_ij``
+  median case, :func:`armtune.analysis.stability.linearise`). Dropped: the off-diagonal coupling ``M0_ij``
   (i != j) and the variation of ``M0_jj`` along the path (its minimum and maximum are written beside
   the gains);
 * **cascade** (eq. 6-8, ``g = Kd (ed + Kp e)``): the same with ``p_j = M0_jj Kd_j Kp_j``,
@@ -46,8 +46,8 @@ from typing import Any
 import numpy as np
 
 from armtune._io import atomic_write_json, atomic_write_text
-from armtune.controllers import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import ResultsError
 from armtune.results.validate import TunedFolder, tuned_controllers, urdf_of
 from armtune.sim.scenario import Scenario
@@ -135,9 +135,9 @@ def _equivalent(ctrl: FuzzyPD, scenario: Scenario) -> Controller:
 
 def joint_law(controller: Controller, scenario: Scenario) -> JointLaw:
     """``controller`` on ``scenario``'s reference as per-joint PD plus feed-forward (module docstring)."""
+    from armtune.analysis.stability import linearise
     from armtune.results.controllers import controller_record
     from armtune.robot import bias, gravity, mass_matrix
-    from armtune.stability import linearise
 
     ref, nom = scenario.reference, scenario.nominal
     n, T = nom.n, len(ref.t)

@@ -10,7 +10,7 @@ sensing (noise-free encoder, velocity estimate and its filter, delay, actuator l
 limit), gain scheduling, torque mode and saturation as armtune's kernel, in two compiled functions
 (:func:`measure` and :func:`command`, Numba) around MuJoCo's ``mj_step``; the nominal model's terms
 come from armtune's dynamics (the controller's model is armtune's, the plant is MuJoCo's). The
-metrics are computed from the recorded series by :func:`armtune.sim.reference.series_metrics`, the
+metrics are computed from the recorded series by :func:`armtune.sim.pinocchio_loop.series_metrics`, the
 same definitions as the kernel's.
 
 The run is disturbance-free: no flange wrench and no sensor noise (those are realisations of
@@ -30,8 +30,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from armtune.controllers.base import Controller
-from armtune.controllers.laws import (
+from armtune.control.base import Controller
+from armtune.control.fuzzy import schedule_factors
+from armtune.control.laws import (
     CT_MEASURED,
     PD_GRAVITY,
     filter_factors,
@@ -41,7 +42,6 @@ from armtune.controllers.laws import (
     unpack_row,
 )
 from armtune.errors import ResultsError
-from armtune.fuzzy import schedule_factors
 from armtune.robot.model import RobotModel
 from armtune.sim.dynamics import bias as nominal_bias
 from armtune.sim.dynamics import mass_matrix as nominal_mass_matrix
@@ -343,7 +343,7 @@ def run_mujoco(
     """
     import mujoco
 
-    from armtune.sim.reference import series_metrics
+    from armtune.sim.pinocchio_loop import series_metrics
     from armtune.sim.result import METRIC_NAMES, metrics_rows
 
     ref, nom = scenario.reference, scenario.nominal

@@ -15,7 +15,7 @@ and are left out, and the result says which. :func:`tune_file` tunes and writes 
   own joint names;
 * ``config.toml`` (the resolved scenario and tuning), ``manifest.json``, ``convergence.png``,
   ``tracking.png``, the checkpoint ``checkpoint/tuning.json`` and ``report.html``
-  (:func:`armtune.report.build_report`).
+  (:func:`armtune.results.report.build_report`).
 """
 
 from __future__ import annotations
@@ -31,8 +31,8 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
 from armtune._io import DEPENDENCIES, atomic_write_csv, atomic_write_json, atomic_write_text, runtime_versions
-from armtune.controllers import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
-from armtune.controllers.fuzzy_pd import FuzzyPD
+from armtune.control import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import ConfigError
 from armtune.results.controllers import controller_record, gain_units
 from armtune.sections import (
@@ -117,7 +117,7 @@ class TuningSection(Section):
     @field_validator("rules")
     @classmethod
     def _rules(cls, value: str, info: ValidationInfo) -> str:
-        from armtune.fuzzy import available_rules
+        from armtune.control import available_rules
 
         if value in available_rules():
             return value
@@ -230,7 +230,7 @@ def config_toml(cfg: TuneFileConfig) -> str:
 def margins_rows(scenario: Scenario, controller: Controller) -> list[dict[str, Any]]:
     """Each joint's linearised loop at each inertia case of the path: margins and whether they meet
     :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB` (a fuzzy-PD at its base gains)."""
-    from armtune.stability import LoopParameters, analyse, linearise
+    from armtune.analysis.stability import LoopParameters, analyse, linearise
 
     loop = LoopParameters.from_sensing(scenario.options.sensing, scenario.dt)
     lin = linearise(scenario.plants[0], scenario.reference, controller, nominal=scenario.nominal)
@@ -465,7 +465,7 @@ def tune_file(
             "scenario": gains["scenario"],
         },
     )
-    from armtune.report import build_report
+    from armtune.results.report import build_report
 
     files["report.html"] = build_report(out)
     return result

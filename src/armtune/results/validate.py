@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 
 from armtune._io import atomic_write_csv, atomic_write_text
-from armtune.controllers.base import Controller
+from armtune.control.base import Controller
 from armtune.errors import ResultsError
 from armtune.sim.scenario import Scenario, ScenarioConfig
 
@@ -114,7 +114,7 @@ def tuned_controllers(folder: str | Path) -> TunedFolder:
             f"{root}: a {cfg.experiment} folder has no tuned arm controllers; give an 'armtune tune' "
             "folder or a table4 / table4-v2 one"
         )
-    from armtune.controllers.fuzzy_pd import FuzzyPD
+    from armtune.control.fuzzy_pd import FuzzyPD
 
     scenario = cfg.build()  # type: ignore[attr-defined]
     n = scenario.nominal.n
@@ -330,7 +330,7 @@ def validate_results(
     res.files["validation.csv"] = atomic_write_csv(tuned.folder / "validation.csv", res.rows())
     res.files["validation.md"] = atomic_write_text(tuned.folder / "validation.md", res.markdown())
     if report:
-        from armtune.report import build_report
+        from armtune.results.report import build_report
 
         res.files["report.html"] = build_report(tuned.folder)
     return res
