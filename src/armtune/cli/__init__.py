@@ -15,5 +15,17 @@ from armtune.cli import tune
 from armtune.cli import results
 from armtune.cli import stability
 from armtune.cli import fuzzy
+from armtune.cli import deploy
 
-__all__ = ["app", "experiments", "fuzzy", "info", "results", "robots", "simulate", "stability", "tune"]
+__all__ = [
+    "app",
+    "deploy",
+    "experiments",
+    "fuzzy",
+    "info",
+    "results",
+    "robots",
+    "simulate",
+    "stability",
+    "tune",
+]

@@ -28,6 +28,13 @@ from armtune.cli.simulate import (
 @app.command()
 @handle_errors
 def tune(
+    file: str = typer.Argument(
+        None,
+        help="A TOML file with the scenario's sections (robot, plant, motion, disturbance, simulation) and "
+        "a tuning section: tunes that arm, writes gains.json and a report (the options below are then the "
+        "file's; only --out and --resume apply).",
+        show_default=False,
+    ),
     controller: str = typer.Option("fuzzy-pd", help=f"One of {', '.join(CONTROLLERS)}."),
     optimizer: str = typer.Option(
         None,
@@ -97,7 +104,7 @@ def tune(
         "constraint", help="The requirements as hard constraints ('constraint') or a cost 'penalty'."
     ),
 ) -> None:
-    """Tune a controller's base gains with an optimiser on the paper's circle (Table 4 scenario).
+    """Tune a controller's gains: on FILE's scenario (your arm), or with the options on the paper's circle.
 
     By default every joint loop must meet PM >= 45 deg and GM >= 6 dB at the smallest, median and
     largest inertia along the path (and on every --robust draw), as hard constraints;
@@ -118,6 +125,32 @@ def tune(
     from armtune.tuning.problem import tune as run_tune
     from armtune.tuning.robust import Robustness
 
+    if file is not None:
+        flags = {
+            "--optimizer": optimizer, "--budget": budget, "--population": population, "--cost": cost,
+            "--effort-weight": effort_weight, "--rules": rules, "--robot": robot, "--armature": armature,
+            "--viscous": viscous, "--coulomb": coulomb, "--disturbance": disturbance, "--seed": seed,
+            "--disturbance-seed": disturbance_seed,
+        }  # fmt: skip
+        given = [k for k, v in flags.items() if v is not None]
+        given += [k for k, v in (("--per-joint", per_joint), ("--tune-rules", tune_rules)) if v]
+        given += [k for k, v in (("--pareto", pareto), ("--robust", robust)) if v]
+        given += ["--controller"] if controller != "fuzzy-pd" else []
+        given += [k for k, v in (("--no-requirements", no_requirements),) if v]
+        given += [
+            k for k, v in (("--disk-margin-min", disk_margin_min), ("--ms-max", ms_max)) if v is not None
+        ]
+        given += ["--phase-margin-min"] if phase_margin_min != 45.0 else []
+        given += ["--gain-margin-min"] if gain_margin_min != 6.0 else []
+        given += ["--requirements-mode"] if requirements_mode != "constraint" else []
+        if given:
+            from armtune.errors import ConfigError
+
+            raise ConfigError(
+                f"{file}: {given[0]} is set by the file's [tuning] section, not on the command line"
+            )
+        _tune_file(file, out, resume)
+        return
     requirements = (
         None
         if no_requirements
@@ -229,6 +262,62 @@ def tune(
         files += ", robust.csv, robust.png"
     console.print(table)
     console.print(f"results: {folder} ({files})")
+
+
+def _tune_file(file: str, out: str, resume: bool) -> None:
+    """``armtune tune FILE``: :func:`armtune.results.tunefile.tune_file`, then its gains and files."""
+    from armtune.results.tunefile import tune_file
+
+    with _progress_bar() as bar:
+        task = bar.add_task(f"tuning {file}", total=None)
+
+        def progress(info: Any) -> None:
+            bar.update(task, completed=info.n_evals, description=f"tuning {file}: best {info.f:.6g}")
+
+        try:
+            res = tune_file(file, out, resume=resume, callback=progress)
+        except KeyboardInterrupt:
+            err_console.print(f"stopped; resume with: armtune tune {file} --out {out} --resume")
+            raise typer.Exit(130) from None
+    g = res.gains
+    ku, du = g["controller"]["units"]["kp"], g["controller"]["units"]["kd"]
+    robot = res.scenario.nominal
+    table = Table(
+        title=f"{robot.name}: tuned {res.config.tuning.controller} "
+        f"({res.tuning.optimizer.n_evals} evaluations)"
+    )
+    for col in (
+        "joint",
+        f"Kp [{ku}]",
+        f"Kd [{du}]",
+        "IAE [rad s]",
+        "min phase margin [deg]",
+        "min gain margin [dB]",
+    ):
+        wide = max(len(n) for n in robot.joint_names) if col == "joint" else None
+        table.add_column(col, justify="left" if col == "joint" else "right", min_width=wide)
+    for j, name in enumerate(robot.joint_names):
+        rows = [r for r in g["margins"] if r["joint"] == name]
+        table.add_row(
+            name,
+            f"{g['gains'][name]['kp']['value']:.6g}",
+            f"{g['gains'][name]['kd']['value']:.6g}",
+            f"{g['tracking']['joints'][j]['IAE']:.4g}",
+            f"{min(r['phase_margin_deg'] for r in rows):.3g}",
+            f"{min(r['gain_margin_db'] for r in rows):.3g}",
+        )
+    console.print(table)
+    req = g["requirements"]
+    met = "met" if req["met"] else "NOT met on every joint and case"
+    console.print(
+        f"margins >= {req['phase_margin_min_deg']:g} deg, {req['gain_margin_min_db']:g} dB: {met}",
+        highlight=False,
+    )
+    if res.ignored:
+        console.print(f"not used from {file}: {', '.join(res.ignored)}", highlight=False, soft_wrap=True)
+    console.print(
+        f"results: {res.out_dir} (gains.json, tune.md, report.html)", highlight=False, soft_wrap=True
+    )
 
 
 def _tune_pareto(
