@@ -91,6 +91,48 @@ def test_friedman_and_wilcoxon_agree_with_scipy():
         friedman({"a": a, "b": a})
 
 
+def _statistic_from_ranks(mean_ranks: np.ndarray, table: np.ndarray) -> float:
+    """Friedman's chi-square from the mean ranks, with the tie correction (Conover, 1999)."""
+    n, k = table.shape
+    R = mean_ranks * n
+    chi2 = 12.0 / (n * k * (k + 1)) * np.sum(R**2) - 3.0 * n * (k + 1)
+    ties = sum(float(c**3 - c) for row in table for c in np.unique(row, return_counts=True)[1])
+    return chi2 / (1.0 - ties / (n * k * (k * k - 1)))
+
+
+def test_friedman_ranks_with_ties_are_averaged():
+    """Tied scores share the mean of the ranks they span; the statistic is scipy's, tie-corrected."""
+    table = {
+        "a": [1.0, 2.0, 5.0, 0.0],
+        "b": [1.0, 2.0, 4.0, 1.0],
+        "c": [2.0, 2.0, 4.0, 2.0],
+        "d": [3.0, 1.0, 4.0, 2.0],
+    }
+    fr = friedman(table)
+    # by hand: block 1 ranks (1.5, 1.5, 3, 4), block 2 (3, 3, 3, 1), block 3 (4, 2, 2, 2),
+    # block 4 (1, 2, 3.5, 3.5)
+    assert fr.mean_ranks == {"a": 9.5 / 4, "b": 8.5 / 4, "c": 11.5 / 4, "d": 10.5 / 4}
+    # by hand: 12 / (n k (k + 1)) sum R^2 - 3 n (k + 1) = 0.15 * 405 - 60 = 0.75, over the tie
+    # correction 1 - (6 + 24 + 24 + 6) / (n k (k^2 - 1)) = 0.75
+    stat, p = friedmanchisquare(*table.values())
+    assert stat == pytest.approx(1.0, abs=1e-12) and fr.statistic == pytest.approx(stat, abs=1e-12)
+    assert fr.pvalue == pytest.approx(p, abs=1e-12)
+
+
+def test_friedman_mean_ranks_give_scipys_statistic_on_tied_tables():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        n, k = int(rng.integers(2, 9)), int(rng.integers(3, 6))
+        M = rng.integers(0, 3, size=(n, k)).astype(float)  # few levels: ties in most blocks
+        if np.all(M == M[:, :1]):
+            continue
+        fr = friedman({f"x{j}": M[:, j] for j in range(k)})
+        ranks = np.array([fr.mean_ranks[f"x{j}"] for j in range(k)])
+        stat, p = friedmanchisquare(*M.T)
+        assert _statistic_from_ranks(ranks, M) == pytest.approx(stat, rel=1e-10, abs=1e-10)
+        assert fr.statistic == pytest.approx(stat, rel=1e-12) and fr.pvalue == pytest.approx(p, rel=1e-12)
+
+
 def test_holm_adjustment():
     np.testing.assert_allclose(holm_adjust([0.01, 0.04, 0.03]), [0.03, 0.06, 0.06])
     np.testing.assert_allclose(holm_adjust([0.5, 0.9]), [1.0, 1.0])
