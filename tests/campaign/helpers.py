@@ -54,3 +54,20 @@ def draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
 def not_json(config: Mapping[str, Any], seed: Seed) -> Any:
     """A result JSON cannot hold."""
     return {"value": object()}
+
+
+def after_partner(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
+    """Task ``k`` of a pair ``(2m, 2m + 1)``: the even one waits until the odd one has finished, so
+    two workers finish every pair in reverse order (``1, 0, 3, 2, ...``)."""
+    k, folder = int(config["k"]), Path(config["dir"])
+    if k % 2 == 0:
+        partner = folder / f"done-{k + 1}"
+        deadline = time.monotonic() + 60.0
+        while not partner.exists():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"task {k + 1} never finished")
+            time.sleep(0.01)
+        time.sleep(0.3)  # so that the driver collects the partner alone first
+    out = {"k": k, "x": float(task_rng(seed).standard_normal())}
+    (folder / f"done-{k}").write_text("")
+    return out

@@ -23,7 +23,7 @@ from armtune.experiments.table1 import Table1Config
 from armtune.experiments.table1 import tasks as table1_tasks
 from armtune.optim.stats import spawn_generators
 
-from .helpers import draws, not_json
+from .helpers import after_partner, draws, not_json
 
 
 def campaign(n: int = 8, fail: tuple[int, ...] = (), sleep: float = 0.0) -> list[Task]:
@@ -192,3 +192,18 @@ def test_table1_two_local_workers_identical(tmp_path, quick_toml, reference):
 
     run_config(load_config(quick_toml), tmp_path / "two", executor=LocalExecutor(workers=2))
     assert tables(tmp_path / "two") == reference
+
+
+def test_results_in_task_order_when_tasks_finish_in_reverse(tmp_path):
+    """Each pair's second task finishes first on two workers; the results still come in task order."""
+    n = 6
+    tasks = [Task(f"pair-{k}", after_partner, {"k": k, "dir": str(tmp_path)}, (5, k)) for k in range(n)]
+    finished = []
+    with LocalExecutor(workers=2) as ex:
+        out = ex.map(tasks, checkpoint_dir=tmp_path / "ck", progress=lambda p: finished.append(p.index))
+    assert all(finished.index(k + 1) < finished.index(k) for k in range(0, n, 2)), finished
+    assert [r["k"] for r in out] == list(range(n))
+    for k, r in enumerate(out):
+        x = np.random.default_rng(np.random.SeedSequence(5).spawn(k + 1)[k]).standard_normal()
+        assert r["x"] == x
+        assert json.loads((tmp_path / "ck" / f"pair-{k}.json").read_text())["result"] == r
