@@ -111,3 +111,64 @@ def short_via_motion(robot: RobotModel) -> Trajectory:
         [ready, ready + [0.2, -0.1, 0.15, 0.3, -0.2, 0.4], ready + [0.3, 0.05, -0.1, 0.5, 0.1, -0.3]]
     )
     return via_point_spline(np.array([0.0, 0.15, 0.3]), points, dt=1e-3)
+
+
+class FailingWrites:
+    """Make file writes fail as a full disk or a broken device does: installed over ``os.fdopen`` (which
+    :func:`armtune._io.atomic_write_text` writes through), the ``skip + 1``-th written file whose name
+    contains ``match`` gets ``after`` characters, then ``OSError(code)``; ``code`` None never fails.
+
+    ``failed`` holds the names of the files whose write failed.
+    """
+
+    def __init__(self, match: str = "", *, skip: int = 0, after: int = 0, code: int | None = None) -> None:
+        import os
+
+        self.match, self.skip, self.after, self.code = match, skip, after, code
+        self.seen = 0
+        self.failed: list[str] = []
+        self._fdopen = os.fdopen
+
+    def install(self, monkeypatch) -> FailingWrites:
+        import os
+
+        monkeypatch.setattr(os, "fdopen", self)
+        return self
+
+    def __call__(self, fd: int, *args, **kwargs):
+        import os
+
+        fh = self._fdopen(fd, *args, **kwargs)
+        name = os.path.basename(os.readlink(f"/proc/self/fd/{fd}")) if os.path.exists("/proc/self") else ""
+        if self.code is None or self.match not in name or "w" not in (args[0] if args else "r"):
+            return fh
+        self.seen += 1
+        if self.seen != self.skip + 1:
+            return fh
+        return _Failing(fh, self.after, self.code, name, self.failed)
+
+
+class _Failing:
+    def __init__(self, fh, after: int, code: int, name: str, failed: list[str]) -> None:
+        self.fh, self.left, self.code, self.name, self.failed = fh, after, code, name, failed
+
+    def write(self, text: str) -> int:
+        import os
+
+        if len(text) > self.left:
+            self.fh.write(text[: self.left])
+            self.fh.flush()
+            self.left = 0
+            self.failed.append(self.name)
+            raise OSError(self.code, os.strerror(self.code))
+        self.left -= len(text)
+        return self.fh.write(text)
+
+    def __getattr__(self, name: str):
+        return getattr(self.fh, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.fh.close()

@@ -7,6 +7,7 @@ sees either the old file or the new one, never a half-written one.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import sys
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from armtune._version import __version__
+from armtune.errors import ResultsError
 
 #: The packages whose versions a results folder's manifest records (and ``armtune info`` prints).
 DEPENDENCIES = ("numpy", "scipy", "pin", "numba", "matplotlib", "pandas", "typer", "rich", "pydantic", "cma")
@@ -26,19 +28,42 @@ DEPENDENCIES = ("numpy", "scipy", "pin", "numba", "matplotlib", "pandas", "typer
 REFERENCE_PACKAGES = ("mujoco", "simpful")
 
 
+def write_error(path: str | Path, exc: OSError) -> ResultsError:
+    """The one-line :class:`~armtune.errors.ResultsError` for a write to ``path`` that the system refused
+    (a full disk, an I/O error, no permission): the errno's name and text, and that the file is as before."""
+    code = errno.errorcode.get(exc.errno or 0, "")
+    why = f"{exc.strerror or exc} ({code})" if code else str(exc.strerror or exc)
+    return ResultsError(
+        f"cannot write {path}: {why}; the file is as it was before this write (everything written "
+        "earlier is intact): fix the cause, then resume with --resume"
+    )
+
+
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically, creating its folder; returns the path."""
+    """Write ``text`` (UTF-8) to ``path`` atomically, creating its folder; returns the path.
+
+    Raises
+    ------
+    ResultsError
+        If the system refuses the write (:func:`write_error`); the temporary file is removed and
+        ``path`` keeps its previous content.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise write_error(path, exc) from exc
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError) and not isinstance(exc, ResultsError):
+            raise write_error(path, exc) from exc
         raise
     return path
 
@@ -114,4 +139,5 @@ __all__ = [
     "json_default",
     "package_versions",
     "runtime_versions",
+    "write_error",
 ]

@@ -43,6 +43,7 @@ paper's gains, beside the paper's Table 4.
 from __future__ import annotations
 
 import csv
+import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +52,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, field_validator
 
+from armtune._io import atomic_write_text
 from armtune.controllers import ComputedTorquePD, Controller
 from armtune.controllers.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExperimentConfigFile
@@ -654,22 +656,19 @@ def markdown(res: Table4V2Result) -> str:
 def _write(res: Table4V2Result, figures: bool, extra_formats: tuple[str, ...]) -> None:
     out, files = res.out_dir, res.files
     _atomic_json(out / "config.json", res.config.model_dump(mode="json"))
-    with open(out / "table4_v2.csv", "w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=["controller", "joint", "metric", "value"])
-        w.writeheader()
-        for row in ROWS:
-            run = res.runs[row]
-            for m in (*METRICS, "torque_rate_sq", "feedback_effort_sq"):
-                for j, v in enumerate(run.metric(m, total=False)[0]):
-                    w.writerow({"controller": row, "joint": str(j + 1), "metric": m, "value": float(v)})
-                w.writerow(
-                    {"controller": row, "joint": "total", "metric": m, "value": float(run.metric(m)[0])}
-                )
-    files["table4_v2.csv"] = out / "table4_v2.csv"
-    (out / "table4_v2.md").write_text(markdown(res), encoding="utf-8")
-    files["table4_v2.md"] = out / "table4_v2.md"
+    fh = io.StringIO()
+    w = csv.DictWriter(fh, fieldnames=["controller", "joint", "metric", "value"])
+    w.writeheader()
+    for row in ROWS:
+        run = res.runs[row]
+        for m in (*METRICS, "torque_rate_sq", "feedback_effort_sq"):
+            for j, v in enumerate(run.metric(m, total=False)[0]):
+                w.writerow({"controller": row, "joint": str(j + 1), "metric": m, "value": float(v)})
+            w.writerow({"controller": row, "joint": "total", "metric": m, "value": float(run.metric(m)[0])})
+    files["table4_v2.csv"] = atomic_write_text(out / "table4_v2.csv", fh.getvalue())
+    files["table4_v2.md"] = atomic_write_text(out / "table4_v2.md", markdown(res))
     for row, key in TUNED.items():
-        res.landscapes[row].to_frame().to_csv(out / f"landscape_{key}.csv", index=False)
+        atomic_write_text(out / f"landscape_{key}.csv", res.landscapes[row].to_frame().to_csv(index=False))
         _atomic_json(
             out / f"tuning_{key}.json",
             res.tunings[row].as_dict()

@@ -1,0 +1,1 @@
+"""Faults: failing writes, signals, concurrent runs, damaged checkpoints."""
