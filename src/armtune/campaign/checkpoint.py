@@ -2,12 +2,14 @@
 
 The driver writes them as results arrive (workers need no shared file system). A file records the
 task's function, config and seed beside its result, so a resumed campaign only reuses a checkpoint
-made by the same task. A task that raised leaves ``<task id>.error.json`` (error and traceback) instead;
-it is run again on resume.
+made by the same task, and ends with the SHA-256 of everything before it, so a file truncated, edited or
+damaged on disk is refused by name instead of trusted. A task that raised leaves
+``<task id>.error.json`` (error and traceback) instead; it is run again on resume.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -16,7 +18,11 @@ from armtune._io import atomic_write_text as atomic_write
 from armtune.campaign.task import Task, TaskFailure, canonical, fn_name, to_json
 from armtune.errors import ResultsError
 
-FORMAT = "armtune-task-checkpoint-1"
+FORMAT = "armtune-task-checkpoint-2"
+
+
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 class TaskCheckpoints:
@@ -51,7 +57,8 @@ class TaskCheckpoints:
     def save(self, task: Task, result_json: str, worker: str = "", wall_time_s: float = 0.0) -> None:
         """Record a finished task; ``result_json`` is the result's JSON text (see :func:`run_task`)."""
         head = to_json({**self._header(task), "worker": worker, "wall_time_s": wall_time_s})
-        atomic_write(self.path(task), head[:-1] + ',"result":' + result_json + "}\n")
+        body = head[:-1] + ',"result":' + result_json + "}"
+        atomic_write(self.path(task), body[:-1] + f',"sha256":"{_sha256(body)}"}}\n')
         self.error_path(task).unlink(missing_ok=True)
 
     def save_failure(self, failure: TaskFailure) -> None:
@@ -70,19 +77,37 @@ class TaskCheckpoints:
         Raises
         ------
         ResultsError
-            For an unreadable file, or one another task (function, config or seed) wrote.
+            For an unreadable file, one whose checksum does not match its content (truncated, edited,
+            damaged), one of another format, or one another task (function, config or seed) wrote.
         """
         path = self.path(task)
         if not path.is_file():
             return False, None
+        again = f"delete it to run the task again (or {self.folder} to run every task again)"
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(data, dict):
+                raise TypeError(f"a JSON {type(data).__name__}, not an object")
+            if data.get("format") != FORMAT:
+                raise ResultsError(
+                    f"task checkpoint {path} has format {data.get('format')!r}, not {FORMAT!r} (another "
+                    f"armtune wrote it); {again}"
+                )
+            stored = data.pop("sha256", None)
+            if not isinstance(stored, str):
+                raise KeyError("sha256")
+            if stored != _sha256(to_json(data)):
+                raise ResultsError(
+                    f"task checkpoint {path} does not match its checksum (edited or damaged since it was "
+                    f"written); {again}"
+                )
             head = {k: data[k] for k in ("format", "id", "fn", "config", "seed")}
             result = data["result"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise ResultsError(
-                f"cannot read task checkpoint {path}: {exc}; delete it to run the task again"
-            ) from None
+            if isinstance(exc, ResultsError):
+                raise
+            why = f"no field {exc}" if isinstance(exc, KeyError) else str(exc)
+            raise ResultsError(f"cannot read task checkpoint {path}: {why}; {again}") from None
         want = canonical(self._header(task))
         diff = [k for k in want if head.get(k) != want[k]]
         if diff:
