@@ -1,0 +1,1 @@
+"""Results folders: running experiments into them, their summaries, reports and animations."""
