@@ -11,7 +11,8 @@ table is computed from the checkpointed records, merged in task order, so a resu
 run on another executor, writes bit-identical tables.
 
 Outputs in ``out_dir``: ``config.json`` (resolved configuration, algorithm and handling parameters,
-versions), ``table1.csv`` (one row per handling, problem and algorithm), ``runs.csv`` (one row per run),
+versions), ``table1.csv`` (one row per handling, problem and algorithm; an empty cell where no value
+applies, see :data:`NO_VALUE`), ``runs.csv`` (one row per run),
 ``tests.json`` (Friedman and Wilcoxon), ``table1.md`` (the tables with the paper's values and a closing
 note), and the figures ``fig3_initial_population.png``, ``fig4_convergence_factor.png``,
 ``fig5_convergence_<handling>.png``. The wall time of each cell is :meth:`Table1Result.timing`
@@ -500,6 +501,27 @@ def _fmt(v: Any, digits: int = 10) -> str:
     return str(v)
 
 
+#: The columns of ``table1.csv`` that hold no number where none applies (an empty cell, where the in-memory
+#: row holds NaN): the gap to the known optimum under the paper's penalty and the error against the paper
+#: under the feasibility rules, the statistics of a cell without a feasible run (``feasible_runs`` = 0),
+#: the spread of a single run.
+NO_VALUE = ("gap_to_optimum", "rel_error_vs_paper", "best", "worst", "mean", "median", "std")
+
+
+def table_rows(res: Table1Result) -> list[dict[str, Any]]:
+    """The rows of ``table1.csv``: :attr:`Table1Result.rows` with an empty cell in :data:`NO_VALUE`
+    where the row holds NaN (no value), so that no written number is a NaN."""
+    out = []
+    for row in res.rows:
+        cells = dict(row)
+        for key in NO_VALUE:
+            v = cells[key]
+            if isinstance(v, (float, np.floating)) and np.isnan(v):
+                cells[key] = ""
+        out.append(cells)
+    return out
+
+
 def _run_rows(res: Table1Result) -> list[dict[str, Any]]:
     out = []
     for (h, p, a), runs in res.results.items():
@@ -560,7 +582,7 @@ def _write_outputs(res: Table1Result, figures: bool, extra_formats: tuple[str, .
         "markdown": out / "table1.md",
     }
     _atomic_write(files["config"], json.dumps(config, indent=1))
-    _write_csv(files["table"], res.rows)
+    _write_csv(files["table"], table_rows(res))
     _write_csv(files["runs"], _run_rows(res))
     _atomic_write(files["tests"], json.dumps(res.tests, indent=1, default=json_default))
     _atomic_write(files["markdown"], markdown(res))

@@ -616,7 +616,8 @@ def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[st
     """The statistics table of one space and budget: a row per algorithm, best mean rank first.
 
     Columns: ``algorithm``, ``median`` (final cost), ``mean_rank`` (Friedman, 1 = best), ``pvalue_holm``
-    and ``verdict`` (of the reference against it; NaN and ``"reference"`` for the reference itself).
+    and ``verdict`` (of the reference against it; None and ``"reference"`` for the reference itself);
+    ``mean_rank`` is None where the Friedman test was not run.
     """
     c = res.config.comparison
     key = f"{space}/{budget}"
@@ -629,8 +630,8 @@ def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[st
             {
                 "algorithm": a,
                 "median": res.row(space, budget, a)["median"],
-                "mean_rank": fr["mean_ranks"][a] if fr else float("nan"),
-                "pvalue_holm": w["pvalue_holm"] if w else float("nan"),
+                "mean_rank": fr["mean_ranks"][a] if fr else None,
+                "pvalue_holm": w["pvalue_holm"] if w else None,
                 "verdict": "reference" if w is None else w["verdict"],
             }
         )
@@ -667,6 +668,8 @@ def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
 
 # --- output ---------------------------------------------------------------------------------
 def _fmt(v: Any, digits: int = 6) -> str:
+    if v is None:
+        return "-"
     if isinstance(v, (float, np.floating)):
         if np.isnan(v):
             return "-"
