@@ -1,13 +1,17 @@
 """The ``armtune`` command line: thin commands over the library and the experiments.
 
-Every :class:`~armtune.errors.ArmtuneError` becomes one line on stderr and exit status 2; ``--debug``
-shows the traceback instead.
+Every :class:`~armtune.errors.ArmtuneError`, and a file the system refuses to read or write, becomes one
+line on stderr and exit status 2; ``--debug`` shows the traceback instead. SIGTERM stops a command as
+Ctrl-C does (exit status 143; Ctrl-C: 130).
 """
 
 from __future__ import annotations
 
+import errno
 import functools
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -18,7 +22,7 @@ from rich.table import Table
 
 from armtune._io import DEPENDENCIES, REFERENCE_PACKAGES, atomic_write_json, runtime_versions
 from armtune._version import __version__
-from armtune.errors import ArmtuneError
+from armtune.errors import ArmtuneError, Terminated
 
 app = typer.Typer(
     name="armtune",
@@ -35,10 +39,13 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def handle_errors(func: F) -> F:
-    """Turn library errors into one line and exit status 2 (a traceback only with ``--debug``)."""
+    """Turn library errors into one line and exit status 2 (a traceback only with ``--debug``), and
+    SIGTERM during the command into :class:`~armtune.errors.Terminated` (handled as Ctrl-C)."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, _terminate) if main else None
         try:
             return func(*args, **kwargs)
         except ArmtuneError as exc:
@@ -46,11 +53,43 @@ def handle_errors(func: F) -> F:
                 raise
             err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
-        except KeyboardInterrupt:
-            err_console.print("interrupted", highlight=False)
-            raise typer.Exit(130) from None
+        except OSError as exc:
+            if _STATE["debug"]:
+                raise
+            err_console.print(
+                f"[bold red]error:[/] {escape(os_error_line(exc))}", highlight=False, soft_wrap=True
+            )
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt as exc:
+            err_console.print(stop_word(exc), highlight=False)
+            raise typer.Exit(stop_status(exc)) from None
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, previous)
 
     return wrapper  # type: ignore[return-value]
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for a file the system refused: the file, the reason and the errno's name."""
+    code = errno.errorcode.get(exc.errno or 0, "")
+    what = f"{exc.strerror or exc}" + (f" ({code})" if code else "")
+    return f"{exc.filename}: {what}" if exc.filename else what
+
+
+def stop_word(exc: BaseException) -> str:
+    """``terminated`` for SIGTERM, ``interrupted`` for Ctrl-C."""
+    return "terminated" if isinstance(exc, Terminated) else "interrupted"
+
+
+def stop_status(exc: BaseException) -> int:
+    """The exit status of a stopped command: 143 for SIGTERM (128 + 15), 130 for Ctrl-C (128 + 2)."""
+    return 128 + (signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+    raise Terminated()
 
 
 def _version_callback(value: bool) -> None:
@@ -260,13 +299,13 @@ def _run_and_report(
         else:
             with _step_bars() as bars:
                 outcome = job(_StepBars(bars))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         err_console.print(
-            f"interrupted; the finished work is saved in {folder}. Resume with: {resume_hint}",
+            f"{stop_word(exc)}; the finished work is saved in {folder}. Resume with: {resume_hint}",
             highlight=False,
             soft_wrap=True,
         )
-        raise typer.Exit(130) from None
+        raise typer.Exit(stop_status(exc)) from None
     outcomes = getattr(outcome, "outcomes", (outcome,))
     page, note = build_report_if_available(folder) if report else (None, "report skipped (--no-report)")
     wall = time.perf_counter() - t0
@@ -885,12 +924,12 @@ def tune(
                 seed=seed,
                 robust=rob,
             )
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             err_console.print(
                 f"stopped; the evaluations so far are saved. Resume with: armtune tune --out {out} "
                 "--resume (and the same options)"
             )
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop_status(exc)) from None
     atomic_write_json(folder / "tuning.json", res.as_dict() | {"timing": res.timing()})
     evals, best = res.convergence()
     plot_convergence(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
@@ -962,12 +1001,12 @@ def _tune_pareto(
                 seed=seed,
                 robust=robust,
             )
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             err_console.print(
                 f"stopped; the evaluations so far are saved. Resume with: armtune tune --pareto --out {out} "
                 "--resume (and the same options)"
             )
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop_status(exc)) from None
     res.to_frame().to_csv(folder / "pareto.csv", index=False)
     atomic_write_json(folder / "pareto.json", res.as_dict())
     res.plot(folder / "pareto.png")

@@ -119,3 +119,10 @@ class DisturbanceError(ArmtuneError, ValueError):
 
 class MetricsError(ArmtuneError, ValueError):
     """Tracking metrics were asked of malformed or non-finite time series."""
+
+
+# --- stopping -------------------------------------------------------------------------------
+class Terminated(KeyboardInterrupt):
+    """The process was asked to stop (SIGTERM). Raised where the run is, like the ``KeyboardInterrupt`` of
+    Ctrl-C and handled wherever that is (running tasks checkpointed, the manifest marked
+    ``interrupted``), so that a run stopped by a scheduler or ``kill`` resumes as one stopped by Ctrl-C."""

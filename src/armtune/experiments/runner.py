@@ -18,7 +18,10 @@ One experiment run writes one folder::
 Nothing is lost to an interruption: Table 1 checkpoints every finished run and Table 4 every
 evaluated population (atomic writes); ``resume=True`` continues them with results bit-identical to an
 uninterrupted run, and skips an experiment whose folder already holds a complete run of the same
-configuration. A ``KeyboardInterrupt`` marks the manifest ``interrupted`` and propagates.
+configuration. A ``KeyboardInterrupt`` (Ctrl-C, or SIGTERM as :class:`~armtune.errors.Terminated`)
+marks the manifest ``interrupted`` and propagates. A run holds its folder
+(:class:`~armtune.results.lock.FolderLock`): a second run into a folder a live run holds is refused;
+the lock of a run that died does not block, and the run that takes it over says so.
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ from armtune._io import atomic_write_text as _atomic_text
 from armtune._io import package_versions as dependency_versions
 from armtune._version import __version__
 from armtune.campaign import Executor, ExecutorSpec
-from armtune.errors import ConfigError
+from armtune.errors import ConfigError, ResultsError
 from armtune.experiments.registry import (
     experiment_names,
     get_experiment,
@@ -55,6 +58,7 @@ from armtune.experiments.registry import (
 )
 from armtune.experiments.schema import ExperimentConfigFile, Table1ConfigFile
 from armtune.experiments.summary import Summary, summary_markdown
+from armtune.results.lock import LOCK_NAME, FolderLock
 
 if TYPE_CHECKING:
     from armtune.experiments.ilc import ILCConfig, ILCExperimentResult
@@ -209,7 +213,10 @@ def _files(folder: Path) -> list[str]:
     return sorted(
         str(p.relative_to(folder))
         for p in folder.rglob("*")
-        if p.is_file() and "checkpoint" not in p.relative_to(folder).parts and not p.name.endswith(".tmp")
+        if p.is_file()
+        and "checkpoint" not in p.relative_to(folder).parts
+        and not p.name.endswith(".tmp")
+        and p.name != LOCK_NAME
     )
 
 
@@ -408,7 +415,7 @@ def _flat(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def _check_folder(folder: Path, cfg: ExperimentConfigFile, resume: bool, overwrite: bool) -> str:
     """What to do with ``folder``: ``fresh``, ``overwrite``, ``resume`` or ``skip`` (or raise)."""
-    if not folder.exists() or (folder.is_dir() and not any(folder.iterdir())):
+    if not folder.exists() or (folder.is_dir() and not any(p.name != LOCK_NAME for p in folder.iterdir())):
         return "fresh"
     if not folder.is_dir():
         raise ConfigError(f"{folder} is a file; choose another --out")
@@ -499,7 +506,10 @@ def run_config(
         Propagated after the manifest is marked ``interrupted`` (the checkpoints are on disk).
     """
     folder = Path(out_dir)
-    return _run_in(cfg, folder, _check_folder(folder, cfg, resume, overwrite), progress, executor)
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"{folder} is a file; choose another --out")
+    with FolderLock(folder) as lock:
+        return _run_in(cfg, folder, _check_folder(folder, cfg, resume, overwrite), progress, executor, lock)
 
 
 def _executor_label(executor: ExecutorChoice) -> str:
@@ -517,10 +527,17 @@ def _run_in(
     action: str,
     progress: ProgressFn | None,
     executor: ExecutorChoice = None,
+    lock: FolderLock | None = None,
 ) -> ExperimentOutcome:
-    """:func:`run_config` once :func:`_check_folder` has said what to do with ``folder``."""
+    """:func:`run_config` once :func:`_check_folder` has said what to do with ``folder`` (whose
+    :class:`FolderLock` the caller holds; None: take it here)."""
+    if lock is None:
+        with FolderLock(folder) as held:
+            return _run_in(cfg, folder, action, progress, executor, held)
     exp = get_experiment(cfg.experiment)
     note = progress or (lambda p: None)
+    if lock.stale is not None:
+        note(StepProgress(exp.name, "lock", lock.stale_note()))
     if action == "skip":
         summary = Summary.from_dict(json.loads((folder / "summary.json").read_text(encoding="utf-8")))
         note(StepProgress(exp.name, "done", "complete already (kept)", 1, 1))
@@ -529,7 +546,11 @@ def _run_in(
             exp.slug, exp.id, folder, "skipped", float(old.get("wall_time_s", 0.0)), summary
         )
     if action == "overwrite":
-        shutil.rmtree(folder)
+        for p in folder.iterdir():
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            elif p.name != LOCK_NAME:
+                p.unlink()
     previous = read_manifest(folder) if action == "resume" else None
     folder.mkdir(parents=True, exist_ok=True)
     rerun = f"armtune run {shlex.quote(str(folder / 'config.toml'))} --out {shlex.quote(str(folder))}"
@@ -546,6 +567,7 @@ def _run_in(
         sessions=int((previous or {}).get("sessions", 0)) + 1,
         executor=_executor_label(executor) if exp.campaign else "this process",
         **_provenance(),
+        **({"stale_lock": lock.stale.to_dict()} if lock.stale is not None else {}),
     )
     before = float((previous or {}).get("wall_time_total_s", 0.0))
 
@@ -561,7 +583,10 @@ def _run_in(
         result = exp.run(cfg, folder, action == "resume", note, executor)
         summary = exp.summarize(result, cfg.budget)
     except KeyboardInterrupt:
-        manifest("interrupted", finished=_now())
+        try:
+            manifest("interrupted", finished=_now())
+        except ResultsError:
+            pass
         raise
     except BaseException as exc:
         if (
@@ -571,7 +596,10 @@ def _run_in(
         ):
             shutil.rmtree(folder, ignore_errors=True)
         else:
-            manifest("failed", finished=_now(), error=f"{type(exc).__name__}: {exc}")
+            try:
+                manifest("failed", finished=_now(), error=f"{type(exc).__name__}: {exc}")
+            except ResultsError:
+                pass  # the disk refuses this write too: the error to report is the first one
         raise
     _write_json(folder / "summary.json", summary.to_dict())
     _atomic_text(folder / "summary.md", summary_markdown([summary], title=f"{exp.id}: paper vs ours"))
@@ -625,8 +653,22 @@ def reproduce(
     top = Path(out_dir)
     if top.exists() and not top.is_dir():
         raise ConfigError(f"{top} is a file; choose another --out")
+    with FolderLock(top):
+        return _reproduce(top, keys, cfgs, budget, resume, overwrite, progress, executor)
+
+
+def _reproduce(
+    top: Path,
+    keys: list[str],
+    cfgs: list[ExperimentConfigFile],
+    budget: str,
+    resume: bool,
+    overwrite: bool,
+    progress: ProgressFn | None,
+    executor: ExecutorChoice,
+) -> ReproduceOutcome:
+    """:func:`reproduce` once the top folder is held."""
     actions = [_check_folder(top / k, c, resume, overwrite) for k, c in zip(keys, cfgs, strict=True)]
-    top.mkdir(parents=True, exist_ok=True)
     started, t0 = _now(), time.perf_counter()
     base = {
         "experiment": "reproduce",
