@@ -24,6 +24,7 @@ resume against anything else is refused with one line naming what differs.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import time
 from collections.abc import Callable, Sequence
@@ -224,11 +225,16 @@ class GainSpace:
         return ctrl.with_rules(tuned)  # type: ignore[attr-defined]
 
 
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
 class EvaluationLog:
     """Evaluated candidates and their costs, kept in a JSON file written atomically.
 
     Keys are the exact bytes of each candidate (hex of its float64 representation), so a replayed run
-    finds exactly the rows it evaluated before.
+    finds exactly the rows it evaluated before. The file ends with the SHA-256 of what precedes it: a
+    log truncated, edited or damaged on disk is refused by name, never trusted.
     """
 
     def __init__(self, path: Path | None, meta: dict[str, Any]) -> None:
@@ -245,21 +251,29 @@ class EvaluationLog:
     def load(self) -> None:
         if self.path is None or not self.path.is_file():
             raise ResultsError(f"no checkpoint to resume at {self.path}; run without --resume first")
+        afresh = "remove it or run without --resume to start afresh"
         try:
             data = json.loads(self.path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ResultsError(f"checkpoint {self.path} is unreadable: {exc}") from None
+            if not isinstance(data, dict):
+                raise TypeError(f"a JSON {type(data).__name__}, not an object")
+        except (OSError, ValueError, TypeError) as exc:
+            raise ResultsError(f"checkpoint {self.path} is unreadable: {exc}; {afresh}") from None
         what = meta_difference(data.get("meta") or {}, self.meta)
         if what:
+            raise ResultsError(f"checkpoint {self.path}: {what}; {afresh}")
+        stored = data.pop("sha256", None)
+        if stored != _sha256(json.dumps(data)):
+            why = "has no checksum" if stored is None else "does not match its checksum"
             raise ResultsError(
-                f"checkpoint {self.path}: {what}; remove it or run without --resume to start afresh"
+                f"checkpoint {self.path} {why} (edited or damaged since it was written); {afresh}"
             )
-        self.costs = {k: self.decode(v) for k, v in data["costs"].items()}
-        counts = data.get("counts") or {}
-        self.simulations = int(counts.get("simulations", len(self.costs)))
-        self.failures = int(
-            counts.get("failures", sum(not np.all(np.isfinite(c)) for c in self.costs.values()))
-        )
+        try:
+            self.costs = {k: self.decode(v) for k, v in data["costs"].items()}
+            counts = data["counts"]
+            self.simulations = int(counts["simulations"])
+            self.failures = int(counts["failures"])
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ResultsError(f"checkpoint {self.path} is unreadable: {exc!r}; {afresh}") from None
 
     @staticmethod
     def decode(value: Any) -> Any:
@@ -279,7 +293,8 @@ class EvaluationLog:
             "counts": {"simulations": self.simulations, "failures": self.failures},
             "costs": {k: self.encode(v) for k, v in self.costs.items()},
         }
-        atomic_write_text(self.path, json.dumps(payload))
+        body = json.dumps(payload)
+        atomic_write_text(self.path, body[:-1] + f', "sha256": "{_sha256(body)}"}}')
 
 
 #: The parts of a checkpoint's identity, in the order a difference is reported.
