@@ -50,3 +50,22 @@ def test_failed_write_is_one_line_and_the_run_resumes_to_the_same_tables(
     assert again.exit_code == 0, again.output
     assert tables(out) == reference
     assert len(list(TaskCheckpoints(ck).folder.glob("*.json"))) == N_TASKS
+
+
+def test_damaged_checkpoint_stops_the_resume_with_one_line(quick_toml, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    FailingWrites("__run", skip=5, code=errno.ENOSPC).install(monkeypatch)
+    assert runner.invoke(app, ["run", str(quick_toml), "--out", str(out), "-q"]).exit_code == 2
+    monkeypatch.undo()
+    victim = sorted((out / "checkpoint" / "tasks").glob("*.json"))[2]
+    data = json.loads(victim.read_text())
+    data["result"]["f"] = data["result"]["f"] * (1 + 1e-12)
+    victim.write_text(json.dumps(data, separators=(",", ":")))
+    res = runner.invoke(app, ["run", str(quick_toml), "--out", str(out), "-q", "--resume"])
+    assert res.exit_code == 2, res.output
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in res.output
+    assert lines[0] == (
+        f"error: task checkpoint {victim} does not match its checksum (edited or damaged since it was "
+        f"written); delete it to run the task again (or {victim.parent} to run every task again)"
+    )
