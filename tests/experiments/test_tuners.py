@@ -150,7 +150,7 @@ def test_statistics_table_has_its_shape_and_valid_p_values(tmp_path):
     )
     assert sum(r["mean_rank"] for r in table) == pytest.approx(6.0)  # ranks 1..3 per seed
     ref = [r for r in table if r["algorithm"] == "idbo-tuning"]
-    assert ref[0]["verdict"] == "reference" and np.isnan(ref[0]["pvalue_holm"])
+    assert ref[0]["verdict"] == "reference" and ref[0]["pvalue_holm"] is None  # no p-value against itself
     for r in table:
         if r["verdict"] != "reference":
             assert 0.0 <= r["pvalue_holm"] <= 1.0
