@@ -54,3 +54,15 @@ def test_unwritable_folder_is_one_line(tmp_path, monkeypatch):
     monkeypatch.setattr("tempfile.mkstemp", denied)
     with pytest.raises(ResultsError, match=r"cannot write .*x.json: Read-only file system \(EROFS\)"):
         atomic_write_text(tmp_path / "x.json", "{}")
+
+
+def test_cli_turns_a_refused_file_into_one_line(tmp_path):
+    """A command whose folder the system refuses (here, a folder inside /proc) says so in one line."""
+    from typer.testing import CliRunner
+
+    from armtune.cli import app
+
+    res = CliRunner().invoke(app, ["demo", "--out", "/proc/armtune-refused"])
+    assert res.exit_code == 2, res.output
+    assert res.stderr.strip() == "error: /proc/armtune-refused: No such file or directory (ENOENT)"
+    assert "Traceback" not in res.output
