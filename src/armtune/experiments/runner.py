@@ -502,6 +502,9 @@ def run_config(
     ConfigError
         If ``out_dir`` holds another run and neither flag says what to do with it, or a run of another
         configuration is to be resumed.
+    ResultsError
+        If another live run holds ``out_dir`` (:class:`~armtune.results.lock.FolderLock`), or a write
+        fails (a full disk: the files written before are intact; resume once it has room).
     KeyboardInterrupt
         Propagated after the manifest is marked ``interrupted`` (the checkpoints are on disk).
     """
