@@ -58,13 +58,18 @@ def not_json(config: Mapping[str, Any], seed: Seed) -> Any:
 
 def after_partner(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     """Task ``k`` of a pair ``(2m, 2m + 1)``: the even one waits until the odd one has finished, so
-    two workers finish every pair in reverse order (``1, 0, 3, 2, ...``)."""
+    two workers that start tasks in order finish every pair in reverse order (``1, 0, 3, 2, ...``).
+    With ``patience`` (seconds) an even task that waits that long goes on (a scheduler that starts two
+    even tasks first cannot deadlock); without, it raises after a minute."""
     k, folder = int(config["k"]), Path(config["dir"])
+    patience = config.get("patience")
     if k % 2 == 0:
         partner = folder / f"done-{k + 1}"
-        deadline = time.monotonic() + 60.0
+        deadline = time.monotonic() + (60.0 if patience is None else patience)
         while not partner.exists():
             if time.monotonic() > deadline:
+                if patience is not None:
+                    break
                 raise TimeoutError(f"task {k + 1} never finished")
             time.sleep(0.01)
         time.sleep(0.3)  # so that the driver collects the partner alone first

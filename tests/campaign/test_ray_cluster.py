@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 ray = pytest.importorskip("ray")
@@ -172,3 +173,20 @@ def test_node_removed_mid_campaign(cluster, quick_toml, reference, tmp_path):
     if not late:
         order = [p.index for p in ex.events]
         assert order != sorted(order), "the removed node's task was rerun after later ones"
+
+
+def test_results_in_task_order_when_tasks_finish_out_of_order(cluster, tmp_path):
+    """Even tasks wait for their odd partners: on two 1-CPU nodes some later task always finishes
+    before an earlier one, whichever two tasks Ray starts first; the results keep the task order."""
+    tasks = [
+        Task(f"pair-{k}", helpers.after_partner, {"k": k, "dir": str(tmp_path), "patience": 5.0}, (5, k))
+        for k in range(4)
+    ]
+    ex = Watched()
+    out = ex.map(tasks, checkpoint_dir=tmp_path / "ck")
+    finished = [p.index for p in ex.events]
+    assert sorted(finished) == [0, 1, 2, 3] and finished != [0, 1, 2, 3], finished
+    assert [r["k"] for r in out] == [0, 1, 2, 3]
+    for k, r in enumerate(out):
+        rng = np.random.default_rng(np.random.SeedSequence(5).spawn(k + 1)[k])
+        assert r["x"] == rng.standard_normal()
