@@ -9,7 +9,7 @@ import shutil
 import pytest
 
 from armtune.experiments.registry import experiment_names, get_experiment
-from armtune.experiments.runner import reproduce
+from armtune.results.runner import reproduce
 
 from .finite import nonfinite
 

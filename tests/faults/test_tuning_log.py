@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from armtune.controllers import ComputedTorquePD
+from armtune.control import ComputedTorquePD
 from armtune.errors import ResultsError
 from armtune.sim.scenario import ScenarioConfig
 from armtune.tuning import GainSpace, tune

@@ -20,7 +20,7 @@ import pytest
 
 from armtune.disturbances import Disturbance, make_disturbance
 from armtune.disturbances.presets import PRESETS
-from armtune.motions import kinds
+from armtune.motion import kinds
 from armtune.robot.model import ARRAY_FIELDS
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.sim.sensing import Sensing
