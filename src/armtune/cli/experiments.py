@@ -9,7 +9,7 @@ from typing import Any
 import typer
 from rich.table import Table
 
-from armtune.cli.app import app, console, err_console, handle_errors
+from armtune.cli.app import app, console, err_console, handle_errors, stop_status, stop_word
 from armtune.cli.progress import _print_summaries, _step_bars, _StepBars, _StepLines
 
 
@@ -31,13 +31,13 @@ def _run_and_report(
         else:
             with _step_bars() as bars:
                 outcome = job(_StepBars(bars))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         err_console.print(
-            f"interrupted; the finished work is saved in {folder}. Resume with: {resume_hint}",
+            f"{stop_word(exc)}; the finished work is saved in {folder}. Resume with: {resume_hint}",
             highlight=False,
             soft_wrap=True,
         )
-        raise typer.Exit(130) from None
+        raise typer.Exit(stop_status(exc)) from None
     outcomes = getattr(outcome, "outcomes", (outcome,))
     page, note = build_report_if_available(folder) if report else (None, "report skipped (--no-report)")
     wall = time.perf_counter() - t0

@@ -8,7 +8,7 @@ import typer
 from rich.table import Table
 
 from armtune._io import atomic_write_json
-from armtune.cli.app import app, console, err_console, handle_errors
+from armtune.cli.app import app, console, err_console, handle_errors, stop_status
 from armtune.cli.progress import _progress_bar
 from armtune.cli.simulate import (
     _ARMATURE,
@@ -221,12 +221,12 @@ def tune(
                 robust=rob,
                 requirements=requirements,
             )
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             err_console.print(
                 f"stopped; the evaluations so far are saved. Resume with: armtune tune --out {out} "
                 "--resume (and the same options)"
             )
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop_status(exc)) from None
     atomic_write_json(folder / "tuning.json", res.as_dict() | {"timing": res.timing()})
     evals, best = res.convergence()
     plot_convergence(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
@@ -362,12 +362,12 @@ def _tune_pareto(
                 robust=robust,
                 requirements=requirements,
             )
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             err_console.print(
                 f"stopped; the evaluations so far are saved. Resume with: armtune tune --pareto --out {out} "
                 "--resume (and the same options)"
             )
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop_status(exc)) from None
     res.to_frame().to_csv(folder / "pareto.csv", index=False)
     atomic_write_json(folder / "pareto.json", res.as_dict())
     res.plot(folder / "pareto.png")
