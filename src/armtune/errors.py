@@ -99,7 +99,7 @@ class CampaignError(ArmtuneError, RuntimeError):
         self.failures = tuple(failures)
 
 
-# --- optimisation details (issue 4) ---------------------------------------------------------
+# --- optimisation details ------------------------------------------------------------------
 class InvalidBoundsError(OptimizationError):
     """Box bounds are malformed: wrong shape, non-finite, or a lower bound above its upper bound."""
 
@@ -112,7 +112,7 @@ class PopulationSizeError(OptimizationError):
     """A population is too small for the algorithm (e.g. the four DBO roles need one beetle each)."""
 
 
-# --- disturbances and metrics (issue 3) ----------------------------------------------------
+# --- disturbances and metrics --------------------------------------------------------------
 class DisturbanceError(ArmtuneError, ValueError):
     """A disturbance, sensor-noise or model-mismatch request is malformed (shapes, rates, NaN)."""
 

@@ -183,7 +183,7 @@ def test_gain_margin_puts_the_poles_on_the_unit_circle(law):
 
 
 def _simulate_spec(kp, kd, joint, loop, law, steps):
-    """The sensing model of SENSING.md step by step; a unit torque impulse on the command at k = 0."""
+    """The sensing model of armtune.sim.sensing step by step; a unit torque impulse on the command at k=0."""
     Ad, Bd = _zoh(joint.inertia, joint.viscous, loop.dt)
     K = feedback_gain(kp, kd, joint.scale, law)
     x = np.zeros(2)

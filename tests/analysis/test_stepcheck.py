@@ -123,7 +123,7 @@ SLOW = {
 
 
 def _char_poly_roots(k1, k2, m, dt, sensing):
-    """Closed-loop poles of one joint from its transfer functions in z (SENSING.md), b = 0:
+    """Closed-loop poles of one joint from its transfer functions in z (armtune.sim.sensing), b = 0:
     1 + z^-d Lag(z) (k1 Gq(z) + k2 V(z)) = 0 with the ZOH double integrator
     Gq = dt^2 (z + 1) / (2 m (z - 1)^2), Gv = dt / (m (z - 1)), a first-order section
     c z / (z - (1 - c)), the backward difference (z - 1) / (z dt)."""

@@ -7,7 +7,7 @@ zero-order hold. The measured position goes through the velocity estimator (the 
 the backward difference of the position through a first- or second-order low-pass), the PD law
 (multiplied by the nominal inertia ``m0_j`` for the computed-torque laws, by 1 for independent-joint
 PD), a delay of ``d`` samples and the first-order actuator lag, exactly as the simulator's sensing
-model describes them (``/work/SENSING.md``, mirrored in :class:`LoopParameters`). The feedforward and
+model describes them (:mod:`armtune.sim.sensing`, mirrored in :class:`LoopParameters`). The feedforward and
 the reference are exogenous, so the tracking error obeys the same loop.
 
 The open loop ``G`` from the commanded torque to the measured ``(q_m, v)`` is built once per joint and

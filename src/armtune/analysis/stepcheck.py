@@ -185,9 +185,9 @@ def closed_loop_matrix(gain: np.ndarray, m: float, b: float, dt: float, sensing:
     Returns
     -------
     ndarray, shape (..., nx, nx)
-        State ``(q, qd, q_m[k-1], filter sections, commands tau_c[k-1..k-d], lag output)``: the
-        kernel's recursions of ``SENSING.md`` (backward difference, low-pass sections, delay, exact
-        lag, ZOH plant), the same loop as :func:`armtune.analysis.stability.open_loop` closed by the PD.
+        State ``(q, qd, q_m[k-1], filter sections, commands tau_c[k-1..k-d], lag output)``: the kernel's
+        recursions of :mod:`armtune.sim.sensing` (backward difference, low-pass sections, delay, exact lag,
+        ZOH plant), the same loop as :func:`armtune.analysis.stability.open_loop` closed by the PD.
     """
     Ad, Bd = _zoh(m, b, dt)
     order, d, diff = sensing.filter_order, sensing.delay, sensing.difference

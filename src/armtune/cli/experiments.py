@@ -244,9 +244,7 @@ def reproduce(
     experiments: list[str] = typer.Argument(
         None, help="Experiments to run (see armtune config list; default all).", show_default=False
     ),
-    full: bool = typer.Option(
-        False, "--full", help="The paper's budgets (about 11 min on two cores, Table 1 most of it)."
-    ),
+    full: bool = typer.Option(False, "--full", help="The paper's budgets (Table 1 takes most of the time)."),
     out: str = typer.Option(
         "", "--out", help="Results folder (default results/reproduce, with --full results/reproduce-full)."
     ),

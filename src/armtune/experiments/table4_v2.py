@@ -85,7 +85,7 @@ EXPERIMENT_ID = "table4-v2"
 ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
 #: The rows whose gains are tuned, and the template of each.
 TUNED = {"best fixed PD": "pd", "DBO-fuzzy-PD": "fuzzy"}
-#: An optimum within this fraction of its box's range from a bound is flagged (the issue's 1 %).
+#: An optimum within this fraction of its box's range from a bound is flagged.
 EDGE_FLAG = 0.01
 #: Every tuned coordinate should lie at least this fraction of the range from both bounds.
 INSIDE = 0.02

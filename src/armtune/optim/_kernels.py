@@ -5,12 +5,9 @@ The public update rules (:func:`armtune.optim.dbo.ball_rolling`, :func:`armtune.
 that runs the same row kernels, so the tested rules and the production path share their arithmetic.
 
 Why compiled: the rules act on a population of 30, so their NumPy formulation was bound by the cost of a
-NumPy call (about 2 us here), not by arithmetic; a DBO iteration made about 70 of them. A fused kernel is
-one call of about 2-3 us (argument unboxing) whatever the population. Measured with
-``benchmarks/bench_optim.py`` (population 30, 15,000 evaluations, trivial objective, best of 7, on the
-2-core development VM; niapy's GWO at 66-72 us per evaluation in the same runs), the cost per evaluation
-went from about 6.4 / 7.3 us (d = 2 / 30) to about 2.9 / 3.7 us for I-DBO, and from about 2.6 / 3.9 us to
-about 1.2 / 2.2 us for GWO; what is left is mostly the evaluator (two batches per DBO iteration), the
+NumPy call, not by arithmetic; a DBO iteration made about 70 of them. A fused kernel is one call
+(argument unboxing) whatever the population; ``benchmarks/bench_optim.py`` measures the cost per
+evaluation against niapy's. What is left is mostly the evaluator (two batches per DBO iteration), the
 objective and the random draws. The kernels are pure functions of arrays and the random draws; the draws
 themselves stay NumPy ``Generator`` calls in the classes, in the same order and shapes as before.
 

@@ -20,10 +20,9 @@ design is chosen and the histories are recorded exactly as for the other algorit
   :mod:`armtune.optim.cma`, bitwise equal to ``cmaes`` 0.13.1's and pycma's (tested generation by
   generation against both packages): the packages' Python overhead per generation (sorting tuples,
   per-solution asserts, ``np.all`` wrappers, pycma re-deriving its bounds) was most of a run's cost.
-  With the one-BLAS-thread limit entered once per run instead of around every ask and tell, a
-  pressure-vessel run (15,000 evaluations) takes 0.26 s instead of 0.44 s (SciPy DE: 0.14 s; with
-  pycma's step-size rate ``bench_optim.py`` measured 0.43 s against DE's 0.25 s on a busier VM,
-  ``cmaes_over_de = 1.70``, and ``bench_cmaes.py`` the pycma engine 5.3 times as long).
+  The one-BLAS-thread limit is entered once per run instead of around every ask and tell
+  (``benchmarks/bench_optim.py`` and ``benchmarks/bench_cmaes.py`` measure a run against SciPy's DE
+  and the pycma engine).
   Its step-size learning rate ``c_sigma`` and damping ``d_sigma`` are pycma's (``step_size="pycma"``,
   the default from ``table1-v3`` on; :func:`~armtune.optim.cma.pycma_step_size`), everything else is
   the ``cmaes`` package's. With the package's own two (``step_size="cmaes"``, ``table1-v2``'s engine)
@@ -268,8 +267,8 @@ class PyCMAES(Algorithm):
     -----
     Evaluations: ``lambda`` per generation, none before the first. Each restart draws its start from
     the run's generator; ``cma``'s sampler draws from it too. ``cma``'s eigendecompositions run with
-    one BLAS thread (threadpoolctl): on a 2-core machine OpenBLAS's threading made a 30 x 30 ``eigh``
-    about 100 times slower (16 ms against 0.14 ms).
+    one BLAS thread (threadpoolctl): OpenBLAS's threading makes a small ``eigh`` much slower than one
+    thread does.
     """
 
     name: ClassVar[str] = "cmaes-pycma"
@@ -378,10 +377,10 @@ class CMAES(PyCMAES):
     set to pycma's). Each restart draws its mean from the run's generator.
 
     The whole run, the evaluations included, runs with one BLAS thread (threadpoolctl, entered once in
-    :meth:`run`, left when the run ends): without it a 30-dimensional run cost 920 us per evaluation
-    on the loaded 2-core VM, and entering the limit around every ask and tell (about 10 us each, two
-    a generation) cost about 0.04 s of a 0.44 s pressure-vessel run. The objective's own BLAS calls
-    run under the limit too; the numbers are the same (Table 1 and ``armtune tune`` outputs compared).
+    :meth:`run`, left when the run ends): without it BLAS threads contend with the evaluator's, and entering
+    the limit around every ask and tell (two a generation) costs a noticeable share of a run. The
+    objective's own BLAS calls run under the limit too; the numbers are the same (Table 1 and ``armtune
+    tune`` outputs compared).
     """
 
     name: ClassVar[str] = "cmaes"

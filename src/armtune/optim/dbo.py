@@ -46,16 +46,15 @@ I-DBO (:class:`IDBO`) is DBO with the good-point-set initialisation (eq. 12-13) 
 convergence factor ``R = (1 + cos(pi (t/T)^k)) / 2`` with ``k = 1.2`` (eq. 15), each switchable.
 
 Implementation. The arithmetic of every rule is compiled with Numba (:mod:`armtune.optim._kernels`): the
-public rules below wrap it, and the class runs one fused kernel per batch (worst / local best, the rule
-of each role, clipping) and one for storing a batch with the greedy selection. With a population of 30
-the NumPy formulation was bound by per-call overhead (~70 NumPy calls of ~2 us per iteration); measured
-with ``benchmarks/bench_optim.py`` (trivial objective, 15,000 evaluations, the same run's niapy GWO at
-66-72 us per evaluation) the cost per evaluation fell from 6.4 / 7.3 us to about 2.9 / 3.7 us at
-d = 2 / 30, most of what remains being the evaluator, the two evaluation batches per iteration and the
-random draws. The draws are unchanged NumPy ``Generator`` calls in the order documented in
-:class:`DBO`, and the kernels repeat the NumPy operations in order, so seeded results are bit-identical
-to the former NumPy implementation (``tests/optim/test_kernels.py``). The first use in a process loads
-the kernels from Numba's cache (about a second, once; compiling them after a change, about 10 s).
+public rules below wrap it, and the class runs one fused kernel per batch (worst / local best, the rule of
+each role, clipping) and one for storing a batch with the greedy selection. With a population of 30 the
+NumPy formulation was bound by per-call overhead (about 70 NumPy calls per iteration;
+``benchmarks/bench_optim.py`` measures the cost per evaluation against niapy's), most of what remains being
+the evaluator, the two evaluation batches per iteration and the random draws. The draws are unchanged NumPy
+``Generator`` calls in the order documented in :class:`DBO`, and the kernels repeat the NumPy operations in
+order, so seeded results are bit-identical to the NumPy formulation of the rules
+(``tests/optim/test_kernels.py``). The first use in a process loads the kernels from Numba's cache (they are
+compiled once after a change).
 
 References
 ----------

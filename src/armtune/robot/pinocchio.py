@@ -1,4 +1,4 @@
-"""Reference rigid-body dynamics and kinematics on Pinocchio: the ground truth of armtune.
+"""Rigid-body dynamics and kinematics on Pinocchio: the ground truth of armtune.
 
 Every faster path (the compiled kernel, generated code) is tested against these functions. They take
 one state at a time and favour clarity over speed. The Pinocchio model is built once per
@@ -9,7 +9,8 @@ Conventions
 * ``q, qd, qdd`` : ndarray, shape (n,), joint angles [rad], rates [rad/s], accelerations [rad/s^2].
 * The dynamics are those of the rigid chain plus the armature (rotor inertia on M's diagonal):
   ``M(q) qdd + C(q, qd) qd + G(q) = tau + J(q)^T F``. Joint friction is a plant property and is
-  applied by the simulator (:mod:`armtune.sim.plant`), not here.
+  applied by the simulator (the kernel, :mod:`armtune.sim.kernel.template`, and the Pinocchio loop,
+  :mod:`armtune.sim.pinocchio_loop`), not here.
 * ``f_ext`` is an external wrench applied *to* the flange, shape (6,): force [N] then moment [N m],
   both in world-aligned axes, the moment about the flange origin. It enters the joints as
   ``J(q)^T f_ext`` with the world-aligned flange Jacobian of :func:`jacobian`.

@@ -189,7 +189,7 @@ def _launch(kernel: ModuleType, bundles: tuple[tuple, ...], B: int) -> None:
 
     A chunk is about ``B / (16 threads)`` candidates: a tuner's population of 30 goes one candidate
     at a time, so the threads finish within one simulation of each other (with chunks of 4 on two
-    threads, one ran 16 simulations while the other ran 14); a chunk costs one ~10 us call.
+    threads, one ran 16 simulations while the other ran 14); a chunk costs one call.
     """
     threads = min(numba.get_num_threads(), B)
     if threads <= 1:

@@ -1,6 +1,6 @@
 """``Sensing``: the realistic loop's velocity estimate, control delay, actuator lag and torque-rate limit.
 
-One control period ``dt``; at step k (the model of ``SENSING.md``, in both engines):
+One control period ``dt``; at step k (in both engines):
 
 1. the measured position ``q_m[k]`` is the quantised noisy encoder reading (the disturbance's);
 2. the velocity is either the disturbance's noisy, quantised velocity (``velocity="noisy"``, the off

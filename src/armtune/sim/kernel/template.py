@@ -102,7 +102,7 @@ def _joints(a):
     """The number of joints: the constant ``N_JOINTS`` of a kernel generated for one chain, or the
     length of ``a`` (the generic dynamics). As a compile-time constant it lets LLVM unroll the
     per-joint loops of the step (the same operations in the same order: the same numbers bit for
-    bit, and a Table 4 simulation 9 % faster, 30.8 -> 28.1 ms on one thread)."""
+    bit; ``benchmarks/bench_sim.py`` measures the gain)."""
     if N_JOINTS > 0:
         return N_JOINTS
     return a.shape[0]
