@@ -175,3 +175,21 @@ def test_no_import_cycles(graph):
         if m not in state:
             dfs(m)
     assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_no_test_skips_when_an_armtune_module_fails_to_import():
+    """``pytest.importorskip`` is for optional third-party packages: on armtune's own modules it would
+    turn a broken import into a skip."""
+    tests = Path(__file__).resolve().parent
+    found = []
+    for path in sorted(tests.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            if (
+                isinstance(node, ast.Call)
+                and ast.unparse(node.func).endswith("importorskip")
+                and node.args
+                and isinstance(node.args[0], ast.Constant)
+                and str(node.args[0].value).split(".")[0] == "armtune"
+            ):
+                found.append(f"{path.relative_to(tests)}:{node.lineno}")
+    assert not found, "importorskip of armtune modules: " + ", ".join(found)

@@ -174,7 +174,8 @@ def test_closed_loop_matrix_has_the_poles_of_the_transfer_functions(options):
 
 
 def test_closed_loop_matrix_agrees_with_the_stability_module():
-    stability = pytest.importorskip("armtune.analysis.stability")
+    from armtune.analysis import stability
+
     for options in ({"delay": 2, "actuator_tau": 5e-3}, SLOW, REALISTIC):
         s = Sensing(**options)
         loop = stability.LoopParameters.from_sensing(s, 1e-3)

@@ -73,6 +73,7 @@ class Watched(RayExecutor):
         return super().map(tasks, progress=spy, **kw)
 
 
+@pytest.mark.slow
 def test_cluster_gives_the_local_tables(cluster, quick_toml, reference, tmp_path):
     ex = Watched()
     out = run_config(load_config(quick_toml), tmp_path / "ray", executor=ex)
@@ -107,6 +108,7 @@ def test_failing_task_on_the_cluster(cluster, tmp_path):
         assert got == canonical(helpers.draws(tasks[k].config, tasks[k].seed))
 
 
+@pytest.mark.slow
 def test_driver_killed_then_resumed(cluster, quick_toml, reference, tmp_path):
     """``armtune run --executor ray --address`` killed with SIGKILL after 4 checkpoints; --resume finishes."""
     out = tmp_path / "killed"
@@ -146,6 +148,7 @@ def test_driver_killed_then_resumed(cluster, quick_toml, reference, tmp_path):
     assert tables(out) == reference
 
 
+@pytest.mark.slow
 def test_node_removed_mid_campaign(cluster, quick_toml, reference, tmp_path):
     """After the first result, the other worker node (running a task) is removed: its task reruns."""
     nodes = {f"ray:{n.node_id}": n for n in cluster.worker_nodes}

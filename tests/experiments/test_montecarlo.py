@@ -172,6 +172,7 @@ def test_another_chunking_on_a_process_pool_gives_the_same_draws(tiny_run):
         np.testing.assert_array_equal(iae, tiny_run.iae[row])
 
 
+@pytest.mark.slow
 def test_the_ray_executor_gives_the_same_tables(tiny_run, tmp_path):
     pytest.importorskip("ray")
     from armtune.campaign import RayExecutor

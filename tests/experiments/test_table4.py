@@ -61,6 +61,7 @@ def test_table4_controllers_share_the_scenario_and_the_scheduler(small_run):
     assert res.robustness["PD"]["IAE"].shape == (3,)
 
 
+@pytest.mark.slow
 def test_killed_table4_resumes_bit_identical(small_run, tmp_path):
     def kill(p):
         if p.stage == "tuning" and p.iteration == 2:

@@ -225,6 +225,7 @@ def test_a_budget_some_algorithm_cannot_spend_is_refused_before_the_runs(tmp_pat
     preflight(tiny(algorithms=["idbo-tuning", "gp"], spaces=["shared"], budgets=[60]))
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_tables(tiny_run, tmp_path):
     pytest.importorskip("ray")
     _, local, _ = tiny_run

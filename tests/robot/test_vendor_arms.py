@@ -147,6 +147,7 @@ def _motion(spec, robot: RobotModel, duration: float = 2.0):
     return via_point_spline(times, points, start_velocity=[0.1, 0, 0, 0, 0, 0.1])
 
 
+@pytest.mark.slow
 def test_closed_loop_with_the_paper_disturbance(vendor):
     spec, robot = vendor
     motion = _motion(spec, robot)

@@ -53,6 +53,7 @@ def _config(tmp_path, arm: str, motion: str) -> str:
     return str(path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("arm", "motion"), list(MOTIONS))
 def test_config_check_and_run_on_a_vendor_arm(tmp_path, arm, motion):
     path = _config(tmp_path, arm, motion)

@@ -41,6 +41,7 @@ def _rel(a: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(a - ref)) / max(np.max(np.abs(ref)), 1e-300))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dynamics", ["generated", "generic"])
 @pytest.mark.parametrize("name", list(ARMS))
 def test_kernel_dynamics_match_pinocchio_at_random_states(name, dynamics):

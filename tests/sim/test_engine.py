@@ -83,6 +83,7 @@ def test_integrators_and_substeps_agree_with_reference(arm, short_motion, rng, i
     assert k.integrator == integrator and k.substeps == 3
 
 
+@pytest.mark.slow
 def test_generated_and_generic_dynamics_agree(arm, short_motion, rng):
     dist = rough_disturbance(len(short_motion.t), 6, rng)
     plant = _plant(arm, friction=True)

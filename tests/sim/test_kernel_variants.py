@@ -71,6 +71,7 @@ def test_features_of_a_request(arm, short_motion):
     assert "wrench" in kernel_features(prepare(arm, short_motion, ComputedTorquePD(), disturbance=signed))
 
 
+@pytest.mark.slow
 def test_plain_variant_equals_general_kernel(arm, short_motion):
     req = _plain(arm, short_motion)
     special, general = run_kernel(req), run_kernel(req, features=ALL_FEATURES)
@@ -80,6 +81,7 @@ def test_plain_variant_equals_general_kernel(arm, short_motion):
     assert plain is not load_kernel(arm) and plain.FRICTION is False and load_kernel(arm).FRICTION is True
 
 
+@pytest.mark.slow
 def test_full_feature_job_on_a_partly_specialised_variant(arm, short_motion):
     """The full job on the general kernel; without its wrench, on the variant that lacks only the wrench."""
     req = _full(arm, short_motion)
@@ -171,6 +173,7 @@ def test_the_loop_is_compiled_without_reference_counting(arm, short_motion):
         assert f.targetoptions.get("_nrt") is False, f.py_func.__name__
 
 
+@pytest.mark.slow
 def test_dynamics_replay_reproduces_the_kernel_states(arm, short_motion):
     """The benchmark's dynamics-only loop takes the kernel's own plant steps (friction on here)."""
     plant = ModelMismatch(viscous=1.0, coulomb=0.5).apply(arm)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from armtune.control import ComputedTorquePD
 from armtune.motion import minimum_jerk_move
@@ -12,6 +13,7 @@ from armtune.sim import simulate
 from ..helpers import THREE_JOINT_URDF as URDF
 
 
+@pytest.mark.slow
 def test_urdf_arm_kernel_matches_reference_engine():
     plant = from_urdf(URDF, armature=[0.02, 0.01, 0.005])
     nominal = plant.without_friction()
