@@ -1,4 +1,5 @@
-"""File writing shared by every layer: atomic text and JSON writes, the JSON encoder, package versions.
+"""File writing shared by every layer: atomic text and JSON writes, the JSON encoder, package versions,
+and :func:`fmt`, the number format of every table.
 
 A write goes to a temporary file in the target's folder (``.<name>.<random>.tmp``), is flushed to
 disk, and is moved into place with :func:`os.replace`, so a reader (or a resumed run after a crash)
@@ -88,6 +89,21 @@ def atomic_write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]]) -> Pat
     return atomic_write_text(path, buf.getvalue())
 
 
+def fmt(x: Any, digits: int = 4, *, nan: str = "-") -> str:
+    """A number in ``digits`` significant digits for a table: ``nan`` for NaN and None, ``inf`` and
+    ``-inf`` kept, booleans as ``yes`` / ``no``."""
+    if x is None:
+        return nan
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    x = float(x)
+    if np.isnan(x):
+        return nan
+    if not np.isfinite(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.{digits}g}"
+
+
 def package_versions(names: Iterable[str] = DEPENDENCIES) -> dict[str, str]:
     """Installed versions of ``names`` (``"not installed"`` where missing)."""
     out = {}
@@ -111,6 +127,7 @@ __all__ = [
     "atomic_write_json",
     "atomic_write_text",
     "dumps_json",
+    "fmt",
     "json_default",
     "package_versions",
     "runtime_versions",

@@ -7,6 +7,7 @@ from typing import Literal
 
 import numpy as np
 
+from armtune._io import fmt
 from armtune.errors import DisturbanceError
 
 Space = Literal["force", "moment"]
@@ -129,5 +130,5 @@ def _horizon(T: object, dt: object) -> tuple[int, float]:
     return _check_int(T, "T (number of samples)", 1), _check_dt(dt)
 
 
-def _fmt(values: np.ndarray) -> str:
-    return "[" + ", ".join(f"{v:.3g}" for v in values) + "]"
+def _vector(values: np.ndarray) -> str:
+    return "[" + ", ".join(fmt(v, 3, nan="nan") for v in values) + "]"

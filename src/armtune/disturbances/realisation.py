@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from armtune.disturbances._checks import _check_dt, _check_int, _check_vector, _fmt
+from armtune.disturbances._checks import _check_dt, _check_int, _check_vector, _vector
 from armtune.disturbances.wrenches import WRENCH_LABELS
 from armtune.errors import DisturbanceError
 
@@ -309,9 +309,12 @@ class Disturbance:
             f"  flange force |F|: peak {f.max():.4g} N, RMS {np.sqrt(np.mean(f * f)):.4g} N, "
             f"integral of |F| dt up to {impulse.max():.4g} N s",
             f"  flange moment |M|: peak {mo.max():.4g} N m, RMS {np.sqrt(np.mean(mo * mo)):.4g} N m",
-            "  q noise std [rad]: " + _fmt(np.std(self.q_noise, axis=(0, 1))),
-            "  qd noise std [rad/s]: " + _fmt(np.std(self.qd_noise, axis=(0, 1))),
-            "  quantisation q [rad]: " + _fmt(self.q_quantum) + "; qd [rad/s]: " + _fmt(self.qd_quantum),
+            "  q noise std [rad]: " + _vector(np.std(self.q_noise, axis=(0, 1))),
+            "  qd noise std [rad/s]: " + _vector(np.std(self.qd_noise, axis=(0, 1))),
+            "  quantisation q [rad]: "
+            + _vector(self.q_quantum)
+            + "; qd [rad/s]: "
+            + _vector(self.qd_quantum),
         ]
         return "\n".join(lines)
 

@@ -44,7 +44,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field
 
-from armtune._io import atomic_write_json, atomic_write_text
+from armtune._io import atomic_write_json, atomic_write_text, fmt
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -546,10 +546,6 @@ def run_montecarlo(
 
 
 # --- output ---------------------------------------------------------------------------------
-def _fmt(x: float, digits: int = 4) -> str:
-    return f"{x:.{digits}g}" if np.isfinite(x) else str(x)
-
-
 def _csv(rows: Sequence[Sequence[Any]]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -590,7 +586,7 @@ def markdown(res: MonteCarloResult) -> str:
     ]
     for row in ROWS:
         cells = [
-            f"{_fmt(v['value'])} [{_fmt(v['ci_low'])}, {_fmt(v['ci_high'])}]"
+            f"{fmt(v['value'], nan='nan')} [{fmt(v['ci_low'], nan='nan')}, {fmt(v['ci_high'], nan='nan')}]"
             for v in (res.statistics[row][s] for s in STATISTICS)
         ]
         lines.append(f"| {row} | " + " | ".join(cells) + f" | {int(res.ok[row].sum())}/{m.draws} |")

@@ -31,7 +31,7 @@ import numpy as np
 
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
-from armtune._io import json_default, runtime_versions
+from armtune._io import fmt, json_default, runtime_versions
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -490,16 +490,6 @@ def _tests(cfg: Table1Config, results: dict[Cell, list[Result]]) -> dict[str, An
 
 
 # --- output ---------------------------------------------------------------------------------
-def _fmt(v: Any, digits: int = 10) -> str:
-    if isinstance(v, (bool, np.bool_)):
-        return "yes" if v else "no"
-    if isinstance(v, (float, np.floating)):
-        if np.isnan(v):
-            return "-"
-        return f"{v:.{digits}g}"
-    return str(v)
-
-
 def _run_rows(res: Table1Result) -> list[dict[str, Any]]:
     out = []
     for (h, p, a), runs in res.results.items():
@@ -634,8 +624,8 @@ def closing_note(res: Table1Result) -> str:
                 verdict = {"better": "worse than DBO", "worse": "better than DBO"}.get(
                     r["verdict"], "no significant difference"
                 )
-                parts.append(f"{r['other']} {_fmt(m, 8)} ({verdict}, p = {r['pvalue_holm']:.2g})")
-            lines.append(f"- {p}: DBO {_fmt(dbo_mean, 8)}; " + "; ".join(parts) + ".")
+                parts.append(f"{r['other']} {fmt(m, 8)} ({verdict}, p = {r['pvalue_holm']:.2g})")
+            lines.append(f"- {p}: DBO {fmt(dbo_mean, 8)}; " + "; ".join(parts) + ".")
     return "\n".join(lines)
 
 
@@ -691,26 +681,29 @@ def markdown(res: Table1Result) -> str:
                 L.append("|---|---|---|---|---|---|---|---|---|---|")
             for a in cfg.algorithms:
                 r = res.row(h, p, a)
-                rank = _fmt(fr["mean_ranks"][a], 3) if fr else "-"
+                rank = fmt(fr["mean_ranks"][a], 3) if fr else "-"
                 w = wil.get(a)
                 vs = "-" if w is None else f"{_verdict_word(w['verdict'])} ({w['pvalue_holm']:.2g})"
                 if h == "paper-penalty":
                     L.append(
-                        f"| {a} | {_fmt(r['best_fitness'])} | {_fmt(r['rel_error_vs_paper'], 3)} | "
-                        f"{_fmt(r['f_at_best_fitness'])} | {_fmt(r['violation_at_best_fitness'], 3)} | "
+                        f"| {a} | {fmt(r['best_fitness'], 10)} | {fmt(r['rel_error_vs_paper'], 3)} | "
+                        f"{fmt(r['f_at_best_fitness'], 10)} | {fmt(r['violation_at_best_fitness'], 3)} | "
                         f"{'yes' if r['feasible_at_best_fitness'] else '**INFEASIBLE**'} | "
-                        f"{_fmt(r['mean'])} | "
-                        f"{_fmt(r['median'])} | {_fmt(r['worst'])} | {_fmt(r['std'], 4)} | {rank} | {vs} |"
+                        f"{fmt(r['mean'], 10)} | "
+                        f"{fmt(r['median'], 10)} | {fmt(r['worst'], 10)} | {fmt(r['std'], 4)} | {rank} | "
+                        f"{vs} |"
                     )
                 else:
                     L.append(
-                        f"| {a} | {_fmt(r['best'])} | {_fmt(r['gap_to_optimum'], 3)} | {_fmt(r['mean'])} | "
-                        f"{_fmt(r['median'])} | {_fmt(r['worst'])} | {_fmt(r['std'], 4)} | "
+                        f"| {a} | {fmt(r['best'], 10)} | {fmt(r['gap_to_optimum'], 3)} | "
+                        f"{fmt(r['mean'], 10)} | "
+                        f""
+                        f"{fmt(r['median'], 10)} | {fmt(r['worst'], 10)} | {fmt(r['std'], 4)} | "
                         f"{r['feasible_runs']}/{r['runs']} | {rank} | {vs} |"
                     )
             L.append(
                 "| paper (I-DBO, printed) | "
-                + _fmt(prob.paper_value)  # type: ignore[attr-defined]
+                + fmt(prob.paper_value, 10)  # type: ignore[attr-defined]
                 + " |"
                 + " |" * (11 if h == "paper-penalty" else 9)
             )

@@ -39,7 +39,7 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
 from armtune._io import atomic_write_json as _atomic_json
-from armtune._io import atomic_write_text
+from armtune._io import atomic_write_text, fmt
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
@@ -421,12 +421,6 @@ def _stopped(res: Table4Result, row: str) -> str:
     return "" if state == "ok" else f" ({state})"
 
 
-def _fmt(x: float) -> str:
-    if not np.isfinite(x):
-        return str(x)
-    return f"{x:.4g}"
-
-
 def table_rows(res: Table4Result) -> list[dict[str, Any]]:
     """One row per controller, joint (1..n and 'total') and metric."""
     rows = []
@@ -486,8 +480,10 @@ def markdown(res: Table4Result) -> str:
     for row in ROWS:
         p = PAPER_TABLE4[row]
         lines.append(
-            f"| {row}{_stopped(res, row)} | {_fmt(res.total(row, 'ISE'))} | {_fmt(res.total(row, 'IAE'))} | "
-            f"{_fmt(res.total(row, 'ISE_sum'))} | {_fmt(res.total(row, 'IAE_sum'))} | "
+            f"| {row}{_stopped(res, row)} | {fmt(res.total(row, 'ISE'), nan='nan')} | "
+            f"{fmt(res.total(row, 'IAE'), nan='nan')} | "
+            f""
+            f"{fmt(res.total(row, 'ISE_sum'), nan='nan')} | {fmt(res.total(row, 'IAE_sum'), nan='nan')} | "
             f"{p['ISE']} | {p['IAE']} |"
         )
     lines += [
@@ -499,7 +495,7 @@ def markdown(res: Table4Result) -> str:
         "|---|---|---|---|---|",
     ]
     for row, e in flange_errors(res).items():
-        lines.append(f"| {row} | " + " | ".join(_fmt(e[k]) for k in CARTESIAN_COLUMNS) + " |")
+        lines.append(f"| {row} | " + " | ".join(fmt(e[k], nan="nan") for k in CARTESIAN_COLUMNS) + " |")
     ratio = res.total("PD", "IAE") / res.total("DBO-fuzzy-PD", "IAE")
     lines += [
         "",
@@ -512,7 +508,9 @@ def markdown(res: Table4Result) -> str:
     ]
     for row in ROWS:
         lines.append(
-            f"| {row}{_stopped(res, row)} | " + " | ".join(_fmt(v) for v in res.per_joint(row, "IAE")) + " |"
+            f"| {row}{_stopped(res, row)} | "
+            + " | ".join(fmt(v, nan="nan") for v in res.per_joint(row, "IAE"))
+            + " |"
         )
     lines.append(
         "| DBO-fuzzy-PD (paper) | "
@@ -539,8 +537,11 @@ def markdown(res: Table4Result) -> str:
             r = res.robustness[row]
             iae, ise = r["IAE"], r["ISE"]
             lines.append(
-                f"| {row} | {_fmt(iae.mean())} | {_fmt(iae.std())} | {_fmt(iae.min())} | {_fmt(iae.max())} | "
-                f"{_fmt(ise.mean())} | {_fmt(ise.std())} | {int(r['ok'].sum())}/{len(iae)} |"
+                f"| {row} | {fmt(iae.mean(), nan='nan')} | {fmt(iae.std(), nan='nan')} | "
+                f"{fmt(iae.min(), nan='nan')} | {fmt(iae.max(), nan='nan')} | "
+                f""
+                f"{fmt(ise.mean(), nan='nan')} | {fmt(ise.std(), nan='nan')} | "
+                f"{int(r['ok'].sum())}/{len(iae)} |"
             )
         lines.append("")
     lines += ["## Orderings", ""]
@@ -555,7 +556,9 @@ def markdown(res: Table4Result) -> str:
     ]
     for name, r in res.readings.items():
         lines.append(
-            f"| {name} | {_fmt(r['IAE'])} | {_fmt(r['ISE'])} | {_fmt(r['max_abs_error'])} | {r['status']} |"
+            f"| {name} | {fmt(r['IAE'], nan='nan')} | {fmt(r['ISE'], nan='nan')} | "
+            f"{fmt(r['max_abs_error'], nan='nan')} | "
+            f"{r['status']} |"
         )
     lines += [
         "",

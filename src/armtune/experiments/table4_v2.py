@@ -51,6 +51,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, field_validator
 
+from armtune._io import fmt
 from armtune.control import ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExperimentConfigFile
@@ -429,10 +430,6 @@ def _paper_plant(cfg: Table4V2Config) -> dict[str, SimulationResult]:
 
 
 # --- tables -----------------------------------------------------------------------------------
-def _fmt(x: float, digits: int = 4) -> str:
-    return f"{x:.{digits}g}" if np.isfinite(x) else str(x)
-
-
 def edge_flags(res: Table4V2Result) -> dict[str, dict[str, Any]]:
     """Per tuned row: its gains, the distance of each to the nearer bound (fraction of the range),
     whether it is flagged (within 1 %), whether it is strictly inside (2 % or more), and the landscape's
@@ -532,14 +529,18 @@ def markdown(res: Table4V2Result) -> str:
     for row in ROWS:
         kp, kd = res.controllers[row].gains(n)
         gains = (
-            (_fmt(kp[0]), _fmt(kd[0]))
+            (fmt(kp[0], nan="nan"), fmt(kd[0], nan="nan"))
             if np.ptp(kp) == 0 and np.ptp(kd) == 0
-            else ("per joint " + ", ".join(_fmt(v, 3) for v in kp), ", ".join(_fmt(v, 3) for v in kd))
+            else (
+                "per joint " + ", ".join(fmt(v, 3, nan="nan") for v in kp),
+                ", ".join(fmt(v, 3, nan="nan") for v in kd),
+            )
         )
         lines.append(
-            f"| {row} | {gains[0]} | {gains[1]} | {_fmt(res.total(row, 'IAE'))} | "
-            f"{_fmt(res.total(row, 'ISE'))} "
-            f"| {_fmt(res.total(row, 'torque_rate_sq'))} | {_fmt(res.cost(row))} | {outcome(res.runs[row])} |"
+            f"| {row} | {gains[0]} | {gains[1]} | {fmt(res.total(row, 'IAE'), nan='nan')} | "
+            f"{fmt(res.total(row, 'ISE'), nan='nan')} "
+            f"| {fmt(res.total(row, 'torque_rate_sq'), nan='nan')} | {fmt(res.cost(row), nan='nan')} | "
+            f"{outcome(res.runs[row])} |"
         )
     g = scheduling_gains(res)
     lines += [
@@ -567,9 +568,12 @@ def markdown(res: Table4V2Result) -> str:
     for row, e in edge_flags(res).items():
         d = e["bound_distance"]
         lines.append(
-            f"| {row} | {_fmt(e['kp'])} | {_fmt(e['kd'])} | {100 * d[0]:.1f} %, {100 * d[1]:.1f} % | "
+            f"| {row} | {fmt(e['kp'], nan='nan')} | {fmt(e['kd'], nan='nan')} | {100 * d[0]:.1f} %, "
+            f"{100 * d[1]:.1f} % | "
+            f""
             f"{'**yes**' if e['on_edge'] else 'no'} | {'yes' if e['inside'] else '**no**'} | "
-            f"({_fmt(e['grid_minimum'][0])}, {_fmt(e['grid_minimum'][1])}) | {e['grid_cells_from_tuned']} |"
+            f"({fmt(e['grid_minimum'][0], nan='nan')}, {fmt(e['grid_minimum'][1], nan='nan')}) | "
+            f"{e['grid_cells_from_tuned']} |"
         )
     lim = stability_limits(res)
     lines += [
@@ -579,8 +583,8 @@ def markdown(res: Table4V2Result) -> str:
         "",
         "## Stability (the loop linearised about the motion at the DBO-fuzzy-PD base gains)",
         "",
-        f"Largest stable Kp on the region grid: {_fmt(lim['kp_max'])} 1/s^2; largest stable Kd: "
-        f"{_fmt(lim['kd_max'])} 1/s"
+        f"Largest stable Kp on the region grid: {fmt(lim['kp_max'], nan='nan')} 1/s^2; largest stable Kd: "
+        f"{fmt(lim['kd_max'], nan='nan')} 1/s"
         + (
             " - the Kp limit lies far beyond the paper's [0, 200]^2, so the box is widened to the stable "
             "region."
@@ -588,8 +592,8 @@ def markdown(res: Table4V2Result) -> str:
             else "."
         ),
         f"Margins at the tuned gains: smallest phase margin "
-        f"{_fmt(float(np.nanmin(res.margins.phase_margin)))} "
-        f"deg, smallest gain margin {_fmt(float(np.nanmin(res.margins.gain_margin)))} "
+        f"{fmt(float(np.nanmin(res.margins.phase_margin)), nan='nan')} "
+        f"deg, smallest gain margin {fmt(float(np.nanmin(res.margins.gain_margin)), nan='nan')} "
         f"(stable: {res.margins.stable}); per joint in margins.csv and margins.png.",
         "",
     ]
@@ -605,7 +609,7 @@ def markdown(res: Table4V2Result) -> str:
         for row in ROWS:
             r = res.robustness[row]
             lines.append(
-                f"| {row} | {_fmt(r['IAE'].mean())} | {_fmt(r['IAE'].std())} | "
+                f"| {row} | {fmt(r['IAE'].mean(), nan='nan')} | {fmt(r['IAE'].std(), nan='nan')} | "
                 f"{int(r['ok'].sum())}/{len(r['IAE'])} |"
             )
         lines.append("")
@@ -622,8 +626,11 @@ def markdown(res: Table4V2Result) -> str:
         ]
         for r in paper_plant_rows(res):
             lines.append(
-                f"| {r['row']} | {_fmt(r['ISE'])} | {_fmt(r['IAE'])} | {100 * r['joint6_IAE_share']:.0f} % | "
-                f"{_fmt(r['ISE_over_IAE'], 3)} | {_fmt(r['max_error_joint6'], 3)} | {r['status']} |"
+                f"| {r['row']} | {fmt(r['ISE'], nan='nan')} | {fmt(r['IAE'], nan='nan')} | "
+                f"{100 * r['joint6_IAE_share']:.0f} % | "
+                f""
+                f"{fmt(r['ISE_over_IAE'], 3, nan='nan')} | {fmt(r['max_error_joint6'], 3, nan='nan')} | "
+                f"{r['status']} |"
             )
         p = PAPER_TABLE4
         lines += [
@@ -643,7 +650,7 @@ def markdown(res: Table4V2Result) -> str:
         "",
         *(
             f"- {row}: {t[row].optimizer.n_evals} evaluations in {t[row].optimizer.n_iters} iterations "
-            f"({t[row].failures} candidates stopped as failed), cost {_fmt(t[row].cost)}."
+            f"({t[row].failures} candidates stopped as failed), cost {fmt(t[row].cost, nan='nan')}."
             for row in TUNED
         ),
         "",

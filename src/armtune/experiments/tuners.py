@@ -43,7 +43,7 @@ from pydantic import Field, field_validator
 
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
-from armtune._io import json_default, runtime_versions
+from armtune._io import fmt, json_default, runtime_versions
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -666,14 +666,6 @@ def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
 
 
 # --- output ---------------------------------------------------------------------------------
-def _fmt(v: Any, digits: int = 6) -> str:
-    if isinstance(v, (float, np.floating)):
-        if np.isnan(v):
-            return "-"
-        return f"{v:.{digits}g}"
-    return str(v)
-
-
 def run_rows(res: TunersResult) -> list[dict[str, Any]]:
     """One row per run: final cost, simulations, failures and the tuned vector."""
     out = []
@@ -795,10 +787,10 @@ def markdown(res: TunersResult) -> str:
                     else f"{_verdict(r['verdict'])} ({r['pvalue_holm']:.2g})"
                 )
                 L.append(
-                    f"| {r['algorithm']} | {_fmt(row['best'])} | {_fmt(row['median'])} | "
-                    f"{_fmt(row['mean'])} | {_fmt(row['worst'])} | {_fmt(row['std'], 3)} | "
-                    f"{_fmt(row['mean_simulations'])} | "
-                    f"{row['failed_candidates']} | {_fmt(r['mean_rank'], 3)} | {vs} |"
+                    f"| {r['algorithm']} | {fmt(row['best'], 6)} | {fmt(row['median'], 6)} | "
+                    f"{fmt(row['mean'], 6)} | {fmt(row['worst'], 6)} | {fmt(row['std'], 3)} | "
+                    f"{fmt(row['mean_simulations'], 6)} | "
+                    f"{row['failed_candidates']} | {fmt(r['mean_rank'], 3)} | {vs} |"
                 )
             fr = res.tests["friedman"].get(key)
             if fr:
@@ -838,7 +830,7 @@ def closing_note(res: TunersResult) -> str:
         fr = res.tests["friedman"].get(f"{s}/{b}")
         lines.append(
             f"- {SPACE_TITLES[s]}, {b} simulations: best mean rank {top['algorithm']} (median cost "
-            f"{_fmt(top['median'])})"
+            f"{fmt(top['median'], 6)})"
             + (f", Friedman p = {fr['pvalue']:.2g}" if fr else "")
             + f"; {c.reference} is significantly better than {', '.join(wins) or 'none'} and worse than "
             f"{', '.join(losses) or 'none'} (Wilcoxon, Holm, 5 %)."

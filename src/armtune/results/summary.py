@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from armtune._io import fmt
+
 if TYPE_CHECKING:
     from armtune.experiments.ilc import ILCExperimentResult
     from armtune.experiments.montecarlo import MonteCarloResult
@@ -98,20 +100,6 @@ class Summary:
         parts = [f"{'#' * level} {self.title} ({self.id}, {self.budget} budget)", ""]
         parts += [t.markdown(level + 1) for t in self.tables]
         return "\n".join(parts)
-
-
-def fmt(x: Any, digits: int = 4) -> str:
-    """A number in ``digits`` significant digits; ``-`` for NaN/None, ``inf`` kept."""
-    if x is None:
-        return "-"
-    if isinstance(x, (bool, np.bool_)):
-        return "yes" if x else "no"
-    x = float(x)
-    if np.isnan(x):
-        return "-"
-    if not np.isfinite(x):
-        return "inf" if x > 0 else "-inf"
-    return f"{x:.{digits}g}"
 
 
 # --- Table 1 --------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from armtune.disturbances._checks import _check_float, _check_int, _check_rng, _check_vector, _fmt
+from armtune.disturbances._checks import _check_float, _check_int, _check_rng, _check_vector, _vector
 from armtune.errors import DisturbanceError
 from armtune.robot.model import RobotModel, check_inertia
 
@@ -158,7 +158,7 @@ class ModelMismatch:
         parts = []
         s = np.atleast_1d(np.asarray(self.mass_scale, dtype=float))
         if np.any(s != 1.0):
-            parts.append("mass x " + _fmt(s))
+            parts.append("mass x " + _vector(s))
         if self.com_shift is not None and np.any(np.asarray(self.com_shift)):
             parts.append(f"CoM shifted (max {float(np.max(np.abs(self.com_shift))):.3g} m)")
         if self.payload_mass:
@@ -166,7 +166,7 @@ class ModelMismatch:
         for key in ("armature", "viscous", "coulomb"):
             value = getattr(self, key)
             if value is not None:
-                parts.append(f"{key} = " + _fmt(np.atleast_1d(np.asarray(value, dtype=float))))
+                parts.append(f"{key} = " + _vector(np.atleast_1d(np.asarray(value, dtype=float))))
         return ", ".join(parts) if parts else "no mismatch"
 
 
