@@ -8,6 +8,7 @@ from armtune.optim import minimize
 from armtune.optim.dbo import sine_factor
 from armtune.optim.init import good_point_population
 from armtune.plotting.optim import (
+    plot_best_cost,
     plot_convergence,
     plot_convergence_factors,
     plot_initial_populations,
@@ -63,3 +64,11 @@ def test_simulation_curves_are_the_medians_of_the_runs(tmp_path):
         x, y = line.get_data()
         assert x[-1] == 300
         np.testing.assert_allclose(y, np.median([r.best_at(x, "f") for r in runs[alg]], axis=0))
+
+
+def test_best_cost_is_a_step_curve_of_the_given_points(tmp_path):
+    evals, best = np.array([30, 60, 90]), np.array([3.0, 2.0, 1.5])
+    path = plot_best_cost(evals, best, tmp_path / "c.png", label="gwo", extra_formats=("svg",))
+    assert path == tmp_path / "c.png" and path.stat().st_size > 5000
+    svg = (tmp_path / "c.svg").read_text()
+    assert "gwo" in svg and "simulations (objective evaluations)" in svg

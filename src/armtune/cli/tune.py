@@ -93,7 +93,7 @@ def tune(
 
     from armtune.experiments.schema import validate
     from armtune.experiments.table4 import ControllerSection, OptimizerSection
-    from armtune.plotting.table4 import plot_convergence
+    from armtune.plotting.optim import plot_best_cost
     from armtune.sim.scenario import ScenarioConfig
     from armtune.tuning.problem import Cost, GainSpace
     from armtune.tuning.problem import tune as run_tune
@@ -161,7 +161,7 @@ def tune(
             raise typer.Exit(130) from None
     atomic_write_json(folder / "tuning.json", res.as_dict() | {"timing": res.timing()})
     evals, best = res.convergence()
-    plot_convergence(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
+    plot_best_cost(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
     final = scenario.simulate([res.controller], record=True)
     final.plot(folder / "tracking.png")
     table = Table(title=f"tuned {controller} ({optimizer}, {res.optimizer.n_evals} evaluations)")

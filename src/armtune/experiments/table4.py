@@ -651,8 +651,9 @@ def _write(
 
 
 def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str, ...] = ()) -> None:
+    from armtune.plotting.control import plot_bars, plot_gains, plot_torques
     from armtune.plotting.fuzzy import plot_rule_surfaces
-    from armtune.plotting.table4 import plot_bars, plot_convergence, plot_gains, plot_torques
+    from armtune.plotting.optim import plot_best_cost
     from armtune.plotting.trajectories import plot_trajectory
 
     out, files = res.out_dir, res.files
@@ -695,7 +696,7 @@ def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str,
         extra_formats=extra_formats,
     )
     evals, best = res.tuning.convergence()
-    files["convergence"] = plot_convergence(
+    files["convergence"] = plot_best_cost(
         evals,
         best,
         out / "convergence.png",

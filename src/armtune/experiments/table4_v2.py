@@ -705,8 +705,9 @@ def _write(res: Table4V2Result, figures: bool, extra_formats: tuple[str, ...]) -
 
 
 def _figures(res: Table4V2Result, extra_formats: tuple[str, ...]) -> None:
+    from armtune.plotting.control import plot_bars, plot_gains
+    from armtune.plotting.optim import plot_best_cost
     from armtune.plotting.stability import plot_landscape, plot_margins
-    from armtune.plotting.table4 import plot_bars, plot_convergence, plot_gains
 
     out, files, o = res.out_dir, res.files, res.config.optimizer
     for row, key in TUNED.items():
@@ -720,7 +721,7 @@ def _figures(res: Table4V2Result, extra_formats: tuple[str, ...]) -> None:
             extra_formats=extra_formats,
         )
         evals, best = res.tunings[row].convergence()
-        files[f"convergence_{key}"] = plot_convergence(
+        files[f"convergence_{key}"] = plot_best_cost(
             evals,
             best,
             out / f"convergence_{key}.png",

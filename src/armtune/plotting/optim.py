@@ -18,9 +18,10 @@ from matplotlib.figure import Figure
 from armtune.optim.dbo import linear_factor, sine_factor
 from armtune.optim.init import good_point_population, random_population
 from armtune.optim.result import Result
-from armtune.plotting.sim import save_extra_formats
+from armtune.plotting.sim import save_extra_formats, save_figure
 
 __all__ = [
+    "plot_best_cost",
     "plot_convergence",
     "plot_convergence_factors",
     "plot_initial_populations",
@@ -234,3 +235,26 @@ def plot_result(result: Result, ax: Any = None, path: str | Path | None = None, 
     ax.set_title(f"{result.algorithm} on {result.problem}")
     ax.grid(alpha=0.3)
     return _save(fig, path, dpi)
+
+
+def plot_best_cost(
+    evals: np.ndarray,
+    best: np.ndarray,
+    path: str | Path,
+    *,
+    label: str = "I-DBO",
+    ylabel: str = "best cost",
+    title: str = "",
+    extra_formats: Sequence[str] = (),
+) -> Path:
+    """One tuning run's best cost against the number of closed-loop simulations (a step curve); the
+    median over runs of several optimisers is :func:`plot_convergence`."""
+    fig = Figure(figsize=(7, 4.5), layout="constrained")
+    ax = fig.subplots()
+    ax.step(evals, best, where="post", marker="o", ms=3, label=label)
+    ax.set_xlabel("simulations (objective evaluations)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title or "Tuning convergence", fontsize=10)
+    return save_figure(fig, path, extra_formats=extra_formats)

@@ -1,5 +1,5 @@
-"""Figures of the Table 4 experiment: adapted gains (Fig. 12), adaptive vs ideal torque (Fig. 13),
-the tuner's convergence curve, and the per-joint comparison of the controllers.
+"""Per-joint figures of controllers' runs: scheduled gains (Fig. 12), adaptive vs ideal torque (Fig. 13)
+and one metric per joint for several controllers.
 
 Object-oriented matplotlib on the Agg canvas (no pyplot state). Every function takes ``extra_formats``
 (e.g. ``("svg",)``), written beside the PNG by :func:`armtune.plotting.sim.save_figure`.
@@ -19,7 +19,7 @@ from armtune.plotting.sim import save_figure
 if TYPE_CHECKING:
     from armtune.sim.result import SimulationResult
 
-__all__ = ["plot_bars", "plot_convergence", "plot_gains", "plot_torques"]
+__all__ = ["plot_bars", "plot_gains", "plot_torques"]
 
 
 def plot_gains(
@@ -84,28 +84,6 @@ def plot_torques(
     for ax in axes[-2:]:
         ax.set_xlabel("time [s]")
     fig.suptitle(title or "Adaptive vs ideal computed torque", fontsize=10)
-    return save_figure(fig, path, extra_formats=extra_formats)
-
-
-def plot_convergence(
-    evals: np.ndarray,
-    best: np.ndarray,
-    path: str | Path,
-    *,
-    label: str = "I-DBO",
-    ylabel: str = "best cost",
-    title: str = "",
-    extra_formats: Sequence[str] = (),
-) -> Path:
-    """The tuner's best cost against the number of closed-loop simulations."""
-    fig = Figure(figsize=(7, 4.5), layout="constrained")
-    ax = fig.subplots()
-    ax.step(evals, best, where="post", marker="o", ms=3, label=label)
-    ax.set_xlabel("simulations (objective evaluations)")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    ax.set_title(title or "Tuning convergence", fontsize=10)
     return save_figure(fig, path, extra_formats=extra_formats)
 
 
