@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics, flange_poses, pose_errors
-from armtune.errors import MetricsError
+from armtune.errors import KinematicsError, MetricsError
 from armtune.robot import fk, xarm6
 from armtune.robot.model import transform
 
@@ -78,5 +78,5 @@ def test_bad_input_is_a_metrics_error():
     q[2, 1] = np.nan
     with pytest.raises(MetricsError, match="non-finite"):
         cartesian_metrics(robot, q, np.zeros((4, 6)))
-    with pytest.raises(MetricsError, match=r"shape \(T, 4, 4\)"):
+    with pytest.raises(KinematicsError, match=r"shape \(T, 4, 4\)"):
         pose_errors(np.zeros((2, 4, 4)), np.zeros((3, 4, 4)))

@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from armtune.errors import MetricsError
+from armtune.robot.kinematics import flange_poses, pose_errors
 from armtune.robot.model import RobotModel
 
 if TYPE_CHECKING:
@@ -611,70 +612,6 @@ CARTESIAN_COLUMNS = {
 }
 
 
-def flange_poses(robot: RobotModel, q: np.ndarray) -> np.ndarray:
-    """Flange poses in the world frame for a time series of joint angles (Pinocchio).
-
-    Parameters
-    ----------
-    robot : RobotModel
-    q : ndarray, shape (T, n)
-        Joint angles [rad].
-
-    Returns
-    -------
-    ndarray, shape (T, 4, 4)
-        Homogeneous flange poses [m], those of :func:`armtune.robot.fk`.
-    """
-    import pinocchio as pin
-
-    from armtune.robot.pinocchio import FLANGE_FRAME, pinocchio_model
-
-    if not isinstance(robot, RobotModel):
-        raise MetricsError(f"robot must be a RobotModel, got {type(robot).__name__}")
-    arr = np.asarray(q, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != robot.n:
-        raise MetricsError(f"q must have shape (T, {robot.n}) [rad], got {arr.shape}")
-    _finite(arr, "q")
-    model, data = pinocchio_model(robot)
-    fid = model.getFrameId(FLANGE_FRAME)
-    out = np.empty((arr.shape[0], 4, 4))
-    for k, qk in enumerate(arr):
-        pin.framesForwardKinematics(model, data, qk)
-        out[k] = data.oMf[fid].homogeneous
-    return out
-
-
-def pose_errors(poses: np.ndarray, poses_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-sample flange position and orientation errors between two pose series.
-
-    Parameters
-    ----------
-    poses, poses_ref : ndarray, shape (T, 4, 4)
-        Actual and reference flange poses [m].
-
-    Returns
-    -------
-    position : ndarray, shape (T,)
-        ``|p_ref,k - p_k|`` [m].
-    rotation : ndarray, shape (T,)
-        The angle of ``R_ref,k R_k^T``, ``arccos((tr - 1) / 2)`` computed as
-        ``atan2(|vee(R - R^T)| / 2, (tr - 1) / 2)`` (accurate near 0 and pi) [rad], in [0, pi].
-    """
-    P, Pr = np.asarray(poses, dtype=float), np.asarray(poses_ref, dtype=float)
-    if P.ndim != 3 or P.shape[1:] != (4, 4) or Pr.shape != P.shape:
-        raise MetricsError(
-            f"poses and poses_ref must both have shape (T, 4, 4) [m], got {P.shape} and {Pr.shape}"
-        )
-    _finite(P, "poses")
-    _finite(Pr, "poses_ref")
-    position = np.linalg.norm(Pr[:, :3, 3] - P[:, :3, 3], axis=1)
-    D = Pr[:, :3, :3] @ np.swapaxes(P[:, :3, :3], 1, 2)
-    cos = (np.trace(D, axis1=1, axis2=2) - 1.0) / 2.0
-    w = np.stack([D[:, 2, 1] - D[:, 1, 2], D[:, 0, 2] - D[:, 2, 0], D[:, 1, 0] - D[:, 0, 1]], axis=1)
-    sin = np.linalg.norm(w, axis=1) / 2.0
-    return position, np.arctan2(sin, cos)
-
-
 def cartesian_metrics(robot: RobotModel, q: np.ndarray, q_ref: np.ndarray) -> dict[str, float]:
     """Flange tracking errors of one run through forward kinematics, in table units.
 
@@ -696,6 +633,12 @@ def cartesian_metrics(robot: RobotModel, q: np.ndarray, q_ref: np.ndarray) -> di
     q, q_ref = np.asarray(q, dtype=float), np.asarray(q_ref, dtype=float)
     if q.shape != q_ref.shape:
         raise MetricsError(f"q and q_ref must have the same shape (T, n), got {q.shape} and {q_ref.shape}")
+    if not isinstance(robot, RobotModel):
+        raise MetricsError(f"robot must be a RobotModel, got {type(robot).__name__}")
+    if q.ndim != 2 or q.shape[1] != robot.n:
+        raise MetricsError(f"q must have shape (T, {robot.n}) [rad], got {q.shape}")
+    _finite(q, "q")
+    _finite(q_ref, "q_ref")
     d, a = pose_errors(flange_poses(robot, q), flange_poses(robot, q_ref))
     return {
         "flange_pos_rms": float(1e3 * np.sqrt(np.mean(d**2))),

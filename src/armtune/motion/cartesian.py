@@ -12,7 +12,7 @@ import numpy as np
 from armtune.errors import IKError, TrajectoryError
 from armtune.motion.splines import via_point_spline
 from armtune.motion.trajectory import Trajectory, _check_via, _sample
-from armtune.robot.kinematics import fk, ik, ik_multistart, pose_errors
+from armtune.robot.kinematics import fk, flange_poses, ik, ik_multistart, pose_errors
 from armtune.robot.model import RobotModel
 
 if TYPE_CHECKING:
@@ -386,7 +386,7 @@ def cartesian_shape(
     spline = make_interp_spline(times, q, k=5)
     traj = _sample(spline, 0.0, T, dt, times, q, 5)
     targets = shape_poses(shape, traj.t, centre=home[:3, 3] + offset, **kwargs)  # type: ignore[arg-type]
-    pos, rot = pose_errors(robot, traj.q, targets)
+    pos, rot = pose_errors(flange_poses(robot, traj.q), targets)
     traj = dataclasses.replace(traj, ik_error=(float(pos.max()), float(rot.max())))
     if check_limits:
         traj.check_limits(robot)

@@ -22,9 +22,19 @@ import pinocchio as pin
 
 from armtune.errors import IKError, KinematicsError
 from armtune.robot.model import RobotModel
-from armtune.robot.pinocchio import fk, jacobian
+from armtune.robot.pinocchio import FLANGE_FRAME, fk, jacobian, pinocchio_model
 
-__all__ = ["IKResult", "fk", "ik", "ik_multistart", "jacobian", "pose_error", "pose_errors", "start_seeds"]
+__all__ = [
+    "IKResult",
+    "fk",
+    "flange_poses",
+    "ik",
+    "ik_multistart",
+    "jacobian",
+    "pose_error",
+    "pose_errors",
+    "start_seeds",
+]
 
 
 @dataclass(frozen=True)
@@ -250,30 +260,68 @@ def ik_multistart(
     )
 
 
-def pose_errors(robot: RobotModel, q: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Flange position and orientation errors of joint positions against target poses.
+def _finite(arr: np.ndarray, name: str) -> None:
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise KinematicsError(f"{name} holds a non-finite value ({arr[idx]}) at index {idx}")
+
+
+def flange_poses(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    """Flange poses in the world frame for a time series of joint angles (Pinocchio).
 
     Parameters
     ----------
     robot : RobotModel
     q : ndarray, shape (T, n)
-        Joint positions [rad].
-    poses : ndarray, shape (T, 4, 4)
-        Target flange poses [m].
+        Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (T, 4, 4)
+        Homogeneous flange poses [m], those of :func:`armtune.robot.fk`.
+    """
+    if not isinstance(robot, RobotModel):
+        raise KinematicsError(f"robot must be a RobotModel, got {type(robot).__name__}")
+    arr = np.asarray(q, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != robot.n:
+        raise KinematicsError(f"q must have shape (T, {robot.n}) [rad], got {arr.shape}")
+    _finite(arr, "q")
+    model, data = pinocchio_model(robot)
+    fid = model.getFrameId(FLANGE_FRAME)
+    out = np.empty((arr.shape[0], 4, 4))
+    for k, qk in enumerate(arr):
+        pin.framesForwardKinematics(model, data, qk)
+        out[k] = data.oMf[fid].homogeneous
+    return out
+
+
+def pose_errors(poses: np.ndarray, poses_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample flange position and orientation errors between two pose series.
+
+    Parameters
+    ----------
+    poses, poses_ref : ndarray, shape (T, 4, 4)
+        Actual and reference flange poses [m].
 
     Returns
     -------
     position : ndarray, shape (T,)
-        Distances of the flange origin from the targets [m].
+        ``|p_ref,k - p_k|`` [m].
     rotation : ndarray, shape (T,)
-        Angles between the flange and target orientations [rad].
+        The angle of ``R_ref,k R_k^T``, ``arccos((tr - 1) / 2)`` computed as
+        ``atan2(|vee(R - R^T)| / 2, (tr - 1) / 2)`` (accurate near 0 and pi) [rad], in [0, pi].
     """
-    Q = np.asarray(q, dtype=float)
-    P = np.asarray(poses, dtype=float)
-    if Q.ndim != 2 or Q.shape[1] != robot.n or P.shape != (Q.shape[0], 4, 4):
-        raise KinematicsError(f"q must be (T, {robot.n}) and poses (T, 4, 4), got {Q.shape} and {P.shape}")
-    pos, rot = np.empty(Q.shape[0]), np.empty(Q.shape[0])
-    for k in range(Q.shape[0]):
-        e = pose_error(fk(robot, Q[k]), P[k])
-        pos[k], rot[k] = np.linalg.norm(e[:3]), np.linalg.norm(e[3:])
-    return pos, rot
+    P, Pr = np.asarray(poses, dtype=float), np.asarray(poses_ref, dtype=float)
+    if P.ndim != 3 or P.shape[1:] != (4, 4) or Pr.shape != P.shape:
+        raise KinematicsError(
+            f"poses and poses_ref must both have shape (T, 4, 4) [m], got {P.shape} and {Pr.shape}"
+        )
+    _finite(P, "poses")
+    _finite(Pr, "poses_ref")
+    position = np.linalg.norm(Pr[:, :3, 3] - P[:, :3, 3], axis=1)
+    D = Pr[:, :3, :3] @ np.swapaxes(P[:, :3, :3], 1, 2)
+    cos = (np.trace(D, axis1=1, axis2=2) - 1.0) / 2.0
+    w = np.stack([D[:, 2, 1] - D[:, 1, 2], D[:, 0, 2] - D[:, 2, 0], D[:, 1, 0] - D[:, 0, 1]], axis=1)
+    sin = np.linalg.norm(w, axis=1) / 2.0
+    return position, np.arctan2(sin, cos)

@@ -512,7 +512,7 @@ class ScenarioConfig(Section):
         reference = self.build_motion(nominal)
         rotations = None
         if any(self.disturbance.tool_offset):
-            from armtune.analysis.metrics import flange_poses
+            from armtune.robot.kinematics import flange_poses
 
             rotations = flange_poses(nominal, reference.q)[:, :3, :3]
         dist = self.disturbance.build(len(reference.t), nominal.n, reference.dt, rotations)
