@@ -55,10 +55,10 @@ def _controller(kind: str, kp: Any, kd: Any, rules: str | None, scenario: Any) -
     """The command line's controller; a fuzzy one is scaled from a run of its base as Table 4 does,
     with the table4 schema's ``[fuzzy]`` settings (``rules`` None: its default table)."""
     from armtune.control import CascadePD, ComputedTorquePD, IndependentJointPD
-    from armtune.control.fuzzy_pd import FuzzyPD
     from armtune.errors import ControllerError
     from armtune.experiments.schema import validate
     from armtune.experiments.table4 import FuzzySection
+    from armtune.tuning.recipes import fuzzy_from_pd_run
 
     if kind not in CONTROLLERS:
         raise ControllerError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLERS)}")
@@ -68,8 +68,7 @@ def _controller(kind: str, kp: Any, kd: Any, rules: str | None, scenario: Any) -
     if "fuzzy" not in kind:
         return base
     fz = validate(FuzzySection, {} if rules is None else {"rules": rules}, "(command-line options)", None)
-    e, de = scenario.simulate([base], record=True).tracking_errors()
-    return FuzzyPD.from_errors(base, e, de, rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha)
+    return fuzzy_from_pd_run(scenario, base, **fz.scheduler())[0]
 
 
 _SCENARIO = "default: the scenario schema's, 'armtune config show table4'"

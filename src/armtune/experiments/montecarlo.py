@@ -71,7 +71,8 @@ from armtune.robot.mismatch import ModelMismatch, mass_mismatch_models
 from armtune.robot.model import RobotModel
 from armtune.sections import Fraction, NonNegativeInt, PositiveInt, Section
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import TuningResult
+from armtune.tuning.recipes import pd_fuzzy_tuned, unit_fuzzy
 
 EXPERIMENT_ID = "montecarlo-v1"
 ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
@@ -300,7 +301,7 @@ def preflight(cfg: MonteCarloConfig) -> Scenario:
     scenario = table4_preflight(t4)
     pd = cfg.controller.build()
     o = cfg.optimizer
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=1.0, de_max=1.0, alpha=cfg.fuzzy.alpha)
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     corner = fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
     light = scenario.replace(plant=lightest_plant(cfg, scenario.nominal))
     cfg.check_step(light, [pd])
@@ -319,25 +320,16 @@ def tune_table4(
     """Table 4's three controllers: the PD row, the fuzzy scheduler scaled from the PD run, and the
     same scheduler over the tuned base gains (the calls of :func:`~armtune.experiments.table4.run_table4`).
     """
-    pd = cfg.controller.build()
-    e, de = scenario.simulate([pd], record=True).tracking_errors()
-    fz = cfg.fuzzy
-    fuzzy = FuzzyPD.from_errors(pd, e, de, rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha)
-    o = cfg.optimizer
-    tuned = tune(
+    trio = pd_fuzzy_tuned(
         scenario,
-        GainSpace(fuzzy, kp_bounds=tuple(o.kp_bounds), kd_bounds=tuple(o.kd_bounds)),
-        rng=np.random.default_rng(o.seed),
-        algorithm=o.name,
-        population=o.population,
-        iterations=o.iterations,
-        cost=Cost(o.cost, effort_weight=o.effort_weight),
+        cfg.controller.build(),
+        **cfg.fuzzy.scheduler(),
+        **cfg.optimizer.tuning(),
         checkpoint=checkpoint,
         resume=resume,
         callback=callback,
-        seed=o.seed,
     )
-    return {"PD": pd, "fuzzy-PD": fuzzy, "DBO-fuzzy-PD": tuned.controller}, tuned
+    return trio.controllers(), trio.tuning
 
 
 def draw(

@@ -59,10 +59,11 @@ from armtune.sections import (
 )
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import Cost, TuningResult
+from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, unit_fuzzy
 
 EXPERIMENT_ID = "table4-v1"
-ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+ROWS = TABLE4_ROWS
 #: The paper's Table 4 (totals over six joints) and what it prints per joint.
 PAPER_TABLE4: dict[str, dict[str, Any]] = {
     "DBO-fuzzy-PD": {
@@ -123,6 +124,10 @@ class FuzzySection(Section):
             f"must be one of {', '.join(repr(r) for r in available_rules())} or a .toml/.csv rule file"
         )
 
+    def scheduler(self) -> dict[str, Any]:
+        """The scheduler's keywords of :mod:`armtune.tuning.recipes` (``rules``, ``quantile``, ``alpha``)."""
+        return {"rules": self.rules, "quantile": self.scaling_quantile, "alpha": self.alpha}
+
 
 def _bounds(value: list[float]) -> list[float]:
     if len(value) != 2 or not (value[0] >= 0 and value[0] < value[1]):
@@ -163,6 +168,22 @@ class OptimizerSection(Section):
     @classmethod
     def _check_bounds(cls, value: list[float]) -> list[float]:
         return _bounds(value)
+
+    def build_cost(self) -> Cost:
+        """The :class:`~armtune.tuning.Cost` of this section."""
+        return Cost(self.cost, effort_weight=self.effort_weight)
+
+    def tuning(self) -> dict[str, Any]:
+        """The keywords of :func:`armtune.tuning.recipes.tune_base_gains`: box, optimiser, seed, cost."""
+        return {
+            "kp_bounds": self.kp_bounds,
+            "kd_bounds": self.kd_bounds,
+            "algorithm": self.name,
+            "population": self.population,
+            "iterations": self.iterations,
+            "seed": self.seed,
+            "cost": self.build_cost(),
+        }
 
 
 class RobustnessSection(Section):
@@ -253,8 +274,7 @@ def preflight(cfg: Table4Config) -> Scenario:
     scenario = cfg.build()
     pd = cfg.controller.build()
     o = cfg.optimizer
-    # the scheduler's factors do not depend on its input scaling, so unit scales bound them
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=1.0, de_max=1.0, alpha=cfg.fuzzy.alpha)
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     corner = fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
     cfg.check_step(scenario, [pd])
     cfg.check_step(scenario, [fuzzy])
@@ -354,31 +374,19 @@ def run_table4(
     scenario = preflight(cfg)
     reference = scenario.reference
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
-    pd = cfg.controller.build()
-    pd_run = scenario.simulate([pd], record=True)
-    fz = cfg.fuzzy
-    e, de = pd_run.tracking_errors()
-    fuzzy = FuzzyPD.from_errors(pd, e, de, rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha)
     o = cfg.optimizer
-
-    def on_iteration(info: Any) -> None:
-        note(Table4Progress("tuning", info.iteration, o.iterations, float(info.f)))
-
-    note(Table4Progress("tuning", 0, o.iterations))
-    tuned = tune(
+    trio = pd_fuzzy_tuned(
         scenario,
-        GainSpace(fuzzy, kp_bounds=tuple(o.kp_bounds), kd_bounds=tuple(o.kd_bounds)),
-        rng=np.random.default_rng(o.seed),
-        algorithm=o.name,
-        population=o.population,
-        iterations=o.iterations,
-        cost=Cost(o.cost, effort_weight=o.effort_weight),
+        cfg.controller.build(),
+        **cfg.fuzzy.scheduler(),
+        on_tuning=lambda: note(Table4Progress("tuning", 0, o.iterations)),
+        **o.tuning(),
         checkpoint=out / "checkpoint" / "tuning.json",
         resume=resume,
-        callback=on_iteration,
-        seed=o.seed,
+        callback=lambda info: note(Table4Progress("tuning", info.iteration, o.iterations, float(info.f))),
     )
-    controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy, "DBO-fuzzy-PD": tuned.controller}
+    pd_run, fuzzy, tuned = trio.pd_run, trio.fuzzy, trio.tuning
+    controllers = trio.controllers()
     note(Table4Progress("final runs"))
     scheduled = scenario.simulate([fuzzy, tuned.controller], record=True)
     paper_run = {"PD": pd_run, "fuzzy-PD": _pick(scheduled, 0), "DBO-fuzzy-PD": _pick(scheduled, 1)}

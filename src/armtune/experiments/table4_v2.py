@@ -53,7 +53,6 @@ from pydantic import Field, field_validator
 
 from armtune._io import fmt
 from armtune.control import ComputedTorquePD, Controller
-from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import (
     METRICS,
@@ -80,7 +79,8 @@ from armtune.sim.scenario import (
     SimulationSection,
 )
 from armtune.sim.sensing import Sensing
-from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import Cost, TuningResult
+from armtune.tuning.recipes import fuzzy_from_pd_run, scaled_fuzzy, tune_base_gains, unit_fuzzy
 
 EXPERIMENT_ID = "table4-v2"
 ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
@@ -275,7 +275,7 @@ def preflight(cfg: Table4V2Config) -> Scenario:
     scenario = cfg.build()
     pd = cfg.controller.build()
     o = cfg.optimizer
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=1.0, de_max=1.0, alpha=cfg.fuzzy.alpha)
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     cfg.check_step(scenario, [pd])
     cfg.check_step(
         scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))], stability=False
@@ -324,11 +324,7 @@ def run_table4_v2(
     scenario = preflight(cfg)
     pd = cfg.controller.build()
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
-    pd_run = scenario.simulate([pd], record=True)
-    fz = cfg.fuzzy
-    fuzzy = FuzzyPD.from_errors(
-        pd, *pd_run.tracking_errors(), rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha
-    )
+    fuzzy, pd_run = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
     o = cfg.optimizer
     cost = o.build_cost()
     templates = {"pd": pd, "fuzzy": fuzzy}
@@ -339,18 +335,13 @@ def run_table4_v2(
             note(Table4Progress(f"tuning {row}", info.iteration, o.iterations, float(info.f)))
 
         note(Table4Progress(f"tuning {row}", 0, o.iterations))
-        tunings[row] = tune(
+        tunings[row] = tune_base_gains(
             scenario,
-            GainSpace(templates[key], kp_bounds=tuple(o.kp_bounds), kd_bounds=tuple(o.kd_bounds)),
-            rng=np.random.default_rng(o.seed),
-            algorithm=o.name,
-            population=o.population,
-            iterations=o.iterations,
-            cost=cost,
+            templates[key],
+            **{**o.tuning(), "cost": cost},
             checkpoint=out / "checkpoint" / f"tuning_{key}.json",
             resume=resume and (out / "checkpoint" / f"tuning_{key}.json").is_file(),
             callback=on_iteration,
-            seed=o.seed,
         )
     note(Table4Progress("final runs"))
     best_pd, tuned_fuzzy = tunings["best fixed PD"].controller, tunings["DBO-fuzzy-PD"].controller
@@ -413,12 +404,8 @@ def _paper_plant(cfg: Table4V2Config) -> dict[str, SimulationResult]:
     pd = cfg.controller.build()
     paper = cfg.controller.build(*PAPER_GAINS)
     first = scenario.simulate([pd, paper], record=True)
-    fz = cfg.fuzzy
     fuzzies = [
-        FuzzyPD.from_errors(
-            base, *first.tracking_errors(b), rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha
-        )
-        for b, base in enumerate((pd, paper))
+        scaled_fuzzy(base, first, **cfg.fuzzy.scheduler(), candidate=b) for b, base in enumerate((pd, paper))
     ]
     second = scenario.simulate(fuzzies, record=True, stability=False)
     return {

@@ -62,6 +62,7 @@ from armtune.optim.stats import friedman, wilcoxon_pairwise
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import ScenarioConfig, SimulationSection
 from armtune.sim.sensing import Sensing
+from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
 EXPERIMENT_ID = "tuners-v1"
 SPACES = ("shared", "per-joint", "rules")
@@ -207,13 +208,12 @@ def preflight(cfg: TunersConfig) -> Any:
     ConfigError
         One line naming the field.
     """
-    from armtune.control.fuzzy_pd import FuzzyPD
 
     cfg.check()
     scenario = cfg.build()
     pd = cfg.controller.build()
     c = cfg.comparison
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=1.0, de_max=1.0, alpha=cfg.fuzzy.alpha)
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     cfg.check_step(scenario, [pd])
     if cfg.simulation.step_check == "error":
         cfg.check_step(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
@@ -264,16 +264,10 @@ def task_config_bounds(cfg: TunersConfig) -> dict[str, Any]:
 @functools.lru_cache(maxsize=4)
 def _problem(key: str) -> tuple[Any, Any]:
     """Scenario and fuzzy template of a problem (cached per process: every task of a worker shares it)."""
-    from armtune.control.fuzzy_pd import FuzzyPD
 
     cfg = TunersConfig.model_validate({"experiment": EXPERIMENT_ID, **json.loads(key)})
     scenario = cfg.build()
-    pd = cfg.controller.build()
-    e, de = scenario.simulate([pd], record=True).tracking_errors()
-    fz = cfg.fuzzy
-    return scenario, FuzzyPD.from_errors(
-        pd, e, de, rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha
-    )
+    return scenario, fuzzy_from_pd_run(scenario, cfg.controller.build(), **cfg.fuzzy.scheduler())[0]
 
 
 def build_space(template: Any, space: str, config: Mapping[str, Any]) -> Any:

@@ -1,0 +1,136 @@
+"""Table 4's recipe, written once: a PD run scales the fuzzy scheduler's inputs, then the scheduled
+controller's base gains are tuned.
+
+Every experiment and command that builds the paper's three rows (PD, fuzzy-PD, DBO-fuzzy-PD) calls
+these: :func:`unit_fuzzy` is the scheduler the preflights check the step against (its factors do not
+depend on the input scaling), :func:`scaled_fuzzy` the scheduler scaled from a recorded run of its
+base, :func:`fuzzy_from_pd_run` the PD run and that scaling, :func:`tune_base_gains` the tuner over a
+template's (Kp, Kd), and :func:`pd_fuzzy_tuned` the whole trio.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armtune.control.base import Controller
+from armtune.control.fuzzy_pd import FuzzyPD
+from armtune.sim.result import SimulationResult
+from armtune.sim.scenario import Scenario
+from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
+
+__all__ = [
+    "TABLE4_ROWS",
+    "Table4Trio",
+    "fuzzy_from_pd_run",
+    "pd_fuzzy_tuned",
+    "scaled_fuzzy",
+    "tune_base_gains",
+    "unit_fuzzy",
+]
+
+#: The rows of the paper's Table 4, in order.
+TABLE4_ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+
+
+def unit_fuzzy(base: Controller, *, rules: str, alpha: float) -> FuzzyPD:
+    """The fuzzy scheduler over ``base`` at unit input scales (``e_max = de_max = 1``).
+
+    The scheduler's factors do not depend on its input scaling, so this controller bounds what any
+    scaled one does: the preflights check the step against it before anything is simulated.
+    """
+    return FuzzyPD(base, rules=rules, e_max=1.0, de_max=1.0, alpha=alpha)
+
+
+def scaled_fuzzy(
+    base: Controller,
+    run: SimulationResult,
+    *,
+    rules: str,
+    quantile: float,
+    alpha: float,
+    candidate: int = 0,
+) -> FuzzyPD:
+    """The scheduler over ``base``, its inputs scaled by the ``quantile`` of ``|e|`` and ``|de|`` of
+    candidate ``candidate`` of a recorded ``run`` (:meth:`armtune.control.FuzzyPD.from_errors`)."""
+    e, de = run.tracking_errors(candidate)
+    return FuzzyPD.from_errors(base, e, de, rules=rules, quantile=quantile, alpha=alpha)
+
+
+def fuzzy_from_pd_run(
+    scenario: Scenario, pd: Controller, *, rules: str, quantile: float, alpha: float
+) -> tuple[FuzzyPD, SimulationResult]:
+    """The recorded run of ``pd`` on ``scenario`` and the scheduler scaled from it."""
+    run = scenario.simulate([pd], record=True)
+    return scaled_fuzzy(pd, run, rules=rules, quantile=quantile, alpha=alpha), run
+
+
+def tune_base_gains(
+    scenario: Scenario,
+    template: Controller,
+    *,
+    kp_bounds: Sequence[float],
+    kd_bounds: Sequence[float],
+    algorithm: str,
+    population: int,
+    iterations: int,
+    seed: int,
+    cost: Cost,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    callback: Callable[[Any], Any] | None = None,
+) -> TuningResult:
+    """Tune ``template``'s base gains (Kp, Kd) in the box, the optimiser seeded by ``seed``
+    (:func:`armtune.tuning.tune` over a :class:`~armtune.tuning.GainSpace`)."""
+    return tune(
+        scenario,
+        GainSpace(template, kp_bounds=tuple(kp_bounds), kd_bounds=tuple(kd_bounds)),
+        rng=np.random.default_rng(seed),
+        algorithm=algorithm,
+        population=population,
+        iterations=iterations,
+        cost=cost,
+        checkpoint=checkpoint,
+        resume=resume,
+        callback=callback,
+        seed=seed,
+    )
+
+
+@dataclass(frozen=True)
+class Table4Trio:
+    """The three controllers of Table 4 (:data:`TABLE4_ROWS`), the PD run and the tuning."""
+
+    pd: Controller
+    pd_run: SimulationResult
+    fuzzy: FuzzyPD
+    tuning: TuningResult
+
+    def controllers(self) -> dict[str, Controller]:
+        """``{"PD": ..., "fuzzy-PD": ..., "DBO-fuzzy-PD": ...}``."""
+        return dict(zip(TABLE4_ROWS, (self.pd, self.fuzzy, self.tuning.controller), strict=True))
+
+
+def pd_fuzzy_tuned(
+    scenario: Scenario,
+    pd: Controller,
+    *,
+    rules: str,
+    quantile: float,
+    alpha: float,
+    on_tuning: Callable[[], Any] | None = None,
+    **tuning: Any,
+) -> Table4Trio:
+    """The recipe: the PD run, the fuzzy scheduler scaled from it, and its base gains tuned.
+
+    ``tuning`` are the keywords of :func:`tune_base_gains` (box, optimiser, seed, cost, checkpoint);
+    ``on_tuning`` is called between the PD run and the tuning (a progress note).
+    """
+    fuzzy, run = fuzzy_from_pd_run(scenario, pd, rules=rules, quantile=quantile, alpha=alpha)
+    if on_tuning is not None:
+        on_tuning()
+    return Table4Trio(pd, run, fuzzy, tune_base_gains(scenario, fuzzy, **tuning))
