@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from armtune.analysis.risk import risk_measure, tail_weights
 from armtune.cli import app
 from armtune.control import ComputedTorquePD
 from armtune.disturbances import make_disturbance
@@ -17,7 +18,7 @@ from armtune.robot import xarm6
 from armtune.robot.mismatch import mass_mismatch_models
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import Cost, GainSpace, TuningProblem, tune
-from armtune.tuning.robust import Robustness, RobustScenario, risk_measure, tail_weights
+from armtune.tuning.robust import Robustness, RobustScenario
 
 runner = CliRunner()
 

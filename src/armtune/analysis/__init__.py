@@ -1,5 +1,5 @@
-"""Analysis of closed loops and their runs: tracking metrics, the step check (does the step resolve
-the fastest mode?) and the linearised loop's stability margins and region.
+"""Analysis of closed loops and their runs: tracking metrics, risk measures of cost samples, the step
+check (does the step resolve the fastest mode?) and the linearised loop's stability margins and region.
 """
 
 from armtune.analysis.metrics import (
@@ -13,6 +13,15 @@ from armtune.analysis.metrics import (
     pose_errors,
     tracking_metrics,
     trapezoid,
+)
+from armtune.analysis.risk import (
+    RISKS,
+    STATISTICS,
+    binomial_interval,
+    bootstrap_statistics,
+    risk_measure,
+    tail_statistics,
+    tail_weights,
 )
 from armtune.analysis.stability import (
     CASES,
@@ -56,7 +65,9 @@ __all__ = [
     "INDEX_NAMES",
     "LOOP_LIMIT",
     "MODES",
+    "RISKS",
     "SENSOR_LIMIT",
+    "STATISTICS",
     "Instability",
     "JointLoop",
     "Linearisation",
@@ -68,6 +79,8 @@ __all__ = [
     "TrackingMetrics",
     "analyse",
     "analyse_loop",
+    "binomial_interval",
+    "bootstrap_statistics",
     "cartesian_metrics",
     "check_step",
     "closed_loop_matrix",
@@ -85,9 +98,12 @@ __all__ = [
     "path_inertia",
     "pose_errors",
     "realistic",
+    "risk_measure",
     "sensor_modes",
     "spectral_radii",
     "stability_region",
+    "tail_statistics",
+    "tail_weights",
     "tracking_metrics",
     "trapezoid",
 ]

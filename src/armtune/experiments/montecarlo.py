@@ -34,7 +34,6 @@ import csv
 import functools
 import io
 import json
-import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ import numpy as np
 from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text, fmt
+from armtune.analysis.risk import STATISTICS, binomial_interval, bootstrap_statistics, tail_statistics
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -72,14 +72,13 @@ from armtune.robot.model import RobotModel
 from armtune.sections import Fraction, NonNegativeInt, PositiveInt, Section
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import pd_fuzzy_tuned, unit_fuzzy
+from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, unit_fuzzy
 
 EXPERIMENT_ID = "montecarlo-v1"
-ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+ROWS = TABLE4_ROWS
 #: Pairwise events ``(a, b)``: ``IAE_a < IAE_b`` on a draw.
 PAIRS = (("DBO-fuzzy-PD", "fuzzy-PD"), ("fuzzy-PD", "PD"), ("DBO-fuzzy-PD", "PD"))
 ORDER_EVENT = "DBO-fuzzy-PD < fuzzy-PD < PD"
-STATISTICS = ("mean", "p95", "cvar95")
 
 
 class MonteCarloSection(Section):
@@ -170,93 +169,6 @@ class MonteCarloResult:
 
 
 # --- statistics -----------------------------------------------------------------------------
-def tail_statistics(x: np.ndarray, level: float = 0.95) -> dict[str, float]:
-    """Mean, ``VaR_level`` and ``CVaR_level`` of a sample (larger is worse).
-
-    Parameters
-    ----------
-    x : ndarray, shape (N,)
-        Losses (IAE [rad s]); inf allowed (a stopped run).
-    level : float
-        Tail level in (0, 1).
-
-    Returns
-    -------
-    dict
-        ``mean``; ``p95``: the order statistic ``x_(ceil(level N))`` (NumPy's ``inverted_cdf``);
-        ``cvar95``: ``VaR + sum((x - VaR)+) / ((1 - level) N)``, the mean of the worst
-        ``(1 - level) N`` draws (the fractional one weighted), >= ``p95``.
-    """
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1 or len(x) == 0 or np.isnan(x).any():
-        raise ConfigError(f"tail statistics need a non-empty 1-D sample without NaN, got shape {x.shape}")
-    return {k: float(v[0]) for k, v in _tail_rows(np.sort(x)[None, :], level).items()}
-
-
-def _tail_rows(s: np.ndarray, level: float) -> dict[str, np.ndarray]:
-    """:func:`tail_statistics` of each row of ``s`` (each sorted ascending), shape (R,) each."""
-    n = s.shape[1]
-    var = s[:, max(math.ceil(level * n - 1e-9), 1) - 1]
-    with np.errstate(invalid="ignore"):
-        excess = np.where(s > var[:, None], s - var[:, None], 0.0).sum(axis=1)
-    cvar = np.where(np.isinf(var), np.inf, var + excess / ((1.0 - level) * n))
-    return {"mean": s.mean(axis=1), "p95": var, "cvar95": cvar}
-
-
-def bootstrap_statistics(
-    samples: Mapping[str, np.ndarray],
-    rng: np.random.Generator,
-    *,
-    resamples: int = 2000,
-    confidence: float = 0.95,
-    level: float = 0.95,
-    block: int = 100,
-) -> dict[str, dict[str, dict[str, float]]]:
-    """Tail statistics of each sample with paired bootstrap percentile intervals.
-
-    Every resample draws the same ``N`` draw indices for every sample (the controllers met the same
-    draws), ``resamples`` times from ``rng``, in blocks of ``block``.
-
-    Returns
-    -------
-    dict
-        ``out[name][stat] = {"value", "ci_low", "ci_high"}`` for ``mean``, ``p95``, ``cvar95``.
-    """
-    names = list(samples)
-    n = len(samples[names[0]])
-    boot: dict[str, dict[str, list[np.ndarray]]] = {k: {s: [] for s in STATISTICS} for k in names}
-    left = int(resamples)
-    while left > 0:
-        idx = rng.integers(0, n, size=(min(block, left), n))
-        left -= len(idx)
-        for k in names:
-            rows = _tail_rows(np.sort(np.asarray(samples[k], dtype=float)[idx], axis=1), level)
-            for s in STATISTICS:
-                boot[k][s].append(rows[s])
-    a = (1.0 - confidence) / 2.0
-    out: dict[str, dict[str, dict[str, float]]] = {}
-    for k in names:
-        point = tail_statistics(samples[k], level)
-        out[k] = {}
-        for s in STATISTICS:
-            b = np.concatenate(boot[k][s])
-            lo, hi = np.quantile(b, [a, 1.0 - a], method="inverted_cdf")
-            out[k][s] = {"value": point[s], "ci_low": float(lo), "ci_high": float(hi)}
-    return out
-
-
-def binomial_interval(count: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Exact (Clopper-Pearson) interval of a probability from ``count`` successes in ``n`` trials."""
-    from scipy.stats import beta
-
-    if not 0 <= count <= n or n < 1:
-        raise ConfigError(f"binomial interval needs 0 <= count <= n, n >= 1; got count={count}, n={n}")
-    a = (1.0 - confidence) / 2.0
-    lo = 0.0 if count == 0 else float(beta.ppf(a, count, n - count + 1))
-    hi = 1.0 if count == n else float(beta.ppf(1.0 - a, count + 1, n - count))
-    return lo, hi
-
-
 def ordering_events(iae: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Per draw, whether each ordering holds (strict ``<``): the full one and :data:`PAIRS`."""
     a, b, c = (np.asarray(iae[r], dtype=float) for r in ("DBO-fuzzy-PD", "fuzzy-PD", "PD"))

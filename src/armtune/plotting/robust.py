@@ -39,7 +39,7 @@ def plot_draw_costs(
     -------
     Figure
     """
-    from armtune.tuning.robust import risk_measure
+    from armtune.analysis.risk import risk_measure
 
     fig = Figure(figsize=(7, 4.5), layout="constrained")
     FigureCanvasAgg(fig)

@@ -24,7 +24,6 @@ With ``K = 1`` and no spread the robust cost is the plain cost bit for bit.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -32,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from armtune.analysis.risk import RISKS, risk_measure, tail_weights
 from armtune.control.base import Controller
 from armtune.disturbances import PRESETS, Disturbance, make_disturbance
 from armtune.errors import OptimizationError
@@ -39,60 +39,6 @@ from armtune.robot.mismatch import mass_mismatch_models
 from armtune.robot.model import RobotModel
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario, digest, model_digest
-
-RISKS = ("mean", "cvar")
-
-
-def tail_weights(K: int, alpha: float) -> np.ndarray:
-    """Weights of the K sorted costs (ascending) in CVaR_alpha, shape (K,), summing to 1.
-
-    The worst ``(1 - alpha) K`` samples (in units of samples) carry the tail: the worst ones weight 1
-    each until the tail is spent, the boundary sample the remaining fraction; normalised by the total.
-    ``alpha = 0`` weights every sample equally (the mean).
-    """
-    tail = (1.0 - alpha) * K
-    full = math.floor(tail + 1e-9)
-    frac = tail - full
-    frac = 0.0 if frac < 1e-9 else frac
-    mass = np.zeros(K)
-    mass[K - full :] = 1.0
-    if frac and full < K:
-        mass[K - full - 1] = frac
-    return mass / mass.sum()
-
-
-def risk_measure(values: np.ndarray, risk: str = "mean", alpha: float = 0.9) -> np.ndarray:
-    """The mean or the CVaR_alpha of costs over their last axis.
-
-    Parameters
-    ----------
-    values : ndarray, shape (..., K)
-        Costs of each draw; +inf for a failed draw.
-    risk : {"mean", "cvar"}
-    alpha : float
-        CVaR level in [0, 1): the mean of the worst ``1 - alpha`` fraction of the draws.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        +inf where any draw failed (a failed draw is always in the tail).
-
-    Notes
-    -----
-    For K equally likely draws ``CVaR_alpha = min_v v + E[(c - v)^+] / (1 - alpha)`` (Rockafellar and
-    Uryasev), which is the tail-weighted mean of :func:`tail_weights`; CVaR_alpha >= mean.
-    """
-    values = np.asarray(values, dtype=float)
-    K = values.shape[-1]
-    failed = ~np.all(np.isfinite(values), axis=-1)
-    safe = np.where(np.isfinite(values), values, 0.0)
-    if risk == "mean":
-        out = safe.sum(axis=-1) / K
-    elif risk == "cvar":
-        out = np.sort(safe, axis=-1) @ tail_weights(K, alpha)
-    else:
-        raise OptimizationError(f"unknown risk {risk!r}; use one of {', '.join(RISKS)}")
-    return np.where(failed, np.inf, out)
 
 
 @dataclass(frozen=True)

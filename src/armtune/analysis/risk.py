@@ -1,0 +1,172 @@
+"""Risk measures of a sample of costs, in one place: the mean and the CVaR a robust tuner minimises
+(:func:`risk_measure`, the tail-weighted mean of :func:`tail_weights`), and the tail statistics of a
+Monte-Carlo sample with paired bootstrap intervals (:func:`tail_statistics`,
+:func:`bootstrap_statistics`) and the exact interval of a probability (:func:`binomial_interval`).
+
+Both CVaRs are Rockafellar and Uryasev's ``CVaR_a = min_v v + E[(c - v)^+] / (1 - a)`` of equally
+likely draws: :func:`risk_measure` as weights on the sorted costs (smooth in the costs, for a tuner),
+:func:`tail_statistics` as the order statistic ``VaR_a`` plus the mean excess over it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from armtune.errors import ConfigError, OptimizationError
+
+__all__ = [
+    "RISKS",
+    "STATISTICS",
+    "binomial_interval",
+    "bootstrap_statistics",
+    "risk_measure",
+    "tail_statistics",
+    "tail_weights",
+]
+
+#: The reductions of :func:`risk_measure`.
+RISKS = ("mean", "cvar")
+#: The statistics of :func:`tail_statistics`: the mean, ``VaR_level`` and ``CVaR_level``.
+STATISTICS = ("mean", "p95", "cvar95")
+
+
+def tail_weights(K: int, alpha: float) -> np.ndarray:
+    """Weights of the K sorted costs (ascending) in CVaR_alpha, shape (K,), summing to 1.
+
+    The worst ``(1 - alpha) K`` samples (in units of samples) carry the tail: the worst ones weight 1
+    each until the tail is spent, the boundary sample the remaining fraction; normalised by the total.
+    ``alpha = 0`` weights every sample equally (the mean).
+    """
+    tail = (1.0 - alpha) * K
+    full = math.floor(tail + 1e-9)
+    frac = tail - full
+    frac = 0.0 if frac < 1e-9 else frac
+    mass = np.zeros(K)
+    mass[K - full :] = 1.0
+    if frac and full < K:
+        mass[K - full - 1] = frac
+    return mass / mass.sum()
+
+
+def risk_measure(values: np.ndarray, risk: str = "mean", alpha: float = 0.9) -> np.ndarray:
+    """The mean or the CVaR_alpha of costs over their last axis.
+
+    Parameters
+    ----------
+    values : ndarray, shape (..., K)
+        Costs of each draw; +inf for a failed draw.
+    risk : {"mean", "cvar"}
+    alpha : float
+        CVaR level in [0, 1): the mean of the worst ``1 - alpha`` fraction of the draws.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        +inf where any draw failed (a failed draw is always in the tail).
+
+    Notes
+    -----
+    For K equally likely draws ``CVaR_alpha = min_v v + E[(c - v)^+] / (1 - alpha)`` (Rockafellar and
+    Uryasev), which is the tail-weighted mean of :func:`tail_weights`; CVaR_alpha >= mean.
+    """
+    values = np.asarray(values, dtype=float)
+    K = values.shape[-1]
+    failed = ~np.all(np.isfinite(values), axis=-1)
+    safe = np.where(np.isfinite(values), values, 0.0)
+    if risk == "mean":
+        out = safe.sum(axis=-1) / K
+    elif risk == "cvar":
+        out = np.sort(safe, axis=-1) @ tail_weights(K, alpha)
+    else:
+        raise OptimizationError(f"unknown risk {risk!r}; use one of {', '.join(RISKS)}")
+    return np.where(failed, np.inf, out)
+
+
+def tail_statistics(x: np.ndarray, level: float = 0.95) -> dict[str, float]:
+    """Mean, ``VaR_level`` and ``CVaR_level`` of a sample (larger is worse).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N,)
+        Losses (IAE [rad s]); inf allowed (a stopped run).
+    level : float
+        Tail level in (0, 1).
+
+    Returns
+    -------
+    dict
+        ``mean``; ``p95``: the order statistic ``x_(ceil(level N))`` (NumPy's ``inverted_cdf``);
+        ``cvar95``: ``VaR + sum((x - VaR)+) / ((1 - level) N)``, the mean of the worst
+        ``(1 - level) N`` draws (the fractional one weighted), >= ``p95``.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or len(x) == 0 or np.isnan(x).any():
+        raise ConfigError(f"tail statistics need a non-empty 1-D sample without NaN, got shape {x.shape}")
+    return {k: float(v[0]) for k, v in _tail_rows(np.sort(x)[None, :], level).items()}
+
+
+def _tail_rows(s: np.ndarray, level: float) -> dict[str, np.ndarray]:
+    """:func:`tail_statistics` of each row of ``s`` (each sorted ascending), shape (R,) each."""
+    n = s.shape[1]
+    var = s[:, max(math.ceil(level * n - 1e-9), 1) - 1]
+    with np.errstate(invalid="ignore"):
+        excess = np.where(s > var[:, None], s - var[:, None], 0.0).sum(axis=1)
+    cvar = np.where(np.isinf(var), np.inf, var + excess / ((1.0 - level) * n))
+    return {"mean": s.mean(axis=1), "p95": var, "cvar95": cvar}
+
+
+def bootstrap_statistics(
+    samples: Mapping[str, np.ndarray],
+    rng: np.random.Generator,
+    *,
+    resamples: int = 2000,
+    confidence: float = 0.95,
+    level: float = 0.95,
+    block: int = 100,
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Tail statistics of each sample with paired bootstrap percentile intervals.
+
+    Every resample draws the same ``N`` draw indices for every sample (the controllers met the same
+    draws), ``resamples`` times from ``rng``, in blocks of ``block``.
+
+    Returns
+    -------
+    dict
+        ``out[name][stat] = {"value", "ci_low", "ci_high"}`` for ``mean``, ``p95``, ``cvar95``.
+    """
+    names = list(samples)
+    n = len(samples[names[0]])
+    boot: dict[str, dict[str, list[np.ndarray]]] = {k: {s: [] for s in STATISTICS} for k in names}
+    left = int(resamples)
+    while left > 0:
+        idx = rng.integers(0, n, size=(min(block, left), n))
+        left -= len(idx)
+        for k in names:
+            rows = _tail_rows(np.sort(np.asarray(samples[k], dtype=float)[idx], axis=1), level)
+            for s in STATISTICS:
+                boot[k][s].append(rows[s])
+    a = (1.0 - confidence) / 2.0
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for k in names:
+        point = tail_statistics(samples[k], level)
+        out[k] = {}
+        for s in STATISTICS:
+            b = np.concatenate(boot[k][s])
+            lo, hi = np.quantile(b, [a, 1.0 - a], method="inverted_cdf")
+            out[k][s] = {"value": point[s], "ci_low": float(lo), "ci_high": float(hi)}
+    return out
+
+
+def binomial_interval(count: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Exact (Clopper-Pearson) interval of a probability from ``count`` successes in ``n`` trials."""
+    from scipy.stats import beta
+
+    if not 0 <= count <= n or n < 1:
+        raise ConfigError(f"binomial interval needs 0 <= count <= n, n >= 1; got count={count}, n={n}")
+    a = (1.0 - confidence) / 2.0
+    lo = 0.0 if count == 0 else float(beta.ppf(a, count, n - count + 1))
+    hi = 1.0 if count == n else float(beta.ppf(1.0 - a, count + 1, n - count))
+    return lo, hi
