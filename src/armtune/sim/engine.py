@@ -30,7 +30,7 @@ from armtune.sim.kernel.bundles import (
     SensingData,
 )
 from armtune.sim.kernel.loader import ALL_FEATURES, load_kernel
-from armtune.sim.request import INTEGRATORS, Request, prepare
+from armtune.sim.request import DEFAULT_OPTIONS, INTEGRATORS, Request, prepare
 from armtune.sim.result import SimulationResult, metrics_rows
 from armtune.sim.sensing import Sensing
 
@@ -249,17 +249,17 @@ def simulate(
     *,
     nominal: RobotModel | None = None,
     disturbance: Disturbance | None = None,
-    integrator: str = "rk4",
-    substeps: int = 1,
+    integrator: str = DEFAULT_OPTIONS["integrator"],
+    substeps: int = DEFAULT_OPTIONS["substeps"],
     record: bool = True,
     engine: str = "kernel",
     dynamics: str = "generated",
     feedforward: np.ndarray | None = None,
     q0: np.ndarray | None = None,
     qd0: np.ndarray | None = None,
-    limit_margin: float = 0.1,
-    error_bound: float = np.pi,
-    friction_velocity: float = 0.01,
+    limit_margin: float = DEFAULT_OPTIONS["limit_margin"],
+    error_bound: float = DEFAULT_OPTIONS["error_bound"],
+    friction_velocity: float = DEFAULT_OPTIONS["friction_velocity"],
     seed: int | None = None,
     sensing: Sensing | None = None,
 ) -> SimulationResult:

@@ -21,6 +21,15 @@ from armtune.robot.model import RobotModel
 from armtune.sim.sensing import Sensing
 
 INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1, "rk4_sdirk2": 2}
+#: The default of each simulation option, declared once: the ``[simulation]`` section
+#: (:class:`armtune.sim.scenario.SimulationSection`), :func:`armtune.simulate` and :func:`prepare` read it.
+DEFAULT_OPTIONS: dict[str, Any] = {
+    "integrator": "rk4",
+    "substeps": 1,
+    "friction_velocity": 0.01,
+    "error_bound": float(np.pi),
+    "limit_margin": 0.1,
+}
 
 
 @dataclass(frozen=True)
@@ -88,15 +97,15 @@ def prepare(
     *,
     nominal: RobotModel | None = None,
     disturbance: Disturbance | None = None,
-    integrator: str = "rk4",
-    substeps: int = 1,
+    integrator: str = DEFAULT_OPTIONS["integrator"],
+    substeps: int = DEFAULT_OPTIONS["substeps"],
     record: bool = True,
     feedforward: np.ndarray | None = None,
     q0: np.ndarray | None = None,
     qd0: np.ndarray | None = None,
-    limit_margin: float = 0.1,
-    error_bound: float = np.pi,
-    friction_velocity: float = 0.01,
+    limit_margin: float = DEFAULT_OPTIONS["limit_margin"],
+    error_bound: float = DEFAULT_OPTIONS["error_bound"],
+    friction_velocity: float = DEFAULT_OPTIONS["friction_velocity"],
     seed: int | None = None,
     sensing: Sensing | None = None,
 ) -> Request:

@@ -45,6 +45,7 @@ from armtune.robot.model import ARRAY_FIELDS, RobotModel
 from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, Section, one_of
 from armtune.sections import resolve_file as _resolve_file
 from armtune.sim.engine import SOLVER_REVISION, simulate
+from armtune.sim.request import DEFAULT_OPTIONS
 from armtune.sim.result import SimulationResult
 from armtune.sim.sensing import Sensing
 
@@ -100,16 +101,23 @@ class SimulationSection(Section):
     """The fixed-step closed loop."""
 
     dt: PositiveFloat = Field(1e-3, description="control period and integration step [s]")
-    integrator: str = Field("rk4", description="'rk4', 'rk4_sdirk2' or 'semi_implicit_euler'")
-    substeps: PositiveInt = Field(1, description="integration steps per control period")
+    integrator: str = Field(
+        DEFAULT_OPTIONS["integrator"], description="'rk4', 'rk4_sdirk2' or 'semi_implicit_euler'"
+    )
+    substeps: PositiveInt = Field(
+        DEFAULT_OPTIONS["substeps"], description="integration steps per control period"
+    )
     friction_velocity: PositiveFloat = Field(
-        0.01, description="velocity scale of the smoothed Coulomb friction [rad/s]"
+        DEFAULT_OPTIONS["friction_velocity"],
+        description="velocity scale of the smoothed Coulomb friction [rad/s]",
     )
     error_bound: PositiveFloat = Field(
-        float(np.pi), description="a candidate whose tracking error exceeds this is stopped [rad]"
+        DEFAULT_OPTIONS["error_bound"],
+        description="a candidate whose tracking error exceeds this is stopped [rad]",
     )
     limit_margin: PositiveFloat = Field(
-        0.1, description="a candidate beyond its joint limits by more than this is stopped [rad]"
+        DEFAULT_OPTIONS["limit_margin"],
+        description="a candidate beyond its joint limits by more than this is stopped [rad]",
     )
     sensing: Sensing = Field(
         default_factory=Sensing,
