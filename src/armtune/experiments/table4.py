@@ -129,7 +129,7 @@ class FuzzySection(Section):
         return {"rules": self.rules, "quantile": self.scaling_quantile, "alpha": self.alpha}
 
 
-def _bounds(value: list[float]) -> list[float]:
+def check_bounds(value: list[float]) -> list[float]:
     if len(value) != 2 or not (value[0] >= 0 and value[0] < value[1]):
         raise ValueError("must be [lower, upper] with 0 <= lower < upper")
     return value
@@ -167,7 +167,7 @@ class OptimizerSection(Section):
     @field_validator("kp_bounds", "kd_bounds")
     @classmethod
     def _check_bounds(cls, value: list[float]) -> list[float]:
-        return _bounds(value)
+        return check_bounds(value)
 
     def build_cost(self) -> Cost:
         """The :class:`~armtune.tuning.Cost` of this section."""
@@ -301,7 +301,7 @@ def step_note(runs: Sequence[SimulationResult]) -> str:
     return ""
 
 
-def _robustness(
+def robustness_runs(
     cfg: Table4Config, scenario: Scenario, controllers: dict[str, Controller]
 ) -> dict[str, dict[str, np.ndarray]]:
     N = int(cfg.robustness.seeds)
@@ -389,38 +389,16 @@ def run_table4(
     controllers = trio.controllers()
     note(Table4Progress("final runs"))
     scheduled = scenario.simulate([fuzzy, tuned.controller], record=True)
-    paper_run = {"PD": pd_run, "fuzzy-PD": _pick(scheduled, 0), "DBO-fuzzy-PD": _pick(scheduled, 1)}
+    paper_run = {"PD": pd_run, "fuzzy-PD": scheduled.select(0), "DBO-fuzzy-PD": scheduled.select(1)}
     rb = cfg.robustness
     note(Table4Progress(f"robustness ({rb.seeds} seeds, +-{100 * rb.mass_spread:g} % mass)"))
-    robustness = _robustness(cfg, scenario, controllers)
+    robustness = robustness_runs(cfg, scenario, controllers)
     note(Table4Progress("readings of the paper's gains"))
     readings = _readings(cfg, scenario)
     result = Table4Result(cfg, out, controllers, paper_run, tuned, robustness, readings, scenario)
     note(Table4Progress("writing tables and figures"))
     _write(result, reference, figures, tuple(extra_formats))
     return result
-
-
-def _pick(res: SimulationResult, b: int) -> SimulationResult:
-    """Candidate ``b`` of a recorded result as a one-candidate result."""
-    import dataclasses
-
-    def cut(a: np.ndarray | None) -> np.ndarray | None:
-        return None if a is None else a[b : b + 1]
-
-    return dataclasses.replace(
-        res,
-        status=(res.status[b],),
-        fail_step=res.fail_step[b : b + 1],
-        metrics={k: v[b : b + 1] for k, v in res.metrics.items()},
-        saturation_time=res.saturation_time[b : b + 1],
-        controllers=(res.controllers[b],),
-        q=cut(res.q),
-        qd=cut(res.qd),
-        tau=cut(res.tau),
-        tau_disturbance=cut(res.tau_disturbance),
-        gains=cut(res.gains),
-    )
 
 
 def _stopped(res: Table4Result, row: str) -> str:

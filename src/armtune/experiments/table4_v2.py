@@ -51,6 +51,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, field_validator
 
+from armtune._io import atomic_write_json as _atomic_json
 from armtune._io import fmt
 from armtune.control import ComputedTorquePD, Controller
 from armtune.experiments.schema import ExperimentConfigFile
@@ -63,10 +64,8 @@ from armtune.experiments.table4 import (
     OptimizerSection,
     RobustnessSection,
     Table4Progress,
-    _atomic_json,
-    _pick,
-    _robustness,
     outcome,
+    robustness_runs,
 )
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim import SimulationResult
@@ -359,11 +358,11 @@ def run_table4_v2(
     }
     runs = {
         "PD": pd_run,
-        "best fixed PD": _pick(fixed, 0),
-        "fuzzy-PD": _pick(scheduled, 0),
-        "equivalent PD": _pick(fixed, 1),
-        "DBO-fuzzy-PD": _pick(scheduled, 1),
-        "equivalent PD (DBO)": _pick(fixed, 2),
+        "best fixed PD": fixed.select(0),
+        "fuzzy-PD": scheduled.select(0),
+        "equivalent PD": fixed.select(1),
+        "DBO-fuzzy-PD": scheduled.select(1),
+        "equivalent PD (DBO)": fixed.select(2),
     }
     lp = cfg.landscape
     (kp_lo, kp_hi), (kd_lo, kd_hi) = o.box
@@ -385,7 +384,7 @@ def run_table4_v2(
     margins = analyse(lin, loop)
     rb = cfg.robustness
     note(Table4Progress(f"robustness ({rb.seeds} seeds, +-{100 * rb.mass_spread:g} % mass)"))
-    robustness = _robustness(cfg, scenario, controllers)  # type: ignore[arg-type]
+    robustness = robustness_runs(cfg, scenario, controllers)  # type: ignore[arg-type]
     paper_plant: dict[str, SimulationResult] = {}
     if cfg.paper_plant.enabled:
         note(Table4Progress("paper plant (no armature, no friction, tool offset)"))
@@ -409,10 +408,10 @@ def _paper_plant(cfg: Table4V2Config) -> dict[str, SimulationResult]:
     ]
     second = scenario.simulate(fuzzies, record=True, stability=False)
     return {
-        "PD": _pick(first, 0),
-        "fuzzy-PD": _pick(second, 0),
-        "PD (paper's gains)": _pick(first, 1),
-        "fuzzy-PD (paper's gains)": _pick(second, 1),
+        "PD": first.select(0),
+        "fuzzy-PD": second.select(0),
+        "PD (paper's gains)": first.select(1),
+        "fuzzy-PD (paper's gains)": second.select(1),
     }
 
 

@@ -56,7 +56,7 @@ from armtune.campaign import (
 )
 from armtune.errors import ConfigError, ResultsError
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
-from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, _bounds
+from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, check_bounds
 from armtune.optim import Result, algorithm_names, get_algorithm
 from armtune.optim.stats import friedman, wilcoxon_pairwise
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
@@ -152,7 +152,7 @@ class ComparisonSection(Section):
     @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
     @classmethod
     def _check_bounds(cls, value: list[float]) -> list[float]:
-        return _bounds(value)
+        return check_bounds(value)
 
 
 class TunersConfig(ScenarioConfig, ExperimentConfigFile):

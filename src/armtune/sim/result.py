@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -157,6 +158,26 @@ class SimulationResult:
         )
 
     # -- access ------------------------------------------------------------------------------
+    def select(self, b: int) -> SimulationResult:
+        """Candidate ``b`` as a one-candidate result (its series too, if recorded)."""
+
+        def cut(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else a[b : b + 1]
+
+        return dataclasses.replace(
+            self,
+            status=(self.status[b],),
+            fail_step=self.fail_step[b : b + 1],
+            metrics={k: v[b : b + 1] for k, v in self.metrics.items()},
+            saturation_time=self.saturation_time[b : b + 1],
+            controllers=(self.controllers[b],),
+            q=cut(self.q),
+            qd=cut(self.qd),
+            tau=cut(self.tau),
+            tau_disturbance=cut(self.tau_disturbance),
+            gains=cut(self.gains),
+        )
+
     @property
     def batch(self) -> int:
         """Number of candidates B."""
