@@ -1,7 +1,9 @@
 """Analysis of closed loops and their runs: tracking metrics, risk measures of cost samples, the step
-check (does the step resolve the fastest mode?) and the linearised loop's stability margins and region.
+check (does the step resolve the fastest mode?), the linearised loop's stability margins and region,
+the batched margins of many loops at once and the margin requirements a tuner checks with them.
 """
 
+from armtune.analysis.margins import LoopBank, Margins, margins, margins_of
 from armtune.analysis.metrics import (
     CARTESIAN_COLUMNS,
     INDEX_NAMES,
@@ -14,6 +16,7 @@ from armtune.analysis.metrics import (
     tracking_metrics,
     trapezoid,
 )
+from armtune.analysis.requirements import LoopRequirements, Requirements
 from armtune.analysis.risk import (
     RISKS,
     STATISTICS,
@@ -72,7 +75,11 @@ __all__ = [
     "JointLoop",
     "Linearisation",
     "LoopAnalysis",
+    "LoopBank",
     "LoopParameters",
+    "LoopRequirements",
+    "Margins",
+    "Requirements",
     "StabilityRegion",
     "StabilityReport",
     "StepReport",
@@ -94,6 +101,8 @@ __all__ = [
     "loop_frequency_response",
     "loop_modes",
     "loop_transfer",
+    "margins",
+    "margins_of",
     "open_loop",
     "path_inertia",
     "pose_errors",

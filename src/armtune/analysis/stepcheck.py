@@ -185,9 +185,10 @@ def closed_loop_matrix(gain: np.ndarray, m: float, b: float, dt: float, sensing:
     Returns
     -------
     ndarray, shape (..., nx, nx)
-        State ``(q, qd, q_m[k-1], filter sections, commands tau_c[k-1..k-d], lag output)``: the kernel's
-        recursions of :mod:`armtune.sim.sensing` (backward difference, low-pass sections, delay, exact lag,
-        ZOH plant), the same loop as :func:`armtune.analysis.stability.open_loop` closed by the PD.
+        State ``(q, qd, q_m[k-1], filter sections, commands tau_c[k-1..k-d], lag output)``: the
+        kernel's recursions of :mod:`armtune.sim.sensing` (backward difference, low-pass sections,
+        delay, exact lag, ZOH plant), the same loop as :func:`armtune.analysis.stability.open_loop`
+        closed by the PD.
     """
     Ad, Bd = _zoh(m, b, dt)
     order, d, diff = sensing.filter_order, sensing.delay, sensing.difference
@@ -383,7 +384,7 @@ class StepReport:
         return self.instability is None or self.instability.radius < 1.0 - STABILITY_TOL
 
     def worst(self) -> tuple[str, int | None, float, float]:
-        """(mode kind, joint index or None for every joint, |lambda| [1/s], lambda times its step) of
+        """(mode kind, joint index or None for every joint, ``|lambda|`` [1/s], lambda times its step) of
         the worst offender."""
         jl, jf = int(np.argmax(self.loop)), int(np.argmax(self.friction))
         rl = self.loop[jl] * self.dt / LOOP_LIMIT

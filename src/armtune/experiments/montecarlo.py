@@ -240,6 +240,7 @@ def tune_table4(
         checkpoint=checkpoint,
         resume=resume,
         callback=callback,
+        requirements=None,
     )
     return trio.controllers(), trio.tuning
 

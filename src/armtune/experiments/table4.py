@@ -384,6 +384,7 @@ def run_table4(
         checkpoint=out / "checkpoint" / "tuning.json",
         resume=resume,
         callback=lambda info: note(Table4Progress("tuning", info.iteration, o.iterations, float(info.f))),
+        requirements=None,
     )
     pd_run, fuzzy, tuned = trio.pd_run, trio.fuzzy, trio.tuning
     controllers = trio.controllers()

@@ -341,6 +341,7 @@ def run_table4_v2(
             checkpoint=out / "checkpoint" / f"tuning_{key}.json",
             resume=resume and (out / "checkpoint" / f"tuning_{key}.json").is_file(),
             callback=on_iteration,
+            requirements=None,
         )
     note(Table4Progress("final runs"))
     best_pd, tuned_fuzzy = tunings["best fixed PD"].controller, tunings["DBO-fuzzy-PD"].controller

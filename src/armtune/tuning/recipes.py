@@ -17,11 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from armtune.analysis.requirements import Requirements
 from armtune.control.base import Controller
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
-from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, GainSpace, TuningResult, tune
 
 __all__ = [
     "TABLE4_ROWS",
@@ -83,9 +84,11 @@ def tune_base_gains(
     checkpoint: str | Path | None = None,
     resume: bool = False,
     callback: Callable[[Any], Any] | None = None,
+    requirements: Requirements | None = DEFAULT_REQUIREMENTS,
 ) -> TuningResult:
     """Tune ``template``'s base gains (Kp, Kd) in the box, the optimiser seeded by ``seed``
-    (:func:`armtune.tuning.tune` over a :class:`~armtune.tuning.GainSpace`)."""
+    (:func:`armtune.tuning.tune` over a :class:`~armtune.tuning.GainSpace`; ``requirements`` as there,
+    None for the paper's unconstrained tuning)."""
     return tune(
         scenario,
         GainSpace(template, kp_bounds=tuple(kp_bounds), kd_bounds=tuple(kd_bounds)),
@@ -98,6 +101,7 @@ def tune_base_gains(
         resume=resume,
         callback=callback,
         seed=seed,
+        requirements=requirements,
     )
 
 
