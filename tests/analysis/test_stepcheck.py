@@ -123,7 +123,7 @@ SLOW = {
 
 
 def _char_poly_roots(k1, k2, m, dt, sensing):
-    """Closed-loop poles of one joint from its transfer functions in z (SENSING.md), b = 0:
+    """Closed-loop poles of one joint from its transfer functions in z (armtune.sim.sensing), b = 0:
     1 + z^-d Lag(z) (k1 Gq(z) + k2 V(z)) = 0 with the ZOH double integrator
     Gq = dt^2 (z + 1) / (2 m (z - 1)^2), Gv = dt / (m (z - 1)), a first-order section
     c z / (z - (1 - c)), the backward difference (z - 1) / (z dt)."""
@@ -174,7 +174,8 @@ def test_closed_loop_matrix_has_the_poles_of_the_transfer_functions(options):
 
 
 def test_closed_loop_matrix_agrees_with_the_stability_module():
-    stability = pytest.importorskip("armtune.analysis.stability")
+    from armtune.analysis import stability
+
     for options in ({"delay": 2, "actuator_tau": 5e-3}, SLOW, REALISTIC):
         s = Sensing(**options)
         loop = stability.LoopParameters.from_sensing(s, 1e-3)

@@ -1,6 +1,6 @@
-"""Analysis of closed loops and their runs: tracking metrics, the step check (does the step resolve
-the fastest mode?), the linearised loop's stability margins and region, the batched margins of many
-loops at once and the margin requirements a tuner checks with them.
+"""Analysis of closed loops and their runs: tracking metrics, risk measures of cost samples, the step
+check (does the step resolve the fastest mode?), the linearised loop's stability margins and region,
+the batched margins of many loops at once and the margin requirements a tuner checks with them.
 """
 
 from armtune.analysis.margins import LoopBank, Margins, margins, margins_of
@@ -17,6 +17,15 @@ from armtune.analysis.metrics import (
     trapezoid,
 )
 from armtune.analysis.requirements import LoopRequirements, Requirements
+from armtune.analysis.risk import (
+    RISKS,
+    STATISTICS,
+    binomial_interval,
+    bootstrap_statistics,
+    risk_measure,
+    tail_statistics,
+    tail_weights,
+)
 from armtune.analysis.stability import (
     CASES,
     JointLoop,
@@ -59,7 +68,9 @@ __all__ = [
     "INDEX_NAMES",
     "LOOP_LIMIT",
     "MODES",
+    "RISKS",
     "SENSOR_LIMIT",
+    "STATISTICS",
     "Instability",
     "JointLoop",
     "Linearisation",
@@ -75,6 +86,8 @@ __all__ = [
     "TrackingMetrics",
     "analyse",
     "analyse_loop",
+    "binomial_interval",
+    "bootstrap_statistics",
     "cartesian_metrics",
     "check_step",
     "closed_loop_matrix",
@@ -94,9 +107,12 @@ __all__ = [
     "path_inertia",
     "pose_errors",
     "realistic",
+    "risk_measure",
     "sensor_modes",
     "spectral_radii",
     "stability_region",
+    "tail_statistics",
+    "tail_weights",
     "tracking_metrics",
     "trapezoid",
 ]

@@ -39,7 +39,7 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
 from armtune._io import atomic_write_json as _atomic_json
-from armtune._io import atomic_write_text
+from armtune._io import atomic_write_text, fmt
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
@@ -60,10 +60,11 @@ from armtune.sections import (
 )
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import Cost, TuningResult
+from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, unit_fuzzy
 
 EXPERIMENT_ID = "table4-v1"
-ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+ROWS = TABLE4_ROWS
 #: The paper's Table 4 (totals over six joints) and what it prints per joint.
 PAPER_TABLE4: dict[str, dict[str, Any]] = {
     "DBO-fuzzy-PD": {
@@ -140,8 +141,12 @@ class FuzzySection(Section):
             "or .fll rule file"
         )
 
+    def scheduler(self) -> dict[str, Any]:
+        """The scheduler's keywords of :mod:`armtune.tuning.recipes` (``rules``, ``quantile``, ``alpha``)."""
+        return {"rules": self.rules, "quantile": self.scaling_quantile, "alpha": self.alpha}
 
-def _bounds(value: list[float]) -> list[float]:
+
+def check_bounds(value: list[float]) -> list[float]:
     if len(value) != 2 or not (value[0] >= 0 and value[0] < value[1]):
         raise ValueError("must be [lower, upper] with 0 <= lower < upper")
     return value
@@ -179,7 +184,23 @@ class OptimizerSection(Section):
     @field_validator("kp_bounds", "kd_bounds")
     @classmethod
     def _check_bounds(cls, value: list[float]) -> list[float]:
-        return _bounds(value)
+        return check_bounds(value)
+
+    def build_cost(self) -> Cost:
+        """The :class:`~armtune.tuning.Cost` of this section."""
+        return Cost(self.cost, effort_weight=self.effort_weight)
+
+    def tuning(self) -> dict[str, Any]:
+        """The keywords of :func:`armtune.tuning.recipes.tune_base_gains`: box, optimiser, seed, cost."""
+        return {
+            "kp_bounds": self.kp_bounds,
+            "kd_bounds": self.kd_bounds,
+            "algorithm": self.name,
+            "population": self.population,
+            "iterations": self.iterations,
+            "seed": self.seed,
+            "cost": self.build_cost(),
+        }
 
 
 class RobustnessSection(Section):
@@ -270,8 +291,7 @@ def preflight(cfg: Table4Config) -> Scenario:
     scenario = cfg.build()
     pd = cfg.controller.build()
     o = cfg.optimizer
-    # the scheduler's factors do not depend on its input scaling, so unit scales bound them
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=1.0, de_max=1.0, alpha=cfg.fuzzy.alpha)
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     corner = fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
     cfg.check_step(scenario, [pd])
     cfg.check_step(scenario, [fuzzy])
@@ -298,7 +318,7 @@ def step_note(runs: Sequence[SimulationResult]) -> str:
     return ""
 
 
-def _robustness(
+def robustness_runs(
     cfg: Table4Config, scenario: Scenario, controllers: dict[str, Controller]
 ) -> dict[str, dict[str, np.ndarray]]:
     N = int(cfg.robustness.seeds)
@@ -371,38 +391,26 @@ def run_table4(
     scenario = preflight(cfg)
     reference = scenario.reference
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
-    pd = cfg.controller.build()
-    pd_run = scenario.simulate([pd], record=True)
-    fz = cfg.fuzzy
-    e, de = pd_run.tracking_errors()
-    fuzzy = FuzzyPD.from_errors(pd, e, de, rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha)
     o = cfg.optimizer
-
-    def on_iteration(info: Any) -> None:
-        note(Table4Progress("tuning", info.iteration, o.iterations, float(info.f)))
-
-    note(Table4Progress("tuning", 0, o.iterations))
-    tuned = tune(
+    trio = pd_fuzzy_tuned(
         scenario,
-        GainSpace(fuzzy, kp_bounds=tuple(o.kp_bounds), kd_bounds=tuple(o.kd_bounds)),
-        rng=np.random.default_rng(o.seed),
-        algorithm=o.name,
-        population=o.population,
-        iterations=o.iterations,
-        cost=Cost(o.cost, effort_weight=o.effort_weight),
+        cfg.controller.build(),
+        **cfg.fuzzy.scheduler(),
+        on_tuning=lambda: note(Table4Progress("tuning", 0, o.iterations)),
+        **o.tuning(),
         checkpoint=out / "checkpoint" / "tuning.json",
         resume=resume,
-        callback=on_iteration,
-        seed=o.seed,
+        callback=lambda info: note(Table4Progress("tuning", info.iteration, o.iterations, float(info.f))),
         requirements=None,
     )
-    controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy, "DBO-fuzzy-PD": tuned.controller}
+    pd_run, fuzzy, tuned = trio.pd_run, trio.fuzzy, trio.tuning
+    controllers = trio.controllers()
     note(Table4Progress("final runs"))
     scheduled = scenario.simulate([fuzzy, tuned.controller], record=True)
-    paper_run = {"PD": pd_run, "fuzzy-PD": _pick(scheduled, 0), "DBO-fuzzy-PD": _pick(scheduled, 1)}
+    paper_run = {"PD": pd_run, "fuzzy-PD": scheduled.select(0), "DBO-fuzzy-PD": scheduled.select(1)}
     rb = cfg.robustness
     note(Table4Progress(f"robustness ({rb.seeds} seeds, +-{100 * rb.mass_spread:g} % mass)"))
-    robustness = _robustness(cfg, scenario, controllers)
+    robustness = robustness_runs(cfg, scenario, controllers)
     note(Table4Progress("readings of the paper's gains"))
     readings = _readings(cfg, scenario)
     result = Table4Result(cfg, out, controllers, paper_run, tuned, robustness, readings, scenario)
@@ -411,38 +419,10 @@ def run_table4(
     return result
 
 
-def _pick(res: SimulationResult, b: int) -> SimulationResult:
-    """Candidate ``b`` of a recorded result as a one-candidate result."""
-    import dataclasses
-
-    def cut(a: np.ndarray | None) -> np.ndarray | None:
-        return None if a is None else a[b : b + 1]
-
-    return dataclasses.replace(
-        res,
-        status=(res.status[b],),
-        fail_step=res.fail_step[b : b + 1],
-        metrics={k: v[b : b + 1] for k, v in res.metrics.items()},
-        saturation_time=res.saturation_time[b : b + 1],
-        controllers=(res.controllers[b],),
-        q=cut(res.q),
-        qd=cut(res.qd),
-        tau=cut(res.tau),
-        tau_disturbance=cut(res.tau_disturbance),
-        gains=cut(res.gains),
-    )
-
-
 def _stopped(res: Table4Result, row: str) -> str:
     """`` (diverged at t = ... s)`` for a row that did not run to the end, else ''."""
     state = outcome(res.paper_run[row])
     return "" if state == "ok" else f" ({state})"
-
-
-def _fmt(x: float) -> str:
-    if not np.isfinite(x):
-        return str(x)
-    return f"{x:.4g}"
 
 
 def table_rows(res: Table4Result) -> list[dict[str, Any]]:
@@ -519,8 +499,9 @@ def markdown(res: Table4Result) -> str:
         lines += ["| controller | ISE | IAE | ISE_sum | IAE_sum |", "|---|---|---|---|---|"]
     for row in ROWS:
         cells = (
-            f"| {row}{_stopped(res, row)} | {_fmt(res.total(row, 'ISE'))} | {_fmt(res.total(row, 'IAE'))} | "
-            f"{_fmt(res.total(row, 'ISE_sum'))} | {_fmt(res.total(row, 'IAE_sum'))} |"
+            f"| {row}{_stopped(res, row)} | {fmt(res.total(row, 'ISE'), nan='nan')} | "
+            f"{fmt(res.total(row, 'IAE'), nan='nan')} | "
+            f"{fmt(res.total(row, 'ISE_sum'), nan='nan')} | {fmt(res.total(row, 'IAE_sum'), nan='nan')} |"
         )
         if paper:
             cells += f" {PAPER_TABLE4[row]['ISE']} | {PAPER_TABLE4[row]['IAE']} |"
@@ -534,7 +515,7 @@ def markdown(res: Table4Result) -> str:
         "|---|---|---|---|---|",
     ]
     for row, e in flange_errors(res).items():
-        lines.append(f"| {row} | " + " | ".join(_fmt(e[k]) for k in CARTESIAN_COLUMNS) + " |")
+        lines.append(f"| {row} | " + " | ".join(fmt(e[k], nan="nan") for k in CARTESIAN_COLUMNS) + " |")
     ratio = res.total("PD", "IAE") / res.total("DBO-fuzzy-PD", "IAE")
     lines += [
         "",
@@ -549,7 +530,9 @@ def markdown(res: Table4Result) -> str:
     ]
     for row in ROWS:
         lines.append(
-            f"| {row}{_stopped(res, row)} | " + " | ".join(_fmt(v) for v in res.per_joint(row, "IAE")) + " |"
+            f"| {row}{_stopped(res, row)} | "
+            + " | ".join(fmt(v, nan="nan") for v in res.per_joint(row, "IAE"))
+            + " |"
         )
     share = res.per_joint("PD", "IAE")[-1] / res.total("PD", "IAE")
     if paper:
@@ -579,8 +562,11 @@ def markdown(res: Table4Result) -> str:
             r = res.robustness[row]
             iae, ise = r["IAE"], r["ISE"]
             lines.append(
-                f"| {row} | {_fmt(iae.mean())} | {_fmt(iae.std())} | {_fmt(iae.min())} | {_fmt(iae.max())} | "
-                f"{_fmt(ise.mean())} | {_fmt(ise.std())} | {int(r['ok'].sum())}/{len(iae)} |"
+                f"| {row} | {fmt(iae.mean(), nan='nan')} | {fmt(iae.std(), nan='nan')} | "
+                f"{fmt(iae.min(), nan='nan')} | {fmt(iae.max(), nan='nan')} | "
+                f""
+                f"{fmt(ise.mean(), nan='nan')} | {fmt(ise.std(), nan='nan')} | "
+                f"{int(r['ok'].sum())}/{len(iae)} |"
             )
         lines.append("")
     lines += ["## Orderings", ""]
@@ -597,7 +583,9 @@ def markdown(res: Table4Result) -> str:
     ]
     for name, r in res.readings.items():
         lines.append(
-            f"| {name} | {_fmt(r['IAE'])} | {_fmt(r['ISE'])} | {_fmt(r['max_abs_error'])} | {r['status']} |"
+            f"| {name} | {fmt(r['IAE'], nan='nan')} | {fmt(r['ISE'], nan='nan')} | "
+            f"{fmt(r['max_abs_error'], nan='nan')} | "
+            f"{r['status']} |"
         )
     lines += [
         "",
@@ -697,8 +685,9 @@ def reference_title(cfg: Any, n: int) -> str:
 
 
 def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str, ...] = ()) -> None:
+    from armtune.plotting.control import plot_bars, plot_gains, plot_torques
     from armtune.plotting.fuzzy import plot_rule_surfaces
-    from armtune.plotting.table4 import plot_bars, plot_convergence, plot_gains, plot_torques
+    from armtune.plotting.optim import plot_best_cost
     from armtune.plotting.trajectories import plot_trajectory
 
     out, files = res.out_dir, res.files
@@ -741,7 +730,7 @@ def _figures(res: Table4Result, reference: Trajectory, extra_formats: tuple[str,
         extra_formats=extra_formats,
     )
     evals, best = res.tuning.convergence()
-    files["convergence"] = plot_convergence(
+    files["convergence"] = plot_best_cost(
         evals,
         best,
         out / "convergence.png",

@@ -52,9 +52,9 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, field_validator
 
-from armtune._io import atomic_write_text
+from armtune._io import atomic_write_json as _atomic_json
+from armtune._io import atomic_write_text, fmt
 from armtune.control import ComputedTorquePD, Controller
-from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.paper import is_paper_scenario, scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import (
@@ -66,10 +66,8 @@ from armtune.experiments.table4 import (
     OptimizerSection,
     RobustnessSection,
     Table4Progress,
-    _atomic_json,
-    _pick,
-    _robustness,
     outcome,
+    robustness_runs,
 )
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim import SimulationResult
@@ -82,13 +80,14 @@ from armtune.sim.scenario import (
     SimulationSection,
 )
 from armtune.sim.sensing import Sensing
-from armtune.tuning.problem import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import Cost, TuningResult
+from armtune.tuning.recipes import fuzzy_from_pd_run, scaled_fuzzy, tune_base_gains, unit_fuzzy
 
 EXPERIMENT_ID = "table4-v2"
 ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
 #: The rows whose gains are tuned, and the template of each.
 TUNED = {"best fixed PD": "pd", "DBO-fuzzy-PD": "fuzzy"}
-#: An optimum within this fraction of its box's range from a bound is flagged (the issue's 1 %).
+#: An optimum within this fraction of its box's range from a bound is flagged.
 EDGE_FLAG = 0.01
 #: Every tuned coordinate should lie at least this fraction of the range from both bounds.
 INSIDE = 0.02
@@ -277,7 +276,7 @@ def preflight(cfg: Table4V2Config) -> Scenario:
     scenario = cfg.build()
     pd = cfg.controller.build()
     o = cfg.optimizer
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=1.0, de_max=1.0, alpha=cfg.fuzzy.alpha)
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     cfg.check_step(scenario, [pd])
     cfg.check_step(
         scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))], stability=False
@@ -326,11 +325,7 @@ def run_table4_v2(
     scenario = preflight(cfg)
     pd = cfg.controller.build()
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
-    pd_run = scenario.simulate([pd], record=True)
-    fz = cfg.fuzzy
-    fuzzy = FuzzyPD.from_errors(
-        pd, *pd_run.tracking_errors(), rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha
-    )
+    fuzzy, pd_run = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
     o = cfg.optimizer
     cost = o.build_cost()
     templates = {"pd": pd, "fuzzy": fuzzy}
@@ -341,18 +336,13 @@ def run_table4_v2(
             note(Table4Progress(f"tuning {row}", info.iteration, o.iterations, float(info.f)))
 
         note(Table4Progress(f"tuning {row}", 0, o.iterations))
-        tunings[row] = tune(
+        tunings[row] = tune_base_gains(
             scenario,
-            GainSpace(templates[key], kp_bounds=tuple(o.kp_bounds), kd_bounds=tuple(o.kd_bounds)),
-            rng=np.random.default_rng(o.seed),
-            algorithm=o.name,
-            population=o.population,
-            iterations=o.iterations,
-            cost=cost,
+            templates[key],
+            **{**o.tuning(), "cost": cost},
             checkpoint=out / "checkpoint" / f"tuning_{key}.json",
             resume=resume and (out / "checkpoint" / f"tuning_{key}.json").is_file(),
             callback=on_iteration,
-            seed=o.seed,
             requirements=None,
         )
     note(Table4Progress("final runs"))
@@ -371,11 +361,11 @@ def run_table4_v2(
     }
     runs = {
         "PD": pd_run,
-        "best fixed PD": _pick(fixed, 0),
-        "fuzzy-PD": _pick(scheduled, 0),
-        "equivalent PD": _pick(fixed, 1),
-        "DBO-fuzzy-PD": _pick(scheduled, 1),
-        "equivalent PD (DBO)": _pick(fixed, 2),
+        "best fixed PD": fixed.select(0),
+        "fuzzy-PD": scheduled.select(0),
+        "equivalent PD": fixed.select(1),
+        "DBO-fuzzy-PD": scheduled.select(1),
+        "equivalent PD (DBO)": fixed.select(2),
     }
     lp = cfg.landscape
     (kp_lo, kp_hi), (kd_lo, kd_hi) = o.box
@@ -397,7 +387,7 @@ def run_table4_v2(
     margins = analyse(lin, loop)
     rb = cfg.robustness
     note(Table4Progress(f"robustness ({rb.seeds} seeds, +-{100 * rb.mass_spread:g} % mass)"))
-    robustness = _robustness(cfg, scenario, controllers)  # type: ignore[arg-type]
+    robustness = robustness_runs(cfg, scenario, controllers)  # type: ignore[arg-type]
     paper_plant: dict[str, SimulationResult] = {}
     if cfg.paper_plant.enabled:
         note(Table4Progress("paper plant (no armature, no friction, tool offset)"))
@@ -416,27 +406,19 @@ def _paper_plant(cfg: Table4V2Config) -> dict[str, SimulationResult]:
     pd = cfg.controller.build()
     paper = cfg.controller.build(*PAPER_GAINS)
     first = scenario.simulate([pd, paper], record=True)
-    fz = cfg.fuzzy
     fuzzies = [
-        FuzzyPD.from_errors(
-            base, *first.tracking_errors(b), rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha
-        )
-        for b, base in enumerate((pd, paper))
+        scaled_fuzzy(base, first, **cfg.fuzzy.scheduler(), candidate=b) for b, base in enumerate((pd, paper))
     ]
     second = scenario.simulate(fuzzies, record=True, stability=False)
     return {
-        "PD": _pick(first, 0),
-        "fuzzy-PD": _pick(second, 0),
-        "PD (paper's gains)": _pick(first, 1),
-        "fuzzy-PD (paper's gains)": _pick(second, 1),
+        "PD": first.select(0),
+        "fuzzy-PD": second.select(0),
+        "PD (paper's gains)": first.select(1),
+        "fuzzy-PD (paper's gains)": second.select(1),
     }
 
 
 # --- tables -----------------------------------------------------------------------------------
-def _fmt(x: float, digits: int = 4) -> str:
-    return f"{x:.{digits}g}" if np.isfinite(x) else str(x)
-
-
 def edge_flags(res: Table4V2Result) -> dict[str, dict[str, Any]]:
     """Per tuned row: its gains, the distance of each to the nearer bound (fraction of the range),
     whether it is flagged (within 1 %), whether it is strictly inside (2 % or more), and the landscape's
@@ -538,14 +520,18 @@ def markdown(res: Table4V2Result) -> str:
     for row in ROWS:
         kp, kd = res.controllers[row].gains(n)
         gains = (
-            (_fmt(kp[0]), _fmt(kd[0]))
+            (fmt(kp[0], nan="nan"), fmt(kd[0], nan="nan"))
             if np.ptp(kp) == 0 and np.ptp(kd) == 0
-            else ("per joint " + ", ".join(_fmt(v, 3) for v in kp), ", ".join(_fmt(v, 3) for v in kd))
+            else (
+                "per joint " + ", ".join(fmt(v, 3, nan="nan") for v in kp),
+                ", ".join(fmt(v, 3, nan="nan") for v in kd),
+            )
         )
         lines.append(
-            f"| {row} | {gains[0]} | {gains[1]} | {_fmt(res.total(row, 'IAE'))} | "
-            f"{_fmt(res.total(row, 'ISE'))} "
-            f"| {_fmt(res.total(row, 'torque_rate_sq'))} | {_fmt(res.cost(row))} | {outcome(res.runs[row])} |"
+            f"| {row} | {gains[0]} | {gains[1]} | {fmt(res.total(row, 'IAE'), nan='nan')} | "
+            f"{fmt(res.total(row, 'ISE'), nan='nan')} "
+            f"| {fmt(res.total(row, 'torque_rate_sq'), nan='nan')} | {fmt(res.cost(row), nan='nan')} | "
+            f"{outcome(res.runs[row])} |"
         )
     g = scheduling_gains(res)
     lines += [
@@ -573,9 +559,12 @@ def markdown(res: Table4V2Result) -> str:
     for row, e in edge_flags(res).items():
         d = e["bound_distance"]
         lines.append(
-            f"| {row} | {_fmt(e['kp'])} | {_fmt(e['kd'])} | {100 * d[0]:.1f} %, {100 * d[1]:.1f} % | "
+            f"| {row} | {fmt(e['kp'], nan='nan')} | {fmt(e['kd'], nan='nan')} | {100 * d[0]:.1f} %, "
+            f"{100 * d[1]:.1f} % | "
+            f""
             f"{'**yes**' if e['on_edge'] else 'no'} | {'yes' if e['inside'] else '**no**'} | "
-            f"({_fmt(e['grid_minimum'][0])}, {_fmt(e['grid_minimum'][1])}) | {e['grid_cells_from_tuned']} |"
+            f"({fmt(e['grid_minimum'][0], nan='nan')}, {fmt(e['grid_minimum'][1], nan='nan')}) | "
+            f"{e['grid_cells_from_tuned']} |"
         )
     lim = stability_limits(res)
     lines += [
@@ -585,8 +574,8 @@ def markdown(res: Table4V2Result) -> str:
         "",
         "## Stability (the loop linearised about the motion at the DBO-fuzzy-PD base gains)",
         "",
-        f"Largest stable Kp on the region grid: {_fmt(lim['kp_max'])} 1/s^2; largest stable Kd: "
-        f"{_fmt(lim['kd_max'])} 1/s"
+        f"Largest stable Kp on the region grid: {fmt(lim['kp_max'], nan='nan')} 1/s^2; largest stable Kd: "
+        f"{fmt(lim['kd_max'], nan='nan')} 1/s"
         + (
             " - the Kp limit lies far beyond the paper's [0, 200]^2, so the box is widened to the stable "
             "region."
@@ -594,8 +583,8 @@ def markdown(res: Table4V2Result) -> str:
             else "."
         ),
         f"Margins at the tuned gains: smallest phase margin "
-        f"{_fmt(float(np.nanmin(res.margins.phase_margin)))} "
-        f"deg, smallest gain margin {_fmt(float(np.nanmin(res.margins.gain_margin)))} "
+        f"{fmt(float(np.nanmin(res.margins.phase_margin)), nan='nan')} "
+        f"deg, smallest gain margin {fmt(float(np.nanmin(res.margins.gain_margin)), nan='nan')} "
         f"(stable: {res.margins.stable}); per joint in margins.csv and margins.png.",
         "",
     ]
@@ -611,7 +600,7 @@ def markdown(res: Table4V2Result) -> str:
         for row in ROWS:
             r = res.robustness[row]
             lines.append(
-                f"| {row} | {_fmt(r['IAE'].mean())} | {_fmt(r['IAE'].std())} | "
+                f"| {row} | {fmt(r['IAE'].mean(), nan='nan')} | {fmt(r['IAE'].std(), nan='nan')} | "
                 f"{int(r['ok'].sum())}/{len(r['IAE'])} |"
             )
         lines.append("")
@@ -629,8 +618,11 @@ def markdown(res: Table4V2Result) -> str:
         ]
         for r in paper_plant_rows(res):
             lines.append(
-                f"| {r['row']} | {_fmt(r['ISE'])} | {_fmt(r['IAE'])} | {100 * r['joint6_IAE_share']:.0f} % | "
-                f"{_fmt(r['ISE_over_IAE'], 3)} | {_fmt(r['max_error_joint6'], 3)} | {r['status']} |"
+                f"| {r['row']} | {fmt(r['ISE'], nan='nan')} | {fmt(r['IAE'], nan='nan')} | "
+                f"{100 * r['joint6_IAE_share']:.0f} % | "
+                f""
+                f"{fmt(r['ISE_over_IAE'], 3, nan='nan')} | {fmt(r['max_error_joint6'], 3, nan='nan')} | "
+                f"{r['status']} |"
             )
         p = PAPER_TABLE4
         lines += (
@@ -654,7 +646,7 @@ def markdown(res: Table4V2Result) -> str:
         "",
         *(
             f"- {row}: {t[row].optimizer.n_evals} evaluations in {t[row].optimizer.n_iters} iterations "
-            f"({t[row].failures} candidates stopped as failed), cost {_fmt(t[row].cost)}."
+            f"({t[row].failures} candidates stopped as failed), cost {fmt(t[row].cost, nan='nan')}."
             for row in TUNED
         ),
         "",
@@ -706,8 +698,9 @@ def _write(res: Table4V2Result, figures: bool, extra_formats: tuple[str, ...]) -
 
 
 def _figures(res: Table4V2Result, extra_formats: tuple[str, ...]) -> None:
+    from armtune.plotting.control import plot_bars, plot_gains
+    from armtune.plotting.optim import plot_best_cost
     from armtune.plotting.stability import plot_landscape, plot_margins
-    from armtune.plotting.table4 import plot_bars, plot_convergence, plot_gains
 
     out, files, o = res.out_dir, res.files, res.config.optimizer
     for row, key in TUNED.items():
@@ -721,7 +714,7 @@ def _figures(res: Table4V2Result, extra_formats: tuple[str, ...]) -> None:
             extra_formats=extra_formats,
         )
         evals, best = res.tunings[row].convergence()
-        files[f"convergence_{key}"] = plot_convergence(
+        files[f"convergence_{key}"] = plot_best_cost(
             evals,
             best,
             out / f"convergence_{key}.png",

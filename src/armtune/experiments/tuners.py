@@ -43,7 +43,7 @@ from pydantic import Field, field_validator
 
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
-from armtune._io import json_default, runtime_versions
+from armtune._io import fmt, json_default, runtime_versions
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -56,12 +56,13 @@ from armtune.campaign import (
 )
 from armtune.errors import ConfigError, ResultsError
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
-from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, _bounds
+from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, check_bounds
 from armtune.optim import Result, algorithm_names, get_algorithm
 from armtune.optim.stats import friedman, wilcoxon_pairwise
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import ScenarioConfig, SimulationSection
 from armtune.sim.sensing import Sensing
+from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
 EXPERIMENT_ID = "tuners-v1"
 SPACES = ("shared", "per-joint", "rules")
@@ -151,7 +152,7 @@ class ComparisonSection(Section):
     @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
     @classmethod
     def _check_bounds(cls, value: list[float]) -> list[float]:
-        return _bounds(value)
+        return check_bounds(value)
 
 
 class TunersConfig(ScenarioConfig, ExperimentConfigFile):
@@ -207,13 +208,12 @@ def preflight(cfg: TunersConfig) -> Any:
     ConfigError
         One line naming the field.
     """
-    from armtune.control.fuzzy_pd import FuzzyPD
 
     cfg.check()
     scenario = cfg.build()
     pd = cfg.controller.build()
     c = cfg.comparison
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=1.0, de_max=1.0, alpha=cfg.fuzzy.alpha)
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     cfg.check_step(scenario, [pd])
     if cfg.simulation.step_check == "error":
         cfg.check_step(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
@@ -264,16 +264,10 @@ def task_config_bounds(cfg: TunersConfig) -> dict[str, Any]:
 @functools.lru_cache(maxsize=4)
 def _problem(key: str) -> tuple[Any, Any]:
     """Scenario and fuzzy template of a problem (cached per process: every task of a worker shares it)."""
-    from armtune.control.fuzzy_pd import FuzzyPD
 
     cfg = TunersConfig.model_validate({"experiment": EXPERIMENT_ID, **json.loads(key)})
     scenario = cfg.build()
-    pd = cfg.controller.build()
-    e, de = scenario.simulate([pd], record=True).tracking_errors()
-    fz = cfg.fuzzy
-    return scenario, FuzzyPD.from_errors(
-        pd, e, de, rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha
-    )
+    return scenario, fuzzy_from_pd_run(scenario, cfg.controller.build(), **cfg.fuzzy.scheduler())[0]
 
 
 def build_space(template: Any, space: str, config: Mapping[str, Any]) -> Any:
@@ -668,16 +662,6 @@ def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
 
 
 # --- output ---------------------------------------------------------------------------------
-def _fmt(v: Any, digits: int = 6) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, (float, np.floating)):
-        if np.isnan(v):
-            return "-"
-        return f"{v:.{digits}g}"
-    return str(v)
-
-
 def run_rows(res: TunersResult) -> list[dict[str, Any]]:
     """One row per run: final cost, simulations, failures and the tuned vector."""
     out = []
@@ -799,10 +783,10 @@ def markdown(res: TunersResult) -> str:
                     else f"{_verdict(r['verdict'])} ({r['pvalue_holm']:.2g})"
                 )
                 L.append(
-                    f"| {r['algorithm']} | {_fmt(row['best'])} | {_fmt(row['median'])} | "
-                    f"{_fmt(row['mean'])} | {_fmt(row['worst'])} | {_fmt(row['std'], 3)} | "
-                    f"{_fmt(row['mean_simulations'])} | "
-                    f"{row['failed_candidates']} | {_fmt(r['mean_rank'], 3)} | {vs} |"
+                    f"| {r['algorithm']} | {fmt(row['best'], 6)} | {fmt(row['median'], 6)} | "
+                    f"{fmt(row['mean'], 6)} | {fmt(row['worst'], 6)} | {fmt(row['std'], 3)} | "
+                    f"{fmt(row['mean_simulations'], 6)} | "
+                    f"{row['failed_candidates']} | {fmt(r['mean_rank'], 3)} | {vs} |"
                 )
             fr = res.tests["friedman"].get(key)
             if fr:
@@ -842,7 +826,7 @@ def closing_note(res: TunersResult) -> str:
         fr = res.tests["friedman"].get(f"{s}/{b}")
         lines.append(
             f"- {SPACE_TITLES[s]}, {b} simulations: best mean rank {top['algorithm']} (median cost "
-            f"{_fmt(top['median'])})"
+            f"{fmt(top['median'], 6)})"
             + (f", Friedman p = {fr['pvalue']:.2g}" if fr else "")
             + f"; {c.reference} is significantly better than {', '.join(wins) or 'none'} and worse than "
             f"{', '.join(losses) or 'none'} (Wilcoxon, Holm, 5 %)."

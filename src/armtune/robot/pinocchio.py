@@ -1,4 +1,4 @@
-"""Reference rigid-body dynamics and kinematics on Pinocchio: the ground truth of armtune.
+"""Rigid-body dynamics and kinematics on Pinocchio: the ground truth of armtune.
 
 Every faster path (the compiled kernel, generated code) is tested against these functions. They take
 one state at a time and favour clarity over speed. The Pinocchio model is built once per
