@@ -200,6 +200,7 @@ class LoopRequirements:
         plants: Sequence[RobotModel] | None = None,
     ) -> None:
         self.requirements = requirements
+        self.template = template
         loop = LoopParameters.from_sensing(scenario.options.sensing, scenario.dt)
         models = list(plants) if plants is not None else [scenario.plants[0]]
         unique: dict[int, Any] = {}

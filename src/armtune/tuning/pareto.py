@@ -483,10 +483,11 @@ def tune_pareto(
     if labels[0][0] == labels[1][0]:
         raise OptimizationError(f"the two objectives are the same ({labels[0][0]}); give two different ones")
     n = scenario.nominal.n
+    draws = None if robust is None else RobustScenario(scenario, robust)
+    space = space.for_requirements(scenario, requirements, None if draws is None else draws.plants)
     lo, hi = space.bounds(n)
     # the box's upper corner is the fastest candidate: a step too coarse for it stops here, as in tune
     scenario.check_step([space.decode(hi, n)])
-    draws = None if robust is None else RobustScenario(scenario, robust)
     optimizer = {
         "algorithm": "nsga2",
         "population": pop_size,

@@ -132,13 +132,19 @@ class GainSpace:
     kp_bounds, kd_bounds : tuple of float, optional
         Search box. Default: the template's own, from its ``param_space()`` (the paper's ``[0, 200]``
         for both gains of the computed-torque and cascade laws and a FuzzyPD on them; an
-        independent-joint PD's ``[0, 500]`` N m/rad and ``[0, 50]`` N m s/rad).
+        independent-joint PD's ``[0, 500]`` N m/rad and ``[0, 50]`` N m s/rad); a tuning with
+        requirements replaces a bound not given by :func:`~armtune.tuning.default_box.requirement_box`'s
+        (:data:`~armtune.tuning.default_box.BOX_MARGIN` times the largest gain meeting them, per joint
+        for a per-joint search), see :meth:`for_requirements`.
     tune_rules : bool
         Also tune the output levels of a FuzzyPD template's rule tables: the free levels of tables
         kept symmetric under ``(e, de) -> (-e, -de)`` with factor 1 at ``(ZO, ZO)`` (12 per table for
         five sets, 24 in all), in ``rule_bounds``. Monotonicity between neighbours is not imposed.
     rule_bounds : tuple of float
         Bounds of the tuned factor levels.
+    joint_upper : tuple of two tuples of float, optional
+        ``per_joint`` only: each joint's own upper bounds of Kp and of Kd (n each), within
+        ``kp_bounds`` and ``kd_bounds``' upper bounds; the box's lower bounds stay shared.
     """
 
     template: Controller
@@ -147,8 +153,12 @@ class GainSpace:
     kd_bounds: tuple[float, float] | None = None
     tune_rules: bool = False
     rule_bounds: tuple[float, float] = (0.5, 2.0)
+    joint_upper: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "_defaulted", tuple(g for g in ("kp", "kd") if getattr(self, f"{g}_bounds") is None)
+        )
         if self.kp_bounds is None or self.kd_bounds is None:
             specs = {p.name: p for p in self.template.param_space()}
             for name in ("kp", "kd"):
@@ -167,6 +177,58 @@ class GainSpace:
                 )
         if self.tune_rules and self._rules() is None:
             raise OptimizationError("tune_rules needs a FuzzyPD template (a controller with rule tables)")
+        if self.joint_upper is not None:
+            if not self.per_joint or len(self.joint_upper) != 2:
+                raise OptimizationError("joint_upper needs per_joint and two sequences (Kp's, Kd's)")
+            for g, up in zip(("kp", "kd"), self.joint_upper, strict=True):
+                lo, hi = getattr(self, f"{g}_bounds")
+                if not all(np.isfinite(u) and lo < u <= hi for u in up):
+                    raise OptimizationError(f"joint_upper {g} = {list(up)}: each must lie in ({lo}, {hi}]")
+
+    @property
+    def defaulted(self) -> tuple[str, ...]:
+        """The gains (``"kp"``, ``"kd"``) whose bounds were not given but taken from the template."""
+        return self._defaulted  # type: ignore[attr-defined,no-any-return]
+
+    def for_requirements(
+        self, scenario: Any, requirements: Requirements | None, plants: Any = None
+    ) -> GainSpace:
+        """This space with the bounds not given derived from the scenario's loops and the requirements
+        (:func:`~armtune.tuning.default_box.requirement_box`); itself without requirements, when every
+        bound was given, or when the simulation step does not resolve the derived box's upper corner
+        (a loop whose requirements allow gains past what the step resolves, e.g. one without sensor
+        delay or filter, keeps the template's box)."""
+        if requirements is None or not self.defaulted:
+            return self
+        from armtune.tuning.default_box import BOX_MARGIN, requirement_box
+
+        kp, kd, joints = requirement_box(scenario, self.template, requirements, plants=plants, joints=True)
+        upper = None
+        if self.per_joint and self.defaulted == ("kp", "kd"):
+            upper = (tuple(BOX_MARGIN * joints[0]), tuple(BOX_MARGIN * joints[1]))
+        out = dataclasses.replace(
+            self,
+            kp_bounds=kp if "kp" in self.defaulted else self.kp_bounds,
+            kd_bounds=kd if "kd" in self.defaulted else self.kd_bounds,
+            joint_upper=upper,
+        )
+        from armtune.analysis.stepcheck import estimate
+
+        n = scenario.nominal.n
+        report = estimate(
+            scenario.plants,
+            scenario.nominal,
+            scenario.reference,
+            [out.decode(out.bounds(n)[1], n)],
+            friction_velocity=scenario.friction_velocity,
+            substeps=scenario.substeps,
+            inertia=scenario.path_inertia,
+            sensing=scenario.options.sensing,
+            stability=False,
+        )
+        if not report.ok:
+            return self
+        return out
 
     def _rules(self) -> Any:
         return getattr(self.template, "rules", None) if hasattr(self.template, "with_rules") else None
@@ -189,6 +251,12 @@ class GainSpace:
         hi = np.r_[
             np.full(k, self.kp_bounds[1]), np.full(k, self.kd_bounds[1]), np.full(r, self.rule_bounds[1])
         ]
+        if self.joint_upper is not None:
+            if any(len(u) != n for u in self.joint_upper):
+                raise OptimizationError(
+                    f"joint_upper has {len(self.joint_upper[0])} joints' bounds, the arm {n}"
+                )
+            hi[: 2 * n] = np.r_[self.joint_upper[0], self.joint_upper[1]]
         return lo, hi
 
     def names(self, n: int) -> tuple[str, ...]:
@@ -348,6 +416,8 @@ def checkpoint_meta(
         "robust": None if robust is None else robust.identity(),
         "optimizer": optimizer,
     }
+    if space.joint_upper is not None:
+        meta["space"]["joint_upper"] = [list(u) for u in space.joint_upper]
     if requirements is not None:
         meta["requirements"] = requirements.identity()
     return json.loads(json.dumps(meta))
@@ -572,6 +642,8 @@ def tune(
     ----------
     scenario : Scenario
     space : GainSpace
+        With requirements, a bound it was not given is derived from the scenario
+        (:meth:`GainSpace.for_requirements`: 1.5 times the largest gain meeting them).
     rng : numpy.random.Generator
         Drives the optimiser (required).
     algorithm : str
@@ -622,6 +694,7 @@ def tune(
         "params": repr(sorted(params.items())),
     }
     draws = None if robust is None else RobustScenario(scenario, robust)
+    space = space.for_requirements(scenario, requirements, None if draws is None else draws.plants)
     meta = (
         checkpoint_meta(scenario, space, cost or Cost(), optimizer, draws, requirements)
         if path is not None

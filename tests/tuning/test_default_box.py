@@ -1,0 +1,73 @@
+"""The default box of a tuning with requirements: derived from the scenario's loops, not the template."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from armtune.analysis.margins import margins
+from armtune.analysis.requirements import LoopRequirements, Requirements
+from armtune.control import ComputedTorquePD
+from armtune.tuning import GainSpace, tune
+from armtune.tuning.default_box import BOX_MARGIN, requirement_box
+
+from ..analysis.test_requirements import scenario  # noqa: F401
+
+
+def _meets(checks, kp, kd):
+    m = margins(checks.bank, kp, kd, checks.law)
+    return (m.stable & (m.phase_margin >= 45.0) & (np.abs(m.gain_margin_db) >= 6.0)).all(axis=(-3, -1))
+
+
+def test_box_is_twice_the_largest_gains_meeting_the_requirements(scenario):  # noqa: F811
+    kp_b, kd_b = requirement_box(scenario, ComputedTorquePD(), Requirements())
+    assert kp_b[0] == 0.0 and kd_b[0] == 0.0
+    checks = LoopRequirements(Requirements(), scenario, ComputedTorquePD())
+    kd = np.linspace(0.5, 2.0 * kd_b[1], 400)
+    kp_max = kp_b[1] / BOX_MARGIN
+    # some Kd serves Kp_max on a joint, none 1.2 Kp_max on any (a fine Kd scan, not the box grid)
+    at = _meets(checks, np.full((400, 1, 1, 1), kp_max), kd[:, None, None, None])
+    past = _meets(checks, np.full((400, 1, 1, 1), 1.2 * kp_max), kd[:, None, None, None])
+    assert at.any() and not past.any()
+    # the realistic loop leaves PM >= 45 deg to Kp of a few hundred 1/s^2 (not the paper's 200 box)
+    assert 300.0 < kp_max < 3000.0
+
+
+@pytest.mark.slow
+def test_per_joint_tuning_in_the_default_box_ends_interior_and_meets_the_margins(scenario):  # noqa: F811
+    space = GainSpace(ComputedTorquePD(), per_joint=True)
+    res = tune(scenario, space, rng=np.random.default_rng(1), population=30, iterations=15)
+    derived = space.for_requirements(scenario, Requirements())
+    assert derived.kp_bounds[1] > 1000.0 and len(derived.joint_upper[0]) == 6
+    assert res.feasible
+    m = LoopRequirements(Requirements(), scenario, space.template).margins([res.controller])
+    assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
+    lo, hi = derived.bounds(6)
+    assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
+
+
+@pytest.mark.slow
+def test_per_joint_tuning_of_the_panda_in_the_default_box_ends_interior_and_meets_the_margins():
+    from armtune.motion import via_point_spline
+    from armtune.robot.library import load_robot
+    from armtune.sim.scenario import Scenario
+
+    from ..analysis.test_requirements import SENSING
+    from ..helpers import rough_disturbance
+    from ..robot._vendor import ARMS
+
+    spec = ARMS["panda"]
+    arm = load_robot(spec.file, armature=0.05, **spec.kwargs())
+    ready = np.array(spec.ready)
+    points = np.stack([ready, ready + 0.2 * np.array([1, -1, 1, 1, -1, 1, 1]), ready])
+    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
+    dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
+    plant = arm.replace(viscous=np.full(arm.n, 1.0), coulomb=np.full(arm.n, 0.05))
+    sc = Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist).with_options(sensing=SENSING)
+    space = GainSpace(ComputedTorquePD(), per_joint=True)
+    res = tune(sc, space, rng=np.random.default_rng(1), population=30, iterations=15)
+    assert res.feasible
+    m = LoopRequirements(Requirements(), sc, space.template).margins([res.controller])
+    assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
+    lo, hi = space.for_requirements(sc, Requirements()).bounds(arm.n)
+    assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
