@@ -245,7 +245,7 @@ def reproduce(
         None, help="Experiments to run (see armtune config list; default all).", show_default=False
     ),
     full: bool = typer.Option(
-        False, "--full", help="The paper's budgets (about 11 min on two cores, Table 1 most of it)."
+        False, "--full", help="The paper's budgets (the Monte-Carlo and tuner comparison: cluster-sized)."
     ),
     out: str = typer.Option(
         "", "--out", help="Results folder (default results/reproduce, with --full results/reproduce-full)."
@@ -258,10 +258,10 @@ def reproduce(
     executor: str = _EXECUTOR,
     address: str = _ADDRESS,
 ) -> None:
-    """Reproduce the paper: Table 1 (Figs. 3-5), Table 4 (Figs. 8-13) and the ILC trial curve.
+    """Reproduce the paper: every registered experiment (see 'armtune config list'), or those named.
 
-    The quick budget takes a few minutes on two cores (a fresh install adds about a minute to compile
-    the simulation kernel); --full runs the paper's budgets. Prints the paper-vs-ours tables.
+    The quick budget takes a few minutes (the first run also compiles the simulation kernels); --full
+    runs the paper's budgets. Prints the paper-vs-ours tables.
     """
     import shlex
 
