@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
-
-def robots_dir() -> Path:
-    """``share/example-robot-data/robots`` inside the installed wheel's cmeel prefix."""
-    dist = metadata.distribution("example-robot-data")
-    return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+from armtune.robot.zoo import robots_dir
 
 
 @dataclass(frozen=True)
@@ -76,3 +72,65 @@ def moving_mass(path: Path) -> float:
         for kind, child in children.get(link, []):
             stack.append((child, moving or kind != "fixed"))
     return total
+
+
+def full_state(model: pin.Model, robot, q: np.ndarray, qd: np.ndarray):
+    """The full file's configuration and velocity: chain joints at (q, qd), locked ones at rest.
+
+    Returns ``(q_full, v_full, sel)``, ``sel`` the velocity indices of the chain joints in order.
+    """
+    qf, vf, idx = pin.neutral(model), np.zeros(model.nv), []
+    for j in range(1, model.njoints):
+        jm, name = model.joints[j], model.names[j]
+        value = robot.joint_names.index(name) if name in robot.joint_names else None
+        x = q[value] if value is not None else robot.locked[name]
+        if jm.nq == 2:
+            qf[jm.idx_q : jm.idx_q + 2] = (np.cos(x), np.sin(x))
+        else:
+            qf[jm.idx_q] = x
+        if value is not None:
+            vf[jm.idx_v] = qd[value]
+            idx.append(jm.idx_v)
+    order = [
+        robot.joint_names.index(model.names[j])
+        for j in range(1, model.njoints)
+        if model.names[j] in robot.joint_names
+    ]
+    return qf, vf, np.array(idx)[np.argsort(order)]
+
+
+def _xml_precision(digits: int) -> int:
+    """Set the digits MuJoCo's XML writer prints (0: the shortest text that reads back exactly)."""
+    import ctypes
+
+    import mujoco
+
+    lib = ctypes.CDLL(next((Path(mujoco.__file__).parent).glob("libmujoco.so*")).as_posix())
+    before = lib._mjPRIVATE__get_xml_precision()
+    lib._mjPRIVATE__set_xml_precision(digits)
+    return before
+
+
+def mujoco_mjcf(urdf: Path, out: Path) -> Path:
+    """The MJCF that MuJoCo writes from a vendor URDF (``mj_saveLastXML``), every number exact.
+
+    Meshes are dropped (the inertials are given explicitly) and no fixed link is fused, so the
+    URDF's links are the MJCF's bodies. MuJoCo's writer prints six digits by default; the test
+    knob its own tests use makes it print each number exactly.
+    """
+    import mujoco
+
+    root = ET.parse(urdf).getroot()
+    for link in root.findall("link"):
+        for tag in ("visual", "collision"):
+            for elem in link.findall(tag):
+                link.remove(elem)
+    extra = ET.SubElement(root, "mujoco")
+    ET.SubElement(extra, "compiler", {"fusestatic": "false", "inertiafromgeom": "false"})
+    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    before = _xml_precision(0)
+    try:
+        mujoco.mj_saveLastXML(str(out), model)
+    finally:
+        _xml_precision(before)
+    return out
