@@ -4,13 +4,28 @@ Every failure a user can cause has its own type, so that callers (and the CLI, w
 ``ArmtuneError`` into one line and exit status 2) can tell them apart. Each message names the fix.
 All types derive from :class:`ArmtuneError` and from the closest built-in type (``ValueError``,
 ``FileNotFoundError``, ...), so ``except ValueError`` keeps working for generic callers.
+
+A message is one line whatever it quotes: a value or key read from a user's file that holds a line
+break or another control character is shown escaped (``"\\x85"``), see :func:`one_line`.
 """
 
 from __future__ import annotations
 
 
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character (line breaks of any kind, tabs, controls) escaped
+    as Python spells it (``\\n``, ``\\x85``, ``\\u2028``); printable text, backslashes included, unchanged,
+    so escaping twice changes nothing."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
+
+
 class ArmtuneError(Exception):
-    """Base class of every error armtune raises on purpose."""
+    """Base class of every error armtune raises on purpose; its text is always one line."""
+
+    def __str__(self) -> str:
+        return one_line(super().__str__())
 
 
 # --- robot models ---------------------------------------------------------------------------

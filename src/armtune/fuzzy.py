@@ -500,7 +500,10 @@ class FuzzySystem:
         for key, val in (("name", name), ("description", description)):
             if not isinstance(val, str):
                 raise FuzzyError(f"{source}: '{key}' must be a string, got {val!r}")
-        return cls(tuple(inputs), rules, tuple(names), tuple(outputs), name, description)
+        try:
+            return cls(tuple(inputs), rules, tuple(names), tuple(outputs), name, description)
+        except FuzzyError as exc:
+            raise FuzzyError(f"{source}: {exc}") from None
 
     def to_toml_text(self) -> str:
         """The system as TOML text: one line per table row, levels written to round-trip exactly."""
@@ -613,6 +616,10 @@ class FuzzySystem:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
             raise FuzzyError(f"cannot read rule file {path}: {exc.strerror}") from exc
+        except UnicodeDecodeError as exc:
+            raise FuzzyError(
+                f"rule file {path} is not UTF-8 text ({exc.reason} at byte {exc.start})"
+            ) from None
         rows = [r for r in csv.reader(io.StringIO(text)) if r and not r[0].lstrip().startswith("#")]
         if not rows:
             raise FuzzyError(f"{path}: empty file; expected a header row of input and output names")
@@ -654,7 +661,10 @@ class FuzzySystem:
             raise FuzzyError(
                 f"{path}: no rule for {dict(zip(header[:k], labs, strict=True))}; give every combination"
             )
-        return cls(tuple(per), rules, tuple(header[:k]), tuple(header[k:]), name, description)
+        try:
+            return cls(tuple(per), rules, tuple(header[:k]), tuple(header[k:]), name, description)
+        except FuzzyError as exc:
+            raise FuzzyError(f"{path}: {exc}") from None
 
 
 def _toml_str(text: str) -> str:
@@ -762,6 +772,8 @@ def _read_toml(path: str | Path) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise FuzzyError(f"cannot read rule file {path}: {exc.strerror}") from exc
+    except UnicodeDecodeError as exc:
+        raise FuzzyError(f"rule file {path} is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

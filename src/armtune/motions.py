@@ -88,7 +88,7 @@ class PaperCircleMotion(MotionSpec):
     title: ClassVar[str] = "the paper's circle through IK"
     kind: Literal["paper_circle"] = Field("paper_circle", description="motion kind: 'paper_circle'")
     duration: PositiveFloat = Field(10.0, description="length of the motion, one lap [s]")
-    n_via: Annotated[int, Field(ge=3)] = Field(
+    n_via: Annotated[int, Field(ge=3, le=1000)] = Field(
         11, description="via points, first and last at q = 0 (the paper: about 11)"
     )
 
@@ -214,10 +214,17 @@ class CsvMotion(MotionSpec):
         return resolve_file(value, info, "CSV", (".csv",))
 
     def build(self, robot: RobotModel, *, dt: float) -> Trajectory:
+        from pathlib import Path
+
+        from armtune.errors import TrajectoryError
+
         traj = from_csv(self.file, kind=self.content, n=robot.n, dt=dt, order=self.order)
-        if abs(traj.dt - dt) > 1e-12 * dt:
-            traj = traj.resample(dt)
-        traj.check_limits(robot)
+        try:
+            if abs(traj.dt - dt) > 1e-12 * dt:
+                traj = traj.resample(dt)
+            traj.check_limits(robot)
+        except TrajectoryError as exc:
+            raise type(exc)(f"{Path(self.file).name}: {exc}") from None
         return traj
 
 

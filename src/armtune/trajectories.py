@@ -254,22 +254,27 @@ class Trajectory:
             if name in arrays and arrays[name].shape[1] != n:
                 raise TrajectoryError(f"{name} has {arrays[name].shape[1]} joints, q has {n}")
         tt = tt[0] + dt * np.arange(tt.size)
-        fit = make_interp_spline(tt, arrays["q"], k=5)
-        if "qd" not in arrays and "qdd" not in arrays:
-            curve: Any = fit
-        else:
-            qd_ = arrays.get("qd", fit(tt, 1))
-            qdd_ = arrays.get("qdd", fit(tt, 2))
-            curve = _Hermite(BPoly.from_derivatives(tt, np.stack([arrays["q"], qd_, qdd_], axis=1)))
-        return cls(
-            t=tt,
-            q=arrays["q"],
-            qd=arrays["qd"] if "qd" in arrays else fit(tt, 1),
-            qdd=arrays["qdd"] if "qdd" in arrays else fit(tt, 2),
-            jerk=curve(tt, 3),
-            dt=dt,
-            spline=curve,
-        )
+        with np.errstate(over="ignore", invalid="ignore"):
+            fit = make_interp_spline(tt, arrays["q"], k=5)
+            if "qd" not in arrays and "qdd" not in arrays:
+                curve: Any = fit
+            else:
+                qd_ = arrays.get("qd", fit(tt, 1))
+                qdd_ = arrays.get("qdd", fit(tt, 2))
+                curve = _Hermite(BPoly.from_derivatives(tt, np.stack([arrays["q"], qd_, qdd_], axis=1)))
+            derived = {
+                "qd": arrays["qd"] if "qd" in arrays else fit(tt, 1),
+                "qdd": arrays["qdd"] if "qdd" in arrays else fit(tt, 2),
+                "jerk": curve(tt, 3),
+            }
+        for name, arr in derived.items():
+            if not np.all(np.isfinite(arr)):
+                worst = float(np.max(np.abs(arrays["q"])))
+                raise TrajectoryError(
+                    f"the curve through the samples overflows ({name} is not finite; |q| reaches "
+                    f"{worst:.3g} rad): give joint positions in rad"
+                )
+        return cls(t=tt, q=arrays["q"], dt=dt, spline=curve, **derived)
 
     @classmethod
     def from_function(
@@ -341,6 +346,14 @@ class Trajectory:
         if robot.n != self.n:
             raise TrajectoryError(f"the trajectory has {self.n} joints but {robot.name} has {robot.n}")
         names = robot.joint_names
+        for key in ("q", "qd", "qdd"):
+            bad = ~np.isfinite(getattr(self, key))
+            if bad.any():
+                k, j = (int(i) for i in np.argwhere(bad)[0])
+                raise LimitViolationError(
+                    f"the reference is not finite: joint {j + 1} ({names[j]}) has {key} = "
+                    f"{getattr(self, key)[k, j]} at t = {self.t[k]:.4f} s"
+                )
         over_q = np.maximum(np.maximum(self.q - robot.upper, robot.lower - self.q), 0.0)
         over_qd = np.maximum(np.abs(self.qd) - robot.velocity_limit, 0.0)
         for kind, excess in (("position", over_q), ("velocity", over_qd)):
@@ -429,7 +442,28 @@ def _check_dt(dt: float) -> float:
     return dt
 
 
+#: Most samples a motion may have (ten million: a 10,000 s motion at 1 ms, about 2 GB for six joints).
+MAX_SAMPLES = 10_000_000
+
+
+def check_samples(duration: float, dt: float) -> None:
+    """Refuse a motion of more than :data:`MAX_SAMPLES` steps of ``dt`` before anything is computed.
+
+    Raises
+    ------
+    TrajectoryError
+        Naming the duration, the step and the most samples allowed.
+    """
+    steps = float(duration) / float(dt)
+    if not steps <= MAX_SAMPLES:
+        raise TrajectoryError(
+            f"a motion of {float(duration):.6g} s at dt = {float(dt):.6g} s has {steps:.3g} samples; at most "
+            f"{MAX_SAMPLES:,} are allowed (shorten the motion or raise dt)"
+        )
+
+
 def _grid(t0: float, t1: float, dt: float) -> np.ndarray:
+    check_samples(t1 - t0, dt)
     steps = (t1 - t0) / dt
     m = round(steps)
     if m < 1 or abs(steps - m) > 1e-6 * max(1.0, steps):
@@ -843,6 +877,7 @@ def paper_circle(
     T = float(duration)
     if not (np.isfinite(T) and T > 0.0):
         raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+    check_samples(T, _check_dt(dt))
     times = np.linspace(0.0, T, n_via)
     q = ik_via_points(robot, paper_circle_poses(times, T), robot.q_zero, times=times)
     if endpoints_at_zero:
@@ -1064,6 +1099,7 @@ def cartesian_shape(
     step = float(ik_step)
     if not (np.isfinite(step) and step > 0.0):
         raise TrajectoryError(f"ik_step must be a positive time in seconds, got {ik_step}")
+    check_samples(T, _check_dt(dt))
     home = fk(robot, q_ref)
     offset = np.asarray(centre, dtype=float)
     if offset.shape != (3,) or not np.all(np.isfinite(offset)):

@@ -31,7 +31,11 @@ Decisions
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
+import tempfile
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
@@ -111,15 +115,10 @@ def from_urdf(
     """
     text, origin = _read(urdf)
     tree = _parse_xml(text, origin)
+    _check_numbers(tree, origin)
     info = _links_and_joints(tree, origin)
     text = _check_inertials(tree, info, origin, lenient_inertia, text)
-    try:
-        pmodel = pin.buildModelFromXML(text)
-    except (RuntimeError, ValueError, TypeError) as exc:
-        raise URDFError(
-            f"{origin} does not parse as URDF: {str(exc).strip().splitlines()[0].rstrip('.')}. "
-            "Check that it is well-formed XML with <robot>, <link> and <joint> elements"
-        ) from None
+    pmodel = _build(text, origin)
     bodies = {f.name: f for f in pmodel.frames if f.type == pin.FrameType.BODY}
     base_name = base_link if base_link is not None else info["root"]
     base_frame = _body(bodies, base_name, "base_link", origin)
@@ -214,6 +213,42 @@ def repair_inertia(inertia: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 # --- reading ---------------------------------------------------------------------------------
+@contextlib.contextmanager
+def _parser_console(lines: list[str]):
+    """Collect what C++ code writes to file descriptor 2 in the block (urdfdom's ``Error:`` lines)
+    into ``lines`` instead of the terminal, so that a bad file is reported in one line."""
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no descriptor 2 (a detached process): nothing to keep off it
+        yield
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
+
+
+def _build(text: str, origin: str) -> pin.Model:
+    """Pinocchio's model of the URDF text; its parser's complaint as one :class:`URDFError` line."""
+    console: list[str] = []
+    try:
+        with _parser_console(console):
+            return pin.buildModelFromXML(text)
+    except (RuntimeError, ValueError, TypeError) as exc:
+        said = [ln.strip()[len("Error:") :].strip() for ln in console if ln.strip().startswith("Error:")]
+        first = str(exc).strip().splitlines()[0].rstrip(".") if str(exc).strip() else type(exc).__name__
+        raise URDFError(
+            f"{origin} does not parse as URDF: {first}" + (f" ({'; '.join(said[:2])})" if said else "") + ". "
+            "Check that it is well-formed XML with <robot>, <link> and <joint> elements"
+        ) from None
+
+
 def _read(urdf: str | Path) -> tuple[str, str]:
     if isinstance(urdf, str) and urdf.lstrip().startswith("<"):
         return urdf, "the URDF text"
@@ -251,16 +286,63 @@ def _number(elem: ET.Element, key: str, where: str, origin: str, default: float 
     return value
 
 
+#: Largest magnitude of a number armtune reads from a URDF (SI units: m, rad, kg, kg m^2, N m, rad/s).
+MAX_MAGNITUDE = 1e15
+
+#: The numeric attributes of a joint's and an inertial's elements, and how many numbers each holds.
+_NUMERIC = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "axis": {"xyz": 3},
+    "mass": {"value": 1},
+    "inertia": dict.fromkeys(("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1),
+    "limit": dict.fromkeys(("lower", "upper", "effort", "velocity"), 1),
+    "dynamics": dict.fromkeys(("damping", "friction"), 1),
+    "mimic": dict.fromkeys(("multiplier", "offset"), 1),
+}
+
+
+def _check_numbers(root: ET.Element, origin: str) -> None:
+    """Every number of the joints and inertials: the right count, finite, within :data:`MAX_MAGNITUDE`."""
+    places = [(f"joint {j.get('name') or '?'}", j) for j in root.findall("joint")]
+    places += [(f"link {k.get('name') or '?'} <inertial>", k.find("inertial")) for k in root.findall("link")]
+    for where, place in places:
+        if place is None:
+            continue
+        for elem in place:
+            for key, count in _NUMERIC.get(elem.tag, {}).items():
+                raw = elem.get(key)
+                if raw is None:
+                    continue
+                try:
+                    values = [float(v) for v in raw.split()]
+                except ValueError:
+                    raise URDFError(f"{origin}: {where} <{elem.tag} {key}={raw!r}> is not a number") from None
+                if len(values) != count:
+                    raise URDFError(
+                        f"{origin}: {where} <{elem.tag} {key}={raw!r}> holds {len(values)} numbers; "
+                        f"give {count}"
+                    )
+                if not all(math.isfinite(v) and abs(v) <= MAX_MAGNITUDE for v in values):
+                    raise URDFError(
+                        f"{origin}: {where} <{elem.tag} {key}={raw!r}> is not a finite number within "
+                        f"+-{MAX_MAGNITUDE:.0e} (SI units: m, rad, kg, kg m^2, N m, rad/s)"
+                    )
+
+
 def _links_and_joints(root: ET.Element, origin: str) -> dict[str, Any]:
     links = {}
     for link in root.findall("link"):
         lname = link.get("name")
         if not lname:
             raise URDFError(f"{origin}: a <link> has no name attribute")
+        if lname in links:
+            raise URDFError(f"{origin}: two <link> elements are named {lname!r}; link names must be unique")
         links[lname] = link
-    children, mimic, child_of = set(), {}, {}
+    children, mimic, child_of, parent_of = set(), {}, {}, {}
     for joint in root.findall("joint"):
         jname = joint.get("name") or "?"
+        if jname in child_of:
+            raise URDFError(f"{origin}: two <joint> elements are named {jname!r}; joint names must be unique")
         for tag in ("parent", "child"):
             elem = joint.find(tag)
             if elem is None or elem.get("link") not in links:
@@ -268,8 +350,16 @@ def _links_and_joints(root: ET.Element, origin: str) -> dict[str, Any]:
                 raise URDFError(
                     f"{origin}: joint {jname} <{tag} link={got!r}> does not name a <link> of the file"
                 )
-        children.add(joint.find("child").get("link"))  # type: ignore[union-attr]
-        child_of[jname] = joint.find("child").get("link")  # type: ignore[union-attr]
+        child = joint.find("child").get("link")  # type: ignore[union-attr]
+        if child in children:
+            other = next(k for k, v in child_of.items() if v == child)
+            raise URDFError(
+                f"{origin}: link {child!r} is the child of two joints ({other} and {jname}); in a URDF "
+                "every link has one parent joint"
+            )
+        children.add(child)
+        child_of[jname] = child
+        parent_of[child] = joint.find("parent").get("link")  # type: ignore[union-attr]
         limit = joint.find("limit")
         if limit is not None and joint.get("type") in ("revolute", "prismatic"):
             lo = _number(limit, "lower", f"joint {jname}", origin, 0.0)
@@ -289,6 +379,13 @@ def _links_and_joints(root: ET.Element, origin: str) -> dict[str, Any]:
     roots = [k for k in links if k not in children]
     if len(roots) != 1:
         raise URDFError(f"{origin}: the links must form one tree with one root, found roots {roots}")
+    for link in links:
+        seen = [link]
+        while seen[-1] in parent_of:
+            seen.append(parent_of[seen[-1]])
+            if seen[-1] in seen[:-1]:
+                loop = " -> ".join(seen[seen.index(seen[-1]) :])
+                raise URDFError(f"{origin}: the joints form a cycle ({loop}); a URDF is a tree of links")
     return {"links": links, "root": roots[0], "mimic": mimic, "child_of": child_of}
 
 

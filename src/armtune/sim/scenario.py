@@ -41,7 +41,7 @@ from armtune.disturbances import Disturbance, make_disturbance
 from armtune.errors import ConfigError, KinematicsError, ModelError, SimulationError, TrajectoryError
 from armtune.motions import Motion, PaperCircleMotion
 from armtune.robot.model import ARRAY_FIELDS, RobotModel
-from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, Section, one_of
+from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, Section, one_of
 from armtune.sections import resolve_file as _resolve_file
 from armtune.sim.engine import SOLVER_REVISION, simulate
 from armtune.sim.result import SimulationResult
@@ -101,7 +101,9 @@ class SimulationSection(Section):
 
     dt: PositiveFloat = Field(1e-3, description="control period and integration step [s]")
     integrator: str = Field("rk4", description="'rk4', 'rk4_sdirk2' or 'semi_implicit_euler'")
-    substeps: PositiveInt = Field(1, description="integration steps per control period")
+    substeps: Annotated[int, Field(ge=1, le=1000)] = Field(
+        1, description="integration steps per control period"
+    )
     friction_velocity: PositiveFloat = Field(
         0.01, description="velocity scale of the smoothed Coulomb friction [rad/s]"
     )

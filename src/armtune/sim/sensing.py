@@ -27,6 +27,9 @@ from armtune.errors import SimulationError
 
 VELOCITY_MODES = ("noisy", "difference")
 
+#: Longest control delay [samples]: the step check's closed-loop matrix grows with it.
+MAX_DELAY = 100
+
 
 @dataclass(frozen=True)
 class Sensing:
@@ -42,7 +45,7 @@ class Sensing:
     velocity_order : {1, 2}
         Number of first-order sections in series (2: critically damped second order).
     delay : int
-        Control delay from measurement to applied torque [samples] (0: none).
+        Control delay from measurement to applied torque [samples] (0: none; at most :data:`MAX_DELAY`).
     actuator_tau : float
         Time constant of the first-order actuator (current-loop) lag [s] (0: none).
     torque_rate_limit : float
@@ -66,9 +69,13 @@ class Sensing:
             )
         if isinstance(self.velocity_order, bool) or self.velocity_order not in (1, 2):
             raise SimulationError(f"sensing.velocity_order must be 1 or 2, got {self.velocity_order!r}")
-        if isinstance(self.delay, bool) or not isinstance(self.delay, numbers.Integral) or self.delay < 0:
+        if (
+            isinstance(self.delay, bool)
+            or not isinstance(self.delay, numbers.Integral)
+            or not 0 <= self.delay <= MAX_DELAY
+        ):
             raise SimulationError(
-                f"sensing.delay must be a non-negative integer [samples], got {self.delay!r}"
+                f"sensing.delay must be an integer from 0 to {MAX_DELAY} [samples], got {self.delay!r}"
             )
         tau_a = _number(self.actuator_tau, "actuator_tau")
         if not (math.isfinite(tau_a) and tau_a >= 0):

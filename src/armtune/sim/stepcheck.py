@@ -489,8 +489,11 @@ def estimate(
         m, m0 = inertia
     viscous = np.max([p.viscous for p in plants], axis=0)
     coulomb = np.max([p.coulomb for p in plants], axis=0)
-    loop = np.max([loop_modes(c, m, m0, viscous) for c in controllers], axis=0)
-    friction = (viscous + coulomb / friction_velocity) / m
+    with np.errstate(over="ignore", invalid="ignore"):  # gains or frictions near 1e308: an infinite mode
+        loop = np.max([loop_modes(c, m, m0, viscous) for c in controllers], axis=0)
+        friction = (viscous + coulomb / friction_velocity) / m
+    loop = np.where(np.isnan(loop), np.inf, loop)
+    friction = np.where(np.isnan(friction), np.inf, friction)
     dt = float(reference.dt)
     limits = [LOOP_LIMIT / loop.max() if loop.max() > 0 else np.inf]
     if friction.max() > 0:

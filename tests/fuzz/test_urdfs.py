@@ -1,0 +1,222 @@
+"""Fuzzing URDF files: the shipped xArm6 and vendor arms with one thing broken, through the loader.
+
+Each input is ``armtune/data/xarm6.urdf`` or a vendor file of example-robot-data (UR5, Panda, Kinova
+Jaco 2) with one mutation: an element or attribute removed, a number changed (NaN, infinite,
+negative or zero mass, a huge or non-numeric value, a vector of the wrong length), a joint renamed to
+a link's name, a link renamed away from its joints, a cycle or a link with two parents, a joint of a
+type armtune does not model, malformed XML. :func:`armtune.robot.urdf.from_urdf` must return a model
+whose numbers are finite or raise one line naming the file; a share of the inputs also goes through
+``armtune config check`` of an experiment file whose ``[robot] name`` is the mutated URDF.
+"""
+
+from __future__ import annotations
+
+import copy
+import xml.etree.ElementTree as ET
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
+
+from tests.fuzzing import fuzz_settings, guarded, guarded_call
+from tests.robot._vendor import ARMS
+
+XARM6 = Path(str(resources.files("armtune") / "data" / "xarm6.urdf"))
+
+#: (file, from_urdf keywords): the shipped arm and the vendor arms of the vendor tests.
+BASES = {"xarm6": (XARM6, {})} | {k: (a.file, {"tip_link": a.tip_link}) for k, a in ARMS.items()}
+
+NUMERIC = {
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "origin": ("xyz", "rpy"),
+    "axis": ("xyz",),
+    "limit": ("lower", "upper", "effort", "velocity"),
+    "dynamics": ("damping", "friction"),
+    "mimic": ("multiplier", "offset"),
+}
+NUMBERS = st.one_of(
+    st.sampled_from(
+        [
+            "nan",
+            "NaN",
+            "inf",
+            "-inf",
+            "0",
+            "-0",
+            "-1",
+            "-1e-9",
+            "1e308",
+            "-1e308",
+            "1e999",
+            "",
+            "abc",
+            "1 2",
+            "1 2 3 4",
+            "nan 0 0",
+            "0 0 0",
+            "1e-300",
+        ]
+    ),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=4).map(
+        lambda v: " ".join(map(repr, v))
+    ),
+)
+JOINT_TYPES = ["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical", "screw", ""]
+
+
+def _tree(key: str) -> ET.Element:
+    return ET.parse(BASES[key][0]).getroot()
+
+
+TREES = {k: _tree(k) for k in BASES}
+
+
+@st.composite
+def mutated_urdf(draw) -> tuple[str, str]:
+    """(base key, URDF text) with one mutation."""
+    key = draw(st.sampled_from(sorted(BASES)))
+    root = copy.deepcopy(TREES[key])
+    elems = list(root.iter())
+    links = root.findall("link")
+    joints = root.findall("joint")
+    kind = draw(
+        st.sampled_from(
+            [
+                "number",
+                "number",
+                "number",
+                "number",
+                "remove_element",
+                "remove_attribute",
+                "JOINT_AS_LINK_OFF",
+                "rename_link",
+                "cycle",
+                "two_parents",
+                "joint_type",
+                "duplicate_link",
+                "cut",
+                "garbage",
+            ]
+        )
+    )
+    if kind == "number":
+        targets = [(e, a) for e in elems for a in NUMERIC.get(e.tag, ()) if e.get(a) is not None]
+        elem, attr = draw(st.sampled_from(targets))
+        elem.set(attr, draw(NUMBERS))
+    elif kind == "remove_element":
+        parents = [(p, c) for p in elems for c in p]
+        parent, child = draw(st.sampled_from(parents))
+        parent.remove(child)
+    elif kind == "remove_attribute":
+        elem = draw(st.sampled_from([e for e in elems if e.attrib]))
+        del elem.attrib[draw(st.sampled_from(sorted(elem.attrib)))]
+    elif kind == "joint_as_link":
+        draw(st.sampled_from(joints)).set("name", draw(st.sampled_from(links)).get("name"))
+    elif kind == "rename_link":
+        draw(st.sampled_from(links)).set("name", draw(st.sampled_from(["renamed", "", "a b", "world"])))
+    elif kind == "cycle":
+        joint = draw(st.sampled_from(joints))
+        joint.find("child").set("link", draw(st.sampled_from(links)).get("name"))
+    elif kind == "two_parents":
+        extra = copy.deepcopy(draw(st.sampled_from(joints)))
+        extra.set("name", "extra_joint")
+        extra.find("parent").set("link", draw(st.sampled_from(links)).get("name"))
+        root.append(extra)
+    elif kind == "joint_type":
+        draw(st.sampled_from(joints)).set("type", draw(st.sampled_from(JOINT_TYPES)))
+    elif kind == "duplicate_link":
+        root.append(copy.deepcopy(draw(st.sampled_from(links))))
+    text = ET.tostring(root, encoding="unicode")
+    if kind == "cut":
+        text = text[: draw(st.integers(0, len(text) - 1))]
+    elif kind == "garbage":
+        at = draw(st.integers(0, len(text)))
+        text = (
+            text[:at] + draw(st.sampled_from(["<", ">", "&", "</robot>", "<robot>", "\x00", '"'])) + text[at:]
+        )
+    return key, text
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("urdf")
+
+
+def load(folder: Path, key: str, text: str):
+    from armtune.robot.reference import mass_matrix
+    from armtune.robot.urdf import from_urdf
+
+    path = folder / f"{key}-fuzzed.urdf"
+    path.write_text(text, encoding="utf-8")
+    model = guarded_call(from_urdf, path, **BASES[key][1], names=[path.name], fmt="urdf")
+    if model is not None:
+        for name in ("masses", "coms", "inertias", "placements", "axes", "flange"):
+            assert np.all(np.isfinite(getattr(model, name))), f"{path.name}: {name} is not finite"
+        for name in ("lower", "upper"):  # a continuous joint's range is infinite
+            assert not np.any(np.isnan(getattr(model, name))), f"{path.name}: {name} is NaN"
+        q = np.clip(np.zeros(model.n), model.lower, model.upper)
+        assert np.all(np.isfinite(mass_matrix(model, q))), f"{path.name}: M(q) is not finite"
+    return model
+
+
+def _set(key: str, tag: str, attr: str, value: str) -> tuple[str, str]:
+    """The base ``key`` with ``attr`` of its first ``<tag>`` (in a joint or an inertial) set to ``value``."""
+    root = copy.deepcopy(TREES[key])
+    elem = next(
+        e for p in (*root.findall("joint"), *root.findall("link/inertial")) for e in p if e.tag == tag
+    )
+    elem.set(attr, value)
+    return key, ET.tostring(root, encoding="unicode")
+
+
+#: A link with two parent joints: Pinocchio's parser crashed the process (SIGSEGV).
+TWO_PARENTS = XARM6.read_text().replace(
+    "</robot>",
+    '<joint name="extra_joint" type="fixed"><parent link="link5"/><child link="link2"/></joint></robot>',
+)
+
+
+@fuzz_settings(0.97)
+@given(case=mutated_urdf())
+@example(case=("xarm6", XARM6.read_text()))
+@example(case=("xarm6", TWO_PARENTS))
+@example(case=("xarm6", XARM6.read_text().replace("</robot>", '<link name="link3"/></robot>')))  # ValueError
+@example(case=_set("xarm6", "inertia", "ixx", "1e308"))  # RuntimeWarning (overflow) in the inertia check
+@example(case=_set("xarm6", "origin", "xyz", "0 nan 0"))  # urdfdom's own lines on stderr besides ours
+def test_urdf_mutated(folder, case):
+    load(folder, *case)
+
+
+CONFIG = """experiment = "table4"
+
+[robot]
+name = "{file}"
+{tip}
+[motion]
+kind = "sinusoid"
+duration = 1.0
+amplitude = 0.05
+frequency = 0.5
+
+[disturbance]
+preset = "none"
+"""
+
+
+@fuzz_settings(0.03)
+@given(case=mutated_urdf())
+def test_urdf_mutated_through_config_check(folder, case):
+    key, text = case
+    urdf = folder / f"{key}-config.urdf"
+    urdf.write_text(text, encoding="utf-8")
+    tip = BASES[key][1].get("tip_link")
+    path = folder / "urdf-robot.toml"
+    path.write_text(
+        CONFIG.format(file=urdf.name, tip=f'tip_link = "{tip}"\n' if tip else ""), encoding="utf-8"
+    )
+    guarded(["config", "check", path], names=[urdf.name, "robot."], fmt="urdf")
