@@ -1,8 +1,18 @@
-"""The fuzz suite writes what its inputs gave when ``ARMTUNE_FUZZ_REPORT`` names a file."""
+"""The fuzz suite: a campaign larger than CI's is marked ``slow``; what the inputs gave is written to the
+file ``ARMTUNE_FUZZ_REPORT`` names (if set)."""
 
 from __future__ import annotations
 
-from tests.fuzzing import write_tally
+import pytest
+
+from tests.fuzzing import CI_EXAMPLES, examples, write_tally
+
+
+def pytest_collection_modifyitems(config, items):
+    if examples() > CI_EXAMPLES:
+        for item in items:
+            if "tests/fuzz/" in item.nodeid.replace("\\", "/"):
+                item.add_marker(pytest.mark.slow)
 
 
 def pytest_sessionfinish(session, exitstatus):

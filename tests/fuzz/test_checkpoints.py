@@ -13,17 +13,16 @@ The tuning log a Table 4 run checkpoints (:class:`armtune.tuning.EvaluationLog`)
 
 from __future__ import annotations
 
-import copy
 import json
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import example, given
+from hypothesis import given
 from hypothesis import strategies as st
 
-from tests.fuzz._mutate import ODD_VALUES, leaves, mutated
+from tests.fuzz._mutate import ODD_VALUES, mutated
 from tests.fuzzing import fuzz_settings, guarded, guarded_call
 
 CONFIG = """experiment = "table1"
@@ -112,26 +111,18 @@ def broken_folder(draw, files: dict) -> tuple[Path, str]:
     return rel, draw(broken_json(files[rel]))
 
 
-def _cases(made_files):
-    return broken_folder(made_files)
-
-
 def _task_load(folder: Path, rel: Path):
-    """What a resume does with one task checkpoint: its header checked, its result decoded."""
+    """What a resume does with one task checkpoint: the header checked, the result decoded."""
+    from armtune.campaign.checkpoint import TaskCheckpoints
     from armtune.experiments.registry import load_config
-    from armtune.experiments.table1 import Table1Config, tasks
+    from armtune.experiments.table1 import tasks
+    from armtune.optim.result import Result
 
     cfg = load_config(folder.parent / "table1-small.toml")
-    campaign = {t.id: t for t in tasks(cfg.to_config())}
-    from armtune.campaign.checkpoint import TaskCheckpoints
-
-    task = campaign[rel.name[: -len(".json")]]
-    found, result = TaskCheckpoints(folder / "checkpoint" / "tasks").load(task)
+    task = {t.id: t for t in tasks(cfg.to_config())}[rel.name[: -len(".json")]]
+    found, record = TaskCheckpoints(folder / "checkpoint" / "tasks").load(task)
     assert found
-    del Table1Config
-    from armtune.experiments.table1 import decode_result
-
-    return decode_result(result, folder / rel)
+    return Result.from_dict(record)
 
 
 def test_checkpoints_base_run_resumes(made):
@@ -141,21 +132,20 @@ def test_checkpoints_base_run_resumes(made):
     assert (out / "table1.csv").read_text() == (made["out"] / "table1.csv").read_text()
 
 
-def _fuzz_library(made, data):
-    rel, text = data.draw(broken_folder({k: v for k, v in made["files"].items() if k.parts[1] == "tasks"}))
-    out = made["root"] / "lib"
-    if not out.exists():
-        shutil.copytree(made["out"], out)
-    for k, v in made["files"].items():
-        (out / k).write_text(v)
-    (out / rel).write_text(text)
-    guarded_call(_task_load, out, rel, names=[rel.name], fmt="checkpoint")
-
-
 @fuzz_settings(0.95)
 @given(data=st.data())
 def test_task_checkpoint_broken(made, data):
-    _fuzz_library(made, data)
+    tasks = {k: v for k, v in made["files"].items() if k.parts[1] == "tasks"}
+    rel, text = data.draw(broken_folder(tasks))
+    out = made["root"] / "library"
+    if not out.exists():
+        shutil.copytree(made["out"], out)
+    for k, v in tasks.items():
+        (out / k).write_text(v)
+    (out / rel).write_text(text)
+    result = guarded_call(_task_load, out, rel, names=[rel.name], fmt="checkpoint")
+    if result is not None:
+        assert np.all(np.isfinite(result.x)) and np.isfinite(result.fitness), f"{rel.name}: trusted a NaN"
 
 
 @fuzz_settings(0.05)
@@ -167,12 +157,10 @@ def test_checkpoint_broken_run_resume(made, data):
         shutil.rmtree(out)
     shutil.copytree(made["out"], out)
     (out / rel).write_text(text)
+    tables = [out / n for n in ("table1.csv", "runs.csv", "tests.json", "table1.md")]
     guarded(
         ["run", made["config"], "--out", out, "--resume", "--quiet"],
         names=[rel.name, "checkpoint"],
-        written=[out / "table1.csv", out / "runs.csv", out / "tests.json", out / "table1.md"],
+        written=tables,
         fmt="checkpoint",
     )
-
-
-del copy, np, example, leaves

@@ -120,7 +120,9 @@ def load(folder, suffix: str, text: str):
 
     path = folder / f"rules-fuzzed{suffix}"
     path.write_bytes(
-        text.encode("utf-8") if not text.startswith(LATIN1) else text[len(LATIN1) :].encode("latin-1")
+        text.encode("utf-8")
+        if not text.startswith(LATIN1)
+        else text[len(LATIN1) :].encode("latin-1", "replace")
     )
     rules = guarded_call(SchedulerRules.load, path, names=[path.name], fmt="rules")
     if rules is not None:
@@ -165,7 +167,9 @@ def test_rule_table_mutated_through_config_check(folder, case):
     suffix, text = case
     table = folder / f"config-rules{suffix}"
     table.write_bytes(
-        text.encode("utf-8") if not text.startswith(LATIN1) else text[len(LATIN1) :].encode("latin-1")
+        text.encode("utf-8")
+        if not text.startswith(LATIN1)
+        else text[len(LATIN1) :].encode("latin-1", "replace")
     )
     path = folder / "rules-config.toml"
     path.write_text(CONFIG.format(file=table.name), encoding="utf-8")

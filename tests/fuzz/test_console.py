@@ -1,0 +1,74 @@
+"""The guard on the real console script: a few fuzzed inputs that once broke the one-line promise, run
+as a user runs them (a subprocess, its own stderr), and a few mutated configs run at a tiny budget.
+
+In process, ``CliRunner`` sees only what Python writes; a subprocess also sees what C++ libraries write
+to the process's stderr (urdfdom's ``Error:`` lines), and the console script's own exit status.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+import tomli_w
+from hypothesis import given
+
+from tests.fuzz._mutate import mutated
+from tests.fuzz.test_checkpoints import CONFIG as SMALL_TABLE1
+from tests.fuzz.test_urdfs import TWO_PARENTS, _set
+from tests.fuzzing import fuzz_settings, guarded, guarded_subprocess
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+ROBOT = """experiment = "table4"
+
+[robot]
+name = "arm.urdf"
+
+[motion]
+kind = "sinusoid"
+duration = 1.0
+amplitude = 0.05
+frequency = 0.5
+
+[disturbance]
+preset = "none"
+"""
+
+CASES = {
+    "urdf-nan-origin": ("arm.urdf", _set("xarm6", "origin", "xyz", "0 nan 0")[1], ROBOT),
+    "urdf-two-parents": ("arm.urdf", TWO_PARENTS, ROBOT),
+    "config-line-break": (None, None, 'experiment = "\\u0085"\n'),
+    "config-huge-duration": (
+        None,
+        None,
+        ROBOT.replace("duration = 1.0", "duration = 1e15").replace('name = "arm.urdf"', 'name = "xarm6"'),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_console_script_one_line(tmp_path, case):
+    extra, text, config = CASES[case]
+    if extra:
+        (tmp_path / extra).write_text(text, encoding="utf-8")
+    path = tmp_path / "case.toml"
+    path.write_text(config, encoding="utf-8")
+    out = guarded_subprocess(
+        ["config", "check", path], names=["case.toml", "arm.urdf", "motion."], cwd=tmp_path
+    )
+    assert out.code == 2
+
+
+@fuzz_settings(0.004)
+@given(case=mutated(tomllib.loads(SMALL_TABLE1)))
+def test_small_table1_mutated_runs(tmp_path_factory, case):
+    doc, _ = case
+    folder = tmp_path_factory.mktemp("run")
+    path = folder / "small.toml"
+    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    out = folder / "out"
+    guarded(["run", path, "--out", out, "--quiet"], names=["small.toml"], written=[out], fmt="config")
