@@ -7,8 +7,6 @@ number changed, NaN, infinite, a string, a table). The task checkpoint layer
 (:meth:`armtune.campaign.TaskCheckpoints.load` and the result it holds) must return a result or raise
 one line naming the file; a share of the inputs goes through ``armtune run --resume``, which must
 finish with tables free of NaN or stop with one line naming the file.
-
-The tuning log a Table 4 run checkpoints (:class:`armtune.tuning.EvaluationLog`) is fuzzed the same way.
 """
 
 from __future__ import annotations

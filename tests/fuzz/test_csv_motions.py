@@ -160,7 +160,7 @@ def robot():
 
 
 def build(folder, robot, content: str, data: bytes):
-    from armtune.motions import CsvMotion
+    from armtune.motion import CsvMotion
 
     path = folder / "motion.csv"
     path.write_bytes(data)

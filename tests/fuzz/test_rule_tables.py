@@ -4,7 +4,7 @@ Each input is ``armtune/data/rules/critical.toml`` or ``overdamped.toml`` with o
 (:func:`tests.fuzz._mutate.mutated`: a level NaN or not a number, a row of the wrong size or missing, a
 set's centres, width or universe off, an unknown key, a table emptied) or its text cut short, or the
 same tables as CSV rows ``e, de, kp, kd`` with a cell, row, column or header broken.
-:meth:`armtune.fuzzy.SchedulerRules.load` must return rules whose levels and factors are finite or
+:meth:`armtune.control.SchedulerRules.load` must return rules whose levels and factors are finite or
 raise one line naming the file; a share of the inputs also goes through ``armtune config check`` of an
 experiment file whose ``[fuzzy] rules`` is the mutated table.
 """
@@ -35,7 +35,7 @@ DOCS = {n: tomllib.loads((RULES / f"{n}.toml").read_text(encoding="utf-8")) for 
 
 
 def _csv_rows(name: str) -> list[list[str]]:
-    from armtune.fuzzy import SchedulerRules
+    from armtune.control import SchedulerRules
 
     rules = SchedulerRules.load(name)
     labels = rules.sets.labels
@@ -116,7 +116,7 @@ def folder(tmp_path_factory):
 
 
 def load(folder, suffix: str, text: str):
-    from armtune.fuzzy import SchedulerRules
+    from armtune.control import SchedulerRules
 
     path = folder / f"rules-fuzzed{suffix}"
     path.write_bytes(

@@ -148,7 +148,7 @@ def folder(tmp_path_factory):
 
 
 def load(folder: Path, key: str, text: str):
-    from armtune.robot.reference import mass_matrix
+    from armtune.robot.pinocchio import mass_matrix
     from armtune.robot.urdf import from_urdf
 
     path = folder / f"{key}-fuzzed.urdf"
