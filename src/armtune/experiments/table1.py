@@ -393,15 +393,23 @@ def run_table1(
     finally:
         if owned:
             runner.close()
-    results = {
-        cell: [Result.from_dict(r) for r in records[k * cfg.runs : (k + 1) * cfg.runs]]
-        for k, cell in enumerate(cells)
-    }
+    decoded = [_decode(r, t, ckpt / "tasks") for r, t in zip(records, campaign, strict=True)]
+    results = {cell: decoded[k * cfg.runs : (k + 1) * cfg.runs] for k, cell in enumerate(cells)}
     rows = _summary_rows(cfg, results)
     tests = _tests(cfg, results)
     res = Table1Result(cfg, out, results, rows, tests)
     _write_outputs(res, figures, tuple(extra_formats))
     return res
+
+
+def _decode(record: Any, task: Task, folder: Path) -> Result:
+    """The run of ``task`` from its record, a malformed one named by its checkpoint file."""
+    try:
+        return Result.from_dict(record)
+    except ResultsError as exc:
+        raise ResultsError(
+            f"task checkpoint {folder / (task.id + '.json')}: {exc}; delete it to run the task again"
+        ) from None
 
 
 # --- analysis -------------------------------------------------------------------------------

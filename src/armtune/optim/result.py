@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from armtune.errors import ResultsError
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
@@ -195,7 +197,24 @@ class Result:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Result:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Raises
+        ------
+        ResultsError
+            If ``d`` is not a run record (a field missing or of another type), naming the field.
+        """
+        try:
+            return cls._from_dict(d)
+        except KeyError as exc:
+            raise ResultsError(f"not a run record: field {exc.args[0]!r} is missing") from None
+        except (TypeError, ValueError, AttributeError) as exc:
+            raise ResultsError(f"not a run record: {exc}") from None
+
+    @classmethod
+    def _from_dict(cls, d: dict[str, Any]) -> Result:
+        if not isinstance(d, dict):
+            raise TypeError(f"a JSON {type(d).__name__}, not an object")
         return cls(
             x=_f(d["x"]),
             f=float(d["f"]),
