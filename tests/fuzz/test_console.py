@@ -11,10 +11,11 @@ import sys
 
 import pytest
 import tomli_w
-from hypothesis import given
+from hypothesis import example, given
 
 from tests.fuzz._mutate import mutated
 from tests.fuzz.test_checkpoints import CONFIG as SMALL_TABLE1
+from tests.fuzz.test_checkpoints import TABLES
 from tests.fuzz.test_urdfs import TWO_PARENTS, _set
 from tests.fuzzing import fuzz_settings, guarded, guarded_subprocess
 
@@ -63,12 +64,41 @@ def test_console_script_one_line(tmp_path, case):
     assert out.code == 2
 
 
+#: A task that fails (BKA needs 12 evaluations): the progress callback read its missing result, a
+#: TypeError traceback instead of the campaign's one-line error.
+BKA_TOO_FEW = (
+    SMALL_TABLE1.replace('algorithms = ["pso", "de"]', 'algorithms = ["bka"]')
+    .replace("evals = 60", "evals = 10")
+    .replace("pop_size = 6", "pop_size = 4")
+)
+
+
+def _size(path) -> int:
+    """Optimiser evaluations of a valid Table 1 file (0: not a valid one)."""
+    from armtune.errors import ArmtuneError
+    from armtune.experiments.registry import load_config
+
+    try:
+        b = load_config(path).benchmark
+    except (ArmtuneError, AttributeError):
+        return 0
+    return b.runs * b.evals * len(b.algorithms) * len(b.problems) * len(b.handling)
+
+
 @fuzz_settings(0.004)
 @given(case=mutated(tomllib.loads(SMALL_TABLE1)))
+@example(case=(tomllib.loads(BKA_TOO_FEW), ""))
 def test_small_table1_mutated_runs(tmp_path_factory, case):
+    """Only files of at most twice the small run's evaluations run (a key removed is the paper's
+    budget: hours); the others are checked."""
     doc, _ = case
     folder = tmp_path_factory.mktemp("run")
     path = folder / "small.toml"
     path.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    if _size(path) > 2 * 2 * 60 * 2:
+        guarded(["config", "check", path], names=["small.toml"], fmt="config")
+        return
     out = folder / "out"
-    guarded(["run", path, "--out", out, "--quiet"], names=["small.toml"], written=[out], fmt="config")
+    written = [out / n for n in TABLES]
+    fields = ["small.toml", *(k for t in doc.values() if isinstance(t, dict) for k in t)]
+    guarded(["run", path, "--out", out, "--quiet"], names=fields, written=written, fmt="config")

@@ -194,6 +194,7 @@ def _times(content: str, factor: float) -> tuple[str, bytes]:
 @example(case=_cell("samples", 2, 1, "1e308"))  # the spline through it overflowed: a NaN motion accepted
 @example(case=_times("samples", 1e12))  # 2e15 samples after resampling: MemoryError
 @example(case=_times("samples", 1e-9))  # the resampling error did not name the file
+@example(case=_cell("via", 1, 0, "-1e308"))  # LinAlgError: the spline over 1e308 s, before the sample check
 def test_csv_motion_mutated(folder, robot, case):
     build(folder, robot, *case)
 

@@ -368,6 +368,8 @@ def run_table1(
     best: dict[Cell, float] = {}
 
     def note(p: TaskProgress) -> None:
+        if p.failure is not None:  # the campaign stops on it with one line naming the task
+            return
         cell = (p.task.config["handling"], p.task.config["problem"], p.task.config["algorithm"])
         maximize = get_problem(cell[1], formulation=formulation_for(cell[0])).maximize
         prev = best.get(cell)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armtune.errors import TrajectoryError
-from armtune.motion.trajectory import Trajectory, _check_dt, _check_via, _grid, _sample
+from armtune.motion.trajectory import Trajectory, _check_dt, _check_via, _grid, _sample, check_samples
 
 if TYPE_CHECKING:
     from scipy.interpolate import BSpline
@@ -89,6 +89,7 @@ def via_point_spline(
     order = _check_order(order)
     t, q = _check_via(times, points)
     dt = _check_dt(dt)
+    check_samples(float(t[-1] - t[0]), dt)
     zeros = np.zeros(q.shape[1])
     bc = []
     for name, v in (("start_velocity", start_velocity), ("end_velocity", end_velocity)):
