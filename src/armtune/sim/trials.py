@@ -33,7 +33,7 @@ class ILCResult:
     """What :func:`run_trials` produced, trial by trial.
 
     Per-trial arrays have one row per trial run (trial numbers in ``trial``); totals sum (IAE, ISE,
-    V) or take the maximum (max |e|) over joints, ``rms`` is over all samples and joints.
+    V) or take the maximum (max ``|e|``) over joints, ``rms`` is over all samples and joints.
 
     Attributes
     ----------
@@ -46,7 +46,7 @@ class ILCResult:
     status : tuple of str, length N
         The simulator's status per trial; the run stops after a trial that is not ``"ok"``.
     iae, ise, max_abs, rms, V : ndarray, shape (N,)
-        Total IAE [rad s], ISE [rad^2 s], max |e| [rad], RMS error [rad], and the trial functional
+        Total IAE [rad s], ISE [rad^2 s], max ``|e|`` [rad], RMS error [rad], and the trial functional
         V [J s] (see :mod:`armtune.control.ilc`); +inf for a failed trial.
     iae_joint, ise_joint, max_abs_joint, rms_joint, V_joint : ndarray, shape (N, n)
         The same per joint.
@@ -242,7 +242,7 @@ def run_trials(
 
 
 def _trial_norms(res: SimulationResult, M: np.ndarray, kp1: np.ndarray) -> np.ndarray:
-    """Per-joint IAE, ISE, max |e|, mean e^2 and V of one recorded trial, shape (5, n); inf if it failed."""
+    """Per-joint IAE, ISE, max abs error, mean e^2 and V of one trial, shape (5, n); inf if it failed."""
     n = M.shape[1]
     if res.status[0] != "ok":
         return np.full((5, n), np.inf)
