@@ -8,6 +8,7 @@ a key moved to another table, a key or a table removed. What the schema then say
 from __future__ import annotations
 
 import copy
+import math
 from typing import Any
 
 from hypothesis import strategies as st
@@ -88,6 +89,8 @@ def near(value: Any) -> st.SearchStrategy:
         return st.just(not value)
     if isinstance(value, int):
         return st.sampled_from([value - 1, value + 1, -value, value * 1000, 0, float(value)])
+    if isinstance(value, float) and not math.isfinite(value):
+        return st.sampled_from([-value, 0.0, 1e308, 1.0])
     if isinstance(value, float):
         return st.one_of(
             st.sampled_from([-value, value * 1e6, value * 1e-6, 0.0, value + 1.0, int(value)]),
