@@ -8,10 +8,24 @@ order ``armtune --help`` lists them.
 # ruff: noqa: I001
 from armtune.cli.app import app
 from armtune.cli import info
+from armtune.cli import robots
 from armtune.cli import experiments
 from armtune.cli import simulate
 from armtune.cli import tune
 from armtune.cli import results
 from armtune.cli import stability
+from armtune.cli import fuzzy
+from armtune.cli import deploy
 
-__all__ = ["app", "experiments", "info", "results", "simulate", "stability", "tune"]
+__all__ = [
+    "app",
+    "deploy",
+    "experiments",
+    "fuzzy",
+    "info",
+    "results",
+    "robots",
+    "simulate",
+    "stability",
+    "tune",
+]
