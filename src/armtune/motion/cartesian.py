@@ -11,7 +11,7 @@ import numpy as np
 
 from armtune.errors import IKError, TrajectoryError
 from armtune.motion.splines import via_point_spline
-from armtune.motion.trajectory import Trajectory, _check_via, _sample
+from armtune.motion.trajectory import Trajectory, _check_dt, _check_via, _sample, check_samples
 from armtune.robot.kinematics import fk, flange_poses, ik, ik_multistart, pose_errors
 from armtune.robot.model import RobotModel
 
@@ -214,6 +214,7 @@ def paper_circle(
     T = float(duration)
     if not (np.isfinite(T) and T > 0.0):
         raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+    check_samples(T, _check_dt(dt))
     times = np.linspace(0.0, T, n_via)
     q = ik_via_points(robot, paper_circle_poses(times, T), robot.q_zero, times=times)
     if endpoints_at_zero:
@@ -367,6 +368,7 @@ def cartesian_shape(
     step = float(ik_step)
     if not (np.isfinite(step) and step > 0.0):
         raise TrajectoryError(f"ik_step must be a positive time in seconds, got {ik_step}")
+    check_samples(T, _check_dt(dt))
     home = fk(robot, q_ref)
     offset = np.asarray(centre, dtype=float)
     if offset.shape != (3,) or not np.all(np.isfinite(offset)):

@@ -43,7 +43,7 @@ from armtune.errors import ConfigError, KinematicsError, ModelError, SimulationE
 from armtune.motion import Trajectory
 from armtune.motion.kinds import Motion, PaperCircleMotion
 from armtune.robot.model import ARRAY_FIELDS, RobotModel
-from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, Section, one_of
+from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, Section, one_of
 from armtune.sections import resolve_file as _resolve_file
 from armtune.sim.engine import SOLVER_REVISION, simulate
 from armtune.sim.request import DEFAULT_OPTIONS
@@ -105,7 +105,7 @@ class SimulationSection(Section):
     integrator: str = Field(
         DEFAULT_OPTIONS["integrator"], description="'rk4', 'rk4_sdirk2' or 'semi_implicit_euler'"
     )
-    substeps: PositiveInt = Field(
+    substeps: Annotated[int, Field(ge=1, le=1000)] = Field(
         DEFAULT_OPTIONS["substeps"], description="integration steps per control period"
     )
     friction_velocity: PositiveFloat = Field(
