@@ -19,6 +19,11 @@ Array layout (see :func:`pack_structure`, :func:`pack_inertials`):
   the moment about the flange origin.
 
 Every function writes into a caller-provided output array and allocates only small fixed scratch.
+So each compiled one that allocates is compiled with Numba's runtime (``_nrt=True``) even when the
+first to call it is one of the kernel's no-runtime (``_nrt=False``) functions: Numba gives a function
+that does not set the flag the flag of the compilation that calls it first, and without the runtime
+an allocation does not type. The callers only pass arrays they borrow; nothing allocated here
+outlives the call.
 """
 
 from __future__ import annotations
@@ -88,7 +93,7 @@ def _inertia_times(P, i, w, out):
     out[2] = P[i, 6] * w[0] + P[i, 8] * w[1] + P[i, 9] * w[2]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def rnea(q, qd, qdd, S, P, arm, W, tau):
     """Inverse dynamics ``tau = M qdd + C qd + G - J^T W`` (RNEA in link frames), armature included.
 
@@ -178,14 +183,14 @@ def rnea(q, qd, qdd, S, P, arm, W, tau):
                 m[i - 1, k] += t2[k] + t3[k]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def bias(q, qd, S, P, arm, W, out):
     """Bias torque ``C(q, qd) qd + G(q) - J^T W``, shape (n,) [N m]."""
     zero = np.zeros(q.shape[0])
     rnea(q, qd, zero, S, P, arm, W, out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def mass_matrix(q, S, P, arm, M):
     """Joint-space inertia ``M(q)`` (CRBA), shape (n, n), armature on the diagonal."""
     n = q.shape[0]
@@ -220,7 +225,7 @@ def mass_matrix(q, S, P, arm, M):
             _add_child_inertia(C, i, Rs[i], S[i, 9:12])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def _add_child_inertia(C, i, R, p):
     """C[i - 1] += the link-origin parameters of C[i] expressed in frame i - 1 (at p, rotated R)."""
     m = C[i, 0]
@@ -257,7 +262,7 @@ def _add_child_inertia(C, i, R, p):
     C[i - 1, 9] += In[2, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def flange_pose(q, S, T):
     """Flange pose in the world frame, ``T`` shape (4, 4) [m]."""
     n = q.shape[0]
@@ -283,7 +288,7 @@ def flange_pose(q, S, T):
     T[3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)
 def cholesky_solve(M, b, x):
     """Solve ``M x = b`` for a symmetric positive definite ``M`` (n, n) by Cholesky; False if not SPD."""
     n = b.shape[0]
