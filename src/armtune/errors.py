@@ -38,8 +38,12 @@ class URDFError(ModelError):
     """A URDF file does not parse, or describes something armtune cannot model."""
 
 
-class UnsupportedJointError(URDFError):
-    """A URDF joint type that armtune does not model (only revolute chains are supported)."""
+class MJCFError(ModelError):
+    """An MJCF file does not compile, or describes something armtune cannot model."""
+
+
+class UnsupportedJointError(URDFError, MJCFError):
+    """A joint type in the chain that armtune does not model (only revolute chains are supported)."""
 
 
 # --- kinematics and trajectories ------------------------------------------------------------
@@ -74,6 +78,11 @@ class ControllerError(ArmtuneError, ValueError):
 
 class FuzzyError(ArmtuneError, ValueError):
     """A fuzzy system is malformed, or was given a non-finite input."""
+
+
+class FuzzyFileError(FuzzyError):
+    """A fuzzy system file (MATLAB .fis, fuzzylite .fll) is malformed, or holds a system that the
+    requested form cannot express; the message names the file, the line and the key."""
 
 
 class OptimizationError(ArmtuneError, ValueError):
@@ -119,3 +128,10 @@ class DisturbanceError(ArmtuneError, ValueError):
 
 class MetricsError(ArmtuneError, ValueError):
     """Tracking metrics were asked of malformed or non-finite time series."""
+
+
+# --- stopping -------------------------------------------------------------------------------
+class Terminated(KeyboardInterrupt):
+    """The process was asked to stop (SIGTERM). Raised where the run is, like the ``KeyboardInterrupt`` of
+    Ctrl-C and handled wherever that is (running tasks checkpointed, the manifest marked
+    ``interrupted``), so that a run stopped by a scheduler or ``kill`` resumes as one stopped by Ctrl-C."""

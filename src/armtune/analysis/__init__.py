@@ -1,7 +1,9 @@
 """Analysis of closed loops and their runs: tracking metrics, the step check (does the step resolve
-the fastest mode?) and the linearised loop's stability margins and region.
+the fastest mode?), the linearised loop's stability margins and region, the batched margins of many
+loops at once and the margin requirements a tuner checks with them.
 """
 
+from armtune.analysis.margins import LoopBank, Margins, margins, margins_of
 from armtune.analysis.metrics import (
     CARTESIAN_COLUMNS,
     INDEX_NAMES,
@@ -14,6 +16,7 @@ from armtune.analysis.metrics import (
     tracking_metrics,
     trapezoid,
 )
+from armtune.analysis.requirements import LoopRequirements, Requirements
 from armtune.analysis.stability import (
     CASES,
     JointLoop,
@@ -61,7 +64,11 @@ __all__ = [
     "JointLoop",
     "Linearisation",
     "LoopAnalysis",
+    "LoopBank",
     "LoopParameters",
+    "LoopRequirements",
+    "Margins",
+    "Requirements",
     "StabilityRegion",
     "StabilityReport",
     "StepReport",
@@ -81,6 +88,8 @@ __all__ = [
     "loop_frequency_response",
     "loop_modes",
     "loop_transfer",
+    "margins",
+    "margins_of",
     "open_loop",
     "path_inertia",
     "pose_errors",

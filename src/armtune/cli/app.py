@@ -1,12 +1,16 @@
 """The ``armtune`` application: the Typer app, its global options and the one-line error policy.
 
-Every :class:`~armtune.errors.ArmtuneError` becomes one line on stderr and exit status 2; ``--debug``
-shows the traceback instead.
+Every :class:`~armtune.errors.ArmtuneError`, and a file the system refuses to read or write, becomes one
+line on stderr and exit status 2; ``--debug`` shows the traceback instead. SIGTERM stops a command as
+Ctrl-C does (exit status 143; Ctrl-C: 130).
 """
 
 from __future__ import annotations
 
+import errno
 import functools
+import signal
+import threading
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -15,7 +19,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from armtune._version import __version__
-from armtune.errors import ArmtuneError
+from armtune.errors import ArmtuneError, Terminated
 
 app = typer.Typer(
     name="armtune",
@@ -32,10 +36,13 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def handle_errors(func: F) -> F:
-    """Turn library errors into one line and exit status 2 (a traceback only with ``--debug``)."""
+    """Turn library errors into one line and exit status 2 (a traceback only with ``--debug``), and
+    SIGTERM during the command into :class:`~armtune.errors.Terminated` (handled as Ctrl-C)."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, _terminate) if main else None
         try:
             return func(*args, **kwargs)
         except ArmtuneError as exc:
@@ -43,11 +50,43 @@ def handle_errors(func: F) -> F:
                 raise
             err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
-        except KeyboardInterrupt:
-            err_console.print("interrupted", highlight=False)
-            raise typer.Exit(130) from None
+        except OSError as exc:
+            if _STATE["debug"]:
+                raise
+            err_console.print(
+                f"[bold red]error:[/] {escape(os_error_line(exc))}", highlight=False, soft_wrap=True
+            )
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt as exc:
+            err_console.print(stop_word(exc), highlight=False)
+            raise typer.Exit(stop_status(exc)) from None
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, previous)
 
     return wrapper  # type: ignore[return-value]
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for a file the system refused: the file, the reason and the errno's name."""
+    code = errno.errorcode.get(exc.errno or 0, "")
+    what = f"{exc.strerror or exc}" + (f" ({code})" if code else "")
+    return f"{exc.filename}: {what}" if exc.filename else what
+
+
+def stop_word(exc: BaseException) -> str:
+    """``terminated`` for SIGTERM, ``interrupted`` for Ctrl-C."""
+    return "terminated" if isinstance(exc, Terminated) else "interrupted"
+
+
+def stop_status(exc: BaseException) -> int:
+    """The exit status of a stopped command: 143 for SIGTERM (128 + 15), 130 for Ctrl-C (128 + 2)."""
+    return 128 + (signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+    raise Terminated()
 
 
 def _version_callback(value: bool) -> None:

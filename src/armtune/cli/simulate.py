@@ -103,7 +103,8 @@ def simulate_cmd(
     ),
     rules: str = typer.Option(
         None,
-        help="Fuzzy rule table: critical, overdamped or a TOML/CSV path (default: the table4 schema's).",
+        help="Fuzzy rule table: critical, overdamped or a .toml/.csv/.fis/.fll path "
+        "(default: the table4 schema's).",
         show_default=False,
     ),
     robot: str = _ROBOT,

@@ -8,7 +8,7 @@ import typer
 from rich.table import Table
 
 from armtune._io import atomic_write_json
-from armtune.cli.app import app, console, err_console, handle_errors
+from armtune.cli.app import app, console, err_console, handle_errors, stop_status
 from armtune.cli.progress import _progress_bar
 from armtune.cli.simulate import (
     _ARMATURE,
@@ -28,9 +28,19 @@ from armtune.cli.simulate import (
 @app.command()
 @handle_errors
 def tune(
+    file: str = typer.Argument(
+        None,
+        help="A TOML file with the scenario's sections (robot, plant, motion, disturbance, simulation) and "
+        "a tuning section: tunes that arm, writes gains.json and a report (the options below are then the "
+        "file's; only --out and --resume apply).",
+        show_default=False,
+    ),
     controller: str = typer.Option("fuzzy-pd", help=f"One of {', '.join(CONTROLLERS)}."),
     optimizer: str = typer.Option(
-        None, help=f"Registered optimiser (idbo, dbo, gwo, bka, pso, de, cmaes; {_T4}).", show_default=False
+        None,
+        help="Registered optimiser (default idbo-tuning, the I-DBO that pins no gain; the paper's idbo, "
+        "dbo, gwo, bka, pso, de, cmaes...).",
+        show_default=False,
     ),
     budget: int = typer.Option(
         None,
@@ -81,24 +91,71 @@ def tune(
     risk: str = typer.Option("mean", help="How --robust reduces the K costs: mean or cvar."),
     alpha: float = typer.Option(0.9, help="CVaR level of --risk cvar, in [0, 1)."),
     mass_spread: float = typer.Option(0.1, help="--robust link mass factors uniform in [1 - s, 1 + s]."),
+    no_requirements: bool = typer.Option(
+        False, "--no-requirements", help="Tune the cost alone, without the margin requirements."
+    ),
+    phase_margin_min: float = typer.Option(45.0, help="Required phase margin of every joint loop [deg]."),
+    gain_margin_min: float = typer.Option(6.0, help="Required gain margin of every joint loop [dB]."),
+    disk_margin_min: float = typer.Option(
+        None, help="Required balanced disk margin (python-control's disk_margins) [-].", show_default=False
+    ),
+    ms_max: float = typer.Option(None, help="Largest sensitivity peak max |S| [-].", show_default=False),
+    requirements_mode: str = typer.Option(
+        "constraint", help="The requirements as hard constraints ('constraint') or a cost 'penalty'."
+    ),
 ) -> None:
-    """Tune a controller's base gains with an optimiser on the paper's circle (Table 4 scenario).
+    """Tune a controller's gains: on FILE's scenario (your arm), or with the options on the paper's circle.
 
-    --pareto writes the front (pareto.csv, pareto.json, pareto.png); --robust K tunes the mean or CVaR
-    over K draws (the disturbance preset and seed are the scenario's) and writes robust.png/csv.
+    By default every joint loop must meet PM >= 45 deg and GM >= 6 dB at the smallest, median and
+    largest inertia along the path (and on every --robust draw), as hard constraints;
+    --no-requirements tunes the cost alone. --pareto writes the front (pareto.csv, pareto.json,
+    pareto.png); --robust K tunes the mean or CVaR over K draws (the disturbance preset and seed are
+    the scenario's) and writes robust.png/csv.
     """
     from pathlib import Path
 
     import numpy as np
 
+    from armtune.analysis.requirements import LoopRequirements, Requirements
     from armtune.experiments.schema import validate
     from armtune.experiments.table4 import ControllerSection, OptimizerSection
     from armtune.plotting.table4 import plot_convergence
     from armtune.sim.scenario import ScenarioConfig
-    from armtune.tuning.problem import Cost, GainSpace
+    from armtune.tuning.problem import DEFAULT_ALGORITHM, Cost, GainSpace
     from armtune.tuning.problem import tune as run_tune
     from armtune.tuning.robust import Robustness
 
+    if file is not None:
+        flags = {
+            "--optimizer": optimizer, "--budget": budget, "--population": population, "--cost": cost,
+            "--effort-weight": effort_weight, "--rules": rules, "--robot": robot, "--armature": armature,
+            "--viscous": viscous, "--coulomb": coulomb, "--disturbance": disturbance, "--seed": seed,
+            "--disturbance-seed": disturbance_seed,
+        }  # fmt: skip
+        given = [k for k, v in flags.items() if v is not None]
+        given += [k for k, v in (("--per-joint", per_joint), ("--tune-rules", tune_rules)) if v]
+        given += [k for k, v in (("--pareto", pareto), ("--robust", robust)) if v]
+        given += ["--controller"] if controller != "fuzzy-pd" else []
+        given += [k for k, v in (("--no-requirements", no_requirements),) if v]
+        given += [
+            k for k, v in (("--disk-margin-min", disk_margin_min), ("--ms-max", ms_max)) if v is not None
+        ]
+        given += ["--phase-margin-min"] if phase_margin_min != 45.0 else []
+        given += ["--gain-margin-min"] if gain_margin_min != 6.0 else []
+        given += ["--requirements-mode"] if requirements_mode != "constraint" else []
+        if given:
+            from armtune.errors import ConfigError
+
+            raise ConfigError(
+                f"{file}: {given[0]} is set by the file's [tuning] section, not on the command line"
+            )
+        _tune_file(file, out, resume)
+        return
+    requirements = (
+        None
+        if no_requirements
+        else Requirements(phase_margin_min, gain_margin_min, disk_margin_min, ms_max, requirements_mode)
+    )
     scenario = _scenario(robot, armature, viscous, coulomb, disturbance, disturbance_seed)
     o = validate(
         OptimizerSection,
@@ -106,7 +163,10 @@ def tune(
         "(command-line options)",
         None,
     )
+    named = optimizer is not None
     optimizer, population, seed, cost, effort_weight = o.name, o.population, o.seed, o.cost, o.effort_weight
+    if not named:
+        optimizer = DEFAULT_ALGORITHM
     budget = o.population * (o.iterations + 1) if budget is None else budget
     drawn = ScenarioConfig().disturbance
     rob = (
@@ -125,8 +185,15 @@ def tune(
     template = _controller(controller, base.kp, base.kd, rules, scenario)
     space = GainSpace(template, per_joint=per_joint, tune_rules=tune_rules)
     folder = Path(out)
+    console.print(
+        f"requirements: {requirements.describe()}"
+        if requirements is not None
+        else "requirements: off (--no-requirements): the gains are not checked for margins"
+    )
     if pareto:
-        _tune_pareto(scenario, space, objectives, rob, population, budget, seed, folder, resume, out)
+        _tune_pareto(
+            scenario, space, objectives, rob, population, budget, seed, folder, resume, out, requirements
+        )
         return
     with _progress_bar() as bar:
         task = bar.add_task(f"tuning {controller} with {optimizer}", total=budget)
@@ -152,13 +219,14 @@ def tune(
                 callback=progress,
                 seed=seed,
                 robust=rob,
+                requirements=requirements,
             )
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             err_console.print(
                 f"stopped; the evaluations so far are saved. Resume with: armtune tune --out {out} "
                 "--resume (and the same options)"
             )
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop_status(exc)) from None
     atomic_write_json(folder / "tuning.json", res.as_dict() | {"timing": res.timing()})
     evals, best = res.convergence()
     plot_convergence(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
@@ -170,8 +238,14 @@ def tune(
     for name, value in zip(res.names, res.x, strict=True):
         table.add_row(name, f"{value:.4f}")
     table.add_row(f"cost ({cost})", f"{res.cost:.6g}")
-    table.add_row("IAE [rad s]", f"{final.metric('IAE')[0]:.6g}")
-    table.add_row("wall time [s]", f"{res.wall_time:.1f}")
+    table.add_row("IAE \\[rad s]", f"{final.metric('IAE')[0]:.6g}")
+    checks = LoopRequirements(requirements or Requirements(), scenario, template)
+    m = checks.margins([res.controller])
+    table.add_row("smallest phase margin \\[deg]", f"{float(m.phase_margin.min()):.2f}")
+    table.add_row("smallest |gain margin| \\[dB]", f"{float(abs(m.gain_margin_db).min()):.2f}")
+    if requirements is not None:
+        table.add_row("meets the requirements", "yes" if res.feasible else "NO")
+    table.add_row("wall time \\[s]", f"{res.wall_time:.1f}")
     files = "tuning.json, convergence.png, tracking.png, checkpoint.json"
     if rob is not None:
         from armtune._io import atomic_write_text
@@ -190,6 +264,62 @@ def tune(
     console.print(f"results: {folder} ({files})")
 
 
+def _tune_file(file: str, out: str, resume: bool) -> None:
+    """``armtune tune FILE``: :func:`armtune.results.tunefile.tune_file`, then its gains and files."""
+    from armtune.results.tunefile import tune_file
+
+    with _progress_bar() as bar:
+        task = bar.add_task(f"tuning {file}", total=None)
+
+        def progress(info: Any) -> None:
+            bar.update(task, completed=info.n_evals, description=f"tuning {file}: best {info.f:.6g}")
+
+        try:
+            res = tune_file(file, out, resume=resume, callback=progress)
+        except KeyboardInterrupt:
+            err_console.print(f"stopped; resume with: armtune tune {file} --out {out} --resume")
+            raise typer.Exit(130) from None
+    g = res.gains
+    ku, du = g["controller"]["units"]["kp"], g["controller"]["units"]["kd"]
+    robot = res.scenario.nominal
+    table = Table(
+        title=f"{robot.name}: tuned {res.config.tuning.controller} "
+        f"({res.tuning.optimizer.n_evals} evaluations)"
+    )
+    for col in (
+        "joint",
+        f"Kp [{ku}]",
+        f"Kd [{du}]",
+        "IAE [rad s]",
+        "min phase margin [deg]",
+        "min gain margin [dB]",
+    ):
+        wide = max(len(n) for n in robot.joint_names) if col == "joint" else None
+        table.add_column(col, justify="left" if col == "joint" else "right", min_width=wide)
+    for j, name in enumerate(robot.joint_names):
+        rows = [r for r in g["margins"] if r["joint"] == name]
+        table.add_row(
+            name,
+            f"{g['gains'][name]['kp']['value']:.6g}",
+            f"{g['gains'][name]['kd']['value']:.6g}",
+            f"{g['tracking']['joints'][j]['IAE']:.4g}",
+            f"{min(r['phase_margin_deg'] for r in rows):.3g}",
+            f"{min(r['gain_margin_db'] for r in rows):.3g}",
+        )
+    console.print(table)
+    req = g["requirements"]
+    met = "met" if req["met"] else "NOT met on every joint and case"
+    console.print(
+        f"margins >= {req['phase_margin_min_deg']:g} deg, {req['gain_margin_min_db']:g} dB: {met}",
+        highlight=False,
+    )
+    if res.ignored:
+        console.print(f"not used from {file}: {', '.join(res.ignored)}", highlight=False, soft_wrap=True)
+    console.print(
+        f"results: {res.out_dir} (gains.json, tune.md, report.html)", highlight=False, soft_wrap=True
+    )
+
+
 def _tune_pareto(
     scenario: Any,
     space: Any,
@@ -201,6 +331,7 @@ def _tune_pareto(
     folder: Any,
     resume: bool,
     out: str,
+    requirements: Any = None,
 ) -> None:
     """``armtune tune --pareto``: :func:`armtune.tuning.pareto.tune_pareto`, then its files and table."""
     import numpy as np
@@ -229,13 +360,14 @@ def _tune_pareto(
                 callback=progress,
                 seed=seed,
                 robust=robust,
+                requirements=requirements,
             )
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             err_console.print(
                 f"stopped; the evaluations so far are saved. Resume with: armtune tune --pareto --out {out} "
                 "--resume (and the same options)"
             )
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop_status(exc)) from None
     res.to_frame().to_csv(folder / "pareto.csv", index=False)
     atomic_write_json(folder / "pareto.json", res.as_dict())
     res.plot(folder / "pareto.png")

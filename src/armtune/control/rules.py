@@ -18,6 +18,7 @@ from armtune.control.fuzzy import (
     GaussianSets,
     default_sets,
 )
+from armtune.control.fuzzy_files import read_fuzzy_system
 from armtune.errors import FuzzyError
 
 _RULES_PACKAGE_DIR = "data/rules"
@@ -275,18 +276,22 @@ class SchedulerRules:
 
     @classmethod
     def load(cls, name_or_path: str | Path) -> SchedulerRules:
-        """A shipped table by name (see :func:`available_rules`), or a TOML/CSV file by path."""
+        """A shipped table by name (see :func:`available_rules`), or a rule file by path: armtune's
+        TOML or CSV, MATLAB's ``.fis`` or fuzzylite's ``.fll`` (:mod:`armtune.control.fuzzy_files`)."""
         path = Path(name_or_path)
-        if path.suffix.lower() in (".toml", ".csv") or path.exists():
+        suffix = path.suffix.lower()
+        if suffix in (".toml", ".csv", ".fis", ".fll") or path.exists():
             if not path.is_file():
                 raise FuzzyError(f"no rule file at {path}; shipped tables are {', '.join(available_rules())}")
-            return cls.from_csv(path) if path.suffix.lower() == ".csv" else cls.from_toml(path)
+            if suffix in (".fis", ".fll"):
+                return cls.from_system(read_fuzzy_system(path), str(path))
+            return cls.from_csv(path) if suffix == ".csv" else cls.from_toml(path)
         name = str(name_or_path)
         shipped = resources.files("armtune") / _RULES_PACKAGE_DIR / f"{name}.toml"
         if not shipped.is_file():
             raise FuzzyError(
                 f"unknown rule table {name!r}; shipped tables are {', '.join(available_rules())}, "
-                "or give the path of a .toml or .csv file"
+                "or give the path of a .toml, .csv, .fis or .fll file"
             )
         with resources.as_file(shipped) as p:
             return cls.from_toml(p)

@@ -1,6 +1,10 @@
 """Results folders: running experiments into them (:mod:`~armtune.results.runner`, the manifest and
-resume), their headline tables (:mod:`~armtune.results.summary`), the offline HTML report
-(:mod:`~armtune.results.report`) and the arm's animation (:mod:`~armtune.results.animate`).
+resume; :mod:`~armtune.results.lock`, one run per folder), their headline tables
+(:mod:`~armtune.results.summary`), the offline HTML report (:mod:`~armtune.results.report`) and the
+arm's animation (:mod:`~armtune.results.animate`); and what leaves a run: your own arm tuned from one
+file (:mod:`~armtune.results.tunefile`, ``gains.json``), the tuned controllers on a second simulator
+(:mod:`~armtune.results.validate` over :mod:`~armtune.results.mujoco_loop`) and their export to
+ros2_control, MJCF and JSON (:mod:`~armtune.results.export`).
 
 The names are imported on first use, so that importing one module (the runner, from the command line)
 does not pull in the report's and the animation's dependencies.
@@ -13,7 +17,12 @@ from typing import Any
 
 _MODULES = {
     "DEPENDENCIES": "armtune.results.runner",
+    "export_results": "armtune.results.export",
+    "tune_file": "armtune.results.tunefile",
+    "tuned_controllers": "armtune.results.validate",
+    "validate_results": "armtune.results.validate",
     "ExperimentOutcome": "armtune.results.runner",
+    "FolderLock": "armtune.results.lock",
     "Headline": "armtune.results.summary",
     "MAX_CSV_ROWS": "armtune.results.report",
     "PAPER_ALGORITHMS": "armtune.results.summary",
