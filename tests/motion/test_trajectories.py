@@ -600,3 +600,13 @@ def test_csv_errors_name_file_row_and_column(tmp_path, text, kind, match):
     path.write_text(text)
     with pytest.raises(TrajectoryError, match=match):
         from_csv(path, kind=kind, n=6 if "robot has 6" in match else None)
+
+
+def test_a_motion_shorter_than_one_step_is_refused_in_one_line():
+    """A paper circle of 3e-297 s (a fuzzed config) is refused before its spline divides by it."""
+    from armtune.errors import TrajectoryError
+    from armtune.motion import paper_circle
+    from armtune.robot import xarm6
+
+    with pytest.raises(TrajectoryError, match="shorter than one step"):
+        paper_circle(xarm6(), duration=3.3122234114034526e-297, dt=1e-3)

@@ -197,3 +197,19 @@ def test_a_joint_named_like_a_link_loads_locked_or_in_the_chain(base, tip, rng):
         np.testing.assert_allclose(bias(robot, q, qd), b[sel], rtol=0, atol=1e-12)
         G = pin.computeGeneralizedGravity(model, data, qf)
         np.testing.assert_allclose(gravity(robot, q), G[sel], rtol=0, atol=1e-12)
+
+
+def test_a_fixed_joint_named_like_a_link_loads(tmp_path):
+    """A fixed joint that shares a link's name (two frames of one name in Pinocchio's model) does not
+    stop the chain's reduction, and the arm's dynamics stay those of the file as shipped."""
+    from armtune.robot import from_urdf
+
+    arm = ZOO["panda"]
+    text = arm.file.read_text()
+    assert text.count('joint name="panda_joint8"') == 1
+    path = tmp_path / "panda.urdf"
+    path.write_text(text.replace('joint name="panda_joint8"', 'joint name="panda_link0"'))
+    renamed = from_urdf(path, **arm.kwargs())
+    shipped = _robot("panda")
+    q = shipped.q_zero + 0.1
+    np.testing.assert_allclose(mass_matrix(renamed, q), mass_matrix(shipped, q), rtol=0, atol=1e-14)

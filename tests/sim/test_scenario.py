@@ -174,7 +174,10 @@ def test_sensing_is_a_simulation_option_from_the_file_to_the_kernel(built, tmp_p
     )
     assert direct.metric("IAE")[0] == b.metric("IAE")[0]
     for bad, message in (
-        ({"delay": -1}, "simulation.sensing = a table: sensing.delay must be a non-negative integer"),
+        (
+            {"delay": -1},
+            "simulation.sensing = a table: sensing.delay must be an integer from 0 to 100 [samples]",
+        ),
         ({"dealy": 1}, "simulation.sensing = a table: unknown field 'dealy'; allowed: velocity"),
         (3, "simulation.sensing = 3: must be a table ([simulation.sensing] with keys velocity"),
     ):

@@ -405,7 +405,8 @@ MAX_SAMPLES = 10_000_000
 
 
 def check_samples(duration: float, dt: float) -> None:
-    """Refuse a motion of more than :data:`MAX_SAMPLES` steps of ``dt`` before anything is computed.
+    """Refuse a motion shorter than one step ``dt`` or of more than :data:`MAX_SAMPLES` steps, before
+    anything is computed.
 
     Raises
     ------
@@ -413,6 +414,11 @@ def check_samples(duration: float, dt: float) -> None:
         Naming the duration, the step and the most samples allowed.
     """
     steps = float(duration) / float(dt)
+    if not steps >= 1.0:
+        raise TrajectoryError(
+            f"a motion of {float(duration):.6g} s is shorter than one step dt = {float(dt):.6g} s; give it "
+            "at least one step"
+        )
     if not steps <= MAX_SAMPLES:
         raise TrajectoryError(
             f"a motion of {float(duration):.6g} s at dt = {float(dt):.6g} s has {steps:.3g} samples; at most "

@@ -441,10 +441,10 @@ def tune_file(
     files["tune.md"] = atomic_write_text(out / "tune.md", _markdown(result, tracking, margins))
     files["config.toml"] = atomic_write_text(out / "config.toml", config_toml(cfg))
     if figures:
-        from armtune.plotting.table4 import plot_convergence
+        from armtune.plotting.optim import plot_best_cost
 
         evals, best = res.convergence()
-        files["convergence.png"] = plot_convergence(
+        files["convergence.png"] = plot_best_cost(
             evals, best, out / "convergence.png", label=tcfg.optimizer, ylabel=f"best {tcfg.cost}"
         )
         files["tracking.png"] = final.plot(

@@ -240,12 +240,16 @@ def _lock_positions(pmodel: pin.Model, lock_ids: list[int], chain: Chain, d: Des
 
 
 def _unclashed(pmodel: pin.Model) -> tuple[pin.Model, dict[int, str]]:
-    """A copy whose joints share no name with another frame, and the names it changed by joint id."""
+    """A copy whose joints and fixed-joint frames share no name with another frame (Pinocchio's reduction
+    looks frames up by name), and the joint names it changed by joint id."""
     counts: dict[str, int] = {}
     for f in pmodel.frames:
         counts[f.name] = counts.get(f.name, 0) + 1
     clashes = {j: pmodel.names[j] for j in range(1, pmodel.njoints) if counts.get(pmodel.names[j], 0) > 1}
-    if not clashes:
+    fixed = [
+        i for i, f in enumerate(pmodel.frames) if counts[f.name] > 1 and f.type == pin.FrameType.FIXED_JOINT
+    ]
+    if not clashes and not fixed:
         return pmodel, {}
     model = pin.Model(pmodel)
     taken = set(counts)
@@ -260,6 +264,15 @@ def _unclashed(pmodel: pin.Model) -> tuple[pin.Model, dict[int, str]]:
             if f.name == name and f.type == pin.FrameType.JOINT and int(f.parentJoint) == j:
                 f.name = new
                 model.frames[i] = f
+    for i in fixed:
+        f = model.frames[i]
+        new, k = f"{f.name}#fixed", 1
+        while new in taken:
+            k += 1
+            new = f"{f.name}#fixed{k}"
+        taken.add(new)
+        f.name = new
+        model.frames[i] = f
     return model, clashes
 
 
