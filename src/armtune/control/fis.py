@@ -44,6 +44,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from armtune._io import atomic_write_text
 from armtune.control.inference import (
     AGG_METHODS,
     AND_METHODS,
@@ -147,10 +148,7 @@ def to_fis_text(system: InferenceSystem) -> str:
 
 def write_fis(system: InferenceSystem, path: str | Path) -> Path:
     """Write ``system`` to a ``.fis`` file (see :func:`to_fis_text`)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(to_fis_text(system), encoding="utf-8")
-    return path
+    return atomic_write_text(path, to_fis_text(system))
 
 
 def read_fis(path: str | Path) -> InferenceSystem:
@@ -161,14 +159,24 @@ def read_fis(path: str | Path) -> InferenceSystem:
     FuzzyFileError
         One line naming the file, the line number and the key of the first problem.
     """
+    return from_fis_text(read_system_text(path, "a MATLAB .fis file"), str(path))
+
+
+def read_system_text(path: str | Path, expected: str) -> str:
+    """The text of a fuzzy system file (``expected`` names its format in the error).
+
+    Raises
+    ------
+    FuzzyFileError
+        One line naming the file, if it cannot be read or is not UTF-8 text.
+    """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except OSError as exc:
         raise FuzzyFileError(f"cannot read fuzzy system file {path}: {exc.strerror}") from None
     except UnicodeDecodeError:
-        raise FuzzyFileError(f"{path} is not a text file; expected a MATLAB .fis file") from None
-    return from_fis_text(text, str(path))
+        raise FuzzyFileError(f"{path} is not a text file; expected {expected}") from None
 
 
 class _Parser:

@@ -43,7 +43,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from armtune.control.fis import format_number
+from armtune._io import atomic_write_text
+from armtune.control.fis import format_number, read_system_text
 from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable
 from armtune.errors import FuzzyError, FuzzyFileError
 
@@ -159,10 +160,7 @@ def _rule_text(system: InferenceSystem, rule: Rule) -> str:
 
 def write_fll(system: InferenceSystem, path: str | Path) -> Path:
     """Write ``system`` to a ``.fll`` file (see :func:`to_fll_text`)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(to_fll_text(system), encoding="utf-8")
-    return path
+    return atomic_write_text(path, to_fll_text(system))
 
 
 def read_fll(path: str | Path) -> InferenceSystem:
@@ -173,14 +171,7 @@ def read_fll(path: str | Path) -> InferenceSystem:
     FuzzyFileError
         One line naming the file, the line number and the key of the first problem.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FuzzyFileError(f"cannot read fuzzy system file {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise FuzzyFileError(f"{path} is not a text file; expected a fuzzylite .fll file") from None
-    return from_fll_text(text, str(path))
+    return from_fll_text(read_system_text(path, "a fuzzylite .fll file"), str(path))
 
 
 _BLOCK_KEYS = {
