@@ -507,3 +507,53 @@ def test_cli_converts_between_formats_and_names_the_bad_line(tmp_path):
     assert bad.output.strip().splitlines() == [
         f"error: {tmp_path / 'bad.fis'}, line 37, NumMFs: says 4 but [Output1] has no MF4"
     ]
+
+
+@pytest.mark.parametrize(
+    "suffix, old, new, key",
+    [
+        (".fis", "Range=[-1 1]", "Range=[-1e308 1]", "line 16, Range"),
+        (".fis", "[0.21233045007200477 -1]", "[1e-300 -1e16]", "line 18, MF1"),
+        (".fll", "range: -1 1", "range: -1 1e308", "line 4, range"),
+    ],
+)
+def test_numbers_beyond_the_bound_are_refused_with_their_line(tmp_path, suffix, old, new, key):
+    with resources.as_file(resources.files("armtune") / "data" / "rules" / "critical.fis") as p:
+        text = p.read_text()
+    if suffix == ".fll":
+        text = to_fll_text(from_fis_text(text))
+    path = tmp_path / f"huge{suffix}"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(FuzzyFileError) as err:
+        read_fuzzy_system(path)
+    msg = str(err.value)
+    assert msg.startswith(f"{path}, {key}: numbers must be finite and within 1e+15"), msg
+
+
+def test_a_narrow_set_far_from_the_point_has_membership_zero_without_warnings():
+    import warnings
+
+    x = np.array([-1e15, -1.0, 0.0, 1e-300, 1e15])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for kind, params in (("gaussmf", (1e-300, 0.0)), ("gbellmf", (1e-300, 2.0, 0.0))):
+            mu = MembershipFunction("n", kind, params)(x)
+            assert mu[2] == 1.0 and np.all(mu[[0, 1, 4]] == 0.0), (kind, mu)
+        tri = MembershipFunction("t", "trimf", (0.0, 5e-324, 1e-323))(x)
+    assert np.array_equal(tri, [0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_converting_to_a_format_that_cannot_say_the_system_names_both_files(tmp_path):
+    from typer.testing import CliRunner
+
+    from armtune.cli import app
+
+    src = tmp_path / "m.fll"
+    src.write_text(
+        to_fll_text(InferenceSystem(**{**_general("gaussmf", "mamdani").__dict__, "sampling": "midpoints"}))
+    )
+    out = tmp_path / "m.fis"
+    done = CliRunner().invoke(app, ["fuzzy-file", str(src), str(out)])
+    assert done.exit_code == 2 and not out.exists()
+    lines = done.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {src} cannot be written as {out}: "), lines

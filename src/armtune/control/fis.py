@@ -51,6 +51,7 @@ from armtune.control.inference import (
     DEFAULT_POINTS,
     IMP_METHODS,
     MAMDANI_DEFUZZ,
+    MAX_MAGNITUDE,
     OR_METHODS,
     SET_TYPES,
     SUGENO_DEFUZZ,
@@ -59,6 +60,7 @@ from armtune.control.inference import (
     MembershipFunction,
     Rule,
     Variable,
+    out_of_bounds,
 )
 from armtune.errors import FuzzyError, FuzzyFileError
 
@@ -202,8 +204,10 @@ class _Parser:
             values = tuple(float(p) for p in parts)
         except ValueError:
             raise self.fail(line, key, f"expected numbers, got [{body}]") from None
-        if not all(v == v and abs(v) != float("inf") for v in values):
-            raise self.fail(line, key, f"numbers must be finite, got [{body}]")
+        if out_of_bounds(values):
+            raise self.fail(
+                line, key, f"numbers must be finite and within {MAX_MAGNITUDE:g} in magnitude, got [{body}]"
+            )
         return values
 
 

@@ -45,7 +45,14 @@ from pathlib import Path
 
 from armtune._io import atomic_write_text
 from armtune.control.fis import format_number, read_system_text
-from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable
+from armtune.control.inference import (
+    MAX_MAGNITUDE,
+    InferenceSystem,
+    MembershipFunction,
+    Rule,
+    Variable,
+    out_of_bounds,
+)
 from armtune.errors import FuzzyError, FuzzyFileError
 
 #: fuzzylite term -> (MATLAB type, permutation from the fuzzylite to the MATLAB parameter order).
@@ -241,6 +248,10 @@ def from_fll_text(text: str, source: str = "<fll text>") -> InferenceSystem:
             vals = tuple(float(v) for v in value.split())
         except ValueError:
             raise fail(n, key, f"expected numbers, got {value!r}") from None
+        if out_of_bounds(vals):
+            raise fail(
+                n, key, f"numbers must be finite and within {MAX_MAGNITUDE:g} in magnitude, got {value!r}"
+            )
         if count is not None and len(vals) != count:
             raise fail(n, key, f"expected {count} numbers, got {value!r}")
         return vals

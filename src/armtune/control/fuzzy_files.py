@@ -248,13 +248,23 @@ def convert(source: str | Path, out: str | Path) -> Path:
     if s in SUFFIXES and not src.is_file():
         raise FuzzyFileError(f"no fuzzy system file at {src}")
     if s in (".fis", ".fll") and d in (".fis", ".fll"):
-        return write_inference_system(read_inference_system(src), dst)
+        return _written(src, dst, write_inference_system, read_inference_system(src))
     if s == ".csv":
-        return write_fuzzy_system(FuzzySystem.from_csv(src, n_inputs=2), dst)
+        return _written(src, dst, write_fuzzy_system, FuzzySystem.from_csv(src, n_inputs=2))
     if s in SUFFIXES:
-        return write_fuzzy_system(read_fuzzy_system(src), dst)
+        return _written(src, dst, write_fuzzy_system, read_fuzzy_system(src))
     shipped = resources.files("armtune") / "data" / "rules" / f"{source}.toml"
     if not shipped.is_file():
         raise FuzzyFileError(f"{source!r} is neither a shipped rule table nor a {', '.join(SUFFIXES)} file")
     with resources.as_file(shipped) as p:
-        return write_fuzzy_system(FuzzySystem.from_toml(p), dst)
+        return _written(src, dst, write_fuzzy_system, FuzzySystem.from_toml(p))
+
+
+def _written(src: Path, dst: Path, write: Any, system: Any) -> Path:
+    """``write(system, dst)``; what the format of ``dst`` cannot say of ``system`` names both files."""
+    try:
+        return write(system, dst)
+    except FuzzyFileError:
+        raise
+    except FuzzyError as exc:
+        raise FuzzyFileError(f"{src} cannot be written as {dst}: {exc}") from None

@@ -62,6 +62,14 @@ MAMDANI_DEFUZZ = ("centroid", "bisector", "mom", "som", "lom")
 SUGENO_DEFUZZ = ("wtaver", "wtsum")
 #: MATLAB's default number of output samples of a Mamdani system.
 DEFAULT_POINTS = 101
+#: Largest magnitude of a range end or a set parameter: beyond it the differences of the membership
+#: functions overflow, and a fuzzy variable spanning more is not a physical quantity.
+MAX_MAGNITUDE = 1e15
+
+
+def out_of_bounds(values: Sequence[float]) -> bool:
+    """Whether any of ``values`` is not finite or exceeds :data:`MAX_MAGNITUDE` in magnitude."""
+    return not all(math.isfinite(v) and abs(v) <= MAX_MAGNITUDE for v in values)
 
 
 def _gauss(x: np.ndarray, sigma: float, c: float) -> np.ndarray:
@@ -88,6 +96,12 @@ def membership(kind: str, params: Sequence[float], x: Any) -> np.ndarray:
     """
     x = np.asarray(x, dtype=float)
     p = [float(v) for v in params]
+    with np.errstate(over="ignore", divide="ignore"):
+        return _membership(kind, p, x)
+
+
+def _membership(kind: str, p: list[float], x: np.ndarray) -> np.ndarray:
+    # A ratio that overflows (a narrow set, a point far from it) tends to the limit the set has there.
     if kind == "trimf":
         a, b, c = p
         y = np.zeros_like(x)
@@ -117,8 +131,7 @@ def membership(kind: str, params: Sequence[float], x: Any) -> np.ndarray:
         return 1.0 / (1.0 + np.abs((x - c) / a) ** (2.0 * b))
     if kind == "sigmf":
         a, c = p
-        with np.errstate(over="ignore"):
-            return 1.0 / (1.0 + np.exp(-a * (x - c)))
+        return 1.0 / (1.0 + np.exp(-a * (x - c)))
     raise FuzzyError(f"unknown membership function type {kind!r}; use one of {', '.join(SET_TYPES)}")
 
 
@@ -169,8 +182,11 @@ class MembershipFunction:
                 f"unknown membership function type {self.kind!r}; use one of {', '.join(MF_PARAMS)}"
             )
         params = tuple(float(v) for v in self.params)
-        if not all(math.isfinite(v) for v in params):
-            raise FuzzyError(f"the parameters of {self.name!r} must be finite, got {list(params)}")
+        if out_of_bounds(params):
+            raise FuzzyError(
+                f"the parameters of {self.name!r} must be finite and within {MAX_MAGNITUDE:g} in "
+                f"magnitude, got {list(params)}"
+            )
         problem = _check_params(self.kind, params, None)
         if problem:
             raise FuzzyError(f"set {self.name!r}: {problem}")
@@ -193,9 +209,10 @@ class Variable:
         if not isinstance(self.name, str) or not self.name or "'" in self.name:
             raise FuzzyError(f"a variable name must be a non-empty string without quotes, got {self.name!r}")
         lo, hi = (float(v) for v in self.range)
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        if out_of_bounds((lo, hi)) or not lo < hi:
             raise FuzzyError(
-                f"variable {self.name!r}: range must be [low high] with low < high, got {self.range}"
+                f"variable {self.name!r}: range must be [low high] with low < high, both within "
+                f"{MAX_MAGNITUDE:g} in magnitude, got {self.range}"
             )
         mfs = tuple(self.mfs)
         names = [mf.name for mf in mfs]
