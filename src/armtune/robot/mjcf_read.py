@@ -114,6 +114,7 @@ def from_mjcf(
         A slide, ball or free joint inside the chain.
     """
     m, origin = _compile(mjcf)
+    _check_numbers(m, origin)
     pmodel, frames_of = _pinocchio(m)
     described = Described(
         origin=origin,
@@ -152,6 +153,80 @@ def _compile(mjcf: str | Path) -> tuple[mujoco.MjModel, str]:
     except (ValueError, RuntimeError) as exc:
         first = " ".join(str(exc).split())
         raise MJCFError(f"{origin} does not compile as MJCF: {first}") from None
+
+
+#: Largest magnitude of a number armtune reads from a compiled MJCF (SI units, as for URDF).
+MAX_MAGNITUDE = 1e15
+
+#: The compiled model's arrays armtune reads: (array, MJCF attribute, what indexes it).
+_NUMBERS = (
+    ("body_pos", "pos", "body"),
+    ("body_quat", "quat", "body"),
+    ("body_mass", "mass", "body"),
+    ("body_ipos", "inertial pos", "body"),
+    ("body_iquat", "inertial quat", "body"),
+    ("body_inertia", "inertia", "body"),
+    ("body_gravcomp", "gravcomp", "body"),
+    ("jnt_pos", "pos", "joint"),
+    ("jnt_axis", "axis", "joint"),
+    ("jnt_range", "range", "joint"),
+    ("jnt_stiffness", "stiffness", "joint"),
+    ("jnt_actfrcrange", "actuatorfrcrange", "joint"),
+    ("qpos0", "ref", "qpos"),
+    ("dof_damping", "damping", "dof"),
+    ("dof_frictionloss", "frictionloss", "dof"),
+    ("dof_armature", "armature", "dof"),
+    ("site_pos", "pos", "site"),
+    ("site_quat", "quat", "site"),
+    ("eq_data", "data", "equality"),
+)
+#: Arrays whose entries are magnitudes (MuJoCo's compiler takes a negative one).
+_NON_NEGATIVE = ("dof_damping", "dof_frictionloss", "dof_armature")
+
+
+def _check_numbers(m: mujoco.MjModel, origin: str) -> None:
+    """Every number armtune reads from the compiled model finite and within :data:`MAX_MAGNITUDE`.
+
+    MuJoCo's compiler lets some through (a NaN ``frictionloss`` or ``damping``, a huge ``pos``); the
+    message names the element and its attribute.
+    """
+    owner = {
+        "body": lambda i: ("body", i),
+        "joint": lambda i: ("joint", i),
+        "site": lambda i: ("site", i),
+        "dof": lambda i: ("joint", int(m.dof_jntid[i])),
+        "qpos": lambda i: ("joint", int(np.searchsorted(m.jnt_qposadr, i, side="right")) - 1),
+        "equality": lambda i: ("equality", i),
+    }
+    opt = np.asarray(m.opt.gravity, dtype=float)
+    if not np.all(np.isfinite(opt) & (np.abs(opt) <= MAX_MAGNITUDE)):
+        raise MJCFError(f"{origin}: <option gravity> is {_shown(opt)}; {_BOUND}")
+    for array, attr, index in _NUMBERS:
+        values = np.asarray(getattr(m, array), dtype=float)
+        if values.size == 0:
+            continue
+        rows = values.reshape(values.shape[0], -1)
+        bad = ~(np.isfinite(rows) & (np.abs(rows) <= MAX_MAGNITUDE))
+        if array == "jnt_range":
+            bad &= np.asarray(m.jnt_limited, dtype=bool)[:, None]
+        rule = _BOUND
+        if not bad.any() and array in _NON_NEGATIVE:
+            bad, rule = rows < 0.0, f"{attr} is a magnitude, at least 0"
+        if bad.any():
+            i = int(np.argwhere(bad)[0][0])
+            kind, k = owner[index](i)
+            name = _name(m, kind, k) if kind != "equality" else f"equality{k}"
+            raise MJCFError(f"{origin}: <{kind} name={name!r}> {attr} is {_shown(rows[i])}; {rule}")
+
+
+_BOUND = (
+    f"every number of a body, joint, inertial or site must be finite and within {MAX_MAGNITUDE:g} in "
+    "magnitude"
+)
+
+
+def _shown(values: np.ndarray) -> str:
+    return " ".join(f"{float(v):.6g}" for v in np.ravel(values))
 
 
 def _name(m: mujoco.MjModel, kind: str, i: int) -> str:
