@@ -260,3 +260,33 @@ def test_without_mujoco_reading_mjcf_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(MJCFError, match=r"^reading MJCF needs MuJoCo's compiler: pip install mujoco"):
         from_mjcf(FEATURES)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "says"),
+    [
+        ('frictionloss="0.1"', 'frictionloss="nan"', "MuJoCo's compiler warns: XML contains a 'NaN'"),
+        (
+            'frictionloss="0.1"',
+            'frictionloss="-1"',
+            "<joint name='j3'> frictionloss is -1; frictionloss is a",
+        ),
+        ('damping="0.3"', 'damping="-0.3"', "<joint name='j1'> damping is -0.3; damping is a magnitude"),
+        (
+            '<body name="l1" pos="0 0 0.2">',
+            '<body name="l1" pos="0 0 1e300">',
+            "<body name='l1'> pos is 0 0 1e+300;",
+        ),
+        ('ref="20"', 'ref="1e300"', "<joint name='j2'> ref is 1.74533e+298; every number"),
+    ],
+)
+def test_numbers_the_compiler_lets_through_are_refused_in_one_line(tmp_path, monkeypatch, old, new, says):
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "bad.xml"
+    assert old in FEATURES
+    path.write_text(FEATURES.replace(old, new, 1))
+    with pytest.raises(MJCFError) as err:
+        from_mjcf(path, **_FLANGE)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"bad.xml: {says}"), msg
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()  # the compiler's warning is not logged to the folder

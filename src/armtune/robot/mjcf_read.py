@@ -107,9 +107,10 @@ def from_mjcf(
     Raises
     ------
     MJCFError
-        Naming the file and the body, joint or element: a file that does not compile, an unknown
-        body, a base not above the tip, a floating base, a joint spring, gravity compensation, a
-        loop-closing equality on the arm.
+        Naming the file and the body, joint or element: a file that does not compile or that MuJoCo's
+        compiler warns of, a number that is not finite, beyond 1e15 or a negative magnitude, an
+        unknown body, a base not above the tip, a floating base, a joint spring, gravity
+        compensation, a loop-closing equality on the arm.
     UnsupportedJointError
         A slide, ball or free joint inside the chain.
     """
@@ -140,6 +141,12 @@ def from_mjcf(
 
 
 def _compile(mjcf: str | Path) -> tuple[mujoco.MjModel, str]:
+    """The compiled model and the file's name for messages.
+
+    What MuJoCo's compiler warns of (a NaN in the XML, an inertia too close to singular) is an error:
+    the compiled numbers are not to be trusted. Its warnings are collected instead of being printed and
+    appended to ``MUJOCO_LOG.TXT`` in the working folder, MuJoCo's default.
+    """
     mujoco = _mujoco()
     if isinstance(mjcf, str) and mjcf.lstrip().startswith("<"):
         load, arg, origin = mujoco.MjModel.from_xml_string, mjcf, "the MJCF text"
@@ -148,11 +155,19 @@ def _compile(mjcf: str | Path) -> tuple[mujoco.MjModel, str]:
         if not path.is_file():
             raise MJCFError(f"MJCF file {str(path)!r} does not exist; give the path of an MJCF .xml file")
         load, arg, origin = mujoco.MjModel.from_xml_path, str(path), path.name
+    warned: list[str] = []
+    before = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(warned.append)
     try:
-        return load(arg), origin
+        model = load(arg)
     except (ValueError, RuntimeError) as exc:
         first = " ".join(str(exc).split())
         raise MJCFError(f"{origin} does not compile as MJCF: {first}") from None
+    finally:
+        mujoco.set_mju_user_warning(before)
+    if warned:
+        raise MJCFError(f"{origin}: MuJoCo's compiler warns: {' '.join(warned[0].split())}")
+    return model, origin
 
 
 #: Largest magnitude of a number armtune reads from a compiled MJCF (SI units, as for URDF).
