@@ -5,8 +5,9 @@ subprocess) and fails the test unless the outcome is one of the two the command 
 or exit 2 with exactly one line on stderr that names the file or field. Any traceback, any other exit
 status, a message over several lines, or a NaN / inf in a file the command wrote fails it.
 
-The number of generated inputs per format is :func:`examples` (``ARMTUNE_FUZZ_EXAMPLES``, default the
-CI size); :data:`TALLY` counts what every format gave, for the testing page.
+The number of generated inputs per format is :func:`examples`: :data:`CI_EXAMPLES` of the format, or
+``ARMTUNE_FUZZ_EXAMPLES`` for every format in a campaign; :data:`TALLY` counts what every format gave,
+for the testing page.
 """
 
 from __future__ import annotations
@@ -31,8 +32,17 @@ from unittest import mock
 from hypothesis import HealthCheck, settings
 from typer.testing import CliRunner
 
-#: Inputs per format in CI (the environment variable raises it for a campaign).
-CI_EXAMPLES = 2000
+#: Inputs per format in CI, sized so that the fuzz suite takes about a minute on two cores (a CSV
+#: motion or an ILC config costs ten times a rule table); ``ARMTUNE_FUZZ_EXAMPLES`` replaces them all.
+CI_EXAMPLES = {
+    "config": 300,
+    "urdf": 400,
+    "csv": 200,
+    "rules": 500,
+    "checkpoint": 300,
+    "fuzzy": 500,
+    "mjcf": 400,
+}
 
 #: What each format's generated inputs gave: ``TALLY[format]["ok" | "error"]``.
 TALLY: defaultdict[str, Counter] = defaultdict(Counter)
@@ -60,20 +70,26 @@ _NONFINITE = re.compile(r"(?<![A-Za-z_])(nan|inf|infinity)(?![A-Za-z_])", re.IGN
 _TEXT_SUFFIXES = (".csv", ".json", ".md", ".tex", ".txt", ".toml")
 
 
-def examples(share: float = 1.0) -> int:
-    """Generated inputs for a test holding ``share`` of its format's inputs (at least one)."""
-    total = int(os.environ.get("ARMTUNE_FUZZ_EXAMPLES", CI_EXAMPLES))
+def campaign() -> int | None:
+    """The inputs per format of a campaign (``ARMTUNE_FUZZ_EXAMPLES``), None in CI."""
+    value = os.environ.get("ARMTUNE_FUZZ_EXAMPLES")
+    return int(value) if value else None
+
+
+def examples(fmt: str, share: float = 1.0) -> int:
+    """Generated inputs for a test holding ``share`` of format ``fmt``'s inputs (at least one)."""
+    total = campaign() or CI_EXAMPLES[fmt]
     return max(1, math.ceil(total * share))
 
 
-def fuzz_settings(share: float = 1.0, **extra) -> settings:
-    """Deterministic hypothesis settings for ``examples(share)`` inputs, no deadline, no database.
+def fuzz_settings(fmt: str, share: float = 1.0, **extra) -> settings:
+    """Deterministic hypothesis settings for ``examples(fmt, share)`` inputs, no deadline, no database.
 
     ``too_slow`` is suppressed because one input is a whole command (a config check builds the robot,
     the motion and the disturbance); the inputs are generated fast.
     """
     return settings(
-        max_examples=examples(share),
+        max_examples=examples(fmt, share),
         deadline=None,
         derandomize=True,
         database=None,

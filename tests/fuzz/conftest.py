@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import pytest
 
-from tests.fuzzing import CI_EXAMPLES, examples, write_tally
+from tests.fuzzing import CI_EXAMPLES, campaign, write_tally
 
 
 def pytest_collection_modifyitems(config, items):
-    if examples() > CI_EXAMPLES:
+    if (campaign() or 0) > max(CI_EXAMPLES.values()):
         for item in items:
             if "tests/fuzz/" in item.nodeid.replace("\\", "/"):
                 item.add_marker(pytest.mark.slow)

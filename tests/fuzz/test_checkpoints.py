@@ -149,7 +149,7 @@ needs_checksum = pytest.mark.skipif(
 
 
 @needs_checksum
-@fuzz_settings(0.95)
+@fuzz_settings("checkpoint", 0.95)
 @given(data=st.data())
 def test_task_checkpoint_broken(made, data):
     tasks = {k: v for k, v in made["files"].items() if k.parts[1] == "tasks"}
@@ -166,7 +166,7 @@ def test_task_checkpoint_broken(made, data):
 
 
 @needs_checksum
-@fuzz_settings(0.05)
+@fuzz_settings("checkpoint", 0.05)
 @given(data=st.data())
 def test_checkpoint_broken_run_resume(made, data):
     rel, text = data.draw(broken_folder(made["files"]))

@@ -104,7 +104,7 @@ FOUND = {
 
 
 def _test(name: str):
-    @fuzz_settings(SHARES[name])
+    @fuzz_settings("config", SHARES[name])
     @given(text=_document(name))
     @example(text=LINE_BREAKS[0])
     @example(text=LINE_BREAKS[1])

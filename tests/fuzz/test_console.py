@@ -85,7 +85,7 @@ def _size(path) -> int:
     return b.runs * b.evals * len(b.algorithms) * len(b.problems) * len(b.handling)
 
 
-@fuzz_settings(0.004)
+@fuzz_settings("config", 0.004)
 @given(case=mutated(tomllib.loads(SMALL_TABLE1)))
 @example(case=(tomllib.loads(BKA_TOO_FEW), ""))
 def test_small_table1_mutated_runs(tmp_path_factory, case):

@@ -187,7 +187,7 @@ def _times(content: str, factor: float) -> tuple[str, bytes]:
     return content, _text(rows).encode()
 
 
-@fuzz_settings(0.95)
+@fuzz_settings("csv", 0.95)
 @given(case=mutated_csv())
 @example(case=("samples", _text(_samples()).encode()))
 @example(case=("via", _text(_via()).encode()))
@@ -211,7 +211,7 @@ preset = "none"
 """
 
 
-@fuzz_settings(0.05)
+@fuzz_settings("csv", 0.05)
 @given(case=mutated_csv())
 def test_csv_motion_mutated_through_config_check(folder, case):
     content, data = case

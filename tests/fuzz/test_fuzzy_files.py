@@ -397,7 +397,7 @@ def _replaced(base: str, old: str, new: str) -> tuple[str, str]:
     return base, text.replace(old, new, 1)
 
 
-@fuzz_settings(0.9)
+@fuzz_settings("fuzzy", 0.9)
 @given(case=mutated())
 @example(case=("critical.fis", BASES["critical.fis"]))
 @example(case=("critical.fll", BASES["critical.fll"]))
@@ -409,7 +409,7 @@ def test_fuzzy_file_mutated(folder, case):
     read(_write(folder, *case))
 
 
-@fuzz_settings(0.07)
+@fuzz_settings("fuzzy", 0.07)
 @given(case=mutated(), to=st.sampled_from([".fis", ".fll", ".toml", ".csv"]))
 @example(case=("mamdani-trap.fll", BASES["mamdani-trap.fll"]), to=".fis")  # the error named no file
 def test_fuzzy_file_mutated_through_convert(folder, case, to):
@@ -435,7 +435,7 @@ rules = "{file}"
 """
 
 
-@fuzz_settings(0.03)
+@fuzz_settings("fuzzy", 0.03)
 @given(case=mutated())
 def test_fuzzy_file_mutated_through_config_check(folder, case):
     rules = _write(folder, *case, tag="config")

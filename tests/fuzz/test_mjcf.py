@@ -186,7 +186,7 @@ def load(folder: Path, key: str, text: str):
     return model
 
 
-@fuzz_settings(0.94)
+@fuzz_settings("mjcf", 0.94)
 @given(case=mutated_mjcf())
 @example(case=("features", FEATURES))
 @example(case=("ur5", bases()["ur5"][0]))
@@ -210,7 +210,7 @@ preset = "none"
 """
 
 
-@fuzz_settings(0.06)
+@fuzz_settings("mjcf", 0.06)
 @given(case=mutated_mjcf())
 def test_mjcf_mutated_through_config_check(folder, case):
     key, text = case

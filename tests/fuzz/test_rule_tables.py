@@ -133,7 +133,7 @@ def load(folder, suffix: str, text: str):
     return rules
 
 
-@fuzz_settings(0.97)
+@fuzz_settings("rules", 0.97)
 @given(case=TABLES)
 @example(case=(".csv", "\n".join(",".join(r) for r in CSVS["critical"]) + "\n"))
 @example(case=(".csv", LATIN1 + "e,de,kp,kd\n\xe9,NL,1,1\n"))  # UnicodeDecodeError
@@ -161,7 +161,7 @@ rules = "{file}"
 """
 
 
-@fuzz_settings(0.03)
+@fuzz_settings("rules", 0.03)
 @given(case=TABLES)
 def test_rule_table_mutated_through_config_check(folder, case):
     suffix, text = case

@@ -203,7 +203,7 @@ TWO_PARENTS = XARM6.read_text().replace(
 )
 
 
-@fuzz_settings(0.97)
+@fuzz_settings("urdf", 0.97)
 @given(case=mutated_urdf())
 @example(case=("xarm6", XARM6.read_text()))
 @example(case=("xarm6", TWO_PARENTS))
@@ -230,7 +230,7 @@ preset = "none"
 """
 
 
-@fuzz_settings(0.03)
+@fuzz_settings("urdf", 0.03)
 @given(case=mutated_urdf())
 def test_urdf_mutated_through_config_check(folder, case):
     key, text = case
