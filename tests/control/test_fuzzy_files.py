@@ -543,6 +543,22 @@ def test_a_narrow_set_far_from_the_point_has_membership_zero_without_warnings():
     assert np.array_equal(tri, [0.0, 0.0, 0.0, 0.0, 0.0])
 
 
+def test_a_scheduler_with_a_narrow_set_reads_without_warnings(tmp_path):
+    import warnings
+
+    text = to_fll_text(to_inference_system(_scheduler()))
+    old = "NS Gaussian -0.5 0.21233045007200477"
+    assert old in text
+    path = tmp_path / "narrow.fll"
+    path.write_text(text.replace(old, "NS Gaussian -0.5 1e-308"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rules = SchedulerRules.load(path)
+        kp, kd = rules.factors(np.array([-0.5, -0.4]), np.zeros(2), np.ones(2), np.ones(2))
+    assert np.all(np.isfinite(kp)) and np.all(np.isfinite(kd))
+    assert rules.sets.sigma[1] == 1e-308
+
+
 def test_converting_to_a_format_that_cannot_say_the_system_names_both_files(tmp_path):
     from typer.testing import CliRunner
 

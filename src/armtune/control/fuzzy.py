@@ -92,9 +92,14 @@ def schedule_factors(e, ed, e_max, de_max, centers, sigma, rules, raw, mx, my):
 
 # --- membership functions -------------------------------------------------------------------
 def gaussian(x: Any, center: Any, sigma: Any) -> np.ndarray:
-    """Gaussian membership ``exp(-((x - c) / sigma)^2 / 2)``, broadcast over all arguments."""
-    u = (np.asarray(x, dtype=float) - center) / sigma
-    return np.exp(-0.5 * u * u)
+    """Gaussian membership ``exp(-((x - c) / sigma)^2 / 2)``, broadcast over all arguments.
+
+    Where ``(x - c) / sigma`` overflows (a narrow set, a point far from it) the membership is its
+    limit, 0, without a warning.
+    """
+    with np.errstate(over="ignore", divide="ignore"):
+        u = (np.asarray(x, dtype=float) - center) / sigma
+        return np.exp(-0.5 * u * u)
 
 
 def crossing_sigma(spacing: float, level: float = 0.5) -> float:
