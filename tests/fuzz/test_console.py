@@ -2,7 +2,8 @@
 as a user runs them (a subprocess, its own stderr), and a few mutated configs run at a tiny budget.
 
 In process, ``CliRunner`` sees only what Python writes; a subprocess also sees what C++ libraries write
-to the process's stderr (urdfdom's ``Error:`` lines), and the console script's own exit status.
+to the process's stderr (urdfdom's ``Error:`` lines) and stdout (MuJoCo's ``WARNING:`` lines, which it
+also appends to ``MUJOCO_LOG.TXT`` in the working folder), and the console script's own exit status.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from tests.fuzz.test_checkpoints import CONFIG as SMALL_TABLE1
 from tests.fuzz.test_checkpoints import TABLES
 from tests.fuzz.test_urdfs import TWO_PARENTS, _set
 from tests.fuzzing import fuzz_settings, guarded, guarded_subprocess
+from tests.robot.test_mjcf_read import FEATURES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -43,6 +45,13 @@ CASES = {
     "urdf-nan-origin": ("arm.urdf", _set("xarm6", "origin", "xyz", "0 nan 0")[1], ROBOT),
     "urdf-two-parents": ("arm.urdf", TWO_PARENTS, ROBOT),
     "config-line-break": (None, None, 'experiment = "\\u0085"\n'),
+    "mjcf-nan-frictionloss": (
+        "arm.xml",
+        FEATURES.replace('frictionloss="0.1"', 'frictionloss="nan"'),
+        ROBOT.replace(
+            'name = "arm.urdf"', 'name = "arm.xml"\ntip_link = "flange"\nlocked = {j3 = 0.3, slide = 0.02}'
+        ),
+    ),
     "config-huge-duration": (
         None,
         None,
@@ -59,9 +68,10 @@ def test_console_script_one_line(tmp_path, case):
     path = tmp_path / "case.toml"
     path.write_text(config, encoding="utf-8")
     out = guarded_subprocess(
-        ["config", "check", path], names=["case.toml", "arm.urdf", "motion."], cwd=tmp_path
+        ["config", "check", path], names=["case.toml", "arm.urdf", "arm.xml", "motion."], cwd=tmp_path
     )
     assert out.code == 2
+    assert "WARNING" not in out.stdout and not (tmp_path / "MUJOCO_LOG.TXT").exists()  # MuJoCo's own log
 
 
 #: A task that fails (BKA needs 12 evaluations): the progress callback read its missing result, a
