@@ -573,3 +573,13 @@ def test_converting_to_a_format_that_cannot_say_the_system_names_both_files(tmp_
     assert done.exit_code == 2 and not out.exists()
     lines = done.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {src} cannot be written as {out}: "), lines
+
+
+@pytest.mark.parametrize("system_type", ["mamdani", "sugeno"])
+def test_a_system_without_rules_gives_the_middle_of_its_output_range(system_type):
+    sampling = "midpoints" if system_type == "mamdani" else "ends"
+    empty = InferenceSystem(
+        **{**_general("gaussmf", system_type).__dict__, "rules": (), "sampling": sampling}
+    )
+    y = from_fll_text(to_fll_text(empty)).evaluate(np.array([[1.0, 2.0], [5.0, 5.0]]))
+    assert y.shape == (2, 1) and np.all(y == 0.5 * sum(OUT_RANGE)), y

@@ -406,6 +406,7 @@ def _replaced(base: str, old: str, new: str) -> tuple[str, str]:
 @example(case=_replaced("critical.fis", "Range=[-1 1]", "Range=[-1e308 1]"))  # overflow evaluating
 @example(case=_replaced("critical.fll", "range: -1 1", "range: -1 1e308"))  # the same
 @example(case=_replaced("critical.fll", "NS Gaussian -0.5 0.21233045007200477", "NS Gaussian -0.5 1e-308"))
+@example(case=("mamdani-gauss2.fll", BASES["mamdani-gauss2.fll"].split("  rule:")[0]))  # no rule: ValueError
 def test_fuzzy_file_mutated(folder, case):
     read(_write(folder, *case))
 

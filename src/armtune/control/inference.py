@@ -465,7 +465,9 @@ class InferenceSystem:
         """
         u = self.clip(x)
         w = self._firing(u)
-        cons = np.array([r.consequent for r in self.rules], dtype=int).reshape(len(self.rules), -1)
+        cons = np.array([r.consequent for r in self.rules], dtype=int).reshape(
+            len(self.rules), self.n_outputs
+        )
         outs = []
         for o, var in enumerate(self.outputs):
             idx = cons[:, o] if len(self.rules) else np.zeros(0, dtype=int)
