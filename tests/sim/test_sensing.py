@@ -138,6 +138,58 @@ def test_each_option_agrees_with_reference_engine(arm, short_motion, name):
         assert np.all(rates <= 400.0 * (1 + 1e-12))  # ... and holds
 
 
+# -- per-candidate sensing ---------------------------------------------------------------------
+
+PER_CANDIDATE = (
+    Sensing(velocity="difference", velocity_cutoff=30.0, velocity_order=2, delay=3, actuator_tau=0.002),
+    Sensing(velocity="difference", velocity_cutoff=120.0, velocity_order=2, delay=0, actuator_tau=0.0),
+    Sensing(velocity="difference", velocity_cutoff=60.0, velocity_order=2, delay=1, actuator_tau=0.005),
+)
+
+
+def test_per_candidate_sensing_equals_each_candidate_alone_and_the_reference(arm, short_motion):
+    T = len(short_motion.t)
+    dist = rough_disturbance(T, 6, np.random.default_rng(5))
+    plant = ModelMismatch(mass_scale=1.05, viscous=1.0, coulomb=1.0).apply(arm)
+    ctrls = [ComputedTorquePD(kp=60.0 + 10 * i, kd=12.0, model_state="measured") for i in range(3)]
+    kw = dict(nominal=arm, disturbance=dist, q0=short_motion.q[0] + 0.01)
+    batch = simulate(plant, short_motion, ctrls, sensing=PER_CANDIDATE, **kw)
+    ref = simulate(plant, short_motion, ctrls, sensing=PER_CANDIDATE, engine="reference", **kw)
+    assert batch.status == ("ok",) * 3
+    assert _worst(batch, ref) < 1e-9
+    for b, (c, s) in enumerate(zip(ctrls, PER_CANDIDATE, strict=True)):
+        alone = simulate(plant, short_motion, [c], sensing=s, **kw)
+        for key in ("q", "qd", "tau"):
+            assert np.array_equal(getattr(batch, key)[b], getattr(alone, key)[0]), key
+        for name in alone.metrics:
+            assert np.array_equal(batch.metrics[name][b], alone.metrics[name][0]), name
+        assert batch.select(b).sensing == s
+    same = simulate(plant, short_motion, ctrls, sensing=[PER_CANDIDATE[0]] * 3, **kw)
+    shared = simulate(plant, short_motion, ctrls, sensing=PER_CANDIDATE[0], **kw)
+    for name in shared.metrics:
+        assert np.array_equal(same.metrics[name], shared.metrics[name]), name
+    assert np.array_equal(same.tau, shared.tau)
+
+
+@pytest.mark.parametrize(
+    "rows, field",
+    [
+        ((Sensing(velocity="difference"), Sensing()), "velocity"),
+        (
+            (Sensing(velocity="difference", velocity_cutoff=40.0), Sensing(velocity="difference")),
+            "filter_order",
+        ),
+        ((Sensing(torque_rate_limit=10.0), Sensing()), "torque_rate_limit"),
+    ],
+)
+def test_per_candidate_sensing_must_share_the_loop_structure(arm, short_motion, rows, field):
+    ctrls = [ComputedTorquePD(), ComputedTorquePD()]
+    with pytest.raises(SimulationError, match=f"share {field}"):
+        simulate(arm, short_motion, ctrls, sensing=rows)
+    with pytest.raises(SimulationError, match="one per controller"):
+        simulate(arm, short_motion, ctrls, sensing=[Sensing()] * 3)
+
+
 # -- closed forms: a still plant whose encoder reads a chosen signal -------------------------
 
 

@@ -117,13 +117,14 @@ def kernel_bundles(req: Request, kernel: ModuleType) -> tuple[tuple, ...]:
         armn,
         A(nom.effort_limit),
     )
+    rows = req.candidate_sensing or (sens,)
     sensing = SensingData(
         bool(sens.difference),
         int(sens.filter_order),
-        float(sens.filter_coefficient(dt)),
-        int(sens.delay),
-        bool(sens.actuator_tau > 0.0),
-        float(sens.lag_coefficient(dt)),
+        np.array([s.filter_coefficient(dt) for s in rows], dtype=np.float64),
+        np.array([s.delay for s in rows], dtype=np.int64),
+        np.array([s.actuator_tau > 0.0 for s in rows], dtype=np.bool_),
+        np.array([s.lag_coefficient(dt) for s in rows], dtype=np.float64),
         float(sens.torque_rate_limit),
     )
     disturbance = DisturbanceData(
@@ -160,7 +161,7 @@ def kernel_features(req: Request) -> frozenset[str]:
         used.add("wrench")
     if not (_zeros(dist.q_noise) and _zeros(dist.qd_noise)):
         used.add("noise")
-    if not req.sensing.is_off:
+    if not all(s.is_off for s in req.candidate_sensing or (req.sensing,)):
         used.add("sensing")
     if int(req.structure[2]):
         used.add("fuzzy")
@@ -261,7 +262,7 @@ def simulate(
     error_bound: float = DEFAULT_OPTIONS["error_bound"],
     friction_velocity: float = DEFAULT_OPTIONS["friction_velocity"],
     seed: int | None = None,
-    sensing: Sensing | None = None,
+    sensing: Sensing | Sequence[Sensing] | None = None,
 ) -> SimulationResult:
     """Simulate a batch of closed loops following ``reference`` at its sampling step.
 
@@ -306,7 +307,9 @@ def simulate(
     sensing : Sensing, optional
         The realistic loop (:mod:`armtune.sim.sensing`): velocity from the filtered backward
         difference of the encoder, control delay, actuator lag, torque-rate limit. Default: all off
-        (bit for bit the loop without them). Recorded in the result.
+        (bit for bit the loop without them). One for the batch, or one per candidate sharing the
+        velocity mode, filter order and rate limit (:func:`armtune.sim.sensing.batch_sensing`), their
+        cutoffs, delays and lags free. Recorded in the result.
 
     Returns
     -------

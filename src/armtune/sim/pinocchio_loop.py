@@ -162,10 +162,10 @@ def run_reference(req: Request) -> SimulationResult:
     sat_steps = np.zeros((B, n), dtype=np.int64)
     Q, QD, TAU, TAUD = (np.zeros((B, T, n)) for _ in range(4))
     AUX = np.zeros((B, T, 4 * n))
-    sens = req.sensing
-    fa, fb, d = sens.filter_coefficient(dt), sens.lag_coefficient(dt), sens.delay
-    R = sens.torque_rate_limit
     for b in range(B):
+        sens = req.sensing_of(b)
+        fa, fb, d = sens.filter_coefficient(dt), sens.lag_coefficient(dt), sens.delay
+        R = sens.torque_rate_limit
         plant = req.plants[b if len(req.plants) > 1 else 0]
         kp, kd, e_max, de_max, alpha, rate = _unpack_row(req.cpar[b], n)
         rules = req.rules[b if req.rules.shape[0] > 1 else 0]

@@ -18,7 +18,7 @@ from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
 from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
-from armtune.sim.sensing import Sensing
+from armtune.sim.sensing import Sensing, batch_sensing
 
 INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1, "rk4_sdirk2": 2}
 #: The default of each simulation option, declared once: the ``[simulation]`` section
@@ -57,10 +57,16 @@ class Request:
     friction_velocity: float
     seed: int | None
     sensing: Sensing = field(default_factory=Sensing)
+    candidate_sensing: tuple[Sensing, ...] = ()
 
     @property
     def batch(self) -> int:
         return len(self.controllers)
+
+    def sensing_of(self, b: int) -> Sensing:
+        """Candidate ``b``'s sensing: its own where the batch has one per candidate, else the shared one."""
+        rows = self.candidate_sensing
+        return rows[b] if len(rows) > 1 else self.sensing
 
     @property
     def dt(self) -> float:
@@ -107,7 +113,7 @@ def prepare(
     error_bound: float = DEFAULT_OPTIONS["error_bound"],
     friction_velocity: float = DEFAULT_OPTIONS["friction_velocity"],
     seed: int | None = None,
-    sensing: Sensing | None = None,
+    sensing: Sensing | Sequence[Sensing] | None = None,
 ) -> Request:
     """Validate a request (see :func:`simulate` for the parameters)."""
     ctrls = _as_tuple(controllers, Controller, "controllers")
@@ -144,10 +150,7 @@ def prepare(
     ):
         if not (np.isfinite(value) and value > 0):
             raise SimulationError(f"{name} must be a positive finite number, got {value!r}")
-    if sensing is None:
-        sensing = Sensing()
-    if not isinstance(sensing, Sensing):
-        raise SimulationError(f"sensing must be a Sensing, got {type(sensing).__name__}")
+    sensings = batch_sensing(sensing, B)
     structures = {c.structure() for c in ctrls}
     if len(structures) != 1:
         raise SimulationError(
@@ -192,7 +195,8 @@ def prepare(
         error_bound=float(error_bound),
         friction_velocity=float(friction_velocity),
         seed=seed,
-        sensing=sensing,
+        sensing=sensings[0],
+        candidate_sensing=sensings,
     )
 
 

@@ -89,7 +89,10 @@ class SimulationResult:
     controllers : tuple of str
         One description per candidate.
     sensing : Sensing
-        The realistic loop's options the run used (:class:`armtune.sim.sensing.Sensing`).
+        The realistic loop's options the run used (:class:`armtune.sim.sensing.Sensing`; candidate
+        0's where they differ per candidate).
+    candidate_sensing : tuple of Sensing
+        One per candidate where the batch ran per-candidate sensing, else empty.
     """
 
     t: np.ndarray
@@ -114,6 +117,7 @@ class SimulationResult:
     gains: np.ndarray | None = None
     extra: dict[str, Any] = field(default_factory=dict)
     sensing: Sensing = field(default_factory=Sensing)
+    candidate_sensing: tuple[Sensing, ...] = ()
 
     @classmethod
     def build(
@@ -155,6 +159,7 @@ class SimulationResult:
             tau_disturbance=tau_disturbance,
             gains=aux,
             sensing=req.sensing,
+            candidate_sensing=req.candidate_sensing if len(req.candidate_sensing) > 1 else (),
         )
 
     # -- access ------------------------------------------------------------------------------
@@ -176,6 +181,8 @@ class SimulationResult:
             tau=cut(self.tau),
             tau_disturbance=cut(self.tau_disturbance),
             gains=cut(self.gains),
+            sensing=self.candidate_sensing[b] if self.candidate_sensing else self.sensing,
+            candidate_sensing=(),
         )
 
     @property

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -126,6 +127,52 @@ class Sensing:
     def to_dict(self) -> dict[str, Any]:
         """The options as plain values (inf as the string ``"inf"``), for JSON."""
         return {k: ("inf" if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()}
+
+
+#: Options a batch's candidates must share; the cutoff, delay and actuator lag may differ per candidate.
+SHARED_OPTIONS = ("velocity", "filter_order", "torque_rate_limit")
+
+
+def batch_sensing(value: Sensing | Sequence[Sensing] | None, batch: int) -> tuple[Sensing, ...]:
+    """The sensing of a batch of ``batch`` candidates: one for all, or one per candidate.
+
+    Parameters
+    ----------
+    value : Sensing, sequence of Sensing (length 1 or ``batch``), or None (all off)
+    batch : int
+        Number of candidates B.
+
+    Returns
+    -------
+    tuple of Sensing, length 1 or B
+        Per-candidate options share :data:`SHARED_OPTIONS` (the kernel compiles one loop
+        structure per batch); the velocity cutoff, delay and actuator lag may differ.
+
+    Raises
+    ------
+    SimulationError
+        A value that is not a Sensing, a wrong length, or candidates that differ in a shared option.
+    """
+    if value is None:
+        return (Sensing(),)
+    items = (
+        (value,) if isinstance(value, Sensing) else tuple(value) if isinstance(value, list | tuple) else ()
+    )
+    for item in items or (value,):
+        if not isinstance(item, Sensing):
+            raise SimulationError(
+                f"sensing must be a Sensing or one per candidate, got {type(item).__name__}"
+            )
+    if len(items) not in (1, batch):
+        raise SimulationError(f"give one sensing or one per controller ({batch}), got {len(items)}")
+    for name in SHARED_OPTIONS:
+        values = {getattr(s, name) for s in items}
+        if len(values) > 1:
+            raise SimulationError(
+                f"a batch's sensing must share {name} (the cutoff, delay and actuator_tau may differ per "
+                f"candidate); got {sorted(values, key=str)}: simulate them in separate calls"
+            )
+    return items
 
 
 def _number(value: Any, name: str) -> float:

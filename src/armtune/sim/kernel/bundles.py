@@ -14,8 +14,9 @@ a leading dimension of 1 broadcasts over the batch):
   sets ``centers, sigma`` (m,) and ``rules`` (Br, 2, m, m), feed-forward ``ff`` (Bff, T or 0, n),
   nominal model ``Pn`` (n, 10), ``armn`` (n,), effort limit ``effort`` (n,) [N m].
 * :class:`SensingData`: the realistic loop (:class:`armtune.sim.sensing.Sensing`): ``difference``,
-  filter ``order`` (0: none) and coefficient ``a``, ``delay`` [samples], ``lag`` on/off with
-  coefficient ``b``, ``rate_limit`` [N m/s] (inf: none).
+  filter ``order`` (0: none), per candidate the filter coefficient ``a`` (Bs,), ``delay`` (Bs,)
+  int [samples], ``lag`` (Bs,) bool on/off with coefficient ``b`` (Bs,); ``rate_limit`` [N m/s]
+  (inf: none).
 * :class:`DisturbanceData`: flange wrench ``W`` (Bw, T, 6), sensor noise ``nq, nqd`` (Bn, T, n),
   quanta ``quant_q, quant_qd`` (n,).
 * :class:`Outputs`: ``status, fail_step`` (B,), ``metrics`` (B, N_METRICS, n), ``sat_steps``

@@ -448,8 +448,10 @@ N_ROWS = W_WORK + N_WORK
 @njit(cache=True, _nrt=False)
 def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6):
     """Simulate candidate ``b`` of the batch (see :func:`run_range`) in the workspace ``F``
-    (N_ROWS, n), ``Msq`` (4, n, n), ``hist`` (delay + 1, n), ``memb`` (2, m), ``sat`` (n,) bool and
-    ``zero6`` (6,) zeros, all re-initialised here.
+    (N_ROWS, n), ``Msq`` (4, n, n), ``hist`` (at least this candidate's delay + 1, n), ``memb``
+    (2, m), ``sat`` (n,) bool and ``zero6`` (6,) zeros, all re-initialised here. Its sensing row
+    (filter coefficient, delay, lag) is row ``b`` of the sensing bundle's arrays, or row 0 when
+    they hold one row for the batch.
 
     Compiled without Numba's reference counting (``_nrt=False``): this function allocates nothing
     and only borrows arrays its caller owns, so every view and every call passing an array is free
@@ -500,8 +502,9 @@ def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6)
     cached = F[W_CACHED, 0:1]
     h_sub = dt / substeps
     # realistic loop: previous measured position, filter sections, command history, lag state
-    difference, order, fa = sens.difference, sens.order, sens.a
-    delay, lag, fb, rate_limit = sens.delay, sens.lag, sens.b, sens.rate_limit
+    ps = _row(sens.a, b)
+    difference, order, fa = sens.difference, sens.order, sens.a[ps]
+    delay, lag, fb, rate_limit = sens.delay[ps], sens.lag[ps], sens.b[ps], sens.rate_limit
     limited = rate_limit < np.inf
     qm_prev = F[W_QM_PREV]
     vsec = F[W_VSEC : W_VSEC + 2]
@@ -690,12 +693,16 @@ def run_range(lo, hi, ref, plant, ctl, sens, dist, out):
     reference and the model terms on it, the plant and its integrator, the controllers, the
     realistic loop's sensing and actuation, the disturbance, and the outputs. The GIL is released,
     so threads may run disjoint ranges of one batch at once (:func:`armtune.sim.engine.run_kernel`).
-    The workspace of :func:`run_one` is allocated here, once per range.
+    The workspace of :func:`run_one` is allocated here, once per range (the command history
+    sized to the largest delay of the batch).
     """
     n = ref[0].shape[1]
     F = np.zeros((N_ROWS, n))
     Msq = np.zeros((4, n, n))
-    hist = np.zeros((sens.delay + 1, n))
+    dmax = 0
+    for i in range(sens.delay.shape[0]):
+        dmax = max(dmax, sens.delay[i])
+    hist = np.zeros((dmax + 1, n))
     memb = np.zeros((2, ctl.centers.shape[0]))
     sat = np.zeros(n, dtype=np.bool_)
     zero6 = np.zeros(6)
