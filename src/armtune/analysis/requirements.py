@@ -190,6 +190,9 @@ class LoopRequirements:
         The law and torque mode of the controllers checked (gains are not used).
     plants : sequence of RobotModel, optional
         The plants to check on (default: the scenario's first plant); the robust draws' plants.
+    loops : sequence of LoopParameters, optional
+        One loop per plant (the robust draws' delay, lag and filter); default: the scenario's
+        sensing for every plant.
     """
 
     def __init__(
@@ -198,11 +201,14 @@ class LoopRequirements:
         scenario: Any,
         template: Controller,
         plants: Sequence[RobotModel] | None = None,
+        loops: Sequence[LoopParameters] | None = None,
     ) -> None:
         self.requirements = requirements
         self.template = template
         loop = LoopParameters.from_sensing(scenario.options.sensing, scenario.dt)
         models = list(plants) if plants is not None else [scenario.plants[0]]
+        if loops is not None and len(loops) != len(models):
+            raise OptimizationError(f"{len(models)} plants but {len(loops)} loops: give one loop per plant")
         unique: dict[int, Any] = {}
         lins = []
         for p in models:
@@ -213,8 +219,10 @@ class LoopRequirements:
         self.law = lins[0].law
         self.n = lins[0].n
         joints = [lin.joint(j, c) for lin in lins for j in range(lin.n) for c in range(len(CASES))]
-        self.bank = LoopBank.build(joints, loop, (len(lins), self.n, len(CASES)))
+        per_loop = loop if loops is None else [lp for lp in loops for _ in range(self.n * len(CASES))]
+        self.bank = LoopBank.build(joints, per_loop, (len(lins), self.n, len(CASES)))
         self.loop = loop
+        self.loops = tuple(loops) if loops is not None else (loop,) * len(lins)
 
     def margins(self, controllers: Sequence[Controller]) -> Margins:
         """Margins of every controller's loops, fields of shape (B, F, K, n, 3): candidates, factor

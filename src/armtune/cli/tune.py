@@ -23,6 +23,20 @@ from armtune.cli.simulate import (
     _given,
     _scenario,
 )
+from armtune.uncertainty import RANGE_FLAGS, RANGES
+
+
+def _range_option(name: str) -> Any:
+    unit, what = RANGES[name]
+    return typer.Option(
+        None,
+        f"--{RANGE_FLAGS[name]}",
+        help=f"--robust: the {what}, uniform in LOW,HIGH [{unit}] per draw (default: off).",
+        show_default=False,
+    )
+
+
+_RANGE = {name: _range_option(name) for name in RANGES}
 
 
 @app.command()
@@ -91,6 +105,11 @@ def tune(
     risk: str = typer.Option("mean", help="How --robust reduces the K costs: mean or cvar."),
     alpha: float = typer.Option(0.9, help="CVaR level of --risk cvar, in [0, 1)."),
     mass_spread: float = typer.Option(0.1, help="--robust link mass factors uniform in [1 - s, 1 + s]."),
+    payload_mass: str = _RANGE["payload_mass"],
+    payload_offset: str = _RANGE["payload_offset"],
+    delay_range: str = _RANGE["delay"],
+    lag_range: str = _RANGE["actuator_tau"],
+    friction_scale: str = _RANGE["friction_scale"],
     no_requirements: bool = typer.Option(
         False, "--no-requirements", help="Tune the cost alone, without the margin requirements."
     ),
@@ -124,7 +143,15 @@ def tune(
     from armtune.tuning.problem import DEFAULT_ALGORITHM, Cost, GainSpace
     from armtune.tuning.problem import tune as run_tune
     from armtune.tuning.robust import Robustness
+    from armtune.uncertainty import parse_range
 
+    ranges = {
+        "payload_mass": payload_mass,
+        "payload_offset": payload_offset,
+        "delay": delay_range,
+        "actuator_tau": lag_range,
+        "friction_scale": friction_scale,
+    }
     if file is not None:
         flags = {
             "--optimizer": optimizer, "--budget": budget, "--population": population, "--cost": cost,
@@ -135,6 +162,7 @@ def tune(
         given = [k for k, v in flags.items() if v is not None]
         given += [k for k, v in (("--per-joint", per_joint), ("--tune-rules", tune_rules)) if v]
         given += [k for k, v in (("--pareto", pareto), ("--robust", robust)) if v]
+        given += [f"--{RANGE_FLAGS[k]}" for k, v in ranges.items() if v is not None]
         given += ["--controller"] if controller != "fuzzy-pd" else []
         given += [k for k, v in (("--no-requirements", no_requirements),) if v]
         given += [
@@ -177,6 +205,7 @@ def tune(
             seed=drawn.seed if disturbance_seed is None else disturbance_seed,
             risk=risk,
             alpha=alpha,
+            **{k: parse_range(k, v) for k, v in ranges.items()},
         )
         if robust
         else None

@@ -213,7 +213,7 @@ class ParetoResult:
             "failures": self.failures,
             "simulations_this_process": self.simulations_here,
             "seed": self.seed,
-            "robust": None if self.robustness is None else dataclasses.asdict(self.robustness),
+            "robust": None if self.robustness is None else self.robustness.to_dict(),
         }
 
     def plot(self, path: str | Path | None = None, **kwargs: Any) -> Figure:
@@ -505,7 +505,13 @@ def tune_pareto(
     checks = (
         None
         if requirements is None
-        else LoopRequirements(requirements, scenario, space.template, None if draws is None else draws.plants)
+        else LoopRequirements(
+            requirements,
+            scenario,
+            space.template,
+            None if draws is None else draws.plants,
+            None if draws is None else draws.loops,
+        )
     )
     hard = requirements is not None and requirements.mode == "constraint"
 

@@ -496,7 +496,8 @@ class TuningProblem(Problem):
         self.checks: LoopRequirements | None = None
         if requirements is not None:
             plants = None if self.robust is None else self.robust.plants
-            self.checks = LoopRequirements(requirements, scenario, space.template, plants)
+            loops = None if self.robust is None else self.robust.loops
+            self.checks = LoopRequirements(requirements, scenario, space.template, plants, loops)
         self.requirement_time = 0.0
 
     def controllers(self, X: np.ndarray) -> list[Controller]:
@@ -615,7 +616,7 @@ class TuningResult:
             "simulations": self.simulations,
             "failures": self.failures,
             "seed": self.optimizer.seed,
-            "robust": None if self.robustness is None else dataclasses.asdict(self.robustness),
+            "robust": None if self.robustness is None else self.robustness.to_dict(),
         }
         if self.requirements is not None:
             out["requirements"] = self.requirements.identity()
