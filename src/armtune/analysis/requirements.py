@@ -18,6 +18,7 @@ gain nearest to the loop's (a gain increase, or for a conditionally stable loop 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -224,9 +225,27 @@ class LoopRequirements:
         self.loop = loop
         self.loops = tuple(loops) if loops is not None else (loop,) * len(lins)
 
-    def margins(self, controllers: Sequence[Controller]) -> Margins:
+    def _filtered_bank(self, filters: Sequence[tuple[float, int]]) -> LoopBank:
+        """The loops of every plant with each candidate's own velocity filter, shape (B, K, n, 3)."""
+        cases = len(CASES)
+        joints = [lin.joint(j, c) for lin in self.linearisations for j in range(self.n) for c in range(cases)]
+        loops = []
+        for cutoff, order in filters:
+            for lp in self.loops:
+                own = dataclasses.replace(lp, velocity_cutoff=float(cutoff), velocity_order=int(order))
+                loops.extend([own] * (self.n * cases))
+        B = len(filters)
+        return LoopBank.build(joints * B, loops, (B, len(self.linearisations), self.n, cases))
+
+    def margins(
+        self, controllers: Sequence[Controller], filters: Sequence[tuple[float, int]] | None = None
+    ) -> Margins:
         """Margins of every controller's loops, fields of shape (B, F, K, n, 3): candidates, factor
-        corners, plants, joints, inertia cases."""
+        corners, plants, joints, inertia cases.
+
+        ``filters``: each controller's own velocity filter ``(cutoff [Hz], order)`` in place of
+        the loops' (a tuned filter, :mod:`armtune.tuning.velocity_filter`).
+        """
         rq = self.requirements
         kp, kd, fac = [], [], []
         for c in controllers:
@@ -238,16 +257,29 @@ class LoopRequirements:
         factors = np.stack([np.broadcast_to(f, (F, 2)) if f.shape[0] == 1 else f for f in fac])
         kp_all = np.asarray(kp)[:, None, None, :, None] * factors[:, :, 0, None, None, None]
         kd_all = np.asarray(kd)[:, None, None, :, None] * factors[:, :, 1, None, None, None]
-        return margins(
-            self.bank,
-            kp_all,
-            kd_all,
+        options = {"sensitivity": rq.ms_max is not None, "disk": rq.disk_margin_min is not None}
+        if filters is None:
+            return margins(self.bank, kp_all, kd_all, self.law, **options)
+        if len(filters) != len(controllers):
+            raise OptimizationError(f"{len(controllers)} controllers but {len(filters)} filters")
+        # the bank holds the candidates' axis: the factor corners lead, then back to (B, F, ...)
+        m = margins(
+            self._filtered_bank(filters),
+            np.swapaxes(kp_all, 0, 1),
+            np.swapaxes(kd_all, 0, 1),
             self.law,
-            sensitivity=rq.ms_max is not None,
-            disk=rq.disk_margin_min is not None,
+            **options,
+        )
+        return Margins(
+            **{
+                f.name: None if getattr(m, f.name) is None else np.swapaxes(getattr(m, f.name), 0, 1)
+                for f in dataclasses.fields(m)
+            }
         )
 
-    def violations(self, controllers: Sequence[Controller]) -> np.ndarray:
+    def violations(
+        self, controllers: Sequence[Controller], filters: Sequence[tuple[float, int]] | None = None
+    ) -> np.ndarray:
         """Relative shortfalls of each controller, summed over the joints that fall short, shape
-        (B, len(names)) (:meth:`Requirements.violations`)."""
-        return self.requirements.violations(self.margins(controllers), joint_axis=3)
+        (B, len(names)) (:meth:`Requirements.violations`; ``filters`` as in :meth:`margins`)."""
+        return self.requirements.violations(self.margins(controllers, filters), joint_axis=3)

@@ -282,6 +282,7 @@ class Scenario:
         record: bool = False,
         step_check: str | None = None,
         stability: bool = True,
+        sensing: Sequence[Sensing] | None = None,
     ) -> SimulationResult:
         """Simulate a batch of controllers on this scenario (the disturbance seed goes into the result).
 
@@ -289,15 +290,28 @@ class Scenario:
         result simulated under ``"warn"`` with a too coarse step carries the check's report in
         ``extra["step_check"]`` (``"ok": False``, the message, the largest dt allowed).
         ``stability=False`` leaves an unstable candidate to its simulation (a tuner's batch).
+        ``sensing``: one per controller instead of ``[simulation.sensing]`` (checked each).
         """
         ctrls = list(controllers)
-        report = self.check_step(ctrls, step_check, stability=stability)
+        options = self.simulate_options()
+        if sensing is None:
+            report = self.check_step(ctrls, step_check, stability=stability)
+        else:
+            options["sensing"] = list(sensing)
+            groups: dict[Sensing, list[Controller]] = {}
+            for c, s in zip(ctrls, options["sensing"], strict=True):
+                groups.setdefault(s, []).append(c)
+            reports = [
+                self.with_options(sensing=s).check_step(cs, step_check, stability=stability)
+                for s, cs in groups.items()
+            ]
+            report = next((r for r in reports if r is not None and not r.ok), reports[0])
         res = simulate(
             self.plant if isinstance(self.plant, RobotModel) else list(self.plant),
             self.reference,
             ctrls,
             record=record,
-            **self.simulate_options(),
+            **options,
         )
         if report is not None and not report.ok:
             res = dataclasses.replace(res, extra={**res.extra, "step_check": report.to_dict()})

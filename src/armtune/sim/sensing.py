@@ -155,10 +155,11 @@ def batch_sensing(value: Sensing | Sequence[Sensing] | None, batch: int) -> tupl
     """
     if value is None:
         return (Sensing(),)
-    items = (
-        (value,) if isinstance(value, Sensing) else tuple(value) if isinstance(value, list | tuple) else ()
-    )
-    for item in items or (value,):
+    if isinstance(value, Sensing):
+        items: tuple = (value,)
+    else:
+        items = tuple(value) if isinstance(value, list | tuple) and value else (value,)
+    for item in items:
         if not isinstance(item, Sensing):
             raise SimulationError(
                 f"sensing must be a Sensing or one per candidate, got {type(item).__name__}"

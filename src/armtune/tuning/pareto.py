@@ -483,6 +483,8 @@ def tune_pareto(
     if labels[0][0] == labels[1][0]:
         raise OptimizationError(f"the two objectives are the same ({labels[0][0]}); give two different ones")
     n = scenario.nominal.n
+    if space.velocity_filter is not None:
+        raise OptimizationError("a Pareto search does not tune the velocity filter: give a space without one")
     draws = None if robust is None else RobustScenario(scenario, robust)
     space = space.for_requirements(scenario, requirements, None if draws is None else draws.plants)
     lo, hi = space.bounds(n)

@@ -44,7 +44,9 @@ from armtune.errors import OptimizationError, ResultsError
 from armtune.optim import IterationInfo, Problem, Result, minimize
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, digest, identity_difference
+from armtune.sim.sensing import Sensing
 from armtune.tuning.robust import Robustness, RobustScenario
+from armtune.tuning.velocity_filter import FilterDesign, encoder_noise_variance
 
 #: The optimiser :func:`tune` uses unless told: I-DBO with the classical good-point-set prime, a shifted
 #: set and translation-invariant areas, so that no coordinate starts or stays pinned at a bound.
@@ -146,6 +148,11 @@ class GainSpace:
     joint_upper : tuple of two tuples of float, optional
         ``per_joint`` only: each joint's own upper bounds of Kp and of Kd (n each), within
         ``kp_bounds`` and ``kd_bounds``' upper bounds; the box's lower bounds stay shared.
+    velocity_filter : FilterDesign, optional
+        Also tune the velocity filter's cutoff ``f_c`` [Hz], the last variable (named ``f_c``), in
+        its ``cutoff_bounds`` (:mod:`armtune.tuning.velocity_filter`): each candidate is simulated
+        and its margins checked with its own filter, and its cost carries the encoder noise the
+        filter passes. Needs a scenario whose velocity is the backward difference.
     """
 
     template: Controller
@@ -155,8 +162,13 @@ class GainSpace:
     tune_rules: bool = False
     rule_bounds: tuple[float, float] = (0.5, 2.0)
     joint_upper: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    velocity_filter: FilterDesign | None = None
 
     def __post_init__(self) -> None:
+        if self.velocity_filter is not None and not isinstance(self.velocity_filter, FilterDesign):
+            raise OptimizationError(
+                f"velocity_filter must be a FilterDesign, got {type(self.velocity_filter).__name__}"
+            )
         object.__setattr__(
             self, "_defaulted", tuple(g for g in ("kp", "kd") if getattr(self, f"{g}_bounds") is None)
         )
@@ -216,15 +228,16 @@ class GainSpace:
         from armtune.analysis.stepcheck import estimate
 
         n = scenario.nominal.n
+        corner = out.bounds(n)[1]
         report = estimate(
             scenario.plants,
             scenario.nominal,
             scenario.reference,
-            [out.decode(out.bounds(n)[1], n)],
+            [out.decode(corner, n)],
             friction_velocity=scenario.friction_velocity,
             substeps=scenario.substeps,
             inertia=scenario.path_inertia,
-            sensing=scenario.options.sensing,
+            sensing=(out.sensing(corner, scenario.options.sensing) or [scenario.options.sensing])[0],
             stability=False,
         )
         if not report.ok:
@@ -240,7 +253,23 @@ class GainSpace:
 
     def dim(self, n: int) -> int:
         """Search dimension for an ``n``-joint arm."""
-        return (2 * n if self.per_joint else 2) + 2 * len(self._cells())
+        return (2 * n if self.per_joint else 2) + 2 * len(self._cells()) + (self.velocity_filter is not None)
+
+    def sensing(self, X: np.ndarray, base: Sensing) -> list[Sensing] | None:
+        """Each row's sensing: ``base`` with the row's filter cutoff and the design's order (None
+        without a tuned filter), for rows ``X`` (B, dim)."""
+        design = self.velocity_filter
+        if design is None:
+            return None
+        if not base.difference:
+            raise OptimizationError(
+                "tuning the velocity filter needs [simulation.sensing] velocity = 'difference' "
+                f"(the filter acts on the differenced encoder), got {base.velocity!r}"
+            )
+        return [
+            dataclasses.replace(base, velocity_cutoff=float(x[-1]), velocity_order=design.order)
+            for x in np.atleast_2d(X)
+        ]
 
     def bounds(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds, shape (dim,) each."""
@@ -252,6 +281,9 @@ class GainSpace:
         hi = np.r_[
             np.full(k, self.kp_bounds[1]), np.full(k, self.kd_bounds[1]), np.full(r, self.rule_bounds[1])
         ]
+        if self.velocity_filter is not None:
+            lo = np.r_[lo, self.velocity_filter.cutoff_bounds[0]]
+            hi = np.r_[hi, self.velocity_filter.cutoff_bounds[1]]
         if self.joint_upper is not None:
             if any(len(u) != n for u in self.joint_upper):
                 raise OptimizationError(
@@ -268,11 +300,14 @@ class GainSpace:
             else (tuple(f"kp{j + 1}" for j in range(n)) + tuple(f"kd{j + 1}" for j in range(n)))
         )
         cells = self._cells()
+        tail = ("f_c",) if self.velocity_filter is not None else ()
         if not cells:
-            return tuple(gains)
+            return tuple(gains) + tail
         labels = self._rules().sets.labels
-        return tuple(gains) + tuple(
-            f"{out}[{labels[i]},{labels[j]}]" for out in ("kp", "kd") for i, j in cells
+        return (
+            tuple(gains)
+            + tuple(f"{out}[{labels[i]},{labels[j]}]" for out in ("kp", "kd") for i, j in cells)
+            + tail
         )
 
     def decode(self, x: np.ndarray, n: int) -> Controller:
@@ -291,7 +326,7 @@ class GainSpace:
         if not cells:
             return ctrl
         rules = self._rules()
-        levels = x[2 * k :]
+        levels = x[2 * k : 2 * k + 2 * len(cells)]
         tuned = SchedulerRules.symmetric(
             levels[: len(cells)],
             levels[len(cells) :],
@@ -433,6 +468,8 @@ def checkpoint_meta(
     }
     if space.joint_upper is not None:
         meta["space"]["joint_upper"] = [list(u) for u in space.joint_upper]
+    if space.velocity_filter is not None:
+        meta["space"]["velocity_filter"] = space.velocity_filter.to_dict()
     if requirements is not None:
         meta["requirements"] = requirements.identity()
     return json.loads(json.dumps(meta))
@@ -493,6 +530,12 @@ class TuningProblem(Problem):
         self._replayable = frozenset(self.log.costs)
         self.robust = RobustScenario(scenario, robust) if isinstance(robust, Robustness) else robust
         self.requirements = requirements
+        #: Encoder noise variance per joint [rad^2] the tuned velocity filter is priced on (None without one).
+        self.encoder_variance: np.ndarray | None = None
+        if space.velocity_filter is not None:
+            space.sensing(lo, scenario.options.sensing)  # refuses a loop without the differenced velocity
+            dist = scenario.disturbance if self.robust is None else self.robust.disturbance
+            self.encoder_variance = encoder_noise_variance(dist, n)
         self.checks: LoopRequirements | None = None
         if requirements is not None:
             plants = None if self.robust is None else self.robust.plants
@@ -505,6 +548,17 @@ class TuningProblem(Problem):
         n = self.scenario.nominal.n
         return [self.space.decode(x, n) for x in np.atleast_2d(X)]
 
+    def noise(self, X: np.ndarray) -> np.ndarray:
+        """The velocity filter's noise term of the rows of ``X`` (B, dim), shape (B,)
+        (:meth:`armtune.tuning.velocity_filter.FilterDesign.noise`; zeros without a tuned filter)."""
+        X = np.atleast_2d(X)
+        design = self.space.velocity_filter
+        if design is None or self.encoder_variance is None:
+            return np.zeros(len(X))
+        n = self.scenario.nominal.n
+        kd = np.array([c.gains(n)[1] for c in self.controllers(X)])
+        return design.noise(kd, X[:, -1], self.encoder_variance, self.scenario.dt)
+
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         keys = [EvaluationLog.key(x) for x in X]
         known = self.log.costs if self.reuse else self._replayable
@@ -512,18 +566,24 @@ class TuningProblem(Problem):
         if todo:
             t0 = time.perf_counter()
             ctrls = self.controllers(X[todo])
+            sensing = self.space.sensing(X[todo], self.scenario.options.sensing)
             if self.robust is None:
-                costs = self.cost(self.scenario.simulate(ctrls, stability=False))
+                costs = self.cost(self.scenario.simulate(ctrls, stability=False, sensing=sensing))
                 simulated = len(todo)
             else:
-                draws = self.robust.draw_values(ctrls, self.cost)
+                draws = self.robust.draw_values(ctrls, self.cost, sensing)
                 costs = self.robust.robustness.reduce(draws)
                 simulated = draws.size
+            if sensing is not None:
+                costs = costs + self.noise(X[todo])
             self.simulation_time += time.perf_counter() - t0
             self.simulations += simulated
             if self.checks is not None:
                 t1 = time.perf_counter()
-                G = self.checks.violations(ctrls)
+                filters = (
+                    None if sensing is None else [(s.velocity_cutoff, s.velocity_order) for s in sensing]
+                )
+                G = self.checks.violations(ctrls, filters)
                 self.requirement_time += time.perf_counter() - t1
                 if self.n_constraints == 0:
                     costs = costs + self.checks.requirements.penalty(G)
@@ -578,6 +638,9 @@ class TuningResult:
         when it meets them); empty without requirements.
     requirement_time : float
         Wall time spent checking requirements in this process [s].
+    sensing : Sensing or None
+        With a tuned velocity filter: the scenario's sensing with the best candidate's cutoff and
+        the design's order (None otherwise).
     """
 
     x: np.ndarray
@@ -594,6 +657,7 @@ class TuningResult:
     requirements: Requirements | None = None
     violations: np.ndarray = field(default_factory=lambda: np.zeros(0))
     requirement_time: float = 0.0
+    sensing: Sensing | None = None
 
     @property
     def feasible(self) -> bool:
@@ -622,6 +686,8 @@ class TuningResult:
             out["requirements"] = self.requirements.identity()
             out["feasible"] = self.feasible
             out["violations"] = dict(zip(self.requirements.names, map(float, self.violations), strict=True))
+        if self.sensing is not None:
+            out["sensing"] = self.sensing.to_dict()
         return out
 
     def timing(self) -> dict[str, Any]:
@@ -719,7 +785,11 @@ def tune(
     n = scenario.nominal.n
     # the box's upper corner is the fastest candidate: a step too coarse for it stops here, not mid-run;
     # an unstable candidate is not a step problem, its simulation prices it
-    scenario.check_step([space.decode(space.bounds(n)[1], n)], stability=False)
+    corner = space.bounds(n)[1]
+    fastest = space.sensing(corner, scenario.options.sensing)
+    (scenario if fastest is None else scenario.with_options(sensing=fastest[0])).check_step(
+        [space.decode(corner, n)], stability=False
+    )
     log = EvaluationLog(path, meta)
     if resume:
         log.load()
@@ -749,4 +819,5 @@ def tune(
             else np.zeros(0)
         ),
         requirement_time=problem.requirement_time,
+        sensing=(space.sensing(result.x, scenario.options.sensing) or [None])[0],
     )

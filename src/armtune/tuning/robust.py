@@ -53,7 +53,6 @@ from armtune.disturbances import PRESETS, Disturbance, make_disturbance
 from armtune.errors import OptimizationError
 from armtune.robot.mismatch import mass_mismatch_models, merge_payload
 from armtune.robot.model import RobotModel
-from armtune.sim import simulate as run_simulation
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario, digest, model_digest
 from armtune.sim.sensing import MAX_DELAY, Sensing
@@ -267,11 +266,32 @@ class RobustScenario:
             label=d.label,
         )
 
+    def candidate_sensing(self, sensing: Sequence[Sensing] | None, P: int) -> list[Sensing] | None:
+        """The sensing of the ``P K`` candidates: controller ``p``'s (``sensing[p]``, or the
+        scenario's) with draw ``k``'s delay and lag where those are drawn; None when all are the
+        scenario's."""
+        if sensing is None and self.sensing is None:
+            return None
+        own = list(sensing) if sensing is not None else [self.scenario.options.sensing] * P
+        if self.sensing is None:
+            return [s for s in own for _ in range(self.draws)]
+        return [
+            dataclasses.replace(s, delay=d.delay, actuator_tau=d.actuator_tau)
+            for s in own
+            for d in self.sensing
+        ]
+
     def simulate(
-        self, controllers: Sequence[Controller], *, record: bool = False, stability: bool = True
+        self,
+        controllers: Sequence[Controller],
+        *,
+        record: bool = False,
+        stability: bool = True,
+        sensing: Sequence[Sensing] | None = None,
     ) -> SimulationResult:
         """One kernel call of ``P K`` candidates; candidate ``p K + k`` is controller ``p`` on draw ``k``
-        (``stability``: as in :meth:`armtune.sim.scenario.Scenario.simulate`).
+        (``stability``: as in :meth:`armtune.sim.scenario.Scenario.simulate`; ``sensing``: one per
+        controller, e.g. its own velocity filter, else the scenario's).
 
         Per-candidate disturbances hold ``P K T (6 + 2 n)`` doubles (70 MB for P = 30, K = 8, T = 2001,
         n = 6).
@@ -281,26 +301,19 @@ class RobustScenario:
         plant = self.plants[0] if K == 1 else list(self.plants) * P
         sc = self.scenario.replace(plant=plant, disturbance=self._batch_disturbance(P))
         batch = [c for c in ctrls for _ in range(K)]
-        if self.sensing is None:
-            return sc.simulate(batch, record=record, stability=stability)
-        reports = [self.draw(k).check_step(ctrls, stability=stability) for k in range(K)]
-        res = run_simulation(
-            plant,
-            sc.reference,
-            batch,
-            record=record,
-            **{**sc.simulate_options(), "sensing": list(self.sensing) * P},
+        return sc.simulate(
+            batch, record=record, stability=stability, sensing=self.candidate_sensing(sensing, P)
         )
-        bad = [r for r in reports if r is not None and not r.ok]
-        if bad:
-            res = dataclasses.replace(res, extra={**res.extra, "step_check": bad[0].to_dict()})
-        return res
 
     def draw_values(
-        self, controllers: Sequence[Controller], scores: Callable[[SimulationResult], np.ndarray]
+        self,
+        controllers: Sequence[Controller],
+        scores: Callable[[SimulationResult], np.ndarray],
+        sensing: Sequence[Sensing] | None = None,
     ) -> np.ndarray:
-        """``scores`` of every controller on every draw, shape (P, K) (or (P, K, m) for m scores)."""
-        res = self.simulate(controllers, stability=False)
+        """``scores`` of every controller on every draw, shape (P, K) (or (P, K, m) for m scores);
+        ``sensing`` as in :meth:`simulate`."""
+        res = self.simulate(controllers, stability=False, sensing=sensing)
         values = np.asarray(scores(res), dtype=float)
         return values.reshape(len(controllers), self.draws, *values.shape[1:])
 
