@@ -1,5 +1,6 @@
 """Tuning a controller's gains on a scenario: the search space and cost, single-objective tuning,
-robust tuning over plant and disturbance draws, Pareto fronts and cost landscapes.
+robust tuning over plant and disturbance draws, the velocity filter as a design variable, Pareto
+fronts and cost landscapes.
 """
 
 from armtune.tuning.cost_landscape import (
@@ -38,6 +39,7 @@ from armtune.tuning.robust import (
     risk_measure,
     tail_weights,
 )
+from armtune.tuning.velocity_filter import FilterDesign
 
 __all__ = [
     "COST_METRICS",
@@ -48,6 +50,7 @@ __all__ = [
     "UNITS",
     "Cost",
     "EvaluationLog",
+    "FilterDesign",
     "GainSpace",
     "Landscape",
     "ParetoProgress",

@@ -215,7 +215,11 @@ class GainSpace:
             return self
         from armtune.tuning.default_box import BOX_MARGIN, requirement_box
 
-        kp, kd, joints = requirement_box(scenario, self.template, requirements, plants=plants, joints=True)
+        loop = scenario
+        if self.velocity_filter is not None:  # the box of the fastest filter the search may pick
+            fast = self.sensing(self.bounds(scenario.nominal.n)[1], scenario.options.sensing)
+            loop = scenario.with_options(sensing=fast[0])  # type: ignore[index]
+        kp, kd, joints = requirement_box(loop, self.template, requirements, plants=plants, joints=True)
         upper = None
         if self.per_joint and self.defaulted == ("kp", "kd"):
             upper = (tuple(BOX_MARGIN * joints[0]), tuple(BOX_MARGIN * joints[1]))

@@ -18,9 +18,10 @@ var_v_j`` is the variance of the PD's derivative term, in the law's units: [N^2 
 independent-joint PD, [rad^2/s^4] (an acceleration command) for the computed-torque laws, where
 the torque noise is that times ``M0_jj^2``. A fuzzy-PD is priced at its base Kd.
 
-:data:`DEFAULT_NOISE_WEIGHT` makes the term comparable with the IAE on the table4-v2 scenario
-(the paper's 1e-4 rad encoder noise at 1 ms): there ``Kd = 60 1/s`` with the 40 Hz second-order
-filter costs as much as about 7 % of the tuned IAE (``docs/sensing.md`` has the numbers).
+:data:`DEFAULT_NOISE_WEIGHT` weighs the term against the IAE [rad s] of the table4-v2 scenario (the
+paper's 1e-4 rad encoder noise at 1 ms; IAE about 0.8-1.1 rad s with the margin requirements): at
+``Kd = 40 1/s`` on all six joints and order 2 the term is 0.004 at 40 Hz, 0.019 at 70 Hz, 0.054 at
+100 Hz and 0.16 at 150 Hz, so the top of the default box costs about a sixth of the IAE.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ __all__ = [
 #: Default cutoff box [Hz]: ``2 pi f_c dt <= 1`` at 1 ms (the step check's filter mode) allows up to 159 Hz.
 DEFAULT_CUTOFF_BOUNDS = (5.0, 150.0)
 #: Default weight of the noise term [cost units per law-unit^2].
-DEFAULT_NOISE_WEIGHT = 1e-3
+DEFAULT_NOISE_WEIGHT = 1e-2
 
 
 def velocity_noise_gain(cutoff: float, order: int, dt: float) -> float:
