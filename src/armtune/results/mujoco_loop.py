@@ -157,8 +157,20 @@ def mujoco_plant(
         model = mujoco.MjModel.from_xml_string(text)
     except ValueError as exc:
         raise ResultsError(f"{urdf}: MuJoCo's URDF compiler refused it: {exc}") from None
+    return configure_plant(
+        model, plant, dt=dt, substeps=substeps, frictionloss=frictionloss, source=str(urdf)
+    )
+
+
+def configure_plant(
+    model: Any, plant: RobotModel, *, dt: float, substeps: int, frictionloss: bool, source: str
+) -> MujocoPlant:
+    """Set a compiled MuJoCo ``model`` of ``plant``'s URDF up as :func:`mujoco_plant` does (armature,
+    damping, friction loss, gravity, RK4 at ``dt / substeps`` [s], contacts and limits off)."""
+    import mujoco
+
     if model.nv != plant.n:
-        raise ResultsError(f"{urdf}: MuJoCo sees {model.nv} degrees of freedom, armtune's chain {plant.n}")
+        raise ResultsError(f"{source}: MuJoCo sees {model.nv} degrees of freedom, armtune's chain {plant.n}")
     qadr = np.array([model.joint(name).qposadr[0] for name in plant.joint_names])
     vadr = np.array([model.joint(name).dofadr[0] for name in plant.joint_names])
     model.dof_armature[vadr] = plant.armature
@@ -170,7 +182,7 @@ def mujoco_plant(
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(
         mujoco.mjtDisableBit.mjDSBL_LIMIT
     )
-    return MujocoPlant(model, qadr, vadr, int(substeps), str(urdf))
+    return MujocoPlant(model, qadr, vadr, int(substeps), source)
 
 
 # --- the compiled law -------------------------------------------------------------------------
@@ -422,4 +434,13 @@ def run_mujoco(
     return MujocoRun(ref.t, Q, TAU, metrics, status)
 
 
-__all__ = ["MujocoPlant", "MujocoRun", "command", "measure", "mujoco_plant", "run_mujoco", "urdf_for_mujoco"]
+__all__ = [
+    "MujocoPlant",
+    "MujocoRun",
+    "command",
+    "configure_plant",
+    "measure",
+    "mujoco_plant",
+    "run_mujoco",
+    "urdf_for_mujoco",
+]

@@ -53,6 +53,9 @@ _DEPENDENCIES = (
     "sim/kernel/codegen.py",
     "control/laws.py",
 )
+_TEMPLATE = "sim/kernel/template.py"
+#: The template of the stage-evaluated joint-PD law (:mod:`armtune.sim.kernel.stage_pd`).
+STAGE_PD = "sim/kernel/stage_pd.py"
 _LOADED: dict[str, ModuleType] = {}
 _BY_KEY: dict[tuple, ModuleType] = {}
 
@@ -84,13 +87,16 @@ def feature_code(features: frozenset[str]) -> str:
     return "-".join(f for f in FEATURES if f in features) or "plain"
 
 
-def kernel_source(robot: RobotModel | None, features: frozenset[str] = ALL_FEATURES) -> str:
+def kernel_source(
+    robot: RobotModel | None, features: frozenset[str] = ALL_FEATURES, template: str = _TEMPLATE
+) -> str:
     """The kernel module's text: generic dynamics if ``robot`` is None, else generated for it.
 
     ``features`` (a subset of :data:`FEATURES`) are the flags left on; the default is the general
-    kernel (the template's own text for ``robot=None``).
+    kernel (the template's own text for ``robot=None``). ``template`` is the template's path in
+    the package: the closed loop, or the stage-evaluated joint PD (:data:`STAGE_PD`).
     """
-    text = _source("sim/kernel/template.py")
+    text = _source(template)
     head, rest = text.split(_FLAGS_BEGIN, 1)
     _, tail = rest.split(_FLAGS_END, 1)
     text = head + _features_block(frozenset(features)) + tail
@@ -124,14 +130,32 @@ def load_kernel(
         raise SimulationError(f"dynamics must be 'generated' or 'generic', got {dynamics!r}")
     features = frozenset(features)
     # generating and hashing the text takes ~50 ms: once per structure and variant in a process
-    key = (robot.structure_key(), np.asarray(robot.gravity, dtype=float).tobytes(), dynamics, features)
+    return _cached(robot, dynamics, features, _TEMPLATE)
+
+
+def load_stage_pd(robot: RobotModel, dynamics: str = "generated") -> ModuleType:
+    """The compiled stage-evaluated joint-PD module (:mod:`armtune.sim.kernel.stage_pd`) for ``robot``'s
+    structure, generated dynamics (default) or the generic recursive algorithms."""
+    if dynamics not in ("generated", "generic"):
+        raise SimulationError(f"dynamics must be 'generated' or 'generic', got {dynamics!r}")
+    return _cached(robot, dynamics, frozenset(), STAGE_PD)
+
+
+def _cached(robot: RobotModel, dynamics: str, features: frozenset[str], template: str) -> ModuleType:
+    key = (
+        robot.structure_key(),
+        np.asarray(robot.gravity, dtype=float).tobytes(),
+        dynamics,
+        features,
+        template,
+    )
     if key not in _BY_KEY:
-        _BY_KEY[key] = _load(robot, dynamics, features)
+        _BY_KEY[key] = _load(robot, dynamics, features, template)
     return _BY_KEY[key]
 
 
-def _load(robot: RobotModel, dynamics: str, features: frozenset[str]) -> ModuleType:
-    text = kernel_source(robot if dynamics == "generated" else None, features)
+def _load(robot: RobotModel, dynamics: str, features: frozenset[str], template: str) -> ModuleType:
+    text = kernel_source(robot if dynamics == "generated" else None, features, template)
     digest = hashlib.sha256(text.encode())
     for rel in _DEPENDENCIES:
         digest.update(_source(rel).encode())
@@ -139,7 +163,8 @@ def _load(robot: RobotModel, dynamics: str, features: frozenset[str]) -> ModuleT
     digest.update(inspect.getsource(quantize_value.py_func).encode())
     digest.update(numba.__version__.encode())
     digest.update(sys.version.encode())
-    name = f"armtune_kernel_{dynamics}_{feature_code(features).replace('-', '_')}_{digest.hexdigest()[:20]}"
+    kind = "kernel" if template == _TEMPLATE else Path(template).stem
+    name = f"armtune_{kind}_{dynamics}_{feature_code(features).replace('-', '_')}_{digest.hexdigest()[:20]}"
     if name in _LOADED:
         return _LOADED[name]
     folder = cache_dir()
