@@ -1,7 +1,8 @@
 """Risk measures of a sample of costs, in one place: the mean and the CVaR a robust tuner minimises
 (:func:`risk_measure`, the tail-weighted mean of :func:`tail_weights`), and the tail statistics of a
 Monte-Carlo sample with paired bootstrap intervals (:func:`tail_statistics`,
-:func:`bootstrap_statistics`) and the exact interval of a probability (:func:`binomial_interval`).
+:func:`bootstrap_statistics`) and the exact and Wilson intervals of a probability (:func:`binomial_interval`,
+:func:`wilson_interval`).
 
 Both CVaRs are Rockafellar and Uryasev's ``CVaR_a = min_v v + E[(c - v)^+] / (1 - a)`` of equally
 likely draws: :func:`risk_measure` as weights on the sorted costs (smooth in the costs, for a tuner),
@@ -25,6 +26,7 @@ __all__ = [
     "risk_measure",
     "tail_statistics",
     "tail_weights",
+    "wilson_interval",
 ]
 
 #: The reductions of :func:`risk_measure`.
@@ -170,3 +172,24 @@ def binomial_interval(count: int, n: int, confidence: float = 0.95) -> tuple[flo
     lo = 0.0 if count == 0 else float(beta.ppf(a, count, n - count + 1))
     hi = 1.0 if count == n else float(beta.ppf(1.0 - a, count + 1, n - count))
     return lo, hi
+
+
+def wilson_interval(count: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson's score interval of a probability from ``count`` successes in ``n`` trials.
+
+    ``(p + z^2 / 2n +- z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n)`` with ``p = count / n`` and
+    ``z`` the normal quantile of ``(1 + confidence) / 2``: shorter than the exact interval, with
+    coverage close to ``confidence`` even near 0 and 1 (E. B. Wilson, JASA 22, 1927).
+    """
+    from scipy.stats import norm
+
+    if not 0 <= count <= n or n < 1:
+        raise ConfigError(f"Wilson interval needs 0 <= count <= n, n >= 1; got count={count}, n={n}")
+    if not 0.0 < confidence < 1.0:
+        raise ConfigError(f"Wilson interval confidence = {confidence!r}: give a value in (0, 1)")
+    z = float(norm.ppf(0.5 + confidence / 2.0))
+    p = count / n
+    centre = p + z * z / (2 * n)
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n))
+    denom = 1.0 + z * z / n
+    return max(0.0, (centre - half) / denom), min(1.0, (centre + half) / denom)

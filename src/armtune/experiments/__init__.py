@@ -8,6 +8,8 @@ file, the package's own; v1's pycma engine is the algorithm ``cmaes-pycma``).
 landscape, the stability margins and the paper's plant.
 ``ilc`` (``ilc-v1``): iterative learning (eq. 17) over repeated trials of the circle.
 ``montecarlo`` (``montecarlo-v1``): Table 4's controllers over disturbance and mass-mismatch draws.
+``montecarlo-v2``: the realistic loop's PD, fuzzy-PD, tuned and deployable controllers over the same
+draws, with each draw's worst margins and the probability of meeting the requirements.
 ``tuners`` (``tuners-v1``): every optimiser on Table 4's tuning problem at equal simulation budgets.
 
 :mod:`~armtune.experiments.registry` holds the versioned ids and the shipped TOML configs (validated by

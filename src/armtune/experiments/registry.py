@@ -39,6 +39,7 @@ else:  # pragma: no cover
 from armtune.errors import ConfigError
 from armtune.experiments.ilc import ILCConfig
 from armtune.experiments.montecarlo import MonteCarloConfig
+from armtune.experiments.montecarlo_v2 import MonteCarloV2Config
 from armtune.experiments.schema import (
     ExperimentConfigFile,
     Table1ConfigFile,
@@ -191,6 +192,18 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "armtune.results.summary:montecarlo_summary",
             "armtune.experiments.montecarlo:preflight",
             campaign=True,
+        ),
+        "montecarlo-v2": Experiment(
+            "montecarlo",
+            2,
+            "Monte-Carlo on the realistic loop: PD, fuzzy-PD, the tuned and the deployable controllers",
+            MonteCarloV2Config,
+            "the IAE's mean, p95, CVaR_95, the probability of meeting the margins, and orderings",
+            "armtune.results.runner:run_montecarlo_v2_config",
+            "armtune.results.summary:montecarlo_v2_summary",
+            "armtune.experiments.montecarlo_v2:preflight",
+            campaign=True,
+            key="montecarlo-v2",
         ),
         "tuners": Experiment(
             "tuners",

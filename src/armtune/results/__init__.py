@@ -40,6 +40,7 @@ _MODULES = {
     "link_meshes": "armtune.results.animate",
     "machine": "armtune.results.runner",
     "montecarlo_summary": "armtune.results.summary",
+    "montecarlo_v2_summary": "armtune.results.summary",
     "read_manifest": "armtune.results.runner",
     "reproduce": "armtune.results.runner",
     "run_animation": "armtune.results.animate",

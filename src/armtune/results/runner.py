@@ -63,6 +63,7 @@ from armtune.results.summary import Summary, summary_markdown
 if TYPE_CHECKING:
     from armtune.experiments.ilc import ILCConfig, ILCExperimentResult
     from armtune.experiments.montecarlo import MonteCarloConfig, MonteCarloResult
+    from armtune.experiments.montecarlo_v2 import MonteCarloV2Config, MonteCarloV2Result
     from armtune.experiments.table1 import Table1Result
     from armtune.experiments.table4 import Table4Config, Table4Result
     from armtune.experiments.table4_v2 import Table4V2Config, Table4V2Result
@@ -363,6 +364,33 @@ def run_montecarlo_config(
             note(StepProgress("montecarlo", p.stage, p.stage))
 
     return run_montecarlo(
+        out,
+        cfg,
+        resume=resume,
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+        executor=executor,
+    )
+
+
+def run_montecarlo_v2_config(
+    cfg: MonteCarloV2Config, out: Path, resume: bool, note: ProgressFn, executor: ExecutorChoice = None
+) -> MonteCarloV2Result:
+    """Monte-Carlo v2 from its config file, with progress events; its draws go to ``executor``."""
+    from armtune.experiments.montecarlo_v2 import run_montecarlo_v2
+
+    def progress(p: Any) -> None:
+        if p.stage == "draws":
+            detail = f"{cfg.montecarlo.draws} draws in tasks of {cfg.montecarlo.chunk}"
+            note(StepProgress("montecarlo-v2", "draws", detail, p.done, p.total))
+        elif p.stage.startswith("tuning"):
+            best = float(p.best) if np.isfinite(p.best) else None
+            note(StepProgress("montecarlo-v2", "tuning", p.stage, p.done, p.total, best, cfg.optimizer.cost))
+        else:
+            note(StepProgress("montecarlo-v2", p.stage, p.stage))
+
+    return run_montecarlo_v2(
         out,
         cfg,
         resume=resume,

@@ -21,6 +21,7 @@ from armtune._io import fmt
 if TYPE_CHECKING:
     from armtune.experiments.ilc import ILCExperimentResult
     from armtune.experiments.montecarlo import MonteCarloResult
+    from armtune.experiments.montecarlo_v2 import MonteCarloV2Result
     from armtune.experiments.table1 import Table1Result
     from armtune.experiments.table4 import Table4Result
     from armtune.experiments.table4_v2 import Table4V2Result
@@ -524,6 +525,79 @@ def montecarlo_summary(res: MonteCarloResult, budget: str) -> Summary:
     )
 
 
+def montecarlo_v2_summary(res: MonteCarloV2Result, budget: str) -> Summary:
+    """Per controller the IAE's mean, p95 and CVaR_95 with intervals and the probability of meeting
+    the margins; the orderings' probabilities."""
+    from armtune.experiments.montecarlo_v2 import ROWS, STATISTICS, statistics_label
+
+    cfg, m, rq = res.config, res.config.montecarlo, res.config.requirements
+    labels = statistics_label(cfg)  # type: ignore[arg-type]
+    conf = f"{100 * m.confidence:g} %"
+
+    def cell(v: Mapping[str, float]) -> str:
+        return f"{fmt(v['value'])} [{fmt(v['ci_low'])}, {fmt(v['ci_high'])}]"
+
+    def prob(v: Mapping[str, float]) -> str:
+        return f"{v['probability']:.3f} [{v['ci_low']:.3f}, {v['ci_high']:.3f}]"
+
+    table = Headline(
+        f"Monte-Carlo v2: IAE [rad s] and margins on the realistic loop over {m.draws} disturbance and "
+        f"+-{100 * m.mass_spread:g} % mass draws",
+        (
+            "controller",
+            *(labels[s] for s in STATISTICS),
+            "runs ok",
+            "worst PM median [deg]",
+            f"P(PM >= {rq.phase_margin_min:g}, |GM| >= {rq.gain_margin_min:g} dB)",
+        ),
+        tuple(
+            (
+                row,
+                *(cell(res.statistics[row][s]) for s in STATISTICS),
+                f"{int(res.draws['ok'][row].sum())}/{m.draws}",
+                fmt(float(np.median(res.draws["PM"][row]))),
+                prob(res.within[row]),
+            )
+            for row in ROWS
+        ),
+        (
+            f"In brackets: {conf} paired bootstrap intervals ({m.bootstrap} resamples) of the IAE, {conf} "
+            "Wilson intervals of the probability. The margins are each draw's worst over the joints at their "
+            "smallest, median and largest inertia along the path (a fuzzy-PD at its factor corners). "
+            f"Motion: {cfg.motion.kind}, {res.scenario.reference.duration:g} s; the deployable rows are "
+            "tuned under the same requirements.",
+        ),
+    )
+    orders = Headline(
+        "Monte-Carlo v2: how often each ordering of the IAE holds across the draws",
+        ("event", "draws", "probability", f"{conf} interval (exact binomial)"),
+        tuple(
+            (
+                name,
+                f"{v['count']}/{v['n']}",
+                f"{v['probability']:.4f}",
+                f"[{v['ci_low']:.4f}, {v['ci_high']:.4f}]",
+            )
+            for name, v in res.orderings.items()
+        ),
+    )
+    numbers = {
+        "draws": m.draws,
+        "statistics": res.statistics,
+        "within_requirements": res.within,
+        "orderings": res.orderings,
+        "tuned_gains": {row: [float(v) for v in t.x[:2]] for row, t in res.tunings.items()},
+    }
+    return Summary(
+        "montecarlo-v2",
+        cfg.experiment,
+        "Monte-Carlo robustness on the realistic loop",
+        budget,
+        (table, orders),
+        numbers,
+    )
+
+
 # --- tuner comparison ------------------------------------------------------------------------
 #: What the quick budget of the shipped tuners.toml leaves out (said under its tables).
 TUNERS_QUICK_NOTE = (
@@ -606,6 +680,7 @@ __all__ = [
     "fmt",
     "ilc_summary",
     "montecarlo_summary",
+    "montecarlo_v2_summary",
     "summary_markdown",
     "table1_summary",
     "table4_summary",

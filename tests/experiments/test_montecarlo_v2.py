@@ -1,0 +1,130 @@
+"""Monte-Carlo v2: the worst margins per draw against python-control, the probabilities against direct
+counts, the Wilson interval against SciPy's, and the deployable rows against their requirements."""
+
+from __future__ import annotations
+
+import csv
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+from armtune.analysis.risk import wilson_interval
+from armtune.analysis.stability import CASES, LoopParameters, linearise, loop_transfer
+from armtune.errors import ConfigError
+from armtune.experiments.montecarlo import draw
+from armtune.experiments.montecarlo_v2 import (
+    PAIRS,
+    ROWS,
+    MonteCarloV2Config,
+    run_montecarlo_v2,
+)
+from armtune.experiments.registry import parse_config, shipped_config
+
+control = pytest.importorskip("control")
+
+TINY = MonteCarloV2Config(
+    motion={"kind": "sinusoid", "duration": 0.5, "amplitude": 0.2, "frequency": 1.0}
+).override(
+    {
+        "optimizer": {"population": 4, "iterations": 1},
+        "montecarlo": {"draws": 6, "chunk": 4, "bootstrap": 100},
+        "output": {"svg": False},
+    }
+)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    return run_montecarlo_v2(tmp_path_factory.mktemp("mc2"), TINY)
+
+
+def _python_control_pm(kp: float, kd: float, joint, loop: LoopParameters) -> tuple[float, float]:
+    """python-control's (PM [deg], |GM| [dB]) of one loop from its exact response on a dense grid."""
+    L = loop_transfer(kp, kd, joint, loop)
+    om = np.geomspace(1e-7 / loop.dt, (1.0 - 1e-9) * math.pi / loop.dt, 3000)
+    mag, phase, _ = control.frequency_response(L, om)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, *_ = control.stability_margins((mag, np.degrees(phase), om))
+    return float(pm), abs(20.0 * math.log10(gm)) if np.isfinite(gm) and gm > 0 else math.inf
+
+
+def test_wilson_interval_is_scipys():
+    for k, n in ((0, 10), (3, 10), (10, 10), (57, 200), (1, 1)):
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        np.testing.assert_allclose(wilson_interval(k, n), (ci.low, ci.high), rtol=1e-12, atol=1e-15)
+    with pytest.raises(ConfigError, match="count=11, n=10"):
+        wilson_interval(11, 10)
+
+
+def test_worst_phase_margin_per_draw_is_python_controls(tiny_run):
+    res, k = tiny_run, 2
+    sc = res.scenario
+    plant, _ = draw(TINY, sc.nominal, len(sc.reference.t), sc.reference.dt, k)
+    loop = LoopParameters.from_sensing(sc.options.sensing, sc.dt)
+    for row in ("PD", "best fixed PD", "DBO-fuzzy-PD (deployable)"):
+        ctrl = res.controllers[row]
+        lin = linearise(plant, sc.reference, ctrl, nominal=sc.nominal)
+        kp, kd = ctrl.gains(6)
+        rules = getattr(ctrl, "rules", None)
+        corners = [(1.0, 1.0)]
+        if rules is not None and ctrl.structure()[2]:
+            lv = np.asarray(rules.levels)
+            corners = [(p, d) for p in (lv[0].min(), lv[0].max()) for d in (lv[1].min(), lv[1].max())]
+        pms, gms = [], []
+        for fp, fd in corners:
+            for j in range(6):
+                for c in range(len(CASES)):
+                    pm, gm = _python_control_pm(kp[j] * fp, kd[j] * fd, lin.joint(j, c), loop)
+                    pms.append(pm)
+                    gms.append(gm)
+        assert res.draws["PM"][row][k] == pytest.approx(min(pms), rel=1e-6), row
+        assert res.draws["GM_dB"][row][k] == pytest.approx(min(gms), rel=1e-6), row
+
+
+def test_probabilities_match_direct_counts(tiny_run):
+    res, out = tiny_run, tiny_run.out_dir
+    rq = TINY.requirements
+    with open(out / "draws.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 6
+    for row in ROWS:
+        pm = np.array([float(r[f"PM_{row}"]) for r in rows])
+        gm = np.array([float(r[f"GM_dB_{row}"]) for r in rows])
+        stable = np.array([r[f"stable_{row}"] == "1" for r in rows])
+        hits = stable & (pm >= rq.phase_margin_min) & (gm >= rq.gain_margin_min)
+        assert res.within[row]["count"] == int(hits.sum()), row
+        assert res.within[row]["probability"] == hits.mean()
+        assert (res.within[row]["ci_low"], res.within[row]["ci_high"]) == wilson_interval(int(hits.sum()), 6)
+        iae = np.array([float(r[f"IAE_{row}"]) for r in rows])
+        np.testing.assert_array_equal(iae, res.iae[row])
+        assert np.all(np.isfinite(iae)) and np.unique(iae).size == 6
+    for a, b in PAIRS:
+        count = sum(float(r[f"IAE_{a}"]) < float(r[f"IAE_{b}"]) for r in rows)
+        assert res.orderings[f"{a} < {b}"]["count"] == count
+    assert "Wilson" in (out / "montecarlo.md").read_text()
+
+
+def test_tuning_feasibility_is_the_margins_on_the_nominal_plant(tiny_run):
+    """A deployable row's tuning says whether it met the requirements on the nominal plant; the draw
+    margins on that plant say the same."""
+    from armtune.analysis.draw_margins import draw_margins
+
+    res = tiny_run
+    sc = res.scenario
+    rows = [r for r in ROWS if r.endswith("(deployable)")]
+    dm = draw_margins(TINY.requirements.build(), sc, [res.controllers[r] for r in rows], [sc.plants[0]])
+    for i, row in enumerate(rows):
+        assert bool(dm.within[i, 0]) == res.tunings[row].feasible, row
+    assert "tuned to meet them" in (res.out_dir / "montecarlo.md").read_text()
+
+
+def test_shipped_config_and_bad_values():
+    quick, full = shipped_config("montecarlo-v2", "quick"), shipped_config("montecarlo-v2", "full")
+    assert quick.simulation.sensing.delay == 2 and full.montecarlo.draws == 10000
+    assert quick.montecarlo.draws < full.montecarlo.draws
+    with pytest.raises(ConfigError, match="phase_margin_min"):
+        parse_config({"experiment": "montecarlo-v2", "requirements": {"phase_margin_min": 200.0}}, "mc2.toml")
