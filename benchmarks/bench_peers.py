@@ -1,6 +1,6 @@
 """armtune against MuJoCo: the same arm, motion, step, integrator and law, on the same threads.
 
-The job (:mod:`armtune.sim.stage`) is the law MuJoCo's actuators run natively: joint PD on held set
+The job (:mod:`armtune.sim.stage`, and :mod:`armtune.results.mujoco_stage` for MuJoCo) is the law MuJoCo's actuators run natively: joint PD on held set
 points plus gravity compensation plus a held feed-forward torque (the reference's rigid-body torque
 less gravity), re-evaluated at every RK4 stage, no contacts, no friction. Two arms: the xArm6 (armtune's
 model and, for MuJoCo, the URDF it comes from) and the 7-joint Franka Panda of example-robot-data. The
@@ -36,17 +36,11 @@ import mujoco
 import numpy as np
 
 from armtune.motion import minimum_jerk_move
+from armtune.results.mujoco_stage import mujoco_inputs, mujoco_stage, run_stage_mujoco
 from armtune.robot import xarm6
 from armtune.robot.library import xarm6_urdf_path
 from armtune.robot.zoo import ZOO
-from armtune.sim.stage import (
-    mujoco_inputs,
-    mujoco_stage,
-    run_stage_kernel,
-    run_stage_mujoco,
-    run_stage_pinocchio,
-    stage_job,
-)
+from armtune.sim.stage import run_stage_kernel, run_stage_pinocchio, stage_job
 
 DURATION, DT, STROKE, SPREAD = 2.0, 1e-3, 0.3, 0.02
 

@@ -126,5 +126,6 @@ def test_shipped_config_and_bad_values():
     quick, full = shipped_config("montecarlo-v2", "quick"), shipped_config("montecarlo-v2", "full")
     assert quick.simulation.sensing.delay == 2 and full.montecarlo.draws == 10000
     assert quick.montecarlo.draws < full.montecarlo.draws
+    assert full.identity() == MonteCarloV2Config().identity()
     with pytest.raises(ConfigError, match="phase_margin_min"):
         parse_config({"experiment": "montecarlo-v2", "requirements": {"phase_margin_min": 200.0}}, "mc2.toml")

@@ -7,16 +7,10 @@ import pytest
 
 from armtune.errors import SimulationError
 from armtune.motion import minimum_jerk_move
+from armtune.results.mujoco_stage import mujoco_stage, run_stage_mujoco
 from armtune.robot import xarm6
 from armtune.robot.library import xarm6_urdf_path
-from armtune.sim.stage import (
-    mujoco_stage,
-    run_stage_kernel,
-    run_stage_mujoco,
-    run_stage_pinocchio,
-    stage_job,
-    trapezoid_iae,
-)
+from armtune.sim.stage import run_stage_kernel, run_stage_pinocchio, stage_job, trapezoid_iae
 
 mujoco = pytest.importorskip("mujoco")
 
