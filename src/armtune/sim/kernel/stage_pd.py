@@ -16,7 +16,8 @@ kernel's (:data:`armtune.sim.kernel.template.M_IAE`: the trapezoid rule over the
 Like the closed-loop kernel this file is a template: :func:`armtune.sim.kernel.loader.load_stage_pd`
 writes a copy with dynamics generated for one chain between the ``dynamics`` markers and compiles it
 with Numba's on-disk cache; used as it is, it imports the generic recursive algorithms.
-:mod:`armtune.sim.stage` runs it on threads and beside Pinocchio, :mod:`armtune.results.mujoco_stage` on MuJoCo.
+:mod:`armtune.sim.stage` runs it on threads and beside Pinocchio, :mod:`armtune.results.mujoco_stage`
+on MuJoCo.
 """
 
 from __future__ import annotations
