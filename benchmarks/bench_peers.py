@@ -2,10 +2,11 @@
 
 The job (:mod:`armtune.sim.stage`; :mod:`armtune.results.mujoco_stage` on MuJoCo) is the law MuJoCo's
 actuators run natively: joint PD on held set points plus gravity compensation plus a held feed-forward
-torque (the reference's rigid-body torque less gravity), re-evaluated at every RK4 stage, no contacts, no friction. Two arms: the xArm6 (armtune's
-model and, for MuJoCo, the URDF it comes from) and the 7-joint Franka Panda of example-robot-data. The
-motion is a 2 s minimum-jerk move of every joint by 0.3 rad from the arm's ready pose, at 1 kHz; the
-batch is B runs from initial states displaced by up to 0.02 rad.
+torque (the reference's rigid-body torque less gravity), re-evaluated at every RK4 stage, no contacts,
+no friction. Two arms: the xArm6 (armtune's model and, for MuJoCo, the URDF it comes from) and the
+7-joint Franka Panda of example-robot-data. The motion is a 2 s minimum-jerk move of every joint by 0.3
+rad from the arm's ready pose, at 1 kHz; the batch is B runs from initial states displaced by up to 0.02
+rad.
 
 Three engines run it in one process, alternating, best of ``--repeats``:
 
