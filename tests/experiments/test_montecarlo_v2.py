@@ -129,3 +129,18 @@ def test_shipped_config_and_bad_values():
     assert full.identity() == MonteCarloV2Config().identity()
     with pytest.raises(ConfigError, match="phase_margin_min"):
         parse_config({"experiment": "montecarlo-v2", "requirements": {"phase_margin_min": 200.0}}, "mc2.toml")
+
+
+def test_summary_cells_are_the_results(tiny_run):
+    from armtune.results.summary import montecarlo_v2_summary
+
+    res = tiny_run
+    s = montecarlo_v2_summary(res, "quick")
+    table, orders = s.tables
+    assert [r[0] for r in table.rows] == list(ROWS)
+    for r in table.rows:
+        w = res.within[r[0]]
+        assert r[-1].startswith(f"{w['probability']:.3f} [")
+        assert r[4] == f"{int(res.draws['ok'][r[0]].sum())}/6"
+    assert [r[0] for r in orders.rows] == [f"{a} < {b}" for a, b in PAIRS]
+    assert s.numbers["within_requirements"] == res.within

@@ -88,3 +88,10 @@ def test_bad_reference_is_refused() -> None:
     q = np.zeros((10, 6))
     with pytest.raises(SimulationError, match="batch >= 1"):
         stage_job(robot, q, q, q, 1e-3, batch=0, spread=0.0, rng=np.random.default_rng(0))
+
+
+def test_generic_dynamics_give_the_generated_numbers() -> None:
+    job = _job(xarm6(), batch=2)
+    np.testing.assert_allclose(run_stage_kernel(job, dynamics="generic"), run_stage_kernel(job), rtol=1e-12)
+    with pytest.raises(SimulationError, match="dynamics must be"):
+        run_stage_kernel(job, dynamics="symbolic")
