@@ -19,6 +19,7 @@ from armtune.experiments.montecarlo_v2 import (
     PAIRS,
     ROWS,
     MonteCarloV2Config,
+    draw_ranges,
     run_montecarlo_v2,
 )
 from armtune.experiments.registry import parse_config, shipped_config
@@ -64,7 +65,8 @@ def test_worst_phase_margin_per_draw_is_python_controls(tiny_run):
     res, k = tiny_run, 2
     sc = res.scenario
     plant, _ = draw(TINY, sc.nominal, len(sc.reference.t), sc.reference.dt, k)
-    loop = LoopParameters.from_sensing(sc.options.sensing, sc.dt)
+    plant, sensing = draw_ranges(TINY, plant, sc.options.sensing, k)
+    loop = LoopParameters.from_sensing(sensing, sc.dt)
     for row in ("PD", "best fixed PD", "DBO-fuzzy-PD (deployable)"):
         ctrl = res.controllers[row]
         lin = linearise(plant, sc.reference, ctrl, nominal=sc.nominal)
@@ -144,3 +146,18 @@ def test_summary_cells_are_the_results(tiny_run):
         assert r[4] == f"{int(res.draws['ok'][r[0]].sum())}/6"
     assert [r[0] for r in orders.rows] == [f"{a} < {b}" for a, b in PAIRS]
     assert s.numbers["within_requirements"] == res.within
+
+
+def test_a_draw_with_its_ranges_equals_a_direct_simulation(tiny_run):
+    res, k = tiny_run, 3
+    sc = res.scenario
+    plant, d = draw(TINY, sc.nominal, len(sc.reference.t), sc.reference.dt, k)
+    drawn, sensing = draw_ranges(TINY, plant, sc.options.sensing, k)
+    r = TINY.ranges
+    assert r.delay[0] <= sensing.delay <= r.delay[1] and sensing.delay == int(sensing.delay)
+    assert r.actuator_tau[0] <= sensing.actuator_tau <= r.actuator_tau[1]
+    assert drawn.masses[-1] > plant.masses[-1] and np.all(drawn.viscous != plant.viscous)
+    one = sc.replace(plant=drawn, disturbance=d)
+    for row in ("PD", "DBO-fuzzy-PD"):
+        direct = one.simulate([res.controllers[row]], step_check="off", sensing=[sensing])
+        assert direct.metric("IAE")[0] == pytest.approx(res.iae[row][k], rel=1e-12), row

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from armtune.analysis.requirements import LoopRequirements, Requirements
+from armtune.analysis.stability import LoopParameters
 from armtune.control.base import Controller
 from armtune.robot.model import RobotModel
 
@@ -51,10 +52,12 @@ def draw_margins(
     scenario: Any,
     controllers: Sequence[Controller],
     plants: Sequence[RobotModel],
+    loops: Sequence[LoopParameters] | None = None,
 ) -> DrawMargins:
     """The worst margins of each of ``controllers`` (B, one law and torque mode) on each of ``plants``
-    (K) along ``scenario``'s path, with its control period and sensing."""
-    check = LoopRequirements(requirements, scenario, controllers[0], plants=plants)
+    (K) along ``scenario``'s path, each plant with its loop of ``loops`` (K; default the scenario's
+    control period and sensing for all)."""
+    check = LoopRequirements(requirements, scenario, controllers[0], plants=plants, loops=loops)
     m = check.margins(controllers)
     axes = (1, 3, 4)
     pm = m.phase_margin.min(axis=axes)

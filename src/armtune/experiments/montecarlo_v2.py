@@ -9,8 +9,12 @@ twins, tuned the same way under the ``[requirements]`` margins as hard constrain
 ``requirements`` of :func:`armtune.tuning.tune`). All four tunings are a pure function of the file,
 checkpointed in ``checkpoint/tuning_<row>.json``.
 
-The draws are version 1's (:func:`armtune.experiments.montecarlo.draw`: the disturbance realisation
-and the mass-mismatched plant, seeded by the draw's index, in checkpointed campaign tasks). Per draw
+Draw ``k`` is version 1's (:func:`armtune.experiments.montecarlo.draw`: the disturbance realisation
+and the mass-mismatched plant, seeded by the draw's index, in checkpointed campaign tasks) and the
+``[ranges]`` of :class:`armtune.tuning.robust.Robustness` (a flange payload, the control delay, the
+actuator lag, a friction factor), sampled by :meth:`~armtune.tuning.robust.Robustness.sample` from
+``ranges.seed``: the payload is merged into the last link and the friction scaled on the plant, the
+delay and lag replace the loop's, in the simulation and in the margins alike (:func:`draw_ranges`). Per draw
 and controller: the IAE (inf for a run that stopped) and the worst margins on that draw's plant
 (:func:`armtune.analysis.draw_margins.draw_margins`: every joint at its smallest, median and largest
 inertia along the path, a fuzzy-PD at its factor corners). Per controller: the IAE's mean, p95 and
@@ -26,13 +30,14 @@ Outputs in ``out_dir``: ``config.json``, ``draws.csv``, ``statistics.csv``, ``re
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -45,7 +50,7 @@ from armtune.analysis.stability import LoopParameters
 from armtune.campaign import Executor, ExecutorSpec, Seed, Task, resolve_executor
 from armtune.control import Controller
 from armtune.control.fuzzy_pd import FuzzyPD
-from armtune.errors import ConfigError
+from armtune.errors import ConfigError, OptimizationError
 from armtune.experiments.montecarlo import (
     MonteCarloProgress,
     MonteCarloSection,
@@ -58,7 +63,9 @@ from armtune.experiments.montecarlo import (
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
 from armtune.experiments.table4 import ControllerSection, FuzzySection
 from armtune.experiments.table4_v2 import OptimizerV2Section, _realistic
-from armtune.sections import Section
+from armtune.robot.mismatch import merge_payload
+from armtune.robot.model import RobotModel
+from armtune.sections import NonNegativeInt, Section
 from armtune.sim.scenario import (
     DisturbanceSection,
     PlantSection,
@@ -67,8 +74,10 @@ from armtune.sim.scenario import (
     ScenarioConfig,
     SimulationSection,
 )
+from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
+from armtune.tuning.robust import Robustness
 
 EXPERIMENT_ID = "montecarlo-v2"
 DEPLOYABLE = " (deployable)"
@@ -101,6 +110,49 @@ class RequirementsSection(Section):
         return Requirements(phase_margin_min=self.phase_margin_min, gain_margin_min=self.gain_margin_min)
 
 
+Range = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]] | None
+
+
+class RangesSection(Section):
+    """Draws besides masses and disturbance, each a range [low, high] sampled uniformly (none: off)."""
+
+    payload_mass: Range = Field([0.0, 1.0], description="point-mass payload at the flange [kg]")
+    payload_offset: Range = Field(
+        [0.0, 0.1], description="its centre's distance from the flange along the flange z axis [m]"
+    )
+    delay: Range = Field([1.0, 3.0], description="control delay [samples], whole, both bounds included")
+    actuator_tau: Range = Field([0.001, 0.004], description="actuator lag time constant [s]")
+    friction_scale: Range = Field(
+        [0.5, 1.5], description="factor on the plant's viscous and Coulomb friction"
+    )
+    seed: NonNegativeInt = Field(
+        2027, description="seed of the ranges' uniforms (draw k: Robustness.sample(k))"
+    )
+
+    def robustness(self) -> Robustness:
+        """The :class:`~armtune.tuning.robust.Robustness` whose :meth:`sample` gives each draw's values."""
+        ranges = {k: None if v is None else tuple(v) for k, v in self.model_dump().items() if k != "seed"}
+        try:
+            return Robustness(seed=self.seed, **ranges)  # type: ignore[arg-type]
+        except OptimizationError as exc:
+            raise ConfigError(f"ranges: {exc}") from None
+
+
+def draw_ranges(
+    cfg: MonteCarloV2Config, plant: RobotModel, sensing: Sensing, k: int
+) -> tuple[RobotModel, Sensing]:
+    """Draw ``k``'s plant and sensing: ``plant`` (v1's draw) with the payload merged into its last link
+    (centre on the flange z axis) and its friction scaled, ``sensing`` with the drawn delay and lag."""
+    v = cfg.ranges.robustness().sample(k)
+    if "payload_mass" in v:
+        plant = merge_payload(plant, v["payload_mass"], np.array([0.0, 0.0, v.get("payload_offset", 0.0)]))
+    if "friction_scale" in v:
+        f = v["friction_scale"]
+        plant = plant.replace(viscous=plant.viscous * f, coulomb=plant.coulomb * f)
+    loop = {name: v[name] for name in ("delay", "actuator_tau") if name in v}
+    return plant, dataclasses.replace(sensing, **loop) if loop else sensing
+
+
 class MonteCarloV2Config(ScenarioConfig, ExperimentConfigFile):
     """``montecarlo-v2``: six controllers on the realistic loop over N draws (the scenario's sections,
     Table 4 v2's ``[controller]``, ``[fuzzy]``, ``[optimizer]``, and ``[requirements]``, ``[montecarlo]``)."""
@@ -114,6 +166,7 @@ class MonteCarloV2Config(ScenarioConfig, ExperimentConfigFile):
     fuzzy: FuzzySection = Field(default_factory=FuzzySection)
     optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
     requirements: RequirementsSection = Field(default_factory=RequirementsSection)
+    ranges: RangesSection = Field(default_factory=RangesSection)
     montecarlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
     execution: ExecutionSection = Field(
         default_factory=lambda: ExecutionSection(workers=1),
@@ -133,6 +186,7 @@ class MonteCarloV2Config(ScenarioConfig, ExperimentConfigFile):
             "disturbance": self.disturbance.seed,
             "tuning": self.optimizer.seed,
             "draws": m.seed,
+            "ranges": self.ranges.seed,
             "bootstrap": m.bootstrap_seed,
         }
 
@@ -177,14 +231,20 @@ class MonteCarloV2Result:
 
 def preflight(cfg: MonteCarloV2Config) -> Scenario:
     """The scenario and the step check on the lightest plant (:func:`~armtune.experiments.montecarlo.
-    lightest_plant`, which bounds every draw's) for the PD row and the scheduler at the box's corner."""
+    lightest_plant`, its friction at the top of ``ranges.friction_scale``: a payload only adds inertia,
+    so it bounds every draw's) for the PD row and the scheduler at the box's corner."""
     scenario = cfg.build()
     pd = cfg.controller.build()
     o = cfg.optimizer
     corner = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha).with_gains(
         float(o.kp_bounds[1]), float(o.kd_bounds[1])
     )
-    light = scenario.replace(plant=lightest_plant(cfg, scenario.nominal))  # type: ignore[arg-type]
+    light_plant = lightest_plant(cfg, scenario.nominal)  # type: ignore[arg-type]
+    scale = cfg.ranges.friction_scale
+    if scale is not None:
+        f = max(scale)
+        light_plant = light_plant.replace(viscous=light_plant.viscous * f, coulomb=light_plant.coulomb * f)
+    light = scenario.replace(plant=light_plant)
     cfg.check_step(light, [pd])
     cfg.check_step(light, [corner], stability=False)
     return scenario
@@ -269,15 +329,19 @@ def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     start, stop = int(config["start"]), int(config["stop"])
     ref, nominal = scenario.reference, scenario.nominal
     made = [draw(cfg, nominal, len(ref.t), ref.dt, k) for k in range(start, stop)]  # type: ignore[arg-type]
-    plants = [p for p, _ in made]
+    base = scenario.options.sensing
+    drawn = [draw_ranges(cfg, p, base, k) for k, (p, _) in zip(range(start, stop), made, strict=True)]
+    plants, sensing = [p for p, _ in drawn], [s for _, s in drawn]
     batch = scenario.replace(plant=tuple(plants), disturbance=_stack([d for _, d in made]))
     ctrls = controllers_from(cfg, config["gains"])
     out: dict[str, Any] = {"start": start, "stop": stop}
     for row, ctrl in ctrls.items():
-        res = batch.simulate([ctrl] * len(made), step_check="off")  # preflight checked the lightest plant
+        # preflight checked the step on the lightest plant
+        res = batch.simulate([ctrl] * len(made), step_check="off", sensing=sensing)
         ok = np.asarray(res.ok, dtype=bool)
         out[row] = {"IAE": np.where(ok, res.metric("IAE"), np.inf).tolist(), "ok": ok.tolist()}
-    dm = draw_margins(cfg.requirements.build(), scenario, list(ctrls.values()), plants)
+    loops = [LoopParameters.from_sensing(s, scenario.dt) for s in sensing]
+    dm = draw_margins(cfg.requirements.build(), scenario, list(ctrls.values()), plants, loops)
     for i, row in enumerate(ctrls):
         out[row].update(
             PM=dm.phase_margin[i].tolist(),
@@ -382,6 +446,15 @@ def run_montecarlo_v2(
     return res
 
 
+def ranges_text(cfg: MonteCarloV2Config) -> str:
+    """The ``[ranges]`` in words."""
+    rob = cfg.ranges.robustness()
+    from armtune.uncertainty import RANGES
+
+    parts = [f"{k} {lo:g}-{hi:g} {RANGES[k][0]}" for k, (lo, hi) in rob.ranges.items()]
+    return "uniform " + ", ".join(parts) + f" (seed {rob.seed})" if parts else "no further ranges"
+
+
 def _cell(v: Mapping[str, float]) -> str:
     return f"{fmt(v['value'], nan='nan')} [{fmt(v['ci_low'], nan='nan')}, {fmt(v['ci_high'], nan='nan')}]"
 
@@ -399,7 +472,8 @@ def markdown(res: MonteCarloV2Result) -> str:
         "",
         f"Each draw: a '{cfg.disturbance.preset}' disturbance realisation and a plant with every link mass "
         f"times a factor uniform in 1 +- {m.mass_spread:g}, seeded by "
-        f"SeedSequence({m.seed}).spawn({m.draws})[k]. Motion: {cfg.motion.fields_text()}; "
+        f"SeedSequence({m.seed}).spawn({m.draws})[k]; {ranges_text(cfg)}. "
+        f"Motion: {cfg.motion.fields_text()}; "
         f"{cfg.simulation.integrator} at {cfg.simulation.dt * 1e3:g} ms; loop: {loop}. "
         f"Tuned by {o.name} (population {o.population}, "
         f"{o.iterations} iterations, cost {o.cost} + {o.torque_rate_weight:g} x torque rate), the deployable "
@@ -524,9 +598,11 @@ __all__ = [
     "TUNED",
     "MonteCarloV2Config",
     "MonteCarloV2Result",
+    "RangesSection",
     "RequirementsSection",
     "controller_gains",
     "controllers_from",
+    "draw_ranges",
     "preflight",
     "run_draws",
     "run_montecarlo_v2",
