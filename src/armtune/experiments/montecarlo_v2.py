@@ -451,7 +451,8 @@ def ranges_text(cfg: MonteCarloV2Config) -> str:
     rob = cfg.ranges.robustness()
     from armtune.uncertainty import RANGES
 
-    parts = [f"{k} {lo:g}-{hi:g} {RANGES[k][0]}" for k, (lo, hi) in rob.ranges.items()]
+    units = {k: "" if u == "-" else f" {u}" for k, (u, _) in RANGES.items()}
+    parts = [f"{k} {lo:g}-{hi:g}{units[k]}" for k, (lo, hi) in rob.ranges.items()]
     return "uniform " + ", ".join(parts) + f" (seed {rob.seed})" if parts else "no further ranges"
 
 
