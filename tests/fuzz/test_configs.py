@@ -30,10 +30,11 @@ CONFIGS = resources.files("armtune") / "experiments" / "configs"
 #: motion and the disturbance (0.1 s to 1 s), Table 1's only validates.
 SHARES = {
     "table1": 0.40,
-    "table4": 0.16,
-    "montecarlo": 0.16,
+    "table4": 0.14,
+    "montecarlo": 0.12,
     "tuners": 0.12,
     "table4-v2": 0.10,
+    "montecarlo-v2": 0.06,
     "ilc": 0.06,
 }
 
@@ -122,6 +123,7 @@ test_table4_config_mutated_one_key = _test("table4")
 test_montecarlo_config_mutated_one_key = _test("montecarlo")
 test_tuners_config_mutated_one_key = _test("tuners")
 test_table4_v2_config_mutated_one_key = _test("table4-v2")
+test_montecarlo_v2_config_mutated_one_key = _test("montecarlo-v2")
 test_ilc_config_mutated_one_key = _test("ilc")
 
 
