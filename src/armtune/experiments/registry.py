@@ -47,6 +47,7 @@ from armtune.experiments.schema import (
 )
 from armtune.experiments.table4 import Table4Config
 from armtune.experiments.table4_v2 import Table4V2Config
+from armtune.experiments.table4_v3 import Table4V3Config
 from armtune.experiments.tuners import TunersConfig
 
 BUDGETS = ("quick", "full")
@@ -170,6 +171,17 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "armtune.results.summary:table4_v2_summary",
             "armtune.experiments.table4_v2:preflight",
             key="table4-v2",
+        ),
+        "table4-v3": Experiment(
+            "table4",
+            3,
+            "Table 4 on the deployable problem: tuned rows meeting PM and GM on every joint, case and draw",
+            Table4V3Config,
+            "Table 4's tuned rows with and without margin requirements (the price of deployability)",
+            "armtune.experiments.table4_v3:run_config",
+            "armtune.experiments.table4_v3:summary",
+            "armtune.experiments.table4_v3:preflight",
+            key="table4-v3",
         ),
         "ilc": Experiment(
             "ilc",

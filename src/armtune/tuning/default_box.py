@@ -169,14 +169,18 @@ def requirement_box(
     margin : float
         Upper bounds over the largest gains meeting the requirements (> 1).
     joints : bool
-        Also return each joint's largest gains ``(kp_max, kd_max)``, (n,) each.
+        Also return each joint's own upper bounds of Kp and Kd, (n,) each.
 
     Returns
     -------
     kp_bounds, kd_bounds : tuple of float
-        In the law's units; ``Kp_max``, ``Kd_max`` are the largest over joints.
-    joint_max : tuple of ndarray
-        With ``joints``: each joint's largest Kp and Kd meeting the requirements.
+        In the law's units; ``Kp_max``, ``Kd_max`` are the largest over joints. Where the step does
+        not resolve the box's upper corner on some joint (a loop whose margins allow gains faster than
+        the step: no sensor delay or filter), both upper bounds shrink by the one factor that makes it
+        resolve on every joint.
+    joint_upper : tuple of ndarray
+        With ``joints``: each joint's upper bounds ``margin x`` its largest Kp and Kd meeting the
+        requirements, shrunk alike where the step does not resolve that joint's corner.
 
     Raises
     ------
@@ -199,5 +203,31 @@ def requirement_box(
             f"no gains meet {requirements.describe()} on joint(s) {missing} with this sensing: "
             "relax the requirements, or give kp_bounds and kd_bounds"
         )
-    box = (0.0, float(margin * kp_max.max())), (0.0, float(margin * kd_max.max()))
-    return (*box, (kp_max, kd_max)) if joints else box
+    kp_hi, kd_hi = margin * kp_max.max(), margin * kd_max.max()
+    shared = _resolved(checks, step, np.full(checks.n, kp_hi), np.full(checks.n, kd_hi)).min()
+    box = (0.0, float(shared * kp_hi)), (0.0, float(shared * kd_hi))
+    if not joints:
+        return box
+    own = _resolved(checks, step, margin * kp_max, margin * kd_max)
+    return (*box, (own * margin * kp_max, own * margin * kd_max))
+
+
+def _resolved(checks: LoopRequirements, step: Any, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
+    """Per joint, the largest factor ``s`` in (0, 1] at which the gains ``s kp``, ``s kd`` (n,) give a
+    closed loop the simulation step resolves (``|lambda| dt <= LOOP_LIMIT``, bisected to
+    ``BISECTIONS`` steps from below), shape (n,)."""
+    template, dt = checks.template, checks.loop.dt
+
+    def ok(s: np.ndarray) -> np.ndarray:
+        fast = loop_modes(template.with_gains(s * kp, s * kd), *step)
+        return np.asarray(fast * dt <= LOOP_LIMIT)
+
+    one = np.ones(checks.n)
+    if ok(one).all():
+        return one
+    lo, hi = np.zeros(checks.n), one.copy()
+    for _ in range(4 * BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        good = ok(mid)
+        lo, hi = np.where(good, mid, lo), np.where(good, hi, mid)
+    return np.where(ok(one), one, lo)

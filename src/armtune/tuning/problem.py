@@ -201,12 +201,12 @@ class GainSpace:
         delay or filter, keeps the template's box)."""
         if requirements is None or not self.defaulted:
             return self
-        from armtune.tuning.default_box import BOX_MARGIN, requirement_box
+        from armtune.tuning.default_box import requirement_box
 
         kp, kd, joints = requirement_box(scenario, self.template, requirements, plants=plants, joints=True)
         upper = None
         if self.per_joint and self.defaulted == ("kp", "kd"):
-            upper = (tuple(BOX_MARGIN * joints[0]), tuple(BOX_MARGIN * joints[1]))
+            upper = (tuple(map(float, joints[0])), tuple(map(float, joints[1])))
         out = dataclasses.replace(
             self,
             kp_bounds=kp if "kp" in self.defaulted else self.kp_bounds,

@@ -23,6 +23,7 @@ from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, GainSpace, TuningResult, tune
+from armtune.tuning.robust import Robustness
 
 __all__ = [
     "TABLE4_ROWS",
@@ -85,10 +86,11 @@ def tune_base_gains(
     resume: bool = False,
     callback: Callable[[Any], Any] | None = None,
     requirements: Requirements | None = DEFAULT_REQUIREMENTS,
+    robust: Robustness | None = None,
 ) -> TuningResult:
     """Tune ``template``'s base gains (Kp, Kd) in the box, the optimiser seeded by ``seed``
-    (:func:`armtune.tuning.tune` over a :class:`~armtune.tuning.GainSpace`; ``requirements`` as there,
-    None for the paper's unconstrained tuning)."""
+    (:func:`armtune.tuning.tune` over a :class:`~armtune.tuning.GainSpace`; ``requirements`` and
+    ``robust`` as there, ``requirements=None`` for the paper's unconstrained tuning)."""
     return tune(
         scenario,
         GainSpace(template, kp_bounds=tuple(kp_bounds), kd_bounds=tuple(kd_bounds)),
@@ -102,6 +104,7 @@ def tune_base_gains(
         callback=callback,
         seed=seed,
         requirements=requirements,
+        robust=robust,
     )
 
 

@@ -1,0 +1,752 @@
+"""Table 4, version 3: the tuned rows on the deployable problem, beside the unconstrained ones.
+
+Version 2 (:mod:`armtune.experiments.table4_v2`) tunes the best fixed PD and the DBO-fuzzy-PD for
+IAE plus torque rate alone: on its realistic loop the optimum hugs the stability edge (about half a
+degree of phase margin). Version 3 runs the same loop, cost, optimiser and budget twice per tuned row:
+
+* **unconstrained**: v2's problem, the cost alone in v2's box ``[optimizer] kp_bounds, kd_bounds``;
+* **deployable**: every joint loop must meet ``[requirements]`` (default PM >= 45 deg, GM >= 6 dB) at
+  the smallest, median and largest inertia along the path, at the scheduler's factor corners and on
+  every robust draw of ``[robust]`` (link masses drawn within +-10 %), as hard constraints
+  (:mod:`armtune.analysis.requirements`); the cost is the mean over the draws, and the box is
+  :func:`armtune.tuning.default_box.requirement_box`'s, so that an optimum the requirements bound lies
+  inside it.
+
+It reports the price of deployability (IAE of each deployable row over its unconstrained twin, on the
+scenario's own plant and disturbance), the margins (PM, GM, Ms) of every tuned row per joint and
+inertia case (the worst over the scheduler's corners and the draws), each tuned gain's distance to its
+box's bounds, and per template the IAE landscape with the phase-margin contours (30, 45, 60 deg), the
+stability boundary and the tuned points.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from armtune._io import atomic_write_json, atomic_write_text, fmt
+from armtune.analysis.margins import Margins, margins
+from armtune.analysis.requirements import LoopRequirements, Requirements, _factor_corners
+from armtune.analysis.stability import CASES
+from armtune.control import Controller
+from armtune.experiments.paper import scenario_words
+from armtune.experiments.schema import ExperimentConfigFile
+from armtune.experiments.table4 import ControllerSection, FuzzySection, Table4Progress, outcome
+from armtune.experiments.table4_v2 import (
+    INSIDE,
+    REALISTIC,
+    TUNED,
+    LandscapeSection,
+    OptimizerV2Section,
+    bound_distance,
+)
+from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveInt, Section
+from armtune.sim import SimulationResult
+from armtune.sim.scenario import (
+    DisturbanceSection,
+    PlantSection,
+    RobotSection,
+    Scenario,
+    ScenarioConfig,
+    SimulationSection,
+)
+from armtune.tuning.default_box import requirement_box
+from armtune.tuning.problem import TuningResult
+from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
+from armtune.tuning.robust import Robustness, RobustScenario
+
+EXPERIMENT_ID = "table4-v3"
+#: The two problems every tuned row is solved on.
+PROBLEMS = ("unconstrained", "deployable")
+#: The phase-margin contours of the landscape figures [deg].
+PM_CONTOURS = (30.0, 45.0, 60.0)
+
+__all__ = [
+    "EXPERIMENT_ID",
+    "PM_CONTOURS",
+    "PROBLEMS",
+    "MarginMap",
+    "OptimizerV3Section",
+    "RequirementsSection",
+    "RobustSection",
+    "Table4V3Config",
+    "Table4V3Result",
+    "TunedRow",
+    "loop_margins",
+    "margin_map",
+    "markdown",
+    "preflight",
+    "price",
+    "run_config",
+    "run_table4_v3",
+    "summary",
+]
+
+
+class OptimizerV3Section(OptimizerV2Section):
+    """The tuner of every tuned row: one optimiser, budget and cost; the box of the unconstrained rows."""
+
+    name: str = Field("idbo-tuning", description="registered optimiser (never pins a coordinate)")
+    kp_bounds: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(
+        [0.0, 8000.0], description="search interval of Kp of the unconstrained rows [1/s^2]"
+    )
+    kd_bounds: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(
+        [0.0, 250.0], description="search interval of Kd of the unconstrained rows [1/s]"
+    )
+
+
+class RequirementsSection(Section):
+    """The margins every joint loop of a deployable row meets (hard constraints)."""
+
+    phase_margin_min: Annotated[float, Field(ge=0, lt=180, allow_inf_nan=False)] = Field(
+        45.0, description="smallest phase margin of every joint loop [deg]"
+    )
+    gain_margin_min: NonNegativeFloat = Field(
+        6.0, description="smallest gain margin of every joint loop [dB]"
+    )
+
+    def build(self) -> Requirements:
+        """The :class:`~armtune.analysis.requirements.Requirements` of this section (hard constraints)."""
+        return Requirements(self.phase_margin_min, self.gain_margin_min)
+
+
+class RobustSection(Section):
+    """The draws a deployable row is tuned on: its cost is their mean, its margins hold on each."""
+
+    draws: PositiveInt = Field(4, description="draws K (link masses and disturbance realisations)")
+    mass_spread: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = Field(
+        0.1, description="relative +- spread of every link mass"
+    )
+    seed: NonNegativeInt = Field(0, description="seed of the draws (draw 0's disturbance: the scenario's)")
+
+    def build(self, preset: str) -> Robustness:
+        """The :class:`~armtune.tuning.robust.Robustness` of this section with the scenario's preset."""
+        return Robustness(self.draws, self.mass_spread, preset, self.seed, "mean")
+
+
+class MarginLandscapeSection(LandscapeSection):
+    """The cost over a (Kp, Kd) grid spanning both boxes, and the margins over a finer one."""
+
+    region_points: Annotated[int, Field(ge=5, le=201)] = Field(
+        61, description="points per axis of the (cheap, linear) margin grid of the contours"
+    )
+
+
+def _realistic() -> SimulationSection:
+    return SimulationSection(sensing=REALISTIC)
+
+
+class Table4V3Config(ScenarioConfig, ExperimentConfigFile):
+    """``table4-v3``: Table 4's tuned rows on the realistic loop with and without the margin
+    requirements (the scenario's sections, ``[simulation.sensing]`` on, and the experiment's own)."""
+
+    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
+    robot: RobotSection = Field(default_factory=RobotSection)
+    plant: PlantSection = Field(default_factory=PlantSection)
+    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
+    simulation: SimulationSection = Field(default_factory=_realistic)
+    controller: ControllerSection = Field(default_factory=ControllerSection)
+    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+    optimizer: OptimizerV3Section = Field(default_factory=OptimizerV3Section)
+    requirements: RequirementsSection = Field(default_factory=RequirementsSection)
+    robust: RobustSection = Field(default_factory=RobustSection)
+    landscape: MarginLandscapeSection = Field(default_factory=MarginLandscapeSection)
+
+    @field_validator("experiment")
+    @classmethod
+    def _id(cls, value: str) -> str:
+        if value != EXPERIMENT_ID:
+            raise ValueError(f"must be {EXPERIMENT_ID!r} for this schema")
+        return value
+
+    def seeds(self) -> dict[str, int]:
+        return {
+            "disturbance": self.disturbance.seed,
+            "tuning": self.optimizer.seed,
+            "robust": self.robust.seed,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class TunedRow:
+    """One tuned row on one problem.
+
+    Attributes
+    ----------
+    row, problem : str
+        The row of :data:`~armtune.experiments.table4_v2.TUNED` and the problem of :data:`PROBLEMS`.
+    tuning : TuningResult
+    box : ((kp_low, kp_high), (kd_low, kd_high))
+        The search box [law's units].
+    run : SimulationResult
+        The tuned controller on the scenario's own plant and disturbance.
+    draw_iae : ndarray, shape (K,)
+        Its IAE on each robust draw [rad s].
+    margins : Margins
+        Its loops' margins, fields of shape (F, K, n, 3): scheduler corners, draws, joints, cases.
+    """
+
+    row: str
+    problem: str
+    tuning: TuningResult
+    box: tuple[tuple[float, float], tuple[float, float]]
+    run: SimulationResult
+    draw_iae: np.ndarray
+    margins: Margins
+
+    @property
+    def label(self) -> str:
+        return f"{self.row}, {self.problem}"
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        return float(self.tuning.x[0]), float(self.tuning.x[1])
+
+    def iae(self) -> float:
+        return float(self.run.metric("IAE")[0])
+
+    def worst(self) -> dict[str, np.ndarray]:
+        """Per joint and inertia case (n, 3): the smallest PM [deg] and |GM| [dB], the largest Ms, and
+        whether every loop is stable, over the scheduler's corners and the draws."""
+        m = self.margins
+        st = m.stable.all(axis=(0, 1))
+        return {
+            "phase_margin": np.where(m.stable, m.phase_margin, -180.0).min(axis=(0, 1)),
+            "gain_margin_db": np.where(m.stable, np.abs(m.gain_margin_db), 0.0).min(axis=(0, 1)),
+            "ms": np.asarray(m.sensitivity_peak).max(axis=(0, 1)),
+            "stable": st,
+        }
+
+    def meets(self, requirements: Requirements) -> bool:
+        """PM and GM at least the required on every joint, case, corner and draw, every loop stable."""
+        w = self.worst()
+        return bool(
+            w["stable"].all()
+            and (w["phase_margin"] >= requirements.phase_margin_min).all()
+            and (w["gain_margin_db"] >= requirements.gain_margin_min).all()
+        )
+
+    def bound_distance(self) -> np.ndarray:
+        """Each tuned gain's distance to the nearer bound of its box, a fraction of the range (2,)."""
+        return bound_distance(self.gains, self.box)
+
+
+@dataclass(frozen=True, eq=False)
+class MarginMap:
+    """The smallest phase margin and stability over a (Kp, Kd) grid of one template on the nominal plant.
+
+    Attributes
+    ----------
+    kp, kd : ndarray, shapes (a,), (b,)
+    phase_margin : ndarray, shape (a, b)
+        Smallest PM over joints, inertia cases and scheduler corners [deg] (-180 where unstable).
+    stable : ndarray of bool, shape (a, b)
+        Every loop's closed loop stable.
+    """
+
+    kp: np.ndarray
+    kd: np.ndarray
+    phase_margin: np.ndarray
+    stable: np.ndarray
+
+
+def loop_margins(checks: LoopRequirements, ctrl: Controller) -> Margins:
+    """The margins of ``ctrl``'s loops with the sensitivity peak, fields of shape (F, K, n, 3)."""
+    kp, kd = ctrl.gains(checks.n)
+    f = _factor_corners(ctrl)
+    return margins(
+        checks.bank,
+        kp[None, None, :, None] * f[:, 0, None, None, None],
+        kd[None, None, :, None] * f[:, 1, None, None, None],
+        checks.law,
+        sensitivity=True,
+    )
+
+
+def margin_map(checks: LoopRequirements, template: Controller, kp: np.ndarray, kd: np.ndarray) -> MarginMap:
+    """:class:`MarginMap` of ``template``'s law and scheduler over the grid ``kp`` x ``kd``."""
+    f = _factor_corners(template)
+    kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+    pm = np.empty((kp.size, kd.size))
+    stable = np.empty((kp.size, kd.size), dtype=bool)
+    for i, p in enumerate(kp):  # one Kp column at a time: the frequency grids of every loop stay small
+        m = margins(
+            checks.bank,
+            p * f[None, :, 0, None, None, None],
+            kd[:, None, None, None, None] * f[None, :, 1, None, None, None],
+            checks.law,
+        )
+        axes = (1, 2, 3, 4)
+        pm[i] = np.where(m.stable, m.phase_margin, -180.0).min(axis=axes)
+        stable[i] = m.stable.all(axis=axes)
+    return MarginMap(kp, kd, pm, stable)
+
+
+@dataclass(frozen=True)
+class Table4V3Result:
+    """Everything the experiment computed."""
+
+    config: Table4V3Config
+    out_dir: Path
+    scenario: Scenario
+    rows: dict[str, TunedRow]
+    landscapes: dict[str, Any]
+    margin_maps: dict[str, MarginMap]
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def get(self, row: str, problem: str) -> TunedRow:
+        return self.rows[f"{row}, {problem}"]
+
+    def cost(self, r: TunedRow) -> float:
+        return float(self.config.optimizer.build_cost()(r.run)[0])
+
+    def timing(self) -> dict[str, Any]:
+        """This process's wall times and simulation counts (the manifest's ``timing``, never a table)."""
+        return {f"tuning {label}": r.tuning.timing() for label, r in self.rows.items()}
+
+
+def preflight(cfg: Table4V3Config) -> Scenario:
+    """The checks the run makes before simulating: the scenario, the step against the PD row and the
+    scheduler at the unconstrained box's corner, and the requirement section.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the field.
+    """
+    scenario = cfg.build()
+    pd = cfg.controller.build()
+    o = cfg.optimizer
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
+    cfg.check_step(scenario, [pd])
+    cfg.check_step(
+        scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))], stability=False
+    )
+    return scenario
+
+
+def price(res: Table4V3Result) -> dict[str, float]:
+    """Per tuned row: the deployable row's IAE over the unconstrained one's, on the scenario's own plant."""
+    return {row: res.get(row, "deployable").iae() / res.get(row, "unconstrained").iae() for row in TUNED}
+
+
+def run_table4_v3(
+    out_dir: str | Path,
+    config: Table4V3Config | None = None,
+    *,
+    resume: bool = False,
+    figures: bool = True,
+    progress: Callable[[Table4Progress], None] | None = None,
+    extra_formats: Sequence[str] = (),
+) -> Table4V3Result:
+    """Run (or resume) Table 4 v3 and write its tables and figures.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Results folder.
+    config : Table4V3Config, optional
+        Defaults: the realistic loop, the default requirements, 4 robust draws, the full budget.
+    resume : bool
+        Continue every tuning from its checkpoint (bit-identical end result).
+    figures : bool
+        Write the figures.
+    progress : callable, optional
+        Called with :class:`~armtune.experiments.table4.Table4Progress`.
+    extra_formats : sequence of str
+        Further figure formats beside each PNG.
+    """
+    from armtune.tuning.cost_landscape import landscape
+
+    cfg = config or Table4V3Config()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    note = progress or (lambda p: None)
+    note(Table4Progress("scenario (IK through the circle, realistic loop)"))
+    scenario = preflight(cfg)
+    pd = cfg.controller.build()
+    note(Table4Progress("PD run (scales the fuzzy inputs)"))
+    fuzzy, _ = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
+    templates = {"pd": pd, "fuzzy": fuzzy}
+    o = cfg.optimizer
+    cost = o.build_cost()
+    rq = cfg.requirements.build()
+    draws = RobustScenario(scenario, cfg.robust.build(cfg.disturbance.preset))
+    rows: dict[str, TunedRow] = {}
+    checks: dict[str, LoopRequirements] = {}
+    for row, key in TUNED.items():
+        checks[key] = LoopRequirements(rq, scenario, templates[key], draws.plants)
+        for problem in PROBLEMS:
+            label = f"{row}, {problem}"
+            deployable = problem == "deployable"
+            if deployable:
+                note(Table4Progress(f"box of {label} (requirements on {draws.draws} draws)"))
+                box = requirement_box(scenario, templates[key], rq, plants=draws.plants)
+            else:
+                box = o.box
+            ckpt = out / "checkpoint" / f"tuning_{key}_{problem}.json"
+
+            def on_iteration(info: Any, label: str = label) -> None:
+                note(Table4Progress(f"tuning {label}", info.iteration, o.iterations, float(info.f)))
+
+            note(Table4Progress(f"tuning {label}", 0, o.iterations))
+            t = tune_base_gains(
+                scenario,
+                templates[key],
+                **{**o.tuning(), "kp_bounds": box[0], "kd_bounds": box[1], "cost": cost},
+                checkpoint=ckpt,
+                resume=resume and ckpt.is_file(),
+                callback=on_iteration,
+                requirements=rq if deployable else None,
+                robust=draws.robustness if deployable else None,
+            )
+            rows[label] = (t, box)  # type: ignore[assignment]
+    note(Table4Progress("final runs and margins"))
+    for row, key in TUNED.items():  # one batch per control structure: both problems of a row
+        labels = [f"{row}, {problem}" for problem in PROBLEMS]
+        ctrls = [rows[k][0].controller for k in labels]  # type: ignore[index]
+        nominal = scenario.simulate(ctrls, stability=False)
+        on_draws = draws.simulate(ctrls, stability=False).metric("IAE").reshape(len(ctrls), draws.draws)
+        for i, (label, problem) in enumerate(zip(labels, PROBLEMS, strict=True)):
+            t, box = rows[label]  # type: ignore[misc]
+            rows[label] = TunedRow(
+                row, problem, t, box, nominal.select(i), on_draws[i], loop_margins(checks[key], t.controller)
+            )
+    lp = cfg.landscape
+    kp_hi = max(r.box[0][1] for r in rows.values())
+    kd_hi = max(r.box[1][1] for r in rows.values())
+    kp_axis, kd_axis = np.linspace(0.0, kp_hi, lp.kp_points), np.linspace(0.0, kd_hi, lp.kd_points)
+    lands, maps = {}, {}
+    for row, key in TUNED.items():
+        note(Table4Progress(f"landscape of the {row} template ({kp_axis.size * kd_axis.size} cells)"))
+        lands[row] = landscape(scenario, templates[key], kp_axis, kd_axis, cost)
+        near = rows[f"{row}, deployable"].box
+        maps[row] = margin_map(
+            LoopRequirements(rq, scenario, templates[key]),
+            templates[key],
+            _margin_axis(near[0][1], kp_hi, lp.region_points),
+            _margin_axis(near[1][1], kd_hi, lp.region_points),
+        )
+    res = Table4V3Result(cfg, out, scenario, rows, lands, maps)
+    note(Table4Progress("writing tables and figures"))
+    _write(res, figures, tuple(extra_formats))
+    return res
+
+
+def _margin_axis(near: float, far: float, points: int) -> np.ndarray:
+    """``points - 1`` steps over (0, near] joined with as many over (0, far]: the contours of the
+    deployable box resolved as finely as the whole map's."""
+    return np.unique(np.r_[np.linspace(0.0, near, points)[1:], np.linspace(0.0, far, points)[1:]])
+
+
+# --- tables -----------------------------------------------------------------------------------
+def _f(x: float, digits: int = 4) -> str:
+    return fmt(x, digits, nan="nan")
+
+
+def markdown(res: Table4V3Result) -> str:
+    """table4_v3.md: the tuned rows on both problems, the price of deployability, the gains against
+    their boxes, and the margins per joint and inertia case."""
+    cfg, o, s, rq = res.config, res.config.optimizer, res.config.simulation.sensing, res.config.requirements
+    n = res.scenario.nominal.n
+    rb = cfg.robust
+    lines = [
+        f"# Table 4 ({cfg.experiment}): the tuned rows on the deployable problem, {scenario_words(cfg, n)}",
+        "",
+        f"Plant: {cfg.robot.name}, armature {cfg.robot.armature:g} kg m^2, unmodelled friction (viscous "
+        f"{cfg.plant.viscous:g} N m s/rad, Coulomb {cfg.plant.coulomb:g} N m); '{cfg.disturbance.preset}' "
+        f"disturbance (seed {cfg.disturbance.seed}); {cfg.simulation.dt * 1e3:g} ms. Loop: velocity "
+        f"'{s.velocity}' (low-pass {s.velocity_cutoff:g} Hz, order {s.velocity_order}), delay {s.delay} "
+        f"samples, actuator lag {s.actuator_tau * 1e3:g} ms.",
+        f"Cost: {o.cost} + {o.torque_rate_weight:g} x torque-rate integral; tuner {o.name}, population "
+        f"{o.population}, {o.iterations} iterations, seed {o.seed}, for every row.",
+        f"Unconstrained: the cost alone, box Kp in [{o.kp_bounds[0]:g}, {o.kp_bounds[1]:g}], Kd in "
+        f"[{o.kd_bounds[0]:g}, {o.kd_bounds[1]:g}]. Deployable: PM >= {rq.phase_margin_min:g} deg and "
+        f"GM >= {rq.gain_margin_min:g} dB on every joint, inertia case (min, median, max along the path), "
+        f"scheduler corner and robust draw ({rb.draws} draws, link masses +-{100 * rb.mass_spread:g} %, "
+        f"seed {rb.seed}) as hard constraints, the cost the mean over the draws, the box "
+        "requirement_box's (1.5 x the largest gains meeting the requirements).",
+        "",
+        "## Tuned rows",
+        "",
+        "IAE, torque rate and cost on the scenario's own plant and disturbance; draws: the IAE mean over "
+        "the robust draws; margins: the worst over joints, cases, corners and draws.",
+        "",
+        "| row | problem | Kp | Kd | IAE [rad s] | torque rate [N^2 m^2/s] | cost | IAE on draws | "
+        "min PM [deg] | min GM [dB] | max Ms | meets | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in res.rows.values():
+        w = r.worst()
+        lines.append(
+            f"| {r.row} | {r.problem} | {_f(r.gains[0])} | {_f(r.gains[1])} | {_f(r.iae())} | "
+            f"{_f(float(r.run.metric('torque_rate_sq')[0]))} | {_f(res.cost(r))} | "
+            f"{_f(float(r.draw_iae.mean()))} | {_f(float(w['phase_margin'].min()), 3)} | "
+            f"{_f(float(w['gain_margin_db'].min()), 3)} | {_f(float(w['ms'].max()), 3)} | "
+            f"{'yes' if r.meets(rq.build()) else '**no**'} | {outcome(r.run)} |"
+        )
+    p = price(res)
+    lines += [
+        "",
+        "## The price of deployability (fixed 40 Hz order-2 velocity filter)",
+        "",
+        "| row | IAE unconstrained | IAE deployable | ratio |",
+        "|---|---|---|---|",
+        *(
+            f"| {row} | {_f(res.get(row, 'unconstrained').iae())} | {_f(res.get(row, 'deployable').iae())} | "
+            f"{p[row]:.3f} |"
+            for row in TUNED
+        ),
+        "",
+        "## Tuned gains against their boxes",
+        "",
+        "| row | problem | box Kp | box Kd | distance to the nearer bound (Kp, Kd) | inside (>= 2 %) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in res.rows.values():
+        d = r.bound_distance()
+        (p0, p1), (d0, d1) = r.box
+        lines.append(
+            f"| {r.row} | {r.problem} | [{_f(p0)}, {_f(p1)}] | [{_f(d0)}, {_f(d1)}] | "
+            f"{100 * d[0]:.1f} %, {100 * d[1]:.1f} % | {'yes' if np.all(d >= INSIDE) else '**no**'} |"
+        )
+    lines += [
+        "",
+        "## Margins per joint and inertia case",
+        "",
+        "The worst over the scheduler's factor corners and the robust draws: phase margin [deg], gain "
+        "margin [dB] (its magnitude), sensitivity peak Ms, at the min / median / max inertia.",
+        "",
+        "| row | problem | joint | PM min/med/max | GM min/med/max | Ms min/med/max |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in res.rows.values():
+        w = r.worst()
+        for j in range(n):
+            cells = [
+                " / ".join(
+                    _f(float(w[k][j, c]), 3) if w["stable"][j, c] or k == "ms" else "unstable"
+                    for c in range(len(CASES))
+                )
+                for k in ("phase_margin", "gain_margin_db", "ms")
+            ]
+            lines.append(f"| {r.row} | {r.problem} | {j + 1} | {' | '.join(cells)} |")
+    lp = cfg.landscape
+    lines += [
+        "",
+        f"Landscapes: {lp.kp_points} x {lp.kd_points} cells of the cost over both boxes, one batched "
+        f"simulation per template; the phase-margin contours ({', '.join(f'{v:g}' for v in PM_CONTOURS)} "
+        f"deg) and the stability boundary from the nominal plant's margins on a grid of "
+        f"{lp.region_points - 1} steps over the deployable box and as many over both "
+        "(landscape_*.png, landscape_*.csv).",
+        "",
+        "## Tuning",
+        "",
+        *(
+            f"- {label}: {r.tuning.optimizer.n_evals} evaluations in {r.tuning.optimizer.n_iters} "
+            f"iterations ({r.tuning.failures} candidates stopped as failed), cost {_f(r.tuning.cost)}"
+            + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem == "deployable" else ".")
+            for label, r in res.rows.items()
+        ),
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _margins_csv(res: Table4V3Result) -> str:
+    fh = io.StringIO()
+    w = csv.writer(fh, lineterminator="\n")
+    w.writerow(["row", "problem", "joint", "case", "phase_margin_deg", "gain_margin_db", "ms", "stable"])
+    for r in res.rows.values():
+        m = r.worst()
+        for j in range(m["stable"].shape[0]):
+            for c, case in enumerate(CASES):
+                w.writerow(
+                    [
+                        r.row,
+                        r.problem,
+                        j + 1,
+                        case,
+                        repr(float(m["phase_margin"][j, c])),
+                        repr(float(m["gain_margin_db"][j, c])),
+                        repr(float(m["ms"][j, c])),
+                        bool(m["stable"][j, c]),
+                    ]
+                )
+    return fh.getvalue()
+
+
+def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -> None:
+    out, files = res.out_dir, res.files
+    rq = res.config.requirements.build()
+    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
+    files["table4_v3.md"] = atomic_write_text(out / "table4_v3.md", markdown(res))
+    files["margins.csv"] = atomic_write_text(out / "margins.csv", _margins_csv(res))
+    for row, key in TUNED.items():
+        atomic_write_text(out / f"landscape_{key}.csv", res.landscapes[row].to_frame().to_csv(index=False))
+    for r in res.rows.values():
+        key = f"{TUNED[r.row]}_{r.problem}"
+        atomic_write_json(
+            out / f"tuning_{key}.json",
+            r.tuning.as_dict()
+            | {
+                "box": [list(b) for b in r.box],
+                "convergence": dict(zip(("evals", "best"), r.tuning.convergence(), strict=True)),
+            },
+        )
+    atomic_write_json(
+        out / "metrics.json",
+        {
+            "experiment": res.config.experiment,
+            "rows": {
+                label: {
+                    "kp": r.gains[0],
+                    "kd": r.gains[1],
+                    "IAE": r.iae(),
+                    "cost": res.cost(r),
+                    "IAE_draws": r.draw_iae,
+                    "bound_distance": r.bound_distance(),
+                    "meets_requirements": r.meets(rq),
+                    "min_phase_margin_deg": float(r.worst()["phase_margin"].min()),
+                    "min_gain_margin_db": float(r.worst()["gain_margin_db"].min()),
+                    "max_ms": float(r.worst()["ms"].max()),
+                    "status": outcome(r.run),
+                }
+                for label, r in res.rows.items()
+            },
+            "price_IAE": price(res),
+            "requirements": rq.identity(),
+        },
+    )
+    if figures:
+        _figures(res, extra_formats)
+
+
+def _figures(res: Table4V3Result, extra_formats: tuple[str, ...]) -> None:
+    from armtune.plotting.requirements import plot_margin_landscape
+
+    out, files = res.out_dir, res.files
+    for row, key in TUNED.items():
+        m = res.margin_maps[row]
+        files[f"landscape_{key}"] = plot_margin_landscape(
+            res.landscapes[row],
+            out / f"landscape_{key}.png",
+            kp=m.kp,
+            kd=m.kd,
+            phase_margin=m.phase_margin,
+            stable=m.stable,
+            levels=PM_CONTOURS,
+            tuned={p: res.get(row, p).gains for p in PROBLEMS},
+            boxes={p: res.get(row, p).box for p in PROBLEMS},
+            title=f"{res.config.optimizer.cost} + torque-rate cost, {row} template; phase margin and "
+            "stability: the worst joint, inertia case and scheduler corner",
+            extra_formats=extra_formats,
+        )
+
+
+# --- runner and headline ------------------------------------------------------------------------
+def run_config(cfg: Table4V3Config, out: Path, resume: bool, note: Callable[[Any], None]) -> Table4V3Result:
+    """Table 4 v3 from its config file, with the runner's progress events."""
+    from armtune.results.runner import StepProgress
+
+    def progress(p: Table4Progress) -> None:
+        if p.stage.startswith("tuning"):
+            best = float(p.best) if np.isfinite(p.best) else None
+            note(
+                StepProgress(
+                    EXPERIMENT_ID,
+                    p.stage,
+                    f"{p.stage} ({cfg.optimizer.name})",
+                    p.iteration,
+                    p.iterations,
+                    best,
+                    "cost",
+                )
+            )
+            return
+        note(StepProgress(EXPERIMENT_ID, p.stage.split(" (")[0], p.stage))
+
+    return run_table4_v3(
+        out,
+        cfg,
+        resume=resume,
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+    )
+
+
+def summary(res: Table4V3Result, budget: str) -> Any:
+    """The headline: the tuned rows on both problems with their worst margins, the price of
+    deployability and the gains' distance to their boxes."""
+    from armtune.results.summary import Headline, Summary
+
+    cfg, rq = res.config, res.config.requirements.build()
+    rows, numbers = [], {}
+    for label, r in res.rows.items():
+        w = r.worst()
+        d = r.bound_distance()
+        rows.append(
+            (
+                r.row,
+                r.problem,
+                fmt(r.gains[0]),
+                fmt(r.gains[1]),
+                fmt(r.iae()),
+                fmt(float(r.draw_iae.mean())),
+                fmt(float(w["phase_margin"].min()), 3),
+                fmt(float(w["gain_margin_db"].min()), 3),
+                fmt(float(w["ms"].max()), 3),
+                "yes" if r.meets(rq) else "no",
+                f"{100 * float(d.min()):.1f} %",
+            )
+        )
+        numbers[label] = {
+            "kp": r.gains[0],
+            "kd": r.gains[1],
+            "IAE": r.iae(),
+            "min_phase_margin_deg": float(w["phase_margin"].min()),
+            "min_gain_margin_db": float(w["gain_margin_db"].min()),
+            "max_ms": float(w["ms"].max()),
+        }
+    p = price(res)
+    numbers["price_IAE"] = p
+    o, rb = cfg.optimizer, cfg.robust
+    notes = (
+        f"Realistic loop of table4-v2; {o.name}, population {o.population}, {o.iterations} iterations for "
+        f"every row. Deployable: PM >= {rq.phase_margin_min:g} deg, GM >= {rq.gain_margin_min:g} dB on every "
+        f"joint, inertia case, scheduler corner and robust draw ({rb.draws} draws, masses "
+        f"+-{100 * rb.mass_spread:g} %), hard constraints, box from the requirements. Margins: the worst "
+        "loop; bound distance: the nearer bound of the row's box, a fraction of its range.",
+        "The price of deployability in IAE (deployable over unconstrained, fixed 40 Hz order-2 filter): "
+        + "; ".join(f"{row} {v:.2f}x" for row, v in p.items())
+        + ".",
+    )
+    table = Headline(
+        "Table 4 v3: the tuned rows with and without the margin requirements",
+        (
+            "row",
+            "problem",
+            "Kp",
+            "Kd",
+            "IAE",
+            "IAE on draws",
+            "min PM [deg]",
+            "min GM [dB]",
+            "max Ms",
+            "meets",
+            "from bound",
+        ),
+        tuple(rows),
+        notes,
+    )
+    return Summary(
+        "table4-v3", cfg.experiment, "Table 4 v3: the deployable problem", budget, (table,), numbers
+    )

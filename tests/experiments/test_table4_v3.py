@@ -1,0 +1,134 @@
+"""Table 4 v3: registered beside v1 and v2; a small run whose deployable rows meet the margins on every
+joint, inertia case, scheduler corner and draw by python-control's margins of the same loops, whose
+tuned gains lie inside their boxes, and whose tables are byte-identical on a rerun."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import control
+from armtune.analysis.margins import LOWEST_THETA
+from armtune.analysis.requirements import _factor_corners
+from armtune.analysis.stability import CASES, LoopParameters, closed_loop_poles, linearise, loop_transfer
+from armtune.experiments.registry import experiment_names, get_experiment, shipped_config
+from armtune.experiments.table4_v3 import PROBLEMS, Table4V3Config, run_table4_v3, summary
+from armtune.experiments.table4_v2 import TUNED
+from armtune.sim.sensing import Sensing
+
+MOTION = {"kind": "sinusoid", "duration": 1.0, "amplitude": 0.2, "frequency": 0.5}
+SMALL = {
+    "motion": MOTION,
+    "optimizer": {"population": 6, "iterations": 2},
+    "robust": {"draws": 2},
+    "landscape": {"kp_points": 3, "kd_points": 3, "region_points": 9},
+    "output": {"figures": True, "svg": False},
+}
+#: Points of the dense grid python-control's margins are read on (as tests/analysis/test_margins.py).
+REFERENCE_POINTS = 3000
+
+
+def test_v3_is_registered_beside_v1_and_v2():
+    v3 = get_experiment("table4-v3")
+    assert v3.id == "table4-v3" and v3.slug == "table4-v3" and "table4-v3" in experiment_names()
+    assert get_experiment("table4").id == "table4-v1"
+    quick, full = shipped_config("table4-v3", "quick"), shipped_config("table4-v3", "full")
+    assert isinstance(full, Table4V3Config) and full == Table4V3Config(budget="full")
+    assert quick.optimizer.population < full.optimizer.population and quick.robust.draws < full.robust.draws
+    assert full.build().options.sensing == Sensing("difference", 40.0, 2, 2, 2e-3)
+    assert full.optimizer.name == "idbo-tuning"
+    assert (full.requirements.phase_margin_min, full.requirements.gain_margin_min) == (45.0, 6.0)
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    cfg = Table4V3Config.model_validate(SMALL)
+    return cfg, run_table4_v3(tmp_path_factory.mktemp("v3a"), cfg)
+
+
+def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
+    """python-control's (GM [ratio], PM [deg]) of the exact response on a dense grid."""
+    om = np.geomspace(LOWEST_THETA / dt, (1.0 - 1e-9) * math.pi / dt, REFERENCE_POINTS)
+    mag, phase, _ = control.frequency_response(L, om)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, *_ = control.stability_margins((mag, np.degrees(phase), om))
+    return float(gm), float(pm)
+
+
+def test_deployable_rows_meet_the_margins_by_python_control(small):
+    cfg, res = small
+    sc = res.scenario
+    loop = LoopParameters.from_sensing(sc.options.sensing, sc.dt)
+    from armtune.tuning.robust import RobustScenario
+
+    plants = RobustScenario(sc, cfg.robust.build(cfg.disturbance.preset)).plants
+    assert len(plants) == 2 and plants[0] is not plants[1]
+    for row in TUNED:
+        r = res.get(row, "deployable")
+        assert r.tuning.feasible and r.meets(cfg.requirements.build())
+        ctrl = r.tuning.controller
+        kp, kd = ctrl.gains(sc.nominal.n)
+        worst_pm, worst_gm = np.inf, np.inf
+        for plant in plants:
+            lin = linearise(plant, sc.reference, ctrl, nominal=sc.nominal)
+            for fp, fd in _factor_corners(ctrl):
+                for j in range(lin.n):
+                    for case in CASES:
+                        joint = lin.joint(j, case)
+                        p, d = kp[j] * fp, kd[j] * fd
+                        assert np.abs(closed_loop_poles(p, d, joint, loop, lin.law)).max() < 1.0
+                        gm, pm = _python_control(loop_transfer(p, d, joint, loop, lin.law), loop.dt)
+                        worst_pm = min(worst_pm, pm)
+                        worst_gm = min(worst_gm, abs(20.0 * math.log10(gm)))
+        assert worst_pm >= 45.0 and worst_gm >= 6.0, (row, worst_pm, worst_gm)
+        # the experiment's own worst margins are python-control's
+        w = r.worst()
+        assert float(w["phase_margin"].min()) == pytest.approx(worst_pm, rel=1e-5)
+        assert float(w["gain_margin_db"].min()) == pytest.approx(worst_gm, rel=1e-5)
+
+
+def test_tuned_gains_lie_inside_their_boxes_and_the_box_is_the_requirements(small):
+    cfg, res = small
+    from armtune.tuning.default_box import requirement_box
+    from armtune.tuning.robust import RobustScenario
+
+    plants = RobustScenario(res.scenario, cfg.robust.build(cfg.disturbance.preset)).plants
+    for row in TUNED:
+        for problem in PROBLEMS:
+            r = res.get(row, problem)
+            lo = np.array([b[0] for b in r.box])
+            hi = np.array([b[1] for b in r.box])
+            x = np.asarray(r.gains)
+            assert np.all(np.minimum(x - lo, hi - x) / (hi - lo) >= 0.02), (row, problem, x, r.box)
+        d = res.get(row, "deployable")
+        template = d.tuning.controller.with_gains(1.0, 1.0)
+        assert d.box == requirement_box(res.scenario, template, cfg.requirements.build(), plants=plants)
+    assert res.get("best fixed PD", "unconstrained").box == cfg.optimizer.box
+
+
+def test_rows_are_what_they_say(small):
+    cfg, res = small
+    sc = res.scenario
+    labels = list(res.rows)
+    again = sc.simulate([res.rows[k].tuning.controller for k in labels], stability=False)
+    for i, k in enumerate(labels):
+        np.testing.assert_array_equal(again.metric("IAE")[i], res.rows[k].run.metric("IAE")[0])
+    for row in TUNED:
+        u, d = res.get(row, "unconstrained"), res.get(row, "deployable")
+        assert u.tuning.requirements is None and d.tuning.requirements is not None
+        assert d.tuning.robustness is not None and d.tuning.robustness.draws == 2
+    s = summary(res, "quick")
+    assert s.id == "table4-v3" and len(s.tables[0].rows) == 4
+    for name in ("table4_v3.md", "margins.csv", "metrics.json", "landscape_pd.png", "landscape_fuzzy.png"):
+        assert (res.out_dir / name).is_file(), name
+
+
+def test_tables_are_byte_identical_on_a_rerun(small, tmp_path):
+    cfg, res = small
+    again = run_table4_v3(tmp_path, cfg, figures=False)
+    for name in ("table4_v3.md", "margins.csv", "landscape_pd.csv", "landscape_fuzzy.csv"):
+        assert (again.out_dir / name).read_bytes() == (res.out_dir / name).read_bytes(), name
