@@ -15,8 +15,8 @@ from armtune.analysis.margins import LOWEST_THETA
 from armtune.analysis.requirements import _factor_corners
 from armtune.analysis.stability import CASES, LoopParameters, closed_loop_poles, linearise, loop_transfer
 from armtune.experiments.registry import experiment_names, get_experiment, shipped_config
-from armtune.experiments.table4_v3 import PROBLEMS, Table4V3Config, run_table4_v3, summary
 from armtune.experiments.table4_v2 import TUNED
+from armtune.experiments.table4_v3 import PROBLEMS, Table4V3Config, run_table4_v3, summary
 from armtune.sim.sensing import Sensing
 
 MOTION = {"kind": "sinusoid", "duration": 1.0, "amplitude": 0.2, "frequency": 0.5}
@@ -49,6 +49,16 @@ def small(tmp_path_factory):
     return cfg, run_table4_v3(tmp_path_factory.mktemp("v3a"), cfg)
 
 
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    """The shipped quick config (the 10 s circle, population 8, 4 iterations, 2 draws)."""
+    cfg = shipped_config("table4-v3", "quick")
+    return cfg, run_table4_v3(tmp_path_factory.mktemp("v3q"), cfg, figures=False)
+
+
+RUNS = [pytest.param("small"), pytest.param("quick", marks=pytest.mark.slow)]
+
+
 def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
     """python-control's (GM [ratio], PM [deg]) of the exact response on a dense grid."""
     om = np.geomspace(LOWEST_THETA / dt, (1.0 - 1e-9) * math.pi / dt, REFERENCE_POINTS)
@@ -59,8 +69,9 @@ def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
     return float(gm), float(pm)
 
 
-def test_deployable_rows_meet_the_margins_by_python_control(small):
-    cfg, res = small
+@pytest.mark.parametrize("run", RUNS)
+def test_deployable_rows_meet_the_margins_by_python_control(run, request):
+    cfg, res = request.getfixturevalue(run)
     sc = res.scenario
     loop = LoopParameters.from_sensing(sc.options.sensing, sc.dt)
     from armtune.tuning.robust import RobustScenario
@@ -91,12 +102,9 @@ def test_deployable_rows_meet_the_margins_by_python_control(small):
         assert float(w["gain_margin_db"].min()) == pytest.approx(worst_gm, rel=1e-5)
 
 
-def test_tuned_gains_lie_inside_their_boxes_and_the_box_is_the_requirements(small):
-    cfg, res = small
-    from armtune.tuning.default_box import requirement_box
-    from armtune.tuning.robust import RobustScenario
-
-    plants = RobustScenario(res.scenario, cfg.robust.build(cfg.disturbance.preset)).plants
+@pytest.mark.slow
+def test_shipped_quick_tuned_gains_lie_inside_their_boxes(quick):
+    _, res = quick
     for row in TUNED:
         for problem in PROBLEMS:
             r = res.get(row, problem)
@@ -104,6 +112,18 @@ def test_tuned_gains_lie_inside_their_boxes_and_the_box_is_the_requirements(smal
             hi = np.array([b[1] for b in r.box])
             x = np.asarray(r.gains)
             assert np.all(np.minimum(x - lo, hi - x) / (hi - lo) >= 0.02), (row, problem, x, r.box)
+            assert np.all(r.bound_distance() >= 0.02)
+        assert res.get(row, "deployable").meets(res.config.requirements.build())
+        assert not res.get(row, "unconstrained").meets(res.config.requirements.build())
+
+
+def test_the_deployable_box_is_the_requirements(small):
+    cfg, res = small
+    from armtune.tuning.default_box import requirement_box
+    from armtune.tuning.robust import RobustScenario
+
+    plants = RobustScenario(res.scenario, cfg.robust.build(cfg.disturbance.preset)).plants
+    for row in TUNED:
         d = res.get(row, "deployable")
         template = d.tuning.controller.with_gains(1.0, 1.0)
         assert d.box == requirement_box(res.scenario, template, cfg.requirements.build(), plants=plants)
@@ -111,12 +131,11 @@ def test_tuned_gains_lie_inside_their_boxes_and_the_box_is_the_requirements(smal
 
 
 def test_rows_are_what_they_say(small):
-    cfg, res = small
+    _, res = small
     sc = res.scenario
-    labels = list(res.rows)
-    again = sc.simulate([res.rows[k].tuning.controller for k in labels], stability=False)
-    for i, k in enumerate(labels):
-        np.testing.assert_array_equal(again.metric("IAE")[i], res.rows[k].run.metric("IAE")[0])
+    for k, r in res.rows.items():
+        again = sc.simulate([r.tuning.controller], stability=False)
+        np.testing.assert_array_equal(again.metric("IAE")[0], r.run.metric("IAE")[0], err_msg=k)
     for row in TUNED:
         u, d = res.get(row, "unconstrained"), res.get(row, "deployable")
         assert u.tuning.requirements is None and d.tuning.requirements is not None

@@ -33,7 +33,8 @@ SHARES = {
     "table4": 0.16,
     "montecarlo": 0.16,
     "tuners": 0.12,
-    "table4-v2": 0.10,
+    "table4-v2": 0.05,
+    "table4-v3": 0.05,
     "ilc": 0.06,
 }
 
@@ -122,6 +123,7 @@ test_table4_config_mutated_one_key = _test("table4")
 test_montecarlo_config_mutated_one_key = _test("montecarlo")
 test_tuners_config_mutated_one_key = _test("tuners")
 test_table4_v2_config_mutated_one_key = _test("table4-v2")
+test_table4_v3_config_mutated_one_key = _test("table4-v3")
 test_ilc_config_mutated_one_key = _test("ilc")
 
 

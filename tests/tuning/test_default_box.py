@@ -71,3 +71,68 @@ def test_per_joint_tuning_of_the_panda_in_the_default_box_ends_interior_and_meet
     assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
     lo, hi = space.for_requirements(sc, Requirements()).bounds(arm.n)
     assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
+
+
+def _ideal_panda():
+    """The Panda of the vendor zoo on a short via-point motion, the paper's ideal sensing."""
+    from armtune.motion import via_point_spline
+    from armtune.robot.library import load_robot
+    from armtune.sim.scenario import Scenario
+
+    from ..helpers import rough_disturbance
+    from ..robot._vendor import ARMS
+
+    spec = ARMS["panda"]
+    arm = load_robot(spec.file, armature=0.05, **spec.kwargs())
+    ready = np.array(spec.ready)
+    points = np.stack([ready, ready + 0.2 * np.array([1, -1, 1, 1, -1, 1, 1]), ready])
+    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
+    dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
+    plant = arm.replace(viscous=np.full(arm.n, 1.0), coulomb=np.full(arm.n, 0.05))
+    return Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
+
+
+def _ideal_xarm6():
+    """The paper's scenario: Table 4's circle, plant and disturbance, ideal sensing."""
+    from armtune.experiments.table4 import Table4Config
+
+    return Table4Config().build()
+
+
+def test_the_ideal_loops_box_is_derived_and_resolved_by_the_step():
+    """On a loop without delay or filter the margins allow gains the step cannot resolve: the derived
+    box shrinks until it does, instead of falling back to the template's [0, 200]^2."""
+    from armtune.analysis.stepcheck import LOOP_LIMIT, loop_modes, path_inertia
+
+    sc = _ideal_xarm6()
+    assert sc.options.sensing.delay == 0 and sc.options.sensing.velocity_cutoff == 0.0
+    space = GainSpace(ComputedTorquePD(), per_joint=True).for_requirements(sc, Requirements())
+    assert space.kp_bounds[1] > 1000.0 and space.joint_upper is not None
+    _, hi = space.bounds(6)
+    step = (
+        path_inertia(sc.plants[0], sc.reference),
+        path_inertia(sc.nominal, sc.reference),
+        sc.plants[0].viscous,
+    )
+    # the upper corner of every joint resolves, and 1 % beyond it some joint does not
+    corner = ComputedTorquePD(kp=hi[:6].copy(), kd=hi[6:].copy())
+    assert np.all(loop_modes(corner, *step) * sc.dt <= LOOP_LIMIT)
+    past = ComputedTorquePD(kp=1.01 * hi[:6], kd=1.01 * hi[6:])
+    assert np.any(loop_modes(past, *step) * sc.dt > LOOP_LIMIT)
+    sc.check_step([space.decode(hi, 6)], stability=False)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("arm", ["xarm6", "panda"])
+def test_per_joint_tuning_on_the_ideal_loop_with_the_defaults_ends_interior(arm):
+    sc = _ideal_xarm6() if arm == "xarm6" else _ideal_panda()
+    n = sc.nominal.n
+    space = GainSpace(ComputedTorquePD(), per_joint=True)
+    res = tune(sc, space, rng=np.random.default_rng(1))
+    assert res.feasible
+    m = LoopRequirements(Requirements(), sc, space.template).margins([res.controller])
+    assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
+    derived = space.for_requirements(sc, Requirements())
+    lo, hi = derived.bounds(n)
+    assert derived.kp_bounds[1] > 200.0
+    assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, (res.x, hi)

@@ -213,13 +213,21 @@ def requirement_box(
 
 
 def _resolved(checks: LoopRequirements, step: Any, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
-    """Per joint, the largest factor ``s`` in (0, 1] at which the gains ``s kp``, ``s kd`` (n,) give a
-    closed loop the simulation step resolves (``|lambda| dt <= LOOP_LIMIT``, bisected to
-    ``BISECTIONS`` steps from below), shape (n,)."""
+    """Per joint, the largest factor ``s`` in (0, 1] at which the step resolves every closed loop of
+    the box ``[0, s kp] x [0, s kd]`` (``|lambda| dt <= LOOP_LIMIT``; bisected to ``4 BISECTIONS``
+    steps from below), shape (n,).
+
+    The fastest root of ``s^2 + a s + k`` grows with ``a``, and over ``k`` is largest at ``k = 0``
+    (overdamped) or at the largest ``k``: the box's two corners at its largest Kd bound all its loops.
+    """
     template, dt = checks.template, checks.loop.dt
+    zero = np.zeros(checks.n)
 
     def ok(s: np.ndarray) -> np.ndarray:
-        fast = loop_modes(template.with_gains(s * kp, s * kd), *step)
+        fast = np.maximum(
+            loop_modes(template.with_gains(s * kp, s * kd), *step),
+            loop_modes(template.with_gains(zero.copy(), s * kd), *step),
+        )
         return np.asarray(fast * dt <= LOOP_LIMIT)
 
     one = np.ones(checks.n)

@@ -207,6 +207,7 @@ class GainSpace:
         upper = None
         if self.per_joint and self.defaulted == ("kp", "kd"):
             upper = (tuple(map(float, joints[0])), tuple(map(float, joints[1])))
+            kp, kd = (0.0, max(upper[0])), (0.0, max(upper[1]))
         out = dataclasses.replace(
             self,
             kp_bounds=kp if "kp" in self.defaulted else self.kp_bounds,
