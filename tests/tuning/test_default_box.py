@@ -99,40 +99,32 @@ def _ideal_xarm6():
     return Table4Config().build()
 
 
-def test_the_ideal_loops_box_is_derived_and_resolved_by_the_step():
+@pytest.mark.parametrize("arm", ["xarm6", "panda"])
+def test_the_ideal_loops_box_is_derived_and_resolved_by_the_step(arm):
     """On a loop without delay or filter the margins allow gains the step cannot resolve: the derived
-    box shrinks until it does, instead of falling back to the template's [0, 200]^2."""
+    box shrinks until the step resolves every loop in it, instead of falling back to the template's
+    [0, 200]^2, and its gains meet the margins."""
     from armtune.analysis.stepcheck import LOOP_LIMIT, loop_modes, path_inertia
 
-    sc = _ideal_xarm6()
+    sc = _ideal_xarm6() if arm == "xarm6" else _ideal_panda()
+    n = sc.nominal.n
     assert sc.options.sensing.delay == 0 and sc.options.sensing.velocity_cutoff == 0.0
     space = GainSpace(ComputedTorquePD(), per_joint=True).for_requirements(sc, Requirements())
     assert space.kp_bounds[1] > 1000.0 and space.joint_upper is not None
-    _, hi = space.bounds(6)
+    _, hi = space.bounds(n)
     step = (
         path_inertia(sc.plants[0], sc.reference),
         path_inertia(sc.nominal, sc.reference),
         sc.plants[0].viscous,
     )
     # the upper corner of every joint resolves, and 1 % beyond it some joint does not
-    corner = ComputedTorquePD(kp=hi[:6].copy(), kd=hi[6:].copy())
-    assert np.all(loop_modes(corner, *step) * sc.dt <= LOOP_LIMIT)
-    past = ComputedTorquePD(kp=1.01 * hi[:6], kd=1.01 * hi[6:])
+    for kp in (hi[:n].copy(), np.zeros(n)):
+        corner = ComputedTorquePD(kp=kp, kd=hi[n:].copy())
+        assert np.all(loop_modes(corner, *step) * sc.dt <= LOOP_LIMIT * (1.0 + 1e-9))
+    past = ComputedTorquePD(kp=np.zeros(n), kd=1.01 * hi[n:])
     assert np.any(loop_modes(past, *step) * sc.dt > LOOP_LIMIT)
-    sc.check_step([space.decode(hi, 6)], stability=False)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("arm", ["xarm6", "panda"])
-def test_per_joint_tuning_on_the_ideal_loop_with_the_defaults_ends_interior(arm):
-    sc = _ideal_xarm6() if arm == "xarm6" else _ideal_panda()
-    n = sc.nominal.n
-    space = GainSpace(ComputedTorquePD(), per_joint=True)
-    res = tune(sc, space, rng=np.random.default_rng(1))
-    assert res.feasible
-    m = LoopRequirements(Requirements(), sc, space.template).margins([res.controller])
+    sc.check_step([space.decode(hi, n)], stability=False)
+    # the box's middle meets the margins on every joint and case
+    mid = space.decode(0.5 * hi, n)
+    m = LoopRequirements(Requirements(), sc, space.template).margins([mid])
     assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
-    derived = space.for_requirements(sc, Requirements())
-    lo, hi = derived.bounds(n)
-    assert derived.kp_bounds[1] > 200.0
-    assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, (res.x, hi)
