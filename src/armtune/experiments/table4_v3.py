@@ -451,6 +451,11 @@ def _f(x: float, digits: int = 4) -> str:
     return fmt(x, digits, nan="nan")
 
 
+def _worst(w: dict[str, np.ndarray], key: str) -> str:
+    """The smallest margin of a row's loops, or "unstable" where some closed loop is."""
+    return _f(float(w[key].min()), 3) if w["stable"].all() else "unstable"
+
+
 def markdown(res: Table4V3Result) -> str:
     """table4_v3.md: the tuned rows on both problems, the price of deployability, the gains against
     their boxes, and the margins per joint and inertia case."""
@@ -488,8 +493,8 @@ def markdown(res: Table4V3Result) -> str:
         lines.append(
             f"| {r.row} | {r.problem} | {_f(r.gains[0])} | {_f(r.gains[1])} | {_f(r.iae())} | "
             f"{_f(float(r.run.metric('torque_rate_sq')[0]))} | {_f(res.cost(r))} | "
-            f"{_f(float(r.draw_iae.mean()))} | {_f(float(w['phase_margin'].min()), 3)} | "
-            f"{_f(float(w['gain_margin_db'].min()), 3)} | {_f(float(w['ms'].max()), 3)} | "
+            f"{_f(float(r.draw_iae.mean()))} | {_worst(w, 'phase_margin')} | "
+            f"{_worst(w, 'gain_margin_db')} | {_f(float(w['ms'].max()), 3)} | "
             f"{'yes' if r.meets(rq.build()) else '**no**'} | {outcome(r.run)} |"
         )
     p = price(res)
@@ -701,8 +706,8 @@ def summary(res: Table4V3Result, budget: str) -> Any:
                 fmt(r.gains[1]),
                 fmt(r.iae()),
                 fmt(float(r.draw_iae.mean())),
-                fmt(float(w["phase_margin"].min()), 3),
-                fmt(float(w["gain_margin_db"].min()), 3),
+                fmt(float(w["phase_margin"].min()), 3) if w["stable"].all() else "unstable",
+                fmt(float(w["gain_margin_db"].min()), 3) if w["stable"].all() else "unstable",
                 fmt(float(w["ms"].max()), 3),
                 "yes" if r.meets(rq) else "no",
                 f"{100 * float(d.min()):.1f} %",
