@@ -16,7 +16,15 @@ from armtune.analysis.requirements import _factor_corners
 from armtune.analysis.stability import CASES, LoopParameters, closed_loop_poles, linearise, loop_transfer
 from armtune.experiments.registry import experiment_names, get_experiment, shipped_config
 from armtune.experiments.table4_v2 import TUNED
-from armtune.experiments.table4_v3 import PROBLEMS, Table4V3Config, run_table4_v3, summary
+from armtune.experiments.table4_v3 import (
+    DEPLOYABLE,
+    FILTERED,
+    PROBLEMS,
+    UNCONSTRAINED,
+    Table4V3Config,
+    run_table4_v3,
+    summary,
+)
 from armtune.sim.sensing import Sensing
 
 MOTION = {"kind": "sinusoid", "duration": 1.0, "amplitude": 0.2, "frequency": 0.5}
@@ -56,9 +64,6 @@ def quick(tmp_path_factory):
     return cfg, run_table4_v3(tmp_path_factory.mktemp("v3q"), cfg, figures=False)
 
 
-RUNS = [pytest.param("small"), pytest.param("quick", marks=pytest.mark.slow)]
-
-
 def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
     """python-control's (GM [ratio], PM [deg]) of the exact response on a dense grid."""
     om = np.geomspace(LOWEST_THETA / dt, (1.0 - 1e-9) * math.pi / dt, REFERENCE_POINTS)
@@ -69,17 +74,24 @@ def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
     return float(gm), float(pm)
 
 
-@pytest.mark.parametrize("run", RUNS)
-def test_deployable_rows_meet_the_margins_by_python_control(run, request):
+@pytest.mark.parametrize(
+    ("run", "problem"),
+    [
+        pytest.param("small", DEPLOYABLE, id="small-fixed-filter"),
+        pytest.param("quick", DEPLOYABLE, id="quick-fixed-filter", marks=pytest.mark.slow),
+        pytest.param("quick", FILTERED, id="quick-tuned-filter", marks=pytest.mark.slow),
+    ],
+)
+def test_deployable_rows_meet_the_margins_by_python_control(run, problem, request):
     cfg, res = request.getfixturevalue(run)
     sc = res.scenario
-    loop = LoopParameters.from_sensing(sc.options.sensing, sc.dt)
     from armtune.tuning.robust import RobustScenario
 
     plants = RobustScenario(sc, cfg.robust.build(cfg.disturbance.preset)).plants
     assert len(plants) == 2 and plants[0] is not plants[1]
     for row in TUNED:
-        r = res.get(row, "deployable")
+        r = res.get(row, problem)
+        loop = LoopParameters.from_sensing(r.sensing, sc.dt)
         assert r.tuning.feasible and r.meets(cfg.requirements.build())
         ctrl = r.tuning.controller
         kp, kd = ctrl.gains(sc.nominal.n)
@@ -108,13 +120,14 @@ def test_shipped_quick_tuned_gains_lie_inside_their_boxes(quick):
     for row in TUNED:
         for problem in PROBLEMS:
             r = res.get(row, problem)
-            lo = np.array([b[0] for b in r.box])
-            hi = np.array([b[1] for b in r.box])
+            lo = np.array([b[0] for b in r.box[:2]])
+            hi = np.array([b[1] for b in r.box[:2]])
             x = np.asarray(r.gains)
-            assert np.all(np.minimum(x - lo, hi - x) / (hi - lo) >= 0.02), (row, problem, x, r.box)
-            assert np.all(r.bound_distance() >= 0.02)
-        assert res.get(row, "deployable").meets(res.config.requirements.build())
-        assert not res.get(row, "unconstrained").meets(res.config.requirements.build())
+            assert np.all((np.minimum(x - lo, hi - x) / (hi - lo))[:2] >= 0.02), (row, problem, x, r.box)
+            assert np.all(r.bound_distance()[:2] >= 0.02)
+        assert res.get(row, DEPLOYABLE).meets(res.config.requirements.build())
+        assert res.get(row, FILTERED).meets(res.config.requirements.build())
+        assert not res.get(row, UNCONSTRAINED).meets(res.config.requirements.build())
 
 
 def test_the_deployable_box_is_the_requirements(small):
@@ -124,24 +137,28 @@ def test_the_deployable_box_is_the_requirements(small):
 
     plants = RobustScenario(res.scenario, cfg.robust.build(cfg.disturbance.preset)).plants
     for row in TUNED:
-        d = res.get(row, "deployable")
+        d = res.get(row, DEPLOYABLE)
         template = d.tuning.controller.with_gains(1.0, 1.0)
         assert d.box == requirement_box(res.scenario, template, cfg.requirements.build(), plants=plants)
-    assert res.get("best fixed PD", "unconstrained").box == cfg.optimizer.box
+    assert res.get("best fixed PD", UNCONSTRAINED).box == cfg.optimizer.box
+    f = res.get("best fixed PD", FILTERED)
+    assert f.box[2] == tuple(cfg.filter.cutoff_bounds) and f.tuning.x.shape == (3,)
+    assert f.cutoff == pytest.approx(f.tuning.x[2], rel=1e-15)
 
 
 def test_rows_are_what_they_say(small):
     _, res = small
     sc = res.scenario
+    assert set(res.rows) == {f"{row}, {p}" for row in TUNED for p in PROBLEMS}
     for k, r in res.rows.items():
-        again = sc.simulate([r.tuning.controller], stability=False)
+        again = sc.simulate([r.tuning.controller], stability=False, sensing=[r.sensing])
         np.testing.assert_array_equal(again.metric("IAE")[0], r.run.metric("IAE")[0], err_msg=k)
     for row in TUNED:
-        u, d = res.get(row, "unconstrained"), res.get(row, "deployable")
+        u, d = res.get(row, UNCONSTRAINED), res.get(row, DEPLOYABLE)
         assert u.tuning.requirements is None and d.tuning.requirements is not None
         assert d.tuning.robustness is not None and d.tuning.robustness.draws == 2
     s = summary(res, "quick")
-    assert s.id == "table4-v3" and len(s.tables[0].rows) == 4
+    assert s.id == "table4-v3" and len(s.tables[0].rows) == 6
     for name in ("table4_v3.md", "margins.csv", "metrics.json", "landscape_pd.png", "landscape_fuzzy.png"):
         assert (res.out_dir / name).is_file(), name
 

@@ -82,3 +82,19 @@ def test_bad_tuning_sections_fail_in_one_line(tmp_path, tuning, message):
         read_tune_file(path)
     text = str(err.value)
     assert message in text and str(path) in text and "\n" not in text
+
+
+def test_a_table4_v3_file_tunes_its_arm_and_names_the_sections_it_does_not_use(tmp_path):
+    """Any experiment file's scenario sections tune the arm: a table4-v3 file's own [requirements] and
+    [robust] are named as not used (the tuning's requirements are the [tuning] section's)."""
+    extra = "[requirements]\nphase_margin_min = 50.0\n\n[robust]\ndraws = 2\n\n"
+    path = vendor_file(tmp_path, "ur5", "population = 4\nbudget = 8\n", extra=extra)
+    path.write_text(path.read_text().replace('experiment = "table4-v2"', 'experiment = "table4-v3"'))
+    out = tmp_path / "out"
+    res = tune_file(path, out, figures=False)
+    assert set(res.ignored) == {"experiment", "optimizer", "requirements", "robust"}
+    gains = json.loads((out / "gains.json").read_text(), parse_constant=_no_constants)
+    assert gains["requirements"]["phase_margin_min_deg"] == 45.0
+    assert list(gains["gains"]) == list(res.scenario.nominal.joint_names)
+    md = (out / "tune.md").read_text()
+    assert "paper" not in md.lower() and "requirements, robust" in md

@@ -22,6 +22,7 @@ stability boundary and the tuned points.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -57,14 +58,20 @@ from armtune.sim.scenario import (
     ScenarioConfig,
     SimulationSection,
 )
+from armtune.sim.sensing import Sensing
 from armtune.tuning.default_box import requirement_box
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
 from armtune.tuning.robust import Robustness, RobustScenario
+from armtune.tuning.velocity_filter import FilterDesign
 
 EXPERIMENT_ID = "table4-v3"
-#: The two problems every tuned row is solved on.
-PROBLEMS = ("unconstrained", "deployable")
+#: The problems every tuned row is solved on: the cost alone, the requirements with the fixed filter,
+#: and the requirements with the velocity filter's cutoff tuned jointly (when ``[filter] enabled``).
+UNCONSTRAINED, DEPLOYABLE, FILTERED = "unconstrained", "deployable", "deployable, filter tuned"
+PROBLEMS = (UNCONSTRAINED, DEPLOYABLE, FILTERED)
+#: The problems' names in the files written (``tuning_<row>_<key>.json``).
+FILE_KEYS = {UNCONSTRAINED: "unconstrained", DEPLOYABLE: "deployable", FILTERED: "filter"}
 #: The phase-margin contours of the landscape figures [deg].
 PM_CONTOURS = (30.0, 45.0, 60.0)
 
@@ -72,6 +79,7 @@ __all__ = [
     "EXPERIMENT_ID",
     "PM_CONTOURS",
     "PROBLEMS",
+    "FilterSection",
     "MarginMap",
     "OptimizerV3Section",
     "RequirementsSection",
@@ -125,10 +133,48 @@ class RobustSection(Section):
         0.1, description="relative +- spread of every link mass"
     )
     seed: NonNegativeInt = Field(0, description="seed of the draws (draw 0's disturbance: the scenario's)")
+    payload_mass: Range | None = Field(None, description="range of a flange point-mass payload [kg]")
+    payload_offset: Range | None = Field(
+        None, description="range of the payload's distance from the flange along its z axis [m]"
+    )
+    delay: list[NonNegativeInt] | None = Field(
+        None, min_length=2, max_length=2, description="range of the control delay [samples]"
+    )
+    actuator_tau: Range | None = Field(None, description="range of the actuator lag's time constant [s]")
+    friction_scale: Range | None = Field(None, description="range of the factor on the plant's friction")
 
     def build(self, preset: str) -> Robustness:
         """The :class:`~armtune.tuning.robust.Robustness` of this section with the scenario's preset."""
-        return Robustness(self.draws, self.mass_spread, preset, self.seed, "mean")
+
+        def pair(v: Any) -> Any:
+            return None if v is None else tuple(v)
+
+        return Robustness(
+            self.draws,
+            self.mass_spread,
+            preset,
+            self.seed,
+            "mean",
+            payload_mass=pair(self.payload_mass),
+            payload_offset=pair(self.payload_offset),
+            delay=pair(self.delay),
+            actuator_tau=pair(self.actuator_tau),
+            friction_scale=pair(self.friction_scale),
+        )
+
+
+class FilterSection(Section):
+    """The velocity filter's cutoff tuned jointly with the gains (the third deployable problem)."""
+
+    enabled: bool = Field(True, description="also tune each row with the filter's cutoff as a variable")
+    cutoff_bounds: Range = Field([5.0, 150.0], description="search interval of the cutoff [Hz]")
+    noise_weight: NonNegativeFloat = Field(
+        1e-3, description="weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in the cost"
+    )
+
+    def build(self, order: int) -> FilterDesign:
+        """The :class:`~armtune.tuning.velocity_filter.FilterDesign` at the scenario's filter order."""
+        return FilterDesign(tuple(self.cutoff_bounds), order, self.noise_weight)  # type: ignore[arg-type]
 
 
 class MarginLandscapeSection(LandscapeSection):
@@ -137,6 +183,9 @@ class MarginLandscapeSection(LandscapeSection):
     region_points: Annotated[int, Field(ge=5, le=201)] = Field(
         61, description="points per axis of the (cheap, linear) margin grid of the contours"
     )
+
+
+Range = Annotated[list[Annotated[float, Field(ge=0, allow_inf_nan=False)]], Field(min_length=2, max_length=2)]
 
 
 def _realistic() -> SimulationSection:
@@ -157,6 +206,7 @@ class Table4V3Config(ScenarioConfig, ExperimentConfigFile):
     optimizer: OptimizerV3Section = Field(default_factory=OptimizerV3Section)
     requirements: RequirementsSection = Field(default_factory=RequirementsSection)
     robust: RobustSection = Field(default_factory=RobustSection)
+    filter: FilterSection = Field(default_factory=FilterSection)
     landscape: MarginLandscapeSection = Field(default_factory=MarginLandscapeSection)
 
     @field_validator("experiment")
@@ -191,15 +241,18 @@ class TunedRow:
         Its IAE on each robust draw [rad s].
     margins : Margins
         Its loops' margins, fields of shape (F, K, n, 3): scheduler corners, draws, joints, cases.
+    sensing : Sensing
+        The loop it runs (the scenario's, or with the tuned filter cutoff).
     """
 
     row: str
     problem: str
     tuning: TuningResult
-    box: tuple[tuple[float, float], tuple[float, float]]
+    box: tuple[tuple[float, float], ...]
     run: SimulationResult
     draw_iae: np.ndarray
     margins: Margins
+    sensing: Sensing
 
     @property
     def label(self) -> str:
@@ -233,9 +286,15 @@ class TunedRow:
             and (w["gain_margin_db"] >= requirements.gain_margin_min).all()
         )
 
+    @property
+    def cutoff(self) -> float:
+        """The velocity filter's cutoff [Hz] (tuned, or the scenario's)."""
+        return float(self.sensing.velocity_cutoff)
+
     def bound_distance(self) -> np.ndarray:
-        """Each tuned gain's distance to the nearer bound of its box, a fraction of the range (2,)."""
-        return bound_distance(self.gains, self.box)
+        """Each tuned variable's distance to the nearer bound of its box, a fraction of the range
+        (Kp, Kd and, with a tuned filter, the cutoff)."""
+        return bound_distance(self.tuning.x, self.box)
 
 
 @dataclass(frozen=True, eq=False)
@@ -332,9 +391,9 @@ def preflight(cfg: Table4V3Config) -> Scenario:
     return scenario
 
 
-def price(res: Table4V3Result) -> dict[str, float]:
-    """Per tuned row: the deployable row's IAE over the unconstrained one's, on the scenario's own plant."""
-    return {row: res.get(row, "deployable").iae() / res.get(row, "unconstrained").iae() for row in TUNED}
+def price(res: Table4V3Result, problem: str = DEPLOYABLE) -> dict[str, float]:
+    """Per tuned row: the IAE on ``problem`` over the unconstrained one's, on the scenario's own plant."""
+    return {row: res.get(row, problem).iae() / res.get(row, UNCONSTRAINED).iae() for row in TUNED}
 
 
 def run_table4_v3(
@@ -379,19 +438,24 @@ def run_table4_v3(
     cost = o.build_cost()
     rq = cfg.requirements.build()
     draws = RobustScenario(scenario, cfg.robust.build(cfg.disturbance.preset))
-    rows: dict[str, TunedRow] = {}
-    checks: dict[str, LoopRequirements] = {}
+    base = scenario.options.sensing
+    problems = PROBLEMS if cfg.filter.enabled else PROBLEMS[:2]
+    design = cfg.filter.build(base.velocity_order) if cfg.filter.enabled else None
+    found: dict[str, tuple[TuningResult, Any, Sensing]] = {}
     for row, key in TUNED.items():
-        checks[key] = LoopRequirements(rq, scenario, templates[key], draws.plants)
-        for problem in PROBLEMS:
+        for problem in problems:
             label = f"{row}, {problem}"
-            deployable = problem == "deployable"
-            if deployable:
+            constrained = problem != UNCONSTRAINED
+            filtered = problem == FILTERED
+            box: tuple[tuple[float, float], ...] = o.box
+            if constrained:
                 note(Table4Progress(f"box of {label} (requirements on {draws.draws} draws)"))
-                box = requirement_box(scenario, templates[key], rq, plants=draws.plants)
-            else:
-                box = o.box
-            ckpt = out / "checkpoint" / f"tuning_{key}_{problem}.json"
+                fastest = scenario  # the derived box of a tuned filter: at its highest cutoff, the most phase
+                if filtered and design is not None:
+                    top = dataclasses.replace(base, velocity_cutoff=design.cutoff_bounds[1])
+                    fastest = scenario.with_options(sensing=top)
+                box = requirement_box(fastest, templates[key], rq, plants=draws.plants)
+            ckpt = out / "checkpoint" / f"tuning_{key}_{FILE_KEYS[problem]}.json"
 
             def on_iteration(info: Any, label: str = label) -> None:
                 note(Table4Progress(f"tuning {label}", info.iteration, o.iterations, float(info.f)))
@@ -404,20 +468,33 @@ def run_table4_v3(
                 checkpoint=ckpt,
                 resume=resume and ckpt.is_file(),
                 callback=on_iteration,
-                requirements=rq if deployable else None,
-                robust=draws.robustness if deployable else None,
+                requirements=rq if constrained else None,
+                robust=draws.robustness if constrained else None,
+                velocity_filter=design if filtered else None,
             )
-            rows[label] = (t, box)  # type: ignore[assignment]
+            if filtered and design is not None:
+                box = (*box, design.cutoff_bounds)
+            found[label] = (t, box, t.sensing if t.sensing is not None else base)
     note(Table4Progress("final runs and margins"))
-    for row, key in TUNED.items():  # one batch per control structure: both problems of a row
-        labels = [f"{row}, {problem}" for problem in PROBLEMS]
-        ctrls = [rows[k][0].controller for k in labels]  # type: ignore[index]
-        nominal = scenario.simulate(ctrls, stability=False)
-        on_draws = draws.simulate(ctrls, stability=False).metric("IAE").reshape(len(ctrls), draws.draws)
-        for i, (label, problem) in enumerate(zip(labels, PROBLEMS, strict=True)):
-            t, box = rows[label]  # type: ignore[misc]
+    rows: dict[str, TunedRow] = {}
+    for row, key in TUNED.items():  # one batch per control structure: every problem of a row
+        labels = [f"{row}, {problem}" for problem in problems]
+        ctrls = [found[k][0].controller for k in labels]
+        sensing = [found[k][2] for k in labels]
+        nominal = scenario.simulate(ctrls, stability=False, sensing=sensing)
+        on_draws = draws.simulate(ctrls, stability=False, sensing=sensing).metric("IAE")
+        on_draws = on_draws.reshape(len(ctrls), draws.draws)
+        for i, (label, problem) in enumerate(zip(labels, problems, strict=True)):
+            t, box, own = found[label]
+            loops = [
+                dataclasses.replace(
+                    lp, velocity_cutoff=own.velocity_cutoff, velocity_order=own.velocity_order
+                )
+                for lp in draws.loops
+            ]
+            checks = LoopRequirements(rq, scenario, templates[key], draws.plants, loops=loops)
             rows[label] = TunedRow(
-                row, problem, t, box, nominal.select(i), on_draws[i], loop_margins(checks[key], t.controller)
+                row, problem, t, box, nominal.select(i), on_draws[i], loop_margins(checks, t.controller), own
             )
     lp = cfg.landscape
     kp_hi = max(r.box[0][1] for r in rows.values())
@@ -449,6 +526,11 @@ def _margin_axis(near: float, far: float, points: int) -> np.ndarray:
 # --- tables -----------------------------------------------------------------------------------
 def _f(x: float, digits: int = 4) -> str:
     return fmt(x, digits, nan="nan")
+
+
+def _problems(res: Table4V3Result) -> tuple[str, ...]:
+    """The problems the run solved, in :data:`PROBLEMS`' order."""
+    return tuple(p for p in PROBLEMS if f"{next(iter(TUNED))}, {p}" in res.rows)
 
 
 def _worst(w: dict[str, np.ndarray], key: str) -> str:
@@ -484,43 +566,50 @@ def markdown(res: Table4V3Result) -> str:
         "IAE, torque rate and cost on the scenario's own plant and disturbance; draws: the IAE mean over "
         "the robust draws; margins: the worst over joints, cases, corners and draws.",
         "",
-        "| row | problem | Kp | Kd | IAE [rad s] | torque rate [N^2 m^2/s] | cost | IAE on draws | "
-        "min PM [deg] | min GM [dB] | max Ms | meets | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| row | problem | Kp | Kd | filter [Hz] | IAE [rad s] | torque rate [N^2 m^2/s] | cost | "
+        "IAE on draws | min PM [deg] | min GM [dB] | max Ms | meets | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in res.rows.values():
         w = r.worst()
         lines.append(
-            f"| {r.row} | {r.problem} | {_f(r.gains[0])} | {_f(r.gains[1])} | {_f(r.iae())} | "
+            f"| {r.row} | {r.problem} | {_f(r.gains[0])} | {_f(r.gains[1])} | {_f(r.cutoff)} | "
+            f"{_f(r.iae())} | "
             f"{_f(float(r.run.metric('torque_rate_sq')[0]))} | {_f(res.cost(r))} | "
             f"{_f(float(r.draw_iae.mean()))} | {_worst(w, 'phase_margin')} | "
             f"{_worst(w, 'gain_margin_db')} | {_f(float(w['ms'].max()), 3)} | "
             f"{'yes' if r.meets(rq.build()) else '**no**'} | {outcome(r.run)} |"
         )
-    p = price(res)
+    problems = _problems(res)
     lines += [
         "",
-        "## The price of deployability (fixed 40 Hz order-2 velocity filter)",
+        "## The price of deployability in IAE",
         "",
-        "| row | IAE unconstrained | IAE deployable | ratio |",
-        "|---|---|---|---|",
+        f"Each problem's IAE over the unconstrained row's (the fixed filter: {s.velocity_cutoff:g} Hz, "
+        f"order {s.velocity_order}).",
+        "",
+        "| row | IAE unconstrained | " + " | ".join(f"IAE {p} | ratio" for p in problems[1:]) + " |",
+        "|---|---|" + "---|---|" * (len(problems) - 1),
         *(
-            f"| {row} | {_f(res.get(row, 'unconstrained').iae())} | {_f(res.get(row, 'deployable').iae())} | "
-            f"{p[row]:.3f} |"
+            f"| {row} | {_f(res.get(row, UNCONSTRAINED).iae())} | "
+            + " | ".join(f"{_f(res.get(row, p).iae())} | {price(res, p)[row]:.3f}" for p in problems[1:])
+            + " |"
             for row in TUNED
         ),
         "",
         "## Tuned gains against their boxes",
         "",
-        "| row | problem | box Kp | box Kd | distance to the nearer bound (Kp, Kd) | inside (>= 2 %) |",
-        "|---|---|---|---|---|---|",
+        "| row | problem | box | distance to the nearer bound | inside (>= 2 %) |",
+        "|---|---|---|---|---|",
     ]
     for r in res.rows.values():
         d = r.bound_distance()
-        (p0, p1), (d0, d1) = r.box
+        names = ("Kp", "Kd", "f_c")
+        box = ", ".join(f"{names[i]} [{_f(lo)}, {_f(hi)}]" for i, (lo, hi) in enumerate(r.box))
         lines.append(
-            f"| {r.row} | {r.problem} | [{_f(p0)}, {_f(p1)}] | [{_f(d0)}, {_f(d1)}] | "
-            f"{100 * d[0]:.1f} %, {100 * d[1]:.1f} % | {'yes' if np.all(d >= INSIDE) else '**no**'} |"
+            f"| {r.row} | {r.problem} | {box} | "
+            + ", ".join(f"{names[i]} {100 * v:.1f} %" for i, v in enumerate(d))
+            + f" | {'yes' if np.all(d >= INSIDE) else '**no**'} |"
         )
     lines += [
         "",
@@ -557,7 +646,7 @@ def markdown(res: Table4V3Result) -> str:
         *(
             f"- {label}: {r.tuning.optimizer.n_evals} evaluations in {r.tuning.optimizer.n_iters} "
             f"iterations ({r.tuning.failures} candidates stopped as failed), cost {_f(r.tuning.cost)}"
-            + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem == "deployable" else ".")
+            + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem != UNCONSTRAINED else ".")
             for label, r in res.rows.items()
         ),
         "",
@@ -597,7 +686,7 @@ def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -
     for row, key in TUNED.items():
         atomic_write_text(out / f"landscape_{key}.csv", res.landscapes[row].to_frame().to_csv(index=False))
     for r in res.rows.values():
-        key = f"{TUNED[r.row]}_{r.problem}"
+        key = f"{TUNED[r.row]}_{FILE_KEYS[r.problem]}"
         atomic_write_json(
             out / f"tuning_{key}.json",
             r.tuning.as_dict()
@@ -614,6 +703,7 @@ def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -
                 label: {
                     "kp": r.gains[0],
                     "kd": r.gains[1],
+                    "velocity_cutoff_hz": r.cutoff,
                     "IAE": r.iae(),
                     "cost": res.cost(r),
                     "IAE_draws": r.draw_iae,
@@ -626,7 +716,7 @@ def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -
                 }
                 for label, r in res.rows.items()
             },
-            "price_IAE": price(res),
+            "price_IAE": {p: price(res, p) for p in _problems(res)[1:]},
             "requirements": rq.identity(),
         },
     )
@@ -648,8 +738,8 @@ def _figures(res: Table4V3Result, extra_formats: tuple[str, ...]) -> None:
             phase_margin=m.phase_margin,
             stable=m.stable,
             levels=PM_CONTOURS,
-            tuned={p: res.get(row, p).gains for p in PROBLEMS},
-            boxes={p: res.get(row, p).box for p in PROBLEMS},
+            tuned={p: res.get(row, p).gains for p in _problems(res)},
+            boxes={p: res.get(row, p).box[:2] for p in _problems(res)},
             title=f"{res.config.optimizer.cost} + torque-rate cost, {row} template; phase margin and "
             "stability: the worst joint, inertia case and scheduler corner",
             extra_formats=extra_formats,
@@ -704,6 +794,7 @@ def summary(res: Table4V3Result, budget: str) -> Any:
                 r.problem,
                 fmt(r.gains[0]),
                 fmt(r.gains[1]),
+                fmt(r.cutoff),
                 fmt(r.iae()),
                 fmt(float(r.draw_iae.mean())),
                 fmt(float(w["phase_margin"].min()), 3) if w["stable"].all() else "unstable",
@@ -721,8 +812,8 @@ def summary(res: Table4V3Result, budget: str) -> Any:
             "min_gain_margin_db": float(w["gain_margin_db"].min()),
             "max_ms": float(w["ms"].max()),
         }
-    p = price(res)
-    numbers["price_IAE"] = p
+    problems = _problems(res)
+    numbers["price_IAE"] = {p: price(res, p) for p in problems[1:]}
     o, rb = cfg.optimizer, cfg.robust
     notes = (
         f"Realistic loop of table4-v2; {o.name}, population {o.population}, {o.iterations} iterations for "
@@ -730,9 +821,13 @@ def summary(res: Table4V3Result, budget: str) -> Any:
         f"joint, inertia case, scheduler corner and robust draw ({rb.draws} draws, masses "
         f"+-{100 * rb.mass_spread:g} %), hard constraints, box from the requirements. Margins: the worst "
         "loop; bound distance: the nearer bound of the row's box, a fraction of its range.",
-        "The price of deployability in IAE (deployable over unconstrained, fixed 40 Hz order-2 filter): "
-        + "; ".join(f"{row} {v:.2f}x" for row, v in p.items())
-        + ".",
+        "The price of deployability in IAE (over the unconstrained row's): "
+        + "; ".join(
+            f"{p}: " + ", ".join(f"{row} {v:.2f}x" for row, v in price(res, p).items()) for p in problems[1:]
+        )
+        + f" (fixed filter {cfg.simulation.sensing.velocity_cutoff:g} Hz; tuned: "
+        + ", ".join(f"{row} {fmt(res.get(row, FILTERED).cutoff)} Hz" for row in TUNED if FILTERED in problems)
+        + ").",
     )
     table = Headline(
         "Table 4 v3: the tuned rows with and without the margin requirements",
@@ -741,6 +836,7 @@ def summary(res: Table4V3Result, budget: str) -> Any:
             "problem",
             "Kp",
             "Kd",
+            "filter [Hz]",
             "IAE",
             "IAE on draws",
             "min PM [deg]",

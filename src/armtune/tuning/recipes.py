@@ -24,6 +24,7 @@ from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, GainSpace, TuningResult, tune
 from armtune.tuning.robust import Robustness
+from armtune.tuning.velocity_filter import FilterDesign
 
 __all__ = [
     "TABLE4_ROWS",
@@ -87,13 +88,20 @@ def tune_base_gains(
     callback: Callable[[Any], Any] | None = None,
     requirements: Requirements | None = DEFAULT_REQUIREMENTS,
     robust: Robustness | None = None,
+    velocity_filter: FilterDesign | None = None,
 ) -> TuningResult:
     """Tune ``template``'s base gains (Kp, Kd) in the box, the optimiser seeded by ``seed``
     (:func:`armtune.tuning.tune` over a :class:`~armtune.tuning.GainSpace`; ``requirements`` and
-    ``robust`` as there, ``requirements=None`` for the paper's unconstrained tuning)."""
+    ``robust`` as there, ``requirements=None`` for the paper's unconstrained tuning; with
+    ``velocity_filter`` the filter's cutoff is tuned too, the last variable)."""
     return tune(
         scenario,
-        GainSpace(template, kp_bounds=tuple(kp_bounds), kd_bounds=tuple(kd_bounds)),
+        GainSpace(
+            template,
+            kp_bounds=tuple(kp_bounds),
+            kd_bounds=tuple(kd_bounds),
+            velocity_filter=velocity_filter,
+        ),
         rng=np.random.default_rng(seed),
         algorithm=algorithm,
         population=population,
