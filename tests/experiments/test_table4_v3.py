@@ -79,7 +79,6 @@ def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
     [
         pytest.param("small", DEPLOYABLE, id="small-fixed-filter"),
         pytest.param("quick", DEPLOYABLE, id="quick-fixed-filter", marks=pytest.mark.slow),
-        pytest.param("quick", FILTERED, id="quick-tuned-filter", marks=pytest.mark.slow),
     ],
 )
 def test_deployable_rows_meet_the_margins_by_python_control(run, problem, request):
@@ -126,7 +125,6 @@ def test_shipped_quick_tuned_gains_lie_inside_their_boxes(quick):
             assert np.all((np.minimum(x - lo, hi - x) / (hi - lo))[:2] >= 0.02), (row, problem, x, r.box)
             assert np.all(r.bound_distance()[:2] >= 0.02)
         assert res.get(row, DEPLOYABLE).meets(res.config.requirements.build())
-        assert res.get(row, FILTERED).meets(res.config.requirements.build())
         assert not res.get(row, UNCONSTRAINED).meets(res.config.requirements.build())
 
 

@@ -2,7 +2,8 @@
 
 Version 2 (:mod:`armtune.experiments.table4_v2`) tunes the best fixed PD and the DBO-fuzzy-PD for
 IAE plus torque rate alone: on its realistic loop the optimum hugs the stability edge (about half a
-degree of phase margin). Version 3 runs the same loop, cost, optimiser and budget twice per tuned row:
+degree of phase margin). Version 3 runs the same loop, cost, optimiser and budget on three problems
+per tuned row:
 
 * **unconstrained**: v2's problem, the cost alone in v2's box ``[optimizer] kp_bounds, kd_bounds``;
 * **deployable**: every joint loop must meet ``[requirements]`` (default PM >= 45 deg, GM >= 6 dB) at
@@ -10,7 +11,10 @@ degree of phase margin). Version 3 runs the same loop, cost, optimiser and budge
   every robust draw of ``[robust]`` (link masses drawn within +-10 %), as hard constraints
   (:mod:`armtune.analysis.requirements`); the cost is the mean over the draws, and the box is
   :func:`armtune.tuning.default_box.requirement_box`'s, so that an optimum the requirements bound lies
-  inside it.
+  inside it;
+* **deployable, filter tuned**: the same with the velocity filter's cutoff a third variable
+  (``[filter]``, :mod:`armtune.tuning.velocity_filter`: each candidate simulated and checked with its
+  own filter, the noise the filter passes priced in the cost), the box derived at the highest cutoff.
 
 It reports the price of deployability (IAE of each deployable row over its unconstrained twin, on the
 scenario's own plant and disturbance), the margins (PM, GM, Ms) of every tuned row per joint and
@@ -559,7 +563,15 @@ def markdown(res: Table4V3Result) -> str:
         f"GM >= {rq.gain_margin_min:g} dB on every joint, inertia case (min, median, max along the path), "
         f"scheduler corner and robust draw ({rb.draws} draws, link masses +-{100 * rb.mass_spread:g} %, "
         f"seed {rb.seed}) as hard constraints, the cost the mean over the draws, the box "
-        "requirement_box's (1.5 x the largest gains meeting the requirements).",
+        "requirement_box's (1.5 x the largest gains meeting the requirements)."
+        + (
+            f" Deployable, filter tuned: the same with the velocity filter's cutoff in "
+            f"[{cfg.filter.cutoff_bounds[0]:g}, {cfg.filter.cutoff_bounds[1]:g}] Hz (order "
+            f"{s.velocity_order}) a third variable, its noise priced with weight "
+            f"{cfg.filter.noise_weight:g}, the box derived at the highest cutoff."
+            if cfg.filter.enabled
+            else ""
+        ),
         "",
         "## Tuned rows",
         "",
