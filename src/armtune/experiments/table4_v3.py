@@ -67,7 +67,7 @@ from armtune.tuning.default_box import requirement_box
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
 from armtune.tuning.robust import Robustness, RobustScenario
-from armtune.tuning.velocity_filter import FilterDesign
+from armtune.tuning.velocity_filter import DEFAULT_NOISE_WEIGHT, FilterDesign
 
 EXPERIMENT_ID = "table4-v3"
 #: The problems every tuned row is solved on: the cost alone, the requirements with the fixed filter,
@@ -173,7 +173,8 @@ class FilterSection(Section):
     enabled: bool = Field(True, description="also tune each row with the filter's cutoff as a variable")
     cutoff_bounds: Range = Field([5.0, 150.0], description="search interval of the cutoff [Hz]")
     noise_weight: NonNegativeFloat = Field(
-        1e-3, description="weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in the cost"
+        DEFAULT_NOISE_WEIGHT,
+        description="weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in the cost",
     )
 
     def build(self, order: int) -> FilterDesign:
