@@ -36,6 +36,7 @@ def test_registry_ids_match_the_experiment_modules():
         "table4-v3",
         "ilc-v1",
         "montecarlo-v1",
+        "montecarlo-v2",
         "tuners-v1",
     )
     assert get_experiment("table4") is get_experiment("table4-v1") is EXPERIMENTS["table4"]
