@@ -33,6 +33,7 @@ def test_registry_ids_match_the_experiment_modules():
         T1_ID,
         T4_ID,
         "table4-v2",
+        "table4-v3",
         "ilc-v1",
         "montecarlo-v1",
         "montecarlo-v2",

@@ -213,7 +213,7 @@ class GainSpace:
         delay or filter, keeps the template's box)."""
         if requirements is None or not self.defaulted:
             return self
-        from armtune.tuning.default_box import BOX_MARGIN, requirement_box
+        from armtune.tuning.default_box import requirement_box
 
         loop = scenario
         if self.velocity_filter is not None:  # the box of the fastest filter the search may pick
@@ -222,7 +222,8 @@ class GainSpace:
         kp, kd, joints = requirement_box(loop, self.template, requirements, plants=plants, joints=True)
         upper = None
         if self.per_joint and self.defaulted == ("kp", "kd"):
-            upper = (tuple(BOX_MARGIN * joints[0]), tuple(BOX_MARGIN * joints[1]))
+            upper = (tuple(map(float, joints[0])), tuple(map(float, joints[1])))
+            kp, kd = (0.0, max(upper[0])), (0.0, max(upper[1]))
         out = dataclasses.replace(
             self,
             kp_bounds=kp if "kp" in self.defaulted else self.kp_bounds,
