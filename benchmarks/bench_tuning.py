@@ -175,14 +175,14 @@ def margin_overhead(repeats: int = 7) -> tuple[float, float]:
     checks = LoopRequirements(Requirements(), scenario, fuzzy)
     setup = time.perf_counter() - t0
     loops = checks.margins(batch[:1]).phase_margin.size
-    scenario.simulate(batch[:2], stability=False)
+    scenario.simulate(batch[:2])
     checks.violations(batch)
     sim, check = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        scenario.simulate(batch, stability=False)
+        scenario.simulate(batch)
         t1 = time.perf_counter()
-        scenario.simulate(batch, stability=False)
+        scenario.simulate(batch)
         t2 = time.perf_counter()
         checks.violations(batch)
         t3 = time.perf_counter()

@@ -33,7 +33,7 @@ def main() -> None:
     cfg["plant"]["coulomb"] = 0.0
     scenario = ScenarioConfig.model_validate(cfg, strict=False).build()
     pd = ComputedTorquePD(kp=400.0, kd=40.0)
-    e, de = scenario.simulate([pd], record=True, stability=False).tracking_errors()
+    e, de = scenario.simulate([pd], record=True).tracking_errors()
     ctrl = FuzzyPD.from_errors(pd, e, de, rules="critical", quantile=0.9)
     plant = mujoco_plant(xarm6_urdf_path(), scenario.plants[0], dt=scenario.dt)
     T = len(scenario.reference.t)

@@ -105,6 +105,28 @@ def test_warn_runs_and_marks_the_result_off_skips():
         assert "step_check" in warned.simulate([PD]).extra
 
 
+def test_the_low_level_simulate_refuses_or_warns_a_coarse_step_like_the_scenario():
+    from armtune.sim import simulate
+
+    coarse = _scenario(0.02)
+    args = (coarse.plant, coarse.reference, [PD])
+    kw = {"nominal": coarse.nominal, "disturbance": coarse.disturbance}
+    with pytest.raises(SimulationError, match=r"^dt = 0.02 s does not resolve the fastest mode") as err:
+        simulate(*args, **kw, record=False)
+    assert "use dt <= 0.00164 s" in str(err.value) and "\n" not in str(err.value)
+    with pytest.warns(UserWarning, match="dt = 0.02 s does not resolve"):
+        res = simulate(*args, **kw, record=False, step_check="warn")
+    flag = res.extra["step_check"]
+    assert flag == coarse.simulate([PD], step_check="warn").extra["step_check"]
+    assert flag["ok"] is False and flag["dt_max"] == pytest.approx(1.638e-3, rel=1e-3)
+    fine = _scenario(1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        ok = simulate(fine.plant, fine.reference, [PD], nominal=fine.nominal, disturbance=fine.disturbance)
+    assert "step_check" not in ok.extra and ok.status == ("ok",)
+    assert ok.metric("IAE")[0] == fine.simulate([PD]).metric("IAE")[0]
+
+
 # --- the realistic loop: delay, actuator lag, differenced and filtered velocity --------------
 REALISTIC = {  # the documented values: pass at the shipped 1 ms with the Table 4 box
     "velocity": "difference",
@@ -191,14 +213,14 @@ def test_an_unstable_delayed_loop_is_refused_with_the_message():
     scn = _scenario(1e-3, simulation={"dt": 1e-3, "sensing": SLOW})
     pd = ComputedTorquePD(kp=200.0, kd=200.0)
     with pytest.raises(SimulationError) as err:
-        scn.simulate([pd])
+        scn.preflight([pd])
     text = str(err.value)
     assert text.startswith("dt = 0.001 s with sensing delay = 2 (2 ms), actuator_tau = 0.005 s, velocity = ")
     assert "velocity_cutoff = 40 Hz, velocity_order = 2: joint " in text and "loop is unstable" in text
     assert "Kp = 200, Kd = 200" in text and "lower the gains, the delay or actuator_tau" in text
     assert "\n" not in text
     with pytest.warns(UserWarning, match="loop is unstable"):
-        flag = scn.simulate([pd], step_check="warn").extra["step_check"]
+        flag = scn.preflight([pd], mode="warn").to_dict()
     assert flag["stable"] is False and flag["spectral_radius"] == pytest.approx(1.0075, abs=2e-4)
     cfg = Table4Config().override({"simulation": {"sensing": SLOW}, "optimizer": {"population": 4}})
     with pytest.raises(ConfigError, match=r"^simulation\.dt = 0\.001 s with sensing delay = 2"):
@@ -223,7 +245,7 @@ def test_the_stability_rule_keeps_results_within_one_percent():
         errors[name] = np.abs(coarse.simulate(ctrls, step_check="off").metric("IAE") / ref - 1.0)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            assert coarse.check_step(ctrls, mode="warn").ok == (name == "doc")
+            assert coarse.preflight(ctrls, mode="warn").ok == (name == "doc")
     assert np.all(errors["doc"] < 1e-3)  # measured 0.002 %, 0.005 % (lag 2 ms, 100 Hz LP2: same order)
     assert np.all(errors["slow"] > 0.05)  # 12 %
 
@@ -239,7 +261,7 @@ def test_a_coarse_step_with_a_2ms_lag_is_refused():
     assert "actuator lag / velocity filter, |lambda| = 500 1/s (|lambda| dt = 2 > 1" in text
     assert "use dt <= 0.002 s" in text
     assert (
-        _scenario(2e-3, simulation={**sim, "dt": 2e-3, "sensing": {"actuator_tau": 2e-3}}).check_step([PD]).ok
+        _scenario(2e-3, simulation={**sim, "dt": 2e-3, "sensing": {"actuator_tau": 2e-3}}).preflight([PD]).ok
     )
 
 
@@ -248,20 +270,20 @@ def test_the_delay_is_judged_by_the_loops_stability_not_a_shorter_mode_limit():
     base = {"dt": 2e-3, "substeps": 40}
     plain = _scenario(2e-3, simulation=base).check_step(ctrls)
     assert plain.ok  # 219 * 2 ms = 0.44
-    stable = _scenario(2e-3, simulation={**base, "sensing": {"delay": 3}}).check_step(ctrls)
+    stable = _scenario(2e-3, simulation={**base, "sensing": {"delay": 3}}).preflight(ctrls)
     assert stable.ok and stable.stable and stable.dt_max == pytest.approx(plain.dt_max, rel=1e-12)
     scn = _scenario(2e-3, simulation={**base, "sensing": {"delay": 4}})
-    report = scn.check_step(ctrls, stability=False)  # a tuner's candidate: its simulation prices it
+    report = scn.check_step(ctrls)  # every simulation's check: the modes, the simulation prices the rest
     assert report.ok and report.instability is None
     with pytest.raises(SimulationError, match=r"joint \d's loop is unstable") as err:
-        scn.check_step(ctrls)
+        scn.preflight(ctrls)
     assert "delay = 4 (8 ms)" in str(err.value) and "spectral radius 1.022" in str(err.value)
 
 
 def test_the_shipped_step_passes_with_the_documented_realistic_loop():
     cfg = Table4Config().override({"simulation": {"sensing": REALISTIC}})
     scn = preflight(cfg)  # PD, scheduler, the tuner's corner with the scheduler's rules, readings
-    report = scn.check_step(
+    report = scn.preflight(
         [FuzzyPD(ComputedTorquePD(kp=200.0, kd=200.0), rules="critical", e_max=1, de_max=1)]
     )
     assert report.ok and report.stable and report.radius.max() == pytest.approx(0.99938, abs=1e-5)

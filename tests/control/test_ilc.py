@@ -24,7 +24,7 @@ def test_ilc_gains_meet_both_conditions(arm, motion):
     # a stiff request hits the sampled-loop bound where M_jj varies most along the motion (joint 1,
     # M_min / M_max = 0.66): Kd capped to meet beta Kd dt / M_min = 1, Kp lowered with it
     bare = xarm6()
-    stiff = ilc_gains(bare, motion, omega=130.0, zeta=1.0, beta_max=3.0, stability=1.0)
+    stiff = ilc_gains(bare, motion, omega=130.0, zeta=1.0, beta_max=3.0, loop_bound=1.0)
     kd_cap = stiff.m_min / 3e-3
     np.testing.assert_allclose(stiff.kd, np.minimum(260.0 * stiff.m_max, kd_cap), rtol=1e-14)
     capped = 260.0 * stiff.m_max > kd_cap

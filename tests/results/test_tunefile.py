@@ -41,7 +41,7 @@ def test_tune_file_writes_gains_and_a_report_of_the_arm(tmp_path, arm, controlle
     # the recorded controller is the tuned one: rebuilt, it simulates to the recorded IAE
     ctrl = controller_from_record(gains["controller"])
     np.testing.assert_array_equal(ctrl.param_row(n), res.tuning.controller.param_row(n))
-    iae = res.scenario.simulate([ctrl], stability=False).metric("IAE", total=False)[0]
+    iae = res.scenario.simulate([ctrl]).metric("IAE", total=False)[0]
     recorded = [r["IAE"] for r in gains["tracking"]["joints"]]
     np.testing.assert_allclose(iae, recorded, rtol=1e-12)
     # the folder speaks of this arm: its joint names, no paper columns

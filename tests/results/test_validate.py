@@ -126,7 +126,7 @@ def test_every_torque_mode_agrees_on_the_panda(tmp_path, controller):
     cfg, _ = read_tune_file(path)
     scenario = validation_config(cfg).build()
     plant = mujoco_plant(urdf_of(cfg), scenario.plants[0], dt=scenario.dt, frictionloss=False)
-    ours = scenario.simulate([controller], stability=False).metric("IAE", total=False)[0]
+    ours = scenario.simulate([controller]).metric("IAE", total=False)[0]
     theirs = run_mujoco(scenario, controller, plant).metric("IAE")
     np.testing.assert_allclose(theirs, ours, rtol=AGREEMENT)
 

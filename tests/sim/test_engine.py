@@ -64,7 +64,8 @@ def test_kernel_agrees_with_reference_engine(arm, short_motion, rng, name):
     T = len(short_motion.t)
     dist = rough_disturbance(T, 6, rng)
     plant = _plant(arm, friction=name in ("ct_desired", "pd_gravity", "cascade"))
-    kwargs = dict(nominal=arm, disturbance=dist, q0=short_motion.q[0] + 0.01)
+    # the bare wrist's friction mode is not resolved at 1 ms: the engines must agree regardless
+    kwargs = dict(nominal=arm, disturbance=dist, q0=short_motion.q[0] + 0.01, step_check="off")
     k = simulate(plant, short_motion, [CONTROLLERS[name]()], **kwargs)
     r = simulate(plant, short_motion, [CONTROLLERS[name]()], engine="reference", **kwargs)
     assert k.status == ("ok",)
@@ -87,16 +88,10 @@ def test_integrators_and_substeps_agree_with_reference(arm, short_motion, rng, i
 def test_generated_and_generic_dynamics_agree(arm, short_motion, rng):
     dist = rough_disturbance(len(short_motion.t), 6, rng)
     plant = _plant(arm, friction=True)
-    a = simulate(
-        plant, short_motion, [ComputedTorquePD(model_state="measured")], nominal=arm, disturbance=dist
-    )
+    kwargs = dict(nominal=arm, disturbance=dist, step_check="off")  # the two dynamics, whatever the step
+    a = simulate(plant, short_motion, [ComputedTorquePD(model_state="measured")], **kwargs)
     b = simulate(
-        plant,
-        short_motion,
-        [ComputedTorquePD(model_state="measured")],
-        nominal=arm,
-        disturbance=dist,
-        dynamics="generic",
+        plant, short_motion, [ComputedTorquePD(model_state="measured")], dynamics="generic", **kwargs
     )
     assert _compare(a, b) < 1e-12
 
@@ -158,18 +153,20 @@ def test_unstable_gains_are_flagged_and_do_not_poison_the_batch(arm, short_motio
     good = IndependentJointPD(kp=[300.0, 300, 150, 30, 30, 5], kd=[20.0, 20, 10, 1, 1, 0.2])
     bad = IndependentJointPD(kp=1e5, kd=2e3)
     plant = arm.replace(effort_limit=np.full(6, 1e9))
-    res = simulate(plant, short_motion, [good, bad, good], q0=short_motion.q[0] + 0.01)
+    # the bad gains' loop is far beyond what the step resolves: the kernel's own flags are the subject
+    res = simulate(plant, short_motion, [good, bad, good], q0=short_motion.q[0] + 0.01, step_check="off")
     assert res.status[0] == "ok" and res.status[2] == "ok"
     assert res.status[1] in ("diverged", "limit_violated", "error_bound", "solver_failed")
     assert 0 < res.fail_step[1] < len(short_motion.t)
     assert np.all(np.isinf(res.metric("IAE")[1]))
     np.testing.assert_array_equal(res.q[0], res.q[2])
-    alone = simulate(plant, short_motion, [good], q0=short_motion.q[0] + 0.01)
+    alone = simulate(plant, short_motion, [good], q0=short_motion.q[0] + 0.01, step_check="off")
     np.testing.assert_array_equal(res.q[0], alone.q[0])
 
 
 def test_torque_saturates_at_effort_limits_and_time_is_recorded(arm, short_motion):
-    res = simulate(arm, short_motion, [IndependentJointPD(kp=2000.0, kd=50.0)], q0=short_motion.q[0] + 0.3)
+    ctrl = [IndependentJointPD(kp=2000.0, kd=50.0)]  # saturated: the unsaturated loop mode is not the subject
+    res = simulate(arm, short_motion, ctrl, q0=short_motion.q[0] + 0.3, step_check="off")
     assert res.status == ("ok",)
     assert np.all(np.abs(res.tau[0]) <= arm.effort_limit + 1e-12)
     sat = res.saturation_time[0]
@@ -227,8 +224,9 @@ def test_stiff_wrist_friction_stays_stable_and_accurate_at_1ms(arm, short_motion
     z = h * stiffness
     assert abs(1 - z + z**2 / 2 - z**3 / 6 + z**4 / 24) > 1.0
     ctrl = [ComputedTorquePD(kp=100.0, kd=20.0)]
-    fine = simulate(plant, short_motion, ctrl, nominal=arm, substeps=128)
-    runs = {s: simulate(plant, short_motion, ctrl, nominal=arm, substeps=s) for s in (1, 2, 4)}
+    off = {"nominal": arm, "step_check": "off"}  # what the implicit friction does where the check refuses
+    fine = simulate(plant, short_motion, ctrl, substeps=128, **off)
+    runs = {s: simulate(plant, short_motion, ctrl, substeps=s, **off) for s in (1, 2, 4)}
     coarse = runs[1]
     assert coarse.status == ("ok",)
     assert np.max(np.abs(coarse.qd[0])) < 5.0
@@ -240,7 +238,7 @@ def test_stiff_wrist_friction_stays_stable_and_accurate_at_1ms(arm, short_motion
     errs = [np.max(np.abs(runs[s].q[0] - fine.q[0])) for s in (1, 2, 4)]
     assert errs[0] / errs[1] > 1.7 and errs[1] / errs[2] > 1.7
     # the second-order friction half-steps buy nothing under stick-slip: same error at 1 ms
-    sdirk = simulate(plant, short_motion, ctrl, nominal=arm, integrator="rk4_sdirk2")
+    sdirk = simulate(plant, short_motion, ctrl, integrator="rk4_sdirk2", **off)
     np.testing.assert_allclose(np.max(np.abs(sdirk.q[0] - fine.q[0])), errs[0], rtol=0.2)
 
 
@@ -259,10 +257,12 @@ def test_flange_metrics_from_series(arm, short_motion):
 
 def test_bad_requests_give_clear_errors(arm, short_motion):
     ctrl = ComputedTorquePD()
-    with pytest.raises(SimulationError, match="unknown integrator"):
+    with pytest.raises(SimulationError, match=r"^integrator = \"euler\": must be one of 'rk4', "):
         simulate(arm, short_motion, ctrl, integrator="euler")
-    with pytest.raises(SimulationError, match="substeps"):
+    with pytest.raises(SimulationError, match=r"^substeps = 0: must be an integer >= 1$"):
         simulate(arm, short_motion, ctrl, substeps=0)
+    with pytest.raises(SimulationError, match=r"^unknown simulation option 'substep'; allowed: integrator, "):
+        simulate(arm, short_motion, ctrl, substep=2)
     with pytest.raises(SimulationError, match="q0"):
         simulate(arm, short_motion, ctrl, q0=np.zeros(5))
     with pytest.raises(SimulationError, match="engine"):

@@ -79,16 +79,29 @@ def test_digest_sees_every_bit():
         digest(object())
 
 
-def test_every_simulation_option_is_a_keyword_of_simulate():
-    """Adding a simulator option to the scenario is one field of [simulation]: it reaches simulate."""
+def test_every_simulation_option_is_declared_once_and_reaches_the_request(built):
+    """A simulator option is one field of [simulation]: simulate repeats none of them as a parameter
+    (no second default) and takes each as a keyword, validated by the section itself."""
+    from armtune.sim.request import prepare
+
     params = inspect.signature(simulate).parameters
-    passed = set(SimulationSection().simulate_options())
-    assert passed == set(SimulationSection.model_fields) - set(SimulationSection.SCENARIO_ONLY)
-    assert passed <= set(params)
-    defaults = SimulationSection()
-    for name in passed:
-        off = params[name].default
-        assert getattr(defaults, name) == (Sensing() if name == "sensing" and off is None else off), name
+    options = set(SimulationSection.model_fields) - {"dt"}
+    assert not options & set(params)
+    changed = {
+        "integrator": "rk4_sdirk2",
+        "substeps": 3,
+        "friction_velocity": 0.02,
+        "error_bound": 1.5,
+        "limit_margin": 0.2,
+        "sensing": Sensing(delay=1),
+        "step_check": "warn",
+    }
+    assert set(changed) == options
+    req = prepare(built.plant, built.reference, [ComputedTorquePD()], **changed)
+    assert {k: getattr(req.options, k) for k in changed} == changed
+    assert req.options.dt == built.dt
+    defaults = prepare(built.plant, built.reference, [ComputedTorquePD()]).options
+    assert defaults == SimulationSection(dt=built.dt)
 
 
 def test_options_reach_the_simulation(built):

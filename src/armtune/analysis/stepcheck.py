@@ -36,9 +36,13 @@ and left out) two rules are added, and without it nothing changes:
   constant, so the applied torque and the velocity estimate are resolved.
 
 The delay itself needs no resolving: it is ``d`` whole samples, exact in the discrete loop, and what it
-does to the loop (phase, instability) is judged by the stability rule. A tuner asks with
-``stability=False``: a candidate whose loop is unstable costs what its simulation says (the simulator
-stops diverging runs), while the step must still resolve every mode of every candidate.
+does to the loop (phase, instability) is judged by the stability rule.
+
+The policy: every simulation checks that its step resolves the fastest mode (:func:`check_step`, run
+by :func:`armtune.simulate` and :meth:`armtune.sim.scenario.Scenario.simulate` in the
+``[simulation] step_check`` mode); the stability rule runs once, in an experiment's or a command's
+explicit :func:`preflight` of the controllers it will run. A tuner's candidate whose loop is unstable
+costs what its simulation says (the simulator stops diverging runs).
 
 Notes
 -----
@@ -69,6 +73,7 @@ the box corner (Kd = 200 and its 1.52 factor are above the loop's Kd limit, abou
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Sequence
@@ -83,6 +88,7 @@ from armtune.robot.model import RobotModel
 
 if TYPE_CHECKING:
     from armtune.motion import Trajectory
+    from armtune.sim.request import Request
     from armtune.sim.scenario import Scenario
     from armtune.sim.sensing import Sensing
 
@@ -462,9 +468,8 @@ def estimate(
     substeps: int = 1,
     inertia: tuple[np.ndarray, np.ndarray] | None = None,
     sensing: Sensing | None = None,
-    stability: bool = True,
 ) -> StepReport:
-    """The step check of a batch (see the module docstring).
+    """The step check of a batch: the modes (see the module docstring), without the stability rule.
 
     Parameters
     ----------
@@ -480,8 +485,6 @@ def estimate(
         Precomputed ``(plant, nominal)`` :func:`path_inertia` (the plant's: minimum over plants).
     sensing : Sensing, optional
         The realistic loop (None or its linear options off: the check without it, bit for bit).
-    stability : bool
-        Apply the stability rule (False: only the modes must be resolved; a tuner's candidates).
     """
     if inertia is None:
         m = np.min([path_inertia(p, reference) for p in plants], axis=0)
@@ -508,44 +511,96 @@ def estimate(
     if sensor > 0:
         limits.append(SENSOR_LIMIT / sensor)
     dt_max = float(min(limits))
-    if not stability:
-        return StepReport(
-            dt, int(substeps), loop, friction, bool(dt <= dt_max), dt_max, d, sensor, None, None, sensing
-        )
+    return StepReport(
+        dt, int(substeps), loop, friction, bool(dt <= dt_max), dt_max, d, sensor, None, None, sensing
+    )
+
+
+def with_stability(
+    report: StepReport,
+    plants: Sequence[RobotModel],
+    controllers: Sequence[Controller],
+    inertia: tuple[np.ndarray, np.ndarray],
+) -> StepReport:
+    """``report`` (of :func:`estimate`) with the stability rule applied (itself without the realistic
+    loop): each joint's discrete closed loop must have a spectral radius below 1."""
+    if not realistic(report.sensing):
+        return report
+    assert report.sensing is not None
     least = np.min([p.viscous for p in plants], axis=0)
-    radius, worst = spectral_radii(list(controllers), m, m0, least, dt, sensing)
-    ok = bool(dt <= dt_max and worst.radius < 1.0 - STABILITY_TOL)
-    return StepReport(dt, int(substeps), loop, friction, ok, dt_max, d, sensor, radius, worst, sensing)
+    radius, worst = spectral_radii(list(controllers), *inertia, least, report.dt, report.sensing)
+    ok = bool(report.ok and worst.radius < 1.0 - STABILITY_TOL)
+    return dataclasses.replace(report, ok=ok, radius=radius, instability=worst)
 
 
 def check_step(
-    scenario: Scenario, controllers: Sequence[Controller], mode: str = "error", *, stability: bool = True
+    run: Scenario | Request,
+    controllers: Sequence[Controller],
+    mode: str = "error",
+    *,
+    inertia: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> StepReport | None:
-    """Estimate the step check for ``controllers`` on ``scenario`` and act on it.
+    """The step check of every simulation: estimate it for ``controllers`` on ``run`` (a scenario or a
+    validated request: its plants, nominal model, reference and options) and act on it.
 
     ``mode``: ``"error"`` raises :class:`SimulationError` with :meth:`StepReport.message`,
     ``"warn"`` issues a :class:`UserWarning` and returns the report (the caller marks the result),
-    ``"off"`` skips the estimate (returns None). ``stability``: see :func:`estimate`.
+    ``"off"`` skips the estimate (returns None). ``inertia``: :func:`path_inertia` of the plants and
+    the nominal model, if known.
     """
+    return _act(_estimate(run, controllers, mode, inertia), mode)
+
+
+def preflight(
+    run: Scenario | Request,
+    controllers: Sequence[Controller],
+    mode: str = "error",
+    *,
+    inertia: tuple[np.ndarray, np.ndarray] | None = None,
+) -> StepReport | None:
+    """:func:`check_step` with the stability rule (:func:`with_stability`): the one check an experiment
+    or a command makes of the controllers it will run, before running them."""
+    report = _estimate(run, controllers, mode, inertia)
+    if report is not None:
+        if inertia is None:
+            inertia = _inertia(run)
+        report = with_stability(report, run.plants, list(controllers), inertia)
+    return _act(report, mode)
+
+
+def _inertia(run: Scenario | Request) -> tuple[np.ndarray, np.ndarray]:
+    m = np.min([path_inertia(p, run.reference) for p in run.plants], axis=0)
+    return m, path_inertia(run.nominal, run.reference)
+
+
+def _estimate(
+    run: Scenario | Request,
+    controllers: Sequence[Controller],
+    mode: str,
+    inertia: tuple[np.ndarray, np.ndarray] | None,
+) -> StepReport | None:
     if mode not in MODES:
         raise SimulationError(f"step_check must be one of {', '.join(MODES)}, got {mode!r}")
     if mode == "off":
         return None
-    report = estimate(
-        scenario.plants,
-        scenario.nominal,
-        scenario.reference,
+    options = run.options
+    return estimate(
+        run.plants,
+        run.nominal,
+        run.reference,
         list(controllers),
-        friction_velocity=scenario.friction_velocity,
-        substeps=scenario.substeps,
-        inertia=scenario.path_inertia,
-        sensing=scenario.options.sensing,
-        stability=stability,
+        friction_velocity=options.friction_velocity,
+        substeps=options.substeps,
+        inertia=inertia if inertia is not None else _inertia(run),
+        sensing=options.sensing,
     )
-    if not report.ok:
+
+
+def _act(report: StepReport | None, mode: str) -> StepReport | None:
+    if report is not None and not report.ok:
         if mode == "error":
             raise SimulationError(report.message())
-        warnings.warn(report.message(), UserWarning, stacklevel=3)
+        warnings.warn(report.message(), UserWarning, stacklevel=4)
     return report
 
 
@@ -561,7 +616,9 @@ __all__ = [
     "estimate",
     "loop_modes",
     "path_inertia",
+    "preflight",
     "realistic",
     "sensor_modes",
     "spectral_radii",
+    "with_stability",
 ]

@@ -57,8 +57,8 @@ def _controller(kind: str, kp: Any, kd: Any, rules: str | None, scenario: Any) -
     from armtune.control import CascadePD, ComputedTorquePD, IndependentJointPD
     from armtune.errors import ControllerError
     from armtune.experiments.schema import validate
-    from armtune.experiments.table4 import FuzzySection
     from armtune.tuning.recipes import fuzzy_from_pd_run
+    from armtune.tuning.sections import FuzzySection
 
     if kind not in CONTROLLERS:
         raise ControllerError(f"unknown controller {kind!r}; use one of {', '.join(CONTROLLERS)}")
@@ -119,13 +119,14 @@ def simulate_cmd(
     import json
     from pathlib import Path
 
-    from armtune.experiments.table4 import ControllerSection
+    from armtune.tuning.sections import ControllerSection
 
     scenario = _scenario(robot, armature, viscous, coulomb, disturbance, seed)
     gains = ControllerSection()
     kp_ = gains.kp if kp is None else _gains(kp, "kp")
     kd_ = gains.kd if kd is None else _gains(kd, "kd")
     ctrl = _controller(controller, kp_, kd_, rules, scenario)
+    scenario.preflight([ctrl])
     res = scenario.simulate([ctrl], record=True)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)

@@ -118,12 +118,12 @@ def tune(
 
     from armtune.analysis.requirements import LoopRequirements, Requirements
     from armtune.experiments.schema import validate
-    from armtune.experiments.table4 import ControllerSection, OptimizerSection
     from armtune.plotting.optim import plot_best_cost
     from armtune.sim.scenario import ScenarioConfig
     from armtune.tuning.problem import DEFAULT_ALGORITHM, Cost, GainSpace
     from armtune.tuning.problem import tune as run_tune
     from armtune.tuning.robust import Robustness
+    from armtune.tuning.sections import ControllerSection, OptimizerSection
 
     if file is not None:
         flags = {
@@ -230,6 +230,7 @@ def tune(
     atomic_write_json(folder / "tuning.json", res.as_dict() | {"timing": res.timing()})
     evals, best = res.convergence()
     plot_best_cost(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
+    scenario.preflight([res.controller])
     final = scenario.simulate([res.controller], record=True)
     final.plot(folder / "tracking.png")
     table = Table(title=f"tuned {controller} ({optimizer}, {res.optimizer.n_evals} evaluations)")

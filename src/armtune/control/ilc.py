@@ -174,13 +174,13 @@ def ilc_gains(
     omega: float = 20.0,
     zeta: float = 1.0,
     beta_max: float = 3.0,
-    stability: float = 1.0,
+    loop_bound: float = 1.0,
 ) -> ILCGains:
     """Per-joint learning gains from the diagonal inertia along the motion.
 
     ``Kp_j = omega^2 M_max,j`` and ``Kd_j = 2 zeta omega M_max,j``: each joint's PD behaves like a
     second-order loop of natural frequency ``omega`` and damping ``zeta`` at its heaviest. Where the
-    damping would break the sampled-loop condition ``beta_max Kd_j dt / M_min,j <= stability`` (< 2),
+    damping would break the sampled-loop condition ``beta_max Kd_j dt / M_min,j <= loop_bound`` (< 2),
     Kd is lowered to meet it and Kp to keep ``Kd^2 >= 2 Kp M_max`` (monotone convergence).
 
     Parameters
@@ -195,24 +195,24 @@ def ilc_gains(
         Damping ratio; ``zeta > 1/sqrt(2)`` gives ``Kd^2 > 2 Kp M``.
     beta_max : float
         The largest gain factor the schedule will reach.
-    stability : float
+    loop_bound : float
         Bound on ``beta_max Kd dt / M_min`` (below the limit 2, for margin).
 
     Returns
     -------
     ILCGains
     """
-    for name, val in (("omega", omega), ("zeta", zeta), ("beta_max", beta_max), ("stability", stability)):
+    for name, val in (("omega", omega), ("zeta", zeta), ("beta_max", beta_max), ("loop_bound", loop_bound)):
         if not (math.isfinite(val) and val > 0.0):
             raise ControllerError(f"{name} must be positive and finite, got {val!r}")
-    if beta_max < 1.0 or stability >= 2.0:
-        raise ControllerError(f"need beta_max >= 1 and stability < 2, got {beta_max} and {stability}")
+    if beta_max < 1.0 or loop_bound >= 2.0:
+        raise ControllerError(f"need beta_max >= 1 and loop_bound < 2, got {beta_max} and {loop_bound}")
     M = inertia_along(robot, reference)
     diag = np.diagonal(M, axis1=1, axis2=2)
     m_min, m_max = diag.min(axis=0), diag.max(axis=0)
     kp = omega**2 * m_max
     kd = 2.0 * zeta * omega * m_max
-    kd_cap = stability * m_min / (beta_max * reference.dt)
+    kd_cap = loop_bound * m_min / (beta_max * reference.dt)
     capped = kd > kd_cap
     kd = np.where(capped, kd_cap, kd)
     kp = np.where(capped, np.minimum(kp, kd**2 / (2.0 * m_max)), kp)
@@ -271,7 +271,7 @@ class IterativeLearningPD:
         schedule: GainSchedule = GainSchedule(),
         q_filter: QFilter | None = QFilter(),
         initial: str = "zero",
-        stability: float = 1.0,
+        loop_bound: float = 1.0,
     ) -> IterativeLearningPD:
         """Per-joint gains from :func:`ilc_gains` for this motion, sized for the schedule's peak.
 
@@ -279,7 +279,7 @@ class IterativeLearningPD:
         """
         if not isinstance(schedule, GainSchedule):
             raise ControllerError(f"schedule must be a GainSchedule here, got {type(schedule).__name__}")
-        g = ilc_gains(robot, reference, omega=omega, zeta=zeta, beta_max=schedule.peak, stability=stability)
+        g = ilc_gains(robot, reference, omega=omega, zeta=zeta, beta_max=schedule.peak, loop_bound=loop_bound)
         return cls(g.kp, g.kd, schedule, q_filter, initial)
 
     def beta(self, j: int) -> float:

@@ -122,7 +122,7 @@ def preflight(
     scenario = cfg.build()
     learner, shared = _learners(cfg, scenario)
     n, trials = scenario.nominal.n, cfg.learning.trials
-    cfg.check_step(scenario, [learner.controller(j, n) for j in range(1, trials + 1)])
+    cfg.preflight(scenario, [learner.controller(j, n) for j in range(1, trials + 1)])
     shared_step = None
     if cfg.simulation.step_check != "off":
         shared_step = estimate_for(scenario, [shared.controller(j, n) for j in range(1, trials + 1)])
@@ -168,7 +168,10 @@ def run_ilc(
     note(f"learning, {ln.trials} trials (per-joint gains)")
     learned = run_trials(learner, plant, scenario.reference, trials=ln.trials, **options)
     note(f"learning, {ln.trials} trials (one shared gain pair, the paper's style)")
-    shared = run_trials(shared_learner, plant, scenario.reference, trials=ln.trials, **options)
+    # the shared pair's step check is the preflight's report, shown beside its trials
+    shared = run_trials(
+        shared_learner, plant, scenario.reference, trials=ln.trials, **options, step_check="off"
+    )
     res = ILCExperimentResult(cfg, out, learned, shared, shared_step)
     note("writing tables and figures")
     _write(res, figures, tuple(extra_formats))

@@ -216,8 +216,8 @@ def preflight(cfg: MonteCarloConfig) -> Scenario:
     fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     corner = fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
     light = scenario.replace(plant=lightest_plant(cfg, scenario.nominal))
-    cfg.check_step(light, [pd])
-    cfg.check_step(light, [fuzzy, corner])
+    cfg.preflight(light, [pd])
+    cfg.preflight(light, [fuzzy, corner])
     return scenario
 
 

@@ -22,11 +22,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, TypeVar
 
-from pydantic import BaseModel, Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator
 
 from armtune.errors import ConfigError
 from armtune.experiments.table1 import Table1Config
-from armtune.sections import NonNegativeInt, PositiveInt, Section
+from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error, format_value
 
 C = TypeVar("C", bound="ExperimentConfigFile")
 S = TypeVar("S", bound=Section)
@@ -197,119 +197,6 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     for k, v in over.items():
         out[k] = _merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
     return out
-
-
-def _untag(parts: Sequence[Any]) -> list[Any]:
-    """The location without the tags of tagged unions (``motion.paper_circle.n_via`` -> ``motion.n_via``)."""
-    from armtune.motion.kinds import kinds
-
-    return [p for i, p in enumerate(parts) if not (i > 0 and parts[i - 1] == "motion" and p in kinds())]
-
-
-def _loc(parts: Sequence[Any]) -> str:
-    out = ""
-    for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out
-
-
-def format_value(value: Any) -> str:
-    """A value as TOML would spell it (tables as ``a table``)."""
-    import tomli_w
-
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(format_value(v) for v in value) + "]"
-    try:
-        return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
-    except (TypeError, ValueError):
-        return repr(value)
-
-
-def _section_at(model: type[BaseModel], parts: Sequence[Any]) -> type[BaseModel] | None:
-    from armtune.motion.kinds import kinds
-
-    for i, p in enumerate(parts):
-        if isinstance(p, int):
-            return None
-        if i > 0 and parts[i - 1] == "motion" and p in kinds():
-            model = kinds()[p]
-            continue
-        field = model.model_fields.get(str(p))
-        ann = getattr(field, "annotation", None)
-        if not (isinstance(ann, type) and issubclass(ann, BaseModel)):
-            if p == "motion" and i + 1 < len(parts) and parts[i + 1] in kinds():
-                continue  # a union of kinds: the tag that follows picks the class
-            return None
-        model = ann
-    return model
-
-
-def _field_type(model: type[BaseModel], parts: Sequence[Any]) -> str:
-    section = _section_at(model, parts[:-1])
-    if section is None or not parts:
-        return "a number"
-    field = section.model_fields.get(str(parts[-1]))
-    return "an integer" if field is not None and field.annotation is int else "a number"
-
-
-def describe_error(model: type[BaseModel], err: Any) -> str:
-    """``field = value: what is allowed`` for one pydantic error."""
-    raw = list(err["loc"])
-    parts = _untag(raw)
-    loc, kind, ctx = _loc(parts), err["type"], err.get("ctx") or {}
-    value = err.get("input")
-    if kind == "missing":
-        return f"{loc}: missing"
-    if kind in ("union_tag_invalid", "union_tag_not_found"):
-        from armtune.motion.kinds import kinds
-
-        allowed = ", ".join(repr(k) for k in kinds())
-        if kind == "union_tag_not_found":
-            return f"{loc} = {format_value(value)}: must be a table ([{loc}] with kind = one of {allowed})"
-        return f"{loc}.kind = {format_value(ctx.get('tag'))}: must be one of {allowed}"
-    if kind == "extra_forbidden":
-        section = _section_at(model, raw[:-1])
-        allowed = ", ".join(section.model_fields) if section is not None else ""
-        return f"{loc} = {format_value(value)}: unknown field" + (f"; allowed: {allowed}" if allowed else "")
-    if kind in ("model_type", "model_attributes_type", "dict_type"):
-        section = _section_at(model, raw)
-        keys = f" with keys {', '.join(section.model_fields)}" if section is not None else ""
-        return f"{loc} = {format_value(value)}: must be a table ([{loc}]{keys})"
-    bounds = {
-        "greater_than_equal": (">=", "ge"),
-        "greater_than": (">", "gt"),
-        "less_than_equal": ("<=", "le"),
-        "less_than": ("<", "lt"),
-    }
-    if kind in bounds:
-        op, key = bounds[kind]
-        what = f"must be {_field_type(model, raw)} {op} {ctx.get(key)}"
-    elif kind in ("int_type", "int_parsing", "int_from_float"):
-        what = "must be an integer"
-    elif kind in ("float_type", "float_parsing"):
-        what = "must be a number"
-    elif kind == "finite_number":
-        what = "must be a finite number"
-    elif kind in ("bool_type", "bool_parsing"):
-        what = "must be true or false"
-    elif kind in ("string_type",):
-        what = "must be a string (in quotes)"
-    elif kind in ("list_type", "tuple_type"):
-        what = "must be a list [...]"
-    elif kind == "too_short":
-        lo = ctx.get("min_length")
-        what = f"must have at least {lo} item{'s' if lo != 1 else ''}"
-    elif kind == "too_long":
-        what = f"must have at most {ctx.get('max_length')} items"
-    elif kind == "literal_error":
-        what = f"must be {ctx.get('expected')}"
-    elif kind in ("value_error", "assertion_error"):
-        what = str(ctx.get("error", err.get("msg", "")))
-    else:
-        what = str(err.get("msg", kind))
-    return f"{loc} = {format_value(value)}: {what}"
 
 
 __all__ = [

@@ -33,10 +33,10 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
-from pydantic import Field, ValidationInfo, field_validator
+from pydantic import Field
 
 from armtune._io import atomic_write_json as _atomic_json
 from armtune._io import atomic_write_text, fmt
@@ -48,20 +48,19 @@ from armtune.experiments.paper import is_paper_scenario, scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.motion import Trajectory
 from armtune.robot.mismatch import mass_mismatch_models
-from armtune.sections import (
-    Fraction,
-    NonNegativeFloat,
-    NonNegativeInt,
-    PositiveFloat,
-    PositiveInt,
-    Section,
-    one_of,
-    resolve_file,
-)
+from armtune.sections import NonNegativeInt, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.tuning.problem import Cost, TuningResult
+from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, unit_fuzzy
+from armtune.tuning.sections import (  # noqa: F401  (the sections the other experiments import from here)
+    RULE_SUFFIXES,
+    Bounds,
+    ControllerSection,
+    FuzzySection,
+    OptimizerSection,
+    check_bounds,
+)
 
 EXPERIMENT_ID = "table4-v1"
 ROWS = TABLE4_ROWS
@@ -77,130 +76,6 @@ PAPER_TABLE4: dict[str, dict[str, Any]] = {
 }
 PAPER_GAINS = (120.2798, 157.9241)
 METRICS = ("ISE", "IAE", "ISE_sum", "IAE_sum", "ITAE", "max_abs_error")
-
-
-class ControllerSection(Section):
-    """The fixed-gain PD law of the PD and fuzzy-PD rows."""
-
-    law: Literal["parallel", "cascade"] = Field(
-        "parallel", description="'parallel' (eq. 4, computed torque) or 'cascade' (eq. 6-8)"
-    )
-    model_state: Literal["desired", "measured"] = Field(
-        "desired", description="state the model terms M, C, G are evaluated on"
-    )
-    kp: PositiveFloat = Field(100.0, description="Kp of the PD and fuzzy-PD rows [1/s^2]")
-    kd: PositiveFloat = Field(20.0, description="Kd of the PD and fuzzy-PD rows [1/s]")
-
-    def build(self, kp: float | None = None, kd: float | None = None) -> Controller:
-        """The law with this section's gains (or ``kp``, ``kd``)."""
-        kp = self.kp if kp is None else kp
-        kd = self.kd if kd is None else kd
-        if self.law == "cascade":
-            return CascadePD(kp=kp, kd=kd, model_state=self.model_state)
-        return ComputedTorquePD(kp=kp, kd=kd, model_state=self.model_state)
-
-
-#: Suffixes of rule files: armtune's TOML and CSV, MATLAB's .fis, fuzzylite's .fll.
-RULE_SUFFIXES = (".toml", ".csv", ".fis", ".fll")
-
-
-class FuzzySection(Section):
-    """The fuzzy gain scheduler."""
-
-    rules: str = Field(
-        "critical",
-        description=(
-            "rule table: 'critical', 'overdamped' or a .toml/.csv/.fis/.fll file (relative to this file)"
-        ),
-    )
-    alpha: Fraction = Field(0.05, description="eq. 29 low-pass coefficient per step (1: no filter)")
-    scaling_quantile: Fraction = Field(
-        0.9, description="quantile of |e|, |de| of the PD run that scales the inputs"
-    )
-
-    @field_validator("rules")
-    @classmethod
-    def _rules(cls, value: str, info: ValidationInfo) -> str:
-        from armtune.control.rules import available_rules
-
-        if value in available_rules():
-            return value
-        if Path(value).suffix.lower() in RULE_SUFFIXES or "/" in value:
-            path = resolve_file(value, info, "rule table", RULE_SUFFIXES)
-            if Path(path).suffix.lower() in (".fis", ".fll"):
-                from armtune.control.rules import SchedulerRules
-                from armtune.errors import FuzzyError
-
-                try:
-                    SchedulerRules.load(path)
-                except FuzzyError as exc:
-                    raise ValueError(str(exc)) from None
-            return path
-        raise ValueError(
-            f"must be one of {', '.join(repr(r) for r in available_rules())} or a .toml, .csv, .fis "
-            "or .fll rule file"
-        )
-
-    def scheduler(self) -> dict[str, Any]:
-        """The scheduler's keywords of :mod:`armtune.tuning.recipes` (``rules``, ``quantile``, ``alpha``)."""
-        return {"rules": self.rules, "quantile": self.scaling_quantile, "alpha": self.alpha}
-
-
-def check_bounds(value: list[float]) -> list[float]:
-    if len(value) != 2 or not (value[0] >= 0 and value[0] < value[1]):
-        raise ValueError("must be [lower, upper] with 0 <= lower < upper")
-    return value
-
-
-Bounds = list[Annotated[float, Field(allow_inf_nan=False)]]
-
-
-class OptimizerSection(Section):
-    """The tuner of the DBO-fuzzy-PD row (the paper: I-DBO, population 30, 10 iterations, [0, 200]^2)."""
-
-    name: str = Field("idbo", description="registered optimiser (idbo, dbo, gwo, bka, pso, de, ...)")
-    population: Annotated[int, Field(ge=4)] = Field(30, description="population size")
-    iterations: PositiveInt = Field(10, description="iterations after the initial population")
-    seed: NonNegativeInt = Field(1, description="seed of the optimiser")
-    cost: str = Field("IAE_sum", description="IAE_sum (the authors' per-sample sum), IAE, ISE, ...")
-    effort_weight: NonNegativeFloat = Field(0.0, description="weight of the control effort")
-    kp_bounds: Bounds = Field([0.0, 200.0], description="search interval of Kp [1/s^2]")
-    kd_bounds: Bounds = Field([0.0, 200.0], description="search interval of Kd [1/s]")
-
-    @field_validator("name")
-    @classmethod
-    def _name(cls, value: str) -> str:
-        from armtune.optim import algorithm_names
-
-        return one_of(value, algorithm_names())
-
-    @field_validator("cost")
-    @classmethod
-    def _cost(cls, value: str) -> str:
-        from armtune.tuning.problem import COST_METRICS
-
-        return one_of(value, COST_METRICS)
-
-    @field_validator("kp_bounds", "kd_bounds")
-    @classmethod
-    def _check_bounds(cls, value: list[float]) -> list[float]:
-        return check_bounds(value)
-
-    def build_cost(self) -> Cost:
-        """The :class:`~armtune.tuning.Cost` of this section."""
-        return Cost(self.cost, effort_weight=self.effort_weight)
-
-    def tuning(self) -> dict[str, Any]:
-        """The keywords of :func:`armtune.tuning.recipes.tune_base_gains`: box, optimiser, seed, cost."""
-        return {
-            "kp_bounds": self.kp_bounds,
-            "kd_bounds": self.kd_bounds,
-            "algorithm": self.name,
-            "population": self.population,
-            "iterations": self.iterations,
-            "seed": self.seed,
-            "cost": self.build_cost(),
-        }
 
 
 class RobustnessSection(Section):
@@ -293,11 +168,11 @@ def preflight(cfg: Table4Config) -> Scenario:
     o = cfg.optimizer
     fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     corner = fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
-    cfg.check_step(scenario, [pd])
-    cfg.check_step(scenario, [fuzzy])
-    cfg.check_step(scenario, [corner], stability=False)
-    cfg.check_step(scenario, [c for _, c in _reading_controllers()[:1]])
-    cfg.check_step(scenario, [c for _, c in _reading_controllers()[1:]])
+    cfg.preflight(scenario, [pd])
+    cfg.preflight(scenario, [fuzzy])
+    cfg.check_step(scenario, [corner])
+    cfg.preflight(scenario, [c for _, c in _reading_controllers()[:1]])
+    cfg.preflight(scenario, [c for _, c in _reading_controllers()[1:]])
     return scenario
 
 
@@ -343,7 +218,7 @@ def robustness_runs(
     draws = scenario.replace(plant=plants, disturbance=dist, seeds={"robustness": cfg.robustness.seed})
     out: dict[str, dict[str, np.ndarray]] = {}
     for row, ctrl in controllers.items():
-        res = draws.simulate([ctrl] * N, stability=False)  # the rows as they are, tuned ones included
+        res = draws.simulate([ctrl] * N)  # the rows as they are, tuned ones included
         out[row] = {m: res.metric(m) for m in METRICS} | {"ok": res.ok.astype(float)}
     return out
 

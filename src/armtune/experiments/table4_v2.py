@@ -82,6 +82,7 @@ from armtune.sim.scenario import (
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import Cost, TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, scaled_fuzzy, tune_base_gains, unit_fuzzy
+from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric
 
 EXPERIMENT_ID = "table4-v2"
 ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
@@ -97,20 +98,20 @@ PAPER_PLANT_ROWS = ("PD", "fuzzy-PD", "PD (paper's gains)", "fuzzy-PD (paper's g
 class OptimizerV2Section(OptimizerSection):
     """The tuner of the best-fixed-PD and DBO-fuzzy-PD rows: same optimiser, budget and cost for both."""
 
-    name: str = Field("idbo-classical-gps", description="registered optimiser (never pins a coordinate)")
-    cost: str = Field("IAE", description="tracking metric of the cost: IAE (integral), IAE_sum, ISE, ...")
+    name: AlgorithmName = Field(
+        "idbo-classical-gps", description="registered optimiser (never pins a coordinate)"
+    )
+    cost: CostMetric = Field(
+        "IAE", description="tracking metric of the cost: IAE (integral), IAE_sum, ISE, ..."
+    )
     torque_rate_weight: NonNegativeFloat = Field(
         1e-7, description="weight of the torque-rate integral [rad s per N^2 m^2/s]"
     )
     feedback_weight: NonNegativeFloat = Field(
         0.0, description="weight of the feedback-effort integral [rad s per N^2 m^2 s]"
     )
-    kp_bounds: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(
-        [0.0, 8000.0], description="search interval of Kp [1/s^2]"
-    )
-    kd_bounds: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(
-        [0.0, 250.0], description="search interval of Kd [1/s]"
-    )
+    kp_bounds: Bounds = Field([0.0, 8000.0], description="search interval of Kp [1/s^2]")
+    kd_bounds: Bounds = Field([0.0, 250.0], description="search interval of Kd [1/s]")
 
     def build_cost(self) -> Cost:
         """The :class:`~armtune.tuning.problem.Cost` of this section."""
@@ -277,14 +278,12 @@ def preflight(cfg: Table4V2Config) -> Scenario:
     pd = cfg.controller.build()
     o = cfg.optimizer
     fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
-    cfg.check_step(scenario, [pd])
-    cfg.check_step(
-        scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))], stability=False
-    )
+    cfg.preflight(scenario, [pd])
+    cfg.check_step(scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))])
     if cfg.paper_plant.enabled:
         pcfg = cfg.paper_plant.config(cfg)
         paper = pcfg.build()
-        pcfg.check_step(paper, [ComputedTorquePD(kp=PAPER_GAINS[0], kd=PAPER_GAINS[1])])
+        pcfg.preflight(paper, [ComputedTorquePD(kp=PAPER_GAINS[0], kd=PAPER_GAINS[1])])
     return scenario
 
 
@@ -348,9 +347,9 @@ def run_table4_v2(
     note(Table4Progress("final runs"))
     best_pd, tuned_fuzzy = tunings["best fixed PD"].controller, tunings["DBO-fuzzy-PD"].controller
     # tuned rows may sit on the stability edge: simulated and labelled (margins in the summary), not refused
-    scheduled = scenario.simulate([fuzzy, tuned_fuzzy], record=True, stability=False)
+    scheduled = scenario.simulate([fuzzy, tuned_fuzzy], record=True)
     eq, eq_dbo = equivalent_pd(fuzzy, scheduled, 0), equivalent_pd(tuned_fuzzy, scheduled, 1)
-    fixed = scenario.simulate([best_pd, eq, eq_dbo], record=True, stability=False)
+    fixed = scenario.simulate([best_pd, eq, eq_dbo], record=True)
     controllers: dict[str, Controller] = {
         "PD": pd,
         "best fixed PD": best_pd,
@@ -409,7 +408,7 @@ def _paper_plant(cfg: Table4V2Config) -> dict[str, SimulationResult]:
     fuzzies = [
         scaled_fuzzy(base, first, **cfg.fuzzy.scheduler(), candidate=b) for b, base in enumerate((pd, paper))
     ]
-    second = scenario.simulate(fuzzies, record=True, stability=False)
+    second = scenario.simulate(fuzzies, record=True)
     return {
         "PD": first.select(0),
         "fuzzy-PD": second.select(0),

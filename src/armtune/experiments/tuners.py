@@ -214,9 +214,9 @@ def preflight(cfg: TunersConfig) -> Any:
     pd = cfg.controller.build()
     c = cfg.comparison
     fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
-    cfg.check_step(scenario, [pd])
+    cfg.preflight(scenario, [pd])
     if cfg.simulation.step_check == "error":
-        cfg.check_step(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
+        cfg.preflight(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
     check_budgets(cfg, fuzzy, scenario.nominal.n)
     return scenario
 

@@ -35,7 +35,7 @@ from armtune.motion.recorded import from_csv
 from armtune.motion.splines import sinusoid, via_point_spline
 from armtune.motion.trajectory import Trajectory
 from armtune.robot.model import RobotModel
-from armtune.sections import PositiveFloat, PositiveInt, Section, resolve_file
+from armtune.sections import TAGGED, PositiveFloat, PositiveInt, Section, resolve_file
 
 FloatList = list[Annotated[float, Field(allow_inf_nan=False)]]
 NumberOrList = Annotated[float, Field(allow_inf_nan=False)] | FloatList
@@ -239,6 +239,9 @@ def kinds() -> dict[str, type[MotionSpec]]:
     for cls in MotionSpec.__subclasses__():
         out[cls.model_fields["kind"].default] = cls
     return out
+
+
+TAGGED["motion"] = kinds
 
 
 def _tag(value: Any) -> Any:

@@ -124,7 +124,7 @@ class JointLaw:
 def _equivalent(ctrl: FuzzyPD, scenario: Scenario) -> Controller:
     from armtune.experiments.table4_v2 import equivalent_pd
 
-    run = scenario.simulate([ctrl], record=True, stability=False)
+    run = scenario.simulate([ctrl], record=True)
     eq = equivalent_pd(ctrl, run)
     if isinstance(ctrl.base, CascadePD):
         return CascadePD(kp=eq.kp, kd=eq.kd, model_state=ctrl.base.model_state)

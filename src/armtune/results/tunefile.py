@@ -45,7 +45,8 @@ from armtune.sections import (
     resolve_file,
 )
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.tuning import COST_METRICS, Cost, GainSpace, TuningResult, tune
+from armtune.tuning import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric
 
 #: The controllers a tuning section may name.
 CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")
@@ -54,14 +55,6 @@ SCENARIO_SECTIONS = tuple(ScenarioConfig.model_fields)
 #: The margins a deployable loop should keep (the usual design targets).
 PHASE_MARGIN_MIN = 45.0
 GAIN_MARGIN_MIN_DB = 6.0
-
-Bounds = list[Annotated[float, Field(allow_inf_nan=False)]]
-
-
-def _box(value: list[float] | None) -> list[float] | None:
-    if value is not None and (len(value) != 2 or not (0 <= value[0] < value[1])):
-        raise ValueError("must be [lower, upper] with 0 <= lower < upper")
-    return value
 
 
 class TuningSection(Section):
@@ -82,11 +75,13 @@ class TuningSection(Section):
     rules: str = Field("critical", description="fuzzy rule table: 'critical', 'overdamped' or a file")
     alpha: Fraction = Field(0.05, description="fuzzy factors' low-pass coefficient per step")
     scaling_quantile: Fraction = Field(0.9, description="quantile of the starting run's |e|, |de| (fuzzy)")
-    optimizer: str = Field("idbo-tuning", description="registered optimiser (the default pins no gain)")
+    optimizer: AlgorithmName = Field(
+        "idbo-tuning", description="registered optimiser (the default pins no gain)"
+    )
     population: Annotated[int, Field(ge=4)] = Field(10, description="population size")
     budget: Annotated[int, Field(ge=4)] = Field(200, description="closed-loop simulations")
     seed: NonNegativeInt = Field(1, description="seed of the optimiser")
-    cost: str = Field("IAE", description="tracking metric of the cost (IAE, ISE, IAE_sum, ...)")
+    cost: CostMetric = Field("IAE", description="tracking metric of the cost (IAE, ISE, IAE_sum, ...)")
     effort_weight: NonNegativeFloat = Field(0.0, description="weight of the control effort integral")
     torque_rate_weight: NonNegativeFloat = Field(
         0.0, description="weight of the torque-rate integral [rad s per N^2 m^2/s]"
@@ -96,23 +91,6 @@ class TuningSection(Section):
     @classmethod
     def _controller(cls, value: str) -> str:
         return one_of(value, CONTROLLERS)
-
-    @field_validator("optimizer")
-    @classmethod
-    def _optimizer(cls, value: str) -> str:
-        from armtune.optim import algorithm_names
-
-        return one_of(value, algorithm_names())
-
-    @field_validator("cost")
-    @classmethod
-    def _cost(cls, value: str) -> str:
-        return one_of(value, COST_METRICS)
-
-    @field_validator("kp_bounds", "kd_bounds")
-    @classmethod
-    def _bounds(cls, value: list[float] | None) -> list[float] | None:
-        return _box(value)
 
     @field_validator("rules")
     @classmethod
@@ -134,7 +112,7 @@ class TuningSection(Section):
         base = cls(kp=self.kp, kd=self.kd, model_state=self.model_state)
         if "fuzzy" not in self.controller:
             return base
-        e, de = scenario.simulate([base], record=True, stability=False).tracking_errors()
+        e, de = scenario.simulate([base], record=True).tracking_errors()
         return FuzzyPD.from_errors(
             base, e, de, rules=self.rules, quantile=self.scaling_quantile, alpha=self.alpha
         )
@@ -391,7 +369,7 @@ def tune_file(
         raise
     robot = scenario.nominal
     n = robot.n
-    final = scenario.simulate([res.controller], record=True, stability=False)
+    final = scenario.simulate([res.controller], record=True)
     kp, kd = res.controller.gains(n)
     ku, du = gain_units(res.controller)
     tracking = [

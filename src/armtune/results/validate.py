@@ -120,7 +120,7 @@ def tuned_controllers(folder: str | Path) -> TunedFolder:
     n = scenario.nominal.n
     pd = cfg.controller.build()  # type: ignore[attr-defined]
     fz = cfg.fuzzy  # type: ignore[attr-defined]
-    pd_run = scenario.simulate([pd], record=True, stability=False)
+    pd_run = scenario.simulate([pd], record=True)
     fuzzy = FuzzyPD.from_errors(
         pd, *pd_run.tracking_errors(), rules=fz.rules, quantile=fz.scaling_quantile, alpha=fz.alpha
     )
@@ -291,7 +291,7 @@ def validate_results(
     tuned = tuned_controllers(folder)
     n = tuned.scenario.nominal.n
     for row, ctrl in tuned.controllers.items():
-        here = tuned.scenario.simulate([ctrl], stability=False).metric("IAE", total=False)[0]
+        here = tuned.scenario.simulate([ctrl]).metric("IAE", total=False)[0]
         rec = tuned.recorded_iae[row]
         if rec.shape != (n,) or not np.allclose(here, rec, rtol=REBUILD_RTOL, atol=0.0):
             raise ResultsError(
@@ -310,7 +310,7 @@ def validate_results(
     )
     armtune_iae, mujoco_iae, times = {}, {}, {}
     for row, ctrl in tuned.controllers.items():
-        ours = scenario.simulate([ctrl], stability=False).metric("IAE", total=False)[0]
+        ours = scenario.simulate([ctrl]).metric("IAE", total=False)[0]
         t0 = time.perf_counter()
         run = run_mujoco(scenario, ctrl, plant)
         times[row] = time.perf_counter() - t0

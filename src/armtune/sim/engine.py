@@ -7,10 +7,12 @@ exists to prove the kernel right. Both return a :class:`~armtune.sim.result.Simu
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from types import ModuleType
+from typing import Any
 
 import numba
 import numpy as np
@@ -30,11 +32,20 @@ from armtune.sim.kernel.bundles import (
     SensingData,
 )
 from armtune.sim.kernel.loader import ALL_FEATURES, load_kernel
-from armtune.sim.request import DEFAULT_OPTIONS, INTEGRATORS, Request, prepare
+from armtune.sim.options import INTEGRATORS, SimulationSection
+from armtune.sim.request import Request, prepare
 from armtune.sim.result import SimulationResult, metrics_rows
-from armtune.sim.sensing import Sensing
 
-__all__ = ["INTEGRATORS", "Request", "kernel_features", "kernel_variant", "prepare", "run_kernel", "simulate"]
+__all__ = [
+    "INTEGRATORS",
+    "Request",
+    "kernel_features",
+    "kernel_variant",
+    "prepare",
+    "run",
+    "run_kernel",
+    "simulate",
+]
 
 
 def _plant_arrays(req: Request) -> tuple[np.ndarray, ...]:
@@ -94,15 +105,15 @@ def kernel_bundles(req: Request, kernel: ModuleType) -> tuple[tuple, ...]:
         armp,
         visc,
         coul,
-        float(req.friction_velocity),
-        INTEGRATORS[req.integrator],
-        int(req.substeps),
+        float(req.options.friction_velocity),
+        INTEGRATORS[req.options.integrator],
+        int(req.options.substeps),
         A(req.q0),
         A(req.qd0),
         A(lower),
         A(upper),
-        float(req.limit_margin),
-        float(req.error_bound),
+        float(req.options.limit_margin),
+        float(req.options.error_bound),
     )
     control = ControlData(
         law,
@@ -249,21 +260,22 @@ def simulate(
     *,
     nominal: RobotModel | None = None,
     disturbance: Disturbance | None = None,
-    integrator: str = DEFAULT_OPTIONS["integrator"],
-    substeps: int = DEFAULT_OPTIONS["substeps"],
     record: bool = True,
     engine: str = "kernel",
     dynamics: str = "generated",
     feedforward: np.ndarray | None = None,
     q0: np.ndarray | None = None,
     qd0: np.ndarray | None = None,
-    limit_margin: float = DEFAULT_OPTIONS["limit_margin"],
-    error_bound: float = DEFAULT_OPTIONS["error_bound"],
-    friction_velocity: float = DEFAULT_OPTIONS["friction_velocity"],
     seed: int | None = None,
-    sensing: Sensing | None = None,
+    options: SimulationSection | None = None,
+    **changes: Any,
 ) -> SimulationResult:
     """Simulate a batch of closed loops following ``reference`` at its sampling step.
+
+    The step check (:func:`armtune.analysis.stepcheck.check_step`) runs first: in the default
+    ``step_check = "error"`` a step that does not resolve the loop's fastest mode is refused
+    (:class:`~armtune.errors.SimulationError`); under ``"warn"`` the run goes ahead with a
+    :class:`UserWarning` and the result carries the check in ``extra["step_check"]``.
 
     Parameters
     ----------
@@ -278,12 +290,6 @@ def simulate(
         The controller's model (default: the plant). Must share the plant's kinematics.
     disturbance : Disturbance, optional
         Pre-sampled flange wrench and sensor noise (default: none), shared or per candidate.
-    integrator : {"rk4", "rk4_sdirk2", "semi_implicit_euler"}
-        Plant integrator; friction is treated implicitly by all (see :mod:`armtune.sim.kernel.template`):
-        RK4 with backward-Euler friction half-steps, with second-order SDIRK friction half-steps, or
-        semi-implicit Euler.
-    substeps : int
-        Plant steps per control period.
     record : bool
         Keep the time series (B, T, n) of q, qd, tau and the disturbance torque; without it only
         metrics and status come back (what a tuner needs).
@@ -295,18 +301,14 @@ def simulate(
         Torque added to the controller's output at each step [N m] (iterative learning).
     q0, qd0 : ndarray, shape (n,) or (B, n), optional
         Initial state (default: the reference's start) [rad, rad/s].
-    limit_margin : float
-        A candidate is stopped and flagged when a joint leaves its limits by more than this [rad].
-    error_bound : float
-        ... or when a joint's tracking error exceeds this [rad].
-    friction_velocity : float
-        Speed scale of the smoothed Coulomb friction [rad/s].
     seed : int, optional
         The seed the disturbance was drawn with, recorded in the result.
-    sensing : Sensing, optional
-        The realistic loop (:mod:`armtune.sim.sensing`): velocity from the filtered backward
-        difference of the encoder, control delay, actuator lag, torque-rate limit. Default: all off
-        (bit for bit the loop without them). Recorded in the result.
+    options : SimulationSection, optional
+        The simulator's options (default: those of a ``[simulation]`` section left empty).
+    **changes
+        Any option of :class:`~armtune.sim.options.SimulationSection` but ``dt`` (``integrator``,
+        ``substeps``, ``friction_velocity``, ``error_bound``, ``limit_margin``, ``sensing``,
+        ``step_check``), over ``options``.
 
     Returns
     -------
@@ -318,22 +320,39 @@ def simulate(
         controllers,
         nominal=nominal,
         disturbance=disturbance,
-        integrator=integrator,
-        substeps=substeps,
         record=record,
         feedforward=feedforward,
         q0=q0,
         qd0=qd0,
-        limit_margin=limit_margin,
-        error_bound=error_bound,
-        friction_velocity=friction_velocity,
         seed=seed,
-        sensing=sensing,
+        options=options,
+        **changes,
     )
+    return run(req, engine, dynamics)
+
+
+def run(
+    req: Request,
+    engine: str = "kernel",
+    dynamics: str = "generated",
+    inertia: tuple[np.ndarray, np.ndarray] | None = None,
+) -> SimulationResult:
+    """The step check of a validated request in its ``step_check`` mode, then the run on ``engine``.
+
+    ``inertia``: the plants' and the nominal model's smallest inertia along the motion, if known
+    (:attr:`armtune.sim.scenario.Scenario.path_inertia`).
+    """
+    from armtune.analysis.stepcheck import check_step
+
+    if engine not in ("kernel", "reference"):
+        raise SimulationError(f"engine must be 'kernel' or 'reference', got {engine!r}")
+    report = check_step(req, req.controllers, req.options.step_check, inertia=inertia)
     if engine == "kernel":
-        return run_kernel(req, dynamics)
-    if engine == "reference":
+        res = run_kernel(req, dynamics)
+    else:
         from armtune.sim.pinocchio_loop import run_reference
 
-        return run_reference(req)
-    raise SimulationError(f"engine must be 'kernel' or 'reference', got {engine!r}")
+        res = run_reference(req)
+    if report is not None and not report.ok:
+        res = dataclasses.replace(res, extra={**res.extra, "step_check": report.to_dict()})
+    return res

@@ -94,11 +94,11 @@ def _friction_flow(
 def _step(
     req: Request, robot: RobotModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, W: np.ndarray, h: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    vs = req.friction_velocity
+    vs = req.options.friction_velocity
     wrench = W if np.any(W != 0.0) else None
     has_friction = bool(np.any(robot.viscous != 0.0) or np.any(robot.coulomb != 0.0))
-    second = req.integrator == "rk4_sdirk2"
-    if req.integrator == "semi_implicit_euler":
+    second = req.options.integrator == "rk4_sdirk2"
+    if req.options.integrator == "semi_implicit_euler":
         rhs = h * (tau - pin_ref.inverse_dynamics(robot, q, v, np.zeros(robot.n), wrench))
         M = pin_ref.mass_matrix(robot, q)
         v = _solve_implicit(robot, M, v, h, rhs, vs) if has_friction else v + np.linalg.solve(M, rhs)
@@ -224,16 +224,18 @@ def run_reference(req: Request) -> SimulationResult:
             TAUD[b, k] = pin_ref.jacobian(plant, q).T @ wr[k]
             AUX[b, k] = np.concatenate([raw[0], raw[1], filt[0], filt[1]])
             try:
-                for _s in range(req.substeps):
-                    q, v = _step(req, plant, q, v, tau, wr[k], dt / req.substeps)
+                for _s in range(req.options.substeps):
+                    q, v = _step(req, plant, q, v, tau, wr[k], dt / req.options.substeps)
             except (np.linalg.LinAlgError, FloatingPointError):
                 code = 4
             if code == 0 and not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                 code = 1
             if code == 0:
-                if np.any(q < nom.lower - req.limit_margin) or np.any(q > nom.upper + req.limit_margin):
+                if np.any(q < nom.lower - req.options.limit_margin) or np.any(
+                    q > nom.upper + req.options.limit_margin
+                ):
                     code = 2
-                elif np.any(np.abs(qr[k + 1] - q) > req.error_bound):
+                elif np.any(np.abs(qr[k + 1] - q) > req.options.error_bound):
                     code = 3
             if code:
                 last = k + 1

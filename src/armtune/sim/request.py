@@ -8,7 +8,7 @@ reference engine (:mod:`armtune.sim.pinocchio_loop`) both run the :class:`Reques
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -18,18 +18,8 @@ from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
 from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
+from armtune.sim.options import SimulationSection
 from armtune.sim.sensing import Sensing
-
-INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1, "rk4_sdirk2": 2}
-#: The default of each simulation option, declared once: the ``[simulation]`` section
-#: (:class:`armtune.sim.scenario.SimulationSection`), :func:`armtune.simulate` and :func:`prepare` read it.
-DEFAULT_OPTIONS: dict[str, Any] = {
-    "integrator": "rk4",
-    "substeps": 1,
-    "friction_velocity": 0.01,
-    "error_bound": float(np.pi),
-    "limit_margin": 0.1,
-}
 
 
 @dataclass(frozen=True)
@@ -49,14 +39,9 @@ class Request:
     feedforward: np.ndarray
     q0: np.ndarray
     qd0: np.ndarray
-    integrator: str
-    substeps: int
     record: bool
-    limit_margin: float
-    error_bound: float
-    friction_velocity: float
     seed: int | None
-    sensing: Sensing = field(default_factory=Sensing)
+    options: SimulationSection
 
     @property
     def batch(self) -> int:
@@ -65,6 +50,10 @@ class Request:
     @property
     def dt(self) -> float:
         return float(self.reference.dt)
+
+    @property
+    def sensing(self) -> Sensing:
+        return self.options.sensing
 
 
 def _as_tuple(value: Any, kind: type, name: str) -> tuple:
@@ -97,17 +86,13 @@ def prepare(
     *,
     nominal: RobotModel | None = None,
     disturbance: Disturbance | None = None,
-    integrator: str = DEFAULT_OPTIONS["integrator"],
-    substeps: int = DEFAULT_OPTIONS["substeps"],
     record: bool = True,
     feedforward: np.ndarray | None = None,
     q0: np.ndarray | None = None,
     qd0: np.ndarray | None = None,
-    limit_margin: float = DEFAULT_OPTIONS["limit_margin"],
-    error_bound: float = DEFAULT_OPTIONS["error_bound"],
-    friction_velocity: float = DEFAULT_OPTIONS["friction_velocity"],
     seed: int | None = None,
-    sensing: Sensing | None = None,
+    options: SimulationSection | None = None,
+    **changes: Any,
 ) -> Request:
     """Validate a request (see :func:`simulate` for the parameters)."""
     ctrls = _as_tuple(controllers, Controller, "controllers")
@@ -133,21 +118,12 @@ def prepare(
         raise SimulationError(f"the reference has {reference.n} joints, the robot {n}")
     if len(reference.t) < 2:
         raise SimulationError("the reference needs at least two samples")
-    if integrator not in INTEGRATORS:
-        raise SimulationError(f"unknown integrator {integrator!r}; use one of {sorted(INTEGRATORS)}")
-    if not isinstance(substeps, int | np.integer) or substeps < 1:
-        raise SimulationError(f"substeps must be a positive integer, got {substeps!r}")
-    for name, value in (
-        ("limit_margin", limit_margin),
-        ("error_bound", error_bound),
-        ("friction_velocity", friction_velocity),
-    ):
-        if not (np.isfinite(value) and value > 0):
-            raise SimulationError(f"{name} must be a positive finite number, got {value!r}")
-    if sensing is None:
-        sensing = Sensing()
-    if not isinstance(sensing, Sensing):
-        raise SimulationError(f"sensing must be a Sensing, got {type(sensing).__name__}")
+    opts = SimulationSection.resolve(reference.dt, options, changes)
+    if not np.isclose(opts.dt, reference.dt, rtol=1e-12, atol=0.0):
+        raise SimulationError(
+            f"simulation.dt = {opts.dt!r} but the reference is sampled every {reference.dt!r} s; "
+            "build the motion at the simulation step"
+        )
     structures = {c.structure() for c in ctrls}
     if len(structures) != 1:
         raise SimulationError(
@@ -185,14 +161,9 @@ def prepare(
         feedforward=ff,
         q0=q0a,
         qd0=qd0a,
-        integrator=integrator,
-        substeps=int(substeps),
         record=bool(record),
-        limit_margin=float(limit_margin),
-        error_bound=float(error_bound),
-        friction_velocity=float(friction_velocity),
         seed=seed,
-        sensing=sensing,
+        options=opts,
     )
 
 

@@ -32,7 +32,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
@@ -43,12 +43,12 @@ from armtune.errors import ConfigError, KinematicsError, ModelError, SimulationE
 from armtune.motion import Trajectory
 from armtune.motion.kinds import Motion, PaperCircleMotion
 from armtune.robot.model import ARRAY_FIELDS, RobotModel
-from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveFloat, Section, one_of
+from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sections import resolve_file as _resolve_file
-from armtune.sim.engine import SOLVER_REVISION, simulate
-from armtune.sim.request import DEFAULT_OPTIONS
+from armtune.sim.engine import SOLVER_REVISION, run
+from armtune.sim.options import SimulationSection
+from armtune.sim.request import prepare
 from armtune.sim.result import SimulationResult
-from armtune.sim.sensing import Sensing
 
 
 # --- fingerprints ---------------------------------------------------------------------------
@@ -98,70 +98,6 @@ def model_digest(model: RobotModel | Sequence[RobotModel]) -> str:
 
 
 # --- the scenario ---------------------------------------------------------------------------
-class SimulationSection(Section):
-    """The fixed-step closed loop."""
-
-    dt: PositiveFloat = Field(1e-3, description="control period and integration step [s]")
-    integrator: str = Field(
-        DEFAULT_OPTIONS["integrator"], description="'rk4', 'rk4_sdirk2' or 'semi_implicit_euler'"
-    )
-    substeps: Annotated[int, Field(ge=1, le=1000)] = Field(
-        DEFAULT_OPTIONS["substeps"], description="integration steps per control period"
-    )
-    friction_velocity: PositiveFloat = Field(
-        DEFAULT_OPTIONS["friction_velocity"],
-        description="velocity scale of the smoothed Coulomb friction [rad/s]",
-    )
-    error_bound: PositiveFloat = Field(
-        DEFAULT_OPTIONS["error_bound"],
-        description="a candidate whose tracking error exceeds this is stopped [rad]",
-    )
-    limit_margin: PositiveFloat = Field(
-        DEFAULT_OPTIONS["limit_margin"],
-        description="a candidate beyond its joint limits by more than this is stopped [rad]",
-    )
-    sensing: Sensing = Field(
-        default_factory=Sensing,
-        description="the realistic loop ([simulation.sensing]: velocity estimate, delay, actuator lag, "
-        "torque-rate limit; all off by default)",
-    )
-    step_check: Literal["error", "warn", "off"] = Field(
-        "error",
-        description="dt too coarse for the fastest closed-loop mode: 'error', 'warn' (run, mark) or 'off'",
-    )
-
-    #: Fields the scenario itself consumes; every other field is a keyword of :func:`armtune.simulate`.
-    SCENARIO_ONLY: ClassVar[tuple[str, ...]] = ("dt", "step_check")
-
-    @field_validator("integrator")
-    @classmethod
-    def _integrator(cls, value: str) -> str:
-        from armtune.sim.engine import INTEGRATORS
-
-        return one_of(value, tuple(INTEGRATORS))
-
-    @field_validator("sensing", mode="before")
-    @classmethod
-    def _sensing(cls, value: Any) -> Sensing:
-        if isinstance(value, Sensing):
-            return value
-        allowed = [f.name for f in dataclasses.fields(Sensing)]
-        if not isinstance(value, Mapping):
-            raise ValueError(f"must be a table ([simulation.sensing] with keys {', '.join(allowed)})")
-        unknown = [k for k in value if k not in allowed]
-        if unknown:
-            raise ValueError(f"unknown field {unknown[0]!r}; allowed: {', '.join(allowed)}")
-        try:
-            return Sensing(**value)
-        except SimulationError as exc:
-            raise ValueError(str(exc)) from None
-
-    def simulate_options(self) -> dict[str, Any]:
-        """The keywords of :func:`armtune.simulate` this section sets (all fields but
-        :attr:`SCENARIO_ONLY`): adding a simulator option to the scenario is adding its field here."""
-        return {k: getattr(self, k) for k in type(self).model_fields if k not in self.SCENARIO_ONLY}
-
-
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """What every candidate is simulated on: plant, nominal model, motion, disturbance, integrator.
@@ -251,7 +187,7 @@ class Scenario:
         return {
             "nominal": self.nominal,
             "disturbance": self.disturbance,
-            **self.options.simulate_options(),
+            "options": self.options,
             "seed": self.seeds.get("disturbance"),
         }
 
@@ -263,45 +199,44 @@ class Scenario:
         m = np.min([path_inertia(p, self.reference) for p in self.plants], axis=0)
         return m, path_inertia(self.nominal, self.reference)
 
-    def check_step(
-        self, controllers: Sequence[Controller], mode: str | None = None, *, stability: bool = True
-    ) -> Any:
-        """The step-size check of :mod:`armtune.analysis.stepcheck` for ``controllers`` (``mode``: the
-        ``[simulation] step_check`` by default; ``stability=False``: the modes only, a tuner's
-        candidates); raises :class:`~armtune.errors.SimulationError` in mode ``"error"`` when the step
-        is too coarse, returns the report otherwise (None if off)."""
+    def check_step(self, controllers: Sequence[Controller], mode: str | None = None) -> Any:
+        """The step check of every simulation (:func:`armtune.analysis.stepcheck.check_step`) for
+        ``controllers``, in ``mode`` (default: ``[simulation] step_check``): raises
+        :class:`~armtune.errors.SimulationError` in mode ``"error"`` when the step does not resolve the
+        fastest mode, returns the report otherwise (None if off)."""
         from armtune.analysis.stepcheck import check_step
 
         mode = self.options.step_check if mode is None else mode
-        return check_step(self, controllers, mode, stability=stability)
+        return check_step(self, controllers, mode, inertia=self.path_inertia)
+
+    def preflight(self, controllers: Sequence[Controller], mode: str | None = None) -> Any:
+        """:meth:`check_step` with the stability rule (:func:`armtune.analysis.stepcheck.preflight`):
+        the explicit check of the controllers an experiment or a command is about to run."""
+        from armtune.analysis.stepcheck import preflight
+
+        mode = self.options.step_check if mode is None else mode
+        return preflight(self, controllers, mode, inertia=self.path_inertia)
 
     def simulate(
-        self,
-        controllers: Sequence[Controller],
-        *,
-        record: bool = False,
-        step_check: str | None = None,
-        stability: bool = True,
+        self, controllers: Sequence[Controller], *, record: bool = False, step_check: str | None = None
     ) -> SimulationResult:
         """Simulate a batch of controllers on this scenario (the disturbance seed goes into the result).
 
-        The step-size check runs first (``step_check`` overrides ``[simulation] step_check``); a
-        result simulated under ``"warn"`` with a too coarse step carries the check's report in
-        ``extra["step_check"]`` (``"ok": False``, the message, the largest dt allowed).
-        ``stability=False`` leaves an unstable candidate to its simulation (a tuner's batch).
+        The step check runs first (``step_check`` overrides ``[simulation] step_check``); a result
+        simulated under ``"warn"`` with a too coarse step carries the check's report in
+        ``extra["step_check"]`` (``"ok": False``, the message, the largest dt allowed). The stability
+        rule is the :meth:`preflight`'s.
         """
-        ctrls = list(controllers)
-        report = self.check_step(ctrls, step_check, stability=stability)
-        res = simulate(
+        changes = {} if step_check is None else {"step_check": step_check}
+        req = prepare(
             self.plant if isinstance(self.plant, RobotModel) else list(self.plant),
             self.reference,
-            ctrls,
+            list(controllers),
             record=record,
             **self.simulate_options(),
+            **changes,
         )
-        if report is not None and not report.ok:
-            res = dataclasses.replace(res, extra={**res.extra, "step_check": report.to_dict()})
-        return res
+        return run(req, inertia=self.path_inertia)
 
     @cached_property
     def _parts(self) -> dict[str, str]:
@@ -524,13 +459,19 @@ class ScenarioConfig(Section):
                 f'robot.name = "{self.robot.name}", {self.motion.fields_text()}: no reference motion: {exc}'
             ) from None
 
-    def check_step(
-        self, scenario: Scenario, controllers: Sequence[Controller], *, stability: bool = True
-    ) -> Any:
+    def check_step(self, scenario: Scenario, controllers: Sequence[Controller]) -> Any:
         """:meth:`Scenario.check_step` in this config's ``step_check`` mode, a refusal as a
         :class:`ConfigError` naming the field (``simulation.dt = 0.1 s does not resolve ...``)."""
         try:
-            return scenario.check_step(controllers, stability=stability)
+            return scenario.check_step(controllers)
+        except SimulationError as exc:
+            raise ConfigError(f"simulation.{exc}") from None
+
+    def preflight(self, scenario: Scenario, controllers: Sequence[Controller]) -> Any:
+        """:meth:`Scenario.preflight` (the step check and the stability rule) in this config's
+        ``step_check`` mode, a refusal as a :class:`ConfigError` naming the field."""
+        try:
+            return scenario.preflight(controllers)
         except SimulationError as exc:
             raise ConfigError(f"simulation.{exc}") from None
 
@@ -553,7 +494,6 @@ __all__ = [
     "RobotSection",
     "Scenario",
     "ScenarioConfig",
-    "SimulationSection",
     "digest",
     "identity_difference",
     "model_digest",

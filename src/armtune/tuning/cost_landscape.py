@@ -9,7 +9,6 @@ is ever silently missing.
 
 from __future__ import annotations
 
-import inspect
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -196,9 +195,7 @@ def landscape(
     cost = Cost() if cost is None else cost
     controllers = [template.with_gains(float(p), float(d)) for p in kp for d in kd]
     t0 = time.perf_counter()
-    # cells beyond the stability boundary are what the map shows: a Scenario is asked not to refuse them
-    kwargs = {"stability": False} if "stability" in inspect.signature(scenario.simulate).parameters else {}
-    result = scenario.simulate(controllers, **kwargs)
+    result = scenario.simulate(controllers)
     values = np.asarray(cost(result), dtype=float).reshape(-1)
     wall = time.perf_counter() - t0
     if values.size != len(controllers) or len(result.status) != len(controllers):

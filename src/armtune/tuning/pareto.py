@@ -516,7 +516,7 @@ def tune_pareto(
         t0 = time.perf_counter()
         ctrls = [space.decode(x, n) for x in X]
         if draws is None:
-            F = scores(scenario.simulate(ctrls, stability=False))
+            F = scores(scenario.simulate(ctrls))
         else:
             values = draws.draw_values(ctrls, scores)
             F = draws.robustness.reduce(np.moveaxis(values, 1, -1))

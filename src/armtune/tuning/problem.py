@@ -225,7 +225,6 @@ class GainSpace:
             substeps=scenario.substeps,
             inertia=scenario.path_inertia,
             sensing=scenario.options.sensing,
-            stability=False,
         )
         if not report.ok:
             return self
@@ -512,7 +511,7 @@ class TuningProblem(Problem):
             t0 = time.perf_counter()
             ctrls = self.controllers(X[todo])
             if self.robust is None:
-                costs = self.cost(self.scenario.simulate(ctrls, stability=False))
+                costs = self.cost(self.scenario.simulate(ctrls))
                 simulated = len(todo)
             else:
                 draws = self.robust.draw_values(ctrls, self.cost)
@@ -718,7 +717,7 @@ def tune(
     n = scenario.nominal.n
     # the box's upper corner is the fastest candidate: a step too coarse for it stops here, not mid-run;
     # an unstable candidate is not a step problem, its simulation prices it
-    scenario.check_step([space.decode(space.bounds(n)[1], n)], stability=False)
+    scenario.check_step([space.decode(space.bounds(n)[1], n)])
     log = EvaluationLog(path, meta)
     if resume:
         log.load()

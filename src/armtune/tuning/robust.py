@@ -153,11 +153,9 @@ class RobustScenario:
             label=d.label,
         )
 
-    def simulate(
-        self, controllers: Sequence[Controller], *, record: bool = False, stability: bool = True
-    ) -> SimulationResult:
+    def simulate(self, controllers: Sequence[Controller], *, record: bool = False) -> SimulationResult:
         """One kernel call of ``P K`` candidates; candidate ``p K + k`` is controller ``p`` on draw ``k``
-        (``stability``: as in :meth:`armtune.sim.scenario.Scenario.simulate`).
+        (checked as in :meth:`armtune.sim.scenario.Scenario.simulate`).
 
         Per-candidate disturbances hold ``P K T (6 + 2 n)`` doubles (70 MB for P = 30, K = 8, T = 2001,
         n = 6).
@@ -167,14 +165,14 @@ class RobustScenario:
         sc = self.scenario
         plant = self.plants[0] if K == 1 else list(self.plants) * P
         return sc.replace(plant=plant, disturbance=self._batch_disturbance(P)).simulate(
-            [c for c in ctrls for _ in range(K)], record=record, stability=stability
+            [c for c in ctrls for _ in range(K)], record=record
         )
 
     def draw_values(
         self, controllers: Sequence[Controller], scores: Callable[[SimulationResult], np.ndarray]
     ) -> np.ndarray:
         """``scores`` of every controller on every draw, shape (P, K) (or (P, K, m) for m scores)."""
-        res = self.simulate(controllers, stability=False)
+        res = self.simulate(controllers)
         values = np.asarray(scores(res), dtype=float)
         return values.reshape(len(controllers), self.draws, *values.shape[1:])
 

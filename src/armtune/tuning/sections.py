@@ -1,0 +1,163 @@
+"""The tuning sections of a config file: the fixed-gain PD law, the fuzzy scheduler, the tuner and its box.
+
+Declared once here and used by every experiment that runs the Table 4 recipe
+(:mod:`armtune.tuning.recipes`) and by the commands that build a controller from the same fields.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, Field, ValidationInfo, field_validator
+
+from armtune.control import CascadePD, ComputedTorquePD, Controller
+from armtune.sections import (
+    Fraction,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    Section,
+    one_of,
+    resolve_file,
+)
+from armtune.tuning.problem import Cost
+
+
+class ControllerSection(Section):
+    """The fixed-gain PD law of the PD and fuzzy-PD rows."""
+
+    law: Literal["parallel", "cascade"] = Field(
+        "parallel", description="'parallel' (eq. 4, computed torque) or 'cascade' (eq. 6-8)"
+    )
+    model_state: Literal["desired", "measured"] = Field(
+        "desired", description="state the model terms M, C, G are evaluated on"
+    )
+    kp: PositiveFloat = Field(100.0, description="Kp of the PD and fuzzy-PD rows [1/s^2]")
+    kd: PositiveFloat = Field(20.0, description="Kd of the PD and fuzzy-PD rows [1/s]")
+
+    def build(self, kp: float | None = None, kd: float | None = None) -> Controller:
+        """The law with this section's gains (or ``kp``, ``kd``)."""
+        kp = self.kp if kp is None else kp
+        kd = self.kd if kd is None else kd
+        if self.law == "cascade":
+            return CascadePD(kp=kp, kd=kd, model_state=self.model_state)
+        return ComputedTorquePD(kp=kp, kd=kd, model_state=self.model_state)
+
+
+#: Suffixes of rule files: armtune's TOML and CSV, MATLAB's .fis, fuzzylite's .fll.
+RULE_SUFFIXES = (".toml", ".csv", ".fis", ".fll")
+
+
+class FuzzySection(Section):
+    """The fuzzy gain scheduler."""
+
+    rules: str = Field(
+        "critical",
+        description=(
+            "rule table: 'critical', 'overdamped' or a .toml/.csv/.fis/.fll file (relative to this file)"
+        ),
+    )
+    alpha: Fraction = Field(0.05, description="eq. 29 low-pass coefficient per step (1: no filter)")
+    scaling_quantile: Fraction = Field(
+        0.9, description="quantile of |e|, |de| of the PD run that scales the inputs"
+    )
+
+    @field_validator("rules")
+    @classmethod
+    def _rules(cls, value: str, info: ValidationInfo) -> str:
+        from armtune.control.rules import available_rules
+
+        if value in available_rules():
+            return value
+        if Path(value).suffix.lower() in RULE_SUFFIXES or "/" in value:
+            path = resolve_file(value, info, "rule table", RULE_SUFFIXES)
+            if Path(path).suffix.lower() in (".fis", ".fll"):
+                from armtune.control.rules import SchedulerRules
+                from armtune.errors import FuzzyError
+
+                try:
+                    SchedulerRules.load(path)
+                except FuzzyError as exc:
+                    raise ValueError(str(exc)) from None
+            return path
+        raise ValueError(
+            f"must be one of {', '.join(repr(r) for r in available_rules())} or a .toml, .csv, .fis "
+            "or .fll rule file"
+        )
+
+    def scheduler(self) -> dict[str, Any]:
+        """The scheduler's keywords of :mod:`armtune.tuning.recipes` (``rules``, ``quantile``, ``alpha``)."""
+        return {"rules": self.rules, "quantile": self.scaling_quantile, "alpha": self.alpha}
+
+
+def check_bounds(value: list[float]) -> list[float]:
+    """``value`` if it is a search interval ``[lower, upper]`` with ``0 <= lower < upper``, else a
+    ValueError (for field validators)."""
+    if len(value) != 2 or not (value[0] >= 0 and value[0] < value[1]):
+        raise ValueError("must be [lower, upper] with 0 <= lower < upper")
+    return value
+
+
+def _algorithm(value: str) -> str:
+    from armtune.optim import algorithm_names
+
+    return one_of(value, algorithm_names())
+
+
+def _cost_metric(value: str) -> str:
+    from armtune.tuning.problem import COST_METRICS
+
+    return one_of(value, COST_METRICS)
+
+
+#: A search interval ``[lower, upper]`` [gain units].
+Bounds = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], AfterValidator(check_bounds)]
+#: A registered optimiser's name.
+AlgorithmName = Annotated[str, AfterValidator(_algorithm)]
+#: A tracking metric a cost can be built on.
+CostMetric = Annotated[str, AfterValidator(_cost_metric)]
+
+
+class OptimizerSection(Section):
+    """The tuner of the DBO-fuzzy-PD row (the paper: I-DBO, population 30, 10 iterations, [0, 200]^2)."""
+
+    name: AlgorithmName = Field(
+        "idbo", description="registered optimiser (idbo, dbo, gwo, bka, pso, de, ...)"
+    )
+    population: Annotated[int, Field(ge=4)] = Field(30, description="population size")
+    iterations: PositiveInt = Field(10, description="iterations after the initial population")
+    seed: NonNegativeInt = Field(1, description="seed of the optimiser")
+    cost: CostMetric = Field("IAE_sum", description="IAE_sum (the authors' per-sample sum), IAE, ISE, ...")
+    effort_weight: NonNegativeFloat = Field(0.0, description="weight of the control effort")
+    kp_bounds: Bounds = Field([0.0, 200.0], description="search interval of Kp [1/s^2]")
+    kd_bounds: Bounds = Field([0.0, 200.0], description="search interval of Kd [1/s]")
+
+    def build_cost(self) -> Cost:
+        """The :class:`~armtune.tuning.Cost` of this section."""
+        return Cost(self.cost, effort_weight=self.effort_weight)
+
+    def tuning(self) -> dict[str, Any]:
+        """The keywords of :func:`armtune.tuning.recipes.tune_base_gains`: box, optimiser, seed, cost."""
+        return {
+            "kp_bounds": self.kp_bounds,
+            "kd_bounds": self.kd_bounds,
+            "algorithm": self.name,
+            "population": self.population,
+            "iterations": self.iterations,
+            "seed": self.seed,
+            "cost": self.build_cost(),
+        }
+
+
+__all__ = [
+    "RULE_SUFFIXES",
+    "AlgorithmName",
+    "Bounds",
+    "ControllerSection",
+    "CostMetric",
+    "FuzzySection",
+    "OptimizerSection",
+    "check_bounds",
+]
