@@ -306,9 +306,9 @@ def simulate(
     options : SimulationSection, optional
         The simulator's options (default: those of a ``[simulation]`` section left empty).
     **changes
-        Any option of :class:`~armtune.sim.options.SimulationSection` but ``dt`` (``integrator``,
-        ``substeps``, ``friction_velocity``, ``error_bound``, ``limit_margin``, ``sensing``,
-        ``step_check``), over ``options``.
+        Any option of :class:`~armtune.sim.options.SimulationSection` but ``dt`` (the integrator, its
+        substeps, the friction smoothing, the stopping bounds, the realistic loop, the step check),
+        over ``options``.
 
     Returns
     -------
