@@ -116,8 +116,10 @@ def test_the_low_level_simulate_refuses_or_warns_a_coarse_step_like_the_scenario
     assert "use dt <= 0.00164 s" in str(err.value) and "\n" not in str(err.value)
     with pytest.warns(UserWarning, match="dt = 0.02 s does not resolve"):
         res = simulate(*args, **kw, record=False, step_check="warn")
+    with pytest.warns(UserWarning, match="dt = 0.02 s does not resolve"):
+        same = coarse.simulate([PD], step_check="warn")
     flag = res.extra["step_check"]
-    assert flag == coarse.simulate([PD], step_check="warn").extra["step_check"]
+    assert flag == same.extra["step_check"]
     assert flag["ok"] is False and flag["dt_max"] == pytest.approx(1.638e-3, rel=1e-3)
     fine = _scenario(1e-3)
     with warnings.catch_warnings():

@@ -8,7 +8,7 @@ import pytest
 
 from armtune.control.ilc import GainSchedule, ILCGains, IterativeLearningPD, QFilter
 from armtune.disturbances import Disturbance, make_disturbance
-from armtune.errors import ControllerError
+from armtune.errors import ControllerError, SimulationError
 from armtune.robot import mass_matrix, xarm6
 from armtune.sim.trials import run_trials
 
@@ -122,10 +122,13 @@ def test_a_shared_scalar_gain_pair_fails(arm, motion, dist):
     # the paper's gains as one pair for all joints: without armature (the paper's model, wrist
     # M66 = 1.4e-4 kg m^2, Kd dt / M66 = 1100) trial 1 already leaves the error bound ...
     bare = xarm6()
-    at_once = run_trials(IterativeLearningPD(PAPER_KP, PAPER_KD), bare, motion, trials=10, disturbance=dist)
+    paper = IterativeLearningPD(PAPER_KP, PAPER_KD)
+    with pytest.raises(SimulationError, match=r"^dt = 0.001 s does not resolve the fastest mode"):
+        run_trials(paper, bare, motion, trials=10, disturbance=dist)  # the step check refuses it first
+    at_once = run_trials(paper, bare, motion, trials=10, disturbance=dist, step_check="off")
     assert at_once.trials == 1 and at_once.status[0] != "ok" and not at_once.converged_ok
     # ... and with 0.05 kg m^2 armature (Kd dt / M66 = 3.2 > 2) it runs, but the error grows trial after trial
-    grows = run_trials(IterativeLearningPD(PAPER_KP, PAPER_KD), arm, motion, trials=10, disturbance=dist)
+    grows = run_trials(paper, arm, motion, trials=10, disturbance=dist, step_check="off")
     assert grows.converged_ok and grows.iae[-1] > 1.2 * grows.iae[0] and not grows.is_monotone("iae")
     g = ILCGains(
         kp=np.full(6, PAPER_KP),

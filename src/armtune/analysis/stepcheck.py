@@ -74,6 +74,7 @@ the box corner (Kd = 200 and its 1.52 factor are above the loop's Kd limit, abou
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import warnings
 from collections.abc import Sequence
@@ -84,7 +85,7 @@ import numpy as np
 
 from armtune.control.base import Controller
 from armtune.errors import SimulationError
-from armtune.robot.model import RobotModel
+from armtune.robot.model import ARRAY_FIELDS, RobotModel
 
 if TYPE_CHECKING:
     from armtune.motion import Trajectory
@@ -110,13 +111,26 @@ MODES = ("error", "warn", "off")
 def path_inertia(robot: RobotModel, reference: Trajectory) -> np.ndarray:
     """Smallest diagonal of ``M(q_d(t))`` (armature included) along the motion, shape (n,) [kg m^2].
 
-    At most :data:`INERTIA_SAMPLES` samples, evenly spread and including both ends.
+    At most :data:`INERTIA_SAMPLES` samples, evenly spread and including both ends. The last few
+    (model, motion) pairs are remembered by the bytes of their arrays, so that repeated simulations of
+    one motion (learning trials, a benchmark's loop) compute it once.
     """
     from armtune.robot.pinocchio import mass_matrix
 
     T = len(reference.t)
     idx = np.unique(np.linspace(0, T - 1, min(T, INERTIA_SAMPLES)).round().astype(int))
-    return np.min([np.diag(mass_matrix(robot, reference.q[k])) for k in idx], axis=0)
+    h = hashlib.sha256(np.ascontiguousarray(reference.q[idx]).tobytes())
+    for key in ARRAY_FIELDS:
+        h.update(np.ascontiguousarray(getattr(robot, key), dtype=float).tobytes())
+    key = h.hexdigest()
+    if key not in _INERTIA:
+        if len(_INERTIA) >= 16:
+            _INERTIA.pop(next(iter(_INERTIA)))
+        _INERTIA[key] = np.min([np.diag(mass_matrix(robot, reference.q[k])) for k in idx], axis=0)
+    return _INERTIA[key].copy()
+
+
+_INERTIA: dict[str, np.ndarray] = {}
 
 
 def _fastest_root(a: np.ndarray, k: np.ndarray) -> np.ndarray:
