@@ -553,6 +553,7 @@ def check_step(
     mode: str = "error",
     *,
     inertia: tuple[np.ndarray, np.ndarray] | None = None,
+    sensing: Sequence[Sensing] | None = None,
 ) -> StepReport | None:
     """The step check of every simulation: estimate it for ``controllers`` on ``run`` (a scenario or a
     validated request: its plants, nominal model, reference and options) and act on it.
@@ -560,9 +561,16 @@ def check_step(
     ``mode``: ``"error"`` raises :class:`SimulationError` with :meth:`StepReport.message`,
     ``"warn"`` issues a :class:`UserWarning` and returns the report (the caller marks the result),
     ``"off"`` skips the estimate (returns None). ``inertia``: :func:`path_inertia` of the plants and
-    the nominal model, if known.
+    the nominal model, if known. ``sensing``: one per controller instead of the options' (each group
+    of controllers sharing one is checked with it; the report is the first failing group's).
     """
-    return _act(_estimate(run, controllers, mode, inertia), mode)
+    if sensing is None:
+        return _act(_estimate(run, controllers, mode, inertia), mode)
+    groups: dict[Sensing, list[Controller]] = {}
+    for c, s in zip(controllers, sensing, strict=True):
+        groups.setdefault(s, []).append(c)
+    reports = [_act(_estimate(run, cs, mode, inertia, s), mode) for s, cs in groups.items()]
+    return next((r for r in reports if r is not None and not r.ok), reports[0])
 
 
 def preflight(
@@ -592,6 +600,7 @@ def _estimate(
     controllers: Sequence[Controller],
     mode: str,
     inertia: tuple[np.ndarray, np.ndarray] | None,
+    sensing: Sensing | None = None,
 ) -> StepReport | None:
     if mode not in MODES:
         raise SimulationError(f"step_check must be one of {', '.join(MODES)}, got {mode!r}")
@@ -606,7 +615,7 @@ def _estimate(
         friction_velocity=options.friction_velocity,
         substeps=options.substeps,
         inertia=inertia if inertia is not None else _inertia(run),
-        sensing=options.sensing,
+        sensing=options.sensing if sensing is None else sensing,
     )
 
 

@@ -128,13 +128,14 @@ def kernel_bundles(req: Request, kernel: ModuleType) -> tuple[tuple, ...]:
         armn,
         A(nom.effort_limit),
     )
+    rows = req.candidate_sensing or (sens,)
     sensing = SensingData(
         bool(sens.difference),
         int(sens.filter_order),
-        float(sens.filter_coefficient(dt)),
-        int(sens.delay),
-        bool(sens.actuator_tau > 0.0),
-        float(sens.lag_coefficient(dt)),
+        np.array([s.filter_coefficient(dt) for s in rows], dtype=np.float64),
+        np.array([s.delay for s in rows], dtype=np.int64),
+        np.array([s.actuator_tau > 0.0 for s in rows], dtype=np.bool_),
+        np.array([s.lag_coefficient(dt) for s in rows], dtype=np.float64),
         float(sens.torque_rate_limit),
     )
     disturbance = DisturbanceData(
@@ -171,7 +172,7 @@ def kernel_features(req: Request) -> frozenset[str]:
         used.add("wrench")
     if not (_zeros(dist.q_noise) and _zeros(dist.qd_noise)):
         used.add("noise")
-    if not req.sensing.is_off:
+    if not all(s.is_off for s in req.candidate_sensing or (req.sensing,)):
         used.add("sensing")
     if int(req.structure[2]):
         used.add("fuzzy")
@@ -308,7 +309,9 @@ def simulate(
     **changes
         Any option of :class:`~armtune.sim.options.SimulationSection` but ``dt`` (the integrator, its
         substeps, the friction smoothing, the stopping bounds, the realistic loop, the step check),
-        over ``options``.
+        over ``options``. ``sensing`` may also be one per candidate, sharing the velocity mode,
+        filter order and rate limit (:func:`armtune.sim.sensing.batch_sensing`), their cutoffs, delays
+        and lags free.
 
     Returns
     -------
@@ -346,7 +349,8 @@ def run(
 
     if engine not in ("kernel", "reference"):
         raise SimulationError(f"engine must be 'kernel' or 'reference', got {engine!r}")
-    report = check_step(req, req.controllers, req.options.step_check, inertia=inertia)
+    per = req.candidate_sensing if len(req.candidate_sensing) > 1 else None
+    report = check_step(req, req.controllers, req.options.step_check, inertia=inertia, sensing=per)
     if engine == "kernel":
         res = run_kernel(req, dynamics)
     else:

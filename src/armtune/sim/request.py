@@ -19,7 +19,7 @@ from armtune.errors import SimulationError
 from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
 from armtune.sim.options import SimulationSection
-from armtune.sim.sensing import Sensing
+from armtune.sim.sensing import Sensing, batch_sensing
 
 
 @dataclass(frozen=True)
@@ -42,10 +42,16 @@ class Request:
     record: bool
     seed: int | None
     options: SimulationSection
+    candidate_sensing: tuple[Sensing, ...] = ()
 
     @property
     def batch(self) -> int:
         return len(self.controllers)
+
+    def sensing_of(self, b: int) -> Sensing:
+        """Candidate ``b``'s sensing: its own where the batch has one per candidate, else the shared one."""
+        rows = self.candidate_sensing
+        return rows[b] if len(rows) > 1 else self.sensing
 
     @property
     def dt(self) -> float:
@@ -118,6 +124,10 @@ def prepare(
         raise SimulationError(f"the reference has {reference.n} joints, the robot {n}")
     if len(reference.t) < 2:
         raise SimulationError("the reference needs at least two samples")
+    sensings = None
+    if "sensing" in changes:  # one for the batch or one per candidate; the section holds the first
+        sensings = batch_sensing(changes["sensing"], B)
+        changes = {**changes, "sensing": sensings[0]}
     opts = SimulationSection.resolve(reference.dt, options, changes)
     if not np.isclose(opts.dt, reference.dt, rtol=1e-12, atol=0.0):
         raise SimulationError(
@@ -164,6 +174,7 @@ def prepare(
         record=bool(record),
         seed=seed,
         options=opts,
+        candidate_sensing=sensings or (opts.sensing,),
     )
 
 

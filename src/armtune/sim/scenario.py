@@ -49,6 +49,7 @@ from armtune.sim.engine import SOLVER_REVISION, run
 from armtune.sim.options import SimulationSection
 from armtune.sim.request import prepare
 from armtune.sim.result import SimulationResult
+from armtune.sim.sensing import Sensing
 
 
 # --- fingerprints ---------------------------------------------------------------------------
@@ -218,16 +219,24 @@ class Scenario:
         return preflight(self, controllers, mode, inertia=self.path_inertia)
 
     def simulate(
-        self, controllers: Sequence[Controller], *, record: bool = False, step_check: str | None = None
+        self,
+        controllers: Sequence[Controller],
+        *,
+        record: bool = False,
+        step_check: str | None = None,
+        sensing: Sequence[Sensing] | None = None,
     ) -> SimulationResult:
         """Simulate a batch of controllers on this scenario (the disturbance seed goes into the result).
 
         The step check runs first (``step_check`` overrides ``[simulation] step_check``); a result
         simulated under ``"warn"`` with a too coarse step carries the check's report in
         ``extra["step_check"]`` (``"ok": False``, the message, the largest dt allowed). The stability
-        rule is the :meth:`preflight`'s.
+        rule is the :meth:`preflight`'s. ``sensing``: one per controller instead of
+        ``[simulation.sensing]`` (each group of controllers sharing one is checked with it).
         """
-        changes = {} if step_check is None else {"step_check": step_check}
+        changes: dict[str, Any] = {} if step_check is None else {"step_check": step_check}
+        if sensing is not None:
+            changes["sensing"] = list(sensing)
         req = prepare(
             self.plant if isinstance(self.plant, RobotModel) else list(self.plant),
             self.reference,
