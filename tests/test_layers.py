@@ -33,7 +33,14 @@ FOLDER_LAYERS: tuple[tuple[str, ...], ...] = (
 )
 #: Layer of the modules at the package's root: the leaves every layer uses, and the package itself (its
 #: lazy ``armtune.simulate``) on top.
-ROOT_LAYERS: dict[str, int] = {"_version": 0, "errors": 0, "_io": 0, "sections": 1, "": len(FOLDER_LAYERS)}
+ROOT_LAYERS: dict[str, int] = {
+    "_version": 0,
+    "errors": 0,
+    "_io": 0,
+    "uncertainty": 0,
+    "sections": 1,
+    "": len(FOLDER_LAYERS),
+}
 LAYERS: dict[str, int] = {
     **ROOT_LAYERS,
     **{name: level + 1 for level, names in enumerate(FOLDER_LAYERS) for name in names},

@@ -112,10 +112,10 @@ def test_each_draw_takes_the_documented_values_and_the_batch_is_each_draw_alone(
     one = RobustScenario(scenario, Robustness(draws=1, mass_spread=spread, seed=seed, **RANGES))
     assert one.samples[0] == rs.samples[0]  # a draw does not depend on K
     ctrls = [ComputedTorquePD(kp=500.0, kd=40.0), ComputedTorquePD(kp=300.0, kd=30.0)]
-    res = rs.simulate(ctrls, stability=False)
+    res = rs.simulate(ctrls)
     iae = res.metric("IAE").reshape(2, K)
     for k in range(K):
-        alone = rs.draw(k).simulate(ctrls, stability=False)
+        alone = rs.draw(k).simulate(ctrls)
         assert alone.sensing == rs.sensing[k]
         np.testing.assert_array_equal(iae[:, k], alone.metric("IAE"))
     assert np.ptp(iae, axis=1).min() > 1e-3 * iae.min()

@@ -132,7 +132,7 @@ def test_each_candidate_is_simulated_and_checked_with_its_own_filter(scenario, r
         ctrl = ComputedTorquePD(kp=x[0], kd=x[1])
         noise = 1e-2 * velocity_noise_gain(x[2], 1, DT) * np.sum(x[1] ** 2 * var_q)
         if robust is None:
-            plain = cost(alone.simulate([ctrl], stability=False))[0]
+            plain = cost(alone.simulate([ctrl]))[0]
             checks = LoopRequirements(Requirements(), alone, ctrl)
         else:
             plain = TuningProblem(alone, GainSpace(ComputedTorquePD()), cost, robust=robust).evaluate(
