@@ -37,8 +37,8 @@ ROOT_LAYERS: dict[str, int] = {
     "_version": 0,
     "errors": 0,
     "_io": 0,
-    "uncertainty": 0,
     "sections": 1,
+    "uncertainty": 1,
     "": len(FOLDER_LAYERS),
 }
 LAYERS: dict[str, int] = {
