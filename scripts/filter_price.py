@@ -61,7 +61,7 @@ def main() -> None:
             requirements=req,
         )
         tuned = scenario if res.sensing is None else scenario.with_options(sensing=res.sensing)
-        sim = tuned.simulate([res.controller], stability=False)
+        sim = tuned.simulate([res.controller])
         iae[name] = float(sim.metric("IAE")[0])
         m = LoopRequirements(Requirements(), tuned, res.controller).margins([res.controller])
         pm = float(np.where(m.stable, m.phase_margin, -180.0).min())

@@ -245,8 +245,8 @@ def preflight(cfg: MonteCarloV2Config) -> Scenario:
         f = max(scale)
         light_plant = light_plant.replace(viscous=light_plant.viscous * f, coulomb=light_plant.coulomb * f)
     light = scenario.replace(plant=light_plant)
-    cfg.check_step(light, [pd])
-    cfg.check_step(light, [corner], stability=False)
+    cfg.preflight(light, [pd])
+    cfg.check_step(light, [corner])
     return scenario
 
 

@@ -243,7 +243,6 @@ class GainSpace:
             substeps=scenario.substeps,
             inertia=scenario.path_inertia,
             sensing=(out.sensing(corner, scenario.options.sensing) or [scenario.options.sensing])[0],
-            stability=False,
         )
         if not report.ok:
             return self
@@ -573,7 +572,7 @@ class TuningProblem(Problem):
             ctrls = self.controllers(X[todo])
             sensing = self.space.sensing(X[todo], self.scenario.options.sensing)
             if self.robust is None:
-                costs = self.cost(self.scenario.simulate(ctrls, stability=False, sensing=sensing))
+                costs = self.cost(self.scenario.simulate(ctrls, sensing=sensing))
                 simulated = len(todo)
             else:
                 draws = self.robust.draw_values(ctrls, self.cost, sensing)
@@ -793,7 +792,7 @@ def tune(
     corner = space.bounds(n)[1]
     fastest = space.sensing(corner, scenario.options.sensing)
     (scenario if fastest is None else scenario.with_options(sensing=fastest[0])).check_step(
-        [space.decode(corner, n)], stability=False
+        [space.decode(corner, n)]
     )
     log = EvaluationLog(path, meta)
     if resume:

@@ -286,11 +286,10 @@ class RobustScenario:
         controllers: Sequence[Controller],
         *,
         record: bool = False,
-        stability: bool = True,
         sensing: Sequence[Sensing] | None = None,
     ) -> SimulationResult:
         """One kernel call of ``P K`` candidates; candidate ``p K + k`` is controller ``p`` on draw ``k``
-        (``stability``: as in :meth:`armtune.sim.scenario.Scenario.simulate`; ``sensing``: one per
+        (checked as in :meth:`armtune.sim.scenario.Scenario.simulate`; ``sensing``: one per
         controller, e.g. its own velocity filter, else the scenario's).
 
         Per-candidate disturbances hold ``P K T (6 + 2 n)`` doubles (70 MB for P = 30, K = 8, T = 2001,
@@ -301,9 +300,7 @@ class RobustScenario:
         plant = self.plants[0] if K == 1 else list(self.plants) * P
         sc = self.scenario.replace(plant=plant, disturbance=self._batch_disturbance(P))
         batch = [c for c in ctrls for _ in range(K)]
-        return sc.simulate(
-            batch, record=record, stability=stability, sensing=self.candidate_sensing(sensing, P)
-        )
+        return sc.simulate(batch, record=record, sensing=self.candidate_sensing(sensing, P))
 
     def draw_values(
         self,
@@ -313,7 +310,7 @@ class RobustScenario:
     ) -> np.ndarray:
         """``scores`` of every controller on every draw, shape (P, K) (or (P, K, m) for m scores);
         ``sensing`` as in :meth:`simulate`."""
-        res = self.simulate(controllers, stability=False, sensing=sensing)
+        res = self.simulate(controllers, sensing=sensing)
         values = np.asarray(scores(res), dtype=float)
         return values.reshape(len(controllers), self.draws, *values.shape[1:])
 
