@@ -149,7 +149,7 @@ def test_rows_are_what_they_say(small):
     sc = res.scenario
     assert set(res.rows) == {f"{row}, {p}" for row in TUNED for p in PROBLEMS}
     for k, r in res.rows.items():
-        again = sc.simulate([r.tuning.controller], stability=False, sensing=[r.sensing])
+        again = sc.simulate([r.tuning.controller], sensing=[r.sensing])
         np.testing.assert_array_equal(again.metric("IAE")[0], r.run.metric("IAE")[0], err_msg=k)
     for row in TUNED:
         u, d = res.get(row, UNCONSTRAINED), res.get(row, DEPLOYABLE)

@@ -123,7 +123,7 @@ def test_the_ideal_loops_box_is_derived_and_resolved_by_the_step(arm):
         assert np.all(loop_modes(corner, *step) * sc.dt <= LOOP_LIMIT * (1.0 + 1e-9))
     past = ComputedTorquePD(kp=np.zeros(n), kd=1.01 * hi[n:])
     assert np.any(loop_modes(past, *step) * sc.dt > LOOP_LIMIT)
-    sc.check_step([space.decode(hi, n)], stability=False)
+    sc.check_step([space.decode(hi, n)])
     # the box's middle meets the margins on every joint and case
     mid = space.decode(0.5 * hi, n)
     m = LoopRequirements(Requirements(), sc, space.template).margins([mid])

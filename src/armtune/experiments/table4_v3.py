@@ -389,10 +389,8 @@ def preflight(cfg: Table4V3Config) -> Scenario:
     pd = cfg.controller.build()
     o = cfg.optimizer
     fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
-    cfg.check_step(scenario, [pd])
-    cfg.check_step(
-        scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))], stability=False
-    )
+    cfg.preflight(scenario, [pd])
+    cfg.check_step(scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))])
     return scenario
 
 
@@ -486,8 +484,8 @@ def run_table4_v3(
         labels = [f"{row}, {problem}" for problem in problems]
         ctrls = [found[k][0].controller for k in labels]
         sensing = [found[k][2] for k in labels]
-        nominal = scenario.simulate(ctrls, stability=False, sensing=sensing)
-        on_draws = draws.simulate(ctrls, stability=False, sensing=sensing).metric("IAE")
+        nominal = scenario.simulate(ctrls, sensing=sensing)
+        on_draws = draws.simulate(ctrls, sensing=sensing).metric("IAE")
         on_draws = on_draws.reshape(len(ctrls), draws.draws)
         for i, (label, problem) in enumerate(zip(labels, problems, strict=True)):
             t, box, own = found[label]
