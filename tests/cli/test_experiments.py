@@ -260,3 +260,17 @@ def test_ctrl_c_saves_says_how_to_resume_and_exits_130(uninterrupted, tmp_path):
     )
     assert again.returncode == 0, again.stderr
     _same_tables(out, reference)
+
+
+def test_reproduce_budget_is_one_of_the_shipped_ones(tmp_path):
+    out = str(tmp_path / "r")
+    bad = runner.invoke(app, ["reproduce", "ilc", "--budget", "huge", "--out", out])
+    assert bad.exit_code == 2
+    assert "--budget huge: must be one of quick, standard, full" in bad.output
+    both = runner.invoke(app, ["reproduce", "ilc", "--budget", "standard", "--full", "--out", out])
+    assert both.exit_code == 2
+    assert "--full means --budget full" in both.output
+    assert not (tmp_path / "r").exists()
+    shown = runner.invoke(app, ["config", "show", "tuners", "--budget", "standard"])
+    assert shown.exit_code == 0
+    assert 'budget = "standard"' in shown.output

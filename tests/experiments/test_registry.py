@@ -36,7 +36,7 @@ def test_registry_ids_match_the_experiment_modules():
 
 
 @pytest.mark.parametrize("name", list(EXPERIMENTS))
-@pytest.mark.parametrize("budget", ["quick", "full"])
+@pytest.mark.parametrize("budget", ["quick", "standard", "full"])
 def test_shipped_configs_round_trip_through_toml(name, budget, tmp_path):
     cfg = shipped_config(name, budget)
     assert cfg.budget == budget
@@ -46,6 +46,15 @@ def test_shipped_configs_round_trip_through_toml(name, budget, tmp_path):
     path.write_text(text)
     again = load_config(path)
     assert again == cfg
+
+
+def test_a_file_without_a_standard_table_runs_its_quick_budget_at_standard():
+    for name in ("table1", "table4", "ilc", "tuners"):
+        quick, standard = shipped_config(name, "quick"), shipped_config(name, "standard")
+        assert standard.budget == "standard"
+        assert standard.model_copy(update={"budget": "quick"}) == quick
+    with pytest.raises(ConfigError, match=r"budget must be one of quick, standard, full, got 'huge'"):
+        shipped_config("table4", "huge")
 
 
 def test_full_budgets_are_the_model_defaults_and_quick_is_smaller():

@@ -244,11 +244,15 @@ def reproduce(
     experiments: list[str] = typer.Argument(
         None, help="Experiments to run (see armtune config list; default all).", show_default=False
     ),
-    full: bool = typer.Option(
-        False, "--full", help="The paper's budgets (the Monte-Carlo and tuner comparison: cluster-sized)."
+    budget: str = typer.Option(
+        "quick",
+        "--budget",
+        help="quick (minutes), standard (a verdict: the tuner comparison with every tuner and 10 seeds) "
+        "or full (the paper's; the Monte-Carlo and tuner comparison: cluster-sized).",
     ),
+    full: bool = typer.Option(False, "--full", help="The same as --budget full."),
     out: str = typer.Option(
-        "", "--out", help="Results folder (default results/reproduce, with --full results/reproduce-full)."
+        "", "--out", help="Results folder (default results/reproduce, or results/reproduce-BUDGET)."
     ),
     resume: bool = _RESUME,
     overwrite: bool = _OVERWRITE,
@@ -260,19 +264,30 @@ def reproduce(
 ) -> None:
     """Reproduce the paper: every registered experiment (see 'armtune config list'), or those named.
 
-    The quick budget takes a few minutes (the first run also compiles the simulation kernels); --full
-    runs the paper's budgets. Prints the paper-vs-ours tables.
+    The quick budget takes a few minutes (the first run also compiles the simulation kernels); the
+    standard one runs the tuner comparison to a verdict; --budget full (or --full) runs the paper's
+    budgets. Prints the paper-vs-ours tables.
     """
     import shlex
 
+    from armtune.errors import ConfigError
+    from armtune.experiments.registry import BUDGETS
     from armtune.results.runner import reproduce as run_reproduce
 
+    if budget not in BUDGETS:
+        raise ConfigError(f"--budget {budget}: must be one of {', '.join(BUDGETS)}")
+    if full and budget not in ("quick", "full"):
+        raise ConfigError(f"--full with --budget {budget}: --full means --budget full; give one of them")
+    budget = "full" if full else budget
     spec = _executor_spec(executor, address)
-    budget = "full" if full else "quick"
-    folder = out or ("results/reproduce-full" if full else "results/reproduce")
+    folder = out or ("results/reproduce" if budget == "quick" else f"results/reproduce-{budget}")
     names = list(experiments or [])
     hint = " ".join(
-        ["armtune reproduce", *map(shlex.quote, names), *(["--full"] if full else [])]
+        [
+            "armtune reproduce",
+            *map(shlex.quote, names),
+            *([f"--budget {budget}"] if budget != "quick" else []),
+        ]
         + ["--out", shlex.quote(folder), "--resume"]
     ) + _executor_hint(spec)
     _run_and_report(
@@ -356,11 +371,12 @@ def config_list() -> None:
 def config_show(
     experiment: str = typer.Argument(..., help="Experiment name or id (see armtune config list)."),
     full: bool = typer.Option(False, "--full", help="The paper's budget instead of the quick one."),
+    budget: str = typer.Option("quick", "--budget", help="quick, standard or full (--full: full)."),
 ) -> None:
     """Print a registered experiment's resolved config as TOML (save it, edit it, 'armtune run' it)."""
     from armtune.experiments.registry import shipped_config, to_toml
 
-    cfg = shipped_config(experiment, "full" if full else "quick")
+    cfg = shipped_config(experiment, "full" if full else budget)
     sys.stdout.write(to_toml(cfg, "Save this file, edit it and run it with: armtune run FILE --out DIR"))
 
 

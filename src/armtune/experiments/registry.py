@@ -6,7 +6,9 @@ definition produced it. An earlier version that the code can still run with its 
 accepted in a file (``experiment = "table1-v2"``: Table 1 with the ``cmaes`` package's step-size rule
 in its CMA-ES), and its results folder says that version. Each ships a TOML file in
 ``armtune/experiments/configs/`` holding the paper's budget (``full``), with a ``[quick]`` table of
-overrides for the quick budget of ``armtune reproduce``; :func:`shipped_config` resolves either.
+overrides for the quick budget of ``armtune reproduce`` and, where the experiment has one, a
+``[standard]`` table for the standard budget between them (without it, the standard budget is the quick
+one); :func:`shipped_config` resolves each.
 :func:`load_config` reads and validates a user's own file, :func:`to_toml` writes a resolved config
 back as commented TOML that :func:`load_config` accepts (``armtune config show``, and ``config.toml``
 in every results folder).
@@ -49,7 +51,7 @@ from armtune.experiments.table4 import Table4Config
 from armtune.experiments.table4_v2 import Table4V2Config
 from armtune.experiments.tuners import TunersConfig
 
-BUDGETS = ("quick", "full")
+BUDGETS = ("quick", "standard", "full")
 
 
 @dataclass(frozen=True)
@@ -316,16 +318,19 @@ def load_config(path: str | Path) -> ExperimentConfigFile:
     """Read and validate a user's experiment file (relative paths in it: against its folder)."""
     p = Path(path)
     data = _read_toml(p, str(path))
-    if "quick" in data and isinstance(data.get("quick"), dict):
-        raise ConfigError(
-            f"config {path}: quick = a table: the [quick] overrides belong to the shipped files only; "
-            "resolve them with 'armtune config show NAME'"
-        )
+    for key in ("quick", "standard"):
+        if isinstance(data.get(key), dict):
+            raise ConfigError(
+                f"config {path}: {key} = a table: the [{key}] overrides belong to the shipped files only; "
+                "resolve them with 'armtune config show NAME'"
+            )
     return parse_config(data, str(path), p.parent.resolve())
 
 
 def shipped_config(name: str, budget: str = "quick") -> ExperimentConfigFile:
-    """A registered experiment's shipped config at the ``quick`` or ``full`` (paper's) budget."""
+    """A registered experiment's shipped config at the ``quick``, ``standard`` or ``full`` (paper's)
+    budget: the file's keys with its ``[quick]`` or ``[standard]`` overrides (the standard budget of a
+    file without a ``[standard]`` table is its quick one)."""
     exp = get_experiment(name)
     if budget not in BUDGETS:
         raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
@@ -334,8 +339,11 @@ def shipped_config(name: str, budget: str = "quick") -> ExperimentConfigFile:
         data = _read_toml(Path(path), f"{exp.slug}.toml (shipped)")
         base_dir = Path(path).parent
     quick = data.pop("quick", {})
-    if budget == "quick":
+    standard = data.pop("standard", None)
+    if budget == "quick" or (budget == "standard" and standard is None):
         data = _merge(data, quick)
+    elif budget == "standard":
+        data = _merge(data, standard)
     data["budget"] = budget
     return parse_config(data, f"{exp.slug} ({budget}, shipped)", base_dir)
 

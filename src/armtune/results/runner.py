@@ -50,6 +50,7 @@ from armtune._version import __version__
 from armtune.campaign import Executor, ExecutorSpec
 from armtune.errors import ConfigError, ResultsError
 from armtune.experiments.registry import (
+    BUDGETS,
     experiment_names,
     get_experiment,
     load_config,
@@ -523,9 +524,7 @@ def _summary_title(exp: Any, cfg: ExperimentConfigFile) -> str:
 
     if not all(hasattr(cfg, s) for s in SCENARIO_SECTIONS) or is_paper_scenario(cfg):
         return f"{exp.id}: paper vs ours"
-    if not is_paper_scenario(
-        shipped_config(exp.id, cfg.budget if cfg.budget in ("quick", "full") else "full")
-    ):
+    if not is_paper_scenario(shipped_config(exp.id, cfg.budget if cfg.budget in BUDGETS else "full")):
         return f"{exp.id}: paper vs ours"
     motion = cfg.motion.title or cfg.motion.kind
     return f"{exp.id} on {Path(cfg.robot.name).stem}: {motion}"
@@ -662,8 +661,9 @@ def reproduce(
         Top results folder; experiment ``name`` goes to ``out_dir/name``.
     names : sequence of str, optional
         Experiment names or ids (default :func:`~armtune.experiments.registry.experiment_names`).
-    budget : {"quick", "full"}
-        The quick budget (minutes) or the paper's.
+    budget : {"quick", "standard", "full"}
+        The quick budget (minutes), the standard one (a verdict where an experiment has one, tens of
+        minutes) or the paper's.
     resume, overwrite, progress, executor
         As for :func:`run_config`, per experiment. Every folder is checked before anything runs.
     """
