@@ -29,7 +29,15 @@ else:  # pragma: no cover
 
 
 def test_registry_ids_match_the_experiment_modules():
-    assert experiment_ids() == (T1_ID, T4_ID, "table4-v2", "ilc-v1", "montecarlo-v1", "tuners-v1")
+    assert experiment_ids() == (
+        T1_ID,
+        T4_ID,
+        "table4-v2",
+        "ilc-v1",
+        "montecarlo-v1",
+        "tuners-v1",
+        "tuners-v2",
+    )
     assert get_experiment("table4") is get_experiment("table4-v1") is EXPERIMENTS["table4"]
     with pytest.raises(ConfigError, match=r"table4 is at table4-v1"):
         get_experiment("table4-v7")

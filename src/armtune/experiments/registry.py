@@ -49,7 +49,7 @@ from armtune.experiments.schema import (
 )
 from armtune.experiments.table4 import Table4Config
 from armtune.experiments.table4_v2 import Table4V2Config
-from armtune.experiments.tuners import TunersConfig
+from armtune.experiments.tuners import TunersConfig, TunersV2Config
 
 BUDGETS = ("quick", "standard", "full")
 
@@ -204,6 +204,19 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "armtune.results.summary:tuners_summary",
             "armtune.experiments.tuners:preflight",
             campaign=True,
+        ),
+        "tuners-v2": Experiment(
+            "tuners",
+            2,
+            "Tuner comparison on the deployable problem: margins as constraints, the box derived from them",
+            TunersV2Config,
+            "a tuner comparison with a verdict: Friedman ranks, Wilcoxon-Holm of I-DBO and of the default "
+            "tuner against each, median costs with IQR, convergence curves",
+            "armtune.results.runner:run_tuners_config",
+            "armtune.results.summary:tuners_summary",
+            "armtune.experiments.tuners:preflight",
+            campaign=True,
+            key="tuners-v2",
         ),
     }
 )

@@ -102,7 +102,7 @@ class ExperimentConfigFile(Section):
     """Common part of every experiment file: which experiment (versioned id) and a budget label."""
 
     experiment: str = Field(description="versioned experiment id")
-    budget: str = Field("custom", description="budget label: 'quick', 'standard', 'full' or your own")
+    budget: str = Field("custom", description="budget label: 'quick', 'full' or your own")
     output: OutputSection = Field(default_factory=OutputSection)
 
     #: Sections that do not change the reported numbers (left out of a run's identity).

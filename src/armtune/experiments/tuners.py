@@ -33,8 +33,9 @@ from __future__ import annotations
 
 import functools
 import json
+import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -44,6 +45,7 @@ from pydantic import Field, field_validator
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
 from armtune._io import fmt, json_default, runtime_versions
+from armtune.analysis.comparison import compare, quartiles, verdict_sentence
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -58,13 +60,15 @@ from armtune.errors import ConfigError, ResultsError
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
 from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, check_bounds
 from armtune.optim import Result, algorithm_names, get_algorithm
-from armtune.optim.stats import friedman, wilcoxon_pairwise
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import ScenarioConfig, SimulationSection
 from armtune.sim.sensing import Sensing
 from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
 EXPERIMENT_ID = "tuners-v1"
+#: The comparison on the deployable problem: the margin requirements as hard constraints (Deb's rules)
+#: and the box derived from them (:func:`~armtune.tuning.default_box.requirement_box`).
+EXPERIMENT_V2 = "tuners-v2"
 SPACES = ("shared", "per-joint", "rules")
 SPACE_TITLES = {
     "shared": "2-D shared gains (Kp, Kd)",
@@ -155,6 +159,34 @@ class ComparisonSection(Section):
         return check_bounds(value)
 
 
+class DeployableComparisonSection(ComparisonSection):
+    """The comparison on the deployable problem: the margins every joint loop must meet (hard
+    constraints, ranked by Deb's rules), the box derived from them, and the references tested."""
+
+    kp_bounds: Bounds | None = Field(
+        None, description="search interval of Kp [1/s^2] (default: 1.5 x the largest Kp meeting the margins)"
+    )
+    kd_bounds: Bounds | None = Field(
+        None, description="search interval of Kd [1/s] (default: 1.5 x the largest Kd meeting the margins)"
+    )
+    references: list[str] = Field(
+        ["idbo", "idbo-tuning"],
+        min_length=1,
+        description="algorithms each tested (Wilcoxon, Holm) against every other; the first gets the verdict",
+    )
+    phase_margin_min: Annotated[float, Field(ge=0.0, lt=180.0)] = Field(
+        45.0, description="smallest phase margin of every joint loop and inertia case [deg]"
+    )
+    gain_margin_min: NonNegativeFloat = Field(
+        6.0, description="smallest gain margin of every joint loop and inertia case [dB]"
+    )
+
+    @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
+    @classmethod
+    def _check_bounds(cls, value: list[float] | None) -> list[float] | None:
+        return None if value is None else check_bounds(value)
+
+
 class TunersConfig(ScenarioConfig, ExperimentConfigFile):
     """``tuners``: every optimiser on Table 4's tuning problem (the scenario's sections, Table 4's
     ``[controller]`` and ``[fuzzy]``, and ``[comparison]``)."""
@@ -168,11 +200,22 @@ class TunersConfig(ScenarioConfig, ExperimentConfigFile):
 
     def check(self) -> None:
         c = self.comparison
-        if c.reference not in c.algorithms:
-            raise ConfigError(
-                f"comparison.reference = {c.reference!r}: must be one of comparison.algorithms "
-                f"({', '.join(c.algorithms)})"
-            )
+        for name, refs in (("reference", [c.reference]), ("references", self.references())):
+            bad = [r for r in refs if r not in c.algorithms]
+            if bad:
+                value = repr(c.reference) if name == "reference" else str(refs)
+                raise ConfigError(
+                    f"comparison.{name} = {value}: must be among comparison.algorithms "
+                    f"({', '.join(c.algorithms)})"
+                )
+
+    def references(self) -> list[str]:
+        """The algorithms tested against every other (the first gets the verdict sentence)."""
+        return [self.comparison.reference]
+
+    def requirements(self) -> Any:
+        """The margin requirements of the tuning problem (None: the cost alone)."""
+        return None
 
     def seeds(self) -> dict[str, int]:
         return {"disturbance": self.disturbance.seed, "comparison": self.comparison.seed}
@@ -192,6 +235,24 @@ class TunersConfig(ScenarioConfig, ExperimentConfigFile):
         if algorithm in OWN_POPULATION:
             return get_algorithm(algorithm).params()["pop_size"]
         return self.comparison.population
+
+
+class TunersV2Config(TunersConfig):
+    """``tuners-v2``: every optimiser on the deployable tuning problem (PM and GM of every joint loop as
+    hard constraints, the box derived from them), I-DBO and the default tuner each tested against all."""
+
+    experiment: str = Field(EXPERIMENT_V2, description="versioned experiment id")
+    comparison: DeployableComparisonSection = Field(default_factory=DeployableComparisonSection)
+
+    def references(self) -> list[str]:
+        c = self.comparison
+        return list(dict.fromkeys([c.reference, *c.references]))
+
+    def requirements(self) -> Any:
+        from armtune.analysis.requirements import Requirements
+
+        c = self.comparison
+        return Requirements(c.phase_margin_min, c.gain_margin_min)
 
 
 Cell = tuple[str, int, str]
@@ -215,7 +276,7 @@ def preflight(cfg: TunersConfig) -> Any:
     c = cfg.comparison
     fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     cfg.check_step(scenario, [pd])
-    if cfg.simulation.step_check == "error":
+    if cfg.simulation.step_check == "error" and c.kp_bounds is not None and c.kd_bounds is not None:
         cfg.check_step(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
     check_budgets(cfg, fuzzy, scenario.nominal.n)
     return scenario
@@ -254,8 +315,8 @@ def task_config_bounds(cfg: TunersConfig) -> dict[str, Any]:
     """The search box of the config (``kp_bounds``, ``kd_bounds``, ``rule_bounds``)."""
     c = cfg.comparison
     return {
-        "kp_bounds": list(c.kp_bounds),
-        "kd_bounds": list(c.kd_bounds),
+        "kp_bounds": None if c.kp_bounds is None else list(c.kp_bounds),
+        "kd_bounds": None if c.kd_bounds is None else list(c.kd_bounds),
         "rule_bounds": list(c.rule_bounds),
     }
 
@@ -278,9 +339,21 @@ def build_space(template: Any, space: str, config: Mapping[str, Any]) -> Any:
         template,
         per_joint=space == "per-joint",
         tune_rules=space == "rules",
-        kp_bounds=tuple(config["kp_bounds"]),
-        kd_bounds=tuple(config["kd_bounds"]),
+        kp_bounds=None if config.get("kp_bounds") is None else tuple(config["kp_bounds"]),
+        kd_bounds=None if config.get("kd_bounds") is None else tuple(config["kd_bounds"]),
         rule_bounds=tuple(config["rule_bounds"]),
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _deployable_space(key: str, space: str, bounds: str, requirements: str) -> Any:
+    """The space of a task with requirements, its box not given derived from them once per process
+    (:meth:`~armtune.tuning.problem.GainSpace.for_requirements`: the same box for every task)."""
+    from armtune.analysis.requirements import Requirements
+
+    scenario, template = _problem(key)
+    return build_space(template, space, json.loads(bounds)).for_requirements(
+        scenario, Requirements(**json.loads(requirements))
     )
 
 
@@ -304,12 +377,18 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
         ``warnings`` (what the optimiser warned, e.g. a good point set that pins coordinates; kept out
         of the terminal and listed in the report).
     """
-    import warnings
 
+    from armtune.analysis.requirements import Requirements
     from armtune.tuning.problem import Cost, tune
 
-    scenario, template = _problem(json.dumps(config["problem"], sort_keys=True, allow_nan=True))
-    space = build_space(template, config["space"], config)
+    key = json.dumps(config["problem"], sort_keys=True, allow_nan=True)
+    scenario, template = _problem(key)
+    req = config.get("requirements")
+    if req is None:
+        space = build_space(template, config["space"], config)
+    else:
+        box = {k: config[k] for k in ("kp_bounds", "kd_bounds", "rule_bounds")}
+        space = _deployable_space(key, config["space"], json.dumps(box), json.dumps(req, sort_keys=True))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         # the box reaches past the stability limit on purpose (step_check = "warn"): not news per run
@@ -323,7 +402,7 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
             max_evals=int(config["budget"]),
             cost=Cost(**config["cost"]),
             reuse=False,
-            requirements=None,
+            requirements=None if req is None else Requirements(**req),
             **config.get("params", {}),
         )
     return {
@@ -351,6 +430,7 @@ def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
     """The config of every task of ``cell``."""
     c = cfg.comparison
     space, budget, algorithm = cell
+    req = cfg.requirements()
     return {
         "problem": cfg.problem(),
         "space": space,
@@ -364,6 +444,7 @@ def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
             "torque_rate_weight": c.torque_rate_weight,
         },
         **task_config_bounds(cfg),
+        **({} if req is None else {"requirements": req.identity()}),
     }
 
 
@@ -428,11 +509,17 @@ class TunersResult:
         raise KeyError((space, budget, algorithm))
 
     def finals(self, space: str, budget: int) -> dict[str, np.ndarray]:
-        """Final cost of every run, by algorithm, shape (seeds,) each."""
-        return {
-            a: np.array([r.f for r in self.results[(space, budget, a)]])
-            for a in self.config.comparison.algorithms
-        }
+        """Final score of every run, by algorithm, shape (seeds,) each: the cost, or with requirements
+        the feasibility rules' order over all the space's runs (:func:`armtune.optim.stats.scores`:
+        feasible by cost, then infeasible by violation)."""
+        algs = self.config.comparison.algorithms
+        if self.config.requirements() is None:
+            return {a: np.array([r.f for r in self.results[(space, budget, a)]]) for a in algs}
+        from armtune.optim.stats import scores
+
+        n = self.config.comparison.seeds
+        flat = scores([r for a in algs for r in self.results[(space, budget, a)]])
+        return {a: flat[k * n : (k + 1) * n] for k, a in enumerate(algs)}
 
     def timing(self) -> dict[str, Any]:
         """Wall time of each cell's runs [s] (the manifest's ``timing``; the tables hold none)."""
@@ -563,11 +650,41 @@ def run_tuners(
 
 # --- analysis -------------------------------------------------------------------------------
 def summary_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """One row per (space, budget, algorithm): statistics of the final cost over the seeds."""
+    """One row per (space, budget, algorithm): statistics of the final cost over the seeds (with
+    requirements: over the runs that end feasible, their count and the cost's quartiles beside)."""
     rows = []
+    deb = res.config.requirements() is not None
     for (s, b, a), runs in res.results.items():
         f = np.array([r.f for r in runs])
         recs = res.records[(s, b, a)]
+        if deb:
+            ok = np.array([r.feasible for r in runs])
+            f = np.where(ok, f, np.nan) if ok.any() else np.full(len(runs), np.nan)
+            q25, _, q75 = quartiles(f)
+            extra = {"feasible_runs": int(ok.sum()), "q25": q25, "q75": q75}
+            f_ok = f[np.isfinite(f)] if np.isfinite(f).any() else np.array([np.nan])
+            best = int(np.nanargmin(f)) if np.isfinite(f).any() else 0
+            rows.append(
+                {
+                    "space": s,
+                    "budget": b,
+                    "algorithm": a,
+                    "dim": len(runs[0].x),
+                    "runs": len(runs),
+                    **extra,
+                    "best": float(f_ok.min()),
+                    "median": float(np.median(f_ok)),
+                    "mean": float(f_ok.mean()),
+                    "worst": float(f_ok.max()),
+                    "std": float(f_ok.std(ddof=1)) if len(f_ok) > 1 else float("nan"),
+                    "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
+                    "max_simulations": int(max(r["simulations"] for r in recs)),
+                    "failed_candidates": int(sum(r["failures"] for r in recs)),
+                    "best_seed": best,
+                    "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
+                }
+            )
+            continue
         best = int(np.argmin(f))
         rows.append(
             {
@@ -591,19 +708,30 @@ def summary_rows(res: TunersResult) -> list[dict[str, Any]]:
     return rows
 
 
+#: How the verdict sentences name an algorithm.
+LABELS = {"idbo": "I-DBO"}
+
+
 def statistics(res: TunersResult) -> dict[str, Any]:
-    """Friedman over the algorithms (blocks: seeds) and Wilcoxon-Holm of the reference against each."""
+    """Friedman over the algorithms (blocks: seeds) and Wilcoxon-Holm of the reference against each;
+    with several references (tuners-v2) each one's tests and its verdict sentence as well."""
     c = res.config.comparison
+    refs = res.config.references()
     out: dict[str, Any] = {"reference": c.reference, "friedman": {}, "wilcoxon": {}}
+    deployable = res.config.requirements() is not None
+    if deployable:
+        out |= {"references": refs, "pairwise": {}, "verdict": {}}
     for s in c.spaces:
         for b in c.budgets:
-            table = res.finals(s, b)
             key = f"{s}/{b}"
-            if len(c.algorithms) >= 3:
-                out["friedman"][key] = asdict(friedman(table))
-            out["wilcoxon"][key] = [
-                {**asdict(r), "verdict": r.verdict} for r in wilcoxon_pairwise(table, c.reference)
-            ]
+            comparison = compare(res.finals(s, b), refs)
+            cmp = comparison.to_dict()
+            if cmp["friedman"] is not None:
+                out["friedman"][key] = cmp["friedman"]
+            out["wilcoxon"][key] = cmp["pairwise"][c.reference]
+            if deployable:
+                out["pairwise"][key] = cmp["pairwise"]
+                out["verdict"][key] = {r: verdict_sentence(comparison, r, LABELS.get(r, r)) for r in refs}
     return out
 
 
@@ -638,13 +766,26 @@ def curve_grid(budget: int, points: int = 25) -> np.ndarray:
     return np.unique(np.round(np.geomspace(1, budget, points)).astype(int))
 
 
+def best_so_far(run: Result, grid: np.ndarray, feasible: bool) -> np.ndarray:
+    """A run's best-so-far cost at ``grid`` (with ``feasible``: NaN where that best is infeasible)."""
+    f = run.best_at(grid, "f")
+    if not feasible:
+        return f
+    from armtune.optim.problem import FEASIBILITY_TOL
+
+    return np.where(run.best_at(grid, "violation") <= FEASIBILITY_TOL, f, np.nan)
+
+
 def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """Median, lower and upper quartile of the best-so-far cost over the seeds at :func:`curve_grid`."""
+    """Median, lower and upper quartile of the best-so-far cost over the seeds at :func:`curve_grid`
+    (with requirements: of the best feasible so far, NaN in a run until it finds one)."""
     rows = []
+    deb = res.config.requirements() is not None
     for (s, b, a), runs in res.results.items():
         grid = curve_grid(b)
-        vals = np.array([r.best_at(grid, "f") for r in runs])
-        with np.errstate(all="ignore"):
+        vals = np.array([best_so_far(r, grid, deb) for r in runs])
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a grid point where no run is feasible yet
             q = np.nanquantile(np.where(np.isfinite(vals), vals, np.nan), [0.25, 0.5, 0.75], axis=0)
         for k, e in enumerate(grid):
             rows.append(
@@ -722,8 +863,10 @@ def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, .
                 curves,
                 path,
                 title=f"Tuner comparison: {SPACE_TITLES[s]} ({dim}-D), {c.seeds} seeds",
-                ylabel=f"cost ({c.cost} + torque rate)",
+                ylabel=f"cost ({c.cost} + torque rate)"
+                + (", best feasible" if cfg.requirements() is not None else ""),
                 extra_formats=extra_formats,
+                feasible_only=cfg.requirements() is not None,
             )
             files[f"convergence_{s}"] = path
     res.files = files
@@ -743,8 +886,95 @@ def _verdict(v: str) -> str:
     return {"better": "wins", "worse": "loses", "no significant difference": "ties", "reference": "-"}[v]
 
 
+def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
+    """``"wins (0.004)"``: ``reference``'s Wilcoxon-Holm verdict against ``other`` ("-" for itself)."""
+    if other == reference:
+        return "-"
+    for r in res.tests["pairwise"][key][reference]:
+        if r["other"] == other:
+            return f"{_verdict(r['verdict'])} ({r['pvalue_holm']:.2g})"
+    raise KeyError((key, reference, other))
+
+
+def _markdown_deployable(res: TunersResult) -> str:
+    """The report of a comparison with requirements: per space and budget the final costs of the
+    feasible runs (median and quartiles), the ranks, every reference's tests and its verdict."""
+    cfg = res.config
+    c = cfg.comparison
+    refs = cfg.references()
+    sens = cfg.simulation.sensing
+    duration = getattr(cfg.motion, "duration", None)
+    L = [
+        f"# Tuner comparison ({cfg.experiment})",
+        "",
+        f"The deployable tuning problem on {cfg.robot.name} ({cfg.motion.kind} motion"
+        + (f", {duration:g} s" if duration is not None else "")
+        + f"), realistic loop: velocity {sens.velocity} (cutoff {sens.velocity_cutoff:g} Hz, order "
+        f"{sens.velocity_order}), delay {sens.delay} samples, actuator lag {sens.actuator_tau:g} s. "
+        f"Cost = {c.cost} + {c.torque_rate_weight:g} x torque_rate_sq"
+        + (f" + {c.effort_weight:g} x effort_sq" if c.effort_weight else "")
+        + f", subject to {cfg.requirements().describe()}, ranked by Deb's rules (a feasible run beats "
+        "an infeasible one, infeasible ones by violation). Box: "
+        + (
+            "Kp " + str(c.kp_bounds)
+            if c.kp_bounds is not None
+            else "Kp up to 1.5 x the largest meeting the margins"
+        )
+        + ", "
+        + ("Kd " + str(c.kd_bounds) if c.kd_bounds is not None else "Kd up to 1.5 x the largest meeting them")
+        + f" (per joint in space 'per-joint'), rule levels {c.rule_bounds}. {c.seeds} runs per cell "
+        f"paired by seed (run s: `SeedSequence({c.seed}).spawn({c.seeds})[s]`), population {c.population} "
+        "(CMA-ES: its own 4 + 3 ln d; TPE, GP: their batch). Every evaluation is one simulation. Costs "
+        "are over the runs that end feasible; ranks and tests over all runs in Deb's order.",
+        "",
+    ]
+    for s in c.spaces:
+        for b in c.budgets:
+            key = f"{s}/{b}"
+            dim = res.row(s, b, c.algorithms[0])["dim"]
+            L += [f"## {SPACE_TITLES[s]} ({dim}-D), {b} simulations", ""]
+            L += [
+                "| algorithm | best | median [IQR] | worst | feasible runs | mean simulations | "
+                "failed candidates | mean rank | " + " | ".join(f"{r} vs it (Holm p)" for r in refs) + " |",
+                "|---|---|---|---|---|---|---|---|" + "---|" * len(refs),
+            ]
+            for r in statistics_table(res, s, b):
+                row = res.row(s, b, r["algorithm"])
+                L.append(
+                    f"| {r['algorithm']} | {fmt(row['best'], 6)} | {fmt(row['median'], 6)} "
+                    f"[{fmt(row['q25'], 4)}, {fmt(row['q75'], 4)}] | {fmt(row['worst'], 6)} | "
+                    f"{row['feasible_runs']}/{row['runs']} | {fmt(row['mean_simulations'], 6)} | "
+                    f"{row['failed_candidates']} | {fmt(r['mean_rank'], 3)} | "
+                    + " | ".join(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)
+                    + " |"
+                )
+            fr = res.tests["friedman"].get(key)
+            if fr:
+                L += [
+                    "",
+                    f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
+                    f"p = {fr['pvalue']:.3g}.",
+                ]
+            for ref in refs:
+                L += ["", f"**Verdict.** {res.tests['verdict'][key][ref]}"]
+            L.append("")
+    warned = warnings_by_cell(res)
+    if warned:
+        L += ["## Optimiser warnings", ""]
+        L += [f"- {s}, {b} simulations, {a}: {w}" for (s, b, a), ws in warned.items() for w in ws]
+        L.append("")
+    L += [
+        "Wall times are in the run's manifest.json (`timing`), kept out of the tables so that a resumed run "
+        "writes them byte for byte.",
+        "",
+    ]
+    return "\n".join(L)
+
+
 def markdown(res: TunersResult) -> str:
     """The report: per space and budget, the final costs and the statistics table, then a closing note."""
+    if res.config.requirements() is not None:
+        return _markdown_deployable(res)
     cfg = res.config
     c = cfg.comparison
     s_dt = cfg.simulation.sensing

@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from armtune.optim.dbo import linear_factor, sine_factor
 from armtune.optim.init import good_point_population, random_population
+from armtune.optim.problem import FEASIBILITY_TOL
 from armtune.optim.result import Result
 from armtune.plotting.sim import save_extra_formats, save_figure
 
@@ -176,6 +177,7 @@ def plot_simulation_curves(
     ylabel: str = "best cost so far",
     dpi: int = 120,
     extra_formats: Sequence[str] = (),
+    feasible_only: bool = False,
 ) -> Figure:
     """Median best-so-far cost and its interquartile band against simulations, one panel per budget.
 
@@ -186,6 +188,8 @@ def plot_simulation_curves(
     ----------
     curves : mapping panel title -> mapping algorithm -> runs
         The runs of each algorithm (seeds) in each panel (a budget).
+    feasible_only : bool
+        Draw each run's best feasible cost so far (a run counts from its first feasible candidate).
     """
     names = list(curves)
     ncols = min(2, len(names)) or 1
@@ -199,6 +203,8 @@ def plot_simulation_curves(
             n = max(r.n_evals for r in runs)
             grid = np.unique(np.geomspace(1, n, 200).astype(int))
             vals = np.array([r.best_at(grid, "f") for r in runs], dtype=float)
+            if feasible_only:
+                vals[np.array([r.best_at(grid, "violation") for r in runs]) > FEASIBILITY_TOL] = np.nan
             vals[~np.isfinite(vals)] = np.nan
             ok = ~np.all(np.isnan(vals), axis=0)
             if not ok.any():

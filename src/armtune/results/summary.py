@@ -534,11 +534,103 @@ TUNERS_QUICK_NOTE = (
 )
 
 
+#: The verdict table's title (the README's headline picks it by this prefix).
+VERDICT_TITLE = "Tuner comparison verdict"
+
+
+def tuners_v2_summary(res: TunersResult, budget: str) -> Summary:
+    """The deployable comparison at its largest budget: the verdict (one sentence per space), then per
+    space the median final cost with its IQR, Friedman ranks, and each reference's Wilcoxon-Holm tests."""
+    from armtune.experiments.tuners import SPACE_TITLES, statistics_table, vs_cell
+
+    cfg = res.config
+    c = cfg.comparison
+    b = max(c.budgets)
+    refs = cfg.references()
+    verdict_rows, tables = [], []
+    numbers: dict[str, Any] = {"seeds": c.seeds, "budgets": list(c.budgets), "references": refs}
+    for s in c.spaces:
+        key = f"{s}/{b}"
+        fr = res.tests["friedman"].get(key)
+        table = statistics_table(res, s, b)
+        dim = res.row(s, b, c.algorithms[0])["dim"]
+        ranks = {r["algorithm"]: r["mean_rank"] for r in table}
+        verdict_rows.append(
+            (
+                f"{SPACE_TITLES[s]} ({dim}-D)",
+                table[0]["algorithm"],
+                fmt(fr["pvalue"], 2) if fr else "-",
+                *(fmt(ranks[r], 3) for r in refs),
+                res.tests["verdict"][key][c.reference],
+            )
+        )
+        rows = []
+        for r in table:
+            row = res.row(s, b, r["algorithm"])
+            rows.append(
+                (
+                    r["algorithm"],
+                    f"{fmt(row['median'])} [{fmt(row['q25'], 3)}, {fmt(row['q75'], 3)}]",
+                    f"{row['feasible_runs']}/{row['runs']}",
+                    fmt(r["mean_rank"], 3),
+                    *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs),
+                )
+            )
+        tables.append(
+            Headline(
+                f"Tuner comparison on the deployable problem, {SPACE_TITLES[s]} ({dim}-D)",
+                (
+                    "algorithm",
+                    "median cost [IQR]",
+                    "feasible runs",
+                    "mean rank",
+                    *(f"{r} vs it" for r in refs),
+                ),
+                tuple(rows),
+                tuple(res.tests["verdict"][key][r] for r in refs),
+            )
+        )
+        numbers[s] = {
+            "friedman_p": fr["pvalue"] if fr else None,
+            "mean_ranks": ranks,
+            "verdict": res.tests["verdict"][key],
+        }
+    note = (
+        f"{len(c.algorithms)} tuners, {b} simulations per run, {c.seeds} seeds paired by seed, on "
+        f"{cfg.requirements().describe()}, ranked by Deb's rules; Friedman over the seeds, Wilcoxon "
+        "signed-rank of each reference against every other tuner, Holm-corrected, at 5 %. Costs over the "
+        "runs that end feasible. Every curve and test in tuners.md."
+    )
+    head = Headline(
+        f"{VERDICT_TITLE} ({budget} budget)",
+        ("space", "best mean rank", "Friedman p", *(f"{r} mean rank" for r in refs), "verdict"),
+        tuple(verdict_rows),
+        (note,) + ((TUNERS_V2_QUICK_NOTE,) if budget == "quick" else ()),
+    )
+    return Summary(
+        "tuners",
+        cfg.experiment,
+        "Tuner comparison on the deployable problem",
+        budget,
+        (head, *tables),
+        numbers,
+    )
+
+
+#: What the quick budget of the shipped tuners-v2.toml leaves out.
+TUNERS_V2_QUICK_NOTE = (
+    "Quick budget: the 2-D space, four tuners, 40 simulations, 3 seeds: no Wilcoxon test can reach 5 %, "
+    "so the verdict shows the machinery; 'armtune reproduce tuners-v2 --budget standard' runs the verdict."
+)
+
+
 def tuners_summary(res: TunersResult, budget: str) -> Summary:
     """Per space, at the largest budget: the statistics table (final cost, Friedman rank, Wilcoxon-Holm)."""
     from armtune.experiments.tuners import SPACE_TITLES, statistics_table
 
     cfg = res.config
+    if cfg.requirements() is not None:
+        return tuners_v2_summary(res, budget)
     c = cfg.comparison
     b = max(c.budgets)
     ref = c.reference
