@@ -92,3 +92,26 @@ def test_refuses_folders_that_are_not_finished_reproduce_runs(update_readme, tmp
     readme.write_text("no markers\n")
     with pytest.raises(SystemExit, match="markers"):
         update_readme.main([str(quick), *opts])
+
+
+def test_a_standard_folder_adds_its_tables_and_the_verdict_to_the_readme(update_readme, tmp_path):
+    readme, page, opts = _files(tmp_path)
+    quick = _folder(tmp_path / "q", "quick", "5.37")
+    standard = _folder(tmp_path / "s", "standard", "5.30")
+    verdict = Headline(
+        "Tuner comparison verdict (standard budget)",
+        ("space", "verdict"),
+        (("2-D", "I-DBO's advantage does not hold (Friedman p = 1e-09; mean rank 7 of 11)."),),
+    )
+    summary = json.loads((standard / "summary.json").read_text())
+    summary["experiments"].append(Summary("tuners", "tuners-v2", "Tuners", "standard", (verdict,)).to_dict())
+    (standard / "summary.json").write_text(json.dumps(summary))
+    assert update_readme.main([str(quick), "--standard", str(standard), *opts]) == 0
+    text = page.read_text()
+    assert "### Standard budget: `armtune reproduce --budget standard`" in text
+    assert "| PD | 1.988 | 5.30 |" in text and "| PD | 1.988 | 5.37 |" in text
+    head = readme.read_text()
+    assert "| PD | 1.988 | 5.37 |" in head and "5.30" not in head
+    assert "| 2-D | I-DBO's advantage does not hold (Friedman p = 1e-09; mean rank 7 of 11). |" in head
+    assert "From `armtune reproduce --budget standard` (standard budget at commit `0123456789`):" in head
+    assert update_readme.main([str(quick), "--standard", str(standard), *opts, "--check"]) == 0
