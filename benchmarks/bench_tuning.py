@@ -25,10 +25,22 @@ simulated then checked (:class:`armtune.analysis.requirements.LoopRequirements`:
 inertia cases x 4 factor corners = 72 loops per candidate), alternating in the same run; and the
 same loops' margins by python-control (``armtune.analysis.stability.analyse_loop``, one loop at a time).
 
-Run: ``python benchmarks/bench_tuning.py``. The last lines are ``paper_budget_tuning_s = <seconds>``
-(target: under 20), ``tuning_3000_s = <seconds>`` (target: under 60), ``sensing_overhead_ratio =
-<all on / off, per simulation>`` (target: at most 1.15), ``margin_overhead_ratio = <simulate and
-check / simulate>`` (target: at most 1.05) and ``margins_speedup_vs_python_control = <per loop>``.
+Where the time of the tuner comparison's standard budget goes (``--overhead`` runs this part alone):
+each model-based optimiser's own time (TPE, GP, CMA-ES; I-DBO beside them) spending 330 evaluations
+in the comparison's three spaces (2, 12 and 26 dimensions) at the comparison's population and with
+tuners-v2's keywords (:data:`armtune.experiments.tuners.DEPLOYABLE_PARAMS`), on a
+closed-form objective with three constraints of the requirements' shape (so that the clock measures
+the optimiser, not the objective), per evaluation, over the time of one simulation of the standard
+budget's problem (tuners-v2's 2 s circle on the realistic loop, a batch of 30 fuzzy-PD candidates on
+one thread) measured in the same run.
+
+Run: ``python benchmarks/bench_tuning.py [--overhead]``. The last lines are
+``paper_budget_tuning_s = <seconds>`` (target: under 20), ``tuning_3000_s = <seconds>`` (target:
+under 60), ``sensing_overhead_ratio = <all on / off, per simulation>`` (target: at most 1.15),
+``margin_overhead_ratio = <simulate and check / simulate>`` (target: at most 1.05),
+``margins_speedup_vs_python_control = <per loop>`` and ``tpe_overhead``, ``gp_overhead``,
+``cmaes_overhead``, ``idbo_overhead`` (the optimiser's own time per evaluation over a simulation's, the
+largest over the three spaces; target: at most 0.10).
 """
 
 from __future__ import annotations
@@ -43,6 +55,7 @@ import numpy as np
 from armtune.control import ComputedTorquePD
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.table4 import Table4Config
+from armtune.optim import Problem
 from armtune.sim import simulate
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import Cost, GainSpace, tune
@@ -52,6 +65,9 @@ from bench_sim import naive_run
 
 
 def main() -> None:
+    if "--overhead" in sys.argv[1:]:
+        print_overheads()
+        return
     scenario = Table4Config().build()
     pd = ComputedTorquePD(kp=100.0, kd=20.0)
     fuzzy = FuzzyPD.from_errors(
@@ -116,6 +132,104 @@ def main() -> None:
     ratio, speedup = margin_overhead()
     print(f"margin_overhead_ratio = {ratio:.4f}")
     print(f"margins_speedup_vs_python_control = {speedup:.0f}")
+    print_overheads()
+
+
+#: The optimisers whose own time is measured, and the one beside them.
+OVERHEAD_ALGORITHMS = ("tpe", "gp", "cmaes", "idbo")
+#: The comparison's spaces: shared gains, per-joint gains, shared gains and rule levels.
+OVERHEAD_DIMS = (2, 12, 26)
+
+
+class _Constrained(Problem):
+    """A closed-form stand-in for the tuning problem: a shifted, ill-scaled Rosenbrock valley in the
+    unit box with three constraints (a ball, a half-space, a band), so that Deb's rules matter."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__(np.zeros(dim), np.ones(dim), n_constraints=3, name=f"overhead-{dim}d")
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        z = 4.0 * X - 1.5
+        f = np.sum(100.0 * (z[:, 1:] - z[:, :-1] ** 2) ** 2 + (1.0 - z[:, :-1]) ** 2, axis=1) + z[:, 0] ** 2
+        G = np.column_stack(
+            [np.sum((X - 0.4) ** 2, axis=1) - 0.1 * X.shape[1], X[:, 0] - 0.8, 0.05 - X.mean(axis=1)]
+        )
+        return f, G
+
+
+def optimiser_time(algorithm: str, dim: int, budget: int = 330, population: int = 30) -> float:
+    """The optimiser's own wall time per evaluation [s] over ``budget`` evaluations in ``dim``
+    dimensions (the objective's time subtracted), at the comparison's population (or its own)."""
+    from armtune.experiments.tuners import DEPLOYABLE_PARAMS, OWN_POPULATION
+    from armtune.optim import get_algorithm, minimize
+
+    problem = _Constrained(dim)
+    pop = get_algorithm(algorithm).params()["pop_size"] if algorithm in OWN_POPULATION else population
+    t_eval = 0.0
+    evaluate = problem._evaluate
+
+    def timed(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        nonlocal t_eval
+        t0 = time.perf_counter()
+        out = evaluate(X)
+        t_eval += time.perf_counter() - t0
+        return out
+
+    problem._evaluate = timed  # type: ignore[method-assign]
+    t0 = time.perf_counter()
+    res = minimize(
+        problem,
+        algorithm,
+        rng=np.random.default_rng(7),
+        max_evals=budget,
+        pop_size=pop,
+        **DEPLOYABLE_PARAMS.get(algorithm, {}),
+    )
+    return (time.perf_counter() - t0 - t_eval) / res.n_evals
+
+
+def simulation_time(repeats: int = 5) -> float:
+    """Median time of one simulation of the standard tuner comparison's problem on one thread [s]."""
+    from armtune.experiments.registry import shipped_config
+    from armtune.tuning.recipes import fuzzy_from_pd_run
+
+    cfg = shipped_config("tuners-v2", "standard")
+    scenario = cfg.build()
+    fuzzy = fuzzy_from_pd_run(scenario, cfg.controller.build(), **cfg.fuzzy.scheduler())[0]
+    grid = np.linspace(0.0, 1.0, 30)
+    batch = [
+        fuzzy.with_gains(kp, kd) for kp, kd in zip(50.0 + 900.0 * grid, 5.0 + 60.0 * grid[::-1], strict=True)
+    ]
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        scenario.simulate(batch[:2], stability=False)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            scenario.simulate(batch, stability=False)
+            times.append((time.perf_counter() - t0) / len(batch))
+    finally:
+        numba.set_num_threads(threads)
+    return float(np.median(times))
+
+
+def print_overheads() -> None:
+    """Each optimiser's own time per evaluation over a simulation's; ``<name>_overhead`` lines."""
+    t_sim = simulation_time()
+    print(
+        f"one simulation of the standard comparison's problem (2 s circle, one thread): {1e3 * t_sim:.2f} ms"
+    )
+    worst = {}
+    for alg in OVERHEAD_ALGORITHMS:
+        per = [optimiser_time(alg, d) for d in OVERHEAD_DIMS]
+        worst[alg] = max(per) / t_sim
+        cells = ", ".join(
+            f"{d}-D {1e3 * p:.3f} ms ({p / t_sim:.3f})" for d, p in zip(OVERHEAD_DIMS, per, strict=True)
+        )
+        print(f"{alg}: own time per evaluation {cells}")
+    for alg in OVERHEAD_ALGORITHMS:
+        print(f"{alg}_overhead = {worst[alg]:.4f}")
 
 
 ALL_ON = Sensing(

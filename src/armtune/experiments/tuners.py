@@ -82,6 +82,14 @@ OWN_POPULATION = ("cmaes", "cmaes-pycma", "tpe", "gp")
 #: Algorithm keywords that tuners-v1 pins: its CMA-ES keeps the ``cmaes`` package's step-size rule, the
 #: default when tuners-v1 was defined (the default is now pycma's, from table1-v3 on), so its numbers stay.
 PINNED: Mapping[str, Mapping[str, Any]] = {"cmaes": {"step_size": "cmaes"}}
+#: Algorithm keywords of tuners-v2, so that the model-based tuners' own time stays near a simulation's
+#: (benchmarks/bench_tuning.py --overhead measures it): TPE without the constant liar; the GP fitted to
+#: its 100 best designs, 500 EI candidates per pick, its hyperparameters estimated on the 50 best each
+#: time the designs have grown by half.
+DEPLOYABLE_PARAMS: Mapping[str, Mapping[str, Any]] = {
+    "tpe": {"constant_liar": False},
+    "gp": {"n_candidates": 500, "max_points": 100, "hyper_growth": 1.5, "hyper_points": 50},
+}
 #: The sections of the file that define the tuning problem (a task rebuilds it from them).
 PROBLEM_SECTIONS = ("robot", "plant", "motion", "disturbance", "simulation", "controller", "fuzzy")
 
@@ -247,6 +255,10 @@ class TunersV2Config(TunersConfig):
     def references(self) -> list[str]:
         c = self.comparison
         return list(dict.fromkeys([c.reference, *c.references]))
+
+    def params_for(self, algorithm: str) -> dict[str, Any]:
+        """The keywords :data:`DEPLOYABLE_PARAMS` gives ``algorithm`` (passed to the optimiser)."""
+        return dict(DEPLOYABLE_PARAMS.get(algorithm, {}))
 
     def requirements(self) -> Any:
         from armtune.analysis.requirements import Requirements

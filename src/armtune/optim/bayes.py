@@ -88,6 +88,9 @@ class TPE(Algorithm):
         coordinate.
     n_ei_candidates : int
         Candidates per ask (Optuna's ``n_ei_candidates``).
+    constant_liar : bool
+        Optuna's constant liar among a batch's asks (the batch's pending trials count as worse than
+        every finished one, so that its asks spread out).
 
     Notes
     -----
@@ -96,12 +99,25 @@ class TPE(Algorithm):
     """
 
     name: ClassVar[str] = "tpe"
-    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "n_startup", "multivariate", "n_ei_candidates")
+    _param_names: ClassVar[tuple[str, ...]] = (
+        "pop_size",
+        "n_startup",
+        "multivariate",
+        "n_ei_candidates",
+        "constant_liar",
+    )
 
     def __init__(
-        self, pop_size: int = 5, *, n_startup: int = 10, multivariate: bool = True, n_ei_candidates: int = 24
+        self,
+        pop_size: int = 5,
+        *,
+        n_startup: int = 10,
+        multivariate: bool = True,
+        n_ei_candidates: int = 24,
+        constant_liar: bool = True,
     ) -> None:
         super().__init__(pop_size)
+        self.constant_liar = bool(constant_liar)
         self.n_startup = _check_int("TPE n_startup", n_startup, 1)
         self.multivariate = bool(multivariate)
         self.n_ei_candidates = _check_int("TPE n_ei_candidates", n_ei_candidates, 1)
@@ -121,7 +137,7 @@ class TPE(Algorithm):
                 n_startup_trials=self.n_startup,
                 n_ei_candidates=self.n_ei_candidates,
                 multivariate=self.multivariate,
-                constant_liar=True,
+                constant_liar=self.constant_liar,
                 seed=int(rng.integers(2**32)),
             )
             self._study = optuna.create_study(sampler=sampler, direction="minimize")
@@ -223,6 +239,13 @@ class GaussianProcessBO(Algorithm):
         Standard deviation of the local steps, in units of the box width.
     max_points : int
         Most designs the model is fitted to (the best ones).
+    hyper_growth : float
+        Re-estimate the kernel's hyperparameters (maximum marginal likelihood) only once the model's
+        designs have grown by this factor since the last estimate, and fit the model at the last
+        estimate in between (1: every iteration).
+    hyper_points : int, optional
+        Most designs the hyperparameters are estimated on (the best ones; the model itself is fitted
+        to up to ``max_points``). None: all of the model's.
 
     Notes
     -----
@@ -235,7 +258,15 @@ class GaussianProcessBO(Algorithm):
     """
 
     name: ClassVar[str] = "gp"
-    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "n_init", "n_candidates", "local_sd", "max_points")
+    _param_names: ClassVar[tuple[str, ...]] = (
+        "pop_size",
+        "n_init",
+        "n_candidates",
+        "local_sd",
+        "max_points",
+        "hyper_growth",
+        "hyper_points",
+    )
 
     def __init__(
         self,
@@ -245,6 +276,8 @@ class GaussianProcessBO(Algorithm):
         n_candidates: int = 2000,
         local_sd: float = 0.05,
         max_points: int = 300,
+        hyper_growth: float = 1.0,
+        hyper_points: int | None = None,
     ) -> None:
         super().__init__(pop_size)
         self.n_init = None if n_init is None else _check_int("GP n_init", n_init, 2)
@@ -253,6 +286,10 @@ class GaussianProcessBO(Algorithm):
             raise OptimizationError(f"GP local_sd must be a positive number, got {local_sd!r}")
         self.local_sd = float(local_sd)
         self.max_points = _check_int("GP max_points", max_points, 10)
+        if not (np.isfinite(hyper_growth) and hyper_growth >= 1.0):
+            raise OptimizationError(f"GP hyper_growth must be a number >= 1, got {hyper_growth!r}")
+        self.hyper_growth = float(hyper_growth)
+        self.hyper_points = None if hyper_points is None else _check_int("GP hyper_points", hyper_points, 10)
         self._n0 = self.n_init
 
     def prepare(self, problem: Problem) -> None:
@@ -270,6 +307,7 @@ class GaussianProcessBO(Algorithm):
         self._fk = np.empty(0)
         self._pending: FloatArray | None = None
         self._last_kernel: Any = None
+        self._hyper_n = 0
         from threadpoolctl import ThreadpoolController
 
         self._blas = ThreadpoolController()
@@ -329,8 +367,16 @@ class GaussianProcessBO(Algorithm):
         if U.shape[0] > self.max_points:
             keep = np.argsort(y, kind="stable")[: self.max_points]
             U, y = U[keep], y[keep]
-        gp = self._fit(U, y, self._last_kernel)
-        self._last_kernel = gp.kernel_
+        n = U.shape[0]
+        if self._last_kernel is None or n >= self.hyper_growth * self._hyper_n:
+            h = self.hyper_points
+            sub = None if h is None or n <= h else np.argsort(y, kind="stable")[:h]
+            gp = self._fit(U if sub is None else U[sub], y if sub is None else y[sub], self._last_kernel)
+            self._last_kernel, self._hyper_n = gp.kernel_, n
+            if sub is not None:
+                gp = self._fit(U, y, self._last_kernel, optimize=False)
+        else:
+            gp = self._fit(U, y, self._last_kernel, optimize=False)
         picks = np.empty((self.pop_size, problem.dim))
         for k in range(self.pop_size):
             if k:

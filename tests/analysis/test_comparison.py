@@ -1,0 +1,82 @@
+"""analysis.comparison: the rank tests of paired runs against SciPy's, and the verdict they support."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import friedmanchisquare, wilcoxon
+
+from armtune.analysis.comparison import ALPHA, compare, quartiles, verdict_sentence
+from armtune.errors import OptimizationError
+
+
+def _holm(p):
+    order = np.argsort(p)
+    out, running = np.empty(len(p)), 0.0
+    for k, i in enumerate(order):
+        running = max(running, (len(p) - k) * p[i])
+        out[i] = min(running, 1.0)
+    return out
+
+
+def _table(shifts, seeds=10, seed=3):
+    rng = np.random.default_rng(seed)
+    base = rng.normal(10.0, 0.3, seeds)
+    return {name: base + s + rng.normal(0.0, 0.05, seeds) for name, s in shifts.items()}
+
+
+def test_tests_equal_scipys_and_holms():
+    table = _table({"a": 0.0, "b": 0.5, "c": 1.0, "d": 0.02})
+    cmp = compare(table, ["a", "c"])
+    M = np.column_stack(list(table.values()))
+    assert cmp.friedman.pvalue == pytest.approx(friedmanchisquare(*M.T).pvalue, rel=1e-12)
+    for ref in ("a", "c"):
+        others = [n for n in table if n != ref]
+        raw = np.array([wilcoxon(table[ref], table[o], zero_method="zsplit").pvalue for o in others])
+        got = {r.other: r.pvalue_holm for r in cmp.pairwise[ref]}
+        assert [got[o] for o in others] == pytest.approx(list(_holm(raw)), rel=1e-12)
+    assert cmp.rank_order()[0] == "a" and cmp.rank_order()[-1] == "c"
+
+
+def test_a_clear_winner_holds_at_the_largest_holm_p():
+    table = _table({"a": 0.0, "b": 0.5, "c": 1.0, "d": 0.8})
+    cmp = compare(table, ["a"])
+    holm = max(r.pvalue_holm for r in cmp.pairwise["a"])
+    assert holm < ALPHA and cmp.friedman.pvalue < ALPHA
+    text = verdict_sentence(cmp, "a", "I-DBO")
+    assert text == (
+        f"I-DBO's advantage holds (Friedman p = {cmp.friedman.pvalue:.2g}; best mean rank and better than "
+        f"each of the 3 others, largest Holm p = {holm:.2g})."
+    )
+
+
+def test_a_loser_does_not_hold_and_names_who_beats_it():
+    table = _table({"a": 0.6, "b": 0.0, "c": 1.2})
+    table["d"] = table["a"] + np.resize([0.01, -0.01], 10)  # five wins, five losses: a tie
+    cmp = compare(table, ["a"])
+    text = verdict_sentence(cmp, "a", "I-DBO")
+    b = cmp.against("a", "b")
+    assert b.verdict == "worse"
+    assert text.startswith(
+        f"I-DBO's advantage does not hold (Friedman p = {cmp.friedman.pvalue:.2g}; mean rank 2 of 4"
+    )
+    assert f"worse than b (Holm p = {b.pvalue_holm:.2g})" in text
+    assert "no significant difference from d" in text and text.endswith("better than c).")
+
+
+def test_equal_algorithms_do_not_hold_on_friedman():
+    rng = np.random.default_rng(0)
+    table = {n: rng.normal(1.0, 0.1, 10) for n in "abcd"}
+    cmp = compare(table, ["a"])
+    assert cmp.friedman.pvalue >= ALPHA
+    assert verdict_sentence(cmp, "a") == (
+        f"a's advantage does not hold (Friedman p = {cmp.friedman.pvalue:.2g} >= 0.05: the 4 algorithms' "
+        "ranks do not differ significantly)."
+    )
+
+
+def test_quartiles_skip_non_finite_and_bad_references_are_refused():
+    assert quartiles([1.0, 2.0, 3.0, 4.0, 5.0, np.nan, np.inf]) == (2.0, 3.0, 4.0)
+    assert all(np.isnan(quartiles([np.nan])))
+    with pytest.raises(OptimizationError, match=r"references \['z'\] are not among"):
+        compare({"a": [1, 2], "b": [2, 3]}, ["z"])
