@@ -106,3 +106,36 @@ def test_bad_parameters_are_named():
         minimize(_smooth(), "gp", rng=np.random.default_rng(0), max_evals=20, local_sd=0.0)
     with pytest.raises(OptimizationError, match="TPE n_startup must be an integer >= 1"):
         minimize(_smooth(), "tpe", rng=np.random.default_rng(0), max_evals=20, n_startup=0)
+
+
+def test_gp_reestimates_its_hyperparameters_on_the_growth_schedule_and_subset(monkeypatch):
+    from armtune.optim.bayes import GaussianProcessBO
+
+    fits: list[tuple[int, bool]] = []
+    real = GaussianProcessBO._fit
+
+    def spy(self, U, y, kernel=None, optimize=True):
+        fits.append((U.shape[0], optimize))
+        return real(self, U, y, kernel, optimize)
+
+    monkeypatch.setattr(GaussianProcessBO, "_fit", spy)
+    kw = {"pop_size": 5, "n_candidates": 200}
+    minimize(_smooth(), "gp", rng=np.random.default_rng(0), max_evals=60, **kw)
+    every = [n for n, opt in fits if opt]
+    assert every == list(range(5, 60, 5))  # today's behaviour: an estimate each iteration
+    fits.clear()
+    res = minimize(
+        _smooth(), "gp", rng=np.random.default_rng(0), max_evals=60, hyper_growth=1.5, hyper_points=12, **kw
+    )
+    estimated = [n for n, opt in fits if opt]
+    models = [n for n, opt in fits if not opt]
+    # designs 5, 10, ..., 55: re-estimated at 5, then at the first n >= 1.5 x the last (on <= 12 of them)
+    schedule, last = [], 0
+    for n in range(5, 60, 5):
+        if not schedule or n >= 1.5 * last:
+            schedule.append(min(n, 12))
+            last = n
+    assert estimated == schedule
+    assert 12 in models and res.f < 0.5  # the model is fitted to all designs at the estimate
+    with pytest.raises(OptimizationError, match="GP hyper_growth must be a number >= 1"):
+        minimize(_smooth(), "gp", rng=np.random.default_rng(0), max_evals=20, hyper_growth=0.5)
