@@ -37,6 +37,7 @@ def test_registry_ids_match_the_experiment_modules():
         "montecarlo-v1",
         "tuners-v1",
         "tuners-v2",
+        "ablation-v1",
     )
     assert get_experiment("table4") is get_experiment("table4-v1") is EXPERIMENTS["table4"]
     with pytest.raises(ConfigError, match=r"table4 is at table4-v1"):

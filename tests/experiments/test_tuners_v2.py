@@ -126,3 +126,15 @@ def test_standard_budget_is_every_tuner_at_330_simulations_and_ten_seeds():
     assert (c.kp_bounds, c.kd_bounds) == (None, None) and std.references() == ["idbo", "idbo-tuning"]
     assert std.params_for("gp") == DEPLOYABLE_PARAMS["gp"]
     assert shipped_config("tuners", "full").params_for("gp") == {}
+
+
+def test_the_ablation_is_tuners_v2_with_i_dbos_parts():
+    for budget in ("quick", "standard", "full"):
+        abl, v2 = shipped_config("ablation", budget), shipped_config("tuners-v2", budget)
+        assert abl.comparison.algorithms == ["dbo", "idbo-gps-only", "idbo-sine-only", "idbo", "idbo-tuning"]
+        same = {"algorithms": abl.comparison.algorithms}
+        assert abl.problem() == v2.problem()
+        assert abl.comparison.model_dump() == v2.comparison.model_copy(update=same).model_dump() | {
+            "spaces": abl.comparison.spaces
+        }
+        assert abl.comparison.spaces == (["shared"] if budget == "quick" else v2.comparison.spaces)

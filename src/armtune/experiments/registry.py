@@ -49,7 +49,7 @@ from armtune.experiments.schema import (
 )
 from armtune.experiments.table4 import Table4Config
 from armtune.experiments.table4_v2 import Table4V2Config
-from armtune.experiments.tuners import TunersConfig, TunersV2Config
+from armtune.experiments.tuners import AblationConfig, TunersConfig, TunersV2Config
 
 BUDGETS = ("quick", "standard", "full")
 
@@ -217,6 +217,17 @@ EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
             "armtune.experiments.tuners:preflight",
             campaign=True,
             key="tuners-v2",
+        ),
+        "ablation": Experiment(
+            "ablation",
+            1,
+            "I-DBO ablation on the deployable problem: DBO, + good point set, + sine factor, I-DBO",
+            AblationConfig,
+            "the I-DBO ablation on tuning (tuners-v2's problem, budgets and statistics)",
+            "armtune.results.runner:run_tuners_config",
+            "armtune.results.summary:tuners_summary",
+            "armtune.experiments.tuners:preflight",
+            campaign=True,
         ),
     }
 )

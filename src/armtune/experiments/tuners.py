@@ -69,6 +69,10 @@ EXPERIMENT_ID = "tuners-v1"
 #: The comparison on the deployable problem: the margin requirements as hard constraints (Deb's rules)
 #: and the box derived from them (:func:`~armtune.tuning.default_box.requirement_box`).
 EXPERIMENT_V2 = "tuners-v2"
+#: I-DBO's two improvements taken apart on the same deployable problem, budgets, seeds and statistics.
+EXPERIMENT_ABLATION = "ablation-v1"
+#: DBO, DBO + the good point set, DBO + the sine learning factor, I-DBO and the non-pinning I-DBO.
+ABLATION_ALGORITHMS = ("dbo", "idbo-gps-only", "idbo-sine-only", "idbo", "idbo-tuning")
 SPACES = ("shared", "per-joint", "rules")
 SPACE_TITLES = {
     "shared": "2-D shared gains (Kp, Kd)",
@@ -265,6 +269,22 @@ class TunersV2Config(TunersConfig):
 
         c = self.comparison
         return Requirements(c.phase_margin_min, c.gain_margin_min)
+
+
+class AblationSection(DeployableComparisonSection):
+    """The ablation: I-DBO, DBO and DBO with each of I-DBO's improvements alone, on the deployable problem."""
+
+    algorithms: list[str] = Field(
+        list(ABLATION_ALGORITHMS), min_length=2, description="registered algorithms"
+    )
+
+
+class AblationConfig(TunersV2Config):
+    """``ablation``: the I-DBO ablation on the deployable tuning problem (``tuners-v2``'s problem,
+    budgets and statistics; DBO, DBO + good point set, DBO + sine factor, I-DBO, the non-pinning I-DBO)."""
+
+    experiment: str = Field(EXPERIMENT_ABLATION, description="versioned experiment id")
+    comparison: AblationSection = Field(default_factory=AblationSection)
 
 
 Cell = tuple[str, int, str]
@@ -912,12 +932,13 @@ def _markdown_deployable(res: TunersResult) -> str:
     """The report of a comparison with requirements: per space and budget the final costs of the
     feasible runs (median and quartiles), the ranks, every reference's tests and its verdict."""
     cfg = res.config
+    what = "I-DBO ablation" if isinstance(cfg, AblationConfig) else "Tuner comparison"
     c = cfg.comparison
     refs = cfg.references()
     sens = cfg.simulation.sensing
     duration = getattr(cfg.motion, "duration", None)
     L = [
-        f"# Tuner comparison ({cfg.experiment})",
+        f"# {what} ({cfg.experiment})",
         "",
         f"The deployable tuning problem on {cfg.robot.name} ({cfg.motion.kind} motion"
         + (f", {duration:g} s" if duration is not None else "")

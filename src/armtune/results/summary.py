@@ -541,9 +541,10 @@ VERDICT_TITLE = "Tuner comparison verdict"
 def tuners_v2_summary(res: TunersResult, budget: str) -> Summary:
     """The deployable comparison at its largest budget: the verdict (one sentence per space), then per
     space the median final cost with its IQR, Friedman ranks, and each reference's Wilcoxon-Holm tests."""
-    from armtune.experiments.tuners import SPACE_TITLES, statistics_table, vs_cell
+    from armtune.experiments.tuners import SPACE_TITLES, AblationConfig, statistics_table, vs_cell
 
     cfg = res.config
+    what = "I-DBO ablation" if isinstance(cfg, AblationConfig) else "Tuner comparison"
     c = cfg.comparison
     b = max(c.budgets)
     refs = cfg.references()
@@ -578,7 +579,7 @@ def tuners_v2_summary(res: TunersResult, budget: str) -> Summary:
             )
         tables.append(
             Headline(
-                f"Tuner comparison on the deployable problem, {SPACE_TITLES[s]} ({dim}-D)",
+                f"{what} on the deployable problem, {SPACE_TITLES[s]} ({dim}-D)",
                 (
                     "algorithm",
                     "median cost [IQR]",
@@ -595,22 +596,23 @@ def tuners_v2_summary(res: TunersResult, budget: str) -> Summary:
             "mean_ranks": ranks,
             "verdict": res.tests["verdict"][key],
         }
+    kind = "tuners" if what == "Tuner comparison" else "variants"
     note = (
-        f"{len(c.algorithms)} tuners, {b} simulations per run, {c.seeds} seeds paired by seed, on "
+        f"{len(c.algorithms)} {kind}, {b} simulations per run, {c.seeds} seeds paired by seed, on "
         f"{cfg.requirements().describe()}, ranked by Deb's rules; Friedman over the seeds, Wilcoxon "
         "signed-rank of each reference against every other tuner, Holm-corrected, at 5 %. Costs over the "
         "runs that end feasible. Every curve and test in tuners.md."
     )
     head = Headline(
-        f"{VERDICT_TITLE} ({budget} budget)",
+        f"{VERDICT_TITLE if what == 'Tuner comparison' else what + ' verdict'} ({budget} budget)",
         ("space", "best mean rank", "Friedman p", *(f"{r} mean rank" for r in refs), "verdict"),
         tuple(verdict_rows),
         (note,) + ((TUNERS_V2_QUICK_NOTE,) if budget == "quick" else ()),
     )
     return Summary(
-        "tuners",
+        cfg.experiment.rsplit("-v", 1)[0],
         cfg.experiment,
-        "Tuner comparison on the deployable problem",
+        f"{what} on the deployable problem",
         budget,
         (head, *tables),
         numbers,
@@ -619,8 +621,8 @@ def tuners_v2_summary(res: TunersResult, budget: str) -> Summary:
 
 #: What the quick budget of the shipped tuners-v2.toml leaves out.
 TUNERS_V2_QUICK_NOTE = (
-    "Quick budget: the 2-D space, four tuners, 40 simulations, 3 seeds: no Wilcoxon test can reach 5 %, "
-    "so the verdict shows the machinery; 'armtune reproduce tuners-v2 --budget standard' runs the verdict."
+    "Quick budget: the 2-D space, 40 simulations, 3 seeds, a few algorithms: no Wilcoxon test can reach 5 %, "
+    "so the verdict shows the machinery; 'armtune reproduce --budget standard' runs the verdict."
 )
 
 
