@@ -24,10 +24,33 @@ from numpy.typing import ArrayLike
 from armtune.errors import OptimizationError
 from armtune.optim.stats import FriedmanResult, PairwiseResult, friedman, wilcoxon_pairwise
 
-__all__ = ["ALPHA", "Comparison", "compare", "quartiles", "verdict_sentence"]
+__all__ = [
+    "ALPHA",
+    "Comparison",
+    "compare",
+    "pairwise_records",
+    "quartiles",
+    "verdict_sentence",
+    "verdict_word",
+]
 
 ALPHA = 0.05
 """Significance level of every test of a comparison (after Holm's correction for the pairwise ones)."""
+
+
+#: How a table names a reference's pairwise verdict against another algorithm.
+VERDICT_WORDS = {"better": "wins", "worse": "loses", "no significant difference": "ties"}
+
+
+def verdict_word(verdict: str) -> str:
+    """``"wins"``, ``"loses"`` or ``"ties"`` for a :attr:`PairwiseResult.verdict` (``"-"`` otherwise)."""
+    return VERDICT_WORDS.get(verdict, "-")
+
+
+def pairwise_records(table: Mapping[str, ArrayLike], reference: str) -> list[dict[str, Any]]:
+    """JSON-ready Wilcoxon-Holm tests of ``reference`` against every other algorithm of ``table``
+    (:func:`armtune.optim.stats.wilcoxon_pairwise`'s fields and the verdict)."""
+    return [{**asdict(r), "verdict": r.verdict} for r in wilcoxon_pairwise(table, reference)]
 
 
 @dataclass(frozen=True)

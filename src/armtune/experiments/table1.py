@@ -33,6 +33,7 @@ import numpy as np
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
 from armtune._io import fmt, json_default, runtime_versions
+from armtune.analysis.comparison import pairwise_records, verdict_word
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -46,7 +47,7 @@ from armtune.campaign import (
 from armtune.errors import ConfigError, ResultsError
 from armtune.optim import GoodPointSetWarning, Result, algorithm_names, get_algorithm, get_handling, minimize
 from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
-from armtune.optim.stats import friedman, scores, summarize, wilcoxon_pairwise
+from armtune.optim.stats import friedman, scores, summarize
 from armtune.problems import TABLE1_PROBLEMS, engineering_names, get_problem
 
 EXPERIMENT_ID = "table1-v3"
@@ -484,14 +485,10 @@ def _tests(cfg: Table1Config, results: dict[Cell, list[Result]]) -> dict[str, An
                 fr = friedman(table)
                 out["friedman"][key] = asdict(fr)
             if len(cfg.algorithms) >= 2:
-                out["wilcoxon"][key] = [
-                    {**asdict(r), "verdict": r.verdict} for r in wilcoxon_pairwise(table, ref)
-                ]
+                out["wilcoxon"][key] = pairwise_records(table, ref)
             abl = {a: table[a] for a in ABLATION if a in table}
             if "dbo" in abl and len(abl) >= 2:
-                out["ablation"][key] = [
-                    {**asdict(r), "verdict": r.verdict} for r in wilcoxon_pairwise(abl, "dbo")
-                ]
+                out["ablation"][key] = pairwise_records(abl, "dbo")
             for a in cfg.algorithms:
                 per_problem_median[a].append(float(np.median(table[a])))
         if len(cfg.algorithms) >= 3 and len(cfg.problems) >= 2:
@@ -615,10 +612,6 @@ def _figures(res: Table1Result, extra_formats: tuple[str, ...] = ()) -> dict[str
     return files
 
 
-def _verdict_word(v: str) -> str:
-    return {"better": "wins", "worse": "loses", "no significant difference": "ties"}[v]
-
-
 def closing_note(res: Table1Result) -> str:
     """Plain-language summary: where I-DBO wins and loses (feasibility rules), and the ablation."""
     cfg = res.config
@@ -633,7 +626,7 @@ def closing_note(res: Table1Result) -> str:
     for p in cfg.problems:
         verdicts: dict[str, list[str]] = {"wins": [], "loses": [], "ties": []}
         for r in res.tests["wilcoxon"].get(f"deb/{p}", []):
-            verdicts[_verdict_word(r["verdict"])].append(r["other"])
+            verdicts[verdict_word(r["verdict"])].append(r["other"])
         n_win += len(verdicts["wins"])
         n_lose += len(verdicts["loses"])
         parts = [f"wins against {', '.join(verdicts['wins']) or 'none'}"]
@@ -715,7 +708,7 @@ def markdown(res: Table1Result) -> str:
                 r = res.row(h, p, a)
                 rank = fmt(fr["mean_ranks"][a], 3) if fr else "-"
                 w = wil.get(a)
-                vs = "-" if w is None else f"{_verdict_word(w['verdict'])} ({w['pvalue_holm']:.2g})"
+                vs = "-" if w is None else f"{verdict_word(w['verdict'])} ({w['pvalue_holm']:.2g})"
                 if h == "paper-penalty":
                     L.append(
                         f"| {a} | {fmt(r['best_fitness'], 10)} | {fmt(r['rel_error_vs_paper'], 3)} | "

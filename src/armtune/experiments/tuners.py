@@ -45,7 +45,7 @@ from pydantic import Field, field_validator
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
 from armtune._io import fmt, json_default, runtime_versions
-from armtune.analysis.comparison import compare, quartiles, verdict_sentence
+from armtune.analysis.comparison import compare, quartiles, verdict_sentence, verdict_word
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -914,17 +914,13 @@ def warnings_by_cell(res: TunersResult) -> dict[Cell, list[str]]:
     return out
 
 
-def _verdict(v: str) -> str:
-    return {"better": "wins", "worse": "loses", "no significant difference": "ties", "reference": "-"}[v]
-
-
 def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
     """``"wins (0.004)"``: ``reference``'s Wilcoxon-Holm verdict against ``other`` ("-" for itself)."""
     if other == reference:
         return "-"
     for r in res.tests["pairwise"][key][reference]:
         if r["other"] == other:
-            return f"{_verdict(r['verdict'])} ({r['pvalue_holm']:.2g})"
+            return f"{verdict_word(r['verdict'])} ({r['pvalue_holm']:.2g})"
     raise KeyError((key, reference, other))
 
 
@@ -1043,7 +1039,7 @@ def markdown(res: TunersResult) -> str:
                 vs = (
                     "-"
                     if r["verdict"] == "reference"
-                    else f"{_verdict(r['verdict'])} ({r['pvalue_holm']:.2g})"
+                    else f"{verdict_word(r['verdict'])} ({r['pvalue_holm']:.2g})"
                 )
                 L.append(
                     f"| {r['algorithm']} | {fmt(row['best'], 6)} | {fmt(row['median'], 6)} | "
