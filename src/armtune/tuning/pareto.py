@@ -213,7 +213,7 @@ class ParetoResult:
             "failures": self.failures,
             "simulations_this_process": self.simulations_here,
             "seed": self.seed,
-            "robust": None if self.robustness is None else dataclasses.asdict(self.robustness),
+            "robust": None if self.robustness is None else self.robustness.to_dict(),
         }
 
     def plot(self, path: str | Path | None = None, **kwargs: Any) -> Figure:
@@ -483,6 +483,8 @@ def tune_pareto(
     if labels[0][0] == labels[1][0]:
         raise OptimizationError(f"the two objectives are the same ({labels[0][0]}); give two different ones")
     n = scenario.nominal.n
+    if space.velocity_filter is not None:
+        raise OptimizationError("a Pareto search does not tune the velocity filter: give a space without one")
     draws = None if robust is None else RobustScenario(scenario, robust)
     space = space.for_requirements(scenario, requirements, None if draws is None else draws.plants)
     lo, hi = space.bounds(n)
@@ -505,7 +507,13 @@ def tune_pareto(
     checks = (
         None
         if requirements is None
-        else LoopRequirements(requirements, scenario, space.template, None if draws is None else draws.plants)
+        else LoopRequirements(
+            requirements,
+            scenario,
+            space.template,
+            None if draws is None else draws.plants,
+            None if draws is None else draws.loops,
+        )
     )
     hard = requirements is not None and requirements.mode == "constraint"
 
