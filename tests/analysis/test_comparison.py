@@ -58,7 +58,8 @@ def test_a_loser_does_not_hold_and_names_who_beats_it():
     b = cmp.against("a", "b")
     assert b.verdict == "worse"
     assert text.startswith(
-        f"I-DBO's advantage does not hold (Friedman p = {cmp.friedman.pvalue:.2g}; mean rank 2 of 4"
+        f"I-DBO's advantage does not hold (Friedman p = {cmp.friedman.pvalue:.2g}; ranked 2 of 4 "
+        f"(mean rank {cmp.friedman.mean_ranks['a']:.3g})"
     )
     assert f"worse than b (Holm p = {b.pvalue_holm:.2g})" in text
     assert "no significant difference from d" in text and text.endswith("better than c).")

@@ -170,7 +170,8 @@ def verdict_sentence(comparison: Comparison, reference: str, label: str = "") ->
             f"{name}'s advantage holds ({fr_text}best mean rank and better than each of the {others} "
             f"others, largest Holm p = {_p(holm_max)})."
         )
-    parts = [f"mean rank {place} of {len(order)}"]
+    rank = "" if fr is None else f" (mean rank {fr.mean_ranks[reference]:.3g})"
+    parts = [f"ranked {place} of {len(order)}{rank}"]
     if worse:
         worse.sort(key=lambda r: r.pvalue_holm)
         parts.append("worse than " + ", ".join(f"{r.other} (Holm p = {_p(r.pvalue_holm)})" for r in worse))
