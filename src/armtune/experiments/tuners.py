@@ -217,7 +217,7 @@ class TunersConfig(ScenarioConfig, ExperimentConfigFile):
             if bad:
                 value = repr(c.reference) if name == "reference" else str(refs)
                 raise ConfigError(
-                    f"comparison.{name} = {value}: must be among comparison.algorithms "
+                    f"comparison.{name} = {value}: must be one of comparison.algorithms "
                     f"({', '.join(c.algorithms)})"
                 )
 
