@@ -35,6 +35,7 @@ def test_registry_ids_match_the_experiment_modules():
         "table4-v2",
         "ilc-v1",
         "montecarlo-v1",
+        "montecarlo-v2",
         "tuners-v1",
         "tuners-v2",
         "ablation-v1",
