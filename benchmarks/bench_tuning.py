@@ -203,11 +203,11 @@ def simulation_time(repeats: int = 5) -> float:
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        scenario.simulate(batch[:2], stability=False)
+        scenario.simulate(batch[:2])
         times = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            scenario.simulate(batch, stability=False)
+            scenario.simulate(batch)
             times.append((time.perf_counter() - t0) / len(batch))
     finally:
         numba.set_num_threads(threads)

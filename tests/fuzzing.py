@@ -32,14 +32,15 @@ from unittest import mock
 from hypothesis import HealthCheck, settings
 from typer.testing import CliRunner
 
-#: Inputs per format in CI, sized so that the fuzz suite takes about a minute on two cores (a CSV
-#: motion or an ILC config costs ten times a rule table); ``ARMTUNE_FUZZ_EXAMPLES`` replaces them all.
+#: Inputs per format in CI: 2,000 for each format a user hands every experiment (configs, URDFs, CSV
+#: motions, rule tables, checkpoints), fewer for fuzzy system files and MJCF models (each input compiles
+#: a model or evaluates a whole system); ``ARMTUNE_FUZZ_EXAMPLES`` replaces them all.
 CI_EXAMPLES = {
-    "config": 300,
-    "urdf": 400,
-    "csv": 200,
-    "rules": 500,
-    "checkpoint": 300,
+    "config": 2000,
+    "urdf": 2000,
+    "csv": 2000,
+    "rules": 2000,
+    "checkpoint": 2000,
     "fuzzy": 500,
     "mjcf": 400,
 }

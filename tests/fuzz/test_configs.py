@@ -30,12 +30,14 @@ CONFIGS = resources.files("armtune") / "experiments" / "configs"
 #: motion and the disturbance (0.1 s to 1 s), Table 1's only validates.
 SHARES = {
     "table1": 0.40,
-    "table4": 0.14,
-    "montecarlo": 0.12,
-    "tuners": 0.12,
+    "table4": 0.12,
+    "montecarlo": 0.10,
+    "tuners": 0.08,
+    "tuners-v2": 0.05,
+    "ablation": 0.04,
     "table4-v2": 0.05,
     "table4-v3": 0.05,
-    "montecarlo-v2": 0.06,
+    "montecarlo-v2": 0.05,
     "ilc": 0.06,
 }
 
@@ -126,6 +128,8 @@ test_tuners_config_mutated_one_key = _test("tuners")
 test_table4_v2_config_mutated_one_key = _test("table4-v2")
 test_table4_v3_config_mutated_one_key = _test("table4-v3")
 test_montecarlo_v2_config_mutated_one_key = _test("montecarlo-v2")
+test_tuners_v2_config_mutated_one_key = _test("tuners-v2")
+test_ablation_config_mutated_one_key = _test("ablation")
 test_ilc_config_mutated_one_key = _test("ilc")
 
 
