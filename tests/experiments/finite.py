@@ -5,7 +5,8 @@ first word is in :data:`FAILURE_LABEL` (``failed``, ``error``, ``diverged``, ...
 not), or the ``+inf`` cost of a failed candidate in a tuning log, whose ``counts.failures`` counts it.
 A row of a table whose ``status`` is not ``ok`` is a labelled failure. The resolved configuration
 (``config.json``, ``config.toml``, a task checkpoint's ``config``) is the input echoed, where ``inf``
-means "no limit". Everywhere else a non-finite number could mislead a reader (an empty cell says "no value").
+means "no limit"; so is a written loop's ``sensing.torque_rate_limit = "inf"`` (no rate limit).
+Everywhere else a non-finite number could mislead a reader (an empty cell says "no value").
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def _json(value: Any, path: tuple[str, ...], where: str, out: list[str]) -> None
     elif (isinstance(value, float) and not math.isfinite(value)) or (
         isinstance(value, str) and TOKEN.fullmatch(value.strip())
     ):
-        if not _labelled(*path):
+        if not _labelled(*path) and not (path[-2:] == ("sensing", "torque_rate_limit") and value == "inf"):
             out.append(f"{where}: {'.'.join(path) or '(top)'} = {value}")
 
 

@@ -23,8 +23,8 @@ from armtune.experiments.table4_v3 import (
     UNCONSTRAINED,
     Table4V3Config,
     run_table4_v3,
-    summary,
 )
+from armtune.results.summary import table4_v3_summary as summary
 from armtune.sim.sensing import Sensing
 
 MOTION = {"kind": "sinusoid", "duration": 1.0, "amplitude": 0.2, "frequency": 0.5}

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -810,7 +811,8 @@ def best_so_far(run: Result, grid: np.ndarray, feasible: bool) -> np.ndarray:
 
 def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
     """Median, lower and upper quartile of the best-so-far cost over the seeds at :func:`curve_grid`
-    (with requirements: of the best feasible so far, NaN in a run until it finds one)."""
+    (with requirements: of the best feasible so far, NaN in a run until it finds one; the quartiles are
+    NaN where no run is feasible yet, written as empty cells)."""
     rows = []
     deb = res.config.requirements() is not None
     for (s, b, a), runs in res.results.items():
@@ -878,7 +880,13 @@ def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, .
     _atomic_write(files["config"], json.dumps(config, indent=1, default=json_default))
     _write_csv(files["table"], res.rows)
     _write_csv(files["runs"], run_rows(res))
-    _write_csv(files["curves"], curve_rows(res))
+    _write_csv(  # a quartile over no feasible run yet is an empty cell, not NaN
+        files["curves"],
+        [
+            {k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
+            for r in curve_rows(res)
+        ],
+    )
     _atomic_write(files["tests"], json.dumps(res.tests, indent=1, default=json_default))
     _atomic_write(files["markdown"], markdown(res))
     if figures:

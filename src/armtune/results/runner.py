@@ -68,6 +68,7 @@ if TYPE_CHECKING:
     from armtune.experiments.table1 import Table1Result
     from armtune.experiments.table4 import Table4Config, Table4Result
     from armtune.experiments.table4_v2 import Table4V2Config, Table4V2Result
+    from armtune.experiments.table4_v3 import Table4V3Config, Table4V3Result
     from armtune.experiments.tuners import TunersConfig, TunersResult
 
 PAPER = (
@@ -808,3 +809,34 @@ __all__ = [
     "run_config",
     "run_file",
 ]
+
+
+def run_table4_v3_config(cfg: Table4V3Config, out: Path, resume: bool, note: ProgressFn) -> Table4V3Result:
+    """Table 4 v3 from its config file, with the runner's progress events."""
+    from armtune.experiments.table4_v3 import EXPERIMENT_ID, run_table4_v3
+
+    def progress(p: Any) -> None:
+        if p.stage.startswith("tuning"):
+            best = float(p.best) if np.isfinite(p.best) else None
+            note(
+                StepProgress(
+                    EXPERIMENT_ID,
+                    p.stage,
+                    f"{p.stage} ({cfg.optimizer.name})",
+                    p.iteration,
+                    p.iterations,
+                    best,
+                    "cost",
+                )
+            )
+            return
+        note(StepProgress(EXPERIMENT_ID, p.stage.split(" (")[0], p.stage))
+
+    return run_table4_v3(
+        out,
+        cfg,
+        resume=resume,
+        figures=cfg.output.figures,
+        progress=progress,
+        extra_formats=cfg.extra_formats,
+    )

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from armtune.experiments.table1 import Table1Result
     from armtune.experiments.table4 import Table4Result
     from armtune.experiments.table4_v2 import Table4V2Result
+    from armtune.experiments.table4_v3 import Table4V3Result
     from armtune.experiments.tuners import TunersResult
 
 #: The algorithms of the paper's Table 1, in its order (the headline shows these; table1.md has all).
@@ -781,3 +782,78 @@ __all__ = [
     "table4_v2_summary",
     "tuners_summary",
 ]
+
+
+def table4_v3_summary(res: Table4V3Result, budget: str) -> Summary:
+    """The headline: the tuned rows on both problems with their worst margins, the price of
+    deployability and the gains' distance to their boxes."""
+    from armtune.experiments.table4_v3 import FILTERED, TUNED, _problems, price
+
+    cfg, rq = res.config, res.config.requirements.build()
+    rows, numbers = [], {}
+    for label, r in res.rows.items():
+        w = r.worst()
+        d = r.bound_distance()
+        rows.append(
+            (
+                r.row,
+                r.problem,
+                fmt(r.gains[0]),
+                fmt(r.gains[1]),
+                fmt(r.cutoff),
+                fmt(r.iae()),
+                fmt(float(r.draw_iae.mean())),
+                fmt(float(w["phase_margin"].min()), 3) if w["stable"].all() else "unstable",
+                fmt(float(w["gain_margin_db"].min()), 3) if w["stable"].all() else "unstable",
+                fmt(float(w["ms"].max()), 3),
+                "yes" if r.meets(rq) else "no",
+                f"{100 * float(d.min()):.1f} %",
+            )
+        )
+        numbers[label] = {
+            "kp": r.gains[0],
+            "kd": r.gains[1],
+            "IAE": r.iae(),
+            "min_phase_margin_deg": float(w["phase_margin"].min()),
+            "min_gain_margin_db": float(w["gain_margin_db"].min()),
+            "max_ms": float(w["ms"].max()),
+        }
+    problems = _problems(res)
+    numbers["price_IAE"] = {p: price(res, p) for p in problems[1:]}
+    o, rb = cfg.optimizer, cfg.robust
+    notes = (
+        f"Realistic loop of table4-v2; {o.name}, population {o.population}, {o.iterations} iterations for "
+        f"every row. Deployable: PM >= {rq.phase_margin_min:g} deg, GM >= {rq.gain_margin_min:g} dB on every "
+        f"joint, inertia case, scheduler corner and robust draw ({rb.draws} draws, masses "
+        f"+-{100 * rb.mass_spread:g} %), hard constraints, box from the requirements. Margins: the worst "
+        "loop; bound distance: the nearer bound of the row's box, a fraction of its range.",
+        "The price of deployability in IAE (over the unconstrained row's): "
+        + "; ".join(
+            f"{p}: " + ", ".join(f"{row} {v:.2f}x" for row, v in price(res, p).items()) for p in problems[1:]
+        )
+        + f" (fixed filter {cfg.simulation.sensing.velocity_cutoff:g} Hz; tuned: "
+        + ", ".join(f"{row} {fmt(res.get(row, FILTERED).cutoff)} Hz" for row in TUNED if FILTERED in problems)
+        + ").",
+    )
+    table = Headline(
+        "Table 4 v3: the tuned rows with and without the margin requirements",
+        (
+            "row",
+            "problem",
+            "Kp",
+            "Kd",
+            "filter [Hz]",
+            "IAE",
+            "IAE on draws",
+            "min PM [deg]",
+            "min GM [dB]",
+            "max Ms",
+            "meets",
+            "from bound",
+        ),
+        tuple(rows),
+        notes,
+    )
+    return Summary(
+        "table4-v3", cfg.experiment, "Table 4 v3: the deployable problem", budget, (table,), numbers
+    )

@@ -417,8 +417,9 @@ class EvaluationLog:
         atomic_write_text(self.path, body[:-1] + f', "sha256": "{_sha256(body)}"}}')
 
 
-#: The parts of a checkpoint's identity, in the order a difference is reported.
-META_PARTS = ("scenario", "space", "cost", "robust", "requirements", "optimizer")
+#: In the order a difference is named: the space comes after the parts its default box is derived from
+#: (cost, robust draws, requirements), so that a changed cause is named rather than its derived box.
+META_PARTS = ("scenario", "cost", "robust", "requirements", "space", "optimizer")
 
 
 def _value_diff(old: Any, new: Any) -> str:
