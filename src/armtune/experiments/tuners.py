@@ -857,6 +857,12 @@ def run_rows(res: TunersResult) -> list[dict[str, Any]]:
     return out
 
 
+def _no_nan(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``rows`` with every NaN an empty cell: a statistic over no feasible run (a quartile before any
+    run is feasible, the spread of one feasible run) has no value, and says so without a NaN."""
+    return [{k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()} for r in rows]
+
+
 def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, ...]) -> None:
     out, cfg = res.out_dir, res.config
     c = cfg.comparison
@@ -878,15 +884,9 @@ def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, .
         "markdown": out / "tuners.md",
     }
     _atomic_write(files["config"], json.dumps(config, indent=1, default=json_default))
-    _write_csv(files["table"], res.rows)
+    _write_csv(files["table"], _no_nan(res.rows))
     _write_csv(files["runs"], run_rows(res))
-    _write_csv(  # a quartile over no feasible run yet is an empty cell, not NaN
-        files["curves"],
-        [
-            {k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
-            for r in curve_rows(res)
-        ],
-    )
+    _write_csv(files["curves"], _no_nan(curve_rows(res)))
     _atomic_write(files["tests"], json.dumps(res.tests, indent=1, default=json_default))
     _atomic_write(files["markdown"], markdown(res))
     if figures:
