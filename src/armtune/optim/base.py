@@ -281,6 +281,8 @@ class Algorithm(ABC):
     name: ClassVar[str] = "algorithm"
     min_pop_size: ClassVar[int] = 1
     _param_names: ClassVar[tuple[str, ...]] = ("pop_size",)
+    #: Designs the first batch evaluates in its first rows (:func:`minimize`'s ``initial``), or None.
+    initial: FloatArray | None = None
 
     def __init__(self, pop_size: int = 30) -> None:
         if isinstance(pop_size, bool) or int(pop_size) != pop_size or pop_size < self.min_pop_size:
@@ -320,6 +322,18 @@ class Algorithm(ABC):
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         """Keys of the last batch; returns True when this completes initialisation or an iteration."""
 
+    def seed_batch(self, X: FloatArray) -> FloatArray:
+        """The first batch ``X`` with its first rows replaced by :attr:`initial`.
+
+        The default writes them into ``X`` in place, which is right for an algorithm whose first
+        :meth:`ask` returns its own population array (its later steps then start from the seeds);
+        one that keeps the batch in another form overrides this (or seeds itself in :meth:`setup`
+        and returns ``X`` unchanged).
+        """
+        assert self.initial is not None
+        X[: self.initial.shape[0]] = self.initial
+        return X
+
     def run(
         self,
         problem: Problem,
@@ -337,8 +351,13 @@ class Algorithm(ABC):
         n_iters = 0
         max_evals, max_iters, max_time = termination.max_evals, termination.max_iters, termination.max_time
         target = termination.target
+        first = self.initial is not None
         while True:
             X = self.ask()
+            if first:
+                check_first_batch(self, X)
+                X = self.seed_batch(X)
+                first = False
             if max_evals is not None and evaluator.n_evals + X.shape[0] > max_evals:
                 return n_iters, "max_evals"
             cv, fk = evaluator(X)
@@ -437,6 +456,49 @@ def get_algorithm(name: str, **params: Any) -> Algorithm:
     return alg
 
 
+def initial_designs(problem: Problem, initial: Any) -> FloatArray:
+    """``initial`` as a ``(k, d)`` array of finite designs inside the problem's box.
+
+    Raises
+    ------
+    OptimizationError
+        For another shape, a non-finite value or a design outside the box.
+    """
+    try:
+        X0 = np.array(initial, dtype=float, ndmin=2)
+    except (TypeError, ValueError):
+        raise OptimizationError(
+            f"initial = {initial!r}: give designs as a (k, {problem.dim}) array"
+        ) from None
+    if X0.ndim != 2 or X0.shape[0] == 0 or X0.shape[1] != problem.dim:
+        raise OptimizationError(
+            f"initial has shape {X0.shape}: give k >= 1 designs of {problem.dim} values, "
+            f"shape (k, {problem.dim})"
+        )
+    if not np.isfinite(X0).all():
+        raise OptimizationError("initial holds a non-finite value: every design must be finite")
+    out = (X0 < problem.lower) | (X0 > problem.upper)
+    if out.any():
+        i, j = (int(v) for v in np.argwhere(out)[0])
+        raise OptimizationError(
+            f"initial design {i} has x[{j}] = {float(X0[i, j])!r} outside the box "
+            f"[{float(problem.lower[j])!r}, {float(problem.upper[j])!r}]"
+        )
+    X0.setflags(write=False)
+    return X0
+
+
+def check_first_batch(alg: Algorithm, X: FloatArray) -> None:
+    """Raise OptimizationError when the first batch ``X`` has fewer rows than ``alg.initial``."""
+    assert alg.initial is not None
+    k = alg.initial.shape[0]
+    if X.shape[0] < k:
+        raise OptimizationError(
+            f"{alg.name}: {k} initial designs, but its first batch evaluates {X.shape[0]}; give at most "
+            f"{X.shape[0]} (or a larger population)"
+        )
+
+
 def seed_record(rng: np.random.Generator) -> dict[str, Any]:
     """``{"entropy", "spawn_key"}`` of the generator's seed sequence (None where it has none)."""
     ss = getattr(rng.bit_generator, "seed_seq", None)
@@ -457,6 +519,7 @@ def minimize(
     termination: Termination | None = None,
     handling: str | ConstraintHandling = "deb",
     callback: Callback | None = None,
+    initial: Any = None,
     **params: Any,
 ) -> Result:
     """Optimise ``problem`` with an algorithm given by name or instance.
@@ -475,6 +538,10 @@ def minimize(
         ``"deb"`` (default), ``"penalty"``, ``"paper-penalty"``, ``"death"`` or a strategy instance.
     callback : callable, optional
         Called with an :class:`IterationInfo` after initialisation and every iteration; True stops.
+    initial : array_like, optional
+        Designs ``(k, d)`` (or one ``(d,)``) inside the box that the first batch evaluates in place of
+        its first ``k`` rows, so that the run starts from them (e.g. a known good point); ``k`` at
+        most the first batch's size, the other rows the algorithm's own.
     **params
         Algorithm parameters, when ``algorithm`` is a name.
 
@@ -510,6 +577,7 @@ def minimize(
         alg = copy.deepcopy(algorithm)
     else:
         alg = get_algorithm(algorithm, **params)
+    alg.initial = None if initial is None else initial_designs(problem, initial)
     if termination is None:
         termination = Termination(max_evals=max_evals, max_iters=max_iters, target=target, max_time=max_time)
     elif any(v is not None for v in (max_evals, max_iters, target, max_time)):

@@ -62,8 +62,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
-from armtune.optim.base import Algorithm, Callback, Evaluator, clip
-from armtune.optim.cma import CMAState, check_step_size, linquad_unit
+from armtune.optim.base import Algorithm, Callback, Evaluator, check_first_batch, clip
+from armtune.optim.cma import CMAState, check_step_size, linquad_genotype, linquad_unit
 from armtune.optim.init import random_population
 from armtune.optim.problem import FeasibilityRules, Problem, order
 from armtune.optim.termination import Horizon, Termination
@@ -218,8 +218,18 @@ class ScipyDE(Algorithm):
         if self.pop_size is None:
             kwargs["init"] = "latinhypercube"
             kwargs["popsize"] = 15
+            if self.initial is not None:
+                if self.initial.shape[0] != 1:
+                    raise OptimizationError(
+                        f"de: {self.initial.shape[0]} initial designs, but SciPy's Latin hypercube start "
+                        "takes one (x0); give pop_size to start from several"
+                    )
+                kwargs["x0"] = self.initial[0]
         else:
             kwargs["init"] = random_population(S, problem.lower, problem.upper, rng)
+            if self.initial is not None:
+                check_first_batch(self, kwargs["init"])
+                kwargs["init"][: self.initial.shape[0]] = self.initial
         span = problem.upper - problem.lower
         bounds = list(zip(problem.lower, problem.upper + np.where(span == 0, 1e-12, 0.0), strict=True))
         try:
@@ -331,6 +341,11 @@ class PyCMAES(Algorithm):
     def ask(self) -> FloatArray:
         if self._es is None or (self.restarts and self._es.stop()):
             self._start()
+            if self.n_restarts == 0 and self.initial is not None:
+                lo, span = self._problem.lower, self._problem.upper - self._problem.lower
+                unit = (self.initial - lo) / np.where(span > 0, span, 1.0)
+                geno = [self._es.boundary_handler.inverse(u) for u in unit]
+                self._es.inject(geno, force=True)
         with warnings.catch_warnings(), self._blas.limit(limits=1, user_api="blas"):
             warnings.simplefilter("ignore")
             U = np.asarray(self._es.ask(), dtype=float)
@@ -343,6 +358,11 @@ class PyCMAES(Algorithm):
             warnings.simplefilter("ignore")
             self._es.tell(list(self._U), rank_values(cv, fk).tolist())
         return True
+
+    def seed_batch(self, X: FloatArray) -> FloatArray:
+        """The first generation as pycma returns it: the seeds injected (``inject(..., force=True)``)
+        at the start are its first members."""
+        return X
 
 
 class CMAES(PyCMAES):
@@ -449,6 +469,17 @@ class CMAES(PyCMAES):
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         self._es.tell(self._U, rank_values(cv, fk))
         return True
+
+    def seed_batch(self, X: FloatArray) -> FloatArray:
+        """The first generation with the seeds as its first members: their genotypes (the inverse of
+        the lin-quad boundary map) replace the sampled ones, as pycma's forced injection does."""
+        assert self.initial is not None
+        k = self.initial.shape[0]
+        lo = self._problem.lower
+        unit = (self.initial - lo) / np.where(self._span > 0, self._span, 1.0)
+        self._U[:k] = linquad_genotype(unit)
+        X[:k] = self.initial
+        return X
 
 
 def rank_values(cv: FloatArray, fk: FloatArray) -> FloatArray:

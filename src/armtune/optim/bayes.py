@@ -141,6 +141,8 @@ class TPE(Algorithm):
                 seed=int(rng.integers(2**32)),
             )
             self._study = optuna.create_study(sampler=sampler, direction="minimize")
+            for x in self.initial if self.initial is not None else ():
+                self._study.enqueue_trial(dict(zip(self._names, x.tolist(), strict=True)))
         self._trials: list[Any] = []
 
     @staticmethod
@@ -167,6 +169,11 @@ class TPE(Algorithm):
             self._trials = [self._study.ask(self._dists) for _ in range(self.pop_size)]
         X = np.array([[t.params[n] for n in self._names] for t in self._trials], dtype=float)
         return np.minimum(np.maximum(X, self._problem.lower), self._problem.upper)
+
+    def seed_batch(self, X: FloatArray) -> FloatArray:
+        """The first batch as the study asks it: the seeds, enqueued at set-up (``enqueue_trial``),
+        are its first trials."""
+        return X
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         v = np.clip(np.nan_to_num(fk, nan=_BIG, posinf=_BIG, neginf=-_BIG), -_BIG, _BIG)
@@ -385,6 +392,14 @@ class GaussianProcessBO(Algorithm):
                 gp = self._fit(U, y, gp.kernel_, optimize=False)
             picks[k] = self._pick(gp, U, y)
         return picks
+
+    def seed_batch(self, X: FloatArray) -> FloatArray:
+        """The first batch with the seeds as its first points (also in the unit cube the GP fits)."""
+        assert self.initial is not None and self._pending is not None
+        k = self.initial.shape[0]
+        X[:k] = self.initial
+        self._pending[:k] = (self.initial - self._lo) / np.where(self._span > 0, self._span, 1.0)
+        return X
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         assert self._pending is not None

@@ -320,6 +320,16 @@ def _range(y: FloatArray) -> tuple[float, float]:
     return (lo, hi) if lo <= hi else (-math.inf, math.inf)
 
 
+def linquad_genotype(U: FloatArray) -> FloatArray:
+    """A genotype in [-0.05, 1.05] that :func:`linquad_unit` maps onto each point ``U`` of [0, 1]."""
+    u = np.asarray(U, dtype=float)
+    y = u.copy()
+    low, high = u < _LIN_LO, u > _LIN_HI
+    y[low] = _LB - _AL + 2.0 * np.sqrt(_AL * (u[low] - _LB))
+    y[high] = _UB + _AU - 2.0 * np.sqrt(_AU * (_UB - u[high]))
+    return y
+
+
 def linquad_unit(Y: FloatArray) -> FloatArray:
     """pycma's ``BoxConstraintsLinQuadTransformation([[0, 1]])`` of genotypes ``Y`` (any shape), bitwise.
 
