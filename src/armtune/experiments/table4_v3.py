@@ -14,7 +14,11 @@ per tuned row:
   inside it;
 * **deployable, filter tuned**: the same with the velocity filter's cutoff a third variable
   (``[filter]``, :mod:`armtune.tuning.velocity_filter`: each candidate simulated and checked with its
-  own filter, the noise the filter passes priced in the cost), the box derived at the highest cutoff.
+  own filter, the noise the filter passes priced in the cost), the box derived at the highest cutoff
+  and joined with the deployable row's. Its first population holds the deployable row's optimum at
+  the scenario's cutoff (feasible by construction: the same loops, draws and requirements), so the
+  joint search meets the requirements whenever the fixed-filter one did and can only improve on its
+  margins-feasible cost.
 
 It reports the price of deployability (IAE of each deployable row over its unconstrained twin, on the
 scenario's own plant and disturbance), the margins (PM, GM, Ms) of every tuned row per joint and
@@ -41,6 +45,7 @@ from armtune.analysis.margins import Margins, margins
 from armtune.analysis.requirements import LoopRequirements, Requirements, _factor_corners
 from armtune.analysis.stability import CASES
 from armtune.control import Controller
+from armtune.errors import ConfigError
 from armtune.experiments.paper import scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import ControllerSection, FuzzySection, Table4Progress, outcome
@@ -91,11 +96,13 @@ __all__ = [
     "Table4V3Config",
     "Table4V3Result",
     "TunedRow",
+    "deployable_rows",
     "loop_margins",
     "margin_map",
     "markdown",
     "preflight",
     "price",
+    "row_passes",
     "run_table4_v3",
 ]
 
@@ -376,7 +383,7 @@ class Table4V3Result:
 
 def preflight(cfg: Table4V3Config) -> Scenario:
     """The checks the run makes before simulating: the scenario, the step against the PD row and the
-    scheduler at the unconstrained box's corner, and the requirement section.
+    scheduler at the unconstrained box's corner, and that the cutoff box holds the scenario's cutoff.
 
     Raises
     ------
@@ -389,6 +396,13 @@ def preflight(cfg: Table4V3Config) -> Scenario:
     fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     cfg.preflight(scenario, [pd])
     cfg.check_step(scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))])
+    lo, hi = cfg.filter.cutoff_bounds
+    cutoff = scenario.options.sensing.velocity_cutoff
+    if cfg.filter.enabled and not lo <= cutoff <= hi:
+        raise ConfigError(
+            f"filter.cutoff_bounds = [{lo:g}, {hi:g}]: must contain simulation.sensing.velocity_cutoff = "
+            f"{cutoff:g} Hz (the filter-tuned search starts from the fixed filter's deployable optimum)"
+        )
     return scenario
 
 
@@ -456,6 +470,11 @@ def run_table4_v3(
                     top = dataclasses.replace(base, velocity_cutoff=design.cutoff_bounds[1])
                     fastest = scenario.with_options(sensing=top)
                 box = requirement_box(fastest, templates[key], rq, plants=draws.plants)
+            initial = None
+            if filtered:  # start from the fixed filter's optimum: its box joined, its point seeded
+                fixed, fixed_box, _ = found[f"{row}, {DEPLOYABLE}"]
+                box = tuple((min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(box, fixed_box, strict=True))
+                initial = [(*fixed.x.tolist(), float(base.velocity_cutoff))]
             ckpt = out / "checkpoint" / f"tuning_{key}_{FILE_KEYS[problem]}.json"
 
             def on_iteration(info: Any, label: str = label) -> None:
@@ -472,6 +491,7 @@ def run_table4_v3(
                 requirements=rq if constrained else None,
                 robust=draws.robustness if constrained else None,
                 velocity_filter=design if filtered else None,
+                initial=initial,
             )
             if filtered and design is not None:
                 box = (*box, design.cutoff_bounds)
@@ -539,6 +559,23 @@ def _worst(w: dict[str, np.ndarray], key: str) -> str:
     return _f(float(w[key].min()), 3) if w["stable"].all() else "unstable"
 
 
+def deployable_rows(res: Table4V3Result) -> list[TunedRow]:
+    """The rows of the problems with requirements (every one but the unconstrained reference)."""
+    return [r for r in res.rows.values() if r.problem != UNCONSTRAINED]
+
+
+def row_passes(res: Table4V3Result, r: TunedRow) -> bool:
+    """A deployable row meets the requirements and every tuned variable is >= 2 % inside its box."""
+    return r.meets(res.config.requirements.build()) and bool(np.all(r.bound_distance() >= INSIDE))
+
+
+def _verdict(res: Table4V3Result) -> str:
+    rows = deployable_rows(res)
+    bad = [r.label for r in rows if not row_passes(res, r)]
+    done = f"{len(rows) - len(bad)} of {len(rows)} deployable rows do"
+    return f"{done}." if not bad else f"{done}; **not**: {'; '.join(bad)}."
+
+
 def markdown(res: Table4V3Result) -> str:
     """table4_v3.md: the tuned rows on both problems, the price of deployability, the gains against
     their boxes, and the margins per joint and inertia case."""
@@ -565,10 +602,17 @@ def markdown(res: Table4V3Result) -> str:
             f" Deployable, filter tuned: the same with the velocity filter's cutoff in "
             f"[{cfg.filter.cutoff_bounds[0]:g}, {cfg.filter.cutoff_bounds[1]:g}] Hz (order "
             f"{s.velocity_order}) a third variable, its noise priced with weight "
-            f"{cfg.filter.noise_weight:g}, the box derived at the highest cutoff."
+            f"{cfg.filter.noise_weight:g}, the box derived at the highest cutoff and joined with the "
+            f"deployable row's, the first population seeded with the deployable optimum at "
+            f"{s.velocity_cutoff:g} Hz."
             if cfg.filter.enabled
             else ""
         ),
+        "",
+        "The unconstrained rows are the reference the price of deployability is taken against; they are "
+        "not required to meet the margins. Every deployable row must meet them on every joint, case, "
+        "corner and draw, with each tuned variable at least 2 % of its range from its box's bounds: "
+        + _verdict(res),
         "",
         "## Tuned rows",
         "",

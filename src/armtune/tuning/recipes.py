@@ -89,11 +89,14 @@ def tune_base_gains(
     requirements: Requirements | None = DEFAULT_REQUIREMENTS,
     robust: Robustness | None = None,
     velocity_filter: FilterDesign | None = None,
+    initial: Sequence[Sequence[float]] | None = None,
 ) -> TuningResult:
     """Tune ``template``'s base gains (Kp, Kd) in the box, the optimiser seeded by ``seed``
     (:func:`armtune.tuning.tune` over a :class:`~armtune.tuning.GainSpace`; ``requirements`` and
     ``robust`` as there, ``requirements=None`` for the paper's unconstrained tuning; with
-    ``velocity_filter`` the filter's cutoff is tuned too, the last variable)."""
+    ``velocity_filter`` the filter's cutoff is tuned too, the last variable). ``initial``: designs
+    ``(Kp, Kd[, f_c])`` the first population evaluates first (:func:`armtune.optim.minimize`'s)."""
+    seeds = {} if initial is None else {"initial": tuple(tuple(float(v) for v in x) for x in initial)}
     return tune(
         scenario,
         GainSpace(
@@ -113,6 +116,7 @@ def tune_base_gains(
         seed=seed,
         requirements=requirements,
         robust=robust,
+        **seeds,
     )
 
 
