@@ -271,6 +271,13 @@ def test_reproduce_budget_is_one_of_the_shipped_ones(tmp_path):
     assert both.exit_code == 2
     assert "--full means --budget full" in both.output
     assert not (tmp_path / "r").exists()
+    blocked = tmp_path / "a-file"
+    blocked.write_text("x")
+    named = runner.invoke(app, ["reproduce", "tuners", "--budget", "standard", "--out", str(blocked)])
+    assert named.exit_code == 2
+    assert "tuners: runs tuners-v2 at the standard budget" in named.output
+    assert "is a file; choose another --out" in named.output
+    assert blocked.read_text() == "x"
     shown = runner.invoke(app, ["config", "show", "tuners", "--budget", "standard"])
     assert shown.exit_code == 0
     assert 'budget = "standard"' in shown.output

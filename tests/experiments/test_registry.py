@@ -10,10 +10,12 @@ from armtune.errors import ConfigError
 from armtune.experiments.ilc import ILCConfig
 from armtune.experiments.registry import (
     EXPERIMENTS,
+    describe,
     experiment_ids,
     get_experiment,
     load_config,
     parse_config,
+    resolve,
     shipped_config,
     to_toml,
 )
@@ -66,6 +68,44 @@ def test_a_file_without_a_standard_table_runs_its_quick_budget_at_standard():
         assert standard.model_copy(update={"budget": "quick"}) == quick
     with pytest.raises(ConfigError, match=r"budget must be one of quick, standard, full, got 'huge'"):
         shipped_config("table4", "huge")
+
+
+def _has_its_own_standard(key):
+    quick, standard = shipped_config(key, "quick"), shipped_config(key, "standard")
+    return standard.model_copy(update={"budget": "quick"}) != quick
+
+
+def test_a_bare_name_at_the_standard_budget_runs_its_newest_version_with_a_standard_budget():
+    for name in {e.name for e in EXPERIMENTS.values()}:
+        versions = [e for e in EXPERIMENTS.values() if e.name == name]
+        own = [e for e in versions if _has_its_own_standard(e.slug)]
+        expected = max(own, key=lambda e: e.version) if own else get_experiment(name)
+        assert resolve(name, "standard") == expected, name
+        assert resolve(name, "quick") == resolve(name, "full") == get_experiment(name)
+    assert resolve("tuners", "standard").id == "tuners-v2"
+    assert resolve("montecarlo", "standard").id == "montecarlo-v2"
+    for key, exp in EXPERIMENTS.items():
+        for budget in ("quick", "standard", "full"):
+            assert resolve(exp.id, budget) is exp
+            if key != exp.name:
+                assert resolve(key, budget) is exp
+    assert resolve("tuners-v1", "standard").id == "tuners-v1"
+    assert resolve("table1-v2", "standard").version == 2
+
+
+def test_describe_says_which_experiment_and_budget_runs():
+    assert describe("tuners", "standard") == (
+        "tuners-v2 at the standard budget ('tuners' at the standard budget: its newest version with one)"
+    )
+    assert describe("tuners", "quick") == "tuners-v1 at the quick budget"
+    assert (
+        describe("tuners-v1", "standard") == "tuners-v1 at the quick budget (no standard budget of its own)"
+    )
+    assert describe("ablation", "standard") == "ablation-v1 at the standard budget"
+    with pytest.raises(ConfigError, match=r"budget must be one of quick, standard, full, got 'huge'"):
+        resolve("tuners", "huge")
+    with pytest.raises(ConfigError, match=r"unknown experiment 'tuners-v9'"):
+        describe("tuners-v9", "standard")
 
 
 def test_full_budgets_are_the_model_defaults_and_quick_is_smaller():

@@ -296,3 +296,27 @@ def test_reproduce_writes_the_top_folder(tmp_path, monkeypatch):
     assert {o.status for o in again.outcomes} == {"skipped"}
     with pytest.raises(ConfigError, match=r"unknown experiment 'fig99'"):
         reproduce(top, ["fig99"])
+
+
+def test_reproduce_resolves_names_at_the_budget_without_simulating(tmp_path, monkeypatch):
+    seen = {}
+
+    def fake(top, keys, cfgs, budget, *args):
+        seen.update(
+            keys=keys, ids=[c.experiment for c in cfgs], budgets=[c.budget for c in cfgs], budget=budget
+        )
+
+    monkeypatch.setattr(runner, "_reproduce", fake)
+    reproduce(tmp_path / "std", ["tuners", "ablation", "tuners-v2"], budget="standard")
+    assert seen == {
+        "keys": ["tuners-v2", "ablation"],
+        "ids": ["tuners-v2", "ablation-v1"],
+        "budgets": ["standard", "standard"],
+        "budget": "standard",
+    }
+    reproduce(tmp_path / "std", ["tuners-v1"], budget="standard")
+    assert (seen["keys"], seen["ids"]) == (["tuners"], ["tuners-v1"])
+    reproduce(tmp_path / "quick", ["tuners"])
+    assert (seen["keys"], seen["ids"], seen["budget"]) == (["tuners"], ["tuners-v1"], "quick")
+    reproduce(tmp_path / "every", budget="standard")
+    assert seen["keys"] == list(runner.experiment_names())

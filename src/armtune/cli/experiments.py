@@ -282,6 +282,11 @@ def reproduce(
     spec = _executor_spec(executor, address)
     folder = out or ("results/reproduce" if budget == "quick" else f"results/reproduce-{budget}")
     names = list(experiments or [])
+    if not as_json:
+        from armtune.experiments.registry import describe, experiment_names
+
+        for name in names or experiment_names():
+            err_console.print(f"{name}: runs {describe(name, budget)}", highlight=False, soft_wrap=True)
     hint = " ".join(
         [
             "armtune reproduce",

@@ -17,6 +17,12 @@ Experiment files name their experiment in a top-level ``experiment`` key; the ba
 means the first registered version. A later version registered beside an earlier one (``table4-v2``
 beside ``table4-v1``, which stays for the paper's reading) has its own registry key, which is also its
 subfolder in ``armtune reproduce`` and the name of its shipped TOML file.
+
+What ``armtune reproduce NAME --budget B`` runs is :func:`resolve`: a versioned id or registry key
+exactly that experiment; a bare name at the quick and full budgets its first version (as in a file), and
+at the standard budget its newest version whose shipped file has a ``[standard]`` table (``tuners``:
+``tuners-v2``, the deployable comparison the standard budget is the verdict of; ``tuners-v1`` runs by
+its id), since the standard budget of an earlier version without one would be its quick budget.
 """
 
 from __future__ import annotations
@@ -293,6 +299,49 @@ def get_experiment(key: str) -> Experiment:
     raise ConfigError(f"unknown experiment {key!r}{hint}; registered: {', '.join(experiment_ids())}")
 
 
+def _has_standard(exp: Experiment) -> bool:
+    """Whether the shipped file of ``exp`` has a ``[standard]`` table."""
+    res = _configs_dir() / f"{exp.slug}.toml"
+    with resources.as_file(res) as path:
+        return isinstance(_read_toml(Path(path), f"{exp.slug}.toml (shipped)").get("standard"), dict)
+
+
+def resolve(name: str, budget: str = "quick") -> Experiment:
+    """The experiment ``armtune reproduce name --budget budget`` runs.
+
+    A versioned id or registry key (``"tuners-v1"``, ``"table4-v2"``) names exactly that experiment. A
+    bare name (``"tuners"``) names its first registered version at the ``quick`` and ``full`` budgets,
+    as in a file, and at the ``standard`` budget its newest version whose shipped file has a
+    ``[standard]`` table (without one, the standard budget is the quick one; a name no version of which
+    has one keeps its first version).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name or budget.
+    """
+    if budget not in BUDGETS:
+        raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    exp = get_experiment(name)
+    if budget != "standard" or name != exp.name:
+        return exp
+    versions = [e for e in EXPERIMENTS.values() if e.name == exp.name and _has_standard(e)]
+    return max(versions, key=lambda e: e.version) if versions else exp
+
+
+def describe(name: str, budget: str) -> str:
+    """One line saying what :func:`resolve` picked and at which budget its shipped file runs:
+    ``"tuners-v2 at the standard budget ('tuners' at the standard budget: its newest version with
+    one)"``, ``"table4-v1 at the quick budget (no standard budget of its own)"``."""
+    exp = resolve(name, budget)
+    if budget == "standard" and not _has_standard(exp):
+        return f"{exp.id} at the quick budget (no standard budget of its own)"
+    picked = exp != get_experiment(name)
+    return f"{exp.id} at the {budget} budget" + (
+        f" ({name!r} at the standard budget: its newest version with one)" if picked else ""
+    )
+
+
 # --- reading --------------------------------------------------------------------------------
 def _configs_dir() -> Any:
     return resources.files("armtune") / "experiments" / "configs"
@@ -444,11 +493,13 @@ __all__ = [
     "BUDGETS",
     "EXPERIMENTS",
     "Experiment",
+    "describe",
     "experiment_ids",
     "experiment_names",
     "get_experiment",
     "load_config",
     "parse_config",
+    "resolve",
     "shipped_config",
     "to_toml",
 ]

@@ -54,6 +54,7 @@ from armtune.experiments.registry import (
     experiment_names,
     get_experiment,
     load_config,
+    resolve,
     shipped_config,
     to_toml,
 )
@@ -689,14 +690,17 @@ def reproduce(
     out_dir : str or Path
         Top results folder; experiment ``name`` goes to ``out_dir/name``.
     names : sequence of str, optional
-        Experiment names or ids (default :func:`~armtune.experiments.registry.experiment_names`).
+        Experiment names or ids, each resolved at ``budget`` by
+        :func:`~armtune.experiments.registry.resolve` (``"tuners"`` at the standard budget:
+        ``tuners-v2``); default every registered experiment
+        (:func:`~armtune.experiments.registry.experiment_names`), each by its key.
     budget : {"quick", "standard", "full"}
         The quick budget (minutes), the standard one (a verdict where an experiment has one, tens of
         minutes) or the paper's.
     resume, overwrite, progress, executor
         As for :func:`run_config`, per experiment. Every folder is checked before anything runs.
     """
-    keys = list(dict.fromkeys(get_experiment(n).slug for n in (names or experiment_names())))
+    keys = list(dict.fromkeys(resolve(n, budget).slug for n in names)) if names else list(experiment_names())
     cfgs = [shipped_config(k, budget) for k in keys]
     top = Path(out_dir)
     if top.exists() and not top.is_dir():
