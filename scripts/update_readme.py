@@ -3,18 +3,21 @@
 
 Usage::
 
-    python scripts/update_readme.py RESULTS_QUICK [RESULTS_FULL] [--standard RESULTS_STANDARD]
+    python scripts/update_readme.py RESULTS_QUICK [RESULTS_FULL] [--standard RESULTS_STANDARD ...]
         [--readme README.md] [--page docs/results.md] [--check]
 
 Each folder is a finished ``armtune reproduce`` (quick), ``armtune reproduce --budget standard`` or
-``armtune reproduce --full`` run. The script
+``armtune reproduce --full`` run; ``--standard`` may be given once per standard folder (the tuner
+comparison, the ablation and the Monte-Carlo each run into their own). The script
 reads its ``summary.json`` (the same cells as its ``summary.md``) and ``manifest.json`` (wall time,
 commit, machine, whether the kernel cache was empty), replaces everything between the marker comments
 ``<!-- results:begin -->`` and ``<!-- results:end -->`` of the results page with every headline table
-of both folders, and everything between ``<!-- headline:begin -->`` and ``<!-- headline:end -->`` of the
-README with one of them (:data:`HEADLINE`, from the full folder if given) and, with a standard folder,
-the tuner comparison's verdict (:data:`VERDICT`), so that no table there is typed by hand.
-``--check`` only reports (exit status 1) whether either file is out of date.
+of every folder, and everything between ``<!-- headline:begin -->`` and ``<!-- headline:end -->`` of the
+README with one of them (:data:`HEADLINE`, from the full folder if given) and, with a standard folder
+holding it, the tuner comparison's verdict (:data:`VERDICT`), so that no table there is typed by hand.
+The convergence figures (median best cost and its interquartile band over simulations, one per space) of
+the standard and full folders' comparisons are copied into :data:`FIGURES` beside the page and shown
+under their tables. ``--check`` only reports (exit status 1) whether a file is out of date.
 """
 
 from __future__ import annotations
@@ -34,6 +37,10 @@ HEADLINE = ("table4-v1", 0)
 #: The README's verdict under it: the tuner comparison's first table of the standard folder.
 VERDICT = ("tuners-v2", 0)
 ROOT = Path(__file__).resolve().parents[1]
+#: The folder, beside the results page, that the copied figures go to.
+FIGURES = "results-figures"
+#: The figures of an experiment's folder shown under its tables (the tuner comparisons' curves).
+FIGURE_GLOB = "convergence_*.png"
 
 
 def _load(folder: Path) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -57,8 +64,15 @@ def _table(t: dict[str, Any]) -> list[str]:
     return [*out, ""]
 
 
-def render(folder: Path, label: str, command: str) -> list[str]:
-    """The Markdown of one reproduce folder: a heading, how it was measured, every headline table."""
+def render(
+    folder: Path, label: str, command: str | None = None, figures: list[tuple[Path, str]] | None = None
+) -> list[str]:
+    """The Markdown of one reproduce folder: a heading, how it was measured, every headline table.
+
+    ``command`` defaults to ``armtune reproduce`` with the folder's experiments and budget. With
+    ``figures`` (a list), each experiment's :data:`FIGURE_GLOB` figures are shown under its tables and
+    appended to it as ``(source, name in FIGURES)``.
+    """
     manifest, summary = _load(folder)
     m = manifest.get("machine", {})
     cache = manifest.get("kernel_cache", {})
@@ -68,6 +82,12 @@ def render(folder: Path, label: str, command: str) -> list[str]:
     compiled = " (empty kernel cache: includes the one-time kernel compile)"
     if not cache.get("empty_at_start"):
         compiled = ""
+    budget = manifest.get("budget", summary.get("budget", "quick"))
+    if command is None:
+        command = " ".join(
+            ["armtune reproduce", *manifest.get("experiments", [])]
+            + ([f"--budget {budget}"] if budget != "quick" else [])
+        )
     lines = [
         f"### {label}: `{command}`",
         "",
@@ -78,20 +98,38 @@ def render(folder: Path, label: str, command: str) -> list[str]:
         + f"{compiled} ({per}).",
         "",
     ]
-    for exp in summary["experiments"]:
+    keys = manifest.get("experiments", [])
+    for i, exp in enumerate(summary["experiments"]):
         lines += [f"#### {exp['title']} ({exp['id']}, {exp['budget']} budget)", ""]
         for t in exp["tables"]:
             lines += _table(t)
+        if figures is None or i >= len(keys):
+            continue
+        for src in sorted((folder / keys[i]).glob(FIGURE_GLOB)):
+            name = f"{budget}-{exp['id']}-{src.name}"
+            figures.append((src, name))
+            what = src.stem.removeprefix("convergence_")
+            lines += [
+                f"![{exp['id']}, {what}: median best cost and its interquartile band over the simulations]"
+                f"({FIGURES}/{name})",
+                "",
+            ]
     return lines
 
 
-def headline(folder: Path, command: str, which: tuple[str, int] = HEADLINE) -> list[str]:
-    """The Markdown of one README table: :data:`HEADLINE` (or ``which``) of one reproduce folder."""
-    manifest, summary = _load(folder)
+def headline(folder: Path | list[Path], command: str, which: tuple[str, int] = HEADLINE) -> list[str]:
+    """The Markdown of one README table: :data:`HEADLINE` (or ``which``) of one reproduce folder (of
+    the first of several holding that experiment)."""
+    folders = folder if isinstance(folder, list) else [folder]
     exp_id, index = which
-    found = [e for e in summary["experiments"] if e["id"] == exp_id]
-    if not found or len(found[0]["tables"]) <= index:
-        sys.exit(f"error: {folder}/summary.json has no table {index} of experiment {exp_id!r}")
+    for f in folders:
+        manifest, summary = _load(f)
+        found = [e for e in summary["experiments"] if e["id"] == exp_id]
+        if found and len(found[0]["tables"]) > index:
+            break
+    else:
+        names = ", ".join(f"{f}/summary.json" for f in folders)
+        sys.exit(f"error: {names} has no table {index} of experiment {exp_id!r}")
     commit = manifest.get("git_commit")
     at = f" at commit `{commit[:10]}`" if commit else ""
     lines = [f"From `{command}` ({found[0]['budget']} budget{at}):", ""]
@@ -112,37 +150,51 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("quick", type=Path, help="results of 'armtune reproduce'")
     ap.add_argument("full", type=Path, nargs="?", help="results of 'armtune reproduce --full'")
-    ap.add_argument("--standard", type=Path, help="results of 'armtune reproduce --budget standard'")
+    ap.add_argument(
+        "--standard",
+        type=Path,
+        action="append",
+        default=[],
+        help="results of 'armtune reproduce ... --budget standard' (once per folder)",
+    )
     ap.add_argument("--readme", type=Path, default=ROOT / "README.md")
     ap.add_argument("--page", type=Path, default=ROOT / "docs" / "results.md", help="the results page")
     ap.add_argument("--check", action="store_true", help="exit 1 if the README or the page is out of date")
     args = ap.parse_args(argv)
-    sources = " and ".join(str(p) for p in (args.quick, args.standard, args.full) if p is not None)
+    sources = " and ".join(str(p) for p in (args.quick, *args.standard, args.full) if p is not None)
     note = f" generated by scripts/update_readme.py from {sources}; do not edit by hand -->"
+    figures: list[tuple[Path, str]] = []
     body = [BEGIN + note, ""]
     body += render(args.quick, "Quick budget", "armtune reproduce")
-    if args.standard is not None:
-        body += render(args.standard, "Standard budget", "armtune reproduce --budget standard")
+    for standard in args.standard:
+        body += render(standard, "Standard budget", figures=figures)
     if args.full is not None:
-        body += render(args.full, "Full budget (the paper's)", "armtune reproduce --full")
+        body += render(args.full, "Full budget (the paper's)", "armtune reproduce --full", figures)
     top = (args.quick, "armtune reproduce")
     if args.full is not None:
         top = (args.full, "armtune reproduce --full")
     head = [HEAD_BEGIN + note, "", *headline(*top)]
-    if args.standard is not None:
-        head += headline(args.standard, "armtune reproduce --budget standard", VERDICT)
+    if args.standard:
+        head += headline(args.standard, "armtune reproduce tuners --budget standard", VERDICT)
     updates = [
         (args.page, *_replace(args.page, BEGIN, END, body)),
         (args.readme, *_replace(args.readme, HEAD_BEGIN, HEAD_END, head)),
     ]
+    out = args.page.parent / FIGURES
+    copies = [(src, out / name) for src, name in figures]
     if args.check:
         stale = [path for path, old, new in updates if new != old]
+        stale += [dst for src, dst in copies if not dst.exists() or dst.read_bytes() != src.read_bytes()]
         for path in stale:
             print(f"{path} is out of date; run scripts/update_readme.py", file=sys.stderr)
         return 1 if stale else 0
     for path, _, new in updates:
         path.write_text(new, encoding="utf-8")
         print(f"updated {path}")
+    for src, dst in copies:
+        dst.parent.mkdir(exist_ok=True)
+        dst.write_bytes(src.read_bytes())
+        print(f"copied {dst}")
     return 0
 
 

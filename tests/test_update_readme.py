@@ -113,5 +113,82 @@ def test_a_standard_folder_adds_its_tables_and_the_verdict_to_the_readme(update_
     head = readme.read_text()
     assert "| PD | 1.988 | 5.37 |" in head and "5.30" not in head
     assert "| 2-D | I-DBO's advantage does not hold (Friedman p = 1e-09; mean rank 7 of 11). |" in head
-    assert "From `armtune reproduce --budget standard` (standard budget at commit `0123456789`):" in head
+    assert (
+        "From `armtune reproduce tuners --budget standard` (standard budget at commit `0123456789`):" in head
+    )
     assert update_readme.main([str(quick), "--standard", str(standard), *opts, "--check"]) == 0
+
+
+def _standard(path: Path, key: str, exp_id: str, table: Headline, figures: dict[str, bytes]) -> Path:
+    path.mkdir()
+    summary = Summary(key, exp_id, f"The {key}", "standard", (table,))
+    (path / "summary.json").write_text(json.dumps({"budget": "standard", "experiments": [summary.to_dict()]}))
+    manifest = {
+        "experiment": "reproduce",
+        "status": "complete",
+        "budget": "standard",
+        "experiments": [key],
+        "finished": "2026-01-02T03:04:05+00:00",
+        "armtune_version": "0.1.0",
+        "git_commit": "fedcba9876543210",
+        "machine": {"python": "3.11.7", "cpu_count": 2},
+        "kernel_cache": {"empty_at_start": True},
+        "wall_time_s": 1100.4,
+        "experiment_wall_times_s": {key: 1090.0},
+    }
+    (path / "manifest.json").write_text(json.dumps(manifest))
+    (path / key).mkdir()
+    for name, data in figures.items():
+        (path / key / name).write_bytes(data)
+    return path
+
+
+def test_several_standard_folders_each_get_a_section_and_their_convergence_figures(update_readme, tmp_path):
+    readme, page, opts = _files(tmp_path)
+    quick = _folder(tmp_path / "q", "quick", "5.37")
+    verdict = Headline("Tuner comparison verdict", ("space", "verdict"), (("2-D", "does not hold"),))
+    ablation = Headline("Ablation verdict", ("space", "verdict"), (("2-D", "ablated"),))
+    mc = Headline("Monte-Carlo v2", ("controller", "P(within)"), (("PD", "0.93"),))
+    curves = {"convergence_shared.png": b"png-shared", "convergence_rules.png": b"png-rules"}
+    std = [
+        _standard(tmp_path / "a", "ablation", "ablation-v1", ablation, {"convergence_shared.png": b"abl"}),
+        _standard(tmp_path / "t", "tuners-v2", "tuners-v2", verdict, curves),
+        _standard(tmp_path / "m", "montecarlo-v2", "montecarlo-v2", mc, {}),
+    ]
+    args = [str(quick), *(x for f in std for x in ("--standard", str(f))), *opts]
+    assert update_readme.main([*args, "--check"]) == 1
+    assert update_readme.main(args) == 0
+    text = page.read_text()
+    for command in ("ablation", "tuners-v2", "montecarlo-v2"):
+        assert f"### Standard budget: `armtune reproduce {command} --budget standard`" in text
+    assert (
+        text.index("| 2-D | ablated |") < text.index("| 2-D | does not hold |") < text.index("| PD | 0.93 |")
+    )
+    assert (
+        "wall time 1100 s (empty kernel cache: includes the one-time kernel compile) (tuners-v2 1090 s)"
+        in text
+    )
+    shown = "results-figures/standard-tuners-v2-convergence_rules.png"
+    assert (
+        f"![tuners-v2, rules: median best cost and its interquartile band over the simulations]({shown})"
+        in text
+    )
+    assert "results-figures/standard-ablation-v1-convergence_shared.png" in text
+    figures = tmp_path / "results-figures"
+    assert (figures / "standard-tuners-v2-convergence_shared.png").read_bytes() == b"png-shared"
+    assert (figures / "standard-ablation-v1-convergence_shared.png").read_bytes() == b"abl"
+    assert sorted(p.name for p in figures.iterdir()) == [
+        "standard-ablation-v1-convergence_shared.png",
+        "standard-tuners-v2-convergence_rules.png",
+        "standard-tuners-v2-convergence_shared.png",
+    ]
+    head = readme.read_text()
+    assert "| 2-D | does not hold |" in head and "ablated" not in head and "0.93" not in head
+    assert (
+        "From `armtune reproduce tuners --budget standard` (standard budget at commit `fedcba9876`):" in head
+    )
+    assert update_readme.main([*args, "--check"]) == 0
+    (figures / "standard-tuners-v2-convergence_rules.png").write_bytes(b"stale")
+    assert update_readme.main([*args, "--check"]) == 1
+    with pytest.raises(SystemExit, match="has no table 0 of experiment 'tuners-v2'"):
+        update_readme.main([str(quick), "--standard", str(std[0]), *opts])
