@@ -281,3 +281,4 @@ def test_reproduce_budget_is_one_of_the_shipped_ones(tmp_path):
     shown = runner.invoke(app, ["config", "show", "tuners", "--budget", "standard"])
     assert shown.exit_code == 0
     assert 'budget = "standard"' in shown.output
+    assert 'experiment = "tuners-v2"' in shown.output

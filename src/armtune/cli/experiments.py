@@ -378,10 +378,12 @@ def config_show(
     full: bool = typer.Option(False, "--full", help="The paper's budget instead of the quick one."),
     budget: str = typer.Option("quick", "--budget", help="quick, standard or full (--full: full)."),
 ) -> None:
-    """Print a registered experiment's resolved config as TOML (save it, edit it, 'armtune run' it)."""
-    from armtune.experiments.registry import shipped_config, to_toml
+    """Print a registered experiment's resolved config as TOML (save it, edit it, 'armtune run' it); a
+    bare name picks its version as 'armtune reproduce' does at that budget."""
+    from armtune.experiments.registry import resolve, shipped_config, to_toml
 
-    cfg = shipped_config(experiment, "full" if full else budget)
+    budget = "full" if full else budget
+    cfg = shipped_config(resolve(experiment, budget).slug, budget)
     sys.stdout.write(to_toml(cfg, "Save this file, edit it and run it with: armtune run FILE --out DIR"))
 
 
