@@ -54,6 +54,30 @@ def _load(folder: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     return manifest, summary
 
 
+def _resumed(folder: Path) -> bool:
+    """Whether the experiment folder's run resumed earlier work (its manifest says ``resumed``)."""
+    try:
+        return bool(json.loads((folder / "manifest.json").read_text(encoding="utf-8")).get("resumed"))
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
+def _figures(folder: Path) -> list[Path]:
+    """The :data:`FIGURE_GLOB` figures of an experiment folder, in its comparison's space order (its
+    ``config.json``), the others by name."""
+    try:
+        config = json.loads((folder / "config.json").read_text(encoding="utf-8"))
+        spaces = list(config.get("comparison", {}).get("spaces", []))
+    except (OSError, json.JSONDecodeError, AttributeError):
+        spaces = []
+
+    def order(path: Path) -> tuple[int, str]:
+        what = path.stem.removeprefix("convergence_")
+        return (spaces.index(what) if what in spaces else len(spaces), path.name)
+
+    return sorted(folder.glob(FIGURE_GLOB), key=order)
+
+
 def _table(t: dict[str, Any]) -> list[str]:
     rows = [t["columns"], *t["rows"]]
     esc = [[str(c).replace("|", "\\|") for c in r] for r in rows]
@@ -82,6 +106,10 @@ def render(
     compiled = " (empty kernel cache: includes the one-time kernel compile)"
     if not cache.get("empty_at_start"):
         compiled = ""
+    keys = manifest.get("experiments", [])
+    resumed = [k for k in keys if _resumed(folder / k)]
+    if resumed:
+        per += f"; {', '.join(resumed)} resumed from checkpointed work, which these times leave out"
     budget = manifest.get("budget", summary.get("budget", "quick"))
     if command is None:
         command = " ".join(
@@ -98,14 +126,13 @@ def render(
         + f"{compiled} ({per}).",
         "",
     ]
-    keys = manifest.get("experiments", [])
     for i, exp in enumerate(summary["experiments"]):
         lines += [f"#### {exp['title']} ({exp['id']}, {exp['budget']} budget)", ""]
         for t in exp["tables"]:
             lines += _table(t)
         if figures is None or i >= len(keys):
             continue
-        for src in sorted((folder / keys[i]).glob(FIGURE_GLOB)):
+        for src in _figures(folder / keys[i]):
             name = f"{budget}-{exp['id']}-{src.name}"
             figures.append((src, name))
             what = src.stem.removeprefix("convergence_")

@@ -138,6 +138,8 @@ def _standard(path: Path, key: str, exp_id: str, table: Headline, figures: dict[
     }
     (path / "manifest.json").write_text(json.dumps(manifest))
     (path / key).mkdir()
+    (path / key / "manifest.json").write_text(json.dumps({"resumed": key == "ablation"}))
+    (path / key / "config.json").write_text(json.dumps({"comparison": {"spaces": ["shared", "rules"]}}))
     for name, data in figures.items():
         (path / key / name).write_bytes(data)
     return path
@@ -168,12 +170,15 @@ def test_several_standard_folders_each_get_a_section_and_their_convergence_figur
         "wall time 1100 s (empty kernel cache: includes the one-time kernel compile) (tuners-v2 1090 s)"
         in text
     )
+    assert "(ablation 1090 s; ablation resumed from checkpointed work, which these times leave out)." in text
+    assert text.count("resumed from") == 1
     shown = "results-figures/standard-tuners-v2-convergence_rules.png"
     assert (
         f"![tuners-v2, rules: median best cost and its interquartile band over the simulations]({shown})"
         in text
     )
     assert "results-figures/standard-ablation-v1-convergence_shared.png" in text
+    assert text.index("tuners-v2-convergence_shared.png") < text.index("tuners-v2-convergence_rules.png")
     figures = tmp_path / "results-figures"
     assert (figures / "standard-tuners-v2-convergence_shared.png").read_bytes() == b"png-shared"
     assert (figures / "standard-ablation-v1-convergence_shared.png").read_bytes() == b"abl"
