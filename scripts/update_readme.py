@@ -67,6 +67,7 @@ def _figures(folder: Path) -> list[Path]:
     ``config.json``), the others by name."""
     try:
         config = json.loads((folder / "config.json").read_text(encoding="utf-8"))
+        config = config.get("config", config)  # the run's echo holds the resolved file under "config"
         spaces = list(config.get("comparison", {}).get("spaces", []))
     except (OSError, json.JSONDecodeError, AttributeError):
         spaces = []

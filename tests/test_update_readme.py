@@ -139,7 +139,9 @@ def _standard(path: Path, key: str, exp_id: str, table: Headline, figures: dict[
     (path / "manifest.json").write_text(json.dumps(manifest))
     (path / key).mkdir()
     (path / key / "manifest.json").write_text(json.dumps({"resumed": key == "ablation"}))
-    (path / key / "config.json").write_text(json.dumps({"comparison": {"spaces": ["shared", "rules"]}}))
+    (path / key / "config.json").write_text(
+        json.dumps({"config": {"comparison": {"spaces": ["shared", "rules"]}}})
+    )
     for name, data in figures.items():
         (path / key / name).write_bytes(data)
     return path
