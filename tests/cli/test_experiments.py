@@ -278,6 +278,10 @@ def test_reproduce_budget_is_one_of_the_shipped_ones(tmp_path):
     assert "tuners: runs tuners-v2 at the standard budget" in named.output
     assert "is a file; choose another --out" in named.output
     assert blocked.read_text() == "x"
+    every = runner.invoke(app, ["reproduce", "--budget", "standard", "--out", str(blocked)])
+    assert every.exit_code == 2
+    assert "tuners-v1: runs tuners-v1 at the quick budget (no standard budget of its own)" in every.output
+    assert "tuners-v2: runs tuners-v2 at the standard budget" in every.output
     shown = runner.invoke(app, ["config", "show", "tuners", "--budget", "standard"])
     assert shown.exit_code == 0
     assert 'budget = "standard"' in shown.output

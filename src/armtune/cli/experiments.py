@@ -283,9 +283,9 @@ def reproduce(
     folder = out or ("results/reproduce" if budget == "quick" else f"results/reproduce-{budget}")
     names = list(experiments or [])
     if not as_json:
-        from armtune.experiments.registry import describe, experiment_names
+        from armtune.experiments.registry import describe, experiment_ids
 
-        for name in names or experiment_names():
+        for name in names or experiment_ids():  # every experiment: each by its id
             err_console.print(f"{name}: runs {describe(name, budget)}", highlight=False, soft_wrap=True)
     hint = " ".join(
         [
