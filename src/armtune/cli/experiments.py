@@ -282,6 +282,11 @@ def reproduce(
     spec = _executor_spec(executor, address)
     folder = out or ("results/reproduce" if budget == "quick" else f"results/reproduce-{budget}")
     names = list(experiments or [])
+    if not as_json:
+        from armtune.experiments.registry import describe, experiment_ids
+
+        for name in names or experiment_ids():  # every experiment: each by its id
+            err_console.print(f"{name}: runs {describe(name, budget)}", highlight=False, soft_wrap=True)
     hint = " ".join(
         [
             "armtune reproduce",
@@ -373,10 +378,12 @@ def config_show(
     full: bool = typer.Option(False, "--full", help="The paper's budget instead of the quick one."),
     budget: str = typer.Option("quick", "--budget", help="quick, standard or full (--full: full)."),
 ) -> None:
-    """Print a registered experiment's resolved config as TOML (save it, edit it, 'armtune run' it)."""
-    from armtune.experiments.registry import shipped_config, to_toml
+    """Print a registered experiment's resolved config as TOML (save it, edit it, 'armtune run' it); a
+    bare name picks its version as 'armtune reproduce' does at that budget."""
+    from armtune.experiments.registry import resolve, shipped_config, to_toml
 
-    cfg = shipped_config(experiment, "full" if full else budget)
+    budget = "full" if full else budget
+    cfg = shipped_config(resolve(experiment, budget).slug, budget)
     sys.stdout.write(to_toml(cfg, "Save this file, edit it and run it with: armtune run FILE --out DIR"))
 
 
