@@ -15,6 +15,7 @@ import tomli_w
 from hypothesis import example, given
 
 from tests.fuzz._mutate import mutated
+from tests.fuzz._shared import check_config
 from tests.fuzz.test_checkpoints import CONFIG as SMALL_TABLE1
 from tests.fuzz.test_checkpoints import TABLES
 from tests.fuzz.test_urdfs import TWO_PARENTS, _set
@@ -26,20 +27,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-ROBOT = """experiment = "table4"
-
-[robot]
-name = "arm.urdf"
-
-[motion]
-kind = "sinusoid"
-duration = 1.0
-amplitude = 0.05
-frequency = 0.5
-
-[disturbance]
-preset = "none"
-"""
+ROBOT = check_config(robot="arm.urdf")
 
 CASES = {
     "urdf-nan-origin": ("arm.urdf", _set("xarm6", "origin", "xyz", "0 nan 0")[1], ROBOT),

@@ -18,7 +18,6 @@ Table 4 file whose ``[fuzzy] rules`` is the file.
 
 from __future__ import annotations
 
-import itertools
 import re
 from importlib import resources
 from pathlib import Path
@@ -28,59 +27,16 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
+from tests.control._systems import general_system
+from tests.fuzz._shared import check_config
 from tests.fuzzing import fuzz_settings, guarded, guarded_call
 
 RULES = resources.files("armtune") / "data" / "rules"
 
-#: Three sets of each type on [0, 10], MATLAB's parameter order.
-SETS = {
-    "trimf": [(-5.0, 0.0, 5.0), (0.0, 5.0, 10.0), (5.0, 10.0, 15.0)],
-    "trapmf": [(-4.0, -1.0, 2.0, 5.0), (1.0, 4.0, 6.0, 9.0), (5.0, 8.0, 11.0, 14.0)],
-    "gaussmf": [(2.0, 0.0), (1.5, 5.0), (2.5, 10.0)],
-    "gauss2mf": [(1.0, -1.0, 2.0, 1.0), (1.5, 4.0, 1.0, 6.0), (2.0, 9.0, 1.0, 11.0)],
-    "gbellmf": [(2.0, 3.0, 0.0), (1.5, 2.0, 5.0), (2.5, 1.5, 10.0)],
-    "sigmf": [(-2.0, 2.5), (0.5, 5.0), (1.5, 7.5)],
-}
-
 
 def _general(kind: str, system_type: str, sampling: str = "ends", **methods: str):
     """A two-input system with sets of type ``kind``: nine AND rules, one OR rule, one output."""
-    from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable
-
-    inputs = tuple(
-        Variable(
-            nm, (0.0, 10.0), tuple(MembershipFunction(f"A{j}", kind, p) for j, p in enumerate(SETS[kind]))
-        )
-        for nm in ("x1", "x2")
-    )
-    if system_type == "sugeno":
-        out = (
-            MembershipFunction("low", "constant", (1.0,)),
-            MembershipFunction("mid", "linear", (0.5, -0.25, 2.0)),
-            MembershipFunction("high", "constant", (8.5,)),
-        )
-        methods = (
-            {"and_method": "prod", "or_method": "probor", "imp_method": "prod", "agg_method": "sum"}
-            | {"defuzz_method": "wtaver"}
-            | methods
-        )
-    else:
-        out = (
-            MembershipFunction("B0", "gaussmf", (1.5, 2.0)),
-            MembershipFunction("B1", "trimf", (3.0, 5.0, 7.0)),
-            MembershipFunction("B2", "trapmf", (6.0, 7.5, 9.0, 10.0)),
-        )
-    rules = tuple(Rule((i + 1, j + 1), ((i + j) % 3 + 1,)) for i, j in itertools.product(range(3), range(3)))
-    rules += (Rule((1, -3), (2,), 0.5, 2),)
-    return InferenceSystem(
-        name=f"{kind}_{system_type}",
-        type=system_type,
-        inputs=inputs,
-        outputs=(Variable("y", (0.0, 10.0), out),),
-        rules=rules,
-        sampling=sampling,
-        **methods,
-    )
+    return general_system(kind, system_type, sampling=sampling, or_rule=True, **methods)
 
 
 def _bases() -> dict[str, str]:
@@ -421,26 +377,10 @@ def test_fuzzy_file_mutated_through_convert(folder, case, to):
     guarded(["fuzzy-file", src, out], names=[src.name], written=[out], fmt="fuzzy")
 
 
-CONFIG = """experiment = "table4"
-
-[motion]
-kind = "sinusoid"
-duration = 1.0
-amplitude = 0.05
-frequency = 0.5
-
-[disturbance]
-preset = "none"
-
-[fuzzy]
-rules = "{file}"
-"""
-
-
 @fuzz_settings("fuzzy", 0.03)
 @given(case=mutated())
 def test_fuzzy_file_mutated_through_config_check(folder, case):
     rules = _write(folder, *case, tag="config")
     path = folder / "fuzzy-config.toml"
-    path.write_text(CONFIG.format(file=rules.name), encoding="utf-8")
+    path.write_text(check_config(rules=rules.name), encoding="utf-8")
     guarded(["config", "check", path], names=[rules.name, "fuzzy."], fmt="fuzzy")

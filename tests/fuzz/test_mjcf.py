@@ -22,11 +22,11 @@ import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
+from tests.fuzz._shared import XML_KINDS, check_config, check_model, damaged, xml_mutation
 from tests.fuzz.test_urdfs import NUMBERS
 from tests.fuzzing import fuzz_settings, guarded, guarded_call
 
@@ -94,12 +94,7 @@ def mutated_mjcf(draw) -> tuple[str, str]:
     kind = draw(
         st.sampled_from(
             [
-                "number",
-                "number",
-                "number",
-                "number",
-                "remove_element",
-                "remove_attribute",
+                *XML_KINDS,
                 "duplicate_name",
                 "rename_tip",
                 "joint_type",
@@ -111,18 +106,10 @@ def mutated_mjcf(draw) -> tuple[str, str]:
             ]
         )
     )
-    if kind == "number":
-        targets = [(e, a) for e in elems for a in NUMERIC.get(e.tag, ()) if e.get(a) is not None]
-        targets += [(e, a) for e in elems if e.tag in ("inertial", "joint", "body") for a in NUMERIC[e.tag]]
-        elem, attr = draw(st.sampled_from(targets))
-        elem.set(attr, draw(NUMBERS))
-    elif kind == "remove_element":
-        parent, child = draw(st.sampled_from([(p, c) for p in elems for c in p]))
-        parent.remove(child)
-    elif kind == "remove_attribute":
-        elem = draw(st.sampled_from([e for e in elems if e.attrib]))
-        del elem.attrib[draw(st.sampled_from(sorted(elem.attrib)))]
-    elif kind == "duplicate_name":
+    targets = [(e, a) for e in elems for a in NUMERIC.get(e.tag, ()) if e.get(a) is not None]
+    targets += [(e, a) for e in elems if e.tag in ("inertial", "joint", "body") for a in NUMERIC[e.tag]]
+    xml_mutation(draw, kind, elems, targets, NUMBERS)
+    if kind == "duplicate_name":
         draw(st.sampled_from(named)).set("name", draw(st.sampled_from(named)).get("name"))
     elif kind == "rename_tip":
         tip = bases()[key][1]["tip_link"]
@@ -152,16 +139,7 @@ def mutated_mjcf(draw) -> tuple[str, str]:
         )
         root.append(ET.fromstring(text))
     text = ET.tostring(root, encoding="unicode")
-    if kind == "cut":
-        text = text[: draw(st.integers(0, len(text) - 1))]
-    elif kind == "garbage":
-        at = draw(st.integers(0, len(text)))
-        text = (
-            text[:at]
-            + draw(st.sampled_from(["<", ">", "&", "</mujoco>", "<mujoco>", "\x00", '"']))
-            + text[at:]
-        )
-    return key, text
+    return key, damaged(draw, kind, text, ["<", ">", "&", "</mujoco>", "<mujoco>", "\x00", '"'])
 
 
 @pytest.fixture(scope="module")
@@ -171,18 +149,13 @@ def folder(tmp_path_factory):
 
 def load(folder: Path, key: str, text: str):
     from armtune.robot import from_mjcf
-    from armtune.robot.pinocchio import mass_matrix
 
     path = folder / f"{key}-fuzzed.xml"
     path.write_text(text, encoding="utf-8")
     model = guarded_call(from_mjcf, path, **bases()[key][1], names=[path.name], fmt="mjcf")
-    if model is not None:
-        for name in ("masses", "coms", "inertias", "placements", "axes", "flange", "gravity", "armature"):
-            assert np.all(np.isfinite(getattr(model, name))), f"{path.name}: {name} is not finite"
-        for name in ("lower", "upper", "viscous", "coulomb"):  # an unlimited hinge's range is infinite
-            assert not np.any(np.isnan(getattr(model, name))), f"{path.name}: {name} is NaN"
-        q = np.clip(np.zeros(model.n), model.lower, model.upper)
-        assert np.all(np.isfinite(mass_matrix(model, q))), f"{path.name}: M(q) is not finite"
+    if model is not None:  # an unlimited hinge's range is infinite
+        finite = ("masses", "coms", "inertias", "placements", "axes", "flange", "gravity", "armature")
+        check_model(model, path, finite, ("lower", "upper", "viscous", "coulomb"))
     return model
 
 
@@ -192,22 +165,6 @@ def load(folder: Path, key: str, text: str):
 @example(case=("ur5", bases()["ur5"][0]))
 def test_mjcf_mutated(folder, case):
     load(folder, *case)
-
-
-CONFIG = """experiment = "table4"
-
-[robot]
-name = "{file}"
-{extra}
-[motion]
-kind = "sinusoid"
-duration = 1.0
-amplitude = 0.05
-frequency = 0.5
-
-[disturbance]
-preset = "none"
-"""
 
 
 @fuzz_settings("mjcf", 0.06)
@@ -221,5 +178,5 @@ def test_mjcf_mutated_through_config_check(folder, case):
     if kwargs.get("locked"):
         extra += "locked = {" + ", ".join(f"{k} = {v!r}" for k, v in kwargs["locked"].items()) + "}\n"
     path = folder / "mjcf-robot.toml"
-    path.write_text(CONFIG.format(file=mjcf.name, extra=extra), encoding="utf-8")
+    path.write_text(check_config(robot=mjcf.name, robot_lines=extra), encoding="utf-8")
     guarded(["config", "check", path], names=[mjcf.name, "robot.", "simulation."], fmt="mjcf")

@@ -21,6 +21,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from tests.fuzz._mutate import mutated
+from tests.fuzz._shared import check_config
 from tests.fuzz.test_csv_motions import CELLS
 from tests.fuzzing import fuzz_settings, guarded, guarded_call
 
@@ -145,22 +146,6 @@ def test_rule_table_mutated(folder, case):
     load(folder, *case)
 
 
-CONFIG = """experiment = "table4"
-
-[motion]
-kind = "sinusoid"
-duration = 1.0
-amplitude = 0.05
-frequency = 0.5
-
-[disturbance]
-preset = "none"
-
-[fuzzy]
-rules = "{file}"
-"""
-
-
 @fuzz_settings("rules", 0.03)
 @given(case=TABLES)
 def test_rule_table_mutated_through_config_check(folder, case):
@@ -172,5 +157,5 @@ def test_rule_table_mutated_through_config_check(folder, case):
         else text[len(LATIN1) :].encode("latin-1", "replace")
     )
     path = folder / "rules-config.toml"
-    path.write_text(CONFIG.format(file=table.name), encoding="utf-8")
+    path.write_text(check_config(rules=table.name), encoding="utf-8")
     guarded(["config", "check", path], names=[table.name, "fuzzy.", "simulation."], fmt="rules")

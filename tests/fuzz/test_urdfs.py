@@ -16,11 +16,11 @@ import xml.etree.ElementTree as ET
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
+from tests.fuzz._shared import XML_KINDS, check_config, check_model, damaged, xml_mutation
 from tests.fuzzing import fuzz_settings, guarded, guarded_call
 from tests.robot._vendor import ARMS
 
@@ -109,12 +109,7 @@ def mutated_urdf(draw) -> tuple[str, str]:
     kind = draw(
         st.sampled_from(
             [
-                "number",
-                "number",
-                "number",
-                "number",
-                "remove_element",
-                "remove_attribute",
+                *XML_KINDS,
                 *(["joint_as_link"] if SHARED_NAMES else []),
                 "rename_link",
                 "cycle",
@@ -126,18 +121,9 @@ def mutated_urdf(draw) -> tuple[str, str]:
             ]
         )
     )
-    if kind == "number":
-        targets = [(e, a) for e in elems for a in NUMERIC.get(e.tag, ()) if e.get(a) is not None]
-        elem, attr = draw(st.sampled_from(targets))
-        elem.set(attr, draw(NUMBERS))
-    elif kind == "remove_element":
-        parents = [(p, c) for p in elems for c in p]
-        parent, child = draw(st.sampled_from(parents))
-        parent.remove(child)
-    elif kind == "remove_attribute":
-        elem = draw(st.sampled_from([e for e in elems if e.attrib]))
-        del elem.attrib[draw(st.sampled_from(sorted(elem.attrib)))]
-    elif kind == "joint_as_link":
+    targets = [(e, a) for e in elems for a in NUMERIC.get(e.tag, ()) if e.get(a) is not None]
+    xml_mutation(draw, kind, elems, targets, NUMBERS)
+    if kind == "joint_as_link":
         draw(st.sampled_from(joints)).set("name", draw(st.sampled_from(links)).get("name"))
     elif kind == "rename_link":
         draw(st.sampled_from(links)).set("name", draw(st.sampled_from(["renamed", "", "a b", "world"])))
@@ -154,14 +140,7 @@ def mutated_urdf(draw) -> tuple[str, str]:
     elif kind == "duplicate_link":
         root.append(copy.deepcopy(draw(st.sampled_from(links))))
     text = ET.tostring(root, encoding="unicode")
-    if kind == "cut":
-        text = text[: draw(st.integers(0, len(text) - 1))]
-    elif kind == "garbage":
-        at = draw(st.integers(0, len(text)))
-        text = (
-            text[:at] + draw(st.sampled_from(["<", ">", "&", "</robot>", "<robot>", "\x00", '"'])) + text[at:]
-        )
-    return key, text
+    return key, damaged(draw, kind, text, ["<", ">", "&", "</robot>", "<robot>", "\x00", '"'])
 
 
 @pytest.fixture(scope="module")
@@ -170,19 +149,15 @@ def folder(tmp_path_factory):
 
 
 def load(folder: Path, key: str, text: str):
-    from armtune.robot.pinocchio import mass_matrix
     from armtune.robot.urdf import from_urdf
 
     path = folder / f"{key}-fuzzed.urdf"
     path.write_text(text, encoding="utf-8")
     model = guarded_call(from_urdf, path, **BASES[key][1], names=[path.name], fmt="urdf")
-    if model is not None:
-        for name in ("masses", "coms", "inertias", "placements", "axes", "flange"):
-            assert np.all(np.isfinite(getattr(model, name))), f"{path.name}: {name} is not finite"
-        for name in ("lower", "upper"):  # a continuous joint's range is infinite
-            assert not np.any(np.isnan(getattr(model, name))), f"{path.name}: {name} is NaN"
-        q = np.clip(np.zeros(model.n), model.lower, model.upper)
-        assert np.all(np.isfinite(mass_matrix(model, q))), f"{path.name}: M(q) is not finite"
+    if model is not None:  # a continuous joint's range is infinite
+        check_model(
+            model, path, ("masses", "coms", "inertias", "placements", "axes", "flange"), ("lower", "upper")
+        )
     return model
 
 
@@ -214,22 +189,6 @@ def test_urdf_mutated(folder, case):
     load(folder, *case)
 
 
-CONFIG = """experiment = "table4"
-
-[robot]
-name = "{file}"
-{tip}
-[motion]
-kind = "sinusoid"
-duration = 1.0
-amplitude = 0.05
-frequency = 0.5
-
-[disturbance]
-preset = "none"
-"""
-
-
 @fuzz_settings("urdf", 0.03)
 @given(case=mutated_urdf())
 def test_urdf_mutated_through_config_check(folder, case):
@@ -239,6 +198,6 @@ def test_urdf_mutated_through_config_check(folder, case):
     tip = BASES[key][1].get("tip_link")
     path = folder / "urdf-robot.toml"
     path.write_text(
-        CONFIG.format(file=urdf.name, tip=f'tip_link = "{tip}"\n' if tip else ""), encoding="utf-8"
+        check_config(robot=urdf.name, robot_lines=f'tip_link = "{tip}"\n' if tip else ""), encoding="utf-8"
     )
     guarded(["config", "check", path], names=[urdf.name, "robot."], fmt="urdf")

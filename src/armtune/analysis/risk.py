@@ -2,7 +2,8 @@
 (:func:`risk_measure`, the tail-weighted mean of :func:`tail_weights`), and the tail statistics of a
 Monte-Carlo sample with paired bootstrap intervals (:func:`tail_statistics`,
 :func:`bootstrap_statistics`) and the exact and Wilson intervals of a probability (:func:`binomial_interval`,
-:func:`wilson_interval`).
+:func:`wilson_interval`), and an event's frequency over the draws with its interval
+(:func:`event_probability`).
 
 Both CVaRs are Rockafellar and Uryasev's ``CVaR_a = min_v v + E[(c - v)^+] / (1 - a)`` of equally
 likely draws: :func:`risk_measure` as weights on the sorted costs (smooth in the costs, for a tuner),
@@ -12,7 +13,7 @@ likely draws: :func:`risk_measure` as weights on the sorted costs (smooth in the
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -23,6 +24,7 @@ __all__ = [
     "STATISTICS",
     "binomial_interval",
     "bootstrap_statistics",
+    "event_probability",
     "risk_measure",
     "tail_statistics",
     "tail_weights",
@@ -193,3 +195,30 @@ def wilson_interval(count: int, n: int, confidence: float = 0.95) -> tuple[float
     half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n))
     denom = 1.0 + z * z / n
     return max(0.0, (centre - half) / denom), min(1.0, (centre + half) / denom)
+
+
+def event_probability(
+    hits: np.ndarray,
+    confidence: float = 0.95,
+    interval: Callable[[int, int, float], tuple[float, float]] = binomial_interval,
+) -> dict[str, float]:
+    """How often an event held over the draws, with its interval.
+
+    Parameters
+    ----------
+    hits : ndarray of bool, shape (N,)
+        Whether the event held on each draw (N >= 1).
+    confidence : float
+        Level of the interval.
+    interval : callable
+        ``interval(count, n, confidence) -> (low, high)``: :func:`binomial_interval` (exact) or
+        :func:`wilson_interval`.
+
+    Returns
+    -------
+    dict
+        ``count``, ``n``, ``probability`` (``count / n``), ``ci_low``, ``ci_high``.
+    """
+    k, n = int(np.sum(hits)), len(hits)
+    lo, hi = interval(k, n, confidence)
+    return {"count": k, "n": n, "probability": k / n, "ci_low": lo, "ci_high": hi}

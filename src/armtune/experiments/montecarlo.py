@@ -44,7 +44,13 @@ import numpy as np
 from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text, fmt
-from armtune.analysis.risk import STATISTICS, binomial_interval, bootstrap_statistics, tail_statistics
+from armtune.analysis.risk import (
+    STATISTICS,
+    binomial_interval,
+    bootstrap_statistics,
+    event_probability,
+    tail_statistics,
+)
 from armtune.campaign import (
     Executor,
     ExecutorSpec,
@@ -55,8 +61,9 @@ from armtune.campaign import (
     seed_sequence,
 )
 from armtune.control import Controller
-from armtune.control.fuzzy_pd import FuzzyPD
-from armtune.disturbances import Disturbance, make_disturbance
+from armtune.disturbances import Disturbance
+from armtune.disturbances.draws import mismatch_draws, stack
+from armtune.disturbances.draws import stack as _stack  # noqa: F401  (montecarlo-v2 imports it)
 from armtune.errors import ConfigError
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
 from armtune.experiments.table4 import (
@@ -65,14 +72,16 @@ from armtune.experiments.table4 import (
     OptimizerSection,
     RobustnessSection,
     Table4Config,
+    step_controllers,
 )
 from armtune.experiments.table4 import preflight as table4_preflight
-from armtune.robot.mismatch import ModelMismatch, mass_mismatch_models
+from armtune.robot.mismatch import ModelMismatch
 from armtune.robot.model import RobotModel
 from armtune.sections import Fraction, NonNegativeInt, PositiveInt, Section
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, unit_fuzzy
+from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, trio_controllers
+from armtune.tuning.recipes import trio_gains as controller_gains
 
 EXPERIMENT_ID = "montecarlo-v1"
 ROWS = TABLE4_ROWS
@@ -182,12 +191,7 @@ def ordering_probabilities(
     iae: Mapping[str, np.ndarray], confidence: float = 0.95
 ) -> dict[str, dict[str, float]]:
     """Each ordering's frequency over the draws with its exact binomial interval."""
-    out = {}
-    for name, hits in ordering_events(iae).items():
-        k, n = int(hits.sum()), len(hits)
-        lo, hi = binomial_interval(k, n, confidence)
-        out[name] = {"count": k, "n": n, "probability": k / n, "ci_low": lo, "ci_high": hi}
-    return out
+    return {name: event_probability(hits, confidence) for name, hits in ordering_events(iae).items()}
 
 
 # --- the controllers and the draws ----------------------------------------------------------
@@ -211,10 +215,7 @@ def preflight(cfg: MonteCarloConfig) -> Scenario:
     """
     t4 = cfg.table4_config()
     scenario = table4_preflight(t4)
-    pd = cfg.controller.build()
-    o = cfg.optimizer
-    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
-    corner = fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
+    pd, fuzzy, corner = step_controllers(cfg)
     light = scenario.replace(plant=lightest_plant(cfg, scenario.nominal))
     cfg.preflight(light, [pd])
     cfg.preflight(light, [fuzzy, corner])
@@ -255,44 +256,22 @@ def draw(
     disturbance's (:func:`~armtune.disturbances.make_disturbance` of the ``[disturbance] preset``).
     """
     mass, dist = seed_sequence((cfg.montecarlo.seed, int(k))).spawn(2)
-    plant = cfg.plant.apply(mass_mismatch_models(nominal, [mass], spread=cfg.montecarlo.mass_spread)[0])
-    d = make_disturbance(cfg.disturbance.preset, T=T, n=nominal.n, dt=dt, rng=np.random.default_rng(dist))
-    return plant, d
-
-
-def _stack(parts: Sequence[Disturbance]) -> Disturbance:
-    """One realisation per candidate from shared ones (the layout of ``make_disturbance(batch=B)``)."""
-    first = parts[0]
-    return Disturbance(
-        wrench=np.concatenate([p.wrench for p in parts]),
-        q_noise=np.concatenate([p.q_noise for p in parts]),
-        qd_noise=np.concatenate([p.qd_noise for p in parts]),
-        q_quantum=first.q_quantum,
-        qd_quantum=first.qd_quantum,
-        dt=first.dt,
-        label=first.label,
+    (plant,), d = mismatch_draws(
+        nominal,
+        [mass],
+        dist,
+        spread=cfg.montecarlo.mass_spread,
+        preset=cfg.disturbance.preset,
+        T=T,
+        dt=dt,
+        finish=cfg.plant.apply,
     )
+    return plant, d
 
 
 def controllers_from(cfg: MonteCarloConfig, gains: Mapping[str, Any]) -> dict[str, Controller]:
     """The three controllers from the config and :func:`controller_gains` (what a task rebuilds)."""
-    pd = cfg.controller.build()
-    e_max, de_max = (np.asarray(gains[k], dtype=float) for k in ("e_max", "de_max"))
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=e_max, de_max=de_max, alpha=cfg.fuzzy.alpha)
-    kp, kd = (float(v) for v in gains["tuned"])
-    return {"PD": pd, "fuzzy-PD": fuzzy, "DBO-fuzzy-PD": fuzzy.with_gains(kp, kd)}
-
-
-def controller_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, Any]:
-    """What a task needs besides the config: the fuzzy input scales and the tuned base gains."""
-    fuzzy, tuned = controllers["fuzzy-PD"], controllers["DBO-fuzzy-PD"]
-    assert isinstance(fuzzy, FuzzyPD) and isinstance(tuned, FuzzyPD)
-    sch = fuzzy.scheduling(n)
-    return {
-        "e_max": [float(v) for v in sch.e_max],
-        "de_max": [float(v) for v in sch.de_max],
-        "tuned": [float(tuned.kp), float(tuned.kd)],
-    }
+    return trio_controllers(cfg.controller.build(), gains, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
 
 
 @functools.lru_cache(maxsize=2)
@@ -320,7 +299,7 @@ def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     start, stop = int(config["start"]), int(config["stop"])
     ref, nominal = scenario.reference, scenario.nominal
     made = [draw(cfg, nominal, len(ref.t), ref.dt, k) for k in range(start, stop)]
-    batch = scenario.replace(plant=tuple(p for p, _ in made), disturbance=_stack([d for _, d in made]))
+    batch = scenario.replace(plant=tuple(p for p, _ in made), disturbance=stack([d for _, d in made]))
     out: dict[str, Any] = {"start": start, "stop": stop}
     for row, ctrl in controllers_from(cfg, config["gains"]).items():
         res = batch.simulate([ctrl] * len(made), step_check="off")  # preflight checked the lightest plant
@@ -365,21 +344,18 @@ def run_montecarlo(
 ) -> MonteCarloResult:
     """Run (or resume) the Monte-Carlo experiment and write its tables and figure.
 
+    ``out_dir``, ``figures`` (``iae_cdf.png``) and ``extra_formats`` are those of
+    :func:`~armtune.experiments.table4.run_table4`.
+
     Parameters
     ----------
-    out_dir : str or Path
-        Results folder (created).
     config : MonteCarloConfig, optional
         Default: Table 4's scenario and budget, 10,000 draws.
     resume : bool
         Continue from ``out_dir/checkpoint`` (the tuning and every finished task): byte-identical tables.
-    figures : bool
-        Write ``iae_cdf.png``.
     progress : callable, optional
         Called with :class:`MonteCarloProgress` (an exception from it interrupts the run; the
         finished tasks stay checkpointed).
-    extra_formats : sequence of str
-        Further figure formats, e.g. ``("svg",)``.
     executor : Executor, ExecutorSpec or str, optional
         Where the tasks run (an executor is left open; a name or spec is built with
         ``execution.workers``). The numbers do not depend on it.

@@ -43,11 +43,10 @@ from armtune._io import atomic_write_text, fmt
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
-from armtune.disturbances import make_disturbance
+from armtune.disturbances.draws import mismatch_draws
 from armtune.experiments.paper import is_paper_scenario, scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.motion import Trajectory
-from armtune.robot.mismatch import mass_mismatch_models
 from armtune.sections import NonNegativeInt, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
@@ -88,6 +87,15 @@ class RobustnessSection(Section):
     seed: NonNegativeInt = Field(100, description="root seed of the realisations")
 
 
+def table4_seeds(cfg: Any) -> dict[str, int]:
+    """The seeds of a Table 4 config: the disturbance draw, the tuner, the robustness draws."""
+    return {
+        "disturbance": cfg.disturbance.seed,
+        "tuning": cfg.optimizer.seed,
+        "robustness": cfg.robustness.seed,
+    }
+
+
 class Table4Config(ScenarioConfig, ExperimentConfigFile):
     """``table4``: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle (the scenario's sections and
     the experiment's own: ``[controller]``, ``[fuzzy]``, ``[optimizer]``, ``[robustness]``)."""
@@ -99,11 +107,7 @@ class Table4Config(ScenarioConfig, ExperimentConfigFile):
     robustness: RobustnessSection = Field(default_factory=RobustnessSection)
 
     def seeds(self) -> dict[str, int]:
-        return {
-            "disturbance": self.disturbance.seed,
-            "tuning": self.optimizer.seed,
-            "robustness": self.robustness.seed,
-        }
+        return table4_seeds(self)
 
 
 @dataclass(frozen=True)
@@ -116,8 +120,22 @@ class Table4Progress:
     best: float = float("nan")
 
 
+class RowTotals:
+    """``total`` and ``per_joint`` of a result whose ``runs`` map each row to its run."""
+
+    runs: dict[str, SimulationResult]
+
+    def total(self, row: str, metric: str) -> float:
+        """``metric`` of ``row``'s run summed over the joints."""
+        return float(self.runs[row].metric(metric)[0])
+
+    def per_joint(self, row: str, metric: str) -> np.ndarray:
+        """``metric`` of ``row``'s run per joint, shape (n,)."""
+        return self.runs[row].metric(metric, total=False)[0]
+
+
 @dataclass(frozen=True)
-class Table4Result:
+class Table4Result(RowTotals):
     """Everything the experiment computed (arrays per controller in ``ROWS`` order)."""
 
     config: Table4Config
@@ -130,11 +148,9 @@ class Table4Result:
     scenario: Scenario
     files: dict[str, Path] = field(default_factory=dict)
 
-    def total(self, row: str, metric: str) -> float:
-        return float(self.paper_run[row].metric(metric)[0])
-
-    def per_joint(self, row: str, metric: str) -> np.ndarray:
-        return self.paper_run[row].metric(metric, total=False)[0]
+    @property
+    def runs(self) -> dict[str, SimulationResult]:
+        return self.paper_run
 
     def timing(self) -> dict[str, Any]:
         """This process's wall times and simulation count (the manifest's ``timing``, never a table)."""
@@ -153,6 +169,16 @@ def _reading_controllers() -> tuple[tuple[str, Controller], ...]:
     )
 
 
+def step_controllers(cfg: Any) -> tuple[Controller, FuzzyPD, FuzzyPD]:
+    """What a preflight checks the step against: the ``[controller]`` PD row, the unit-scale scheduler
+    over it (:func:`~armtune.tuning.recipes.unit_fuzzy`) and that scheduler at the upper corner of the
+    ``[optimizer]`` box (the largest gains a tuner may try)."""
+    pd = cfg.controller.build()
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
+    o = cfg.optimizer
+    return pd, fuzzy, fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
+
+
 def preflight(cfg: Table4Config) -> Scenario:
     """What the run checks before simulating: robot, motion (IK, limits), disturbance, and the step
     against every controller it will run (the PD row, the fuzzy scheduler's largest factors on the
@@ -164,10 +190,7 @@ def preflight(cfg: Table4Config) -> Scenario:
         One line naming the field (``simulation.dt = ...: ...``, ``robot.name = ..., motion...``).
     """
     scenario = cfg.build()
-    pd = cfg.controller.build()
-    o = cfg.optimizer
-    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
-    corner = fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
+    pd, fuzzy, corner = step_controllers(cfg)
     cfg.preflight(scenario, [pd])
     cfg.preflight(scenario, [fuzzy])
     cfg.check_step(scenario, [corner])
@@ -199,21 +222,18 @@ def robustness_runs(
     N = int(cfg.robustness.seeds)
     if N == 0:
         return {}
-    root = np.random.SeedSequence(cfg.robustness.seed)
-    dist_seq, mass_seq = root.spawn(2)
-    nominal, reference = scenario.nominal, scenario.reference
-    plants = tuple(
-        cfg.plant.apply(p)
-        for p in mass_mismatch_models(nominal, mass_seq, spread=cfg.robustness.mass_spread, count=N)
-    )
-    T = len(reference.t)
-    dist = make_disturbance(
-        cfg.disturbance.preset,
-        T=T,
-        n=nominal.n,
+    dist_seq, mass_seq = np.random.SeedSequence(cfg.robustness.seed).spawn(2)
+    reference = scenario.reference
+    plants, dist = mismatch_draws(
+        scenario.nominal,
+        mass_seq,
+        dist_seq,
+        spread=cfg.robustness.mass_spread,
+        preset=cfg.disturbance.preset,
+        T=len(reference.t),
         dt=reference.dt,
-        rng=np.random.default_rng(dist_seq),
-        batch=N,
+        count=N,
+        finish=cfg.plant.apply,
     )
     draws = scenario.replace(plant=plants, disturbance=dist, seeds={"robustness": cfg.robustness.seed})
     out: dict[str, dict[str, np.ndarray]] = {}

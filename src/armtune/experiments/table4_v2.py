@@ -65,9 +65,12 @@ from armtune.experiments.table4 import (
     FuzzySection,
     OptimizerSection,
     RobustnessSection,
+    RowTotals,
     Table4Progress,
     outcome,
     robustness_runs,
+    step_controllers,
+    table4_seeds,
 )
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim import SimulationResult
@@ -81,7 +84,7 @@ from armtune.sim.scenario import (
 )
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import Cost, TuningResult
-from armtune.tuning.recipes import fuzzy_from_pd_run, scaled_fuzzy, tune_base_gains, unit_fuzzy
+from armtune.tuning.recipes import equivalent_pd, fuzzy_from_pd_run, scaled_fuzzy, tune_base_gains
 from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric
 
 EXPERIMENT_ID = "table4-v2"
@@ -195,15 +198,11 @@ class Table4V2Config(ScenarioConfig, ExperimentConfigFile):
         return value
 
     def seeds(self) -> dict[str, int]:
-        return {
-            "disturbance": self.disturbance.seed,
-            "tuning": self.optimizer.seed,
-            "robustness": self.robustness.seed,
-        }
+        return table4_seeds(self)
 
 
 @dataclass(frozen=True)
-class Table4V2Result:
+class Table4V2Result(RowTotals):
     """Everything the experiment computed."""
 
     config: Table4V2Config
@@ -218,12 +217,6 @@ class Table4V2Result:
     paper_plant: dict[str, SimulationResult]
     scenario: Scenario
     files: dict[str, Path] = field(default_factory=dict)
-
-    def total(self, row: str, metric: str) -> float:
-        return float(self.runs[row].metric(metric)[0])
-
-    def per_joint(self, row: str, metric: str) -> np.ndarray:
-        return self.runs[row].metric(metric, total=False)[0]
 
     def cost(self, row: str) -> float:
         return float(self.config.optimizer.build_cost()(self.runs[row])[0])
@@ -245,26 +238,6 @@ def bound_distance(x: Sequence[float], box: Sequence[Sequence[float]]) -> np.nda
     return np.minimum(x - lo, hi - x) / (hi - lo)
 
 
-def equivalent_pd(template: Controller, run: SimulationResult, b: int = 0) -> ComputedTorquePD:
-    """A fixed PD at the scheduled run's time-averaged effective per-joint gains (filtered factor x base).
-
-    Raises
-    ------
-    ValueError
-        If the run recorded no gain factors.
-    """
-    if run.gains is None:
-        raise ValueError("the scheduled run recorded no gains; simulate it with record=True")
-    n = run.q_ref.shape[1]
-    kp, kd = template.gains(n)
-    g = run.gains[b]
-    return ComputedTorquePD(
-        kp=kp * g[:, 2 * n : 3 * n].mean(axis=0),
-        kd=kd * g[:, 3 * n : 4 * n].mean(axis=0),
-        model_state=getattr(template, "model_state", "desired"),
-    )
-
-
 def preflight(cfg: Table4V2Config) -> Scenario:
     """The checks the run makes before simulating: scenario, paper plant, and the step against the PD
     row, the scheduler at the box's corner (its largest factors) and the paper plant's rows.
@@ -275,11 +248,9 @@ def preflight(cfg: Table4V2Config) -> Scenario:
         One line naming the field.
     """
     scenario = cfg.build()
-    pd = cfg.controller.build()
-    o = cfg.optimizer
-    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
+    pd, _, corner = step_controllers(cfg)
     cfg.preflight(scenario, [pd])
-    cfg.check_step(scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))])
+    cfg.check_step(scenario, [corner])
     if cfg.paper_plant.enabled:
         pcfg = cfg.paper_plant.config(cfg)
         paper = pcfg.build()
@@ -298,20 +269,9 @@ def run_table4_v2(
 ) -> Table4V2Result:
     """Run (or resume) Table 4 v2 and write its tables and figures.
 
-    Parameters
-    ----------
-    out_dir : str or Path
-        Results folder.
-    config : Table4V2Config, optional
-        Defaults: the realistic loop, the widened box, the full budget.
-    resume : bool
-        Continue both tunings from their checkpoints (bit-identical end result).
-    figures : bool
-        Write the figures.
-    progress : callable, optional
-        Called with :class:`~armtune.experiments.table4.Table4Progress`.
-    extra_formats : sequence of str
-        Further figure formats beside each PNG.
+    The parameters are those of :func:`~armtune.experiments.table4.run_table4`: ``config`` defaults to
+    the realistic loop, the widened box and the full budget; ``resume`` continues both tunings from
+    their checkpoints (bit-identical end result).
     """
     from armtune.analysis.stability import LoopParameters, analyse, linearise, stability_region
     from armtune.tuning.cost_landscape import landscape

@@ -54,8 +54,8 @@ def clip_row(x: FloatArray, lower: FloatArray, upper: FloatArray) -> None:
 
 
 @njit(cache=True)
-def argmax(a: FloatArray) -> int:
-    """``numpy.argmax``: the first maximum, or the first NaN."""
+def arg_extreme(a: FloatArray, largest: bool) -> int:
+    """``numpy.argmax`` (``largest``) or ``numpy.argmin``: the first extreme, or the first NaN."""
     best, bi = a[0], 0
     if best != best:
         return 0
@@ -63,23 +63,32 @@ def argmax(a: FloatArray) -> int:
         v = a[i]
         if v != v:
             return i
-        if v > best:
+        if (v > best) if largest else (v < best):
             best, bi = v, i
     return bi
 
 
 @njit(cache=True)
+def argmax(a: FloatArray) -> int:
+    """``numpy.argmax``: the first maximum, or the first NaN."""
+    return arg_extreme(a, True)
+
+
+@njit(cache=True)
 def argmin(a: FloatArray) -> int:
     """``numpy.argmin``: the first minimum, or the first NaN."""
-    best, bi = a[0], 0
-    if best != best:
-        return 0
-    for i in range(1, a.shape[0]):
-        v = a[i]
-        if v != v:
-            return i
-        if v < best:
-            best, bi = v, i
+    return arg_extreme(a, False)
+
+
+@njit(cache=True)
+def _key_pick(cv: FloatArray, fk: FloatArray, m: float, largest: bool) -> int:
+    """Among the rows with violation ``m``, the first of the largest (or smallest) key, NaN first."""
+    bi, best = -1, 0.0
+    for i in range(cv.shape[0]):
+        if cv[i] == m:
+            v = fk[i]
+            if bi < 0 or (best == best and (((v > best) if largest else (v < best)) or v != v)):
+                bi, best = i, v
     return bi
 
 
@@ -89,13 +98,7 @@ def key_argworst(cv: FloatArray, fk: FloatArray) -> int:
     m = cv[argmax(cv)]
     if m == 0.0:
         return argmax(fk)
-    bi, best = -1, 0.0
-    for i in range(cv.shape[0]):
-        if cv[i] == m:
-            v = fk[i]
-            if bi < 0 or (best == best and (v > best or v != v)):
-                bi, best = i, v
-    return bi
+    return _key_pick(cv, fk, m, True)
 
 
 @njit(cache=True)
@@ -110,13 +113,7 @@ def key_argbest(cv: FloatArray, fk: FloatArray) -> int:
             m = v
         if m != m:
             break
-    bi, best = -1, 0.0
-    for i in range(cv.shape[0]):
-        if cv[i] == m:
-            v = fk[i]
-            if bi < 0 or (best == best and (v < best or v != v)):
-                bi, best = i, v
-    return bi
+    return _key_pick(cv, fk, m, False)
 
 
 # --- DBO ----------------------------------------------------------------------------------------

@@ -5,12 +5,14 @@ Every experiment and command that builds the paper's three rows (PD, fuzzy-PD, D
 these: :func:`unit_fuzzy` is the scheduler the preflights check the step against (its factors do not
 depend on the input scaling), :func:`scaled_fuzzy` the scheduler scaled from a recorded run of its
 base, :func:`fuzzy_from_pd_run` the PD run and that scaling, :func:`tune_base_gains` the tuner over a
-template's (Kp, Kd), and :func:`pd_fuzzy_tuned` the whole trio.
+template's (Kp, Kd), and :func:`pd_fuzzy_tuned` the whole trio. :func:`trio_gains` and
+:func:`trio_controllers` carry the trio to another process as plain numbers;
+:func:`equivalent_pd` is the fixed PD at a scheduled run's average gains.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,7 @@ import numpy as np
 from armtune.analysis.requirements import Requirements
 from armtune.control.base import Controller
 from armtune.control.fuzzy_pd import FuzzyPD
+from armtune.control.pd import ComputedTorquePD
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, GainSpace, TuningResult, tune
@@ -29,9 +32,12 @@ from armtune.tuning.velocity_filter import FilterDesign
 __all__ = [
     "TABLE4_ROWS",
     "Table4Trio",
+    "equivalent_pd",
     "fuzzy_from_pd_run",
     "pd_fuzzy_tuned",
     "scaled_fuzzy",
+    "trio_controllers",
+    "trio_gains",
     "tune_base_gains",
     "unit_fuzzy",
 ]
@@ -149,3 +155,55 @@ def pd_fuzzy_tuned(
     if on_tuning is not None:
         on_tuning()
     return Table4Trio(pd, run, fuzzy, tune_base_gains(scenario, fuzzy, **tuning))
+
+
+def trio_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, list[float]]:
+    """What rebuilds the trio besides its configuration: the fuzzy input scales ``e_max``,
+    ``de_max`` (per joint, ``n``) and the tuned base gains ``tuned`` (Kp, Kd)."""
+    fuzzy, tuned = controllers["fuzzy-PD"], controllers["DBO-fuzzy-PD"]
+    assert isinstance(fuzzy, FuzzyPD) and isinstance(tuned, FuzzyPD)
+    sch = fuzzy.scheduling(n)
+    return {
+        "e_max": [float(v) for v in sch.e_max],
+        "de_max": [float(v) for v in sch.de_max],
+        "tuned": [float(tuned.kp), float(tuned.kd)],
+    }
+
+
+def trio_controllers(
+    pd: Controller, gains: Mapping[str, Any], *, rules: str, alpha: float
+) -> dict[str, Controller]:
+    """The trio (:data:`TABLE4_ROWS`) from the PD row and :func:`trio_gains`."""
+    e_max, de_max = (np.asarray(gains[k], dtype=float) for k in ("e_max", "de_max"))
+    fuzzy = FuzzyPD(pd, rules=rules, e_max=e_max, de_max=de_max, alpha=alpha)
+    kp, kd = (float(v) for v in gains["tuned"])
+    return dict(zip(TABLE4_ROWS, (pd, fuzzy, fuzzy.with_gains(kp, kd)), strict=True))
+
+
+def equivalent_pd(template: Controller, run: SimulationResult, b: int = 0) -> ComputedTorquePD:
+    """A fixed PD at the scheduled run's time-averaged effective per-joint gains (filtered factor x base).
+
+    Parameters
+    ----------
+    template : Controller
+        The scheduler's base controller (its gains and model state).
+    run : SimulationResult
+        A recorded run of the scheduler (``record=True``).
+    b : int
+        The candidate of ``run``.
+
+    Raises
+    ------
+    ValueError
+        If the run recorded no gain factors.
+    """
+    if run.gains is None:
+        raise ValueError("the scheduled run recorded no gains; simulate it with record=True")
+    n = run.q_ref.shape[1]
+    kp, kd = template.gains(n)
+    g = run.gains[b]
+    return ComputedTorquePD(
+        kp=kp * g[:, 2 * n : 3 * n].mean(axis=0),
+        kd=kd * g[:, 3 * n : 4 * n].mean(axis=0),
+        model_state=getattr(template, "model_state", "desired"),
+    )
