@@ -113,6 +113,43 @@ def short_via_motion(robot: RobotModel) -> Trajectory:
     return via_point_spline(np.array([0.0, 0.15, 0.3]), points, dt=1e-3)
 
 
+#: The realistic loop of the tuning tests: a filtered backward difference for the velocity, two samples
+#: of delay, a 2 ms actuator lag.
+REALISTIC_SENSING = {
+    "velocity": "difference",
+    "velocity_cutoff": 40.0,
+    "velocity_order": 2,
+    "delay": 2,
+    "actuator_tau": 0.002,
+}
+
+
+def out_and_back_scenario(arm: RobotModel, plant: RobotModel, ready: np.ndarray, step: np.ndarray):
+    """``plant`` (its model ``arm``) from ``ready`` to ``ready + step`` and back in 0.5 s (1 ms step)
+    under :func:`rough_disturbance` of seed 5: the short scenario of the tuning tests."""
+    from armtune.sim.scenario import Scenario
+
+    points = np.stack([ready, ready + step, ready])
+    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
+    dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
+    return Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
+
+
+def panda_scenario(sensing: dict | None = None):
+    """:func:`out_and_back_scenario` of the Panda of the vendor zoo (0.05 kg m^2 of armature, unmodelled
+    viscous 1.0 and Coulomb 0.05 friction), with ``sensing`` when given."""
+    from armtune.robot.library import load_robot
+
+    from .robot._vendor import ARMS
+
+    spec = ARMS["panda"]
+    arm = load_robot(spec.file, armature=0.05, **spec.kwargs())
+    plant = arm.replace(viscous=np.full(arm.n, 1.0), coulomb=np.full(arm.n, 0.05))
+    step = 0.2 * np.array([1, -1, 1, 1, -1, 1, 1])
+    sc = out_and_back_scenario(arm, plant, np.array(spec.ready), step)
+    return sc if sensing is None else sc.with_options(sensing=sensing)
+
+
 class FailingWrites:
     """Make file writes fail as a full disk or a broken device does: installed over ``os.fdopen`` (which
     :func:`armtune._io.atomic_write_text` writes through), the ``skip + 1``-th written file whose name

@@ -13,33 +13,21 @@ from armtune.analysis.stability import LoopParameters, linearise
 from armtune.control import ComputedTorquePD
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import OptimizationError
-from armtune.motion import via_point_spline
 from armtune.robot import xarm6
-from armtune.robot.library import load_robot
-from armtune.sim.scenario import Scenario
 from armtune.tuning import DEFAULT_ALGORITHM, DEFAULT_REQUIREMENTS, GainSpace, TuningProblem, tune
 from armtune.tuning.robust import Robustness
 
-from ..helpers import rough_disturbance
+from ..helpers import REALISTIC_SENSING, out_and_back_scenario, panda_scenario
 
-SENSING = {
-    "velocity": "difference",
-    "velocity_cutoff": 40.0,
-    "velocity_order": 2,
-    "delay": 2,
-    "actuator_tau": 0.002,
-}
+SENSING = REALISTIC_SENSING
 
 
 @pytest.fixture(scope="module")
 def scenario():
     arm = xarm6(armature=0.05)
-    ready = arm.configurations["ready"]
-    points = np.stack([ready, ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5], ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
-    dist = rough_disturbance(len(motion.t), 6, np.random.default_rng(5))
     plant = xarm6(armature=0.05, friction=True).replace(viscous=np.full(6, 1.0), coulomb=np.full(6, 0.05))
-    sc = Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
+    step = np.array([0.3, -0.2, 0.25, 0.4, -0.3, 0.5])
+    sc = out_and_back_scenario(arm, plant, arm.configurations["ready"], step)
     return sc.with_options(sensing=SENSING)
 
 
@@ -184,23 +172,14 @@ def test_per_joint_tuning_with_the_defaults_meets_the_margins_off_the_bounds(sce
 
 
 def test_per_joint_tuning_of_the_panda_with_the_defaults_meets_the_margins():
-    from ..robot._vendor import ARMS
-
-    spec = ARMS["panda"]
-    arm = load_robot(spec.file, armature=0.05, **spec.kwargs())
-    ready = np.array(spec.ready)
-    points = np.stack([ready, ready + 0.2 * np.array([1, -1, 1, 1, -1, 1, 1]), ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
-    dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
-    plant = arm.replace(viscous=np.full(arm.n, 1.0), coulomb=np.full(arm.n, 0.05))
-    sc = Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist).with_options(sensing=SENSING)
+    sc = panda_scenario(SENSING)
     space = GainSpace(ComputedTorquePD(), per_joint=True, kp_bounds=(0.0, 1500.0), kd_bounds=(0.0, 150.0))
     res = tune(sc, space, rng=np.random.default_rng(1), population=30, iterations=40)
     assert res.feasible
     m = LoopRequirements(Requirements(), sc, space.template).margins([res.controller])
     assert m.phase_margin.shape == (1, 1, 1, 7, 3)
     assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
-    lo, hi = space.bounds(arm.n)
+    lo, hi = space.bounds(sc.nominal.n)
     assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
 
 

@@ -4,6 +4,7 @@ tasks of ~0.1 s) whose table files must not depend on the executor."""
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -35,6 +36,11 @@ workers = 1
 N_TASKS = 24
 #: The files whose bytes must not depend on the executor (timings.csv and the manifest hold wall times).
 TABLES = ("table1.csv", "runs.csv", "tests.json", "table1.md", "config.json", "summary.md")
+
+
+def run_command(config: Path, out: Path) -> list[str]:
+    """``armtune run config --out out -q --no-report`` as a subprocess command line."""
+    return [sys.executable, "-m", "armtune.cli", "run", str(config), "--out", str(out), "-q", "--no-report"]
 
 
 def tables(folder: Path) -> dict[str, bytes]:

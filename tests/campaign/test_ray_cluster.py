@@ -8,7 +8,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -114,17 +113,7 @@ def test_driver_killed_then_resumed(cluster, quick_toml, reference, tmp_path):
     """``armtune run --executor ray --address`` killed with SIGKILL after 4 checkpoints; --resume finishes."""
     out = tmp_path / "killed"
     ck = out / "checkpoint" / "tasks"
-    cmd = [
-        sys.executable,
-        "-m",
-        "armtune.cli",
-        "run",
-        str(quick_toml),
-        "--out",
-        str(out),
-        "-q",
-        "--no-report",
-    ]
+    cmd = helpers.run_command(quick_toml, out)
     proc = subprocess.Popen(
         [*cmd, "--executor", "ray", "--address", cluster.address],
         stdout=subprocess.DEVNULL,

@@ -17,7 +17,7 @@ pytest.importorskip("ray")
 
 from armtune.results.runner import read_manifest
 
-from .helpers import tables
+from .helpers import run_command, tables
 
 
 def _free_port() -> int:
@@ -94,17 +94,7 @@ def head(tmp_path):
 @pytest.mark.slow
 def test_ray_start_head_and_address(head, quick_toml, reference, tmp_path):
     out = tmp_path / "ray-start"
-    cmd = [
-        sys.executable,
-        "-m",
-        "armtune.cli",
-        "run",
-        str(quick_toml),
-        "--out",
-        str(out),
-        "-q",
-        "--no-report",
-    ]
+    cmd = run_command(quick_toml, out)
     res = subprocess.run(
         [*cmd, "--executor", "ray", "--address", head], capture_output=True, text=True, timeout=300
     )

@@ -48,48 +48,23 @@ def test_per_joint_tuning_in_the_default_box_ends_interior_and_meets_the_margins
 
 @pytest.mark.slow
 def test_per_joint_tuning_of_the_panda_in_the_default_box_ends_interior_and_meets_the_margins():
-    from armtune.motion import via_point_spline
-    from armtune.robot.library import load_robot
-    from armtune.sim.scenario import Scenario
+    from ..helpers import REALISTIC_SENSING, panda_scenario
 
-    from ..analysis.test_requirements import SENSING
-    from ..helpers import rough_disturbance
-    from ..robot._vendor import ARMS
-
-    spec = ARMS["panda"]
-    arm = load_robot(spec.file, armature=0.05, **spec.kwargs())
-    ready = np.array(spec.ready)
-    points = np.stack([ready, ready + 0.2 * np.array([1, -1, 1, 1, -1, 1, 1]), ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
-    dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
-    plant = arm.replace(viscous=np.full(arm.n, 1.0), coulomb=np.full(arm.n, 0.05))
-    sc = Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist).with_options(sensing=SENSING)
+    sc = panda_scenario(REALISTIC_SENSING)
     space = GainSpace(ComputedTorquePD(), per_joint=True)
     res = tune(sc, space, rng=np.random.default_rng(1), population=30, iterations=15)
     assert res.feasible
     m = LoopRequirements(Requirements(), sc, space.template).margins([res.controller])
     assert m.stable.all() and m.phase_margin.min() >= 45.0 and np.abs(m.gain_margin_db).min() >= 6.0
-    lo, hi = space.for_requirements(sc, Requirements()).bounds(arm.n)
+    lo, hi = space.for_requirements(sc, Requirements()).bounds(sc.nominal.n)
     assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
 
 
 def _ideal_panda():
     """The Panda of the vendor zoo on a short via-point motion, the paper's ideal sensing."""
-    from armtune.motion import via_point_spline
-    from armtune.robot.library import load_robot
-    from armtune.sim.scenario import Scenario
+    from ..helpers import panda_scenario
 
-    from ..helpers import rough_disturbance
-    from ..robot._vendor import ARMS
-
-    spec = ARMS["panda"]
-    arm = load_robot(spec.file, armature=0.05, **spec.kwargs())
-    ready = np.array(spec.ready)
-    points = np.stack([ready, ready + 0.2 * np.array([1, -1, 1, 1, -1, 1, 1]), ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
-    dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
-    plant = arm.replace(viscous=np.full(arm.n, 1.0), coulomb=np.full(arm.n, 0.05))
-    return Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
+    return panda_scenario()
 
 
 def _ideal_xarm6():

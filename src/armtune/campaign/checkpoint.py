@@ -5,6 +5,9 @@ task's function, config and seed beside its result, so a resumed campaign only r
 made by the same task, and ends with the SHA-256 of everything before it, so a file truncated, edited or
 damaged on disk is refused by name instead of trusted. A task that raised leaves
 ``<task id>.error.json`` (error and traceback) instead; it is run again on resume.
+
+:func:`claim_folder` guards a campaign's checkpoint folder: the settings a campaign was started with
+are written beside its tasks, and a later run resumes only under the same settings.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from typing import Any
 
 from armtune._io import atomic_write_text as atomic_write
 from armtune.campaign.task import Task, TaskFailure, canonical, fn_name, to_json
-from armtune.errors import ResultsError
+from armtune.errors import ConfigError, ResultsError
 
 FORMAT = "armtune-task-checkpoint-2"
 
@@ -125,3 +128,54 @@ class TaskCheckpoints:
             f.unlink()
             n += 1
         return n
+
+
+def claim_folder(ckpt: Path, identity: dict[str, Any], *, resume: bool, overwrite: bool, what: str) -> None:
+    """Make ``ckpt`` the checkpoint folder of the campaign with settings ``identity`` (JSON data).
+
+    A new folder gets ``config.json`` with ``identity``. A folder that already holds one is resumed
+    when ``resume`` and the settings are the same; with ``overwrite`` its JSON files and its task
+    checkpoints (``ckpt/tasks``) are discarded first.
+
+    Parameters
+    ----------
+    ckpt : Path
+        The checkpoint folder (created).
+    identity : dict
+        The settings the results depend on.
+    resume, overwrite : bool
+        What to do with a folder that holds a checkpoint already.
+    what : str
+        The campaign in words, for the message (``"a Table 1"``).
+
+    Raises
+    ------
+    ConfigError
+        A checkpoint with other settings on resume, or one neither resumed nor overwritten.
+    ResultsError
+        An unreadable ``config.json``.
+    """
+    ckpt.mkdir(parents=True, exist_ok=True)
+    cfg_file = ckpt / "config.json"
+    if cfg_file.exists():
+        if resume:
+            try:
+                old = json.loads(cfg_file.read_text())
+            except (OSError, json.JSONDecodeError) as exc:
+                raise ResultsError(f"cannot read checkpoint configuration {cfg_file}: {exc}") from None
+            if old != identity:
+                diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
+                raise ConfigError(
+                    f"the checkpoint in {ckpt} was made with other settings ({', '.join(diff)}); resume with "
+                    "the same settings, or start afresh with overwrite"
+                )
+        elif overwrite:
+            for f in ckpt.glob("*.json"):
+                f.unlink()
+            TaskCheckpoints(ckpt / "tasks").clear()
+        else:
+            raise ConfigError(
+                f"{ckpt.parent} already holds {what} checkpoint; pass resume to continue it or overwrite to "
+                "discard it"
+            )
+    atomic_write(cfg_file, json.dumps(identity, indent=1))

@@ -16,6 +16,8 @@ same realisation unless per-candidate realisations are asked for (a leading batc
   ``quantize(x + noise, quantum)`` (:func:`measure`).
 * **Model mismatch** lives next to the robot model, in :mod:`armtune.robot.mismatch` (the "true
   plant" from a nominal one); its names are also importable from here.
+* **Robustness draws** (:mod:`armtune.disturbances.draws`): mass-mismatched plants and one
+  realisation per plant, from seeds, the scheme of every robustness study.
 * **Presets** (:data:`PRESETS`, :func:`make_disturbance`): ``"none"`` and ``"paper"``, our reading of
   the paper's "random external forces applied to the end effector and simulated sensor noise".
 

@@ -4,6 +4,19 @@ Wrenches act *on* the flange: force [N] then moment [N m], world-aligned axes, t
 flange origin (the convention of :mod:`armtune.robot.pinocchio`). The simulator maps sample ``k``
 through ``J(q)^T`` of the actual state and holds it over control step ``k`` (zero-order hold), so the
 impulse a signal delivers is ``sum_k w_k dt``. Every draw comes from the caller's generator.
+
+The generators share these parameters:
+
+* ``rng`` (:class:`numpy.random.Generator`): the source of every draw;
+* ``T`` (int): the number of samples; ``dt`` (float): the control period [s];
+* ``space`` (``"force"`` or ``"moment"``): which half of the wrench the signal loads;
+* ``direction`` (ndarray, shape (3,), optional): a fixed direction (normalised) instead of a random
+  one uniform on the unit sphere;
+* ``batch`` (int, optional): the number of independent realisations; ``None`` gives one without the
+  batch axis.
+
+and return the flange wrench samples [N, N m], an ndarray of shape (T, 6), or (batch, T, 6) with
+``batch``.
 """
 
 from __future__ import annotations
@@ -84,12 +97,8 @@ def step_wrench(
 
     Parameters
     ----------
-    rng : numpy.random.Generator
-        Source of every draw.
-    T : int
-        Number of samples.
-    dt : float
-        Control period [s].
+    rng, T, dt, space, direction, batch
+        As every generator of this module.
     count : int
         Steps per realisation (0 gives zeros).
     amplitude : float or (float, float)
@@ -99,17 +108,6 @@ def step_wrench(
         Length of each step [s]: fixed, or uniform in ``(low, high)``.
     start : float
         Earliest onset, from the start of the motion [s].
-    space : {"force", "moment"}
-        Which half of the wrench the steps load.
-    direction : ndarray, shape (3,), optional
-        Fixed direction (normalised) instead of a random one.
-    batch : int, optional
-        Number of independent realisations; ``None`` gives one without the batch axis.
-
-    Returns
-    -------
-    ndarray, shape (T, 6) or (batch, T, 6)
-        Flange wrench samples [N, N m].
     """
     rng = _check_rng(rng)
     T, dt = _horizon(T, dt)
@@ -160,11 +158,8 @@ def impulse_wrench(
 
     Parameters
     ----------
-    rng : numpy.random.Generator
-    T : int
-        Number of samples.
-    dt : float
-        Control period [s].
+    rng, T, dt, space, direction, batch
+        As every generator of this module.
     impulse : float or (float, float)
         Impulse magnitude [N s] (or angular impulse [N m s] for ``space="moment"``): fixed, or uniform
         in ``(low, high)``.
@@ -175,15 +170,6 @@ def impulse_wrench(
     shape : {"rect", "half_sine", "raised_cosine"}
     start : float
         Earliest onset [s].
-    space : {"force", "moment"}
-    direction : ndarray, shape (3,), optional
-    batch : int, optional
-        Number of independent realisations; ``None`` gives one without the batch axis.
-
-    Returns
-    -------
-    ndarray, shape (T, 6) or (batch, T, 6)
-        Flange wrench samples [N, N m].
     """
     rng = _check_rng(rng)
     T, dt = _horizon(T, dt)
@@ -230,29 +216,18 @@ def band_limited_wrench(
     The filter runs ``ceil(5 / (cutoff dt))`` samples (five cutoff periods) before the horizon so
     that the kept part is stationary, not a start-up transient. Each component of each realisation
     is then scaled so that its RMS over the ``T`` samples, ``sqrt(mean_k x_k^2)``, equals ``rms``
-    exactly (to rounding).
+    exactly (to rounding). The other half of the wrench is zero.
 
     Parameters
     ----------
-    rng : numpy.random.Generator
-    T : int
-        Number of samples (at least 2).
-    dt : float
-        Control period [s].
+    rng, T, dt, space, batch
+        As every generator of this module (``T >= 2``).
     rms : float or ndarray, shape (3,)
         RMS of each force component [N] (or moment component [N m]).
     cutoff : float
         -3 dB cutoff frequency [Hz], below the Nyquist frequency ``1 / (2 dt)``.
     order : int
         Filter order (1 to 10); the spectrum falls as ``f^(-2 order)`` above the cutoff.
-    space : {"force", "moment"}
-    batch : int, optional
-        Number of independent realisations; ``None`` gives one without the batch axis.
-
-    Returns
-    -------
-    ndarray, shape (T, 6) or (batch, T, 6)
-        Flange wrench samples [N, N m]; the other half of the wrench is zero.
     """
     rng = _check_rng(rng)
     T, dt = _horizon(T, dt)
@@ -327,11 +302,8 @@ def poisson_bump_wrench(
 
     Parameters
     ----------
-    rng : numpy.random.Generator
-    T : int
-        Number of samples.
-    dt : float
-        Control period [s].
+    rng, T, dt, space, direction, batch
+        As every generator of this module.
     rate : float
         Mean number of bumps per second [1/s].
     amplitude : float or (float, float)
@@ -342,15 +314,6 @@ def poisson_bump_wrench(
         Bump duration [s].
     shape : {"rect", "half_sine", "raised_cosine"}
     amplitude_distribution : {"uniform", "exponential"}
-    space : {"force", "moment"}
-    direction : ndarray, shape (3,), optional
-    batch : int, optional
-        Number of independent realisations; ``None`` gives one without the batch axis.
-
-    Returns
-    -------
-    ndarray, shape (T, 6) or (batch, T, 6)
-        Flange wrench samples [N, N m].
     """
     rng = _check_rng(rng)
     T, dt = _horizon(T, dt)

@@ -39,11 +39,11 @@ from armtune.campaign import (
     ExecutorSpec,
     Seed,
     Task,
-    TaskCheckpoints,
     TaskProgress,
     resolve_executor,
     task_rng,
 )
+from armtune.campaign.checkpoint import claim_folder
 from armtune.errors import ConfigError, ResultsError
 from armtune.optim import GoodPointSetWarning, Result, algorithm_names, get_algorithm, get_handling, minimize
 from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
@@ -340,30 +340,7 @@ def run_table1(
         raise ConfigError(f"table1: workers must be a positive integer, got {workers!r}")
     out = Path(out_dir)
     ckpt = out / "checkpoint"
-    ckpt.mkdir(parents=True, exist_ok=True)
-    cfg_file = ckpt / "config.json"
-    if cfg_file.exists():
-        if resume:
-            try:
-                old = json.loads(cfg_file.read_text())
-            except (OSError, json.JSONDecodeError) as exc:
-                raise ResultsError(f"cannot read checkpoint configuration {cfg_file}: {exc}") from None
-            if old != cfg.to_dict():
-                diff = sorted(k for k in set(old) | set(cfg.to_dict()) if old.get(k) != cfg.to_dict().get(k))
-                raise ConfigError(
-                    f"the checkpoint in {ckpt} was made with other settings ({', '.join(diff)}); resume with "
-                    "the same settings, or start afresh with overwrite"
-                )
-        elif overwrite:
-            for f in ckpt.glob("*.json"):
-                f.unlink()
-            TaskCheckpoints(ckpt / "tasks").clear()
-        else:
-            raise ConfigError(
-                f"{out} already holds a Table 1 checkpoint; pass resume to continue it or overwrite to "
-                "discard it"
-            )
-    _atomic_write(cfg_file, json.dumps(cfg.to_dict(), indent=1))
+    claim_folder(ckpt, cfg.to_dict(), resume=resume, overwrite=overwrite, what="a Table 1")
 
     cells: list[Cell] = [(h, p, a) for h in cfg.handling for p in cfg.problems for a in cfg.algorithms]
     campaign = tasks(cfg)

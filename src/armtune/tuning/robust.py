@@ -10,7 +10,8 @@ call of ``P x K`` candidates (candidate ``p K + k`` is controller ``p`` on draw 
 and one sensing per candidate, a disturbance with one realisation per candidate.
 
 The draws replace the scenario's own plant and disturbance realisation (and, where a delay or lag
-range is given, those of its sensing); they come from ``seed`` alone:
+range is given, those of its sensing); they come from ``seed`` alone
+(:func:`~armtune.disturbances.draws.mismatch_draws` for the plants and the disturbance):
 
 * disturbance draw ``k`` is realisation ``k`` of ``make_disturbance(preset, ..., batch=K,
   rng=numpy.random.default_rng(seed))``, so draw 0 is the scenario's own realisation when ``preset``
@@ -49,9 +50,10 @@ import numpy as np
 from armtune.analysis.risk import RISKS, risk_measure, tail_weights
 from armtune.analysis.stability import LoopParameters
 from armtune.control.base import Controller
-from armtune.disturbances import PRESETS, Disturbance, make_disturbance
+from armtune.disturbances import PRESETS, Disturbance
+from armtune.disturbances.draws import mismatch_draws
 from armtune.errors import OptimizationError
-from armtune.robot.mismatch import mass_mismatch_models, merge_payload
+from armtune.robot.mismatch import merge_payload
 from armtune.robot.model import RobotModel
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario, digest, model_digest
@@ -207,19 +209,18 @@ class RobustScenario:
         self.robustness = robustness
         K = robustness.draws
         ref = scenario.reference
-        self.disturbance: Disturbance = make_disturbance(
-            robustness.preset,
+        plants, self.disturbance = mismatch_draws(
+            scenario.plant,
+            np.random.SeedSequence(robustness.seed),
+            np.random.SeedSequence(robustness.seed),
+            spread=robustness.mass_spread,
+            preset=robustness.preset,
             T=len(ref.t),
-            n=scenario.nominal.n,
             dt=ref.dt,
-            rng=np.random.default_rng(robustness.seed),
-            batch=K,
+            count=K,
         )
         if robustness.mass_spread == 0.0:
-            plants: tuple[RobotModel, ...] = (scenario.plant,) * K
-        else:
-            seeds = np.random.SeedSequence(robustness.seed).spawn(K)
-            plants = tuple(mass_mismatch_models(scenario.plant, seeds, spread=robustness.mass_spread))
+            plants = (scenario.plant,) * K
         #: The values each draw took from the ranges (empty dicts without ranges).
         self.samples: tuple[dict[str, float], ...] = tuple(robustness.sample(k) for k in range(K))
         self.plants: tuple[RobotModel, ...] = tuple(

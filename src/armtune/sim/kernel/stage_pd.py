@@ -69,6 +69,15 @@ def stage_accel(q, v, k, qr, qdr, ff, kp, kd, S, P, arm, Pn, armn, W0, M, F, out
     return cholesky_solve(M, rhs, out)
 
 
+@njit(cache=True, inline="always")
+def rk4_stage(n, q, v, x, kq, kv, h, qt, vt):
+    """One RK4 stage: ``kq = x``, ``qt = q + h kq``, ``vt = v + h kv`` (``x`` may be ``vt``)."""
+    for i in range(n):
+        kq[i] = x[i]
+        qt[i] = q[i] + h * kq[i]
+        vt[i] = v[i] + h * kv[i]
+
+
 @njit(cache=True, _nrt=False)
 def stage_one(b, qr, qdr, ff, kp, kd, q0, qd0, S, P, arm, Pn, armn, dt, iae, status, F, M, W0):
     """Run candidate ``b`` (its initial state ``q0[b], qd0[b]``) in the workspace ``F`` (N_ROWS, n) and
@@ -93,24 +102,15 @@ def stage_one(b, qr, qdr, ff, kp, kd, q0, qd0, S, P, arm, Pn, armn, dt, iae, sta
         if not stage_accel(q, v, k, qr, qdr, ff, kp, kd, S, P, arm, Pn, armn, W0, M, F, k1v):
             status[b] = 4
             break
-        for i in range(n):
-            k1q[i] = v[i]
-            qt[i] = q[i] + 0.5 * dt * k1q[i]
-            vt[i] = v[i] + 0.5 * dt * k1v[i]
+        rk4_stage(n, q, v, v, k1q, k1v, 0.5 * dt, qt, vt)
         if not stage_accel(qt, vt, k, qr, qdr, ff, kp, kd, S, P, arm, Pn, armn, W0, M, F, k2v):
             status[b] = 4
             break
-        for i in range(n):
-            k2q[i] = vt[i]
-            qt[i] = q[i] + 0.5 * dt * k2q[i]
-            vt[i] = v[i] + 0.5 * dt * k2v[i]
+        rk4_stage(n, q, v, vt, k2q, k2v, 0.5 * dt, qt, vt)
         if not stage_accel(qt, vt, k, qr, qdr, ff, kp, kd, S, P, arm, Pn, armn, W0, M, F, k3v):
             status[b] = 4
             break
-        for i in range(n):
-            k3q[i] = vt[i]
-            qt[i] = q[i] + dt * k3q[i]
-            vt[i] = v[i] + dt * k3v[i]
+        rk4_stage(n, q, v, vt, k3q, k3v, dt, qt, vt)
         if not stage_accel(qt, vt, k, qr, qdr, ff, kp, kd, S, P, arm, Pn, armn, W0, M, F, k4v):
             status[b] = 4
             break

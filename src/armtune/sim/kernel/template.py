@@ -337,6 +337,16 @@ def _accel(q, v, tau, S, P, arm, W, M, h, rhs, out, known):
 
 
 @njit(cache=True, inline="always")
+def rk4_stage(n, q, v, x, kq, kv, h, qt, vt):
+    """One RK4 stage of the first-order system: ``kq = x`` (the stage velocity), ``qt = q + h kq``,
+    ``vt = v + h kv``, joint by joint (``x`` may be ``vt``: each joint reads it before writing)."""
+    for i in range(n):
+        kq[i] = x[i]
+        qt[i] = q[i] + h * kq[i]
+        vt[i] = v[i] + h * kv[i]
+
+
+@njit(cache=True, inline="always")
 def plant_step(
     integrator, q, v, tau, W, h_step, S, P, arm, visc, coul, vs, has_friction, scratch, work, M, A, Mq, cached
 ):
@@ -387,22 +397,13 @@ def plant_step(
             return False
     if not _accel(q, v, tau, S, P, arm, W, Mq, h, rhs, k1v, True):
         return False
-    for i in range(n):
-        k1q[i] = v[i]
-        qt[i] = q[i] + 0.5 * h_step * k1q[i]
-        vt[i] = v[i] + 0.5 * h_step * k1v[i]
+    rk4_stage(n, q, v, v, k1q, k1v, 0.5 * h_step, qt, vt)
     if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k2v, False):
         return False
-    for i in range(n):
-        k2q[i] = vt[i]
-        qt[i] = q[i] + 0.5 * h_step * k2q[i]
-        vt[i] = v[i] + 0.5 * h_step * k2v[i]
+    rk4_stage(n, q, v, vt, k2q, k2v, 0.5 * h_step, qt, vt)
     if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k3v, False):
         return False
-    for i in range(n):
-        k3q[i] = vt[i]
-        qt[i] = q[i] + h_step * k3q[i]
-        vt[i] = v[i] + h_step * k3v[i]
+    rk4_stage(n, q, v, vt, k3q, k3v, h_step, qt, vt)
     if not _accel(qt, vt, tau, S, P, arm, W, M, h, rhs, k4v, False):
         return False
     for i in range(n):
