@@ -67,6 +67,28 @@ def damaged(draw: Any, kind: str, text: str, tokens: Sequence[str]) -> str:
     return text
 
 
+def load_fuzzed(
+    reader: Any,
+    path: Path,
+    text: str,
+    kwargs: dict,
+    *,
+    fmt: str,
+    finite: Sequence[str],
+    not_nan: Sequence[str],
+) -> Any:
+    """Write ``text`` to ``path`` and read it with ``reader(path, **kwargs)`` under the fuzz guard:
+    the model, its numbers checked by :func:`check_model`, or None where the reader refused the file
+    in one line naming it."""
+    from tests.fuzzing import guarded_call
+
+    path.write_text(text, encoding="utf-8")
+    model = guarded_call(reader, path, **kwargs, names=[path.name], fmt=fmt)
+    if model is not None:
+        check_model(model, path, finite, not_nan)
+    return model
+
+
 def check_model(model: Any, path: Path, finite: Sequence[str], not_nan: Sequence[str]) -> None:
     """Fail unless the arrays ``finite`` of a loaded model are finite, ``not_nan`` (ranges, which may
     be infinite) hold no NaN, and ``M(q)`` at zero (clipped into the range) is finite."""

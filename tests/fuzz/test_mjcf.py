@@ -26,9 +26,9 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from tests.fuzz._shared import XML_KINDS, check_config, check_model, damaged, xml_mutation
+from tests.fuzz._shared import XML_KINDS, check_config, damaged, load_fuzzed, xml_mutation
 from tests.fuzz.test_urdfs import NUMBERS
-from tests.fuzzing import fuzz_settings, guarded, guarded_call
+from tests.fuzzing import fuzz_settings, guarded
 
 pytest.importorskip("mujoco")
 
@@ -150,13 +150,16 @@ def folder(tmp_path_factory):
 def load(folder: Path, key: str, text: str):
     from armtune.robot import from_mjcf
 
-    path = folder / f"{key}-fuzzed.xml"
-    path.write_text(text, encoding="utf-8")
-    model = guarded_call(from_mjcf, path, **bases()[key][1], names=[path.name], fmt="mjcf")
-    if model is not None:  # an unlimited hinge's range is infinite
-        finite = ("masses", "coms", "inertias", "placements", "axes", "flange", "gravity", "armature")
-        check_model(model, path, finite, ("lower", "upper", "viscous", "coulomb"))
-    return model
+    finite = ("masses", "coms", "inertias", "placements", "axes", "flange", "gravity", "armature")
+    return load_fuzzed(  # an unlimited hinge's range is infinite
+        from_mjcf,
+        folder / f"{key}-fuzzed.xml",
+        text,
+        bases()[key][1],
+        fmt="mjcf",
+        finite=finite,
+        not_nan=("lower", "upper", "viscous", "coulomb"),
+    )
 
 
 @fuzz_settings("mjcf", 0.94)

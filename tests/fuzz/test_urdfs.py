@@ -20,8 +20,8 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from tests.fuzz._shared import XML_KINDS, check_config, check_model, damaged, xml_mutation
-from tests.fuzzing import fuzz_settings, guarded, guarded_call
+from tests.fuzz._shared import XML_KINDS, check_config, damaged, load_fuzzed, xml_mutation
+from tests.fuzzing import fuzz_settings, guarded
 from tests.robot._vendor import ARMS
 
 XARM6 = Path(str(resources.files("armtune") / "data" / "xarm6.urdf"))
@@ -151,14 +151,16 @@ def folder(tmp_path_factory):
 def load(folder: Path, key: str, text: str):
     from armtune.robot.urdf import from_urdf
 
-    path = folder / f"{key}-fuzzed.urdf"
-    path.write_text(text, encoding="utf-8")
-    model = guarded_call(from_urdf, path, **BASES[key][1], names=[path.name], fmt="urdf")
-    if model is not None:  # a continuous joint's range is infinite
-        check_model(
-            model, path, ("masses", "coms", "inertias", "placements", "axes", "flange"), ("lower", "upper")
-        )
-    return model
+    finite = ("masses", "coms", "inertias", "placements", "axes", "flange")
+    return load_fuzzed(  # a continuous joint's range is infinite
+        from_urdf,
+        folder / f"{key}-fuzzed.urdf",
+        text,
+        BASES[key][1],
+        fmt="urdf",
+        finite=finite,
+        not_nan=("lower", "upper"),
+    )
 
 
 def _set(key: str, tag: str, attr: str, value: str) -> tuple[str, str]:
