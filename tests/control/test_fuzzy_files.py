@@ -295,6 +295,20 @@ def test_mamdani_file_is_refused_as_a_scheduler_with_its_line(tmp_path):
     assert "\n" not in msg and msg.startswith(f"{path}, line 3, Type: a mamdani system")
 
 
+def _refused_edit(path, text, reader, old, new, key, line=None):
+    """``text`` with its line ``line`` (or the first starting with ``old``) edited from ``old`` to ``new``
+    is refused by ``reader`` in one line naming the file, the line and ``key``."""
+    lines = text.splitlines()
+    if line is None:
+        line = next(i for i, t in enumerate(lines, start=1) if t.startswith(old))
+    assert lines[line - 1].startswith(old)
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(FuzzyFileError) as err:
+        reader(path)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
+
+
 @pytest.mark.parametrize(
     ("old", "new", "line", "key"),
     [
@@ -309,12 +323,7 @@ def test_mamdani_file_is_refused_as_a_scheduler_with_its_line(tmp_path):
 def test_scheduler_file_armtune_cannot_express(tmp_path, old, new, line, key):
     text = to_fis_text(to_inference_system(_scheduler()))
     assert text.splitlines()[line - 1] == old
-    path = tmp_path / "s.fis"
-    path.write_text(text.replace(old, new, 1))
-    with pytest.raises(FuzzyFileError) as err:
-        SchedulerRules.load(path)
-    msg = str(err.value)
-    assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
+    _refused_edit(tmp_path / "s.fis", text, SchedulerRules.load, old, new, key, line)
 
 
 @pytest.mark.parametrize(
@@ -341,12 +350,7 @@ def test_scheduler_file_armtune_cannot_express(tmp_path, old, new, line, key):
 def test_malformed_fis_names_line_and_key(tmp_path, old, new, line, key):
     text = to_fis_text(to_inference_system(_scheduler()))
     assert text.splitlines()[line - 1] == old
-    path = tmp_path / "bad.fis"
-    path.write_text(text.replace(old, new, 1))
-    with pytest.raises(FuzzyFileError) as err:
-        read_fis(path)
-    msg = str(err.value)
-    assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
+    _refused_edit(tmp_path / "bad.fis", text, read_fis, old, new, key, line)
 
 
 @pytest.mark.parametrize(
@@ -365,14 +369,7 @@ def test_malformed_fis_names_line_and_key(tmp_path, old, new, line, key):
 )
 def test_malformed_fll_names_line_and_key(tmp_path, old, new, key):
     text = to_fll_text(to_inference_system(_scheduler()))
-    lines = text.splitlines()
-    line = next(i for i, t in enumerate(lines, start=1) if t.startswith(old))
-    path = tmp_path / "bad.fll"
-    path.write_text(text.replace(old, new, 1))
-    with pytest.raises(FuzzyFileError) as err:
-        read_fll(path)
-    msg = str(err.value)
-    assert "\n" not in msg and msg.startswith(f"{path}, line {line}, {key}: "), msg
+    _refused_edit(tmp_path / "bad.fll", text, read_fll, old, new, key)
 
 
 def test_writers_refuse_what_the_format_cannot_say():
