@@ -170,13 +170,13 @@ def optimiser_time(algorithm: str, dim: int, budget: int = 330, population: int 
 
     def timed(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nonlocal t_eval
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = evaluate(X)
-        t_eval += time.perf_counter() - t0
+        t_eval += time.process_time() - t0
         return out
 
     problem._evaluate = timed  # type: ignore[method-assign]
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     res = minimize(
         problem,
         algorithm,
@@ -185,7 +185,7 @@ def optimiser_time(algorithm: str, dim: int, budget: int = 330, population: int 
         pop_size=pop,
         **DEPLOYABLE_PARAMS.get(algorithm, {}),
     )
-    return (time.perf_counter() - t0 - t_eval) / res.n_evals
+    return (time.process_time() - t0 - t_eval) / res.n_evals
 
 
 def simulation_time(repeats: int = 5) -> float:
@@ -206,9 +206,9 @@ def simulation_time(repeats: int = 5) -> float:
         scenario.simulate(batch[:2])
         times = []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             scenario.simulate(batch)
-            times.append((time.perf_counter() - t0) / len(batch))
+            times.append((time.process_time() - t0) / len(batch))
     finally:
         numba.set_num_threads(threads)
     return float(np.median(times))

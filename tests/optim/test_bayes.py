@@ -130,12 +130,135 @@ def test_gp_reestimates_its_hyperparameters_on_the_growth_schedule_and_subset(mo
     estimated = [n for n, opt in fits if opt]
     models = [n for n, opt in fits if not opt]
     # designs 5, 10, ..., 55: re-estimated at 5, then at the first n >= 1.5 x the last (on <= 12 of them)
-    schedule, last = [], 0
+    schedule, at, last = [], [], 0
     for n in range(5, 60, 5):
         if not schedule or n >= 1.5 * last:
             schedule.append(min(n, 12))
+            at.append(n)
             last = n
     assert estimated == schedule
-    assert 12 in models and res.f < 0.5  # the model is fitted to all designs at the estimate
+    # the model is fitted to all designs where the estimate took a subset; between estimates at the last
+    assert set(n for n in at if n > 12) <= set(models) and res.f < 0.5
+    assert models == sorted(set(range(5, 60, 5)) - {n for n in at if n <= 12})
     with pytest.raises(OptimizationError, match="GP hyper_growth must be a number >= 1"):
         minimize(_smooth(), "gp", rng=np.random.default_rng(0), max_evals=20, hyper_growth=0.5)
+
+
+def _tpe_study_by_ask(sampler, dists, batches, batch, values):
+    """Designs of ``batches`` rounds of ``batch`` ``study.ask(dists)`` calls, each round told ``values``."""
+    import optuna
+
+    from armtune.optim.bayes import _scipy_log_ndtr
+
+    study = optuna.create_study(sampler=sampler)
+    out = []
+    with _scipy_log_ndtr():
+        for _ in range(batches):
+            trials = [study.ask(dists) for _ in range(batch)]
+            X = np.array([[t.params[n] for n in dists] for t in trials])
+            for t, v in zip(trials, values(X), strict=True):
+                t.set_constraint("cv", 0.0)
+                study.tell(t, float(v))
+            out.append(X)
+    return np.concatenate(out)
+
+
+def _bowl(X: np.ndarray) -> np.ndarray:
+    return ((X - [0.3, 0.5, 0.2]) ** 2).sum(axis=1)
+
+
+def test_batch_tpe_sampler_of_one_is_optunas_tpe_sampler():
+    import optuna
+    from optuna.distributions import FloatDistribution
+
+    from armtune.optim.bayes import _batch_sampler_class
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    dists = {f"x{j}": FloatDistribution(0.0, 1.0) for j in range(3)}
+    kw = {"n_startup_trials": 5, "multivariate": True, "seed": 11}
+    own = _tpe_study_by_ask(_batch_sampler_class()(batch=1, **kw), dists, 25, 1, _bowl)
+    ref = _tpe_study_by_ask(optuna.samplers.TPESampler(**kw), dists, 25, 1, _bowl)
+    np.testing.assert_array_equal(own, ref)
+
+
+def test_tpe_run_is_optunas_ask_and_tell_with_one_fit_per_batch():
+    import optuna
+    from optuna.distributions import FloatDistribution
+
+    from armtune.optim.bayes import _batch_sampler_class
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    seen: list[np.ndarray] = []
+
+    def f(X: np.ndarray) -> np.ndarray:
+        seen.append(X.copy())
+        return _bowl(X)
+
+    p = FunctionProblem(f, [0.0, 0.5, 0.0], [1.0, 0.5, 1.0], vectorized=True)
+    minimize(
+        p, "tpe", rng=np.random.default_rng(4), max_evals=40, pop_size=5, constant_liar=False, n_startup=7
+    )
+    seed = int(np.random.default_rng(4).integers(2**32))
+    sampler = _batch_sampler_class()(batch=5, n_startup_trials=7, multivariate=True, seed=seed)
+    dists = {f"x{j}": FloatDistribution(lo, hi) for j, (lo, hi) in enumerate([(0, 1), (0.5, 0.5), (0, 1)])}
+    ref = _tpe_study_by_ask(sampler, dists, 8, 5, _bowl)
+    np.testing.assert_array_equal(np.concatenate(seen), ref)
+    assert np.unique(ref[10:, 0]).size == 30  # the batches after the start are TPE's, all distinct
+
+
+def test_tpe_densities_and_log_ndtr_are_optunas():
+    import optuna
+    from optuna.distributions import FloatDistribution
+    from optuna.samplers._tpe import _truncnorm
+    from optuna.samplers._tpe.sampler import _split_trials, default_gamma
+    from optuna.trial import create_trial
+    from scipy.special import log_ndtr
+
+    from armtune.optim.bayes import _batch_sampler_class, _mixture_log_pdf
+
+    z = np.concatenate((np.linspace(-40.0, 10.0, 501), [-1e3, 0.0, 1e-8]))
+    np.testing.assert_allclose(log_ndtr(z), _truncnorm._log_ndtr(z), rtol=1e-12, atol=1e-15)
+    rng = np.random.default_rng(3)
+    dists = {f"x{j}": FloatDistribution(-1.0, 2.0) for j in range(6)}
+    X = rng.uniform(-1.0, 2.0, (80, 6))
+    study = optuna.create_study()
+    study.add_trials(
+        create_trial(
+            params=dict(zip(dists, x.tolist(), strict=True)),
+            distributions=dists,
+            value=float(_bowl(x[None, :3])[0]),
+        )
+        for x in X
+    )
+    sampler = _batch_sampler_class()(batch=4, multivariate=True, seed=0)
+    trials = study.get_trials(deepcopy=False)
+    below, above = _split_trials(study, trials, default_gamma(len(trials)))
+    for part, is_below in ((below, True), (above, False)):
+        mpe = sampler._build_parzen_estimator(study, dists, part, handle_below=is_below)
+        samples = mpe.sample(np.random.RandomState(0), 300)
+        np.testing.assert_allclose(
+            _mixture_log_pdf(mpe, samples), mpe.log_pdf(samples), rtol=1e-11, atol=1e-9
+        )
+
+
+def test_gp_posterior_and_its_liar_rows_are_scikit_learns():
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    from armtune.optim.bayes import GaussianProcessBO, _Posterior
+
+    rng = np.random.default_rng(8)
+    U, C = rng.random((40, 3)), rng.random((200, 3))
+    y = normal_scores(np.zeros(40), np.sin(4.0 * U).sum(axis=1))
+    alg = GaussianProcessBO()
+    alg._problem = FunctionProblem(lambda X: X.sum(axis=1), [0.0] * 3, [1.0] * 3, vectorized=True)
+    gp = alg._fit(U, y)
+    post = _Posterior(gp.kernel_, U, gp.L_, y)
+    for _ in range(3):  # each liar row: sklearn refitted at the same hyperparameters
+        mu, sd = post.predict(C)
+        ref = GaussianProcessRegressor(gp.kernel_, optimizer=None).fit(post.U, y)
+        mu_ref, sd_ref = ref.predict(C, return_std=True)
+        np.testing.assert_allclose(mu, mu_ref, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(sd, sd_ref, rtol=1e-7, atol=1e-7)
+        x = C[int(np.argmax(expected_improvement(mu, sd, float(y.min()))))]
+        y = np.append(y, y.min())
+        post = post.extended(x, y)

@@ -55,6 +55,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import cho_solve, cholesky, solve_triangular
 from scipy.special import ndtr, ndtri
 
 from armtune.errors import OptimizationError
@@ -133,15 +134,24 @@ class TPE(Algorithm):
             for n, lo, hi in zip(self._names, problem.lower, problem.upper, strict=True)
         }
         with self._quiet():
-            sampler = optuna.samplers.TPESampler(
-                n_startup_trials=self.n_startup,
-                n_ei_candidates=self.n_ei_candidates,
-                multivariate=self.multivariate,
-                constant_liar=self.constant_liar,
-                seed=int(rng.integers(2**32)),
-            )
+            sampler = self._sampler(int(rng.integers(2**32)))
             self._study = optuna.create_study(sampler=sampler, direction="minimize")
         self._trials: list[Any] = []
+
+    def _sampler(self, seed: int) -> Any:
+        """The run's ``TPESampler`` (the batch-sharing one where the liar is off)."""
+        import optuna
+
+        kw = {
+            "n_startup_trials": self.n_startup,
+            "n_ei_candidates": self.n_ei_candidates,
+            "multivariate": self.multivariate,
+            "constant_liar": self.constant_liar,
+            "seed": seed,
+        }
+        if self.constant_liar:
+            return optuna.samplers.TPESampler(**kw)
+        return _batch_sampler_class()(batch=self.pop_size, **kw)
 
     @staticmethod
     def _quiet() -> Any:
@@ -154,7 +164,7 @@ class TPE(Algorithm):
             level = optuna.logging.get_verbosity()
             optuna.logging.set_verbosity(logging.WARNING)
             try:
-                with warnings.catch_warnings():
+                with warnings.catch_warnings(), _scipy_log_ndtr(), _blas().limit(limits=1, user_api="blas"):
                     warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
                     yield
             finally:
@@ -164,18 +174,209 @@ class TPE(Algorithm):
 
     def ask(self) -> FloatArray:
         with self._quiet():
-            self._trials = [self._study.ask(self._dists) for _ in range(self.pop_size)]
-        X = np.array([[t.params[n] for n in self._names] for t in self._trials], dtype=float)
+            if self.constant_liar:
+                self._trials = [self._study.ask(self._dists) for _ in range(self.pop_size)]
+                params = [t.params for t in self._trials]
+            else:
+                params = self._study.sampler.ask_batch(self._study, self._dists)
+                self._trials = params
+        X = np.array([[p[n] for n in self._names] for p in params], dtype=float)
         return np.minimum(np.maximum(X, self._problem.lower), self._problem.upper)
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
+        from optuna.trial import create_trial
+
         v = np.clip(np.nan_to_num(fk, nan=_BIG, posinf=_BIG, neginf=-_BIG), -_BIG, _BIG)
         c = np.minimum(np.nan_to_num(cv, nan=_BIG, posinf=_BIG), _BIG)
         with self._quiet():
-            for t, vi, ci in zip(self._trials, v.tolist(), c.tolist(), strict=True):
-                t.set_constraint("cv", ci)
-                self._study.tell(t, vi)
+            if self.constant_liar:
+                for t, vi, ci in zip(self._trials, v.tolist(), c.tolist(), strict=True):
+                    t.set_constraint("cv", ci)
+                    self._study.tell(t, vi)
+            else:
+                self._study.add_trials(
+                    create_trial(params=p, distributions=self._dists, value=vi, constraints={"cv": ci})
+                    for p, vi, ci in zip(self._trials, v.tolist(), c.tolist(), strict=True)
+                )
         return True
+
+
+def _scipy_log_ndtr() -> Any:
+    """A context in which Optuna's truncated-normal helpers compute ``log Phi`` by
+    ``scipy.special.log_ndtr``.
+
+    Optuna evaluates ``log Phi`` element by element in Python (it avoids a SciPy dependency); its
+    sampler's draws and densities call it for every candidate coordinate, which made it most of a
+    TPE ask's time. SciPy's is the same function, vectorised (the two agree to rounding; a test
+    compares them). Restored on exit; a no-op where Optuna has no such helper.
+    """
+    import contextlib
+
+    @contextlib.contextmanager
+    def swapped() -> Any:
+        from optuna.samplers._tpe import _truncnorm
+        from scipy.special import log_ndtr
+
+        own = getattr(_truncnorm, "_log_ndtr", None)
+        if own is None:
+            yield
+            return
+        _truncnorm._log_ndtr = log_ndtr
+        try:
+            yield
+        finally:
+            _truncnorm._log_ndtr = own
+
+    return swapped()
+
+
+_BLAS: Any = None
+
+
+def _blas() -> Any:
+    """One ``threadpoolctl.ThreadpoolController`` for the process (building one inspects every loaded
+    library; limiting through it is cheap)."""
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS
+
+
+_BATCH_SAMPLER: Any = None
+
+
+def _batch_sampler_class() -> Any:
+    """:class:`optuna.samplers.TPESampler` with one fit per batch of asks (built on first use, so
+    that importing armtune does not import Optuna)."""
+    global _BATCH_SAMPLER
+    if _BATCH_SAMPLER is not None:
+        return _BATCH_SAMPLER
+    import optuna
+    from optuna.samplers._tpe.sampler import _split_trials, default_gamma
+    from optuna.trial import TrialState
+
+    class BatchTPESampler(optuna.samplers.TPESampler):
+        """Optuna's TPE whose asks between two tells share one pair of Parzen estimators.
+
+        Without the constant liar a running trial does not enter TPE's model, so every ask until the
+        next tell fits the same estimators ``l(x)`` (the best trials) and ``g(x)`` (the rest) and draws
+        ``n_ei_candidates`` from ``l``, keeping the one of largest ``log l - log g``. This sampler
+        fits them once, draws ``batch * n_ei_candidates`` candidates and keeps the best of each
+        consecutive group of ``n_ei_candidates``: each design is distributed as one of
+        ``TPESampler``'s asks (with ``batch = 1`` it is the same draw from the same seed).
+
+        Parameters
+        ----------
+        batch : int
+            Designs drawn per fit (the asks between two tells).
+        **kwargs
+            ``TPESampler``'s; ``constant_liar`` must be False.
+        """
+
+        def __init__(self, *, batch: int, **kwargs: Any) -> None:
+            if kwargs.get("constant_liar", False):
+                raise OptimizationError("a batch-sharing TPE sampler needs constant_liar=False")
+            super().__init__(**kwargs)
+            self._batch = int(batch)
+            self._queue: list[dict[str, Any]] = []
+            self._queue_key: Any = None
+
+        def ask_batch(self, study: Any, distributions: dict[str, Any]) -> list[dict[str, Any]]:
+            """The next ``batch`` designs, as ``batch`` calls of ``study.ask(distributions)`` would
+            draw them (Optuna's random start below ``n_startup_trials`` finished trials, then TPE over
+            the search space in name order, as Optuna infers it), without creating their trials:
+            they are added once evaluated, by ``study.add_trials``."""
+            trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED))
+            fixed = {n: d.low for n, d in distributions.items() if d.single()}
+            if len(trials) < self._n_startup_trials:
+                rand = self._random_sampler
+                return [
+                    {
+                        n: fixed[n] if n in fixed else rand.sample_independent(study, None, n, d)
+                        for n, d in distributions.items()
+                    }
+                    for _ in range(self._batch)
+                ]
+            space = {n: d for n, d in sorted(distributions.items()) if n not in fixed}
+            return [{**p, **fixed} for p in self._draw(study, trials, space)]
+
+        def _sample(self, study: Any, trial: Any, search_space: dict[str, Any]) -> dict[str, Any]:
+            states = (TrialState.COMPLETE, TrialState.PRUNED)
+            trials = study._get_trials(deepcopy=False, states=states, use_cache=True)
+            key = (len(trials), tuple(search_space))
+            if key != self._queue_key or not self._queue:
+                self._queue = self._draw(study, trials, search_space)
+                self._queue_key = key
+            return self._queue.pop(0)
+
+        def _draw(self, study: Any, trials: list[Any], search_space: dict[str, Any]) -> list[dict[str, Any]]:
+            if self._gamma is None:
+                self._gamma = default_gamma
+            below, above = _split_trials(study, trials, self._gamma(len(trials)))
+            mpe_below = self._build_parzen_estimator(study, search_space, below, handle_below=True)
+            mpe_above = self._build_parzen_estimator(study, search_space, above, handle_below=False)
+            m = self._n_ei_candidates
+            samples = mpe_below.sample(self._rng.rng, self._batch * m)
+            acq = self._compute_acquisition_func(samples, mpe_below, mpe_above)
+            best = np.argmax(acq.reshape(self._batch, m), axis=1) + m * np.arange(self._batch)
+            return [
+                {n: dist.to_external_repr(samples[n][i].item()) for n, dist in search_space.items()}
+                for i in best.tolist()
+            ]
+
+        def _compute_acquisition_func(self, samples: Any, mpe_below: Any, mpe_above: Any) -> FloatArray:
+            below = _mixture_log_pdf(mpe_below, samples)
+            above = _mixture_log_pdf(mpe_above, samples)
+            if below is None or above is None:
+                return super()._compute_acquisition_func(samples, mpe_below, mpe_above)
+            return below - above
+
+    _BATCH_SAMPLER = BatchTPESampler
+    return _BATCH_SAMPLER
+
+
+def _mixture_log_pdf(mpe: Any, samples: dict[str, FloatArray]) -> FloatArray | None:
+    """Log density of an Optuna Parzen estimator, the mixture of products of truncated normals, at
+    ``samples``; None where a coordinate is not a plain continuous one (Optuna's own then).
+
+    The density is Optuna's (``_ParzenEstimator.log_pdf``): per component ``c``,
+    ``log w_c - sum_d (log sigma_cd + log sqrt(2 pi) + log Z_cd) - sum_d (x_d - mu_cd)^2 / (2 sigma_cd^2)``
+    with ``Z_cd`` the component's mass in the box, then log-sum-exp over components. The quadratic
+    term is expanded into three matrix products, ``O(n C d)`` multiply-adds in BLAS instead of about
+    ten passes over an ``(n, C, d)`` array.
+
+    Parameters
+    ----------
+    mpe : optuna.samplers._tpe.parzen_estimator._ParzenEstimator
+    samples : dict of str to ndarray, each of shape (n,)
+
+    Returns
+    -------
+    ndarray, shape (n,), or None
+    """
+    from optuna.samplers._tpe import _truncnorm
+    from optuna.samplers._tpe.probability_distributions import _BatchedTruncNormDistributions
+
+    mix = mpe._mixture_distribution
+    if not all(type(d) is _BatchedTruncNormDistributions for d in mix.distributions):
+        return None
+    X = mpe._transform(samples)
+    mu = np.array([d.mu for d in mix.distributions]).T
+    sigma = np.array([d.sigma for d in mix.distributions]).T
+    lo = np.array([d.low for d in mix.distributions])
+    hi = np.array([d.high for d in mix.distributions])
+    prec = 1.0 / (sigma * sigma)
+    log_mass = _truncnorm._log_gauss_mass((lo - mu) / sigma, (hi - mu) / sigma)
+    const = np.log(mix.weights) - np.sum(np.log(sigma) + 0.5 * np.log(2.0 * np.pi) + log_mass, axis=1)
+    quad = (X * X) @ prec.T - 2.0 * X @ (mu * prec).T + np.sum(mu * mu * prec, axis=1)
+    lp = const - 0.5 * np.maximum(quad, 0.0)
+    lp[np.any((X < lo) | (X > hi), axis=1)] = -np.inf
+    top = lp.max(axis=1)
+    top[np.isneginf(top)] = 0.0
+    with np.errstate(divide="ignore"):
+        return np.log(np.exp(lp - top[:, None]).sum(axis=1)) + top
 
 
 # --- Gaussian process -----------------------------------------------------------------------
@@ -222,6 +423,57 @@ def expected_improvement(mu: FloatArray, sd: FloatArray, best: float) -> FloatAr
     sd = np.maximum(sd, 1e-12)
     z = (best - mu) / sd
     return (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
+
+
+class _Posterior:
+    """A GP's posterior at fixed hyperparameters, as scikit-learn's ``GaussianProcessRegressor`` computes
+    it (``normalize_y=False``, ``alpha = 1e-10`` on the diagonal), without its input validation.
+
+    Parameters
+    ----------
+    kernel : sklearn kernel
+        The fitted kernel (``gp.kernel_``).
+    U : ndarray, shape (n, d)
+        Designs in the unit cube.
+    L : ndarray, shape (n, n)
+        Lower Cholesky factor of ``kernel(U) + alpha I``.
+    y : ndarray, shape (n,)
+        Scores.
+    """
+
+    alpha: ClassVar[float] = 1e-10
+
+    def __init__(self, kernel: Any, U: FloatArray, L: FloatArray, y: FloatArray) -> None:
+        self.kernel, self.U, self.L = kernel, U, L
+        self.weights = cho_solve((L, True), y, check_finite=False)
+
+    def predict(self, C: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Posterior mean and standard deviation at ``C`` (shape (m, d)), each of shape (m,)."""
+        Kc = self.kernel(C, self.U)
+        V = solve_triangular(self.L, Kc.T, lower=True, check_finite=False)
+        var = self.kernel.diag(C) - np.einsum("ij,ij->j", V, V)
+        return Kc @ self.weights, np.sqrt(np.maximum(var, 0.0))
+
+    def extended(self, x: FloatArray, y: FloatArray) -> _Posterior:
+        """The posterior with design ``x`` (shape (d,)) appended, scores ``y`` (shape (n + 1,)): the
+        Cholesky factor grown by one row (``O(n^2)``; a full factorisation where that row is not
+        positive definite)."""
+        X = x[None, :]
+        U = np.vstack((self.U, X))
+        k = self.kernel(X, self.U)[0]
+        row = solve_triangular(self.L, k, lower=True, check_finite=False)
+        pivot = float(self.kernel.diag(X)[0]) + self.alpha - float(row @ row)
+        n = U.shape[0]
+        if pivot > 0.0:
+            L = np.zeros((n, n))
+            L[:-1, :-1] = self.L
+            L[-1, :-1] = row
+            L[-1, -1] = np.sqrt(pivot)
+        else:
+            K = self.kernel(U)
+            K[np.diag_indices_from(K)] += self.alpha
+            L = cholesky(K, lower=True, check_finite=False)
+        return _Posterior(self.kernel, U, L, y)
 
 
 class GaussianProcessBO(Algorithm):
@@ -308,9 +560,6 @@ class GaussianProcessBO(Algorithm):
         self._pending: FloatArray | None = None
         self._last_kernel: Any = None
         self._hyper_n = 0
-        from threadpoolctl import ThreadpoolController
-
-        self._blas = ThreadpoolController()
 
     def _kernel(self) -> Any:
         from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
@@ -335,8 +584,9 @@ class GaussianProcessBO(Algorithm):
             gp.fit(U, y)
         return gp
 
-    def _pick(self, gp: Any, U: FloatArray, y: FloatArray) -> FloatArray:
+    def _pick(self, post: _Posterior, y: FloatArray) -> FloatArray:
         rng = self._rng
+        U = post.U
         d = U.shape[1]
         n_u = self.n_candidates // 2
         n_l = self.n_candidates - n_u
@@ -345,7 +595,7 @@ class GaussianProcessBO(Algorithm):
         local = centre + self.local_sd * rng.standard_normal((n_l, d))
         C = np.concatenate((rng.random((n_u, d)), np.clip(local, 0.0, 1.0)))
         C[:, self._span == 0] = 0.0
-        mu, sd = gp.predict(C, return_std=True)
+        mu, sd = post.predict(C)
         return C[int(np.argmax(expected_improvement(mu, sd, float(y.min()))))]
 
     def ask(self) -> FloatArray:
@@ -354,7 +604,7 @@ class GaussianProcessBO(Algorithm):
             X = random_population(self._n0, problem.lower, problem.upper, self._rng)
             self._pending = (X - self._lo) / np.where(self._span > 0, self._span, 1.0)
             return X
-        with self._blas.limit(limits=1, user_api="blas"):
+        with _blas().limit(limits=1, user_api="blas"):
             picks = self._batch()
         self._pending = picks
         return np.minimum(np.maximum(self._lo + picks * self._span, problem.lower), problem.upper)
@@ -377,13 +627,13 @@ class GaussianProcessBO(Algorithm):
                 gp = self._fit(U, y, self._last_kernel, optimize=False)
         else:
             gp = self._fit(U, y, self._last_kernel, optimize=False)
+        post = _Posterior(gp.kernel_, U, gp.L_, y)
         picks = np.empty((self.pop_size, problem.dim))
         for k in range(self.pop_size):
             if k:
-                U = np.vstack((U, picks[k - 1]))
                 y = np.append(y, y.min())
-                gp = self._fit(U, y, gp.kernel_, optimize=False)
-            picks[k] = self._pick(gp, U, y)
+                post = post.extended(picks[k - 1], y)
+            picks[k] = self._pick(post, y)
         return picks
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
