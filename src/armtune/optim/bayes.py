@@ -282,6 +282,8 @@ def _batch_sampler_class() -> Any:
             self._batch = int(batch)
             self._queue: list[dict[str, Any]] = []
             self._queue_key: Any = None
+            self._repr_key: Any = None
+            self._repr_rows: dict[int, list[float]] = {}
 
         def ask_batch(self, study: Any, distributions: dict[str, Any]) -> list[dict[str, Any]]:
             """The next ``batch`` designs, as ``batch`` calls of ``study.ask(distributions)`` would
@@ -325,6 +327,28 @@ def _batch_sampler_class() -> Any:
                 {n: dist.to_external_repr(samples[n][i].item()) for n, dist in search_space.items()}
                 for i in best.tolist()
             ]
+
+        def _get_internal_repr(
+            self, trials: list[Any], search_space: dict[str, Any], study: Any
+        ) -> dict[str, FloatArray]:
+            """Optuna's, with each finished trial's row converted once per search space."""
+            key = tuple(search_space)
+            if key != self._repr_key:
+                self._repr_key, self._repr_rows = key, {}
+            cache = self._repr_rows
+            rows = []
+            for t in trials:
+                row = cache.get(t.number)
+                if row is None:
+                    params = self._get_params(t, study)
+                    if not search_space.keys() <= params.keys():
+                        continue
+                    row = [d.to_internal_repr(params[n]) for n, d in search_space.items()]
+                    if t.state.is_finished():
+                        cache[t.number] = row
+                rows.append(row)
+            A = np.array(rows, dtype=float).reshape(len(rows), len(key))
+            return {n: A[:, j].copy() for j, n in enumerate(key)}
 
         def _compute_acquisition_func(self, samples: Any, mpe_below: Any, mpe_above: Any) -> FloatArray:
             below = _mixture_log_pdf(mpe_below, samples)
@@ -426,13 +450,15 @@ def expected_improvement(mu: FloatArray, sd: FloatArray, best: float) -> FloatAr
 
 
 class _Posterior:
-    """A GP's posterior at fixed hyperparameters, as scikit-learn's ``GaussianProcessRegressor`` computes
-    it (``normalize_y=False``, ``alpha = 1e-10`` on the diagonal), without its input validation.
+    """The GP's posterior at fixed hyperparameters, as scikit-learn's ``GaussianProcessRegressor``
+    computes it (``normalize_y=False``, ``alpha = 1e-10`` on the diagonal), for the kernel
+    ``amplitude * Matern(length_scale, nu=5/2) + White(noise)``, without sklearn's input validation
+    and kernel objects on the hot calls.
 
     Parameters
     ----------
     kernel : sklearn kernel
-        The fitted kernel (``gp.kernel_``).
+        The fitted kernel (``gp.kernel_``) of :meth:`GaussianProcessBO._kernel`'s form.
     U : ndarray, shape (n, d)
         Designs in the unit cube.
     L : ndarray, shape (n, n)
@@ -445,13 +471,28 @@ class _Posterior:
 
     def __init__(self, kernel: Any, U: FloatArray, L: FloatArray, y: FloatArray) -> None:
         self.kernel, self.U, self.L = kernel, U, L
+        self.amplitude = float(kernel.k1.k1.constant_value)
+        self.scale = np.broadcast_to(np.asarray(kernel.k1.k2.length_scale, dtype=float), (U.shape[1],))
+        self.noise = float(kernel.k2.noise_level)
+        self._Us = U / self.scale
+        self._sq = np.einsum("ij,ij->i", self._Us, self._Us)
         self.weights = cho_solve((L, True), y, check_finite=False)
+
+    def cross(self, C: FloatArray) -> FloatArray:
+        """``kernel(C, U)``, shape (m, n): the Matern 5/2 term (the white noise is zero off the data)."""
+        Cs = C / self.scale
+        r2 = Cs @ self._Us.T
+        r2 *= -2.0
+        r2 += np.einsum("ij,ij->i", Cs, Cs)[:, None]
+        r2 += self._sq[None, :]
+        r = np.sqrt(5.0 * np.maximum(r2, 0.0))
+        return self.amplitude * (1.0 + r + r * r / 3.0) * np.exp(-r)
 
     def predict(self, C: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Posterior mean and standard deviation at ``C`` (shape (m, d)), each of shape (m,)."""
-        Kc = self.kernel(C, self.U)
+        Kc = self.cross(C)
         V = solve_triangular(self.L, Kc.T, lower=True, check_finite=False)
-        var = self.kernel.diag(C) - np.einsum("ij,ij->j", V, V)
+        var = (self.amplitude + self.noise) - np.einsum("ij,ij->j", V, V)
         return Kc @ self.weights, np.sqrt(np.maximum(var, 0.0))
 
     def extended(self, x: FloatArray, y: FloatArray) -> _Posterior:
@@ -460,9 +501,8 @@ class _Posterior:
         positive definite)."""
         X = x[None, :]
         U = np.vstack((self.U, X))
-        k = self.kernel(X, self.U)[0]
-        row = solve_triangular(self.L, k, lower=True, check_finite=False)
-        pivot = float(self.kernel.diag(X)[0]) + self.alpha - float(row @ row)
+        row = solve_triangular(self.L, self.cross(X)[0], lower=True, check_finite=False)
+        pivot = self.amplitude + self.noise + self.alpha - float(row @ row)
         n = U.shape[0]
         if pivot > 0.0:
             L = np.zeros((n, n))
