@@ -48,6 +48,7 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numba
 import numpy as np
@@ -157,14 +158,88 @@ class _Constrained(Problem):
         return f, G
 
 
-def optimiser_time(algorithm: str, dim: int, budget: int = 330, population: int = 30) -> float:
-    """The optimiser's own wall time per evaluation [s] over ``budget`` evaluations in ``dim``
-    dimensions (the objective's time subtracted), at the comparison's population (or its own)."""
+def _before(algorithm: str) -> Any:
+    """The optimiser as it ran before its own time was cut, for the same-run comparison: TPE through
+    ``study.ask`` / ``study.tell`` per trial with Optuna's ``log Phi`` and a fit per ask, the GP
+    refitted by scikit-learn at every liar step and predicting through ``GaussianProcessRegressor``."""
+    import optuna
+
+    from armtune.experiments.tuners import DEPLOYABLE_PARAMS
+    from armtune.optim.bayes import TPE, GaussianProcessBO, expected_improvement
+
+    params = dict(DEPLOYABLE_PARAMS.get(algorithm, {}))
+
+    class PerTrialTPE(TPE):
+        _fast_log_ndtr = False
+
+        def _sampler(self, seed: int) -> Any:
+            return optuna.samplers.TPESampler(
+                n_startup_trials=self.n_startup,
+                n_ei_candidates=self.n_ei_candidates,
+                multivariate=self.multivariate,
+                constant_liar=self.constant_liar,
+                seed=seed,
+            )
+
+    class RefitGP(GaussianProcessBO):
+        def _batch(self) -> np.ndarray:
+            y = normal_scores(self._cv, self._fk)
+            U = self._U
+            if U.shape[0] > self.max_points:
+                keep = np.argsort(y, kind="stable")[: self.max_points]
+                U, y = U[keep], y[keep]
+            n = U.shape[0]
+            if self._last_kernel is None or n >= self.hyper_growth * self._hyper_n:
+                h = self.hyper_points
+                sub = None if h is None or n <= h else np.argsort(y, kind="stable")[:h]
+                gp = self._fit(U if sub is None else U[sub], y if sub is None else y[sub], self._last_kernel)
+                self._last_kernel, self._hyper_n = gp.kernel_, n
+                if sub is not None:
+                    gp = self._fit(U, y, self._last_kernel, optimize=False)
+            else:
+                gp = self._fit(U, y, self._last_kernel, optimize=False)
+            picks = np.empty((self.pop_size, U.shape[1]))
+            rng, d = self._rng, U.shape[1]
+            for k in range(self.pop_size):
+                if k:
+                    U = np.vstack((U, picks[k - 1]))
+                    y = np.append(y, y.min())
+                    gp = self._fit(U, y, gp.kernel_, optimize=False)
+                n_u = self.n_candidates // 2
+                n_l = self.n_candidates - n_u
+                best = np.argsort(y, kind="stable")[: min(5, y.shape[0])]
+                centre = U[best[rng.integers(0, best.shape[0], n_l)]]
+                local = centre + self.local_sd * rng.standard_normal((n_l, d))
+                C = np.concatenate((rng.random((n_u, d)), np.clip(local, 0.0, 1.0)))
+                C[:, self._span == 0] = 0.0
+                mu, sd = gp.predict(C, return_std=True)
+                picks[k] = C[int(np.argmax(expected_improvement(mu, sd, float(y.min()))))]
+            return picks
+
+    from armtune.optim.bayes import normal_scores
+
+    cls = {"tpe": PerTrialTPE, "gp": RefitGP}[algorithm]
+    return cls(30, **params)
+
+
+def optimiser_time(
+    algorithm: str | Any, dim: int, budget: int = 330, population: int = 30, seed: int = 7
+) -> tuple[float, float]:
+    """The optimiser's own CPU time per evaluation [s] over ``budget`` evaluations in ``dim``
+    dimensions (the objective's time subtracted), at the comparison's population (or its own), and
+    the best value it found.
+
+    CPU time of the process (``time.process_time``): other jobs on a shared machine enter neither this
+    figure nor :func:`simulation_time`'s. ``algorithm`` is a registered name (run with tuners-v2's
+    keywords) or an instance (run as it is)."""
     from armtune.experiments.tuners import DEPLOYABLE_PARAMS, OWN_POPULATION
     from armtune.optim import get_algorithm, minimize
 
     problem = _Constrained(dim)
-    pop = get_algorithm(algorithm).params()["pop_size"] if algorithm in OWN_POPULATION else population
+    kw: dict[str, Any] = {}
+    if isinstance(algorithm, str):
+        pop = get_algorithm(algorithm).params()["pop_size"] if algorithm in OWN_POPULATION else population
+        kw = {"pop_size": pop, **DEPLOYABLE_PARAMS.get(algorithm, {})}
     t_eval = 0.0
     evaluate = problem._evaluate
 
@@ -177,19 +252,12 @@ def optimiser_time(algorithm: str, dim: int, budget: int = 330, population: int 
 
     problem._evaluate = timed  # type: ignore[method-assign]
     t0 = time.process_time()
-    res = minimize(
-        problem,
-        algorithm,
-        rng=np.random.default_rng(7),
-        max_evals=budget,
-        pop_size=pop,
-        **DEPLOYABLE_PARAMS.get(algorithm, {}),
-    )
-    return (time.process_time() - t0 - t_eval) / res.n_evals
+    res = minimize(problem, algorithm, rng=np.random.default_rng(seed), max_evals=budget, **kw)
+    return (time.process_time() - t0 - t_eval) / res.n_evals, float(res.f)
 
 
 def simulation_time(repeats: int = 5) -> float:
-    """Median time of one simulation of the standard tuner comparison's problem on one thread [s]."""
+    """Median CPU time of one simulation of the standard tuner comparison's problem on one thread [s]."""
     from armtune.experiments.registry import shipped_config
     from armtune.tuning.recipes import fuzzy_from_pd_run
 
@@ -214,20 +282,43 @@ def simulation_time(repeats: int = 5) -> float:
     return float(np.median(times))
 
 
+#: Seeds of the before/after quality check (12-D, 330 evaluations).
+QUALITY_SEEDS = tuple(range(5))
+
+
 def print_overheads() -> None:
-    """Each optimiser's own time per evaluation over a simulation's; ``<name>_overhead`` lines."""
+    """Each optimiser's own time per evaluation over a simulation's, TPE's and the GP's before and after
+    in the same run, and their median best values before and after; ``<name>_overhead`` lines."""
     t_sim = simulation_time()
     print(
-        f"one simulation of the standard comparison's problem (2 s circle, one thread): {1e3 * t_sim:.2f} ms"
+        "one simulation of the standard comparison's problem (2 s circle, one thread): "
+        f"{1e3 * t_sim:.2f} ms CPU"
     )
     worst = {}
     for alg in OVERHEAD_ALGORITHMS:
-        per = [optimiser_time(alg, d) for d in OVERHEAD_DIMS]
+        optimiser_time(alg, 2, budget=60)
+        per = [optimiser_time(alg, d)[0] for d in OVERHEAD_DIMS]
         worst[alg] = max(per) / t_sim
         cells = ", ".join(
             f"{d}-D {1e3 * p:.3f} ms ({p / t_sim:.3f})" for d, p in zip(OVERHEAD_DIMS, per, strict=True)
         )
         print(f"{alg}: own time per evaluation {cells}")
+        if alg in ("tpe", "gp"):
+            old = [optimiser_time(_before(alg), d)[0] for d in OVERHEAD_DIMS]
+            cells = ", ".join(
+                f"{d}-D {1e3 * p:.3f} ms ({p / t_sim:.3f})" for d, p in zip(OVERHEAD_DIMS, old, strict=True)
+            )
+            print(
+                f"{alg} before: own time per evaluation {cells}; "
+                f"largest after / before {max(per) / max(old):.3f}"
+            )
+    for alg in ("tpe", "gp"):
+        new = [optimiser_time(alg, 12, seed=s)[1] for s in QUALITY_SEEDS]
+        old = [optimiser_time(_before(alg), 12, seed=s)[1] for s in QUALITY_SEEDS]
+        print(
+            f"{alg} on the 12-D stand-in, 330 evaluations, median best over seeds {list(QUALITY_SEEDS)}: "
+            f"after {np.median(new):.4g}, before {np.median(old):.4g}"
+        )
     for alg in OVERHEAD_ALGORITHMS:
         print(f"{alg}_overhead = {worst[alg]:.4f}")
 

@@ -5,13 +5,18 @@ methods, so a campaign compares them at equal simulation budgets. Each asks a ba
 designs per iteration (a campaign's simulations stay batched in one kernel call); how a model proposes
 ``k`` points before it sees their values:
 
-* :class:`TPE` (``"tpe"``) is ``optuna.samplers.TPESampler`` driven by Optuna's ask-and-tell API on an
-  in-memory study: ``k`` ``study.ask()`` calls per iteration, with Optuna's constant liar
-  (``constant_liar=True``: the trials still running count as worse than every finished one, so the
-  ``k`` asks spread out), then ``k`` ``study.tell()``. The sampler's seed is one
+* :class:`TPE` (``"tpe"``) is ``optuna.samplers.TPESampler`` on an in-memory Optuna study. With
+  Optuna's constant liar (``constant_liar=True``: the trials still running count as worse than every
+  finished one, so the ``k`` asks spread out) it runs Optuna's ask-and-tell API as it is, ``k``
+  ``study.ask()`` calls per iteration, then ``k`` ``study.tell()``. Without it a running trial does not
+  enter TPE's model, so every ask of a batch would fit the same Parzen estimators: the sampler
+  (``TPESampler`` with that fit shared, :func:`_batch_sampler_class`) fits them once per batch and
+  draws each design as one ask would, and the evaluated designs enter the study by
+  ``study.add_trials`` (the same designs as ``k`` ``study.ask()`` and ``study.tell()``, a test checks,
+  without Optuna's per-trial bookkeeping). The sampler's seed is one
   ``rng.integers(2**32)`` draw from the run's generator, so the run is a deterministic function of the
   generator (Optuna's own ``RandomState`` is seeded from it; Optuna offers no way to hand it a
-  ``Generator``). Constraints go to TPE's own constrained mode (``Trial.set_constraint``, Deb-like: a
+  ``Generator``). Constraints go to TPE's own constrained mode (a trial's constraint ``cv``, Deb-like: a
   feasible trial beats an infeasible one, infeasible ones by violation) with the run's keys: the value
   is ``fk`` and the single constraint ``cv``, so the penalty handlings (``cv = 0``) reach TPE as plain
   penalised values.
@@ -25,8 +30,9 @@ designs per iteration (a campaign's simulations stay batched in one kernel call)
   candidates drawn from the run's generator (uniform in the cube, and Gaussian steps about the best
   designs so far, which gives the local refinement), every candidate scored in one vectorised
   ``predict``. A batch of ``k`` is chosen by the constant liar "min" (Ginsbourger et al.): after each
-  pick the model is refitted with that point at the best score seen, at the fitted hyperparameters (one
-  Cholesky), and EI is maximised again. With more than ``max_points`` designs the model is fitted to the
+  pick the model is refitted with that point at the best score seen, at the fitted hyperparameters (the
+  Cholesky factor grown by one row, the posterior computed as scikit-learn's, :class:`_Posterior`), and
+  EI is maximised again. With more than ``max_points`` designs the model is fitted to the
   ``max_points`` best ones (a GP's cost grows as ``n^3``).
 
 Why not the packages named in the literature. Optuna's ``GPSampler`` needs PyTorch, several hundred
@@ -96,7 +102,9 @@ class TPE(Algorithm):
     Notes
     -----
     Evaluations: ``pop_size`` per batch, the first batch counting as initialisation. Each run builds a
-    fresh in-memory study; Optuna's log messages below WARNING are silenced for its duration.
+    fresh in-memory study; Optuna's log messages below WARNING are silenced for its duration. Asks and
+    tells run with one BLAS thread and SciPy's ``log Phi`` in Optuna's truncated normals
+    (:func:`_scipy_log_ndtr`).
     """
 
     name: ClassVar[str] = "tpe"
@@ -136,6 +144,7 @@ class TPE(Algorithm):
         with self._quiet():
             sampler = self._sampler(int(rng.integers(2**32)))
             self._study = optuna.create_study(sampler=sampler, direction="minimize")
+        self._by_trials = not hasattr(sampler, "ask_batch")
         self._trials: list[Any] = []
 
     def _sampler(self, seed: int) -> Any:
@@ -153,20 +162,28 @@ class TPE(Algorithm):
             return optuna.samplers.TPESampler(**kw)
         return _batch_sampler_class()(batch=self.pop_size, **kw)
 
-    @staticmethod
-    def _quiet() -> Any:
+    #: Optuna's ``log Phi`` replaced by SciPy's within asks and tells (see :func:`_scipy_log_ndtr`).
+    _fast_log_ndtr: ClassVar[bool] = True
+
+    def _quiet(self) -> Any:
         import contextlib
 
         import optuna
+
+        fast = self._fast_log_ndtr
 
         @contextlib.contextmanager
         def quiet() -> Any:
             level = optuna.logging.get_verbosity()
             optuna.logging.set_verbosity(logging.WARNING)
             try:
-                with warnings.catch_warnings(), _scipy_log_ndtr(), _blas().limit(limits=1, user_api="blas"):
+                with warnings.catch_warnings(), _blas().limit(limits=1, user_api="blas"):
                     warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-                    yield
+                    if fast:
+                        with _scipy_log_ndtr():
+                            yield
+                    else:
+                        yield
             finally:
                 optuna.logging.set_verbosity(level)
 
@@ -174,7 +191,7 @@ class TPE(Algorithm):
 
     def ask(self) -> FloatArray:
         with self._quiet():
-            if self.constant_liar:
+            if self._by_trials:
                 self._trials = [self._study.ask(self._dists) for _ in range(self.pop_size)]
                 params = [t.params for t in self._trials]
             else:
@@ -189,7 +206,7 @@ class TPE(Algorithm):
         v = np.clip(np.nan_to_num(fk, nan=_BIG, posinf=_BIG, neginf=-_BIG), -_BIG, _BIG)
         c = np.minimum(np.nan_to_num(cv, nan=_BIG, posinf=_BIG), _BIG)
         with self._quiet():
-            if self.constant_liar:
+            if self._by_trials:
                 for t, vi, ci in zip(self._trials, v.tolist(), c.tolist(), strict=True):
                     t.set_constraint("cv", ci)
                     self._study.tell(t, vi)
