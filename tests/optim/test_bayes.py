@@ -112,13 +112,18 @@ def test_gp_reestimates_its_hyperparameters_on_the_growth_schedule_and_subset(mo
     from armtune.optim.bayes import GaussianProcessBO
 
     fits: list[tuple[int, bool]] = []
-    real = GaussianProcessBO._fit
+    real, real_model = GaussianProcessBO._fit, GaussianProcessBO._model
 
     def spy(self, U, y, kernel=None, optimize=True):
         fits.append((U.shape[0], optimize))
         return real(self, U, y, kernel, optimize)
 
+    def spy_model(self, U, y):
+        fits.append((U.shape[0], False))
+        return real_model(self, U, y)
+
     monkeypatch.setattr(GaussianProcessBO, "_fit", spy)
+    monkeypatch.setattr(GaussianProcessBO, "_model", spy_model)
     kw = {"pop_size": 5, "n_candidates": 200}
     minimize(_smooth(), "gp", rng=np.random.default_rng(0), max_evals=60, **kw)
     every = [n for n, opt in fits if opt]

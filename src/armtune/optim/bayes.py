@@ -641,6 +641,12 @@ class GaussianProcessBO(Algorithm):
             gp.fit(U, y)
         return gp
 
+    def _model(self, U: FloatArray, y: FloatArray) -> _Posterior:
+        """The posterior on ``U`` (n, d) and ``y`` (n,) at the last estimated hyperparameters."""
+        K = self._last_kernel(U)
+        K[np.diag_indices_from(K)] += _Posterior.alpha
+        return _Posterior(self._last_kernel, U, cholesky(K, lower=True, check_finite=False), y)
+
     def _pick(self, post: _Posterior, y: FloatArray) -> FloatArray:
         rng = self._rng
         U = post.U
@@ -680,11 +686,9 @@ class GaussianProcessBO(Algorithm):
             sub = None if h is None or n <= h else np.argsort(y, kind="stable")[:h]
             gp = self._fit(U if sub is None else U[sub], y if sub is None else y[sub], self._last_kernel)
             self._last_kernel, self._hyper_n = gp.kernel_, n
-            if sub is not None:
-                gp = self._fit(U, y, self._last_kernel, optimize=False)
+            post = _Posterior(gp.kernel_, U, gp.L_, y) if sub is None else self._model(U, y)
         else:
-            gp = self._fit(U, y, self._last_kernel, optimize=False)
-        post = _Posterior(gp.kernel_, U, gp.L_, y)
+            post = self._model(U, y)
         picks = np.empty((self.pop_size, problem.dim))
         for k in range(self.pop_size):
             if k:
