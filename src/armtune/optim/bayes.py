@@ -282,7 +282,9 @@ def _batch_sampler_class() -> Any:
         ``n_ei_candidates`` from ``l``, keeping the one of largest ``log l - log g``. This sampler
         fits them once, draws ``batch * n_ei_candidates`` candidates and keeps the best of each
         consecutive group of ``n_ei_candidates``: each design is distributed as one of
-        ``TPESampler``'s asks (with ``batch = 1`` it is the same draw from the same seed).
+        ``TPESampler``'s asks (with ``batch = 1`` it is the same draw from the same seed). The
+        estimators' log densities are Optuna's, computed by :func:`_mixture_log_pdf`, and each finished
+        trial's parameters are converted to Optuna's internal representation once.
 
         Parameters
         ----------
