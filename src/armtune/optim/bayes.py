@@ -137,8 +137,9 @@ class TPE(Algorithm):
 
         self._problem = problem
         self._names = [f"x{j}" for j in range(problem.dim)]
+        cls = FloatDistribution if self.constant_liar else _shared_float_class()
         self._dists = {
-            n: FloatDistribution(float(lo), float(hi))
+            n: cls(float(lo), float(hi))
             for n, lo, hi in zip(self._names, problem.lower, problem.upper, strict=True)
         }
         with self._quiet():
@@ -259,6 +260,28 @@ def _blas() -> Any:
 
         _BLAS = ThreadpoolController()
     return _BLAS
+
+
+_SHARED_FLOAT: Any = None
+
+
+def _shared_float_class() -> Any:
+    """``optuna.distributions.FloatDistribution`` whose deep copy is itself.
+
+    Optuna's in-memory storage deep-copies every trial it stores, its distributions with it, and a
+    distribution is a value that is never modified: sharing it leaves every result as it was and drops
+    most of a stored trial's copying cost.
+    """
+    global _SHARED_FLOAT
+    if _SHARED_FLOAT is None:
+        from optuna.distributions import FloatDistribution
+
+        class SharedFloatDistribution(FloatDistribution):
+            def __deepcopy__(self, memo: dict[int, Any]) -> SharedFloatDistribution:
+                return self
+
+        _SHARED_FLOAT = SharedFloatDistribution
+    return _SHARED_FLOAT
 
 
 _BATCH_SAMPLER: Any = None
