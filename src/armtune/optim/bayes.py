@@ -521,14 +521,27 @@ class _Posterior:
         self.weights = cho_solve((L, True), y, check_finite=False)
 
     def cross(self, C: FloatArray) -> FloatArray:
-        """``kernel(C, U)``, shape (m, n): the Matern 5/2 term (the white noise is zero off the data)."""
+        """``kernel(C, U)``, shape (m, n): the Matern 5/2 term (the white noise is zero off the data).
+
+        In place, and with ``r`` capped at 700 (a covariance below ``1e-298`` of the amplitude), so that
+        no product runs on subnormal numbers.
+        """
         Cs = C / self.scale
-        r2 = Cs @ self._Us.T
-        r2 *= -2.0
-        r2 += np.einsum("ij,ij->i", Cs, Cs)[:, None]
-        r2 += self._sq[None, :]
-        r = np.sqrt(5.0 * np.maximum(r2, 0.0))
-        return self.amplitude * (1.0 + r + r * r / 3.0) * np.exp(-r)
+        r = Cs @ self._Us.T
+        r *= -2.0
+        r += np.einsum("ij,ij->i", Cs, Cs)[:, None]
+        r += self._sq[None, :]
+        np.maximum(r, 0.0, out=r)
+        r *= 5.0
+        np.sqrt(r, out=r)
+        np.minimum(r, 700.0, out=r)
+        k = r * (1.0 / 3.0)
+        k += 1.0
+        k *= r
+        k += 1.0
+        k *= np.exp(-r)
+        k *= self.amplitude
+        return k
 
     def predict(self, C: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Posterior mean and standard deviation at ``C`` (shape (m, d)), each of shape (m,)."""
