@@ -92,3 +92,21 @@ def test_scipy_latin_hypercube_takes_one_seed():
         minimize(rec.problem, "de", rng=np.random.default_rng(0), max_iters=1, initial=[SEED, SEED])
     res = minimize(rec.problem, "de", rng=np.random.default_rng(0), max_iters=1, initial=SEED)
     assert res.feasible
+
+
+def test_tpe_batch_sampler_evaluates_the_seeds_first():
+    """Without the liar TPE asks a whole batch from one Parzen fit; the seeds still lead it and are
+    told to the study as the designs they are."""
+    rec = Recording()
+    res = minimize(
+        rec.problem,
+        "tpe",
+        rng=np.random.default_rng(3),
+        max_iters=2,
+        pop_size=POP,
+        initial=[SEED],
+        constant_liar=False,
+    )
+    np.testing.assert_allclose(rec.batches[0][0], SEED, rtol=1e-12, atol=1e-12)
+    assert res.feasible
+    assert res.f <= float(SEED @ SEED) + 1e-9
