@@ -4,6 +4,7 @@ tuned gains lie inside their boxes, and whose tables are byte-identical on a rer
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 
@@ -78,7 +79,9 @@ def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
     ("run", "problem"),
     [
         pytest.param("small", DEPLOYABLE, id="small-fixed-filter"),
+        pytest.param("small", FILTERED, id="small-filter-tuned"),
         pytest.param("quick", DEPLOYABLE, id="quick-fixed-filter", marks=pytest.mark.slow),
+        pytest.param("quick", FILTERED, id="quick-filter-tuned", marks=pytest.mark.slow),
     ],
 )
 def test_deployable_rows_meet_the_margins_by_python_control(run, problem, request):
@@ -116,16 +119,21 @@ def test_deployable_rows_meet_the_margins_by_python_control(run, problem, reques
 @pytest.mark.slow
 def test_shipped_quick_tuned_gains_lie_inside_their_boxes(quick):
     _, res = quick
+    rq = res.config.requirements.build()
     for row in TUNED:
         for problem in PROBLEMS:
             r = res.get(row, problem)
-            lo = np.array([b[0] for b in r.box[:2]])
-            hi = np.array([b[1] for b in r.box[:2]])
-            x = np.asarray(r.gains)
-            assert np.all((np.minimum(x - lo, hi - x) / (hi - lo))[:2] >= 0.02), (row, problem, x, r.box)
-            assert np.all(r.bound_distance()[:2] >= 0.02)
-        assert res.get(row, DEPLOYABLE).meets(res.config.requirements.build())
-        assert not res.get(row, UNCONSTRAINED).meets(res.config.requirements.build())
+            lo = np.array([b[0] for b in r.box])
+            hi = np.array([b[1] for b in r.box])
+            x = np.asarray(r.tuning.x)
+            assert x.shape == lo.shape == ((3,) if problem == FILTERED else (2,))
+            assert np.all(np.minimum(x - lo, hi - x) / (hi - lo) >= 0.02), (row, problem, x, r.box)
+            assert np.all(r.bound_distance() >= 0.02)
+            if problem != UNCONSTRAINED:
+                assert r.meets(rq) and r.tuning.feasible, (row, problem)
+        assert not res.get(row, UNCONSTRAINED).meets(rq)
+    text = (res.out_dir / "table4_v3.md").read_text()
+    assert "4 of 4 deployable rows do." in text
 
 
 def test_the_deployable_box_is_the_requirements(small):
@@ -142,6 +150,33 @@ def test_the_deployable_box_is_the_requirements(small):
     f = res.get("best fixed PD", FILTERED)
     assert f.box[2] == tuple(cfg.filter.cutoff_bounds) and f.tuning.x.shape == (3,)
     assert f.cutoff == pytest.approx(f.tuning.x[2], rel=1e-15)
+
+
+def test_the_filter_tuned_search_starts_from_the_fixed_filter_optimum(small):
+    """Its box holds the deployable row's, its first evaluation (the checkpoint's first entry) is that
+    optimum at the scenario's cutoff and meets the requirements, and what it returns is at least as
+    good in its own cost, and feasible."""
+    cfg, res = small
+    for row, key in TUNED.items():
+        d, f = res.get(row, DEPLOYABLE), res.get(row, FILTERED)
+        for (lo, hi), (dlo, dhi) in zip(f.box[:2], d.box, strict=True):
+            assert lo <= dlo and hi >= dhi
+        seed = np.r_[d.tuning.x, cfg.simulation.sensing.velocity_cutoff]
+        log = json.loads((res.out_dir / "checkpoint" / f"tuning_{key}_filter.json").read_text())
+        first = next(iter(log["costs"]))
+        assert first == seed.tobytes().hex()
+        assert max(float(g) for g in log["constraints"][first]) <= 0.0
+        assert f.tuning.feasible and f.tuning.cost <= float(log["costs"][first])
+        assert len(log["costs"]) > 1
+
+
+def test_a_cutoff_box_without_the_scenarios_cutoff_is_a_config_error():
+    from armtune.errors import ConfigError
+    from armtune.experiments.table4_v3 import preflight
+
+    cfg = Table4V3Config.model_validate({**SMALL, "filter": {"cutoff_bounds": [50.0, 150.0]}})
+    with pytest.raises(ConfigError, match=r"filter.cutoff_bounds = \[50, 150\]: must contain .* = 40 Hz"):
+        preflight(cfg)
 
 
 def test_rows_are_what_they_say(small):

@@ -762,6 +762,7 @@ def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -
                     "IAE_draws": r.draw_iae,
                     "bound_distance": r.bound_distance(),
                     "meets_requirements": r.meets(rq),
+                    "deployable_and_inside": None if r.problem == UNCONSTRAINED else row_passes(res, r),
                     "min_phase_margin_deg": float(r.worst()["phase_margin"].min()),
                     "min_gain_margin_db": float(r.worst()["gain_margin_db"].min()),
                     "max_ms": float(r.worst()["ms"].max()),

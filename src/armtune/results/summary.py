@@ -787,7 +787,7 @@ __all__ = [
 def table4_v3_summary(res: Table4V3Result, budget: str) -> Summary:
     """The headline: the tuned rows on both problems with their worst margins, the price of
     deployability and the gains' distance to their boxes."""
-    from armtune.experiments.table4_v3 import FILTERED, TUNED, _problems, price
+    from armtune.experiments.table4_v3 import FILTERED, TUNED, _problems, _verdict, price
 
     cfg, rq = res.config, res.config.requirements.build()
     rows, numbers = [], {}
@@ -834,6 +834,8 @@ def table4_v3_summary(res: Table4V3Result, budget: str) -> Summary:
         + f" (fixed filter {cfg.simulation.sensing.velocity_cutoff:g} Hz; tuned: "
         + ", ".join(f"{row} {fmt(res.get(row, FILTERED).cutoff)} Hz" for row in TUNED if FILTERED in problems)
         + ").",
+        "The unconstrained rows are the reference the price is taken against, not required to meet the "
+        "margins; every deployable row must, >= 2 % inside its box: " + _verdict(res),
     )
     table = Headline(
         "Table 4 v3: the tuned rows with and without the margin requirements",
