@@ -32,9 +32,13 @@ from armtune.control.base import Controller
 from armtune.errors import OptimizationError
 from armtune.robot.model import RobotModel
 
-__all__ = ["REQUIREMENT_MODES", "LoopRequirements", "Requirements"]
+__all__ = ["ACTIVE_TOL", "REQUIREMENT_MODES", "STEP", "LoopRequirements", "Requirements"]
 
 REQUIREMENT_MODES = ("constraint", "penalty")
+#: The name of the step-resolution constraint (:meth:`LoopRequirements.step_violations`).
+STEP = "step"
+#: A requirement is active where the tuned loop is within this fraction of its bound [-].
+ACTIVE_TOL = 0.02
 
 
 @dataclass(frozen=True)
@@ -224,6 +228,82 @@ class LoopRequirements:
         self.bank = LoopBank.build(joints, per_loop, (len(lins), self.n, len(CASES)))
         self.loop = loop
         self.loops = tuple(loops) if loops is not None else (loop,) * len(lins)
+        from armtune.analysis.stepcheck import path_inertia
+
+        every = [*scenario.plants, *models]
+        m = np.min([path_inertia(p, scenario.reference) for p in every], axis=0)
+        viscous = np.max([np.asarray(p.viscous, dtype=float) for p in every], axis=0)
+        self._step = (m, path_inertia(scenario.nominal, scenario.reference), viscous)
+
+    def step_modes(self, controllers: Sequence[Controller]) -> np.ndarray:
+        """``|lambda| dt`` of each controller's fastest continuous closed-loop mode per joint, shape (B, n).
+
+        :func:`armtune.analysis.stepcheck.loop_modes` at the smallest inertia along the path over the
+        scenario's plants and those checked, and their largest viscous friction: the figure the
+        simulator's step check compares with :data:`~armtune.analysis.stepcheck.LOOP_LIMIT`.
+        """
+        from armtune.analysis.stepcheck import loop_modes
+
+        with np.errstate(over="ignore", invalid="ignore"):
+            modes = np.array([loop_modes(c, *self._step) for c in controllers], dtype=float)
+        return np.where(np.isnan(modes), np.inf, modes).reshape(len(controllers), self.n) * self.loop.dt
+
+    def step_violations(self, controllers: Sequence[Controller]) -> np.ndarray:
+        """The step-resolution constraint of each controller, shape (B, 1): ``|lambda| dt / LOOP_LIMIT - 1``
+        summed over the joints the step does not resolve, else the largest (negative) one."""
+        from armtune.analysis.stepcheck import LOOP_LIMIT
+
+        s = self.step_modes(controllers) / LOOP_LIMIT - 1.0
+        over = np.maximum(s, 0.0).sum(axis=1)
+        return np.where(over > 0.0, over, s.max(axis=1))[:, None]
+
+    def active(self, controller: Controller, step: bool = False, tol: float = ACTIVE_TOL) -> tuple[str, ...]:
+        """One line per requirement a controller meets within ``tol`` of its bound, naming the joints.
+
+        Parameters
+        ----------
+        controller : Controller
+        step : bool
+            Also the step-resolution constraint (``|lambda| dt`` within ``tol`` of its limit).
+        tol : float
+            Relative closeness to the bound that counts as active [-].
+        """
+        from armtune.analysis.stepcheck import LOOP_LIMIT
+
+        rq = self.requirements
+        m = self.margins([controller])
+        axes = (0, 1, 2, 4)
+
+        def worst(x: Any, largest: bool = False) -> np.ndarray:
+            x = np.asarray(x, dtype=float)
+            return x.max(axis=axes) if largest else x.min(axis=axes)
+
+        rows = [
+            ("phase margin", worst(m.phase_margin), rq.phase_margin_min, "deg", False),
+            ("gain margin", worst(np.abs(m.gain_margin_db)), rq.gain_margin_min, "dB", False),
+        ]
+        if rq.disk_margin_min is not None:
+            rows.append(("disk margin", worst(m.disk_margin), rq.disk_margin_min, "", False))
+        if rq.ms_max is not None:
+            rows.append(("sensitivity peak Ms", worst(m.sensitivity_peak, True), rq.ms_max, "", True))
+        out = []
+        for name, value, bound, unit, upper in rows:
+            near = value >= bound * (1.0 - tol) if upper else value <= bound * (1.0 + tol)
+            joints = np.flatnonzero(near & np.all(np.asarray(m.stable), axis=axes))
+            if len(joints) and bound > 0:
+                at = ", ".join(f"joint {j + 1} {value[j]:.3g}" for j in joints)
+                sign = "<=" if upper else ">="
+                out.append(f"{name} limits the gains ({at} {unit}; required {sign} {bound:g} {unit})")
+        if step:
+            modes = self.step_modes([controller])[0]
+            joints = np.flatnonzero(modes >= LOOP_LIMIT * (1.0 - tol))
+            if len(joints):
+                at = ", ".join(f"joint {j + 1} {modes[j]:.3g}" for j in joints)
+                out.append(
+                    f"the step limits the gains (|lambda| dt: {at}; at most {LOOP_LIMIT:g} at dt = "
+                    f"{self.loop.dt * 1e3:g} ms): reduce dt to go higher"
+                )
+        return tuple(" ".join(line.split()) for line in out)
 
     def _filtered_bank(self, filters: Sequence[tuple[float, int]]) -> LoopBank:
         """The loops of every plant with each candidate's own velocity filter, shape (B, K, n, 3)."""

@@ -126,11 +126,14 @@ def tune(
     """Tune a controller's gains: on FILE's scenario (your arm), or with the options on the paper's circle.
 
     By default every joint loop must meet PM >= 45 deg and GM >= 6 dB at the smallest, median and
-    largest inertia along the path (and on every --robust draw), as hard constraints;
+    largest inertia along the path (and on every --robust draw), as hard constraints, and where the
+    derived box reaches past what the simulation step resolves, so must the step; the result names the
+    requirement that limits the gains and warns of a gain within 2% of its range from a bound.
     --no-requirements tunes the cost alone. --pareto writes the front (pareto.csv, pareto.json,
     pareto.png); --robust K tunes the mean or CVaR over K draws (the disturbance preset and seed are
     the scenario's) and writes robust.png/csv.
     """
+    import warnings
     from pathlib import Path
 
     import numpy as np
@@ -139,7 +142,7 @@ def tune(
     from armtune.experiments.schema import validate
     from armtune.plotting.optim import plot_best_cost
     from armtune.sim.scenario import ScenarioConfig
-    from armtune.tuning.problem import DEFAULT_ALGORITHM, Cost, GainSpace
+    from armtune.tuning.problem import DEFAULT_ALGORITHM, BoundWarning, Cost, GainSpace
     from armtune.tuning.problem import tune as run_tune
     from armtune.tuning.robust import Robustness
     from armtune.tuning.sections import ControllerSection, OptimizerSection
@@ -235,28 +238,31 @@ def tune(
             )
 
         try:
-            res = run_tune(
-                scenario,
-                space,
-                rng=np.random.default_rng(seed),
-                algorithm=optimizer,
-                population=population,
-                max_evals=budget,
-                cost=Cost(cost, effort_weight=effort_weight),
-                checkpoint=folder / "checkpoint.json",
-                resume=resume,
-                callback=progress,
-                seed=seed,
-                robust=rob,
-                requirements=requirements,
-            )
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", BoundWarning)  # printed below from the result
+                res = run_tune(
+                    scenario,
+                    space,
+                    rng=np.random.default_rng(seed),
+                    algorithm=optimizer,
+                    population=population,
+                    max_evals=budget,
+                    cost=Cost(cost, effort_weight=effort_weight),
+                    checkpoint=folder / "checkpoint.json",
+                    resume=resume,
+                    callback=progress,
+                    seed=seed,
+                    robust=rob,
+                    requirements=requirements,
+                )
         except KeyboardInterrupt as exc:
             err_console.print(
                 f"stopped; the evaluations so far are saved. Resume with: armtune tune --out {out} "
                 "--resume (and the same options)"
             )
             raise typer.Exit(stop_status(exc)) from None
-    atomic_write_json(folder / "tuning.json", res.as_dict() | {"timing": res.timing()})
+    limits = {"active": list(res.active), "at_bounds": list(res.at_bounds)}
+    atomic_write_json(folder / "tuning.json", res.as_dict() | limits | {"timing": res.timing()})
     evals, best = res.convergence()
     plot_best_cost(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
     scenario.preflight([res.controller])
@@ -291,7 +297,23 @@ def tune(
         table.add_row(f"{cost} over draws: min / max", f"{draws.min():.6g} / {draws.max():.6g}")
         files += ", robust.csv, robust.png"
     console.print(table)
+    _print_limits(res.active, res.at_bounds, requirements is not None)
     console.print(f"results: {folder} ({files})")
+
+
+def _print_limits(active: Any, at_bounds: Any, required: bool = True) -> None:
+    """One line per active requirement (or that none is) and per gain at a bound of the box."""
+    for line in active:
+        console.print(f"active: {line}", highlight=False, soft_wrap=True)
+    if required and not active:
+        console.print(
+            "active: no requirement within 2% of its bound (the search ended inside the region "
+            "meeting them; more evaluations may lower the cost)",
+            highlight=False,
+            soft_wrap=True,
+        )
+    for line in at_bounds:
+        err_console.print(f"warning: {line}", highlight=False, soft_wrap=True)
 
 
 def _tune_file(file: str, out: str, resume: bool) -> None:
@@ -343,6 +365,7 @@ def _tune_file(file: str, out: str, resume: bool) -> None:
         f"margins >= {req['phase_margin_min_deg']:g} deg, {req['gain_margin_min_db']:g} dB: {met}",
         highlight=False,
     )
+    _print_limits(req["active"], req["at_bounds"], req["enforced_by_tuner"])
     if res.ignored:
         console.print(f"not used from {file}: {', '.join(res.ignored)}", highlight=False, soft_wrap=True)
     console.print(

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +47,7 @@ from armtune.sections import (
 )
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning import Cost, GainSpace, TuningResult, tune
+from armtune.tuning.problem import BoundWarning
 from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric
 
 #: The controllers a tuning section may name.
@@ -207,26 +209,34 @@ def config_toml(cfg: TuneFileConfig) -> str:
 
 def margins_rows(scenario: Scenario, controller: Controller) -> list[dict[str, Any]]:
     """Each joint's linearised loop at each inertia case of the path: margins and whether they meet
-    :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB` (a fuzzy-PD at its base gains)."""
-    from armtune.analysis.stability import LoopParameters, analyse, linearise
+    :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB` (a fuzzy-PD at its base gains).
+
+    The margins are the tuner's own (:func:`armtune.analysis.margins.margins_of`, exact up to the
+    Nyquist frequency, where a loop without delay or filter has its phase crossover); the gain
+    margin in dB on its magnitude, as the requirements read it."""
+    from armtune.analysis.margins import margins_of
+    from armtune.analysis.stability import CASES, LoopParameters, linearise
 
     loop = LoopParameters.from_sensing(scenario.options.sensing, scenario.dt)
     lin = linearise(scenario.plants[0], scenario.reference, controller, nominal=scenario.nominal)
-    frame = analyse(lin, loop).to_frame()
+    m = margins_of(lin, loop)
+    with np.errstate(divide="ignore"):
+        gm_db = np.abs(20.0 * np.log10(np.asarray(m.gain_margin, dtype=float)))
     rows = []
-    for r in frame.to_dict("records"):
-        pm, gm = float(r["phase_margin_deg"]), float(r["gain_margin_db"])
-        rows.append(
-            {
-                "joint": r["joint"],
-                "case": r["case"],
-                "inertia_kg_m2": float(r["inertia"]),
-                "stable": bool(r["stable"]),
-                "phase_margin_deg": pm,
-                "gain_margin_db": gm,
-                "meets": bool(r["stable"] and pm >= PHASE_MARGIN_MIN and gm >= GAIN_MARGIN_MIN_DB),
-            }
-        )
+    for j, name in enumerate(lin.joint_names):
+        for c, case in enumerate(CASES):
+            pm, gm, stable = float(m.phase_margin[j, c]), float(gm_db[j, c]), bool(m.stable[j, c])
+            rows.append(
+                {
+                    "joint": name,
+                    "case": case,
+                    "inertia_kg_m2": float(lin.joint(j, c).inertia),
+                    "stable": stable,
+                    "phase_margin_deg": pm,
+                    "gain_margin_db": gm,
+                    "meets": bool(stable and pm >= PHASE_MARGIN_MIN and gm >= GAIN_MARGIN_MIN_DB),
+                }
+            )
     return rows
 
 
@@ -239,6 +249,8 @@ def _requirements(res: TuningResult, margins: list[dict[str, Any]]) -> dict[str,
         "gain_margin_min_db": GAIN_MARGIN_MIN_DB,
         "enforced_by_tuner": enforced is not None,
         "met": all(r["meets"] for r in margins),
+        "active": list(getattr(res, "active", ())),
+        "at_bounds": list(getattr(res, "at_bounds", ())),
     }
     if enforced is not None:
         out["tuner"] = enforced.identity()
@@ -304,6 +316,10 @@ def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list
             f"| {r['joint']} | {r['case']} | {r['inertia_kg_m2']:.4g} | {'yes' if r['stable'] else 'no'} | "
             f"{_fmt(r['phase_margin_deg'])} | {_fmt(r['gain_margin_db'])} | {'yes' if r['meets'] else 'no'} |"
         )
+    if req["active"] or req["at_bounds"]:
+        lines += ["", "## What limits the gains", ""]
+        lines += [f"- {line}" for line in req["active"]]
+        lines += [f"- at a bound of the box: {line}" for line in req["at_bounds"]]
     if res.ignored:
         lines += ["", f"Sections of the file not used here: {', '.join(res.ignored)}."]
     return "\n".join(lines) + "\n"
@@ -348,19 +364,21 @@ def tune_file(
     space = tcfg.space(template)
     cost = tcfg.build_cost()
     try:
-        res = tune(
-            scenario,
-            space,
-            rng=np.random.default_rng(tcfg.seed),
-            algorithm=tcfg.optimizer,
-            population=tcfg.population,
-            max_evals=tcfg.budget,
-            cost=cost,
-            checkpoint=out / "checkpoint" / "tuning.json",
-            resume=resume,
-            callback=callback,
-            seed=tcfg.seed,
-        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BoundWarning)  # recorded in gains.json's requirements
+            res = tune(
+                scenario,
+                space,
+                rng=np.random.default_rng(tcfg.seed),
+                algorithm=tcfg.optimizer,
+                population=tcfg.population,
+                max_evals=tcfg.budget,
+                cost=cost,
+                checkpoint=out / "checkpoint" / "tuning.json",
+                resume=resume,
+                callback=callback,
+                seed=tcfg.seed,
+            )
     except Exception as exc:
         from armtune.errors import SimulationError
 

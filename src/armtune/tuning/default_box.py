@@ -11,6 +11,13 @@ the closed loop (:func:`armtune.analysis.stepcheck.loop_modes`, ``|lambda| dt <=
 by its own maxima, :attr:`armtune.tuning.problem.GainSpace.joint_upper`). The region meeting the
 requirements then spans at most ``1 / margin`` of each gain's range, so an optimum the requirements bound lies
 inside the box, away from its upper bound, and the search spends its evaluations near the region.
+
+On a loop whose margins allow gains faster than the step resolves (no sensor delay or filter), the
+step is what bounds the gains. :func:`armtune.tuning.problem.tune` then lets the box reach
+:data:`STEP_MARGIN` times beyond the box the step resolves and holds the step resolution as a
+constraint of the tuner
+(``resolve=False``), so that the optimum lies inside the box and the result names the step as the
+active limit; other callers get the box shrunk until the step resolves its corner.
 """
 
 from __future__ import annotations
@@ -28,10 +35,14 @@ from armtune.control.base import Controller
 from armtune.errors import OptimizationError
 from armtune.robot.model import RobotModel
 
-__all__ = ["BOX_MARGIN", "feasible_gains", "requirement_box"]
+__all__ = ["BOX_MARGIN", "STEP_MARGIN", "feasible_gains", "requirement_box"]
 
 BOX_MARGIN = 1.5
 """The default box's upper bounds over the largest gains meeting the requirements [-]."""
+
+STEP_MARGIN = 1.1
+"""With ``resolve=False``: how far the box reaches beyond the box the step resolves (at most to
+``margin x`` the largest gains meeting the requirements) [-]."""
 
 BISECTIONS = 12
 """Bisections of each joint's largest gain between two grid cells (a grid step of ratio r leaves
@@ -155,6 +166,7 @@ def requirement_box(
     plants: Sequence[RobotModel] | None = None,
     margin: float = BOX_MARGIN,
     joints: bool = False,
+    resolve: bool = True,
 ) -> Any:
     """The search box ``([0, margin x Kp_max], [0, margin x Kd_max])`` of a scenario and requirements.
 
@@ -170,6 +182,11 @@ def requirement_box(
         Upper bounds over the largest gains meeting the requirements (> 1).
     joints : bool
         Also return each joint's own upper bounds of Kp and Kd, (n,) each.
+    resolve : bool
+        Shrink the box until the step resolves its upper corner (below). False lets it reach
+        :data:`STEP_MARGIN` times beyond that box (at most to ``margin x`` the largest gains meeting
+        the requirements), for a tuner that holds the step resolution as a constraint of its own:
+        the gains the step stops then lie inside the box.
 
     Returns
     -------
@@ -205,11 +222,14 @@ def requirement_box(
         )
     kp_hi, kd_hi = margin * kp_max.max(), margin * kd_max.max()
     shared = _resolved(checks, step, np.full(checks.n, kp_hi), np.full(checks.n, kd_hi)).min()
-    box = (0.0, float(shared * kp_hi)), (0.0, float(shared * kd_hi))
+    # without resolve, the tuner's step constraint bounds the gains: STEP_MARGIN beyond the resolved box
+    reach = 1.0 if resolve else min(STEP_MARGIN, 1.0 / shared)
+    box = (0.0, float(reach * shared * kp_hi)), (0.0, float(reach * shared * kd_hi))
     if not joints:
         return box
     own = _resolved(checks, step, margin * kp_max, margin * kd_max)
-    return (*box, (own * margin * kp_max, own * margin * kd_max))
+    reach_j = 1.0 if resolve else np.minimum(STEP_MARGIN, 1.0 / own)
+    return (*box, (reach_j * own * margin * kp_max, reach_j * own * margin * kd_max))
 
 
 def _resolved(checks: LoopRequirements, step: Any, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:

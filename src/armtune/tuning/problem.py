@@ -9,7 +9,10 @@ its joint limits or breaks the error bound costs +inf, which the optimiser treat
 counts; the rest of the population is unaffected. Any registered optimiser can tune
 (``algorithm="de"`` or ``"cmaes"`` for the baselines; the default is :data:`DEFAULT_ALGORITHM`). By
 default every joint loop must also meet margin requirements (:mod:`armtune.analysis.requirements`:
-PM >= 45 deg, GM >= 6 dB), the problem's constraints; ``requirements=None`` drops them. With ``robust=``
+PM >= 45 deg, GM >= 6 dB), the problem's constraints, and the step resolution where the box reaches
+past what the simulation step resolves; ``requirements=None`` drops them. The result names the
+requirement that limits the gains (:attr:`TuningResult.active`), and a gain within
+:data:`BOUND_TOL` of its range from a bound warns (:class:`BoundWarning`). With ``robust=``
 (:class:`~armtune.tuning.robust.Robustness`) a candidate's cost is the mean or the CVaR over K disturbance
 and mass-mismatch draws, the population simulated as one batch of ``population x K``;
 :func:`armtune.tuning.pareto.tune_pareto` finds the front of two costs instead.
@@ -29,6 +32,7 @@ import dataclasses
 import hashlib
 import json
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from armtune._io import atomic_write_text
-from armtune.analysis.requirements import LoopRequirements, Requirements
+from armtune.analysis.requirements import STEP, LoopRequirements, Requirements
 from armtune.control.base import Controller
 from armtune.control.rules import SchedulerRules
 from armtune.errors import OptimizationError, ResultsError
@@ -53,6 +57,16 @@ from armtune.tuning.velocity_filter import FilterDesign, encoder_noise_variance
 DEFAULT_ALGORITHM = "idbo-tuning"
 #: The margins :func:`tune` requires unless told.
 DEFAULT_REQUIREMENTS = Requirements()
+#: The cost recorded for a candidate the step does not resolve, which is not simulated (``"constraint"``
+#: mode): finite, so that the feasibility rules rank it by its violation; never feasible.
+UNSIMULATED = float(np.finfo(float).max)
+#: A tuned variable within this fraction of its range from a bound is reported at the bound [-].
+BOUND_TOL = 0.02
+
+
+class BoundWarning(UserWarning):
+    """A tuned gain ended within :data:`BOUND_TOL` of the range from a bound of its box."""
+
 
 COST_METRICS = (
     "IAE",
@@ -137,8 +151,8 @@ class GainSpace:
         for both gains of the computed-torque and cascade laws and a FuzzyPD on them; an
         independent-joint PD's ``[0, 500]`` N m/rad and ``[0, 50]`` N m s/rad); a tuning with
         requirements replaces a bound not given by :func:`~armtune.tuning.default_box.requirement_box`'s
-        (:data:`~armtune.tuning.default_box.BOX_MARGIN` times the largest gain meeting them, per joint
-        for a per-joint search), see :meth:`for_requirements`.
+        (:data:`~armtune.tuning.default_box.BOX_MARGIN` times the largest gain meeting them and resolved
+        by the step, per joint for a per-joint search), see :meth:`for_requirements`.
     tune_rules : bool
         Also tune the output levels of a FuzzyPD template's rule tables: the free levels of tables
         kept symmetric under ``(e, de) -> (-e, -de)`` with factor 1 at ``(ZO, ZO)`` (12 per table for
@@ -204,22 +218,34 @@ class GainSpace:
         return self._defaulted  # type: ignore[attr-defined,no-any-return]
 
     def for_requirements(
-        self, scenario: Any, requirements: Requirements | None, plants: Any = None
+        self,
+        scenario: Any,
+        requirements: Requirements | None,
+        plants: Any = None,
+        step_constraint: bool = False,
     ) -> GainSpace:
         """This space with the bounds not given derived from the scenario's loops and the requirements
         (:func:`~armtune.tuning.default_box.requirement_box`); itself without requirements, when every
         bound was given, or when the simulation step does not resolve the derived box's upper corner
-        (a loop whose requirements allow gains past what the step resolves, e.g. one without sensor
-        delay or filter, keeps the template's box)."""
+        (the friction, lag and filter modes; and the loop modes unless ``step_constraint``).
+
+        ``step_constraint``: the tuner holds the step resolution as a constraint (a scenario whose
+        ``[simulation] step_check`` is ``"error"``), so the box is not shrunk to the step but reaches
+        :data:`~armtune.tuning.default_box.BOX_MARGIN` times beyond the largest gains meeting the
+        requirements and resolved by the step.
+        """
         if requirements is None or not self.defaulted:
             return self
+        step_constraint = step_constraint and scenario.options.step_check == "error"
         from armtune.tuning.default_box import requirement_box
 
         loop = scenario
         if self.velocity_filter is not None:  # the box of the fastest filter the search may pick
             fast = self.sensing(self.bounds(scenario.nominal.n)[1], scenario.options.sensing)
             loop = scenario.with_options(sensing=fast[0])  # type: ignore[index]
-        kp, kd, joints = requirement_box(loop, self.template, requirements, plants=plants, joints=True)
+        kp, kd, joints = requirement_box(
+            loop, self.template, requirements, plants=plants, joints=True, resolve=not step_constraint
+        )
         upper = None
         if self.per_joint and self.defaulted == ("kp", "kd"):
             upper = (tuple(map(float, joints[0])), tuple(map(float, joints[1])))
@@ -234,6 +260,9 @@ class GainSpace:
 
         n = scenario.nominal.n
         corner = out.bounds(n)[1]
+        if step_constraint:  # the loop modes are the tuner's constraint: check the others alone
+            corner = corner.copy()
+            corner[: out.gain_count(n)] = 0.0
         report = estimate(
             scenario.plants,
             scenario.nominal,
@@ -254,6 +283,20 @@ class GainSpace:
     def _cells(self) -> list[tuple[int, int]]:
         rules = self._rules()
         return SchedulerRules.symmetric_cells(rules.sets.m) if self.tune_rules and rules is not None else []
+
+    def fastest(self, n: int) -> list[Controller]:
+        """The controllers of the two corners of the box that bound its fastest closed loops: every
+        variable at its upper bound, and the same with the Kp's at their lower bounds (an overdamped
+        loop is fastest at its smallest stiffness)."""
+        lo, hi = self.bounds(n)
+        k = n if self.per_joint else 1
+        soft = hi.copy()
+        soft[:k] = lo[:k]
+        return [self.decode(hi, n), self.decode(soft, n)]
+
+    def gain_count(self, n: int) -> int:
+        """How many of the leading variables are gains (Kp's then Kd's): 2 or ``2 n``."""
+        return 2 * n if self.per_joint else 2
 
     def dim(self, n: int) -> int:
         """Search dimension for an ``n``-joint arm."""
@@ -502,6 +545,16 @@ class TuningProblem(Problem):
         Margins every joint loop must meet (:mod:`armtune.analysis.requirements`), on the scenario's
         plant or on every robust draw's: the problem's constraints (``mode="constraint"``), or a
         penalty on the cost. None: no requirements.
+
+    Notes
+    -----
+    With requirements, on a scenario whose ``[simulation] step_check`` is ``"error"`` and a box
+    whose gains reach past what the step resolves, the step resolution is one more constraint
+    (:data:`~armtune.analysis.requirements.STEP`,
+    :meth:`~armtune.analysis.requirements.LoopRequirements.step_violations`): a candidate beyond it
+    is not simulated (the simulator would refuse it); its cost is :data:`UNSIMULATED` in
+    ``"constraint"`` mode, finite so that the feasibility rules rank it by its violation, and +inf
+    in ``"penalty"`` mode.
     """
 
     def __init__(
@@ -517,10 +570,27 @@ class TuningProblem(Problem):
         n = scenario.nominal.n
         lo, hi = space.bounds(n)
         hard = requirements is not None and requirements.mode == "constraint"
+        robust_draws = RobustScenario(scenario, robust) if isinstance(robust, Robustness) else robust
+        checks = None
+        if requirements is not None:
+            plants = None if robust_draws is None else robust_draws.plants
+            loops = None if robust_draws is None else robust_draws.loops
+            checks = LoopRequirements(requirements, scenario, space.template, plants, loops)
+        #: Whether the step resolution is a constraint (the box reaches past what the step resolves).
+        self.step_limited = (
+            checks is not None
+            and scenario.options.step_check == "error"
+            and bool(np.any(checks.step_violations(space.fastest(n)) > 0.0))
+        )
+        names: tuple[str, ...] = ()
+        if requirements is not None:
+            names = requirements.names + ((STEP,) if self.step_limited else ())
+        #: The constraints' names, in the order of their columns.
+        self.constraint_names = names
         super().__init__(
             lo,
             hi,
-            n_constraints=len(requirements.names) if hard and requirements is not None else 0,
+            n_constraints=len(names) if hard else 0,
             name="closed-loop tuning",
             variable_names=space.names(n),
         )
@@ -533,7 +603,7 @@ class TuningProblem(Problem):
         self.failures = 0
         self.reuse = bool(reuse)
         self._replayable = frozenset(self.log.costs)
-        self.robust = RobustScenario(scenario, robust) if isinstance(robust, Robustness) else robust
+        self.robust = robust_draws
         self.requirements = requirements
         #: Encoder noise variance per joint [rad^2] the tuned velocity filter is priced on (None without one).
         self.encoder_variance: np.ndarray | None = None
@@ -541,12 +611,10 @@ class TuningProblem(Problem):
             space.sensing(lo, scenario.options.sensing)  # refuses a loop without the differenced velocity
             dist = scenario.disturbance if self.robust is None else self.robust.disturbance
             self.encoder_variance = encoder_noise_variance(dist, n)
-        self.checks: LoopRequirements | None = None
-        if requirements is not None:
-            plants = None if self.robust is None else self.robust.plants
-            loops = None if self.robust is None else self.robust.loops
-            self.checks = LoopRequirements(requirements, scenario, space.template, plants, loops)
+        self.checks: LoopRequirements | None = checks
         self.requirement_time = 0.0
+        #: Candidates not simulated because the step does not resolve them.
+        self.unsimulated = 0
 
     def controllers(self, X: np.ndarray) -> list[Controller]:
         """The controllers of the rows of ``X`` (n, dim)."""
@@ -569,32 +637,45 @@ class TuningProblem(Problem):
         known = self.log.costs if self.reuse else self._replayable
         todo = [i for i, k in enumerate(keys) if k not in known]
         if todo:
-            t0 = time.perf_counter()
             ctrls = self.controllers(X[todo])
             sensing = self.space.sensing(X[todo], self.scenario.options.sensing)
-            if self.robust is None:
-                costs = self.cost(self.scenario.simulate(ctrls, sensing=sensing))
-                simulated = len(todo)
-            else:
-                draws = self.robust.draw_values(ctrls, self.cost, sensing)
-                costs = self.robust.robustness.reduce(draws)
-                simulated = draws.size
-            if sensing is not None:
-                costs = costs + self.noise(X[todo])
-            self.simulation_time += time.perf_counter() - t0
-            self.simulations += simulated
+            G = None
             if self.checks is not None:
                 t1 = time.perf_counter()
                 filters = (
                     None if sensing is None else [(s.velocity_cutoff, s.velocity_order) for s in sensing]
                 )
                 G = self.checks.violations(ctrls, filters)
+                if self.step_limited:
+                    G = np.concatenate([G, self.checks.step_violations(ctrls)], axis=1)
                 self.requirement_time += time.perf_counter() - t1
+            run = np.ones(len(todo), dtype=bool) if G is None or not self.step_limited else G[:, -1] <= 0.0
+            costs = np.full(len(todo), UNSIMULATED if self.n_constraints else np.inf)
+            simulated = 0
+            if run.any():
+                t0 = time.perf_counter()
+                idx = np.flatnonzero(run)
+                sub = [ctrls[i] for i in idx]
+                sub_sensing = None if sensing is None else [sensing[i] for i in idx]
+                if self.robust is None:
+                    values = self.cost(self.scenario.simulate(sub, sensing=sub_sensing))
+                    simulated = len(sub)
+                else:
+                    draws = self.robust.draw_values(sub, self.cost, sub_sensing)
+                    values = self.robust.robustness.reduce(draws)
+                    simulated = draws.size
+                if sensing is not None:
+                    values = values + self.noise(X[todo][idx])
+                costs[idx] = values
+                self.simulation_time += time.perf_counter() - t0
+            self.simulations += simulated
+            self.unsimulated += int(np.sum(~run))
+            if G is not None:
                 if self.n_constraints == 0:
-                    costs = costs + self.checks.requirements.penalty(G)
+                    costs = costs + self.checks.requirements.penalty(G)  # type: ignore[union-attr]
                 for i, g in zip(todo, G, strict=True):
                     self.log.constraints[keys[i]] = [float(v) for v in g]
-            failed = int(np.sum(~np.isfinite(costs)))
+            failed = int(np.sum(~np.isfinite(costs[run])))
             self.failures += failed
             self.log.simulations += simulated
             self.log.failures += failed
@@ -614,7 +695,8 @@ class TuningResult:
     Attributes
     ----------
     x : ndarray, shape (dim,)
-        Best search vector.
+        Best search vector (the optimiser's, unless that one lies beyond what the step resolves and
+        was not simulated: then the best one simulated, by the same feasibility rules).
     controller : Controller
         The best controller.
     cost : float
@@ -646,6 +728,18 @@ class TuningResult:
     sensing : Sensing or None
         With a tuned velocity filter: the scenario's sensing with the best candidate's cutoff and
         the design's order (None otherwise).
+    constraint_names : tuple of str
+        The columns of ``violations``: ``requirements.names``, and
+        :data:`~armtune.analysis.requirements.STEP` where the step resolution was a constraint.
+    active : tuple of str
+        One line per requirement the best candidate meets within
+        :data:`~armtune.analysis.requirements.ACTIVE_TOL` of its bound (the one that stops the gains
+        from going higher), naming the joints.
+    at_bounds : tuple of str
+        One line per tuned gain (or filter cutoff) within :data:`BOUND_TOL` of the range from a bound
+        of the box, naming the variable and the bound (also issued as a :class:`BoundWarning`).
+    unsimulated : int
+        Candidates of this process not simulated because the step does not resolve them.
     """
 
     x: np.ndarray
@@ -663,6 +757,10 @@ class TuningResult:
     violations: np.ndarray = field(default_factory=lambda: np.zeros(0))
     requirement_time: float = 0.0
     sensing: Sensing | None = None
+    constraint_names: tuple[str, ...] = ()
+    active: tuple[str, ...] = ()
+    at_bounds: tuple[str, ...] = ()
+    unsimulated: int = 0
 
     @property
     def feasible(self) -> bool:
@@ -690,7 +788,10 @@ class TuningResult:
         if self.requirements is not None:
             out["requirements"] = self.requirements.identity()
             out["feasible"] = self.feasible
-            out["violations"] = dict(zip(self.requirements.names, map(float, self.violations), strict=True))
+            names = self.constraint_names or self.requirements.names
+            out["violations"] = dict(zip(names, map(float, self.violations), strict=True))
+            if STEP in names:
+                out["unsimulated"] = self.unsimulated
         if self.sensing is not None:
             out["sensing"] = self.sensing.to_dict()
         return out
@@ -730,7 +831,12 @@ def tune(
     scenario : Scenario
     space : GainSpace
         With requirements, a bound it was not given is derived from the scenario
-        (:meth:`GainSpace.for_requirements`: 1.5 times the largest gain meeting them).
+        (:meth:`GainSpace.for_requirements`: 1.5 times the largest gain meeting them and resolved by
+        the step). Where the box reaches past what the step resolves, the step resolution is a
+        constraint of the tuning (:class:`TuningProblem`'s Notes), so that the optimum lies inside
+        the box and :attr:`TuningResult.active` names the step when it is what limits the gains.
+        A tuned gain within :data:`BOUND_TOL` of its range from a bound issues a
+        :class:`BoundWarning` (and is listed in :attr:`TuningResult.at_bounds`).
     rng : numpy.random.Generator
         Drives the optimiser (required).
     algorithm : str
@@ -781,32 +887,46 @@ def tune(
         "params": repr(sorted(params.items())),
     }
     draws = None if robust is None else RobustScenario(scenario, robust)
-    space = space.for_requirements(scenario, requirements, None if draws is None else draws.plants)
+    space = space.for_requirements(
+        scenario, requirements, None if draws is None else draws.plants, step_constraint=True
+    )
     meta = (
         checkpoint_meta(scenario, space, cost or Cost(), optimizer, draws, requirements)
         if path is not None
         else {}
     )
     n = scenario.nominal.n
-    # the box's upper corner is the fastest candidate: a step too coarse for it stops here, not mid-run;
-    # an unstable candidate is not a step problem, its simulation prices it
-    corner = space.bounds(n)[1]
-    fastest = space.sensing(corner, scenario.options.sensing)
-    (scenario if fastest is None else scenario.with_options(sensing=fastest[0])).check_step(
-        [space.decode(corner, n)]
-    )
     log = EvaluationLog(path, meta)
     if resume:
         log.load()
     problem = TuningProblem(scenario, space, cost, log, reuse=reuse, robust=draws, requirements=requirements)
+    # the box's upper corner is the fastest candidate: a step too coarse for it stops here, not mid-run
+    # (where the step is a constraint, its lower corner: the friction, lag and filter modes); an
+    # unstable candidate is not a step problem, its simulation prices it
+    lo, corner = space.bounds(n)
+    if problem.step_limited:
+        corner = np.r_[lo[: space.gain_count(n)], corner[space.gain_count(n) :]]
+    fastest = space.sensing(corner, scenario.options.sensing)
+    (scenario if fastest is None else scenario.with_options(sensing=fastest[0])).check_step(
+        [space.decode(corner, n)]
+    )
     t0 = time.perf_counter()
     budget = {"max_evals": max_evals} if max_evals is not None else {"max_iters": iterations}
     result = minimize(problem, algorithm, rng=rng, callback=callback, pop_size=population, **budget, **params)
     wall = time.perf_counter() - t0
+    x_best, f_best = np.asarray(result.x, dtype=float), float(result.f)
+    if f_best >= UNSIMULATED:  # the least violation lies beyond the step: the best one simulated
+        x_best, f_best = _best_simulated(log, result.n_evals)
+    at_bounds = bound_report(space, x_best, n)
+    for line in at_bounds:
+        warnings.warn(line, BoundWarning, stacklevel=2)
+    active: tuple[str, ...] = ()
+    if problem.checks is not None:
+        active = problem.checks.active(space.decode(x_best, n), step=problem.step_limited)
     return TuningResult(
-        x=np.asarray(result.x, dtype=float),
-        controller=space.decode(result.x, n),
-        cost=float(result.f),
+        x=x_best,
+        controller=space.decode(x_best, n),
+        cost=f_best,
         optimizer=result,
         simulations=log.simulations,
         simulation_time=problem.simulation_time,
@@ -816,13 +936,57 @@ def tune(
         simulations_here=problem.simulations,
         robustness=robust,
         requirements=requirements,
-        violations=np.asarray(result.g, dtype=float)
-        if problem.n_constraints
-        else (
-            np.asarray(log.constraints[EvaluationLog.key(result.x)], dtype=float)
-            if requirements is not None
-            else np.zeros(0)
-        ),
+        violations=np.asarray(log.constraints[EvaluationLog.key(x_best)], dtype=float)
+        if requirements is not None
+        else np.zeros(0),
         requirement_time=problem.requirement_time,
         sensing=(space.sensing(result.x, scenario.options.sensing) or [None])[0],
+        constraint_names=problem.constraint_names,
+        active=active,
+        at_bounds=at_bounds,
+        unsimulated=problem.unsimulated,
     )
+
+
+def _best_simulated(log: EvaluationLog, evaluations: int) -> tuple[np.ndarray, float]:
+    """The best candidate of ``log`` that was simulated, by the feasibility rules (smallest total
+    violation, then cost), and its cost."""
+    simulated = [(k, c) for k, c in log.costs.items() if c < UNSIMULATED]
+    if not simulated:
+        raise OptimizationError(
+            f"none of the {evaluations} candidates evaluated is resolved by the simulation step: "
+            "give more evaluations, a smaller dt, or kp_bounds and kd_bounds within the step's reach"
+        )
+    key, cost = min(simulated, key=lambda kc: (float(np.maximum(log.constraints[kc[0]], 0.0).sum()), kc[1]))
+    return np.frombuffer(bytes.fromhex(key), dtype=np.float64).copy(), float(cost)
+
+
+def bound_report(space: GainSpace, x: np.ndarray, n: int, tol: float = BOUND_TOL) -> tuple[str, ...]:
+    """One line per gain (and filter cutoff) of ``x`` (dim,) within ``tol`` of its range from a bound.
+
+    Parameters
+    ----------
+    space : GainSpace
+        Gives the box (each joint's own upper bounds of a per-joint search) and the variable names.
+    x : ndarray, shape (dim,)
+    n : int
+        Joints.
+    tol : float
+        Fraction of each variable's range [-].
+    """
+    lo, hi = space.bounds(n)
+    names = space.names(n)
+    k = space.gain_count(n)
+    index = list(range(k)) + ([len(x) - 1] if space.velocity_filter is not None else [])
+    out = []
+    for i in index:
+        span = hi[i] - lo[i]
+        if span <= 0.0:
+            continue
+        for side, bound in (("lower", lo[i]), ("upper", hi[i])):
+            if abs(x[i] - bound) <= tol * span:
+                out.append(
+                    f"{names[i]} = {x[i]:.6g} is within {tol:.0%} of its range from its {side} bound "
+                    f"{bound:.6g}: widen the box or read the gain as limited by it"
+                )
+    return tuple(out)
