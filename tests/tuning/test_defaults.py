@@ -58,7 +58,7 @@ def test_default_per_joint_tuning_is_interior_and_meets_the_margins(arm):
     space = GainSpace(ComputedTorquePD(), per_joint=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error", BoundWarning)
-        res = tune(sc, space, rng=np.random.default_rng(1), population=30, iterations=20)
+        res = tune(sc, space, rng=np.random.default_rng(1))  # the defaults: population 30, 10 iterations
     assert res.feasible and res.at_bounds == ()
     # the step bounds the box's gains: it is a constraint, candidates beyond it were not simulated
     assert res.constraint_names[-1] == STEP and res.unsimulated > 0

@@ -258,7 +258,8 @@ class LoopRequirements:
         return np.where(over > 0.0, over, s.max(axis=1))[:, None]
 
     def active(self, controller: Controller, step: bool = False, tol: float = ACTIVE_TOL) -> tuple[str, ...]:
-        """One line per requirement a controller meets within ``tol`` of its bound, naming the joints.
+        """One line per requirement a controller meets within ``tol`` of its bound (it limits the
+        gains) or does not meet, naming the joints.
 
         Parameters
         ----------
@@ -287,13 +288,22 @@ class LoopRequirements:
         if rq.ms_max is not None:
             rows.append(("sensitivity peak Ms", worst(m.sensitivity_peak, True), rq.ms_max, "", True))
         out = []
+        stable = np.all(np.asarray(m.stable), axis=axes)
+        if not stable.all():
+            out.append(
+                f"unstable closed loop: joint(s) {', '.join(str(j + 1) for j in np.flatnonzero(~stable))}"
+            )
         for name, value, bound, unit, upper in rows:
+            if bound <= 0:
+                continue
+            short = value > bound if upper else value < bound
             near = value >= bound * (1.0 - tol) if upper else value <= bound * (1.0 + tol)
-            joints = np.flatnonzero(near & np.all(np.asarray(m.stable), axis=axes))
-            if len(joints) and bound > 0:
-                at = ", ".join(f"joint {j + 1} {value[j]:.3g}" for j in joints)
-                sign = "<=" if upper else ">="
-                out.append(f"{name} limits the gains ({at} {unit}; required {sign} {bound:g} {unit})")
+            sign = "<=" if upper else ">="
+            for what, pick in (("is not met", short), ("limits the gains", near & ~short)):
+                joints = np.flatnonzero(pick & stable)
+                if len(joints):
+                    at = ", ".join(f"joint {j + 1} {value[j]:.3g}" for j in joints)
+                    out.append(f"{name} {what} ({at} {unit}; required {sign} {bound:g} {unit})")
         if step:
             modes = self.step_modes([controller])[0]
             joints = np.flatnonzero(modes >= LOOP_LIMIT * (1.0 - tol))

@@ -734,7 +734,7 @@ class TuningResult:
     active : tuple of str
         One line per requirement the best candidate meets within
         :data:`~armtune.analysis.requirements.ACTIVE_TOL` of its bound (the one that stops the gains
-        from going higher), naming the joints.
+        from going higher) or does not meet, naming the joints.
     at_bounds : tuple of str
         One line per tuned gain (or filter cutoff) within :data:`BOUND_TOL` of the range from a bound
         of the box, naming the variable and the bound (also issued as a :class:`BoundWarning`).
