@@ -84,17 +84,53 @@ def test_bad_tuning_sections_fail_in_one_line(tmp_path, tuning, message):
     assert message in text and str(path) in text and "\n" not in text
 
 
-def test_a_table4_v3_file_tunes_its_arm_and_names_the_sections_it_does_not_use(tmp_path):
-    """Any experiment file's scenario sections tune the arm: a table4-v3 file's own [requirements] and
-    [robust] are named as not used (the tuning's requirements are the [tuning] section's)."""
+def test_a_table4_v3_file_tunes_its_arm_with_its_requirements_and_names_what_it_does_not_use(tmp_path):
+    """Any experiment file's scenario sections tune the arm: a table4-v3 file's [requirements] are the
+    tuner's requirements (and gains.json's), its [robust] is named as not used."""
     extra = "[requirements]\nphase_margin_min = 50.0\n\n[robust]\ndraws = 2\n\n"
     path = vendor_file(tmp_path, "ur5", "population = 4\nbudget = 8\n", extra=extra)
     path.write_text(path.read_text().replace('experiment = "table4-v2"', 'experiment = "table4-v3"'))
     out = tmp_path / "out"
     res = tune_file(path, out, figures=False)
-    assert set(res.ignored) == {"experiment", "optimizer", "requirements", "robust"}
+    assert set(res.ignored) == {"experiment", "optimizer", "robust"}
+    assert res.tuning.requirements.phase_margin_min == 50.0
     gains = json.loads((out / "gains.json").read_text(), parse_constant=_no_constants)
-    assert gains["requirements"]["phase_margin_min_deg"] == 45.0
+    req = gains["requirements"]
+    assert req["phase_margin_min_deg"] == 50.0 and req["tuner"]["phase_margin_min"] == 50.0
+    assert req["met"] == all(r["phase_margin_deg"] >= 50.0 and r["meets"] for r in gains["margins"])
     assert list(gains["gains"]) == list(res.scenario.nominal.joint_names)
     md = (out / "tune.md").read_text()
-    assert "paper" not in md.lower() and "requirements, robust" in md
+    assert "paper" not in md.lower() and "robust" in md
+
+
+def test_requirements_off_is_recorded(tmp_path):
+    path = vendor_file(
+        tmp_path, "ur5", "population = 4\nbudget = 8\n", extra="[requirements]\nenabled = false\n\n"
+    )
+    res = tune_file(path, tmp_path / "out", figures=False)
+    assert res.tuning.requirements is None
+    req = json.loads((tmp_path / "out" / "gains.json").read_text(), parse_constant=_no_constants)[
+        "requirements"
+    ]
+    assert req["enforced_by_tuner"] is False and req["phase_margin_min_deg"] == 45.0
+
+
+def test_a_fuzzy_pds_margins_are_the_worst_over_its_scheduler(tmp_path):
+    """The margins table of a fuzzy-PD is the worst over the factors its scheduler reaches: never
+    better than the loop at its base gains (python-control's margins of that loop, independently)."""
+    from armtune.analysis.stability import CASES, LoopParameters, analyse_loop, linearise
+
+    path = vendor_file(tmp_path, "panda", 'controller = "fuzzy-pd"\npopulation = 4\nbudget = 8\nseed = 3\n')
+    res = tune_file(path, tmp_path / "out", figures=False)
+    sc, ctrl = res.scenario, res.tuning.controller
+    lin = linearise(sc.plants[0], sc.reference, ctrl, nominal=sc.nominal)
+    loop = LoopParameters.from_sensing(sc.options.sensing, sc.dt)
+    kp, kd = ctrl.gains(lin.n)
+    rows = {(r["joint"], r["case"]): r for r in res.gains["margins"]}
+    lower = 0
+    for j, name in enumerate(lin.joint_names):
+        for c, case in enumerate(CASES):
+            base = analyse_loop(float(kp[j]), float(kd[j]), lin.joint(j, c), loop, lin.law).phase_margin
+            assert rows[name, case]["phase_margin_deg"] <= base + 1e-3
+            lower += rows[name, case]["phase_margin_deg"] < base - 1e-3
+    assert lower > 0  # the scheduler's corners are worse than its base gains somewhere

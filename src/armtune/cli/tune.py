@@ -227,14 +227,17 @@ def tune(
             scenario, space, objectives, rob, population, budget, seed, folder, resume, out, requirements
         )
         return
+    from armtune.tuning.problem import UNSIMULATED
+
     with _progress_bar() as bar:
         task = bar.add_task(f"tuning {controller} with {optimizer}", total=budget)
 
         def progress(info: Any) -> None:
+            best = f"{info.f:.6g}" if info.f < UNSIMULATED else "none simulated yet"
             bar.update(
                 task,
                 completed=min(info.n_evals, budget),
-                description=f"tuning {controller} with {optimizer}: best {cost} {info.f:.6g}",
+                description=f"tuning {controller} with {optimizer}: best {cost} {best}",
             )
 
         try:
@@ -319,12 +322,14 @@ def _print_limits(active: Any, at_bounds: Any, required: bool = True) -> None:
 def _tune_file(file: str, out: str, resume: bool) -> None:
     """``armtune tune FILE``: :func:`armtune.results.tunefile.tune_file`, then its gains and files."""
     from armtune.results.tunefile import tune_file
+    from armtune.tuning.problem import UNSIMULATED
 
     with _progress_bar() as bar:
         task = bar.add_task(f"tuning {file}", total=None)
 
         def progress(info: Any) -> None:
-            bar.update(task, completed=info.n_evals, description=f"tuning {file}: best {info.f:.6g}")
+            best = f"{info.f:.6g}" if info.f < UNSIMULATED else "none simulated yet"
+            bar.update(task, completed=info.n_evals, description=f"tuning {file}: best {best}")
 
         try:
             res = tune_file(file, out, resume=resume, callback=progress)
@@ -360,6 +365,13 @@ def _tune_file(file: str, out: str, resume: bool) -> None:
         )
     console.print(table)
     req = g["requirements"]
+    if not req["enforced_by_tuner"]:
+        console.print(
+            f"requirements: off ([requirements] enabled = false in {file}): the gains are tuned on the "
+            "cost alone and only checked below",
+            highlight=False,
+            soft_wrap=True,
+        )
     met = "met" if req["met"] else "NOT met on every joint and case"
     console.print(
         f"margins >= {req['phase_margin_min_deg']:g} deg, {req['gain_margin_min_db']:g} dB: {met}",

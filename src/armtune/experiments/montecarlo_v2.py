@@ -44,7 +44,6 @@ from pydantic import Field, field_validator
 
 from armtune._io import atomic_write_json, atomic_write_text, fmt
 from armtune.analysis.draw_margins import draw_margins
-from armtune.analysis.requirements import Requirements
 from armtune.analysis.risk import STATISTICS, binomial_interval, bootstrap_statistics, wilson_interval
 from armtune.analysis.stability import LoopParameters
 from armtune.campaign import Executor, ExecutorSpec, Seed, Task, resolve_executor
@@ -78,6 +77,7 @@ from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
 from armtune.tuning.robust import Robustness
+from armtune.tuning.sections import RequirementsSection
 
 EXPERIMENT_ID = "montecarlo-v2"
 DEPLOYABLE = " (deployable)"
@@ -98,16 +98,6 @@ PAIRS = (
     (f"DBO-fuzzy-PD{DEPLOYABLE}", "DBO-fuzzy-PD"),
 )
 _FIELDS = ("IAE", "ok", "PM", "GM_dB", "stable", "within")
-
-
-class RequirementsSection(Section):
-    """The margins the deployable rows are tuned to, and every row is checked against on each draw."""
-
-    phase_margin_min: float = Field(45.0, ge=0, lt=180, description="smallest phase margin [deg]")
-    gain_margin_min: float = Field(6.0, ge=0, allow_inf_nan=False, description="smallest |gain margin| [dB]")
-
-    def build(self) -> Requirements:
-        return Requirements(phase_margin_min=self.phase_margin_min, gain_margin_min=self.gain_margin_min)
 
 
 Range = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]] | None

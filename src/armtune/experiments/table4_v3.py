@@ -72,6 +72,7 @@ from armtune.tuning.default_box import requirement_box
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
 from armtune.tuning.robust import Robustness, RobustScenario
+from armtune.tuning.sections import RequirementsSection
 from armtune.tuning.velocity_filter import DEFAULT_NOISE_WEIGHT, FilterDesign
 
 EXPERIMENT_ID = "table4-v3"
@@ -117,21 +118,6 @@ class OptimizerV3Section(OptimizerV2Section):
     kd_bounds: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(
         [0.0, 250.0], description="search interval of Kd of the unconstrained rows [1/s]"
     )
-
-
-class RequirementsSection(Section):
-    """The margins every joint loop of a deployable row meets (hard constraints)."""
-
-    phase_margin_min: Annotated[float, Field(ge=0, lt=180, allow_inf_nan=False)] = Field(
-        45.0, description="smallest phase margin of every joint loop [deg]"
-    )
-    gain_margin_min: NonNegativeFloat = Field(
-        6.0, description="smallest gain margin of every joint loop [dB]"
-    )
-
-    def build(self) -> Requirements:
-        """The :class:`~armtune.analysis.requirements.Requirements` of this section (hard constraints)."""
-        return Requirements(self.phase_margin_min, self.gain_margin_min)
 
 
 class RobustSection(Section):

@@ -48,7 +48,7 @@ from armtune.sections import (
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning import Cost, GainSpace, TuningResult, tune
 from armtune.tuning.problem import BoundWarning
-from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric
+from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric, RequirementsSection
 
 #: The controllers a tuning section may name.
 CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")
@@ -129,10 +129,21 @@ class TuningSection(Section):
         )
 
 
+class TuneRequirementsSection(RequirementsSection):
+    """The margins the tuned loop must meet; ``enabled = false`` tunes the cost alone (printed)."""
+
+    enabled: bool = Field(True, description="require the margins (false: tune the cost alone)")
+
+    def requirements(self) -> Any:
+        """The :class:`~armtune.analysis.requirements.Requirements`, or None when disabled."""
+        return self.build() if self.enabled else None
+
+
 class TuneFileConfig(ScenarioConfig):
-    """The sections ``armtune tune FILE`` reads: the scenario's and ``[tuning]``."""
+    """The sections ``armtune tune FILE`` reads: the scenario's, ``[tuning]`` and ``[requirements]``."""
 
     tuning: TuningSection = Field(default_factory=TuningSection)
+    requirements: TuneRequirementsSection = Field(default_factory=TuneRequirementsSection)
 
 
 @dataclass(frozen=True)
@@ -174,7 +185,7 @@ def read_tune_file(path: str | Path) -> tuple[TuneFileConfig, tuple[str, ...]]:
 
     p = Path(path)
     data = _read_toml(p, str(path))
-    keep = (*SCENARIO_SECTIONS, "tuning")
+    keep = (*SCENARIO_SECTIONS, "tuning", "requirements")
     used = {k: v for k, v in data.items() if k in keep}
     ignored = tuple(k for k in data if k not in keep)
     return validate(TuneFileConfig, used, str(path), p.parent.resolve()), ignored
@@ -207,46 +218,59 @@ def config_toml(cfg: TuneFileConfig) -> str:
     )
 
 
-def margins_rows(scenario: Scenario, controller: Controller) -> list[dict[str, Any]]:
-    """Each joint's linearised loop at each inertia case of the path: margins and whether they meet
-    :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB` (a fuzzy-PD at its base gains).
+def margins_rows(
+    scenario: Scenario, controller: Controller, requirements: Any = None
+) -> list[dict[str, Any]]:
+    """Each joint's linearised loop at each inertia case of the path: margins (the worst over a
+    fuzzy-PD's scheduler corners) and whether they meet ``requirements`` (default: the usual targets,
+    :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB`).
 
-    The margins are the tuner's own (:func:`armtune.analysis.margins.margins_of`, exact up to the
-    Nyquist frequency, where a loop without delay or filter has its phase crossover); the gain
+    The margins are the tuner's own (:class:`armtune.analysis.requirements.LoopRequirements`, exact up
+    to the Nyquist frequency, where a loop without delay or filter has its phase crossover); the gain
     margin in dB on its magnitude, as the requirements read it."""
-    from armtune.analysis.margins import margins_of
-    from armtune.analysis.stability import CASES, LoopParameters, linearise
+    from armtune.analysis.requirements import LoopRequirements, Requirements
+    from armtune.analysis.stability import CASES
 
-    loop = LoopParameters.from_sensing(scenario.options.sensing, scenario.dt)
-    lin = linearise(scenario.plants[0], scenario.reference, controller, nominal=scenario.nominal)
-    m = margins_of(lin, loop)
-    with np.errstate(divide="ignore"):
-        gm_db = np.abs(20.0 * np.log10(np.asarray(m.gain_margin, dtype=float)))
+    rq = requirements if requirements is not None else Requirements(PHASE_MARGIN_MIN, GAIN_MARGIN_MIN_DB)
+    checks = LoopRequirements(rq, scenario, controller)
+    m = checks.margins([controller])
+    lin = checks.linearisations[0]
+    pm = np.min(m.phase_margin[0], axis=(0, 1))
+    gm = np.min(np.abs(np.asarray(m.gain_margin_db, dtype=float)[0]), axis=(0, 1))
+    stable = np.all(m.stable[0], axis=(0, 1))
+    ms = None if m.sensitivity_peak is None else np.max(m.sensitivity_peak[0], axis=(0, 1))
+    disk = None if m.disk_margin is None else np.min(m.disk_margin[0], axis=(0, 1))
     rows = []
     for j, name in enumerate(lin.joint_names):
         for c, case in enumerate(CASES):
-            pm, gm, stable = float(m.phase_margin[j, c]), float(gm_db[j, c]), bool(m.stable[j, c])
-            rows.append(
-                {
-                    "joint": name,
-                    "case": case,
-                    "inertia_kg_m2": float(lin.joint(j, c).inertia),
-                    "stable": stable,
-                    "phase_margin_deg": pm,
-                    "gain_margin_db": gm,
-                    "meets": bool(stable and pm >= PHASE_MARGIN_MIN and gm >= GAIN_MARGIN_MIN_DB),
-                }
-            )
+            meets = bool(stable[j, c] and pm[j, c] >= rq.phase_margin_min and gm[j, c] >= rq.gain_margin_min)
+            row = {
+                "joint": name,
+                "case": case,
+                "inertia_kg_m2": float(lin.joint(j, c).inertia),
+                "stable": bool(stable[j, c]),
+                "phase_margin_deg": float(pm[j, c]),
+                "gain_margin_db": float(gm[j, c]),
+            }
+            if ms is not None:
+                row["sensitivity_peak"] = float(ms[j, c])
+                meets = meets and bool(ms[j, c] <= rq.ms_max)
+            if disk is not None:
+                row["disk_margin"] = float(disk[j, c])
+                meets = meets and bool(disk[j, c] >= rq.disk_margin_min)
+            row["meets"] = meets
+            rows.append(row)
     return rows
 
 
 def _requirements(res: TuningResult, margins: list[dict[str, Any]]) -> dict[str, Any]:
     """The margin requirements: the ones the tuner enforced when it did (its result records them),
-    and whether the tuned loops meet :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB`."""
+    and whether the tuned loops meet them (without requirements: :data:`PHASE_MARGIN_MIN` and
+    :data:`GAIN_MARGIN_MIN_DB`, the usual targets)."""
     enforced = getattr(res, "requirements", None)
     out: dict[str, Any] = {
-        "phase_margin_min_deg": PHASE_MARGIN_MIN,
-        "gain_margin_min_db": GAIN_MARGIN_MIN_DB,
+        "phase_margin_min_deg": PHASE_MARGIN_MIN if enforced is None else enforced.phase_margin_min,
+        "gain_margin_min_db": GAIN_MARGIN_MIN_DB if enforced is None else enforced.gain_margin_min,
         "enforced_by_tuner": enforced is not None,
         "met": all(r["meets"] for r in margins),
         "active": list(getattr(res, "active", ())),
@@ -378,6 +402,7 @@ def tune_file(
                 resume=resume,
                 callback=callback,
                 seed=tcfg.seed,
+                requirements=cfg.requirements.requirements(),
             )
     except Exception as exc:
         from armtune.errors import SimulationError
@@ -397,7 +422,7 @@ def tune_file(
         }
         for j in range(n)
     ]
-    margins = margins_rows(scenario, res.controller)
+    margins = margins_rows(scenario, res.controller, cfg.requirements.requirements())
     gains = {
         "robot": {"name": robot.name, "source": cfg.robot.name, "joints": list(robot.joint_names), "n": n},
         "controller": controller_record(res.controller, n),

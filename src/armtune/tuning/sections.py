@@ -1,4 +1,5 @@
-"""The tuning sections of a config file: the fixed-gain PD law, the fuzzy scheduler, the tuner and its box.
+"""The tuning sections of a config file: the fixed-gain PD law, the fuzzy scheduler, the tuner and its box,
+and the margin requirements a tuned loop meets.
 
 Declared once here and used by every experiment that runs the Table 4 recipe
 (:mod:`armtune.tuning.recipes`) and by the commands that build a controller from the same fields.
@@ -11,6 +12,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, Field, ValidationInfo, field_validator
 
+from armtune.analysis.requirements import REQUIREMENT_MODES, Requirements
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.sections import (
     Fraction,
@@ -161,3 +163,33 @@ __all__ = [
     "OptimizerSection",
     "check_bounds",
 ]
+
+
+class RequirementsSection(Section):
+    """The margins every joint loop of a tuned controller meets, at the inertia cases along the path,
+    the scheduler's corners and every robust draw (:class:`~armtune.analysis.requirements.Requirements`)."""
+
+    phase_margin_min: Annotated[float, Field(ge=0, lt=180, allow_inf_nan=False)] = Field(
+        45.0, description="smallest phase margin of every joint loop [deg]"
+    )
+    gain_margin_min: NonNegativeFloat = Field(
+        6.0, description="smallest gain margin of every joint loop [dB]"
+    )
+    disk_margin_min: Annotated[float, Field(gt=0, lt=2, allow_inf_nan=False)] | None = Field(
+        None, description="smallest disk margin alpha of every joint loop (none: not required)"
+    )
+    ms_max: Annotated[float, Field(gt=1, allow_inf_nan=False)] | None = Field(
+        None, description="largest sensitivity peak Ms of every joint loop (none: not required)"
+    )
+    mode: str = Field("constraint", description="'constraint' (hard, Deb's rules) or 'penalty' (in the cost)")
+
+    @field_validator("mode")
+    @classmethod
+    def _mode(cls, value: str) -> str:
+        return one_of(value, REQUIREMENT_MODES)
+
+    def build(self) -> Requirements:
+        """The :class:`~armtune.analysis.requirements.Requirements` of this section."""
+        return Requirements(
+            self.phase_margin_min, self.gain_margin_min, self.disk_margin_min, self.ms_max, self.mode
+        )
