@@ -247,7 +247,8 @@ def reproduce(
     budget: str = typer.Option(
         "quick",
         "--budget",
-        help="quick (minutes), standard (a verdict: the tuner comparison with every tuner and 10 seeds) "
+        help="quick (minutes), standard (a verdict: the tuner comparison with every tuner and 10 seeds, "
+        "the ablation, the Monte-Carlo v2; a bare name runs its newest version with a standard budget) "
         "or full (the paper's; the Monte-Carlo and tuner comparison: cluster-sized).",
     ),
     full: bool = typer.Option(False, "--full", help="The same as --budget full."),
