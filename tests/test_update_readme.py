@@ -119,14 +119,16 @@ def test_a_standard_folder_adds_its_tables_and_the_verdict_to_the_readme(update_
     assert update_readme.main([str(quick), "--standard", str(standard), *opts, "--check"]) == 0
 
 
-def _standard(path: Path, key: str, exp_id: str, table: Headline, figures: dict[str, bytes]) -> Path:
+def _standard(
+    path: Path, key: str, exp_id: str, table: Headline, figures: dict[str, bytes], budget: str = "standard"
+) -> Path:
     path.mkdir()
-    summary = Summary(key, exp_id, f"The {key}", "standard", (table,))
-    (path / "summary.json").write_text(json.dumps({"budget": "standard", "experiments": [summary.to_dict()]}))
+    summary = Summary(key, exp_id, f"The {key}", budget, (table,))
+    (path / "summary.json").write_text(json.dumps({"budget": budget, "experiments": [summary.to_dict()]}))
     manifest = {
         "experiment": "reproduce",
         "status": "complete",
-        "budget": "standard",
+        "budget": budget,
         "experiments": [key],
         "finished": "2026-01-02T03:04:05+00:00",
         "armtune_version": "0.1.0",
@@ -159,14 +161,19 @@ def test_several_standard_folders_each_get_a_section_and_their_convergence_figur
         _standard(tmp_path / "t", "tuners-v2", "tuners-v2", verdict, curves),
         _standard(tmp_path / "m", "montecarlo-v2", "montecarlo-v2", mc, {}),
     ]
-    args = [str(quick), *(x for f in std for x in ("--standard", str(f))), *opts]
+    more = _standard(
+        tmp_path / "mq", "montecarlo-v2", "montecarlo-v2", mc, {"convergence_shared.png": b"x"}, "quick"
+    )
+    args = [str(quick), "--quick", str(more), *(x for f in std for x in ("--standard", str(f))), *opts]
     assert update_readme.main([*args, "--check"]) == 1
     assert update_readme.main(args) == 0
     text = page.read_text()
+    assert "### Quick budget: `armtune reproduce montecarlo-v2`\n" in text
+    assert "quick-montecarlo-v2" not in text  # a quick folder's figures stay in it
     for command in ("ablation", "tuners-v2", "montecarlo-v2"):
         assert f"### Standard budget: `armtune reproduce {command} --budget standard`" in text
     assert (
-        text.index("| 2-D | ablated |") < text.index("| 2-D | does not hold |") < text.index("| PD | 0.93 |")
+        text.index("| 2-D | ablated |") < text.index("| 2-D | does not hold |") < text.rindex("| PD | 0.93 |")
     )
     assert (
         "wall time 1100 s (empty kernel cache: includes the one-time kernel compile) (tuners-v2 1090 s)"
