@@ -112,6 +112,10 @@ def render(
     resumed = [k for k in keys if _resumed(folder / k)]
     if resumed:
         per += f"; {', '.join(resumed)} resumed from checkpointed work, which these times leave out"
+    load = manifest.get("load_average_at_start"), manifest.get("load_average")
+    busy = ""
+    if load[0] and load[1]:
+        busy = f"; load average {load[0][0]:.1f} at the start, {load[1][0]:.1f} at the end"
     budget = manifest.get("budget", summary.get("budget", "quick"))
     if command is None:
         command = " ".join(
@@ -125,7 +129,7 @@ def render(
         + (f" at commit `{commit[:10]}`" if commit else "")
         + f", Python {m.get('python')} on {m.get('cpu_count')} CPUs:"
         + f" wall time {manifest['wall_time_s']:.0f} s"
-        + f"{compiled} ({per}).",
+        + f"{compiled} ({per}){busy}.",
         "",
     ]
     for i, exp in enumerate(summary["experiments"]):

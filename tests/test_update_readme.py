@@ -137,6 +137,8 @@ def _standard(
         "kernel_cache": {"empty_at_start": True},
         "wall_time_s": 1100.4,
         "experiment_wall_times_s": {key: 1090.0},
+        "load_average_at_start": [6.08, 4.4, 3.1],
+        "load_average": [12.57, 13.1, 11.4],
     }
     (path / "manifest.json").write_text(json.dumps(manifest))
     (path / key).mkdir()
@@ -179,8 +181,9 @@ def test_several_standard_folders_each_get_a_section_and_their_convergence_figur
         "wall time 1100 s (empty kernel cache: includes the one-time kernel compile) (tuners-v2 1090 s)"
         in text
     )
-    assert "(ablation 1090 s; ablation resumed from checkpointed work, which these times leave out)." in text
+    assert "(ablation 1090 s; ablation resumed from checkpointed work, which these times leave out)" in text
     assert text.count("resumed from") == 1
+    assert "(tuners-v2 1090 s); load average 6.1 at the start, 12.6 at the end." in text
     shown = "results-figures/standard-tuners-v2-convergence_rules.png"
     assert (
         f"![tuners-v2, rules: median best cost and its interquartile band over the simulations]({shown})"

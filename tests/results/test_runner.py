@@ -284,6 +284,8 @@ def test_reproduce_writes_the_top_folder(tmp_path, monkeypatch):
     )
     for key in CONTRACT:
         assert key in m
+    for key in ("load_average_at_start", "load_average"):
+        assert len(m[key]) == 3 and min(m[key]) >= 0.0
     for name in m["experiments"]:
         assert read_manifest(top / name)["status"] == "complete"
     summary = (top / "summary.md").read_text()

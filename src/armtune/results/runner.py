@@ -213,6 +213,15 @@ def _provenance() -> dict[str, Any]:
     }
 
 
+def _load_average() -> list[float] | None:
+    """The 1, 5 and 15 minute load averages (None where the platform has none): how busy the machine
+    was, beside a wall time."""
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except (AttributeError, OSError):
+        return None
+
+
 def _files(folder: Path) -> list[str]:
     return sorted(
         str(p.relative_to(folder))
@@ -733,12 +742,12 @@ def _reproduce(
         "seeds": {k: c.seeds() for k, c in zip(keys, cfgs, strict=True)},
         "started": started,
         **_provenance(),
+        "load_average_at_start": _load_average(),
     }
 
     def manifest(status: str, **extra: Any) -> None:
-        _write_json(
-            top / "manifest.json", base | {"status": status, "wall_time_s": time.perf_counter() - t0} | extra
-        )
+        state = {"status": status, "wall_time_s": time.perf_counter() - t0}
+        _write_json(top / "manifest.json", base | state | {"load_average": _load_average()} | extra)
 
     manifest("running", finished=None)
     outcomes = []
