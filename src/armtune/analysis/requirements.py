@@ -257,7 +257,13 @@ class LoopRequirements:
         over = np.maximum(s, 0.0).sum(axis=1)
         return np.where(over > 0.0, over, s.max(axis=1))[:, None]
 
-    def active(self, controller: Controller, step: bool = False, tol: float = ACTIVE_TOL) -> tuple[str, ...]:
+    def active(
+        self,
+        controller: Controller,
+        step: bool = False,
+        tol: float = ACTIVE_TOL,
+        filters: Sequence[tuple[float, int]] | None = None,
+    ) -> tuple[str, ...]:
         """One line per requirement a controller meets within ``tol`` of its bound (it limits the
         gains) or does not meet, naming the joints.
 
@@ -268,11 +274,14 @@ class LoopRequirements:
             Also the step-resolution constraint (``|lambda| dt`` within ``tol`` of its limit).
         tol : float
             Relative closeness to the bound that counts as active [-].
+        filters : sequence of (float, int), optional
+            The controller's own velocity filter ``[(cutoff [Hz], order)]`` (a tuned filter), as in
+            :meth:`margins`.
         """
         from armtune.analysis.stepcheck import LOOP_LIMIT
 
         rq = self.requirements
-        m = self.margins([controller])
+        m = self.margins([controller], filters)
         axes = (0, 1, 2, 4)
 
         def worst(x: Any, largest: bool = False) -> np.ndarray:

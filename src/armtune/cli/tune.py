@@ -122,6 +122,28 @@ def tune(
     requirements_mode: str = typer.Option(
         "constraint", help="The requirements as hard constraints ('constraint') or a cost 'penalty'."
     ),
+    sensing: str = typer.Option(
+        None,
+        "--sensing",
+        help="'realistic': the realistic loop of table4-v2 (the differenced encoder through a 40 Hz "
+        "second-order velocity filter, 2 samples of delay, a 2 ms actuator lag); default: the scenario "
+        "schema's sensing.",
+        show_default=False,
+    ),
+    filter_cutoff: str = typer.Option(
+        None,
+        "--filter-cutoff",
+        help="Tune the velocity filter's cutoff with the gains, within LOW,HIGH [Hz] (needs a differenced "
+        "velocity estimate: --sensing realistic).",
+        show_default=False,
+    ),
+    noise_weight: float = typer.Option(
+        None,
+        "--noise-weight",
+        help="--filter-cutoff: weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in "
+        "the cost (default 0.01).",
+        show_default=False,
+    ),
 ) -> None:
     """Tune a controller's gains: on FILE's scenario (your arm), or with the options on the paper's circle.
 
@@ -131,7 +153,8 @@ def tune(
     requirement that limits the gains and warns of a gain within 2% of its range from a bound.
     --no-requirements tunes the cost alone. --pareto writes the front (pareto.csv, pareto.json,
     pareto.png); --robust K tunes the mean or CVaR over K draws (the disturbance preset and seed are
-    the scenario's) and writes robust.png/csv.
+    the scenario's) and writes robust.png/csv; --filter-cutoff LOW,HIGH also tunes the velocity
+    filter's cutoff, the noise it passes priced by --noise-weight.
     """
     import warnings
     from pathlib import Path
@@ -141,10 +164,11 @@ def tune(
     from armtune.analysis.requirements import LoopRequirements, Requirements
     from armtune.experiments.schema import validate
     from armtune.plotting.optim import plot_best_cost
+    from armtune.results.tunefile import filter_record
     from armtune.sim.scenario import ScenarioConfig
     from armtune.tuning.problem import DEFAULT_ALGORITHM, BoundWarning, Cost, GainSpace
     from armtune.tuning.problem import tune as run_tune
-    from armtune.tuning.robust import Robustness
+    from armtune.tuning.robust import Robustness, RobustScenario
     from armtune.tuning.sections import ControllerSection, OptimizerSection
     from armtune.uncertainty import parse_range
 
@@ -160,10 +184,12 @@ def tune(
             "--optimizer": optimizer, "--budget": budget, "--population": population, "--cost": cost,
             "--effort-weight": effort_weight, "--rules": rules, "--robot": robot, "--armature": armature,
             "--viscous": viscous, "--coulomb": coulomb, "--disturbance": disturbance, "--seed": seed,
-            "--disturbance-seed": disturbance_seed,
+            "--disturbance-seed": disturbance_seed, "--sensing": sensing, "--filter-cutoff": filter_cutoff,
+            "--noise-weight": noise_weight,
         }  # fmt: skip
         given = [k for k, v in flags.items() if v is not None]
         given += [k for k, v in (("--per-joint", per_joint), ("--tune-rules", tune_rules)) if v]
+        robust_flags = {"--robust", *(f"--{f}" for f in RANGE_FLAGS.values())}
         given += [k for k, v in (("--pareto", pareto), ("--robust", robust)) if v]
         given += [f"--{RANGE_FLAGS[k]}" for k, v in ranges.items() if v is not None]
         given += ["--controller"] if controller != "fuzzy-pd" else []
@@ -177,8 +203,14 @@ def tune(
         if given:
             from armtune.errors import ConfigError
 
+            section = {
+                "--filter-cutoff": "[filter]",
+                "--noise-weight": "[filter]",
+                "--sensing": "[simulation.sensing]",
+            }
+            where = section.get(given[0], "[robust]" if given[0] in robust_flags else "[tuning]")
             raise ConfigError(
-                f"{file}: {given[0]} is set by the file's [tuning] section, not on the command line"
+                f"{file}: {given[0]} is set by the file's {where} section, not on the command line"
             )
         _tune_file(file, out, resume)
         return
@@ -188,6 +220,9 @@ def tune(
         else Requirements(phase_margin_min, gain_margin_min, disk_margin_min, ms_max, requirements_mode)
     )
     scenario = _scenario(robot, armature, viscous, coulomb, disturbance, disturbance_seed)
+    if sensing is not None:
+        scenario = scenario.with_options(sensing=_sensing(sensing))
+    design = _filter_design(filter_cutoff, noise_weight, scenario)
     o = validate(
         OptimizerSection,
         _given(name=optimizer, population=population, seed=seed, cost=cost, effort_weight=effort_weight),
@@ -215,7 +250,7 @@ def tune(
     )
     base = ControllerSection()
     template = _controller(controller, base.kp, base.kd, rules, scenario)
-    space = GainSpace(template, per_joint=per_joint, tune_rules=tune_rules)
+    space = GainSpace(template, per_joint=per_joint, tune_rules=tune_rules, velocity_filter=design)
     folder = Path(out)
     console.print(
         f"requirements: {requirements.describe()}"
@@ -265,35 +300,45 @@ def tune(
             )
             raise typer.Exit(stop_status(exc)) from None
     limits = {"active": list(res.active), "at_bounds": list(res.at_bounds)}
-    atomic_write_json(folder / "tuning.json", res.as_dict() | limits | {"timing": res.timing()})
+    velocity = filter_record(scenario.options.sensing if res.sensing is None else res.sensing, design)
+    record = res.as_dict() | limits | {"velocity_filter": velocity, "timing": res.timing()}
+    atomic_write_json(folder / "tuning.json", record)
     evals, best = res.convergence()
     plot_best_cost(evals, best, folder / "convergence.png", label=optimizer, ylabel=f"best {cost}")
-    scenario.preflight([res.controller])
-    final = scenario.simulate([res.controller], record=True)
+    tuned = scenario if res.sensing is None else scenario.with_options(sensing=res.sensing)
+    draws = None if rob is None else RobustScenario(tuned, rob)
+    tuned.preflight([res.controller])
+    final = tuned.simulate([res.controller], record=True)
     final.plot(folder / "tracking.png")
     table = Table(title=f"tuned {controller} ({optimizer}, {res.optimizer.n_evals} evaluations)")
     table.add_column("parameter")
     table.add_column("value", justify="right")
     for name, value in zip(res.names, res.x, strict=True):
         table.add_row(name, f"{value:.4f}")
+    if res.sensing is not None:
+        table.add_row("velocity filter cutoff \\[Hz]", f"{res.sensing.velocity_cutoff:.4g}")
     table.add_row(f"cost ({cost})", f"{res.cost:.6g}")
     table.add_row("IAE \\[rad s]", f"{final.metric('IAE')[0]:.6g}")
-    checks = LoopRequirements(requirements or Requirements(), scenario, template)
+    checks = LoopRequirements(
+        requirements or Requirements(),
+        tuned,
+        template,
+        None if draws is None else draws.plants,
+        loops=None if draws is None else draws.loops,
+    )
     m = checks.margins([res.controller])
-    table.add_row("smallest phase margin \\[deg]", f"{float(m.phase_margin.min()):.2f}")
+    every = "" if draws is None else f" (over {draws.draws} draws)"
+    table.add_row(f"smallest phase margin{every} \\[deg]", f"{float(m.phase_margin.min()):.2f}")
     table.add_row("smallest |gain margin| \\[dB]", f"{float(abs(m.gain_margin_db).min()):.2f}")
     if requirements is not None:
         table.add_row("meets the requirements", "yes" if res.feasible else "NO")
     table.add_row("wall time \\[s]", f"{res.wall_time:.1f}")
     files = "tuning.json, convergence.png, tracking.png, checkpoint.json"
-    if rob is not None:
+    if draws is not None:
         from armtune._io import atomic_write_text
         from armtune.plotting.robust import plot_draw_costs
-        from armtune.tuning.robust import RobustScenario
 
-        draws = RobustScenario(scenario, rob).draw_values(
-            [res.controller], Cost(cost, effort_weight=effort_weight)
-        )[0]
+        draws = draws.draw_values([res.controller], Cost(cost, effort_weight=effort_weight))[0]
         lines = ["draw,cost", *(f"{k},{float(v)!r}" for k, v in enumerate(draws))]
         atomic_write_text(folder / "robust.csv", "\n".join(lines) + "\n")
         plot_draw_costs({"tuned": draws}, folder / "robust.png", alpha=alpha, ylabel=cost)
@@ -302,6 +347,48 @@ def tune(
     console.print(table)
     _print_limits(res.active, res.at_bounds, requirements is not None)
     console.print(f"results: {folder} ({files})")
+
+
+def _sensing(name: str) -> Any:
+    """The sensing named by ``--sensing``."""
+    from armtune.errors import ConfigError
+
+    if name != "realistic":
+        raise ConfigError(f"--sensing = {name!r}: must be 'realistic' (or left out: the scenario schema's)")
+    from armtune.experiments.table4_v2 import REALISTIC
+
+    return REALISTIC
+
+
+def _filter_design(cutoff: str | None, noise_weight: float | None, scenario: Any) -> Any:
+    """The :class:`~armtune.tuning.velocity_filter.FilterDesign` of ``--filter-cutoff LOW,HIGH`` and
+    ``--noise-weight`` at the scenario's filter order, or None without ``--filter-cutoff``."""
+    from armtune.errors import ConfigError, OptimizationError
+    from armtune.tuning.velocity_filter import DEFAULT_NOISE_WEIGHT, FilterDesign
+
+    if cutoff is None:
+        if noise_weight is not None:
+            raise ConfigError(
+                "--noise-weight is the cost of a tuned filter: give --filter-cutoff LOW,HIGH too"
+            )
+        return None
+    try:
+        low, high = (float(v) for v in cutoff.split(","))
+    except ValueError:
+        raise ConfigError(f"--filter-cutoff = {cutoff!r}: give two numbers LOW,HIGH [Hz]") from None
+    s = scenario.options.sensing
+    if not s.difference:
+        raise ConfigError(
+            f"--filter-cutoff {cutoff}: tuning the velocity filter needs a filtered velocity estimate, and "
+            f"the scenario's velocity is {s.velocity!r}: add --sensing realistic (the differenced encoder)"
+        )
+    weight = DEFAULT_NOISE_WEIGHT if noise_weight is None else noise_weight
+    try:
+        return FilterDesign((low, high), s.velocity_order, weight)
+    except OptimizationError as exc:
+        flag = "--noise-weight" if "noise_weight" in str(exc) else "--filter-cutoff"
+        value = weight if flag == "--noise-weight" else cutoff
+        raise ConfigError(f"{flag} = {value!r}: {str(exc).split(': ', 1)[-1]}") from None
 
 
 def _print_limits(active: Any, at_bounds: Any, required: bool = True) -> None:
@@ -377,6 +464,21 @@ def _tune_file(file: str, out: str, resume: bool) -> None:
         f"margins >= {req['phase_margin_min_deg']:g} deg, {req['gain_margin_min_db']:g} dB: {met}",
         highlight=False,
     )
+    f = g["velocity_filter"]
+    if f["tuned"]:
+        lo, hi = f["cutoff_bounds"]["value"]
+        console.print(
+            f"velocity filter: cutoff {f['cutoff']['value']:.4g} Hz (order {f['order']}), tuned within "
+            f"[{lo:g}, {hi:g}] Hz",
+            highlight=False,
+        )
+    if g["robust"] is not None:
+        console.print(
+            f"robust: {g['robust']['describe']}; the margins above are the worst over the draws "
+            "(each draw's in margins_draws.csv)",
+            highlight=False,
+            soft_wrap=True,
+        )
     _print_limits(req["active"], req["at_bounds"], req["enforced_by_tuner"])
     if res.ignored:
         console.print(f"not used from {file}: {', '.join(res.ignored)}", highlight=False, soft_wrap=True)

@@ -57,7 +57,6 @@ from armtune.experiments.table4_v2 import (
     OptimizerV2Section,
     bound_distance,
 )
-from armtune.sections import NonNegativeFloat, NonNegativeInt, PositiveInt, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import (
     DisturbanceSection,
@@ -71,9 +70,8 @@ from armtune.sim.sensing import Sensing
 from armtune.tuning.default_box import requirement_box
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
-from armtune.tuning.robust import Robustness, RobustScenario
-from armtune.tuning.sections import RequirementsSection
-from armtune.tuning.velocity_filter import DEFAULT_NOISE_WEIGHT, FilterDesign
+from armtune.tuning.robust import RobustScenario
+from armtune.tuning.sections import FilterSection, RequirementsSection, RobustSection
 
 EXPERIMENT_ID = "table4-v3"
 #: The problems every tuned row is solved on: the cost alone, the requirements with the fixed filter,
@@ -120,68 +118,12 @@ class OptimizerV3Section(OptimizerV2Section):
     )
 
 
-class RobustSection(Section):
-    """The draws a deployable row is tuned on: its cost is their mean, its margins hold on each."""
-
-    draws: PositiveInt = Field(4, description="draws K (link masses and disturbance realisations)")
-    mass_spread: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = Field(
-        0.1, description="relative +- spread of every link mass"
-    )
-    seed: NonNegativeInt = Field(0, description="seed of the draws (draw 0's disturbance: the scenario's)")
-    payload_mass: Range | None = Field(None, description="range of a flange point-mass payload [kg]")
-    payload_offset: Range | None = Field(
-        None, description="range of the payload's distance from the flange along its z axis [m]"
-    )
-    delay: list[NonNegativeInt] | None = Field(
-        None, min_length=2, max_length=2, description="range of the control delay [samples]"
-    )
-    actuator_tau: Range | None = Field(None, description="range of the actuator lag's time constant [s]")
-    friction_scale: Range | None = Field(None, description="range of the factor on the plant's friction")
-
-    def build(self, preset: str) -> Robustness:
-        """The :class:`~armtune.tuning.robust.Robustness` of this section with the scenario's preset."""
-
-        def pair(v: Any) -> Any:
-            return None if v is None else tuple(v)
-
-        return Robustness(
-            self.draws,
-            self.mass_spread,
-            preset,
-            self.seed,
-            "mean",
-            payload_mass=pair(self.payload_mass),
-            payload_offset=pair(self.payload_offset),
-            delay=pair(self.delay),
-            actuator_tau=pair(self.actuator_tau),
-            friction_scale=pair(self.friction_scale),
-        )
-
-
-class FilterSection(Section):
-    """The velocity filter's cutoff tuned jointly with the gains (the third deployable problem)."""
-
-    enabled: bool = Field(True, description="also tune each row with the filter's cutoff as a variable")
-    cutoff_bounds: Range = Field([5.0, 150.0], description="search interval of the cutoff [Hz]")
-    noise_weight: NonNegativeFloat = Field(
-        DEFAULT_NOISE_WEIGHT,
-        description="weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in the cost",
-    )
-
-    def build(self, order: int) -> FilterDesign:
-        """The :class:`~armtune.tuning.velocity_filter.FilterDesign` at the scenario's filter order."""
-        return FilterDesign(tuple(self.cutoff_bounds), order, self.noise_weight)  # type: ignore[arg-type]
-
-
 class MarginLandscapeSection(LandscapeSection):
     """The cost over a (Kp, Kd) grid spanning both boxes, and the margins over a finer one."""
 
     region_points: Annotated[int, Field(ge=5, le=201)] = Field(
         61, description="points per axis of the (cheap, linear) margin grid of the contours"
     )
-
-
-Range = Annotated[list[Annotated[float, Field(ge=0, allow_inf_nan=False)]], Field(min_length=2, max_length=2)]
 
 
 def _realistic() -> SimulationSection:

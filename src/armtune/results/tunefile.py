@@ -2,17 +2,29 @@
 
 The file holds the scenario's sections of any experiment file (``[robot]`` with a registered arm or
 a URDF, ``[plant]``, ``[motion]``, ``[disturbance]``, ``[simulation]``, as
-:class:`~armtune.sim.scenario.ScenarioConfig` declares them) and an optional ``[tuning]`` section
-(:class:`TuningSection`: controller, which gains, box, optimiser, budget, seed, cost). Other
-sections of an experiment file (``[optimizer]``, ``[landscape]``, ...) belong to that experiment
-and are left out, and the result says which. :func:`tune_file` tunes and writes into a folder:
+:class:`~armtune.sim.scenario.ScenarioConfig` declares them) and optional sections of the tuning:
+
+* ``[tuning]`` (:class:`TuningSection`: controller, which gains, box, optimiser, budget, seed, cost);
+* ``[requirements]`` (:class:`TuneRequirementsSection`: the margins every joint loop meets);
+* ``[robust]`` (:class:`TuneRobustSection`: K draws of link masses, payload, delay, lag, friction and
+  disturbance; the cost is their mean or CVaR, the margins hold on every draw; absent: no draws);
+* ``[filter]`` (:class:`~armtune.tuning.sections.FilterSection`: the velocity filter's cutoff tuned
+  with the gains within ``cutoff_bounds``, the noise it passes priced by ``noise_weight``; absent or
+  ``enabled = false``: the scenario's filter, fixed). It needs the differenced velocity estimate
+  (``[simulation.sensing] velocity = "difference"``).
+
+Other sections of an experiment file (``[optimizer]``, ``[landscape]``, ...) belong to that
+experiment and are left out, and the result says which. :func:`tune_file` tunes and writes into a
+folder:
 
 * ``gains.json``: the tuned controller (gains per joint with units, and everything needed to rebuild
-  it: :mod:`armtune.results.controllers`), the stability margins per joint and inertia case, the
-  margin requirements and whether each joint meets them, the tracking metrics per joint, the
-  scenario's fingerprint, the seed, the resolved config and the package versions;
+  it: :mod:`armtune.results.controllers`), the velocity filter (its cutoff in Hz, tuned or fixed),
+  the stability margins per joint and inertia case (the worst over the robust draws) and per draw,
+  the draws (their spec, the values each took and the cost on each), the margin requirements and
+  whether each joint meets them, the tracking metrics per joint, the scenario's fingerprint, the
+  seed, the resolved config and the package versions;
 * ``gains.csv``, ``margins.csv``, ``tracking.csv`` and ``tune.md``: the same as tables, by the arm's
-  own joint names;
+  own joint names (``margins_draws.csv`` and ``draws.csv`` with robust draws);
 * ``config.toml`` (the resolved scenario and tuning), ``manifest.json``, ``convergence.png``,
   ``tracking.png``, the checkpoint ``checkpoint/tuning.json`` and ``report.html``
   (:func:`armtune.results.report.build_report`).
@@ -48,7 +60,16 @@ from armtune.sections import (
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning import Cost, GainSpace, TuningResult, tune
 from armtune.tuning.problem import BoundWarning
-from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric, RequirementsSection
+from armtune.tuning.robust import Robustness, RobustScenario
+from armtune.tuning.sections import (
+    AlgorithmName,
+    Bounds,
+    CostMetric,
+    FilterSection,
+    RequirementsSection,
+    RobustSection,
+)
+from armtune.tuning.velocity_filter import FilterDesign
 
 #: The controllers a tuning section may name.
 CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")
@@ -119,13 +140,15 @@ class TuningSection(Section):
             base, e, de, rules=self.rules, quantile=self.scaling_quantile, alpha=self.alpha
         )
 
-    def space(self, template: Controller) -> GainSpace:
+    def space(self, template: Controller, velocity_filter: FilterDesign | None = None) -> GainSpace:
+        """The search space of ``template``'s gains (and the filter's cutoff with ``velocity_filter``)."""
         return GainSpace(
             template,
             per_joint=self.per_joint,
             kp_bounds=None if self.kp_bounds is None else tuple(self.kp_bounds),  # type: ignore[arg-type]
             kd_bounds=None if self.kd_bounds is None else tuple(self.kd_bounds),  # type: ignore[arg-type]
             tune_rules=self.tune_rules,
+            velocity_filter=velocity_filter,
         )
 
 
@@ -139,11 +162,65 @@ class TuneRequirementsSection(RequirementsSection):
         return self.build() if self.enabled else None
 
 
+class TuneRobustSection(RobustSection):
+    """The draws the controller is tuned on: its cost is their mean or CVaR, its margins hold on each."""
+
+    risk: str = Field("mean", description="how the draws' costs become one: 'mean' or 'cvar'")
+    alpha: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = Field(
+        0.9, description="CVaR level of risk = 'cvar' (the mean of the worst 1 - alpha of the draws)"
+    )
+
+    @field_validator("risk")
+    @classmethod
+    def _risk(cls, value: str) -> str:
+        from armtune.analysis.risk import RISKS
+
+        return one_of(value, RISKS)
+
+    def robustness(self, preset: str) -> Robustness:
+        """The :class:`~armtune.tuning.robust.Robustness` of this section, drawing ``preset``."""
+        return self.build(preset, self.risk, self.alpha)
+
+
+#: The sections of a file that ``armtune tune FILE`` reads besides the scenario's.
+TUNING_SECTIONS = ("tuning", "requirements", "robust", "filter")
+
+
 class TuneFileConfig(ScenarioConfig):
-    """The sections ``armtune tune FILE`` reads: the scenario's, ``[tuning]`` and ``[requirements]``."""
+    """The sections ``armtune tune FILE`` reads: the scenario's, ``[tuning]``, ``[requirements]``,
+    ``[robust]`` and ``[filter]``."""
 
     tuning: TuningSection = Field(default_factory=TuningSection)
     requirements: TuneRequirementsSection = Field(default_factory=TuneRequirementsSection)
+    robust: TuneRobustSection | None = Field(None, description="robust draws (absent: none)")
+    filter: FilterSection | None = Field(
+        None, description="the velocity filter's cutoff tuned (absent: fixed)"
+    )
+
+    def robustness(self) -> Robustness | None:
+        """The robust draws of ``[robust]`` (the scenario's disturbance preset), or None."""
+        return None if self.robust is None else self.robust.robustness(self.disturbance.preset)
+
+    def velocity_filter(self, source: str) -> FilterDesign | None:
+        """The filter design of ``[filter]`` at the scenario's filter order, or None (absent or disabled).
+
+        Raises
+        ------
+        ConfigError
+            The scenario has no differenced velocity estimate for the filter to act on (``source``:
+            the file's name, for the message).
+        """
+        f = self.filter
+        if f is None or not f.enabled:
+            return None
+        s = self.simulation.sensing
+        if not s.difference:
+            raise ConfigError(
+                f"config {source}: filter.enabled = true: tuning the velocity filter needs a filtered "
+                f"velocity estimate, simulation.sensing.velocity = 'difference' (got {s.velocity!r}); "
+                "set it, or enabled = false"
+            )
+        return f.build(s.velocity_order)
 
 
 @dataclass(frozen=True)
@@ -185,7 +262,7 @@ def read_tune_file(path: str | Path) -> tuple[TuneFileConfig, tuple[str, ...]]:
 
     p = Path(path)
     data = _read_toml(p, str(path))
-    keep = (*SCENARIO_SECTIONS, "tuning", "requirements")
+    keep = (*SCENARIO_SECTIONS, *TUNING_SECTIONS)
     used = {k: v for k, v in data.items() if k in keep}
     ignored = tuple(k for k in data if k not in keep)
     return validate(TuneFileConfig, used, str(path), p.parent.resolve()), ignored
@@ -219,48 +296,109 @@ def config_toml(cfg: TuneFileConfig) -> str:
 
 
 def margins_rows(
-    scenario: Scenario, controller: Controller, requirements: Any = None
+    scenario: Scenario,
+    controller: Controller,
+    requirements: Any = None,
+    draws: RobustScenario | None = None,
 ) -> list[dict[str, Any]]:
     """Each joint's linearised loop at each inertia case of the path: margins (the worst over a
-    fuzzy-PD's scheduler corners) and whether they meet ``requirements`` (default: the usual targets,
-    :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB`).
+    fuzzy-PD's scheduler corners and over the robust ``draws``) and whether they meet ``requirements``
+    (default: the usual targets, :data:`PHASE_MARGIN_MIN` and :data:`GAIN_MARGIN_MIN_DB`).
 
-    The margins are the tuner's own (:class:`armtune.analysis.requirements.LoopRequirements`, exact up
-    to the Nyquist frequency, where a loop without delay or filter has its phase crossover); the gain
-    margin in dB on its magnitude, as the requirements read it."""
+    The loops are the scenario's sensing (a tuned filter: give the scenario with it), or with
+    ``draws`` each draw's plant and loop. The margins are the tuner's own
+    (:class:`armtune.analysis.requirements.LoopRequirements`, exact up to the Nyquist frequency, where
+    a loop without delay or filter has its phase crossover); the gain margin in dB on its magnitude,
+    as the requirements read it."""
+    return _margin_rows(scenario, controller, requirements, draws)[0]
+
+
+def _margin_rows(
+    scenario: Scenario, controller: Controller, requirements: Any, draws: RobustScenario | None
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """:func:`margins_rows`, and the same rows per draw (``draw`` first; empty without draws)."""
     from armtune.analysis.requirements import LoopRequirements, Requirements
     from armtune.analysis.stability import CASES
 
     rq = requirements if requirements is not None else Requirements(PHASE_MARGIN_MIN, GAIN_MARGIN_MIN_DB)
-    checks = LoopRequirements(rq, scenario, controller)
+    if draws is None:
+        checks = LoopRequirements(rq, scenario, controller)
+    else:
+        checks = LoopRequirements(rq, scenario, controller, draws.plants, loops=draws.loops)
     m = checks.margins([controller])
     lin = checks.linearisations[0]
-    pm = np.min(m.phase_margin[0], axis=(0, 1))
-    gm = np.min(np.abs(np.asarray(m.gain_margin_db, dtype=float)[0]), axis=(0, 1))
-    stable = np.all(m.stable[0], axis=(0, 1))
-    ms = None if m.sensitivity_peak is None else np.max(m.sensitivity_peak[0], axis=(0, 1))
-    disk = None if m.disk_margin is None else np.min(m.disk_margin[0], axis=(0, 1))
-    rows = []
-    for j, name in enumerate(lin.joint_names):
-        for c, case in enumerate(CASES):
-            meets = bool(stable[j, c] and pm[j, c] >= rq.phase_margin_min and gm[j, c] >= rq.gain_margin_min)
-            row = {
-                "joint": name,
-                "case": case,
-                "inertia_kg_m2": float(lin.joint(j, c).inertia),
-                "stable": bool(stable[j, c]),
-                "phase_margin_deg": float(pm[j, c]),
-                "gain_margin_db": float(gm[j, c]),
+    # (corners, plants, joints, cases) -> the worst over the corners, per plant
+    pm = np.min(m.phase_margin[0], axis=0)
+    gm = np.min(np.abs(np.asarray(m.gain_margin_db, dtype=float)[0]), axis=0)
+    stable = np.all(m.stable[0], axis=0)
+    ms = None if m.sensitivity_peak is None else np.max(m.sensitivity_peak[0], axis=0)
+    disk = None if m.disk_margin is None else np.min(m.disk_margin[0], axis=0)
+
+    def row(j: int, c: int, sel: Any, inertia: float) -> dict[str, Any]:
+        ok = bool(np.all(stable[sel, j, c]))
+        p, g = float(np.min(pm[sel, j, c])), float(np.min(gm[sel, j, c]))
+        out = {
+            "joint": lin.joint_names[j],
+            "case": CASES[c],
+            "inertia_kg_m2": inertia,
+            "stable": ok,
+            "phase_margin_deg": p,
+            "gain_margin_db": g,
+        }
+        meets = ok and p >= rq.phase_margin_min and g >= rq.gain_margin_min
+        if ms is not None:
+            out["sensitivity_peak"] = float(np.max(ms[sel, j, c]))
+            meets = meets and out["sensitivity_peak"] <= rq.ms_max
+        if disk is not None:
+            out["disk_margin"] = float(np.min(disk[sel, j, c]))
+            meets = meets and out["disk_margin"] >= rq.disk_margin_min
+        out["meets"] = bool(meets)
+        return out
+
+    every = slice(None)
+    rows = [row(j, c, every, float(lin.joint(j, c).inertia)) for j in range(lin.n) for c in range(len(CASES))]
+    per_draw = []
+    if draws is not None:
+        for k, lk in enumerate(checks.linearisations):
+            for j in range(lin.n):
+                for c in range(len(CASES)):
+                    per_draw.append({"draw": k, **row(j, c, [k], float(lk.joint(j, c).inertia))})
+    return rows, per_draw
+
+
+def filter_record(sensing: Any, design: FilterDesign | None) -> dict[str, Any]:
+    """The velocity estimate of the tuned loop: its filter's cutoff [Hz] and order, tuned or fixed."""
+    out: dict[str, Any] = {
+        "velocity": sensing.velocity,
+        "tuned": design is not None,
+        "cutoff": {"value": float(sensing.velocity_cutoff), "unit": "Hz"},
+        "order": int(sensing.velocity_order),
+    }
+    if design is not None:
+        out["cutoff_bounds"] = {"value": list(design.cutoff_bounds), "unit": "Hz"}
+        out["noise_weight"] = design.noise_weight
+    return out
+
+
+def draws_record(draws: RobustScenario, controller: Controller, cost: Cost) -> dict[str, Any]:
+    """The robust draws: their spec, the values each drew, its link masses [kg] and the controller's
+    tracking cost on each (and reduced by the spec's risk), on the draws' own loops."""
+    values = draws.draw_values([controller], cost)[0]
+    rob = draws.robustness
+    return {
+        "spec": rob.to_dict(),
+        "describe": rob.describe(),
+        "cost": float(rob.reduce(np.asarray(values, dtype=float))),
+        "draws": [
+            {
+                "draw": k,
+                **draws.samples[k],
+                "link_masses_kg": [float(v) for v in draws.plants[k].masses],
+                "cost": float(values[k]),
             }
-            if ms is not None:
-                row["sensitivity_peak"] = float(ms[j, c])
-                meets = meets and bool(ms[j, c] <= rq.ms_max)
-            if disk is not None:
-                row["disk_margin"] = float(disk[j, c])
-                meets = meets and bool(disk[j, c] >= rq.disk_margin_min)
-            row["meets"] = meets
-            rows.append(row)
-    return rows
+            for k in range(draws.draws)
+        ],
+    }
 
 
 def _requirements(res: TuningResult, margins: list[dict[str, Any]]) -> dict[str, Any]:
@@ -286,6 +424,19 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}" if np.isfinite(x) else str(x)
 
 
+def _filter_line(f: Mapping[str, Any]) -> str:
+    if f["velocity"] != "difference":
+        return f"Velocity estimate: {f['velocity']} (no filter)."
+    cutoff = f"{f['cutoff']['value']:.4g} {f['cutoff']['unit']} (order {f['order']})"
+    if f["tuned"]:
+        lo, hi = f["cutoff_bounds"]["value"]
+        return (
+            f"Velocity filter: cutoff {cutoff}, tuned within [{lo:g}, {hi:g}] Hz with noise weight "
+            f"{f['noise_weight']:g}."
+        )
+    return f"Velocity filter: cutoff {cutoff}, the scenario's (fixed)."
+
+
 def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list[dict[str, Any]]) -> str:
     cfg, t, s = res.config.tuning, res.tuning, res.scenario
     robot = s.nominal
@@ -306,6 +457,8 @@ def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list
         + (f" + {cfg.effort_weight:g} x effort" if cfg.effort_weight else "")
         + f": {t.cost:.6g}. Scenario fingerprint {g['scenario']['fingerprint'][:16]}.",
         "",
+        _filter_line(g["velocity_filter"]),
+        "",
         "## Gains",
         "",
         f"| joint | Kp [{ku}] | Kd [{du}] |",
@@ -323,12 +476,31 @@ def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list
     for r in tracking:
         lines.append(f"| {r['joint']} | {_fmt(r['IAE'])} | {_fmt(r['ISE'])} | {_fmt(r['max_abs_error'])} |")
     req = g["requirements"]
+    rob = g["robust"]
+    if rob is not None:
+        lines += [
+            "",
+            "## Robust draws",
+            "",
+            f"Tuned on the {rob['describe']}: {rob['spec']['risk']} {cfg.cost} {rob['cost']:.6g}.",
+            "",
+            f"| draw | drawn values | link masses [kg] | {cfg.cost} |",
+            "|---|---|---|---|",
+        ]
+        for d in rob["draws"]:
+            drawn = ", ".join(
+                f"{k} {v:.4g}" for k, v in d.items() if k not in ("draw", "link_masses_kg", "cost")
+            )
+            masses = " ".join(f"{m:.4g}" for m in d["link_masses_kg"])
+            lines.append(f"| {d['draw']} | {drawn or '-'} | {masses} | {_fmt(d['cost'])} |")
     lines += [
         "",
         "## Stability margins per joint and inertia case",
         "",
-        f"Each joint's loop linearised at the minimum, median and maximum of its inertia along the path "
-        f"(the loop's sensing, delay and lag included). Requirement: phase margin >= "
+        "Each joint's loop linearised at the minimum, median and maximum of its inertia along the path "
+        "(the loop's sensing, delay and lag included"
+        + ("; the worst over the robust draws, each draw's in margins_draws.csv" if rob is not None else "")
+        + "). Requirement: phase margin >= "
         f"{req['phase_margin_min_deg']:g} deg and gain margin >= {req['gain_margin_min_db']:g} dB "
         f"({'met on every joint and case' if req['met'] else 'NOT met everywhere'}).",
         "",
@@ -384,8 +556,10 @@ def tune_file(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenario = cfg.build()
+    design = cfg.velocity_filter(str(path))
+    rob = cfg.robustness()
     template = tcfg.template(scenario)
-    space = tcfg.space(template)
+    space = tcfg.space(template, design)
     cost = tcfg.build_cost()
     try:
         with warnings.catch_warnings():
@@ -403,6 +577,7 @@ def tune_file(
                 callback=callback,
                 seed=tcfg.seed,
                 requirements=cfg.requirements.requirements(),
+                robust=rob,
             )
     except Exception as exc:
         from armtune.errors import SimulationError
@@ -412,7 +587,9 @@ def tune_file(
         raise
     robot = scenario.nominal
     n = robot.n
-    final = scenario.simulate([res.controller], record=True)
+    tuned = scenario if res.sensing is None else scenario.with_options(sensing=res.sensing)
+    draws = None if rob is None else RobustScenario(tuned, rob)
+    final = tuned.simulate([res.controller], record=True)
     kp, kd = res.controller.gains(n)
     ku, du = gain_units(res.controller)
     tracking = [
@@ -422,7 +599,7 @@ def tune_file(
         }
         for j in range(n)
     ]
-    margins = margins_rows(scenario, res.controller, cfg.requirements.requirements())
+    margins, draw_margins = _margin_rows(tuned, res.controller, cfg.requirements.requirements(), draws)
     gains = {
         "robot": {"name": robot.name, "source": cfg.robot.name, "joints": list(robot.joint_names), "n": n},
         "controller": controller_record(res.controller, n),
@@ -433,7 +610,11 @@ def tune_file(
             }
             for j in range(n)
         },
+        "velocity_filter": filter_record(tuned.options.sensing, design),
         "margins": margins,
+        "robust": None
+        if draws is None
+        else {**draws_record(draws, res.controller, cost), "margins": draw_margins},
         "requirements": _requirements(res, margins),
         "tracking": {
             "status": final.status[0],
@@ -458,6 +639,15 @@ def tune_file(
         ],
     )
     files["margins.csv"] = atomic_write_csv(out / "margins.csv", margins)
+    if gains["robust"] is not None:
+        files["margins_draws.csv"] = atomic_write_csv(out / "margins_draws.csv", draw_margins)
+        files["draws.csv"] = atomic_write_csv(
+            out / "draws.csv",
+            [
+                {k: (" ".join(f"{m:.6g}" for m in v) if isinstance(v, list) else v) for k, v in d.items()}
+                for d in gains["robust"]["draws"]
+            ],
+        )
     files["tracking.csv"] = atomic_write_csv(out / "tracking.csv", tracking)
     files["tune.md"] = atomic_write_text(out / "tune.md", _markdown(result, tracking, margins))
     files["config.toml"] = atomic_write_text(out / "config.toml", config_toml(cfg))

@@ -920,9 +920,11 @@ def tune(
     at_bounds = bound_report(space, x_best, n)
     for line in at_bounds:
         warnings.warn(line, BoundWarning, stacklevel=2)
+    sensing = (space.sensing(x_best, scenario.options.sensing) or [None])[0]
     active: tuple[str, ...] = ()
     if problem.checks is not None:
-        active = problem.checks.active(space.decode(x_best, n), step=problem.step_limited)
+        own = None if sensing is None else [(sensing.velocity_cutoff, sensing.velocity_order)]
+        active = problem.checks.active(space.decode(x_best, n), step=problem.step_limited, filters=own)
     return TuningResult(
         x=x_best,
         controller=space.decode(x_best, n),
@@ -940,7 +942,7 @@ def tune(
         if requirements is not None
         else np.zeros(0),
         requirement_time=problem.requirement_time,
-        sensing=(space.sensing(result.x, scenario.options.sensing) or [None])[0],
+        sensing=sensing,
         constraint_names=problem.constraint_names,
         active=active,
         at_bounds=at_bounds,

@@ -1,5 +1,6 @@
 """The tuning sections of a config file: the fixed-gain PD law, the fuzzy scheduler, the tuner and its box,
-and the margin requirements a tuned loop meets.
+the margin requirements a tuned loop meets, the robust draws it is tuned on and the velocity filter
+tuned with its gains.
 
 Declared once here and used by every experiment that runs the Table 4 recipe
 (:mod:`armtune.tuning.recipes`) and by the commands that build a controller from the same fields.
@@ -25,6 +26,8 @@ from armtune.sections import (
     resolve_file,
 )
 from armtune.tuning.problem import Cost
+from armtune.tuning.robust import Robustness
+from armtune.tuning.velocity_filter import DEFAULT_NOISE_WEIGHT, FilterDesign
 
 
 class ControllerSection(Section):
@@ -159,8 +162,12 @@ __all__ = [
     "Bounds",
     "ControllerSection",
     "CostMetric",
+    "FilterSection",
     "FuzzySection",
     "OptimizerSection",
+    "Range",
+    "RequirementsSection",
+    "RobustSection",
     "check_bounds",
 ]
 
@@ -193,3 +200,61 @@ class RequirementsSection(Section):
         return Requirements(
             self.phase_margin_min, self.gain_margin_min, self.disk_margin_min, self.ms_max, self.mode
         )
+
+
+#: A range ``[low, high]`` of a robust draw's uncertainty (>= 0; units: the field's).
+Range = Annotated[list[Annotated[float, Field(ge=0, allow_inf_nan=False)]], Field(min_length=2, max_length=2)]
+
+
+class RobustSection(Section):
+    """The draws a deployable row is tuned on: its cost is their mean, its margins hold on each."""
+
+    draws: PositiveInt = Field(4, description="draws K (link masses and disturbance realisations)")
+    mass_spread: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = Field(
+        0.1, description="relative +- spread of every link mass"
+    )
+    seed: NonNegativeInt = Field(0, description="seed of the draws (draw 0's disturbance: the scenario's)")
+    payload_mass: Range | None = Field(None, description="range of a flange point-mass payload [kg]")
+    payload_offset: Range | None = Field(
+        None, description="range of the payload's distance from the flange along its z axis [m]"
+    )
+    delay: list[NonNegativeInt] | None = Field(
+        None, min_length=2, max_length=2, description="range of the control delay [samples]"
+    )
+    actuator_tau: Range | None = Field(None, description="range of the actuator lag's time constant [s]")
+    friction_scale: Range | None = Field(None, description="range of the factor on the plant's friction")
+
+    def build(self, preset: str, risk: str = "mean", alpha: float = 0.9) -> Robustness:
+        """The :class:`~armtune.tuning.robust.Robustness` of this section with the scenario's preset."""
+
+        def pair(v: Any) -> Any:
+            return None if v is None else tuple(v)
+
+        return Robustness(
+            self.draws,
+            self.mass_spread,
+            preset,
+            self.seed,
+            risk,
+            alpha,
+            payload_mass=pair(self.payload_mass),
+            payload_offset=pair(self.payload_offset),
+            delay=pair(self.delay),
+            actuator_tau=pair(self.actuator_tau),
+            friction_scale=pair(self.friction_scale),
+        )
+
+
+class FilterSection(Section):
+    """The velocity filter's cutoff tuned jointly with the gains (the third deployable problem)."""
+
+    enabled: bool = Field(True, description="also tune each row with the filter's cutoff as a variable")
+    cutoff_bounds: Range = Field([5.0, 150.0], description="search interval of the cutoff [Hz]")
+    noise_weight: NonNegativeFloat = Field(
+        DEFAULT_NOISE_WEIGHT,
+        description="weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in the cost",
+    )
+
+    def build(self, order: int) -> FilterDesign:
+        """The :class:`~armtune.tuning.velocity_filter.FilterDesign` at the scenario's filter order."""
+        return FilterDesign(tuple(self.cutoff_bounds), order, self.noise_weight)  # type: ignore[arg-type]
