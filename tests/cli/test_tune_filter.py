@@ -110,3 +110,5 @@ def test_the_file_form_prints_the_cutoff_and_refuses_the_filter_flags(tmp_path):
     assert "--filter-cutoff is set by the file's [filter] section" in " ".join(bad.output.split())
     bad = runner.invoke(app, ["tune", str(path), "--robust", "3", "--out", str(tmp_path / "x")])
     assert "--robust is set by the file's [robust] section" in " ".join(bad.output.split())
+    bad = runner.invoke(app, ["tune", str(path), "--phase-margin-min", "50", "--out", str(tmp_path / "x")])
+    assert "--phase-margin-min is set by the file's [requirements] section" in " ".join(bad.output.split())

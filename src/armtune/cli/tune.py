@@ -208,6 +208,8 @@ def tune(
                 "--noise-weight": "[filter]",
                 "--sensing": "[simulation.sensing]",
             }
+            margins = ("--no-requirements", "--phase-margin-min", "--gain-margin-min", "--disk-margin-min")
+            section |= dict.fromkeys((*margins, "--ms-max", "--requirements-mode"), "[requirements]")
             where = section.get(given[0], "[robust]" if given[0] in robust_flags else "[tuning]")
             raise ConfigError(
                 f"{file}: {given[0]} is set by the file's {where} section, not on the command line"
