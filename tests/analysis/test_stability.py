@@ -311,6 +311,29 @@ def test_linearise_planar_arm_inertia_along_the_path():
     assert list(frame["case"][:3]) == list(CASES) and len(frame) == 6
 
 
+def test_linearise_remembers_the_path_by_content_not_identity():
+    """The inertia along the path is remembered per (model, motion): a repeat is the same array, a
+    model that differs in one mass or the motion in one sample gets its own, equal to a fresh one."""
+    from armtune.analysis import stability
+
+    robot = _planar()
+    ref = via_point_spline(np.array([0.0, 1.0, 2.0]), np.array([[0.0, 0.0], [0.5, 2.0], [1.0, 0.3]]), dt=1e-3)
+    law = ComputedTorquePD(kp=100.0, kd=20.0)
+    first = linearise(robot, ref, law)
+    again = linearise(robot, ref, law)
+    np.testing.assert_array_equal(first.inertia, again.inertia)
+    heavier = robot.replace(masses=np.array([3.0, 2.5]))
+    lin = linearise(heavier, ref, law)
+    m22 = 0.03 + 2.5 * 0.15**2 + 0.01
+    np.testing.assert_allclose(lin.inertia[1], m22, rtol=1e-12)
+    stability._DIAGONALS.clear()
+    np.testing.assert_array_equal(linearise(heavier, ref, law).inertia, lin.inertia)
+    shifted = via_point_spline(
+        np.array([0.0, 1.0, 2.0]), np.array([[0.0, 0.0], [0.5, 1.0], [1.0, 0.3]]), dt=1e-3
+    )
+    assert not np.array_equal(linearise(robot, shifted, law).inertia[0], first.inertia[0])
+
+
 def test_report_and_region_on_the_planar_arm():
     robot = _planar()
     ref = via_point_spline(np.array([0.0, 1.0]), np.array([[0.0, 0.0], [1.0, 2.0]]), dt=1e-3)

@@ -24,6 +24,7 @@ the base gains, the factor on track).
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ import pandas as pd
 from armtune.control.base import Controller
 from armtune.errors import ControllerError, SimulationError
 from armtune.motion import Trajectory
-from armtune.robot.model import RobotModel
+from armtune.robot.model import ARRAY_FIELDS, RobotModel
 from armtune.robot.pinocchio import mass_matrix
 
 if TYPE_CHECKING:
@@ -494,6 +495,27 @@ class Linearisation:
         return pd.DataFrame(rows)
 
 
+#: The last few (model, motion) pairs' mass-matrix diagonals along the motion, by their arrays' bytes.
+_DIAGONALS: dict[str, np.ndarray] = {}
+
+
+def _diagonals(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    """``diag M(q_k)`` at every sample of ``q``, shape (T, n) [kg m^2] (armature included).
+
+    Remembered for the last 16 (model, motion) pairs, keyed by the bytes of the motion and of every
+    array of the model: a tuner models the loops of one arm on one motion in every run, and the
+    Python loop over the samples cost about as much as a tenth of a run's simulations."""
+    h = hashlib.sha256(np.ascontiguousarray(q, dtype=float).tobytes())
+    for key in ARRAY_FIELDS:
+        h.update(np.ascontiguousarray(getattr(robot, key), dtype=float).tobytes())
+    key = h.hexdigest()
+    if key not in _DIAGONALS:
+        if len(_DIAGONALS) >= 16:
+            _DIAGONALS.pop(next(iter(_DIAGONALS)))
+        _DIAGONALS[key] = np.array([np.diag(mass_matrix(robot, qk)) for qk in q])
+    return _DIAGONALS[key].copy()
+
+
 def linearise(
     plant: RobotModel,
     reference: Trajectory,
@@ -528,8 +550,8 @@ def linearise(
     law, normalised = _law_of(controller)
     kp, kd = controller.gains(n)
     q = np.asarray(reference.q)
-    diag = np.array([np.diag(mass_matrix(plant, qk)) for qk in q])
-    diag0 = diag if nominal is plant else np.array([np.diag(mass_matrix(nominal, qk)) for qk in q])
+    diag = _diagonals(plant, q)
+    diag0 = diag if nominal is plant else _diagonals(nominal, q)
     order = np.argsort(diag, axis=0, kind="stable")
     T = len(q)
     samples = order[[0, T // 2, T - 1], :].T
