@@ -6,6 +6,7 @@ Object-oriented matplotlib on the Agg canvas (no pyplot state), so it runs headl
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -116,7 +117,8 @@ def margin_landscape_figure(
     pad_d = 0.5 * (landscape.kd[1] - landscape.kd[0]) if landscape.kd.size > 1 else 1.0
     ax.set_xlim(landscape.kp[0] - pad_p, landscape.kp[-1] + pad_p)
     ax.set_ylim(landscape.kd[0] - pad_d, landscape.kd[-1] + pad_d)
-    ax.set_title(title or f"{landscape.metric} over (Kp, Kd) with phase-margin contours", fontsize=9)
+    text = title or f"{landscape.metric} over (Kp, Kd) with phase-margin contours"
+    ax.set_title(textwrap.fill(text, 80), fontsize=9)
     ax.legend(
         handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8, frameon=False
     )
