@@ -24,7 +24,6 @@ the base gains, the factor on track).
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -37,7 +36,7 @@ import pandas as pd
 from armtune.control.base import Controller
 from armtune.errors import ControllerError, SimulationError
 from armtune.motion import Trajectory
-from armtune.robot.model import ARRAY_FIELDS, RobotModel
+from armtune.robot.model import RobotModel
 from armtune.robot.pinocchio import mass_matrix
 
 if TYPE_CHECKING:
@@ -505,10 +504,9 @@ def _diagonals(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     Remembered for the last 16 (model, motion) pairs, keyed by the bytes of the motion and of every
     array of the model: a tuner models the loops of one arm on one motion in every run, and the
     Python loop over the samples cost about as much as a tenth of a run's simulations."""
-    h = hashlib.sha256(np.ascontiguousarray(q, dtype=float).tobytes())
-    for key in ARRAY_FIELDS:
-        h.update(np.ascontiguousarray(getattr(robot, key), dtype=float).tobytes())
-    key = h.hexdigest()
+    from armtune.analysis.stepcheck import model_motion_key
+
+    key = model_motion_key(robot, q)
     if key not in _DIAGONALS:
         if len(_DIAGONALS) >= 16:
             _DIAGONALS.pop(next(iter(_DIAGONALS)))

@@ -108,6 +108,15 @@ INERTIA_SAMPLES = 500
 MODES = ("error", "warn", "off")
 
 
+def model_motion_key(robot: RobotModel, q: np.ndarray) -> str:
+    """A key of a (model, motion) pair: the SHA-256 of the motion's samples and of every array of the
+    model, for the caches of what is computed along one motion of one arm."""
+    h = hashlib.sha256(np.ascontiguousarray(q, dtype=float).tobytes())
+    for key in ARRAY_FIELDS:
+        h.update(np.ascontiguousarray(getattr(robot, key), dtype=float).tobytes())
+    return h.hexdigest()
+
+
 def path_inertia(robot: RobotModel, reference: Trajectory) -> np.ndarray:
     """Smallest diagonal of ``M(q_d(t))`` (armature included) along the motion, shape (n,) [kg m^2].
 
@@ -119,10 +128,7 @@ def path_inertia(robot: RobotModel, reference: Trajectory) -> np.ndarray:
 
     T = len(reference.t)
     idx = np.unique(np.linspace(0, T - 1, min(T, INERTIA_SAMPLES)).round().astype(int))
-    h = hashlib.sha256(np.ascontiguousarray(reference.q[idx]).tobytes())
-    for key in ARRAY_FIELDS:
-        h.update(np.ascontiguousarray(getattr(robot, key), dtype=float).tobytes())
-    key = h.hexdigest()
+    key = model_motion_key(robot, reference.q[idx])
     if key not in _INERTIA:
         if len(_INERTIA) >= 16:
             _INERTIA.pop(next(iter(_INERTIA)))

@@ -52,12 +52,12 @@ from armtune.campaign import (
     ExecutorSpec,
     Seed,
     Task,
-    TaskCheckpoints,
     TaskProgress,
     resolve_executor,
     task_rng,
 )
-from armtune.errors import ConfigError, ResultsError
+from armtune.campaign.checkpoint import claim_folder
+from armtune.errors import ConfigError
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
 from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, check_bounds
 from armtune.optim import Result, algorithm_names, get_algorithm
@@ -621,30 +621,8 @@ def run_tuners(
     preflight(cfg)
     out = Path(out_dir)
     ckpt = out / "checkpoint"
-    ckpt.mkdir(parents=True, exist_ok=True)
     identity = json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True))
-    cfg_file = ckpt / "config.json"
-    if cfg_file.exists():
-        if resume:
-            try:
-                old = json.loads(cfg_file.read_text())
-            except (OSError, json.JSONDecodeError) as exc:
-                raise ResultsError(f"cannot read checkpoint configuration {cfg_file}: {exc}") from None
-            if old != identity:
-                diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
-                raise ConfigError(
-                    f"the checkpoint in {ckpt} was made with other settings ({', '.join(diff)}); resume with "
-                    "the same settings, or start afresh with overwrite"
-                )
-        elif overwrite:
-            cfg_file.unlink()
-            TaskCheckpoints(ckpt / "tasks").clear()
-        else:
-            raise ConfigError(
-                f"{out} already holds a tuner-comparison checkpoint; pass resume to continue it or "
-                "overwrite to discard it"
-            )
-    _atomic_write(cfg_file, json.dumps(identity, indent=1))
+    claim_folder(ckpt, identity, resume=resume, overwrite=overwrite, what="a tuner-comparison")
 
     campaign = tasks(cfg)
 
