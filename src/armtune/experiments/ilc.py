@@ -27,10 +27,10 @@ from pydantic import Field
 from armtune._io import atomic_write_json, atomic_write_text
 from armtune.analysis.stepcheck import StepReport, estimate
 from armtune.control.ilc import GainSchedule, IterativeLearningPD, QFilter
-from armtune.experiments.schema import ExperimentConfigFile
+from armtune.experiments.schema import ArmExperimentConfig
 from armtune.robot.model import RobotModel
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
-from armtune.sim.scenario import Scenario, ScenarioConfig
+from armtune.sim.scenario import Scenario
 from armtune.sim.trials import ILCResult, run_trials
 
 EXPERIMENT_ID = "ilc-v1"
@@ -55,11 +55,12 @@ class SharedGainsSection(Section):
     kd: PositiveFloat = Field(157.9241, description="[N m s/rad]")
 
 
-class ILCConfig(ScenarioConfig, ExperimentConfigFile):
+class ILCConfig(ArmExperimentConfig):
     """``ilc``: iterative learning (eq. 17) over repeated trials of the motion (the scenario's sections,
     ``[learning]`` and ``[shared_gains]``)."""
 
-    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
+    EXPERIMENT = EXPERIMENT_ID
+
     learning: LearningSection = Field(default_factory=LearningSection)
     shared_gains: SharedGainsSection = Field(default_factory=SharedGainsSection)
 

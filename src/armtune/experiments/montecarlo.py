@@ -65,10 +65,8 @@ from armtune.disturbances import Disturbance
 from armtune.disturbances.draws import mismatch_draws, stack
 from armtune.disturbances.draws import stack as _stack  # noqa: F401  (montecarlo-v2 imports it)
 from armtune.errors import ConfigError
-from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
+from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection, in_process
 from armtune.experiments.table4 import (
-    ControllerSection,
-    FuzzySection,
     OptimizerSection,
     RobustnessSection,
     Table4Config,
@@ -105,19 +103,15 @@ class MonteCarloSection(Section):
     level: Fraction = Field(0.95, description="tail level of the percentile and the CVaR")
 
 
-class MonteCarloConfig(ScenarioConfig, ExperimentConfigFile):
+class MonteCarloConfig(ControlledExperimentConfig):
     """``montecarlo``: Table 4's tuned controllers over N disturbance and mass-mismatch draws (Table
     4's scenario, ``[controller]``, ``[fuzzy]``, ``[optimizer]``, and ``[montecarlo]``)."""
 
-    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
-    controller: ControllerSection = Field(default_factory=ControllerSection)
-    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+    EXPERIMENT = EXPERIMENT_ID
+
     optimizer: OptimizerSection = Field(default_factory=OptimizerSection)
     montecarlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
-    execution: ExecutionSection = Field(
-        default_factory=lambda: ExecutionSection(workers=1),
-        description="1: tasks run in this process, the kernel's threads use the cores",
-    )
+    execution: ExecutionSection = in_process()
 
     def seeds(self) -> dict[str, int]:
         m = self.montecarlo

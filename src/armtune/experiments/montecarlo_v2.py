@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text, fmt
 from armtune.analysis.draw_margins import draw_margins
@@ -59,19 +59,13 @@ from armtune.experiments.montecarlo import (
     lightest_plant,
     statistics_label,
 )
-from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
-from armtune.experiments.table4 import ControllerSection, FuzzySection
-from armtune.experiments.table4_v2 import OptimizerV2Section, _realistic
+from armtune.experiments.schema import ExecutionSection, in_process
+from armtune.experiments.table4_v2 import OptimizerV2Section, RealisticLoopConfig
 from armtune.robot.mismatch import merge_payload
 from armtune.robot.model import RobotModel
 from armtune.sections import NonNegativeInt, Section
 from armtune.sim.scenario import (
-    DisturbanceSection,
-    PlantSection,
-    RobotSection,
     Scenario,
-    ScenarioConfig,
-    SimulationSection,
 )
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
@@ -143,32 +137,17 @@ def draw_ranges(
     return plant, dataclasses.replace(sensing, **loop) if loop else sensing
 
 
-class MonteCarloV2Config(ScenarioConfig, ExperimentConfigFile):
+class MonteCarloV2Config(RealisticLoopConfig):
     """``montecarlo-v2``: six controllers on the realistic loop over N draws (the scenario's sections,
     Table 4 v2's ``[controller]``, ``[fuzzy]``, ``[optimizer]``, and ``[requirements]``, ``[montecarlo]``)."""
 
-    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
-    robot: RobotSection = Field(default_factory=RobotSection)
-    plant: PlantSection = Field(default_factory=PlantSection)
-    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
-    simulation: SimulationSection = Field(default_factory=_realistic)
-    controller: ControllerSection = Field(default_factory=ControllerSection)
-    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+    EXPERIMENT = EXPERIMENT_ID
+
     optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
     requirements: RequirementsSection = Field(default_factory=RequirementsSection)
     ranges: RangesSection = Field(default_factory=RangesSection)
     montecarlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
-    execution: ExecutionSection = Field(
-        default_factory=lambda: ExecutionSection(workers=1),
-        description="1: tasks run in this process, the kernel's threads use the cores",
-    )
-
-    @field_validator("experiment")
-    @classmethod
-    def _id(cls, value: str) -> str:
-        if value != EXPERIMENT_ID:
-            raise ValueError(f"must be {EXPERIMENT_ID!r} for this schema")
-        return value
+    execution: ExecutionSection = in_process()
 
     def seeds(self) -> dict[str, int]:
         m = self.montecarlo

@@ -22,11 +22,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, TypeVar
 
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from armtune.errors import ConfigError
-from armtune.experiments.table1 import Table1Config
+from armtune.experiments.table1 import EARLIER, Table1Config
 from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error, format_value
+from armtune.sim.scenario import ScenarioConfig
+from armtune.tuning.sections import ControllerSection, FuzzySection
 
 C = TypeVar("C", bound="ExperimentConfigFile")
 S = TypeVar("S", bound=Section)
@@ -45,6 +47,14 @@ class OutputSection(Section):
     svg: bool = Field(True, description="write each figure as SVG beside the PNG")
 
 
+def _allowed(field: str) -> Sequence[str]:
+    from armtune.optim import algorithm_names
+    from armtune.optim.problem import HANDLING_NAMES
+    from armtune.problems import engineering_names
+
+    return {"algorithms": algorithm_names, "problems": engineering_names}.get(field, lambda: HANDLING_NAMES)()
+
+
 class BenchmarkSection(Section):
     """Table 1: every optimiser on the engineering problems, equal evaluations, runs paired by seed."""
 
@@ -60,26 +70,10 @@ class BenchmarkSection(Section):
         description="constraint handling: deb, paper-penalty, penalty, death",
     )
 
-    @field_validator("algorithms")
+    @field_validator("algorithms", "problems", "handling")
     @classmethod
-    def _algorithms(cls, value: list[str]) -> list[str]:
-        from armtune.optim import algorithm_names
-
-        return _unique_members(value, algorithm_names())
-
-    @field_validator("problems")
-    @classmethod
-    def _problems(cls, value: list[str]) -> list[str]:
-        from armtune.problems import engineering_names
-
-        return _unique_members(value, engineering_names())
-
-    @field_validator("handling")
-    @classmethod
-    def _handling(cls, value: list[str]) -> list[str]:
-        from armtune.optim.problem import HANDLING_NAMES
-
-        return _unique_members(value, HANDLING_NAMES)
+    def _members(cls, value: list[str], info: ValidationInfo) -> list[str]:
+        return _unique_members(value, _allowed(str(info.field_name)))
 
 
 def _unique_members(values: list[str], allowed: Sequence[str]) -> list[str]:
@@ -97,23 +91,50 @@ class ExecutionSection(Section):
     workers: Annotated[int, Field(ge=1, le=64)] = Field(2, description="worker processes for the runs")
 
 
+def in_process() -> Any:
+    """The ``execution`` field of an experiment whose tasks run in this process by default."""
+    return Field(
+        default_factory=lambda: ExecutionSection(workers=1),
+        description="1: tasks run in this process, the kernel's threads use the cores",
+    )
+
+
 # --- whole files ----------------------------------------------------------------------------
 class ExperimentConfigFile(Section):
     """Common part of every experiment file: which experiment (versioned id) and a budget label."""
+
+    #: The versioned id this model is the file of (the default of ``experiment``, and the only value
+    #: it takes besides :attr:`EARLIER`); empty in the common part.
+    EXPERIMENT: ClassVar[str] = ""
+    #: Earlier ids of the same experiment the model still accepts.
+    EARLIER: ClassVar[tuple[str, ...]] = ()
+    #: Sections that do not change the reported numbers (left out of a run's identity).
+    NEUTRAL: ClassVar[tuple[str, ...]] = ("budget", "output", "execution")
 
     experiment: str = Field(description="versioned experiment id")
     budget: str = Field("custom", description="budget label: 'quick', 'full' or your own")
     output: OutputSection = Field(default_factory=OutputSection)
 
-    #: Sections that do not change the reported numbers (left out of a run's identity).
-    NEUTRAL: ClassVar[tuple[str, ...]] = ("budget", "output", "execution")
+    @model_validator(mode="before")
+    @classmethod
+    def _default_id(cls, data: Any) -> Any:
+        if cls.EXPERIMENT and isinstance(data, Mapping) and "experiment" not in data:
+            return {"experiment": cls.EXPERIMENT, **data}
+        return data
+
+    @field_validator("experiment")
+    @classmethod
+    def _id(cls, value: str) -> str:
+        if cls.EXPERIMENT and value not in (cls.EXPERIMENT, *cls.EARLIER):
+            raise ValueError(f"must be {cls.EXPERIMENT!r} for this schema")
+        return value
 
     def check(self) -> None:
         """Checks across fields beyond the schema's (raise :class:`ConfigError`); none by default."""
 
     def override(self: C, changes: Mapping[str, Any]) -> C:
         """A copy with nested ``changes`` (``{"optimizer": {"population": 6}}``), validated again."""
-        return type(self).model_validate(_merge(self.model_dump(), changes))
+        return type(self).model_validate(merge(self.model_dump(), changes))
 
     def identity(self) -> dict[str, Any]:
         """The fields that determine the numbers (a resumed run must match them)."""
@@ -128,8 +149,22 @@ class ExperimentConfigFile(Section):
         raise NotImplementedError
 
 
+class ArmExperimentConfig(ScenarioConfig, ExperimentConfigFile):
+    """An arm experiment's file: the common part and the scenario's sections, before its own."""
+
+
+class ControlledExperimentConfig(ArmExperimentConfig):
+    """An arm experiment of Table 4's controllers: ``[controller]`` (the PD law) and ``[fuzzy]``."""
+
+    controller: ControllerSection = Field(default_factory=ControllerSection)
+    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+
+
 class Table1ConfigFile(ExperimentConfigFile):
     """``table1``: the optimiser benchmark."""
+
+    EXPERIMENT = _T1.experiment
+    EARLIER = tuple(EARLIER)
 
     benchmark: BenchmarkSection = Field(default_factory=BenchmarkSection)
     execution: ExecutionSection = Field(default_factory=ExecutionSection)
@@ -139,17 +174,8 @@ class Table1ConfigFile(ExperimentConfigFile):
 
     def to_config(self) -> Table1Config:
         """Table 1's own config (its runner's arguments)."""
-        b = self.benchmark
-        return Table1Config(
-            runs=b.runs,
-            evals=b.evals,
-            seed=b.seed,
-            algorithms=tuple(b.algorithms),
-            problems=tuple(b.problems),
-            handling=tuple(b.handling),
-            pop_size=b.pop_size,
-            experiment=self.experiment,
-        )
+        b = {k: tuple(v) if isinstance(v, list) else v for k, v in self.benchmark.model_dump().items()}
+        return Table1Config(**b, experiment=self.experiment)
 
     def seeds(self) -> dict[str, int]:
         return {"seed": self.benchmark.seed}
@@ -192,18 +218,26 @@ def validate(model: type[S], data: Mapping[str, Any], source: str, base_dir: Pat
     return cfg
 
 
-def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over``'s keys, tables merged key by key; a table of another ``kind`` (another
+    motion) replaces the base's whole."""
     out = dict(base)
     for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+        old = out.get(k)
+        same = isinstance(old, Mapping) and old.get("kind") == v.get("kind", old.get("kind"))
+        out[k] = merge(old, v) if isinstance(v, Mapping) and same else v  # type: ignore[arg-type]
     return out
 
 
 __all__ = [
     "MOVED",
+    "ArmExperimentConfig",
+    "ControlledExperimentConfig",
     "ExperimentConfigFile",
     "Table1ConfigFile",
     "describe_error",
     "format_value",
+    "in_process",
+    "merge",
     "validate",
 ]

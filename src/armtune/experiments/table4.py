@@ -45,11 +45,11 @@ from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.disturbances.draws import mismatch_draws
 from armtune.experiments.paper import is_paper_scenario, scenario_words
-from armtune.experiments.schema import ExperimentConfigFile
+from armtune.experiments.schema import ControlledExperimentConfig
 from armtune.motion import Trajectory
 from armtune.sections import NonNegativeInt, Section
 from armtune.sim import SimulationResult
-from armtune.sim.scenario import Scenario, ScenarioConfig
+from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, unit_fuzzy
 from armtune.tuning.sections import (  # noqa: F401  (the sections the other experiments import from here)
@@ -96,13 +96,12 @@ def table4_seeds(cfg: Any) -> dict[str, int]:
     }
 
 
-class Table4Config(ScenarioConfig, ExperimentConfigFile):
+class Table4Config(ControlledExperimentConfig):
     """``table4``: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle (the scenario's sections and
     the experiment's own: ``[controller]``, ``[fuzzy]``, ``[optimizer]``, ``[robustness]``)."""
 
-    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
-    controller: ControllerSection = Field(default_factory=ControllerSection)
-    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+    EXPERIMENT = EXPERIMENT_ID
+
     optimizer: OptimizerSection = Field(default_factory=OptimizerSection)
     robustness: RobustnessSection = Field(default_factory=RobustnessSection)
 

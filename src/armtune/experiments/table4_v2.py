@@ -50,19 +50,17 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from armtune._io import atomic_write_json as _atomic_json
 from armtune._io import atomic_write_text, fmt
 from armtune.control import ComputedTorquePD, Controller
 from armtune.experiments.paper import is_paper_scenario, scenario_words
-from armtune.experiments.schema import ExperimentConfigFile
+from armtune.experiments.schema import ControlledExperimentConfig
 from armtune.experiments.table4 import (
     METRICS,
     PAPER_GAINS,
     PAPER_TABLE4,
-    ControllerSection,
-    FuzzySection,
     OptimizerSection,
     RobustnessSection,
     RowTotals,
@@ -75,9 +73,6 @@ from armtune.experiments.table4 import (
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import (
-    DisturbanceSection,
-    PlantSection,
-    RobotSection,
     Scenario,
     ScenarioConfig,
     SimulationSection,
@@ -174,28 +169,22 @@ class PaperPlantSection(Section):
         return ScenarioConfig.model_validate(data, strict=False)
 
 
-class Table4V2Config(ScenarioConfig, ExperimentConfigFile):
+class RealisticLoopConfig(ControlledExperimentConfig):
+    """An experiment of Table 4's controllers on the realistic loop (:data:`REALISTIC` by default)."""
+
+    simulation: SimulationSection = Field(default_factory=_realistic)
+
+
+class Table4V2Config(RealisticLoopConfig):
     """``table4-v2``: Table 4 on the realistic loop, with the fair comparisons, the landscape and the
     paper plant (the scenario's sections, ``[simulation.sensing]`` on, and the experiment's own)."""
 
-    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
-    robot: RobotSection = Field(default_factory=RobotSection)
-    plant: PlantSection = Field(default_factory=PlantSection)
-    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
-    simulation: SimulationSection = Field(default_factory=_realistic)
-    controller: ControllerSection = Field(default_factory=ControllerSection)
-    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+    EXPERIMENT = EXPERIMENT_ID
+
     optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
     landscape: LandscapeSection = Field(default_factory=LandscapeSection)
     robustness: RobustnessSection = Field(default_factory=RobustnessSection)
     paper_plant: PaperPlantSection = Field(default_factory=PaperPlantSection)
-
-    @field_validator("experiment")
-    @classmethod
-    def _id(cls, value: str) -> str:
-        if value != EXPERIMENT_ID:
-            raise ValueError(f"must be {EXPERIMENT_ID!r} for this schema")
-        return value
 
     def seeds(self) -> dict[str, int]:
         return table4_seeds(self)

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text, fmt
 from armtune.analysis.margins import Margins, margins
@@ -47,24 +47,18 @@ from armtune.analysis.stability import CASES
 from armtune.control import Controller
 from armtune.errors import ConfigError
 from armtune.experiments.paper import scenario_words
-from armtune.experiments.schema import ExperimentConfigFile
-from armtune.experiments.table4 import ControllerSection, FuzzySection, Table4Progress, outcome
+from armtune.experiments.table4 import Table4Progress, outcome
 from armtune.experiments.table4_v2 import (
     INSIDE,
-    REALISTIC,
     TUNED,
     LandscapeSection,
     OptimizerV2Section,
+    RealisticLoopConfig,
     bound_distance,
 )
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import (
-    DisturbanceSection,
-    PlantSection,
-    RobotSection,
     Scenario,
-    ScenarioConfig,
-    SimulationSection,
 )
 from armtune.sim.sensing import Sensing
 from armtune.tuning.default_box import requirement_box
@@ -126,33 +120,17 @@ class MarginLandscapeSection(LandscapeSection):
     )
 
 
-def _realistic() -> SimulationSection:
-    return SimulationSection(sensing=REALISTIC)
-
-
-class Table4V3Config(ScenarioConfig, ExperimentConfigFile):
+class Table4V3Config(RealisticLoopConfig):
     """``table4-v3``: Table 4's tuned rows on the realistic loop with and without the margin
     requirements (the scenario's sections, ``[simulation.sensing]`` on, and the experiment's own)."""
 
-    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
-    robot: RobotSection = Field(default_factory=RobotSection)
-    plant: PlantSection = Field(default_factory=PlantSection)
-    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
-    simulation: SimulationSection = Field(default_factory=_realistic)
-    controller: ControllerSection = Field(default_factory=ControllerSection)
-    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+    EXPERIMENT = EXPERIMENT_ID
+
     optimizer: OptimizerV3Section = Field(default_factory=OptimizerV3Section)
     requirements: RequirementsSection = Field(default_factory=RequirementsSection)
     robust: RobustSection = Field(default_factory=RobustSection)
     filter: FilterSection = Field(default_factory=FilterSection)
     landscape: MarginLandscapeSection = Field(default_factory=MarginLandscapeSection)
-
-    @field_validator("experiment")
-    @classmethod
-    def _id(cls, value: str) -> str:
-        if value != EXPERIMENT_ID:
-            raise ValueError(f"must be {EXPERIMENT_ID!r} for this schema")
-        return value
 
     def seeds(self) -> dict[str, int]:
         return {

@@ -58,11 +58,11 @@ from armtune.campaign import (
 )
 from armtune.campaign.checkpoint import claim_folder
 from armtune.errors import ConfigError
-from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
-from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, check_bounds
+from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection
+from armtune.experiments.table4 import Bounds, check_bounds
 from armtune.optim import Result, algorithm_names, get_algorithm
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
-from armtune.sim.scenario import ScenarioConfig, SimulationSection
+from armtune.sim.scenario import SimulationSection
 from armtune.sim.sensing import Sensing
 from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
@@ -200,14 +200,13 @@ class DeployableComparisonSection(ComparisonSection):
         return None if value is None else check_bounds(value)
 
 
-class TunersConfig(ScenarioConfig, ExperimentConfigFile):
+class TunersConfig(ControlledExperimentConfig):
     """``tuners``: every optimiser on Table 4's tuning problem (the scenario's sections, Table 4's
     ``[controller]`` and ``[fuzzy]``, and ``[comparison]``)."""
 
-    experiment: str = Field(EXPERIMENT_ID, description="versioned experiment id")
+    EXPERIMENT = EXPERIMENT_ID
+
     simulation: RealisticSimulationSection = Field(default_factory=RealisticSimulationSection)
-    controller: ControllerSection = Field(default_factory=ControllerSection)
-    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
     comparison: ComparisonSection = Field(default_factory=ComparisonSection)
     execution: ExecutionSection = Field(default_factory=ExecutionSection)
 
@@ -254,7 +253,8 @@ class TunersV2Config(TunersConfig):
     """``tuners-v2``: every optimiser on the deployable tuning problem (PM and GM of every joint loop as
     hard constraints, the box derived from them), I-DBO and the default tuner each tested against all."""
 
-    experiment: str = Field(EXPERIMENT_V2, description="versioned experiment id")
+    EXPERIMENT = EXPERIMENT_V2
+
     comparison: DeployableComparisonSection = Field(default_factory=DeployableComparisonSection)
 
     def references(self) -> list[str]:
@@ -284,7 +284,8 @@ class AblationConfig(TunersV2Config):
     """``ablation``: the I-DBO ablation on the deployable tuning problem (``tuners-v2``'s problem,
     budgets and statistics; DBO, DBO + good point set, DBO + sine factor, I-DBO, the non-pinning I-DBO)."""
 
-    experiment: str = Field(EXPERIMENT_ABLATION, description="versioned experiment id")
+    EXPERIMENT = EXPERIMENT_ABLATION
+
     comparison: AblationSection = Field(default_factory=AblationSection)
 
 
