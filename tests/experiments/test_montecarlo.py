@@ -13,16 +13,16 @@ from armtune import simulate
 from armtune.campaign import LocalExecutor
 from armtune.disturbances import make_disturbance
 from armtune.errors import ConfigError
+from armtune.analysis.risk import ordering_probabilities, tail_statistics
 from armtune.experiments.montecarlo import (
     ORDER_EVENT,
+    ORDERINGS,
     ROWS,
+    STUDY,
     MonteCarloConfig,
     controller_gains,
     lightest_plant,
-    ordering_probabilities,
     run_montecarlo,
-    tail_statistics,
-    tasks,
 )
 from armtune.experiments.registry import parse_config, shipped_config
 from armtune.experiments.table4 import run_table4
@@ -57,7 +57,8 @@ def test_ordering_probabilities_against_a_hand_count():
         "fuzzy-PD": np.array([2.0, 4.0, 2.0, 5.0]),
         "DBO-fuzzy-PD": np.array([1.0, 1.0, 3.0, 5.0]),
     }
-    p = ordering_probabilities(iae)
+    p = ordering_probabilities(iae, ORDERINGS)
+    assert list(p) == [ORDER_EVENT, "DBO-fuzzy-PD < fuzzy-PD", "fuzzy-PD < PD", "DBO-fuzzy-PD < PD"]
     assert p[ORDER_EVENT]["count"] == 1 and p[ORDER_EVENT]["probability"] == 0.25
     assert p["DBO-fuzzy-PD < fuzzy-PD"]["count"] == 2
     assert p["fuzzy-PD < PD"]["count"] == 1
@@ -109,7 +110,7 @@ def test_one_draw_equals_a_direct_simulation(tiny_run):
 def test_another_chunking_on_a_process_pool_gives_the_same_draws(tiny_run):
     cfg = TINY.override({"montecarlo": {"chunk": 4}})
     gains = controller_gains(tiny_run.controllers, 6)
-    todo = tasks(cfg, gains)
+    todo = STUDY.tasks(cfg, gains)
     assert [t.id for t in todo] == ["draws-00-04", "draws-04-08", "draws-08-12"]
     with LocalExecutor(workers=2) as ex:
         results = ex.map(todo)

@@ -3,7 +3,7 @@
 Monte-Carlo sample with paired bootstrap intervals (:func:`tail_statistics`,
 :func:`bootstrap_statistics`) and the exact and Wilson intervals of a probability (:func:`binomial_interval`,
 :func:`wilson_interval`), and an event's frequency over the draws with its interval
-(:func:`event_probability`).
+(:func:`event_probability`), and how often orderings of several samples hold (:func:`ordering_probabilities`).
 
 Both CVaRs are Rockafellar and Uryasev's ``CVaR_a = min_v v + E[(c - v)^+] / (1 - a)`` of equally
 likely draws: :func:`risk_measure` as weights on the sorted costs (smooth in the costs, for a tuner),
@@ -12,8 +12,9 @@ likely draws: :func:`risk_measure` as weights on the sorted costs (smooth in the
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -25,6 +26,7 @@ __all__ = [
     "binomial_interval",
     "bootstrap_statistics",
     "event_probability",
+    "ordering_probabilities",
     "risk_measure",
     "tail_statistics",
     "tail_weights",
@@ -222,3 +224,30 @@ def event_probability(
     k, n = int(np.sum(hits)), len(hits)
     lo, hi = interval(k, n, confidence)
     return {"count": k, "n": n, "probability": k / n, "ci_low": lo, "ci_high": hi}
+
+
+def ordering_probabilities(
+    samples: Mapping[str, np.ndarray], orderings: Sequence[Sequence[str]], confidence: float = 0.95
+) -> dict[str, dict[str, float]]:
+    """How often each ordering of paired samples held over the draws, with its exact binomial interval.
+
+    Parameters
+    ----------
+    samples : mapping of str to ndarray, shape (N,)
+        Paired samples (draw ``k`` of each met the same draw).
+    orderings : sequence of sequences of str
+        Each an ordering ``(a, b, ...)`` of sample names: the event ``x_a < x_b < ...`` (strict) on a draw.
+    confidence : float
+        Level of the intervals.
+
+    Returns
+    -------
+    dict
+        ``out["a < b < ..."]`` = :func:`event_probability` of the event.
+    """
+    out = {}
+    for names in orderings:
+        x = [np.asarray(samples[name], dtype=float) for name in names]
+        hits = np.logical_and.reduce([u < v for u, v in itertools.pairwise(x)])
+        out[" < ".join(names)] = event_probability(hits, confidence)
+    return out

@@ -18,7 +18,7 @@ from armtune.disturbances.realisation import Disturbance
 from armtune.robot.mismatch import mass_mismatch_models
 from armtune.robot.model import RobotModel
 
-__all__ = ["mismatch_draws", "stack"]
+__all__ = ["indexed_draw", "mismatch_draws", "stack"]
 
 
 def mismatch_draws(
@@ -70,6 +70,44 @@ def mismatch_draws(
         preset, T=T, n=nominal.n, dt=dt, rng=np.random.default_rng(disturbance_seed), batch=len(plants)
     )
     return tuple(plants), dist
+
+
+def indexed_draw(
+    nominal: RobotModel,
+    seed: int,
+    k: int,
+    *,
+    spread: float,
+    preset: str | DisturbancePreset,
+    T: int,
+    dt: float,
+    finish: Callable[[RobotModel], RobotModel] | None = None,
+) -> tuple[RobotModel, Disturbance]:
+    """Draw ``k`` of a study seeded by ``seed``: its plant and its disturbance realisation.
+
+    ``SeedSequence(seed).spawn(N)[k]`` (for any ``N > k``: the draw depends on its index only) spawns
+    two children, the mass mismatch's and the disturbance's (:func:`mismatch_draws` with one plant).
+
+    Parameters
+    ----------
+    nominal, spread, preset, T, dt, finish
+        As in :func:`mismatch_draws`.
+    seed : int
+        The study's root seed.
+    k : int
+        The draw's index (>= 0).
+
+    Returns
+    -------
+    plant : RobotModel
+    disturbance : Disturbance
+        Batch axis 1.
+    """
+    mass, dist = np.random.SeedSequence(seed, spawn_key=(int(k),)).spawn(2)
+    (plant,), d = mismatch_draws(
+        nominal, [mass], dist, spread=spread, preset=preset, T=T, dt=dt, finish=finish
+    )
+    return plant, d
 
 
 def stack(parts: Sequence[Disturbance]) -> Disturbance:

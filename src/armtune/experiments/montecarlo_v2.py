@@ -9,64 +9,58 @@ twins, tuned the same way under the ``[requirements]`` margins as hard constrain
 ``requirements`` of :func:`armtune.tuning.tune`). All four tunings are a pure function of the file,
 checkpointed in ``checkpoint/tuning_<row>.json``.
 
-Draw ``k`` is version 1's (:func:`armtune.experiments.montecarlo.draw`: the disturbance realisation
-and the mass-mismatched plant, seeded by the draw's index, in checkpointed campaign tasks) and the
-``[ranges]`` of :class:`armtune.tuning.robust.Robustness` (a flange payload, the control delay, the
-actuator lag, a friction factor), sampled by :meth:`~armtune.tuning.robust.Robustness.sample` from
-``ranges.seed``: the payload is merged into the last link and the friction scaled on the plant, the
-delay and lag replace the loop's, in the simulation and in the margins alike (:func:`draw_ranges`). Per draw
-and controller: the IAE (inf for a run that stopped) and the worst margins on that draw's plant
+Draw ``k`` is version 1's (:func:`armtune.experiments.montecarlo.draw`) and the ``[ranges]`` of
+:class:`armtune.tuning.robust.Robustness` (a flange payload, the control delay, the actuator lag, a
+friction factor), sampled by :meth:`~armtune.tuning.robust.Robustness.sample` from ``ranges.seed``: the
+payload is merged into the last link and the friction scaled on the plant, the delay and lag replace
+the loop's, in the simulation and in the margins alike (:func:`draw_ranges`). Per draw and controller:
+the IAE (inf for a run that stopped) and the worst margins on that draw's plant
 (:func:`armtune.analysis.draw_margins.draw_margins`: every joint at its smallest, median and largest
-inertia along the path, a fuzzy-PD at its factor corners). Per controller: the IAE's mean, p95 and
-CVaR_95 with paired bootstrap intervals (:mod:`armtune.analysis.risk`); the probability that it stays
-within its requirements (every loop stable, phase margin >= the minimum, ``|gain margin|`` >= the
-minimum in dB) with Wilson's interval; and over the draws the probability of each ordering in
-:data:`PAIRS` with exact binomial intervals.
-
-Outputs in ``out_dir``: ``config.json``, ``draws.csv``, ``statistics.csv``, ``requirements.csv``,
-``orderings.csv``, ``montecarlo.md``, ``metrics.json``, ``iae_cdf.png``; checkpoints in
-``checkpoint/``.
+inertia along the path, a fuzzy-PD at its factor corners). Per controller, besides the study's IAE
+statistics (:mod:`armtune.campaign.montecarlo`): the probability that it stays within its requirements
+(every loop stable, phase margin >= the minimum, ``|gain margin|`` >= the minimum in dB) with Wilson's
+interval (``requirements.csv``); and over the draws the probability of each ordering in :data:`PAIRS`
+with exact binomial intervals.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
-import json
-import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 from pydantic import Field
 
-from armtune._io import atomic_write_json, atomic_write_text, fmt
+from armtune._io import fmt
 from armtune.analysis.draw_margins import draw_margins
-from armtune.analysis.risk import STATISTICS, binomial_interval, bootstrap_statistics, wilson_interval
+from armtune.analysis.risk import STATISTICS, event_probability, ordering_probabilities, wilson_interval
 from armtune.analysis.stability import LoopParameters
-from armtune.campaign import Executor, ExecutorSpec, Seed, Task, resolve_executor
+from armtune.campaign import Seed
+from armtune.campaign.montecarlo import (
+    MonteCarloProgress,
+    MonteCarloResult,
+    MonteCarloSection,
+    Study,
+    draw_results,
+    draw_setup,
+    probability_table,
+    run_study,
+    statistics_label,
+    statistics_table,
+)
 from armtune.control import Controller
 from armtune.control.fuzzy_pd import FuzzyPD
+from armtune.disturbances.draws import stack
 from armtune.errors import ConfigError, OptimizationError
-from armtune.experiments.montecarlo import (
-    MonteCarloProgress,
-    MonteCarloSection,
-    _csv,
-    _stack,
-    draw,
-    lightest_plant,
-    statistics_label,
-)
+from armtune.experiments.montecarlo import draw, lightest_plant
 from armtune.experiments.schema import ExecutionSection, in_process
 from armtune.experiments.table4_v2 import OptimizerV2Section, RealisticLoopConfig
 from armtune.robot.mismatch import merge_payload
 from armtune.robot.model import RobotModel
 from armtune.sections import NonNegativeInt, Section
-from armtune.sim.scenario import (
-    Scenario,
-)
+from armtune.sim.scenario import Scenario
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
@@ -91,8 +85,6 @@ PAIRS = (
     (f"best fixed PD{DEPLOYABLE}", "best fixed PD"),
     (f"DBO-fuzzy-PD{DEPLOYABLE}", "DBO-fuzzy-PD"),
 )
-_FIELDS = ("IAE", "ok", "PM", "GM_dB", "stable", "within")
-
 
 Range = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]] | None
 
@@ -160,44 +152,6 @@ class MonteCarloV2Config(RealisticLoopConfig):
         }
 
 
-@dataclass(frozen=True)
-class MonteCarloV2Result:
-    """Everything the experiment computed.
-
-    Attributes
-    ----------
-    draws : dict
-        ``draws[field][row]``, shape (N,), for the fields ``IAE`` [rad s], ``ok``, ``PM`` [deg],
-        ``GM_dB`` [dB], ``stable``, ``within``.
-    statistics : dict
-        ``statistics[row][stat] = {"value", "ci_low", "ci_high"}`` of the IAE (``STATISTICS``).
-    within : dict
-        ``within[row] = {"count", "n", "probability", "ci_low", "ci_high"}`` (Wilson).
-    orderings : dict
-        ``orderings["a < b"]``, the same keys (exact binomial).
-    """
-
-    config: MonteCarloV2Config
-    out_dir: Path
-    controllers: dict[str, Controller]
-    tunings: dict[str, TuningResult]
-    draws: dict[str, dict[str, np.ndarray]]
-    statistics: dict[str, dict[str, dict[str, float]]]
-    within: dict[str, dict[str, float]]
-    orderings: dict[str, dict[str, float]]
-    scenario: Scenario
-    wall_time_s: dict[str, float] = field(default_factory=dict)
-    files: dict[str, Path] = field(default_factory=dict)
-
-    @property
-    def iae(self) -> dict[str, np.ndarray]:
-        return self.draws["IAE"]
-
-    def timing(self) -> dict[str, Any]:
-        """Wall times of this process (the manifest's ``timing``, never a table)."""
-        return {"tuning": {r: t.timing() for r, t in self.tunings.items()}, **self.wall_time_s}
-
-
 def preflight(cfg: MonteCarloV2Config) -> Scenario:
     """The scenario and the step check on the lightest plant (:func:`~armtune.experiments.montecarlo.
     lightest_plant`, its friction at the top of ``ranges.friction_scale``: a payload only adds inertia,
@@ -220,39 +174,32 @@ def preflight(cfg: MonteCarloV2Config) -> Scenario:
 
 
 def tune_rows(
-    cfg: MonteCarloV2Config,
-    scenario: Scenario,
-    out: Path,
-    *,
-    resume: bool,
-    note: Callable[[MonteCarloProgress], None],
-) -> tuple[dict[str, Controller], dict[str, TuningResult]]:
-    """The six controllers: PD, the scheduler scaled from its run, and the four tuned rows."""
+    cfg: MonteCarloV2Config, scenario: Scenario, out: Path, resume: bool, note: Any
+) -> tuple[dict[str, Controller], dict[str, TuningResult], dict[str, Any]]:
+    """The six controllers (PD, the scheduler scaled from its run, the four tuned rows), the tunings
+    and :func:`controller_gains`."""
     pd = cfg.controller.build()
     fuzzy, _ = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
     templates = {"pd": pd, "fuzzy": fuzzy}
-    o = cfg.optimizer
+    n = cfg.optimizer.iterations
     tunings = {}
     for row, (key, deployable) in TUNED.items():
-        slug = key + ("_deployable" if deployable else "")
-        ckpt = out / "checkpoint" / f"tuning_{slug}.json"
-
-        def on_iteration(info: Any, row: str = row) -> None:
-            note(MonteCarloProgress(f"tuning {row}", info.iteration, o.iterations, float(info.f)))
-
-        note(MonteCarloProgress(f"tuning {row}", 0, o.iterations))
+        ckpt = out / "checkpoint" / f"tuning_{key}{'_deployable' if deployable else ''}.json"
+        note(MonteCarloProgress(f"tuning {row}", 0, n))
         tunings[row] = tune_base_gains(
             scenario,
             templates[key],
-            **o.tuning(),
+            **cfg.optimizer.tuning(),
             checkpoint=ckpt,
             resume=resume and ckpt.is_file(),
-            callback=on_iteration,
+            callback=lambda info, row=row: note(
+                MonteCarloProgress(f"tuning {row}", info.iteration, n, float(info.f))
+            ),
             requirements=cfg.requirements.build() if deployable else None,
         )
     controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
     controllers.update({row: t.controller for row, t in tunings.items()})
-    return controllers, tunings
+    return controllers, tunings, controller_gains(controllers, scenario.nominal.n)
 
 
 def controller_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, Any]:
@@ -279,36 +226,21 @@ def controllers_from(cfg: MonteCarloV2Config, gains: Mapping[str, Any]) -> dict[
     return out
 
 
-@functools.lru_cache(maxsize=2)
-def _setup(text: str) -> tuple[MonteCarloV2Config, Scenario]:
-    cfg = MonteCarloV2Config.model_validate(json.loads(text))
-    return cfg, cfg.build()
-
-
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     """Campaign task: draws ``start`` to ``stop - 1`` under the six controllers, and their margins.
 
     ``config`` holds ``config`` (the experiment's config as JSON data), ``gains``
-    (:func:`controller_gains`), ``start`` and ``stop``. Returns ``start``, ``stop`` and per field of
-    :class:`MonteCarloV2Result`'s ``draws`` and controller a list.
+    (:func:`controller_gains`), ``start`` and ``stop``. Returns ``start``, ``stop`` and per controller
+    a list per field of :data:`FIELDS`.
     """
-    cfg, scenario = _setup(json.dumps(config["config"], sort_keys=True))
-    if int(seed) != cfg.montecarlo.seed:
-        raise ConfigError(f"task seed {seed} is not the config's montecarlo.seed {cfg.montecarlo.seed}")
-    start, stop = int(config["start"]), int(config["stop"])
-    ref, nominal = scenario.reference, scenario.nominal
-    made = [draw(cfg, nominal, len(ref.t), ref.dt, k) for k in range(start, stop)]  # type: ignore[arg-type]
-    base = scenario.options.sensing
-    drawn = [draw_ranges(cfg, p, base, k) for k, (p, _) in zip(range(start, stop), made, strict=True)]
+    cfg, scenario, ks = draw_setup(MonteCarloV2Config, config, seed)
+    ref = scenario.reference
+    made = [draw(cfg, scenario.nominal, len(ref.t), ref.dt, k) for k in ks]
+    drawn = [draw_ranges(cfg, p, scenario.options.sensing, k) for k, (p, _) in zip(ks, made, strict=True)]
     plants, sensing = [p for p, _ in drawn], [s for _, s in drawn]
-    batch = scenario.replace(plant=tuple(plants), disturbance=_stack([d for _, d in made]))
+    batch = scenario.replace(plant=tuple(plants), disturbance=stack([d for _, d in made]))
     ctrls = controllers_from(cfg, config["gains"])
-    out: dict[str, Any] = {"start": start, "stop": stop}
-    for row, ctrl in ctrls.items():
-        # preflight checked the step on the lightest plant
-        res = batch.simulate([ctrl] * len(made), step_check="off", sensing=sensing)
-        ok = np.asarray(res.ok, dtype=bool)
-        out[row] = {"IAE": np.where(ok, res.metric("IAE"), np.inf).tolist(), "ok": ok.tolist()}
+    out = draw_results(ks, batch, ctrls, ("IAE",), sensing=sensing)
     loops = [LoopParameters.from_sensing(s, scenario.dt) for s in sensing]
     dm = draw_margins(cfg.requirements.build(), scenario, list(ctrls.values()), plants, loops)
     for i, row in enumerate(ctrls):
@@ -321,100 +253,6 @@ def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     return out
 
 
-def tasks(cfg: MonteCarloV2Config, gains: Mapping[str, Any]) -> list[Task]:
-    """The campaign: one task per ``chunk`` draws, ids ``draws-<first>-<end>``."""
-    m = cfg.montecarlo
-    data = cfg.model_dump(mode="json")
-    width = len(str(m.draws))
-    return [
-        Task(
-            f"draws-{a:0{width}d}-{min(a + m.chunk, m.draws):0{width}d}",
-            run_draws,
-            {"config": data, "gains": dict(gains), "start": a, "stop": min(a + m.chunk, m.draws)},
-            m.seed,
-        )
-        for a in range(0, m.draws, m.chunk)
-    ]
-
-
-def _probability(hits: np.ndarray, confidence: float, interval: Callable[..., tuple[float, float]]) -> dict:
-    k, n = int(np.sum(hits)), len(hits)
-    lo, hi = interval(k, n, confidence)
-    return {"count": k, "n": n, "probability": k / n, "ci_low": lo, "ci_high": hi}
-
-
-def run_montecarlo_v2(
-    out_dir: str | Path,
-    config: MonteCarloV2Config | None = None,
-    *,
-    resume: bool = False,
-    figures: bool = True,
-    progress: Callable[[MonteCarloProgress], None] | None = None,
-    extra_formats: Sequence[str] = (),
-    executor: Executor | ExecutorSpec | str | None = None,
-) -> MonteCarloV2Result:
-    """Run (or resume) Monte-Carlo v2 and write its tables and figure (arguments as
-    :func:`armtune.experiments.montecarlo.run_montecarlo`'s)."""
-    cfg = config or MonteCarloV2Config()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    note = progress or (lambda p: None)
-    note(MonteCarloProgress("reference motion and step checks"))
-    scenario = preflight(cfg)
-    t0 = time.perf_counter()
-    controllers, tunings = tune_rows(cfg, scenario, out, resume=resume, note=note)
-    t_tune = time.perf_counter() - t0
-    todo = tasks(cfg, controller_gains(controllers, scenario.nominal.n))
-    note(MonteCarloProgress("draws", 0, len(todo)))
-    runner, owned = resolve_executor(executor, int(cfg.execution.workers))
-    t1 = time.perf_counter()
-    try:
-        results = runner.map(
-            todo,
-            checkpoint_dir=out / "checkpoint" / "tasks",
-            resume=resume,
-            progress=lambda p: note(MonteCarloProgress("draws", p.done, p.total)),
-        )
-    finally:
-        if owned:
-            runner.close()
-    t_draws = time.perf_counter() - t1
-    draws = {
-        key: {row: np.concatenate([np.asarray(r[row][key], dtype=float) for r in results]) for row in ROWS}
-        for key in _FIELDS
-    }
-    for key in ("ok", "stable", "within"):
-        draws[key] = {row: v.astype(bool) for row, v in draws[key].items()}
-    m = cfg.montecarlo
-    stats = bootstrap_statistics(
-        draws["IAE"],
-        np.random.default_rng(m.bootstrap_seed),
-        resamples=m.bootstrap,
-        confidence=m.confidence,
-        level=m.level,
-    )
-    within = {row: _probability(draws["within"][row], m.confidence, wilson_interval) for row in ROWS}
-    orderings = {
-        f"{a} < {b}": _probability(draws["IAE"][a] < draws["IAE"][b], m.confidence, binomial_interval)
-        for a, b in PAIRS
-    }
-    res = MonteCarloV2Result(
-        cfg,
-        out,
-        controllers,
-        tunings,
-        draws,
-        stats,
-        within,
-        orderings,
-        scenario,
-        {"tuning_s": t_tune, "draws_s": t_draws, "simulations": len(ROWS) * m.draws},
-    )
-    note(MonteCarloProgress("writing tables and figure"))
-    _write(res, figures, tuple(extra_formats))
-    return res
-
-
 def ranges_text(cfg: MonteCarloV2Config) -> str:
     """The ``[ranges]`` in words."""
     rob = cfg.ranges.robustness()
@@ -425,16 +263,9 @@ def ranges_text(cfg: MonteCarloV2Config) -> str:
     return "uniform " + ", ".join(parts) + f" (seed {rob.seed})" if parts else "no further ranges"
 
 
-def _cell(v: Mapping[str, float]) -> str:
-    return f"{fmt(v['value'], nan='nan')} [{fmt(v['ci_low'], nan='nan')}, {fmt(v['ci_high'], nan='nan')}]"
-
-
-def markdown(res: MonteCarloV2Result) -> str:
+def markdown(res: MonteCarloResult) -> str:
     """The IAE statistics, the requirement probabilities and the orderings, and how the draws were made."""
-    cfg, m, rq = res.config, res.config.montecarlo, res.config.requirements
-    labels = statistics_label(cfg)  # type: ignore[arg-type]
-    conf = f"{100 * m.confidence:g} %"
-    o = cfg.optimizer
+    cfg, m, rq, o = res.config, res.config.montecarlo, res.config.requirements, res.config.optimizer
     gains = "; ".join(f"{row} Kp = {t.x[0]:.4g}, Kd = {t.x[1]:.4g}" for row, t in res.tunings.items())
     loop = LoopParameters.from_sensing(res.scenario.options.sensing, res.scenario.dt).describe()
     lines = [
@@ -449,21 +280,14 @@ def markdown(res: MonteCarloV2Result) -> str:
         f"{o.iterations} iterations, cost {o.cost} + {o.torque_rate_weight:g} x torque rate), the deployable "
         f"rows under PM >= {rq.phase_margin_min:g} deg and |GM| >= {rq.gain_margin_min:g} dB: {gains}.",
         "",
-        f"## IAE [rad s] per controller ({conf} paired bootstrap intervals, {m.bootstrap} resamples)",
+        *statistics_table(res, ROWS),
         "",
-        "| controller | " + " | ".join(labels[s] for s in STATISTICS) + " | runs ok |",
-        "|---|" + "---|" * (len(STATISTICS) + 1),
+        f"## Within the requirements on the draw's plant ({100 * m.confidence:g} % Wilson intervals)",
+        "",
+        *requirement_rows(res),
+        "",
+        *probability_table(res),
     ]
-    for row in ROWS:
-        cells = [_cell(res.statistics[row][s]) for s in STATISTICS]
-        lines.append(f"| {row} | " + " | ".join(cells) + f" | {int(res.draws['ok'][row].sum())}/{m.draws} |")
-    lines += ["", f"## Within the requirements on the draw's plant ({conf} Wilson intervals)", ""]
-    lines += requirement_rows(res)
-    lines += ["", f"## Orderings over the draws ({conf} exact binomial intervals)", ""]
-    lines += ["| event | draws | probability | interval |", "|---|---|---|---|"]
-    for name, v in res.orderings.items():
-        interval = f"[{v['ci_low']:.4f}, {v['ci_high']:.4f}]"
-        lines.append(f"| {name} | {v['count']}/{v['n']} | {v['probability']:.4f} | {interval} |")
     return "\n".join([*lines, ""])
 
 
@@ -495,76 +319,61 @@ def requirement_rows(res: MonteCarloV2Result) -> list[str]:
     ]
 
 
-def _write(res: MonteCarloV2Result, figures: bool, extra_formats: tuple[str, ...]) -> None:
-    out, files, cfg = res.out_dir, res.files, res.config
-    atomic_write_json(out / "config.json", cfg.model_dump(mode="json"))
-    head = ["draw"] + [f"{k}_{row}" for row in ROWS for k in _FIELDS]
-    body = [
-        [k]
-        + [
-            res.draws[f][row][k] if f in ("IAE", "PM", "GM_dB") else int(res.draws[f][row][k])
-            for row in ROWS
-            for f in _FIELDS
-        ]
-        for k in range(cfg.montecarlo.draws)
-    ]
-    atomic_write_text(out / "draws.csv", _csv([head, *body]))
-    stat_rows: list[list[Any]] = [["controller", "statistic", "value", "ci_low", "ci_high"]]
-    stat_rows += [
-        [row, s, *(res.statistics[row][s][k] for k in ("value", "ci_low", "ci_high"))]
-        for row in ROWS
-        for s in STATISTICS
-    ]
-    atomic_write_text(out / "statistics.csv", _csv(stat_rows))
-    keys = ("count", "n", "probability", "ci_low", "ci_high")
-    atomic_write_text(
-        out / "requirements.csv",
-        _csv([["controller", *keys], *([row, *(res.within[row][k] for k in keys)] for row in ROWS)]),
-    )
-    atomic_write_text(
-        out / "orderings.csv",
-        _csv([["event", *keys], *([e, *(v[k] for k in keys)] for e, v in res.orderings.items())]),
-    )
-    atomic_write_text(out / "montecarlo.md", markdown(res))
-    atomic_write_json(
-        out / "metrics.json",
-        {
-            "experiment": cfg.experiment,
-            "draws": cfg.montecarlo.draws,
-            "statistics": res.statistics,
-            "within_requirements": res.within,
-            "orderings": res.orderings,
-            "tuned_gains": {row: [float(v) for v in t.x[:2]] for row, t in res.tunings.items()},
-            "controllers": {k: v.describe() for k, v in res.controllers.items()},
-        },
-    )
-    for name in (
-        "draws.csv",
-        "statistics.csv",
-        "requirements.csv",
-        "orderings.csv",
-        "montecarlo.md",
-        "metrics.json",
-    ):
-        files[name] = out / name
-    if figures:
-        from armtune.plotting.montecarlo import plot_iae_cdf
+def _probabilities(cfg: MonteCarloV2Config, d: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
+    c = cfg.montecarlo.confidence
+    within = {row: event_probability(d["within"][row], c, wilson_interval) for row in ROWS}
+    return {
+        "requirements": ("controller", within),
+        "orderings": ("event", ordering_probabilities(d["IAE"], PAIRS, c)),
+    }
 
-        files["iae_cdf"] = plot_iae_cdf(
-            res.iae,
-            out / "iae_cdf.png",
-            markers={row: res.statistics[row] for row in ROWS},
-            title=f"IAE on the realistic loop over {cfg.montecarlo.draws} disturbance and "
-            f"+-{100 * cfg.montecarlo.mass_spread:g} % mass draws",
-            extra_formats=extra_formats,
-        )
+
+def _metrics(res: MonteCarloResult) -> dict[str, Any]:
+    return {
+        "experiment": res.config.experiment,
+        "draws": res.config.montecarlo.draws,
+        "statistics": res.statistics,
+        "within_requirements": res.within,
+        "orderings": res.orderings,
+        "tuned_gains": {row: [float(v) for v in t.x[:2]] for row, t in res.tunings.items()},
+        "controllers": {k: v.describe() for k, v in res.controllers.items()},
+    }
+
+
+#: Per-draw fields, in ``draws.csv`` order: IAE [rad s], ok, worst PM [deg], GM [dB], stable, within.
+FIELDS = ("IAE", "ok", "PM", "GM_dB", "stable", "within")
+STUDY = Study(
+    rows=ROWS,
+    fields=FIELDS,
+    task=run_draws,
+    preflight=preflight,
+    tune=tune_rows,
+    probabilities=_probabilities,
+    markdown=markdown,
+    metrics=_metrics,
+    title=lambda cfg: (
+        f"IAE on the realistic loop over {cfg.montecarlo.draws} disturbance and "
+        f"+-{100 * cfg.montecarlo.mass_spread:g} % mass draws"
+    ),
+)
+MonteCarloV2Result = MonteCarloResult
+
+
+def run_montecarlo_v2(
+    out_dir: str | Path, config: MonteCarloV2Config | None = None, **options: Any
+) -> MonteCarloResult:
+    """Run (or resume) Monte-Carlo v2 into ``out_dir``; ``options`` are
+    :func:`~armtune.campaign.montecarlo.run_study`'s."""
+    return run_study(STUDY, out_dir, config or MonteCarloV2Config(), **options)
 
 
 __all__ = [
     "EXPERIMENT_ID",
+    "FIELDS",
     "PAIRS",
     "ROWS",
     "STATISTICS",
+    "STUDY",
     "TUNED",
     "MonteCarloV2Config",
     "MonteCarloV2Result",
@@ -577,6 +386,5 @@ __all__ = [
     "run_draws",
     "run_montecarlo_v2",
     "statistics_label",
-    "tasks",
     "tune_rows",
 ]
