@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from armtune import simulate
+from armtune.analysis.risk import ordering_probabilities, tail_statistics
 from armtune.campaign import LocalExecutor
 from armtune.disturbances import make_disturbance
 from armtune.errors import ConfigError
-from armtune.analysis.risk import ordering_probabilities, tail_statistics
 from armtune.experiments.montecarlo import (
     ORDER_EVENT,
     ORDERINGS,

@@ -26,11 +26,17 @@ import numpy as np
 from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text, fmt
+from armtune.analysis.draw_margins import draw_margins
 from armtune.analysis.risk import STATISTICS, bootstrap_statistics
+from armtune.analysis.stability import LoopParameters
 from armtune.campaign.spec import resolve_executor
 from armtune.campaign.task import Seed, Task
 from armtune.control import Controller
+from armtune.disturbances import Disturbance
+from armtune.disturbances.draws import indexed_draw, stack
 from armtune.errors import ConfigError
+from armtune.robot.mismatch import ModelMismatch
+from armtune.robot.model import RobotModel
 from armtune.sections import Fraction, NonNegativeInt, PositiveInt, Section
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import TuningResult
@@ -41,11 +47,17 @@ __all__ = [
     "MonteCarloSection",
     "Study",
     "csv_text",
+    "draw",
+    "draw_batch",
     "draw_results",
     "draw_setup",
+    "lightest_plant",
+    "margin_fields",
+    "margin_table",
     "probability_table",
     "run_study",
     "statistics_label",
+    "statistics_table",
 ]
 
 #: The keys of a probability (:func:`~armtune.analysis.risk.event_probability`), in its CSV's order.
@@ -266,6 +278,33 @@ def run_study(
     return res
 
 
+# --- the draws ---------------------------------------------------------------------------
+def draw(cfg: Any, nominal: RobotModel, T: int, dt: float, k: int) -> tuple[RobotModel, Disturbance]:
+    """Draw ``k``'s plant and disturbance realisation (``T`` samples at ``dt``) of a study's config:
+    :func:`~armtune.disturbances.draws.indexed_draw` of ``montecarlo.seed`` and ``mass_spread``, the
+    ``[disturbance] preset``, the ``[plant]`` friction on the plant."""
+    m, preset = cfg.montecarlo, cfg.disturbance.preset
+    return indexed_draw(
+        nominal, m.seed, k, spread=m.mass_spread, preset=preset, T=T, dt=dt, finish=cfg.plant.apply
+    )
+
+
+def draw_batch(cfg: Any, scenario: Scenario, ks: range) -> tuple[list[RobotModel], Disturbance]:
+    """The plants of draws ``ks`` and their disturbance realisations stacked into one batch."""
+    ref = scenario.reference
+    made = [draw(cfg, scenario.nominal, len(ref.t), ref.dt, k) for k in ks]
+    return [p for p, _ in made], stack([d for _, d in made])
+
+
+def lightest_plant(cfg: Any, nominal: RobotModel) -> RobotModel:
+    """The plant with every link mass and inertia at ``1 - mass_spread`` of nominal (and the friction).
+
+    ``M(q)`` is a sum of positive semi-definite terms linear in each link's mass factor, so its
+    diagonal, hence the step check's inertia, is smallest on this plant for every draw.
+    """
+    return cfg.plant.apply(ModelMismatch(mass_scale=1.0 - cfg.montecarlo.mass_spread).apply(nominal))
+
+
 # --- the tasks ------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=2)
 def _setup(model: type, text: str) -> tuple[Any, Scenario]:
@@ -298,6 +337,29 @@ def draw_results(
         res = batch.simulate([ctrl] * len(ks), step_check="off", **options)
         ok = np.asarray(res.ok, dtype=bool)
         out[row] = {m: np.where(ok, res.metric(m), np.inf).tolist() for m in metrics} | {"ok": ok.tolist()}
+    return out
+
+
+def margin_fields(
+    out: dict[str, Any],
+    requirements: Any,
+    scenario: Scenario,
+    controllers: Mapping[str, Controller],
+    plants: Sequence[Any],
+    sensing: Sequence[Any],
+) -> dict[str, Any]:
+    """``out`` (:func:`draw_results`) with per row the worst margins of each draw on its plant and loop
+    (:func:`~armtune.analysis.draw_margins.draw_margins`): ``PM`` [deg], ``GM_dB`` [dB], ``stable`` and
+    ``within`` (the ``requirements`` met)."""
+    loops = [LoopParameters.from_sensing(s, scenario.dt) for s in sensing]
+    dm = draw_margins(requirements, scenario, list(controllers.values()), list(plants), loops)
+    for i, row in enumerate(controllers):
+        out[row].update(
+            PM=dm.phase_margin[i].tolist(),
+            GM_dB=dm.gain_margin_db[i].tolist(),
+            stable=dm.stable[i].tolist(),
+            within=dm.within[i].tolist(),
+        )
     return out
 
 
@@ -351,6 +413,36 @@ def probability_table(res: MonteCarloResult) -> list[str]:
         interval = f"[{v['ci_low']:.4f}, {v['ci_high']:.4f}]"
         lines.append(f"| {name} | {v['count']}/{v['n']} | {v['probability']:.4f} | {interval} |")
     return lines
+
+
+def margin_table(res: MonteCarloResult, rows: Sequence[str], tuned: str) -> list[str]:
+    """The Markdown lines of the worst margins per row and its probability of meeting the requirements
+    (``res.within``); a row named ``...<tuned>`` was tuned under them (whether it met them on the nominal
+    plant is its tuning's ``feasible``)."""
+    rq = res.config.requirements
+    lines = [
+        f"| controller | worst PM median [deg] | worst PM min [deg] | worst GM min [dB] | all loops stable "
+        f"| P(PM >= {rq.phase_margin_min:g}, GM >= {rq.gain_margin_min:g} dB) | tuned to meet them |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        d, v = res.draws, res.within[row]
+        met = "-"
+        if row.endswith(tuned):
+            met = "met" if res.tunings[row].feasible else "not met (best infeasible candidate)"
+        lines.append(
+            f"| {row} | {fmt(float(np.median(d['PM'][row])))} | {fmt(float(np.min(d['PM'][row])))} | "
+            f"{fmt(float(np.min(d['GM_dB'][row])))} | {int(d['stable'][row].sum())}/{v['n']} | "
+            f"{v['probability']:.4f} [{v['ci_low']:.4f}, {v['ci_high']:.4f}] | {met} |"
+        )
+    return [
+        *lines,
+        "",
+        "The margins are the draw's worst over the joints at their smallest, median and largest inertia "
+        "along the path, a fuzzy-PD at the corners of its factor box (a bound: the scheduler seldom sits "
+        "there). 'Tuned to meet them': whether the tuner found a candidate meeting the requirements on "
+        "the nominal plant.",
+    ]
 
 
 def _write(study: Study, res: MonteCarloResult, first: Mapping, figures: bool, formats: tuple) -> None:

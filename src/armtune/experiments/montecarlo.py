@@ -1,18 +1,14 @@
 """Monte-Carlo robustness of Table 4's controllers: PD, fuzzy-PD and DBO-fuzzy-PD over N draws of the
 disturbance and of a mass-mismatched plant.
 
-The controllers are Table 4's: this file holds Table 4's sections and the run repeats Table 4's
-tuning step on them (:func:`tune_table4`, checkpointed in ``checkpoint/tuning.json``), so the gains
-are a pure function of the file, and the same file as a Table 4 run gives that run's tuned gains bit
-for bit (tested); re-tuning costs one Table 4 tuning and needs nothing but the config.
-
-Draw ``k`` is :func:`~armtune.disturbances.draws.indexed_draw` of ``montecarlo.seed``: every link
-mass times a factor uniform in ``1 +- mass_spread``, then the plant's unmodelled friction, and a
-realisation of the ``[disturbance] preset``. A draw that does not run to the end counts with
-IAE = inf. The study (:mod:`armtune.campaign.montecarlo`) gives per controller the IAE's empirical
-CDF, mean, ``VaR_95`` (the order statistic ``x_(ceil(0.95 N))``) and ``CVaR_95`` with paired bootstrap
-intervals, and the probability of each ordering in :data:`ORDERINGS` with its exact binomial
-interval. Outputs: the study's files and ``tuning.json``.
+The file holds Table 4's sections and the run repeats Table 4's tuning on them (:func:`tune_table4`,
+checkpointed in ``checkpoint/tuning.json``): the gains are a pure function of the file, those of a
+Table 4 run of the same file bit for bit. Draw ``k`` is :func:`armtune.campaign.montecarlo.draw`
+(every link mass times a factor uniform in ``1 +- mass_spread``, the plant's friction, a realisation
+of the ``[disturbance] preset``); a draw that does not run to the end counts with IAE = inf. Per
+controller the study gives the IAE's CDF, mean, ``VaR_95`` (the order statistic ``x_(ceil(0.95 N))``)
+and ``CVaR_95`` with paired bootstrap intervals, and the probability of each ordering in
+:data:`ORDERINGS` with its exact binomial interval; ``tuning.json`` beside its files.
 """
 
 from __future__ import annotations
@@ -25,26 +21,19 @@ from pydantic import Field
 
 from armtune.analysis.risk import STATISTICS, ordering_probabilities
 from armtune.campaign import Seed
+from armtune.campaign import montecarlo as mc
 from armtune.campaign.montecarlo import (
     MonteCarloProgress,
     MonteCarloResult,
     MonteCarloSection,
-    Study,
-    draw_results,
-    draw_setup,
-    probability_table,
-    run_study,
+    draw,
+    lightest_plant,
     statistics_label,
-    statistics_table,
 )
 from armtune.control import Controller
-from armtune.disturbances import Disturbance
-from armtune.disturbances.draws import indexed_draw, stack
 from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection, in_process
 from armtune.experiments.table4 import OptimizerSection, RobustnessSection, Table4Config, step_controllers
 from armtune.experiments.table4 import preflight as table4_preflight
-from armtune.robot.mismatch import ModelMismatch
-from armtune.robot.model import RobotModel
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, trio_controllers
@@ -87,15 +76,6 @@ class MonteCarloConfig(ControlledExperimentConfig):
         return Table4Config(**{k: getattr(self, k) for k in keys}, robustness=RobustnessSection(seeds=0))
 
 
-def lightest_plant(cfg: Any, nominal: RobotModel) -> RobotModel:
-    """The plant with every link mass and inertia at ``1 - mass_spread`` of nominal (and the friction).
-
-    ``M(q)`` is a sum of positive semi-definite terms linear in each link's mass factor, so its
-    diagonal, hence the step check's inertia, is smallest on this plant for every draw.
-    """
-    return cfg.plant.apply(ModelMismatch(mass_scale=1.0 - cfg.montecarlo.mass_spread).apply(nominal))
-
-
 def preflight(cfg: MonteCarloConfig) -> Scenario:
     """Table 4's checks on these controllers (robot, motion, disturbance, step), and the step check
     on :func:`lightest_plant`, which bounds every draw's; nothing simulated.
@@ -114,40 +94,25 @@ def preflight(cfg: MonteCarloConfig) -> Scenario:
 
 
 def tune_table4(
-    cfg: Table4Config, scenario: Scenario, **options: Any
-) -> tuple[dict[str, Controller], TuningResult]:
-    """Table 4's three controllers: the PD row, the fuzzy scheduler scaled from the PD run, and the
-    same scheduler over the tuned base gains (``options``: ``checkpoint``, ``resume``, ``callback``)."""
-    t = cfg.fuzzy.scheduler() | cfg.optimizer.tuning()
-    trio = pd_fuzzy_tuned(scenario, cfg.controller.build(), **t, **options, requirements=None)
-    return trio.controllers(), trio.tuning
-
-
-def _tune(cfg: MonteCarloConfig, scenario: Scenario, out: Path, resume: bool, note: Any) -> tuple:
-    n, checkpoint = cfg.optimizer.iterations, out / "checkpoint" / "tuning.json"
+    cfg: MonteCarloConfig, scenario: Scenario, out: Path, resume: bool, note: Any
+) -> tuple[dict[str, Controller], dict[str, TuningResult], dict[str, Any]]:
+    """Table 4's three controllers (the calls of :func:`~armtune.experiments.table4.run_table4`: the PD
+    row, the scheduler scaled from its run, the scheduler over the tuned base gains), the tuning and
+    :func:`controller_gains`."""
+    n, ckpt, t4 = cfg.optimizer.iterations, out / "checkpoint" / "tuning.json", cfg.table4_config()
     note(MonteCarloProgress("tuning", 0, n))
-    controllers, tuned = tune_table4(
-        cfg.table4_config(),
+    trio = pd_fuzzy_tuned(
         scenario,
-        checkpoint=checkpoint,
-        resume=resume and checkpoint.is_file(),
+        t4.controller.build(),
+        **t4.fuzzy.scheduler(),
+        **t4.optimizer.tuning(),
+        checkpoint=ckpt,
+        resume=resume and ckpt.is_file(),
         callback=lambda info: note(MonteCarloProgress("tuning", info.iteration, n, float(info.f))),
+        requirements=None,
     )
-    return controllers, {"DBO-fuzzy-PD": tuned}, controller_gains(controllers, scenario.nominal.n)
-
-
-def draw(cfg: Any, nominal: RobotModel, T: int, dt: float, k: int) -> tuple[RobotModel, Disturbance]:
-    """Draw ``k``'s plant and disturbance realisation (``T`` samples at ``dt``): :func:`~armtune.
-    disturbances.draws.indexed_draw` of ``montecarlo.seed``, the ``[plant]`` friction on the plant."""
-    m, preset = cfg.montecarlo, cfg.disturbance.preset
-    return indexed_draw(
-        nominal, m.seed, k, spread=m.mass_spread, preset=preset, T=T, dt=dt, finish=cfg.plant.apply
-    )
-
-
-def controllers_from(cfg: MonteCarloConfig, gains: Mapping[str, Any]) -> dict[str, Controller]:
-    """The three controllers from the config and :func:`controller_gains` (what a task rebuilds)."""
-    return trio_controllers(cfg.controller.build(), gains, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
+    controllers = trio.controllers()
+    return controllers, {"DBO-fuzzy-PD": trio.tuning}, controller_gains(controllers, scenario.nominal.n)
 
 
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
@@ -157,11 +122,12 @@ def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     (:func:`controller_gains`), ``start`` and ``stop``; ``seed`` is ``montecarlo.seed``. Returns
     ``start``, ``stop`` and per controller ``IAE``, ``ISE`` (inf when stopped) and ``ok`` lists.
     """
-    cfg, scenario, ks = draw_setup(MonteCarloConfig, config, seed)
-    ref = scenario.reference
-    made = [draw(cfg, scenario.nominal, len(ref.t), ref.dt, k) for k in ks]
-    batch = scenario.replace(plant=tuple(p for p, _ in made), disturbance=stack([d for _, d in made]))
-    return draw_results(ks, batch, controllers_from(cfg, config["gains"]), ("IAE", "ISE"))
+    cfg, scenario, ks = mc.draw_setup(MonteCarloConfig, config, seed)
+    plants, disturbance = mc.draw_batch(cfg, scenario, ks)
+    batch = scenario.replace(plant=tuple(plants), disturbance=disturbance)
+    f = cfg.fuzzy
+    ctrls = trio_controllers(cfg.controller.build(), config["gains"], rules=f.rules, alpha=f.alpha)
+    return mc.draw_results(ks, batch, ctrls, ("IAE", "ISE"))
 
 
 def markdown(res: MonteCarloResult) -> str:
@@ -181,12 +147,12 @@ def markdown(res: MonteCarloResult) -> str:
         f"{cfg.optimizer.population}, {cfg.optimizer.iterations} iterations, cost {cfg.optimizer.cost}): "
         f"Kp = {t.x[0]:.4f}, Kd = {t.x[1]:.4f}.",
         "",
-        *statistics_table(res, ROWS),
+        *mc.statistics_table(res, ROWS),
         "",
         f"{labels['p95']}: the order statistic x_(ceil({m.level:g} N)); {labels['cvar95']}: the mean of the "
         f"worst {100 * (1 - m.level):g} % of the draws. A draw that stopped counts with IAE = inf.",
         "",
-        *probability_table(res),
+        *mc.probability_table(res),
     ]
     return "\n".join([*lines, ""])
 
@@ -202,12 +168,12 @@ def _metrics(res: MonteCarloResult) -> dict[str, Any]:
     }
 
 
-STUDY = Study(
+STUDY = mc.Study(
     rows=ROWS,
     fields=("IAE", "ISE", "ok"),
     task=run_draws,
     preflight=preflight,
-    tune=_tune,
+    tune=tune_table4,
     probabilities=lambda cfg, d: {
         "orderings": ("event", ordering_probabilities(d["IAE"], ORDERINGS, cfg.montecarlo.confidence))
     },
@@ -223,30 +189,10 @@ STUDY = Study(
 def run_montecarlo(
     out_dir: str | Path, config: MonteCarloConfig | None = None, **options: Any
 ) -> MonteCarloResult:
-    """Run (or resume) the Monte-Carlo experiment (default config: Table 4's scenario and budget, 10,000
-    draws) into ``out_dir``; ``options`` are :func:`~armtune.campaign.montecarlo.run_study`'s."""
-    return run_study(STUDY, out_dir, config or MonteCarloConfig(), **options)
+    """Run (or resume) the Monte-Carlo experiment into ``out_dir`` (default config: Table 4's scenario and
+    budget, 10,000 draws; ``options``: :func:`~armtune.campaign.montecarlo.run_study`'s)."""
+    return mc.run_study(STUDY, out_dir, config or MonteCarloConfig(), **options)
 
 
-__all__ = [
-    "EXPERIMENT_ID",
-    "ORDERINGS",
-    "ORDER_EVENT",
-    "ROWS",
-    "STATISTICS",
-    "STUDY",
-    "MonteCarloConfig",
-    "MonteCarloProgress",
-    "MonteCarloResult",
-    "MonteCarloSection",
-    "controller_gains",
-    "controllers_from",
-    "draw",
-    "lightest_plant",
-    "markdown",
-    "preflight",
-    "run_draws",
-    "run_montecarlo",
-    "statistics_label",
-    "tune_table4",
-]
+__all__ = ["ORDERINGS", "ORDER_EVENT", "ROWS", "STATISTICS", "STUDY", "MonteCarloConfig", "MonteCarloResult"]
+__all__ += ["MonteCarloSection", "draw", "run_montecarlo", "statistics_label"]

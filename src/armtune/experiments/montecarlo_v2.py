@@ -1,71 +1,44 @@
 """Monte-Carlo robustness, version 2: the controllers that matter, on the realistic loop, with their margins.
 
 Version 1 (:mod:`armtune.experiments.montecarlo`) stays Table 4 v1's controllers on ideal sensing.
-Version 2 runs the loop of Table 4 v2 (``[simulation.sensing]``: the filtered difference velocity, the
-delay, the actuator lag) and six controllers: **PD** and **fuzzy-PD** (the scheduler scaled from the PD
-run, :mod:`armtune.tuning.recipes`); the **best fixed PD** and **DBO-fuzzy-PD** tuned as Table 4 v2
-tunes them (unconstrained, its optimiser, box and chatter-weighted cost); and their **deployable**
-twins, tuned the same way under the ``[requirements]`` margins as hard constraints (the
-``requirements`` of :func:`armtune.tuning.tune`). All four tunings are a pure function of the file,
-checkpointed in ``checkpoint/tuning_<row>.json``.
+Version 2 runs Table 4 v2's loop (``[simulation.sensing]``) and six controllers: **PD**, **fuzzy-PD**
+(the scheduler scaled from the PD run), the **best fixed PD** and **DBO-fuzzy-PD** tuned as Table 4 v2
+tunes them, and their **deployable** twins tuned under the ``[requirements]`` margins as hard
+constraints; each tuning is checkpointed in ``checkpoint/tuning_<row>.json``.
 
-Draw ``k`` is version 1's (:func:`armtune.experiments.montecarlo.draw`) and the ``[ranges]`` of
-:class:`armtune.tuning.robust.Robustness` (a flange payload, the control delay, the actuator lag, a
-friction factor), sampled by :meth:`~armtune.tuning.robust.Robustness.sample` from ``ranges.seed``: the
-payload is merged into the last link and the friction scaled on the plant, the delay and lag replace
-the loop's, in the simulation and in the margins alike (:func:`draw_ranges`). Per draw and controller:
-the IAE (inf for a run that stopped) and the worst margins on that draw's plant
-(:func:`armtune.analysis.draw_margins.draw_margins`: every joint at its smallest, median and largest
-inertia along the path, a fuzzy-PD at its factor corners). Per controller, besides the study's IAE
-statistics (:mod:`armtune.campaign.montecarlo`): the probability that it stays within its requirements
-(every loop stable, phase margin >= the minimum, ``|gain margin|`` >= the minimum in dB) with Wilson's
-interval (``requirements.csv``); and over the draws the probability of each ordering in :data:`PAIRS`
-with exact binomial intervals.
+Draw ``k`` is version 1's and the ``[ranges]`` (a flange payload, the control delay, the actuator lag,
+a friction factor) of :meth:`~armtune.tuning.robust.Robustness.sample`, applied to the plant and the
+loop in the simulation and in the margins alike (:func:`draw_ranges`). Per draw and controller: the IAE
+and the worst margins on that draw's plant (:func:`armtune.campaign.montecarlo.margin_fields`); per
+controller, besides the study's IAE statistics, the probability of staying within the requirements
+with Wilson's interval (``requirements.csv``), and the orderings in :data:`PAIRS`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
 from pydantic import Field
 
-from armtune._io import fmt
-from armtune.analysis.draw_margins import draw_margins
 from armtune.analysis.risk import STATISTICS, event_probability, ordering_probabilities, wilson_interval
 from armtune.analysis.stability import LoopParameters
 from armtune.campaign import Seed
-from armtune.campaign.montecarlo import (
-    MonteCarloProgress,
-    MonteCarloResult,
-    MonteCarloSection,
-    Study,
-    draw_results,
-    draw_setup,
-    probability_table,
-    run_study,
-    statistics_label,
-    statistics_table,
-)
+from armtune.campaign import montecarlo as mc
+from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant, statistics_label
 from armtune.control import Controller
 from armtune.control.fuzzy_pd import FuzzyPD
-from armtune.disturbances.draws import stack
-from armtune.errors import ConfigError, OptimizationError
-from armtune.experiments.montecarlo import draw, lightest_plant
 from armtune.experiments.schema import ExecutionSection, in_process
 from armtune.experiments.table4_v2 import OptimizerV2Section, RealisticLoopConfig
-from armtune.robot.mismatch import merge_payload
 from armtune.robot.model import RobotModel
-from armtune.sections import NonNegativeInt, Section
 from armtune.sim.scenario import Scenario
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
-from armtune.tuning.robust import Robustness
-from armtune.tuning.sections import RequirementsSection
+from armtune.tuning.robust import apply_draw
+from armtune.tuning.sections import RangesSection, RequirementsSection
 
 EXPERIMENT_ID = "montecarlo-v2"
 DEPLOYABLE = " (deployable)"
@@ -86,47 +59,13 @@ PAIRS = (
     (f"DBO-fuzzy-PD{DEPLOYABLE}", "DBO-fuzzy-PD"),
 )
 
-Range = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]] | None
-
-
-class RangesSection(Section):
-    """Draws besides masses and disturbance, each a range [low, high] sampled uniformly (none: off)."""
-
-    payload_mass: Range = Field([0.0, 1.0], description="point-mass payload at the flange [kg]")
-    payload_offset: Range = Field(
-        [0.0, 0.1], description="its centre's distance from the flange along the flange z axis [m]"
-    )
-    delay: Range = Field([1.0, 3.0], description="control delay [samples], whole, both bounds included")
-    actuator_tau: Range = Field([0.001, 0.004], description="actuator lag time constant [s]")
-    friction_scale: Range = Field(
-        [0.5, 1.5], description="factor on the plant's viscous and Coulomb friction"
-    )
-    seed: NonNegativeInt = Field(
-        2027, description="seed of the ranges' uniforms (draw k: Robustness.sample(k))"
-    )
-
-    def robustness(self) -> Robustness:
-        """The :class:`~armtune.tuning.robust.Robustness` whose :meth:`sample` gives each draw's values."""
-        ranges = {k: None if v is None else tuple(v) for k, v in self.model_dump().items() if k != "seed"}
-        try:
-            return Robustness(seed=self.seed, **ranges)  # type: ignore[arg-type]
-        except OptimizationError as exc:
-            raise ConfigError(f"ranges: {exc}") from None
-
 
 def draw_ranges(
     cfg: MonteCarloV2Config, plant: RobotModel, sensing: Sensing, k: int
 ) -> tuple[RobotModel, Sensing]:
-    """Draw ``k``'s plant and sensing: ``plant`` (v1's draw) with the payload merged into its last link
-    (centre on the flange z axis) and its friction scaled, ``sensing`` with the drawn delay and lag."""
-    v = cfg.ranges.robustness().sample(k)
-    if "payload_mass" in v:
-        plant = merge_payload(plant, v["payload_mass"], np.array([0.0, 0.0, v.get("payload_offset", 0.0)]))
-    if "friction_scale" in v:
-        f = v["friction_scale"]
-        plant = plant.replace(viscous=plant.viscous * f, coulomb=plant.coulomb * f)
-    loop = {name: v[name] for name in ("delay", "actuator_tau") if name in v}
-    return plant, dataclasses.replace(sensing, **loop) if loop else sensing
+    """Draw ``k``'s plant and sensing: ``plant`` (v1's draw) and ``sensing`` with the ``[ranges]``' values
+    of draw ``k`` (:func:`~armtune.tuning.robust.apply_draw`)."""
+    return apply_draw(cfg.ranges.robustness().sample(k), plant, sensing)
 
 
 class MonteCarloV2Config(RealisticLoopConfig):
@@ -156,18 +95,14 @@ def preflight(cfg: MonteCarloV2Config) -> Scenario:
     """The scenario and the step check on the lightest plant (:func:`~armtune.experiments.montecarlo.
     lightest_plant`, its friction at the top of ``ranges.friction_scale``: a payload only adds inertia,
     so it bounds every draw's) for the PD row and the scheduler at the box's corner."""
-    scenario = cfg.build()
-    pd = cfg.controller.build()
-    o = cfg.optimizer
-    corner = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha).with_gains(
-        float(o.kp_bounds[1]), float(o.kd_bounds[1])
-    )
-    light_plant = lightest_plant(cfg, scenario.nominal)  # type: ignore[arg-type]
-    scale = cfg.ranges.friction_scale
-    if scale is not None:
-        f = max(scale)
-        light_plant = light_plant.replace(viscous=light_plant.viscous * f, coulomb=light_plant.coulomb * f)
-    light = scenario.replace(plant=light_plant)
+    scenario, pd, o = cfg.build(), cfg.controller.build(), cfg.optimizer
+    corner = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
+    corner = corner.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
+    light = lightest_plant(cfg, scenario.nominal)
+    if cfg.ranges.friction_scale is not None:
+        f = max(cfg.ranges.friction_scale)
+        light = light.replace(viscous=light.viscous * f, coulomb=light.coulomb * f)
+    light = scenario.replace(plant=light)
     cfg.preflight(light, [pd])
     cfg.check_step(light, [corner])
     return scenario
@@ -180,12 +115,11 @@ def tune_rows(
     and :func:`controller_gains`."""
     pd = cfg.controller.build()
     fuzzy, _ = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
-    templates = {"pd": pd, "fuzzy": fuzzy}
-    n = cfg.optimizer.iterations
+    templates, n = {"pd": pd, "fuzzy": fuzzy}, cfg.optimizer.iterations
     tunings = {}
     for row, (key, deployable) in TUNED.items():
         ckpt = out / "checkpoint" / f"tuning_{key}{'_deployable' if deployable else ''}.json"
-        note(MonteCarloProgress(f"tuning {row}", 0, n))
+        note(mc.MonteCarloProgress(f"tuning {row}", 0, n))
         tunings[row] = tune_base_gains(
             scenario,
             templates[key],
@@ -193,7 +127,7 @@ def tune_rows(
             checkpoint=ckpt,
             resume=resume and ckpt.is_file(),
             callback=lambda info, row=row: note(
-                MonteCarloProgress(f"tuning {row}", info.iteration, n, float(info.f))
+                mc.MonteCarloProgress(f"tuning {row}", info.iteration, n, float(info.f))
             ),
             requirements=cfg.requirements.build() if deployable else None,
         )
@@ -204,13 +138,8 @@ def tune_rows(
 
 def controller_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, Any]:
     """What a task needs besides the config: the fuzzy input scales and every tuned row's base gains."""
-    fuzzy = controllers["fuzzy-PD"]
-    assert isinstance(fuzzy, FuzzyPD)
-    sch = fuzzy.scheduling(n)
-    rows = {}
-    for row in TUNED:
-        kp, kd = controllers[row].gains(n)
-        rows[row] = [float(kp[0]), float(kd[0])]
+    sch = controllers["fuzzy-PD"].scheduling(n)  # type: ignore[attr-defined]
+    rows = {row: [float(g[0]) for g in controllers[row].gains(n)] for row in TUNED}
     return {"e_max": [float(v) for v in sch.e_max], "de_max": [float(v) for v in sch.de_max], "rows": rows}
 
 
@@ -233,34 +162,14 @@ def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     (:func:`controller_gains`), ``start`` and ``stop``. Returns ``start``, ``stop`` and per controller
     a list per field of :data:`FIELDS`.
     """
-    cfg, scenario, ks = draw_setup(MonteCarloV2Config, config, seed)
-    ref = scenario.reference
-    made = [draw(cfg, scenario.nominal, len(ref.t), ref.dt, k) for k in ks]
-    drawn = [draw_ranges(cfg, p, scenario.options.sensing, k) for k, (p, _) in zip(ks, made, strict=True)]
+    cfg, scenario, ks = mc.draw_setup(MonteCarloV2Config, config, seed)
+    plants, disturbance = mc.draw_batch(cfg, scenario, ks)
+    drawn = [draw_ranges(cfg, p, scenario.options.sensing, k) for k, p in zip(ks, plants, strict=True)]
     plants, sensing = [p for p, _ in drawn], [s for _, s in drawn]
-    batch = scenario.replace(plant=tuple(plants), disturbance=stack([d for _, d in made]))
+    batch = scenario.replace(plant=tuple(plants), disturbance=disturbance)
     ctrls = controllers_from(cfg, config["gains"])
-    out = draw_results(ks, batch, ctrls, ("IAE",), sensing=sensing)
-    loops = [LoopParameters.from_sensing(s, scenario.dt) for s in sensing]
-    dm = draw_margins(cfg.requirements.build(), scenario, list(ctrls.values()), plants, loops)
-    for i, row in enumerate(ctrls):
-        out[row].update(
-            PM=dm.phase_margin[i].tolist(),
-            GM_dB=dm.gain_margin_db[i].tolist(),
-            stable=dm.stable[i].tolist(),
-            within=dm.within[i].tolist(),
-        )
-    return out
-
-
-def ranges_text(cfg: MonteCarloV2Config) -> str:
-    """The ``[ranges]`` in words."""
-    rob = cfg.ranges.robustness()
-    from armtune.uncertainty import RANGES
-
-    units = {k: "" if u == "-" else f" {u}" for k, (u, _) in RANGES.items()}
-    parts = [f"{k} {lo:g}-{hi:g}{units[k]}" for k, (lo, hi) in rob.ranges.items()]
-    return "uniform " + ", ".join(parts) + f" (seed {rob.seed})" if parts else "no further ranges"
+    out = mc.draw_results(ks, batch, ctrls, ("IAE",), sensing=sensing)
+    return mc.margin_fields(out, cfg.requirements.build(), scenario, ctrls, plants, sensing)
 
 
 def markdown(res: MonteCarloResult) -> str:
@@ -273,50 +182,22 @@ def markdown(res: MonteCarloResult) -> str:
         "",
         f"Each draw: a '{cfg.disturbance.preset}' disturbance realisation and a plant with every link mass "
         f"times a factor uniform in 1 +- {m.mass_spread:g}, seeded by "
-        f"SeedSequence({m.seed}).spawn({m.draws})[k]; {ranges_text(cfg)}. "
+        f"SeedSequence({m.seed}).spawn({m.draws})[k]; {cfg.ranges.describe()}. "
         f"Motion: {cfg.motion.fields_text()}; "
         f"{cfg.simulation.integrator} at {cfg.simulation.dt * 1e3:g} ms; loop: {loop}. "
         f"Tuned by {o.name} (population {o.population}, "
         f"{o.iterations} iterations, cost {o.cost} + {o.torque_rate_weight:g} x torque rate), the deployable "
         f"rows under PM >= {rq.phase_margin_min:g} deg and |GM| >= {rq.gain_margin_min:g} dB: {gains}.",
         "",
-        *statistics_table(res, ROWS),
+        *mc.statistics_table(res, ROWS),
         "",
         f"## Within the requirements on the draw's plant ({100 * m.confidence:g} % Wilson intervals)",
         "",
-        *requirement_rows(res),
+        *mc.margin_table(res, ROWS, DEPLOYABLE),
         "",
-        *probability_table(res),
+        *mc.probability_table(res),
     ]
     return "\n".join([*lines, ""])
-
-
-def requirement_rows(res: MonteCarloV2Result) -> list[str]:
-    """The Markdown table of the worst margins and the probability of meeting the requirements."""
-    rq = res.config.requirements
-    lines = [
-        f"| controller | worst PM median [deg] | worst PM min [deg] | worst GM min [dB] | all loops stable "
-        f"| P(PM >= {rq.phase_margin_min:g}, GM >= {rq.gain_margin_min:g} dB) | tuned to meet them |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for row in ROWS:
-        d, v = res.draws, res.within[row]
-        tuned = "-"
-        if row.endswith(DEPLOYABLE):
-            tuned = "met" if res.tunings[row].feasible else "not met (best infeasible candidate)"
-        lines.append(
-            f"| {row} | {fmt(float(np.median(d['PM'][row])))} | {fmt(float(np.min(d['PM'][row])))} | "
-            f"{fmt(float(np.min(d['GM_dB'][row])))} | {int(d['stable'][row].sum())}/{v['n']} | "
-            f"{v['probability']:.4f} [{v['ci_low']:.4f}, {v['ci_high']:.4f}] | {tuned} |"
-        )
-    return [
-        *lines,
-        "",
-        "The margins are the draw's worst over the joints at their smallest, median and largest inertia "
-        "along the path, a fuzzy-PD at the corners of its factor box (a bound: the scheduler seldom sits "
-        "there). 'Tuned to meet them': whether the tuner found a candidate meeting the requirements on "
-        "the nominal plant.",
-    ]
 
 
 def _probabilities(cfg: MonteCarloV2Config, d: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
@@ -342,7 +223,7 @@ def _metrics(res: MonteCarloResult) -> dict[str, Any]:
 
 #: Per-draw fields, in ``draws.csv`` order: IAE [rad s], ok, worst PM [deg], GM [dB], stable, within.
 FIELDS = ("IAE", "ok", "PM", "GM_dB", "stable", "within")
-STUDY = Study(
+STUDY = mc.Study(
     rows=ROWS,
     fields=FIELDS,
     task=run_draws,
@@ -356,35 +237,16 @@ STUDY = Study(
         f"+-{100 * cfg.montecarlo.mass_spread:g} % mass draws"
     ),
 )
-MonteCarloV2Result = MonteCarloResult
 
 
 def run_montecarlo_v2(
     out_dir: str | Path, config: MonteCarloV2Config | None = None, **options: Any
 ) -> MonteCarloResult:
-    """Run (or resume) Monte-Carlo v2 into ``out_dir``; ``options`` are
-    :func:`~armtune.campaign.montecarlo.run_study`'s."""
-    return run_study(STUDY, out_dir, config or MonteCarloV2Config(), **options)
+    """Run (or resume) Monte-Carlo v2 into ``out_dir`` (``options``: those of
+    :func:`~armtune.campaign.montecarlo.run_study`)."""
+    return mc.run_study(STUDY, out_dir, config or MonteCarloV2Config(), **options)
 
 
-__all__ = [
-    "EXPERIMENT_ID",
-    "FIELDS",
-    "PAIRS",
-    "ROWS",
-    "STATISTICS",
-    "STUDY",
-    "TUNED",
-    "MonteCarloV2Config",
-    "MonteCarloV2Result",
-    "RangesSection",
-    "RequirementsSection",
-    "controller_gains",
-    "controllers_from",
-    "draw_ranges",
-    "preflight",
-    "run_draws",
-    "run_montecarlo_v2",
-    "statistics_label",
-    "tune_rows",
-]
+MonteCarloV2Result = MonteCarloResult
+__all__ = ["FIELDS", "PAIRS", "ROWS", "STATISTICS", "STUDY", "MonteCarloV2Config", "MonteCarloV2Result"]
+__all__ += ["TUNED", "draw_ranges", "run_montecarlo_v2", "statistics_label"]

@@ -343,4 +343,20 @@ def _drawn_plant(plant: RobotModel, values: dict[str, float]) -> RobotModel:
     return plant
 
 
-__all__ = ["RANGES", "RISKS", "RobustScenario", "Robustness", "parse_range", "risk_measure", "tail_weights"]
+__all__ = [
+    "RANGES",
+    "RISKS",
+    "RobustScenario",
+    "Robustness",
+    "apply_draw",
+    "parse_range",
+    "risk_measure",
+    "tail_weights",
+]
+
+
+def apply_draw(values: dict[str, float], plant: RobotModel, sensing: Sensing) -> tuple[RobotModel, Sensing]:
+    """``plant`` and ``sensing`` with a draw's values (:meth:`Robustness.sample`): the payload merged into
+    the last link (centre on the flange z axis), the friction scaled, the delay and lag replaced."""
+    loop = {name: values[name] for name in ("delay", "actuator_tau") if name in values}
+    return _drawn_plant(plant, values), dataclasses.replace(sensing, **loop) if loop else sensing

@@ -15,6 +15,7 @@ from pydantic import AfterValidator, Field, ValidationInfo, field_validator
 
 from armtune.analysis.requirements import REQUIREMENT_MODES, Requirements
 from armtune.control import CascadePD, ComputedTorquePD, Controller
+from armtune.errors import ConfigError, OptimizationError
 from armtune.sections import (
     Fraction,
     NonNegativeFloat,
@@ -28,6 +29,7 @@ from armtune.sections import (
 from armtune.tuning.problem import Cost
 from armtune.tuning.robust import Robustness
 from armtune.tuning.velocity_filter import DEFAULT_NOISE_WEIGHT, FilterDesign
+from armtune.uncertainty import RANGES
 
 
 class ControllerSection(Section):
@@ -166,6 +168,7 @@ __all__ = [
     "FuzzySection",
     "OptimizerSection",
     "Range",
+    "RangesSection",
     "RequirementsSection",
     "RobustSection",
     "check_bounds",
@@ -204,6 +207,8 @@ class RequirementsSection(Section):
 
 #: A range ``[low, high]`` of a robust draw's uncertainty (>= 0; units: the field's).
 Range = Annotated[list[Annotated[float, Field(ge=0, allow_inf_nan=False)]], Field(min_length=2, max_length=2)]
+#: A range of :class:`RangesSection` (its length checked by :class:`~armtune.tuning.robust.Robustness`).
+OpenRange = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]] | None
 
 
 class RobustSection(Section):
@@ -258,3 +263,35 @@ class FilterSection(Section):
     def build(self, order: int) -> FilterDesign:
         """The :class:`~armtune.tuning.velocity_filter.FilterDesign` at the scenario's filter order."""
         return FilterDesign(tuple(self.cutoff_bounds), order, self.noise_weight)  # type: ignore[arg-type]
+
+
+class RangesSection(Section):
+    """Draws besides masses and disturbance, each a range [low, high] sampled uniformly (none: off)."""
+
+    payload_mass: OpenRange = Field([0.0, 1.0], description="point-mass payload at the flange [kg]")
+    payload_offset: OpenRange = Field(
+        [0.0, 0.1], description="its centre's distance from the flange along the flange z axis [m]"
+    )
+    delay: OpenRange = Field([1.0, 3.0], description="control delay [samples], whole, both bounds included")
+    actuator_tau: OpenRange = Field([0.001, 0.004], description="actuator lag time constant [s]")
+    friction_scale: OpenRange = Field(
+        [0.5, 1.5], description="factor on the plant's viscous and Coulomb friction"
+    )
+    seed: NonNegativeInt = Field(
+        2027, description="seed of the ranges' uniforms (draw k: Robustness.sample(k))"
+    )
+
+    def robustness(self) -> Robustness:
+        """The :class:`~armtune.tuning.robust.Robustness` whose :meth:`sample` gives each draw's values."""
+        ranges = {k: None if v is None else tuple(v) for k, v in self.model_dump().items() if k != "seed"}
+        try:
+            return Robustness(seed=self.seed, **ranges)  # type: ignore[arg-type]
+        except OptimizationError as exc:
+            raise ConfigError(f"ranges: {exc}") from None
+
+    def describe(self) -> str:
+        """The ranges in words: ``"uniform payload_mass 0-1 kg, ... (seed 2027)"``."""
+        rob = self.robustness()
+        units = {k: "" if u == "-" else f" {u}" for k, (u, _) in RANGES.items()}
+        parts = [f"{k} {lo:g}-{hi:g}{units[k]}" for k, (lo, hi) in rob.ranges.items()]
+        return "uniform " + ", ".join(parts) + f" (seed {rob.seed})" if parts else "no further ranges"
