@@ -60,6 +60,8 @@ class ILCConfig(ArmExperimentConfig):
     ``[learning]`` and ``[shared_gains]``)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    TITLE = "Iterative learning (eq. 17): the error over repeated trials of the circle"
+    OUTPUTS = "the ILC trial curve (eq. 17, 20-28)"
 
     learning: LearningSection = Field(default_factory=LearningSection)
     shared_gains: SharedGainsSection = Field(default_factory=SharedGainsSection)

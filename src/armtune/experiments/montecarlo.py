@@ -56,6 +56,8 @@ class MonteCarloConfig(ControlledExperimentConfig):
     4's scenario, ``[controller]``, ``[fuzzy]``, ``[optimizer]``, and ``[montecarlo]``)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    TITLE = "Monte-Carlo robustness: Table 4's tuned controllers over disturbance and mass-mismatch draws"
+    OUTPUTS = "the IAE distribution (CDF), mean, p95, CVaR_95 and ordering probabilities of Table 4's rows"
 
     optimizer: OptimizerSection = Field(default_factory=OptimizerSection)
     montecarlo: MonteCarloSection = Field(default_factory=MonteCarloSection)

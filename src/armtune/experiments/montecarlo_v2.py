@@ -73,6 +73,8 @@ class MonteCarloV2Config(RealisticLoopConfig):
     Table 4 v2's ``[controller]``, ``[fuzzy]``, ``[optimizer]``, and ``[requirements]``, ``[montecarlo]``)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    TITLE = "Monte-Carlo on the realistic loop: PD, fuzzy-PD, the tuned and the deployable controllers"
+    OUTPUTS = "the IAE's mean, p95, CVaR_95, the probability of meeting the margins, and orderings"
 
     optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
     requirements: RequirementsSection = Field(default_factory=RequirementsSection)

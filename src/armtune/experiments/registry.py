@@ -1,33 +1,25 @@
 """The registry of versioned experiments and their configuration files.
 
-Every paper experiment is registered under a versioned id (``table1-v3``, ``table4-v1``, ``ilc-v1``);
-a change that alters the numbers it reports bumps the version, so a results folder always says which
-definition produced it. An earlier version that the code can still run with its own definition stays
-accepted in a file (``experiment = "table1-v2"``: Table 1 with the ``cmaes`` package's step-size rule
-in its CMA-ES), and its results folder says that version. Each ships a TOML file in
-``armtune/experiments/configs/`` holding the paper's budget (``full``), with a ``[quick]`` table of
-overrides for the quick budget of ``armtune reproduce`` and, where the experiment has one, a
-``[standard]`` table for the standard budget between them (without it, the standard budget is the quick
-one); :func:`shipped_config` resolves each.
-:func:`load_config` reads and validates a user's own file, :func:`to_toml` writes a resolved config
-back as commented TOML that :func:`load_config` accepts (``armtune config show``, and ``config.toml``
-in every results folder).
+Every paper experiment is registered under a versioned id (``table1-v3``, ``table4-v1``): a change that
+alters the numbers it reports bumps the version, so a results folder says which definition produced
+it. An earlier version the code still runs stays accepted in a file (``experiment = "table1-v2"``) and
+its folder says that version. Each ships a TOML file in ``armtune/experiments/configs/`` with the
+paper's budget (``full``), a ``[quick]`` table of overrides for ``armtune reproduce`` and, where it has
+one, a ``[standard]`` table (without it the standard budget is the quick one): :func:`shipped_config`.
+:func:`load_config` reads and validates a user's file, :func:`to_toml` writes a resolved config back
+as commented TOML it accepts (``armtune config show``, ``config.toml`` in every results folder).
 
-Experiment files name their experiment in a top-level ``experiment`` key; the bare name (``"table4"``)
-means the first registered version. A later version registered beside an earlier one (``table4-v2``
-beside ``table4-v1``, which stays for the paper's reading) has its own registry key, which is also its
-subfolder in ``armtune reproduce`` and the name of its shipped TOML file.
-
-What ``armtune reproduce NAME --budget B`` runs is :func:`resolve`: a versioned id or registry key
-exactly that experiment; a bare name at the quick and full budgets its first version (as in a file), and
-at the standard budget its newest version whose shipped file has a ``[standard]`` table (``tuners``:
-``tuners-v2``, the deployable comparison the standard budget is the verdict of; ``tuners-v1`` runs by
-its id), since the standard budget of an earlier version without one would be its quick budget.
+A bare name (``"table4"``) in a file means the first registered version; a later version registered
+beside it (``table4-v2``) has its own key, which is also its subfolder and shipped file's name.
+:func:`resolve` is what ``armtune reproduce NAME --budget B`` runs: a versioned id or key exactly that
+experiment; a bare name its first version at the quick and full budgets, and at the standard budget
+its newest version with a ``[standard]`` table (``tuners``: ``tuners-v2``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 import sys
 from collections.abc import Mapping
@@ -48,12 +40,7 @@ from armtune.errors import ConfigError
 from armtune.experiments.ilc import ILCConfig
 from armtune.experiments.montecarlo import MonteCarloConfig
 from armtune.experiments.montecarlo_v2 import MonteCarloV2Config
-from armtune.experiments.schema import (
-    ExperimentConfigFile,
-    Table1ConfigFile,
-    format_value,
-    validate,
-)
+from armtune.experiments.schema import ExperimentConfigFile, Table1ConfigFile, format_value, merge, validate
 from armtune.experiments.table4 import Table4Config
 from armtune.experiments.table4_v2 import Table4V2Config
 from armtune.experiments.table4_v3 import Table4V3Config
@@ -68,33 +55,25 @@ class Experiment:
 
     Attributes
     ----------
-    name : str
-        Short name, also the subfolder of ``armtune reproduce`` (``"table4"``).
-    version : int
-        Bumped by every change that alters the reported numbers.
-    title : str
-        One line for tables and reports.
+    name, version : str, int
+        Short name (``"table4"``) and the version, bumped by every change to the reported numbers.
+    title, outputs : str
+        One line for tables and reports; what it reproduces (tables and figures of the paper).
     schema : type
         The pydantic model of its TOML file.
-    outputs : str
-        What it reproduces (tables and figures of the paper).
-    runner : str
-        ``"module:function"`` of its runner, ``f(config, folder, resume, progress) -> result``
-        (imported when first run, so that listing experiments imports no experiment code).
-    summary : str
-        ``"module:function"`` of its headline, ``f(result, budget) -> Summary``.
+    runner, summary : str
+        ``"module:function"`` of its runner, ``f(config, folder, resume, progress) -> result``, and of
+        its headline, ``f(result, budget) -> Summary`` (imported when first used).
     check : str, optional
         ``"module:function"`` of what its run checks before the work starts, ``f(config)``, raising
         :class:`~armtune.errors.ConfigError` (``armtune config check`` runs it too).
     campaign : bool
         Its work is a campaign (:mod:`armtune.campaign`): the runner takes an ``executor`` keyword.
     key : str, optional
-        Its registry key, subfolder and shipped TOML name (default: ``name``); set for a version
-        registered beside an earlier one of the same name (``"table4-v2"``).
+        Its registry key, subfolder and shipped TOML name (default: ``name``).
     earlier : tuple of int
-        Earlier versions still accepted in a file (``experiment = "table1-v2"``), run by the same
-        runner with that version's definition (which the experiment's config reads off its
-        ``experiment`` id); not shipped, not part of ``armtune reproduce``.
+        Earlier versions still accepted in a file, run by the same runner with that version's
+        definition (read off the config's ``experiment``); not shipped, not part of ``armtune reproduce``.
     """
 
     name: str
@@ -122,11 +101,8 @@ class Experiment:
     def run(
         self, config: ExperimentConfigFile, folder: Path, resume: bool, progress: Any, executor: Any = None
     ) -> Any:
-        """Run ``config`` into ``folder`` with the registered runner; returns its result object.
-
-        ``executor`` (an :class:`~armtune.campaign.Executor`, spec or name) goes to campaign runners;
-        the others run in this process.
-        """
+        """Run ``config`` into ``folder`` with the registered runner; returns its result object
+        (``executor``, an :class:`~armtune.campaign.Executor`, spec or name, goes to campaign runners)."""
         extra = {"executor": executor} if self.campaign else {}
         return _resolve(self.runner)(config, folder, resume, progress, **extra)
 
@@ -141,127 +117,40 @@ class Experiment:
 
 
 def _resolve(ref: str) -> Any:
-    import importlib
-
     module, _, attr = ref.partition(":")
     return getattr(importlib.import_module(module), attr)
 
 
-EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(
-    {
-        "table1": Experiment(
-            "table1",
-            3,
-            "Table 1: I-DBO against DBO, GWO, BKA and baselines on four engineering problems",
-            Table1ConfigFile,
-            "Table 1, Figs. 3-5",
-            "armtune.results.runner:run_table1_config",
-            "armtune.results.summary:table1_summary",
-            campaign=True,
-            earlier=(2,),
-        ),
-        "table4": Experiment(
-            "table4",
-            1,
-            "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance",
-            Table4Config,
-            "Table 4, Figs. 8-13",
-            "armtune.results.runner:run_table4_config",
-            "armtune.results.summary:table4_summary",
-            "armtune.experiments.table4:preflight",
-        ),
-        "table4-v2": Experiment(
-            "table4",
-            2,
-            "Table 4 on a realistic loop: best fixed PD, equivalent PD, landscape, stability, paper plant",
-            Table4V2Config,
-            "Table 4 with fair comparisons (best fixed PD, equivalent PD)",
-            "armtune.results.runner:run_table4_v2_config",
-            "armtune.results.summary:table4_v2_summary",
-            "armtune.experiments.table4_v2:preflight",
-            key="table4-v2",
-        ),
-        "table4-v3": Experiment(
-            "table4",
-            3,
-            "Table 4 on the deployable problem: tuned rows meeting PM and GM on every joint, case and draw",
-            Table4V3Config,
-            "Table 4's tuned rows with and without margin requirements (the price of deployability)",
-            "armtune.results.runner:run_table4_v3_config",
-            "armtune.results.summary:table4_v3_summary",
-            "armtune.experiments.table4_v3:preflight",
-            key="table4-v3",
-        ),
-        "ilc": Experiment(
-            "ilc",
-            1,
-            "Iterative learning (eq. 17): the error over repeated trials of the circle",
-            ILCConfig,
-            "the ILC trial curve (eq. 17, 20-28)",
-            "armtune.results.runner:run_ilc_config",
-            "armtune.results.summary:ilc_summary",
-            "armtune.experiments.ilc:preflight",
-        ),
-        "montecarlo": Experiment(
-            "montecarlo",
-            1,
-            "Monte-Carlo robustness: Table 4's tuned controllers over disturbance and mass-mismatch draws",
-            MonteCarloConfig,
-            "the IAE distribution (CDF), mean, p95, CVaR_95 and ordering probabilities of Table 4's rows",
-            "armtune.results.runner:run_montecarlo_config",
-            "armtune.results.summary:montecarlo_summary",
-            "armtune.experiments.montecarlo:preflight",
-            campaign=True,
-        ),
-        "montecarlo-v2": Experiment(
-            "montecarlo",
-            2,
-            "Monte-Carlo on the realistic loop: PD, fuzzy-PD, the tuned and the deployable controllers",
-            MonteCarloV2Config,
-            "the IAE's mean, p95, CVaR_95, the probability of meeting the margins, and orderings",
-            "armtune.results.runner:run_montecarlo_v2_config",
-            "armtune.results.summary:montecarlo_v2_summary",
-            "armtune.experiments.montecarlo_v2:preflight",
-            campaign=True,
-            key="montecarlo-v2",
-        ),
-        "tuners": Experiment(
-            "tuners",
-            1,
-            "Tuner comparison: every optimiser on Table 4's tuning problem at equal simulation budgets",
-            TunersConfig,
-            "a tuner comparison (convergence curves, final costs, Friedman and Wilcoxon-Holm)",
-            "armtune.results.runner:run_tuners_config",
-            "armtune.results.summary:tuners_summary",
-            "armtune.experiments.tuners:preflight",
-            campaign=True,
-        ),
-        "tuners-v2": Experiment(
-            "tuners",
-            2,
-            "Tuner comparison on the deployable problem: margins as constraints, the box derived from them",
-            TunersV2Config,
-            "a tuner comparison with a verdict: Friedman ranks, Wilcoxon-Holm of I-DBO and of the default "
-            "tuner against each, median costs with IQR, convergence curves",
-            "armtune.results.runner:run_tuners_config",
-            "armtune.results.summary:tuners_summary",
-            "armtune.experiments.tuners:preflight",
-            campaign=True,
-            key="tuners-v2",
-        ),
-        "ablation": Experiment(
-            "ablation",
-            1,
-            "I-DBO ablation on the deployable problem: DBO, + good point set, + sine factor, I-DBO",
-            AblationConfig,
-            "the I-DBO ablation on tuning (tuners-v2's problem, budgets and statistics)",
-            "armtune.results.runner:run_tuners_config",
-            "armtune.results.summary:tuners_summary",
-            "armtune.experiments.tuners:preflight",
-            campaign=True,
-        ),
-    }
-)
+def _register(schema: type[ExperimentConfigFile]) -> None:
+    """Register ``schema``'s experiment: its ``EXPERIMENT`` id, ``EARLIER`` ids, ``TITLE`` and ``OUTPUTS``;
+    the runner and headline named after its module, its check that module's ``preflight`` where it has
+    one, a campaign where it has an ``[execution]`` section, the key its id where an earlier version of
+    the name is registered before it."""
+    name, version = schema.EXPERIMENT.rsplit("-v", 1)
+    module = importlib.import_module(schema.__module__)
+    stem = name if schema.__module__.endswith(".schema") else schema.__module__.rsplit(".", 1)[1]
+    key = schema.EXPERIMENT if any(e.name == name for e in _REGISTERED.values()) else name
+    _REGISTERED[key] = Experiment(
+        name,
+        int(version),
+        schema.TITLE,
+        schema,
+        schema.OUTPUTS,
+        f"armtune.results.runner:run_{stem}_config",
+        f"armtune.results.summary:{stem}_summary",
+        f"{schema.__module__}:preflight" if hasattr(module, "preflight") else None,
+        "execution" in schema.model_fields,
+        key if key != name else "",
+        tuple(int(e.rsplit("-v", 1)[1]) for e in schema.EARLIER),
+    )
+
+
+_REGISTERED: dict[str, Experiment] = {}
+for _schema in (Table1ConfigFile, Table4Config, Table4V2Config, Table4V3Config, ILCConfig, MonteCarloConfig):
+    _register(_schema)
+for _schema in (MonteCarloV2Config, TunersConfig, TunersV2Config, AblationConfig):
+    _register(_schema)
+EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(_REGISTERED)
 
 
 def experiment_names() -> tuple[str, ...]:
@@ -299,29 +188,37 @@ def get_experiment(key: str) -> Experiment:
     raise ConfigError(f"unknown experiment {key!r}{hint}; registered: {', '.join(experiment_ids())}")
 
 
+def _shipped(exp: Experiment) -> tuple[dict[str, Any], Path]:
+    """The shipped file of ``exp``: its data and its folder."""
+    with resources.as_file(
+        resources.files("armtune") / "experiments" / "configs" / f"{exp.slug}.toml"
+    ) as path:
+        return _read_toml(Path(path), f"{exp.slug}.toml (shipped)"), Path(path).parent
+
+
 def _has_standard(exp: Experiment) -> bool:
     """Whether the shipped file of ``exp`` has a ``[standard]`` table."""
-    res = _configs_dir() / f"{exp.slug}.toml"
-    with resources.as_file(res) as path:
-        return isinstance(_read_toml(Path(path), f"{exp.slug}.toml (shipped)").get("standard"), dict)
+    return isinstance(_shipped(exp)[0].get("standard"), dict)
+
+
+def _check_budget(budget: str) -> None:
+    if budget not in BUDGETS:
+        raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
 
 
 def resolve(name: str, budget: str = "quick") -> Experiment:
     """The experiment ``armtune reproduce name --budget budget`` runs.
 
-    A versioned id or registry key (``"tuners-v1"``, ``"table4-v2"``) names exactly that experiment. A
-    bare name (``"tuners"``) names its first registered version at the ``quick`` and ``full`` budgets,
-    as in a file, and at the ``standard`` budget its newest version whose shipped file has a
-    ``[standard]`` table (without one, the standard budget is the quick one; a name no version of which
-    has one keeps its first version).
+    A versioned id or registry key (``"tuners-v1"``, ``"table4-v2"``) names exactly that experiment; a
+    bare name (``"tuners"``) its first version at the ``quick`` and ``full`` budgets, and at the
+    ``standard`` budget its newest version with a ``[standard]`` table (else its first).
 
     Raises
     ------
     ConfigError
         For an unknown name or budget.
     """
-    if budget not in BUDGETS:
-        raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    _check_budget(budget)
     exp = get_experiment(name)
     if budget != "standard" or name != exp.name:
         return exp
@@ -343,36 +240,9 @@ def describe(name: str, budget: str) -> str:
 
 
 # --- reading --------------------------------------------------------------------------------
-def _configs_dir() -> Any:
-    return resources.files("armtune") / "experiments" / "configs"
-
-
-def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    """``base`` with ``over``'s keys, tables merged key by key; a table of another ``kind`` (a quick
-    budget's other motion) replaces the base's whole."""
-    out = dict(base)
-    for k, v in over.items():
-        old = out.get(k)
-        merge = (
-            isinstance(v, Mapping)
-            and isinstance(old, dict)
-            and old.get("kind") == v.get("kind", old.get("kind"))
-        )
-        out[k] = _merge(old, v) if merge else v  # type: ignore[arg-type]
-    return out
-
-
 def parse_config(data: Mapping[str, Any], source: str, base_dir: Path | None = None) -> ExperimentConfigFile:
-    """Validate parsed TOML ``data`` (its ``experiment`` key picks the schema).
-
-    Parameters
-    ----------
-    data : mapping
-        The file's content.
-    source : str
-        How error messages name it.
-    base_dir : Path, optional
-        Folder that relative paths in it are resolved against (default: the working directory).
+    """Validate parsed TOML ``data`` (its ``experiment`` key picks the schema); ``source`` names it in
+    messages, ``base_dir`` is the folder its relative paths are against (default: the working directory).
 
     Raises
     ------
@@ -430,18 +300,14 @@ def shipped_config(name: str, budget: str = "quick") -> ExperimentConfigFile:
     budget: the file's keys with its ``[quick]`` or ``[standard]`` overrides (the standard budget of a
     file without a ``[standard]`` table is its quick one)."""
     exp = get_experiment(name)
-    if budget not in BUDGETS:
-        raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
-    res = _configs_dir() / f"{exp.slug}.toml"
-    with resources.as_file(res) as path:
-        data = _read_toml(Path(path), f"{exp.slug}.toml (shipped)")
-        base_dir = Path(path).parent
+    _check_budget(budget)
+    data, base_dir = _shipped(exp)
     quick = data.pop("quick", {})
     standard = data.pop("standard", None)
     if budget == "quick" or (budget == "standard" and standard is None):
-        data = _merge(data, quick)
+        data = merge(data, quick)
     elif budget == "standard":
-        data = _merge(data, standard)
+        data = merge(data, standard)
     data["budget"] = budget
     return parse_config(data, f"{exp.slug} ({budget}, shipped)", base_dir)
 
@@ -489,17 +355,5 @@ def to_toml(cfg: ExperimentConfigFile, header: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = [
-    "BUDGETS",
-    "EXPERIMENTS",
-    "Experiment",
-    "describe",
-    "experiment_ids",
-    "experiment_names",
-    "get_experiment",
-    "load_config",
-    "parse_config",
-    "resolve",
-    "shipped_config",
-    "to_toml",
-]
+__all__ = ["BUDGETS", "EXPERIMENTS", "Experiment", "describe", "experiment_ids", "experiment_names"]
+__all__ += ["get_experiment", "load_config", "parse_config", "resolve", "shipped_config", "to_toml"]

@@ -108,6 +108,9 @@ class ExperimentConfigFile(Section):
     EXPERIMENT: ClassVar[str] = ""
     #: Earlier ids of the same experiment the model still accepts.
     EARLIER: ClassVar[tuple[str, ...]] = ()
+    #: One line for tables and reports, and what the experiment reproduces (of the paper).
+    TITLE: ClassVar[str] = ""
+    OUTPUTS: ClassVar[str] = ""
     #: Sections that do not change the reported numbers (left out of a run's identity).
     NEUTRAL: ClassVar[tuple[str, ...]] = ("budget", "output", "execution")
 
@@ -164,6 +167,8 @@ class Table1ConfigFile(ExperimentConfigFile):
     """``table1``: the optimiser benchmark."""
 
     EXPERIMENT = _T1.experiment
+    TITLE = "Table 1: I-DBO against DBO, GWO, BKA and baselines on four engineering problems"
+    OUTPUTS = "Table 1, Figs. 3-5"
     EARLIER = tuple(EARLIER)
 
     benchmark: BenchmarkSection = Field(default_factory=BenchmarkSection)

@@ -101,6 +101,8 @@ class Table4Config(ControlledExperimentConfig):
     the experiment's own: ``[controller]``, ``[fuzzy]``, ``[optimizer]``, ``[robustness]``)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    TITLE = "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance"
+    OUTPUTS = "Table 4, Figs. 8-13"
 
     optimizer: OptimizerSection = Field(default_factory=OptimizerSection)
     robustness: RobustnessSection = Field(default_factory=RobustnessSection)

@@ -180,6 +180,8 @@ class Table4V2Config(RealisticLoopConfig):
     paper plant (the scenario's sections, ``[simulation.sensing]`` on, and the experiment's own)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    TITLE = "Table 4 on a realistic loop: best fixed PD, equivalent PD, landscape, stability, paper plant"
+    OUTPUTS = "Table 4 with fair comparisons (best fixed PD, equivalent PD)"
 
     optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
     landscape: LandscapeSection = Field(default_factory=LandscapeSection)

@@ -125,6 +125,8 @@ class Table4V3Config(RealisticLoopConfig):
     requirements (the scenario's sections, ``[simulation.sensing]`` on, and the experiment's own)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    TITLE = "Table 4 on the deployable problem: tuned rows meeting PM and GM on every joint, case and draw"
+    OUTPUTS = "Table 4's tuned rows with and without margin requirements (the price of deployability)"
 
     optimizer: OptimizerV3Section = Field(default_factory=OptimizerV3Section)
     requirements: RequirementsSection = Field(default_factory=RequirementsSection)

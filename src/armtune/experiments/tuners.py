@@ -205,6 +205,8 @@ class TunersConfig(ControlledExperimentConfig):
     ``[controller]`` and ``[fuzzy]``, and ``[comparison]``)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    TITLE = "Tuner comparison: every optimiser on Table 4's tuning problem at equal simulation budgets"
+    OUTPUTS = "a tuner comparison (convergence curves, final costs, Friedman and Wilcoxon-Holm)"
 
     simulation: RealisticSimulationSection = Field(default_factory=RealisticSimulationSection)
     comparison: ComparisonSection = Field(default_factory=ComparisonSection)
@@ -254,6 +256,11 @@ class TunersV2Config(TunersConfig):
     hard constraints, the box derived from them), I-DBO and the default tuner each tested against all."""
 
     EXPERIMENT = EXPERIMENT_V2
+    TITLE = "Tuner comparison on the deployable problem: margins as constraints, the box derived from them"
+    OUTPUTS = (
+        "a tuner comparison with a verdict: Friedman ranks, Wilcoxon-Holm of I-DBO and of the default "
+        "tuner against each, median costs with IQR, convergence curves"
+    )
 
     comparison: DeployableComparisonSection = Field(default_factory=DeployableComparisonSection)
 
@@ -285,6 +292,8 @@ class AblationConfig(TunersV2Config):
     budgets and statistics; DBO, DBO + good point set, DBO + sine factor, I-DBO, the non-pinning I-DBO)."""
 
     EXPERIMENT = EXPERIMENT_ABLATION
+    TITLE = "I-DBO ablation on the deployable problem: DBO, + good point set, + sine factor, I-DBO"
+    OUTPUTS = "the I-DBO ablation on tuning (tuners-v2's problem, budgets and statistics)"
 
     comparison: AblationSection = Field(default_factory=AblationSection)
 
