@@ -58,6 +58,7 @@ __all__ = [
     "run_study",
     "statistics_label",
     "statistics_table",
+    "study_seeds",
 ]
 
 #: The keys of a probability (:func:`~armtune.analysis.risk.event_probability`), in its CSV's order.
@@ -276,6 +277,17 @@ def run_study(
     note(MonteCarloProgress("writing tables and figure"))
     _write(study, res, {name: first for name, (first, _) in tables.items()}, figures, tuple(extra_formats))
     return res
+
+
+def study_seeds(cfg: Any, **more: int) -> dict[str, int]:
+    """Every seed of a study's config, by name: the disturbance's, the tuning's, the draws', ``more``,
+    the bootstrap's."""
+    m = cfg.montecarlo
+    return (
+        {"disturbance": cfg.disturbance.seed, "tuning": cfg.optimizer.seed, "draws": m.seed}
+        | more
+        | {"bootstrap": m.bootstrap_seed}
+    )
 
 
 # --- the draws ---------------------------------------------------------------------------

@@ -64,13 +64,7 @@ class MonteCarloConfig(ControlledExperimentConfig):
     execution: ExecutionSection = in_process()
 
     def seeds(self) -> dict[str, int]:
-        m = self.montecarlo
-        return {
-            "disturbance": self.disturbance.seed,
-            "tuning": self.optimizer.seed,
-            "draws": m.seed,
-            "bootstrap": m.bootstrap_seed,
-        }
+        return mc.study_seeds(self)
 
     def table4_config(self) -> Table4Config:
         """The Table 4 config of these controllers (its robustness step off)."""

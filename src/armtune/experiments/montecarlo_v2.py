@@ -83,14 +83,7 @@ class MonteCarloV2Config(RealisticLoopConfig):
     execution: ExecutionSection = in_process()
 
     def seeds(self) -> dict[str, int]:
-        m = self.montecarlo
-        return {
-            "disturbance": self.disturbance.seed,
-            "tuning": self.optimizer.seed,
-            "draws": m.seed,
-            "ranges": self.ranges.seed,
-            "bootstrap": m.bootstrap_seed,
-        }
+        return mc.study_seeds(self, ranges=self.ranges.seed)
 
 
 def preflight(cfg: MonteCarloV2Config) -> Scenario:

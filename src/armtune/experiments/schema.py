@@ -190,16 +190,9 @@ class Table1ConfigFile(ExperimentConfigFile):
 def validate(model: type[S], data: Mapping[str, Any], source: str, base_dir: Path | None) -> S:
     """Validate ``data`` against ``model``; the first problem becomes a one-line :class:`ConfigError`.
 
-    Parameters
-    ----------
-    model : type
-        An experiment's config model, or any :class:`~armtune.sections.Section` (a ``ScenarioConfig``).
-    data : dict
-        The parsed TOML.
-    source : str
-        How the message names the file (``"my.toml"``, ``"table4 (quick)"``).
-    base_dir : Path, optional
-        Folder that relative paths in the file are resolved against.
+    ``model`` is an experiment's config model or any :class:`~armtune.sections.Section`; ``data`` the
+    parsed TOML; ``source`` how the message names the file (``"my.toml"``); ``base_dir`` the folder
+    relative paths in it are resolved against.
     """
     for (section, key), where in MOVED.items():
         table = data.get(section)
@@ -229,20 +222,10 @@ def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for k, v in over.items():
         old = out.get(k)
-        same = isinstance(old, Mapping) and old.get("kind") == v.get("kind", old.get("kind"))
-        out[k] = merge(old, v) if isinstance(v, Mapping) and same else v  # type: ignore[arg-type]
+        deep = isinstance(v, Mapping) and isinstance(old, Mapping)
+        out[k] = merge(old, v) if deep and old.get("kind") == v.get("kind", old.get("kind")) else v
     return out
 
 
-__all__ = [
-    "MOVED",
-    "ArmExperimentConfig",
-    "ControlledExperimentConfig",
-    "ExperimentConfigFile",
-    "Table1ConfigFile",
-    "describe_error",
-    "format_value",
-    "in_process",
-    "merge",
-    "validate",
-]
+__all__ = ["MOVED", "ArmExperimentConfig", "ControlledExperimentConfig", "ExperimentConfigFile", "merge"]
+__all__ += ["Table1ConfigFile", "describe_error", "format_value", "in_process", "validate"]
