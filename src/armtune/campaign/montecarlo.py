@@ -54,6 +54,7 @@ __all__ = [
     "lightest_plant",
     "margin_fields",
     "margin_table",
+    "metrics",
     "probability_table",
     "run_study",
     "statistics_label",
@@ -425,6 +426,21 @@ def probability_table(res: MonteCarloResult) -> list[str]:
         interval = f"[{v['ci_low']:.4f}, {v['ci_high']:.4f}]"
         lines.append(f"| {name} | {v['count']}/{v['n']} | {v['probability']:.4f} | {interval} |")
     return lines
+
+
+def metrics(res: MonteCarloResult, tuned_gains: Any) -> dict[str, Any]:
+    """``metrics.json``'s data: the statistics, the probabilities (``within_requirements`` where the
+    study has them), ``tuned_gains`` and every controller's description."""
+    within = {"within_requirements": res.within} if "requirements" in res.probabilities else {}
+    return {
+        "experiment": res.config.experiment,
+        "draws": res.config.montecarlo.draws,
+        "statistics": res.statistics,
+        **within,
+        "orderings": res.orderings,
+        "tuned_gains": tuned_gains,
+        "controllers": {k: v.describe() for k, v in res.controllers.items()},
+    }
 
 
 def margin_table(res: MonteCarloResult, rows: Sequence[str], tuned: str) -> list[str]:

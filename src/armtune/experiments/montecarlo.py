@@ -153,17 +153,6 @@ def markdown(res: MonteCarloResult) -> str:
     return "\n".join([*lines, ""])
 
 
-def _metrics(res: MonteCarloResult) -> dict[str, Any]:
-    return {
-        "experiment": res.config.experiment,
-        "draws": res.config.montecarlo.draws,
-        "statistics": res.statistics,
-        "orderings": res.orderings,
-        "tuned_gains": [float(v) for v in res.tuning.x[:2]],
-        "controllers": {k: v.describe() for k, v in res.controllers.items()},
-    }
-
-
 STUDY = mc.Study(
     rows=ROWS,
     fields=("IAE", "ISE", "ok"),
@@ -174,7 +163,7 @@ STUDY = mc.Study(
         "orderings": ("event", ordering_probabilities(d["IAE"], ORDERINGS, cfg.montecarlo.confidence))
     },
     markdown=markdown,
-    metrics=_metrics,
+    metrics=lambda res: mc.metrics(res, [float(v) for v in res.tuning.x[:2]]),
     title=lambda cfg: (
         f"IAE over {cfg.montecarlo.draws} disturbance and +-{100 * cfg.montecarlo.mass_spread:g} % mass draws"
     ),

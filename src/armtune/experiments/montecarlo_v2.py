@@ -204,18 +204,6 @@ def _probabilities(cfg: MonteCarloV2Config, d: dict[str, dict[str, np.ndarray]])
     }
 
 
-def _metrics(res: MonteCarloResult) -> dict[str, Any]:
-    return {
-        "experiment": res.config.experiment,
-        "draws": res.config.montecarlo.draws,
-        "statistics": res.statistics,
-        "within_requirements": res.within,
-        "orderings": res.orderings,
-        "tuned_gains": {row: [float(v) for v in t.x[:2]] for row, t in res.tunings.items()},
-        "controllers": {k: v.describe() for k, v in res.controllers.items()},
-    }
-
-
 #: Per-draw fields, in ``draws.csv`` order: IAE [rad s], ok, worst PM [deg], GM [dB], stable, within.
 FIELDS = ("IAE", "ok", "PM", "GM_dB", "stable", "within")
 STUDY = mc.Study(
@@ -226,7 +214,7 @@ STUDY = mc.Study(
     tune=tune_rows,
     probabilities=_probabilities,
     markdown=markdown,
-    metrics=_metrics,
+    metrics=lambda res: mc.metrics(res, {row: [float(v) for v in t.x[:2]] for row, t in res.tunings.items()}),
     title=lambda cfg: (
         f"IAE on the realistic loop over {cfg.montecarlo.draws} disturbance and "
         f"+-{100 * cfg.montecarlo.mass_spread:g} % mass draws"
