@@ -251,3 +251,32 @@ def test_an_earlier_table1_version_is_still_accepted(tmp_path):
     assert load_config(path) == cfg and path.read_text().startswith("# table1-v2: ")
     with pytest.raises(ConfigError, match=r"table1 is at table1-v3; table1-v2 is still accepted"):
         get_experiment("table1-v1")
+
+
+@pytest.mark.parametrize("key", list(EXPERIMENTS))
+def test_each_schema_declares_its_id_once(key):
+    from pydantic import ValidationError
+
+    exp = EXPERIMENTS[key]
+    assert exp.schema().experiment == exp.id == exp.schema.EXPERIMENT
+    assert (exp.title, exp.outputs) == (exp.schema.TITLE, exp.schema.OUTPUTS)
+    with pytest.raises(ValidationError, match=f"must be '{exp.id}' for this schema"):
+        exp.schema(experiment="other-v9")
+
+
+def test_an_earlier_version_is_accepted_by_its_schema_only():
+    from armtune.experiments.schema import Table1ConfigFile
+
+    assert Table1ConfigFile(experiment="table1-v2").experiment == "table1-v2"
+    assert get_experiment("table1-v2").version == 2
+
+
+def test_an_override_of_another_motion_kind_replaces_the_table():
+    from armtune.experiments.schema import merge
+
+    base = {"motion": {"kind": "circle", "radius": 0.1}, "optimizer": {"population": 30, "seed": 1}}
+    over = {"motion": {"kind": "sinusoid", "amplitude": 0.2}, "optimizer": {"population": 6}}
+    assert merge(base, over) == {
+        "motion": {"kind": "sinusoid", "amplitude": 0.2},
+        "optimizer": {"population": 6, "seed": 1},
+    }
