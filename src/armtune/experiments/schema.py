@@ -1,19 +1,15 @@
 """The TOML schema of experiment configurations: the common part of every file and one-line messages.
 
 A user's file is nested by topic (``[robot]``, ``[motion]``, ``[optimizer]``, ...), may leave sections
-out (defaults are the paper's budget), holds paths relative to itself, and must fail with one line
-that names the field, its value and what is allowed (``config my.toml: optimizer.population = 0:
-must be an integer >= 4``). Each experiment declares its file as one pydantic model, the source of
-truth for its fields and defaults: :class:`ExperimentConfigFile` (``experiment``, ``budget``,
-``[output]``) plus, for the arm experiments, the scenario's sections
-(:class:`~armtune.sim.scenario.ScenarioConfig`) and its own (``Table4Config`` in
-:mod:`~armtune.experiments.table4`, ``ILCConfig`` in :mod:`~armtune.experiments.ilc`). The models
-are strict (``30.0`` is not an integer, ``"30"`` not a number; an integer is a valid number) and
-forbid unknown fields (:class:`armtune.sections.Section`).
-
-A path given for a robot (a URDF file) or a rule table (a TOML or CSV file) is resolved against the
-folder of the config file (``base_dir`` in the validation context) and stored absolute, so a
-resolved config (``config.toml`` in a results folder) runs from anywhere.
+out (defaults are the paper's budget), holds paths relative to itself, and fails with one line naming
+the field, its value and what is allowed (``config my.toml: optimizer.population = 0: must be an
+integer >= 4``). Each experiment declares its file as one pydantic model derived from
+:class:`ExperimentConfigFile` (``experiment``, ``budget``, ``[output]``; its id in ``EXPERIMENT``),
+for an arm experiment :class:`ArmExperimentConfig` (the scenario's sections) or
+:class:`ControlledExperimentConfig` (and ``[controller]``, ``[fuzzy]``). The models are strict and
+forbid unknown fields (:class:`armtune.sections.Section`). A path given for a robot or a rule table is
+resolved against the config file's folder (``base_dir`` in the validation context) and stored absolute,
+so a resolved config (``config.toml`` in a results folder) runs from anywhere.
 """
 
 from __future__ import annotations
