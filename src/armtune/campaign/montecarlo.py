@@ -145,8 +145,10 @@ class MonteCarloResult:
         return only
 
     def timing(self) -> dict[str, Any]:
-        """Wall times of this process (the manifest's ``timing``, never a table)."""
-        return {"tuning": {r: t.timing() for r, t in self.tunings.items()}, **self.wall_time_s}
+        """Wall times of this process (the manifest's ``timing``, never a table): the tuning's, per row
+        where the study tunes several, and the draws'."""
+        tuning = {r: t.timing() for r, t in self.tunings.items()}
+        return {"tuning": self.tuning.timing() if len(tuning) == 1 else tuning, **self.wall_time_s}
 
 
 @dataclass(frozen=True)
