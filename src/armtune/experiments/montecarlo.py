@@ -41,7 +41,6 @@ from armtune.tuning.recipes import trio_gains as controller_gains
 
 EXPERIMENT_ID = "montecarlo-v1"
 ROWS = TABLE4_ROWS
-ORDER_EVENT = "DBO-fuzzy-PD < fuzzy-PD < PD"
 #: The orderings whose probability is reported: the full one, then the pairs.
 ORDERINGS = (
     ("DBO-fuzzy-PD", "fuzzy-PD", "PD"),
@@ -49,6 +48,7 @@ ORDERINGS = (
     ("fuzzy-PD", "PD"),
     ("DBO-fuzzy-PD", "PD"),
 )
+ORDER_EVENT = " < ".join(ORDERINGS[0])
 
 
 class MonteCarloConfig(ControlledExperimentConfig):
