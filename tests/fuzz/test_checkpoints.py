@@ -117,15 +117,17 @@ def broken_folder(draw, files: dict) -> tuple[Path, str]:
 def _task_load(folder: Path, rel: Path):
     """What a resume does with one task checkpoint: the header checked, the result decoded."""
     from armtune.campaign.checkpoint import TaskCheckpoints
+    from armtune.campaign.grid import decode_record
     from armtune.experiments.registry import load_config
-    from armtune.experiments.table1 import _decode, tasks
+    from armtune.experiments.table1 import tasks
+    from armtune.optim import Result
 
     cfg = load_config(folder.parent / "table1-small.toml")
     task = {t.id: t for t in tasks(cfg.to_config())}[rel.name[: -len(".json")]]
     checkpoints = TaskCheckpoints(folder / "checkpoint" / "tasks")
     found, record = checkpoints.load(task)
     assert found
-    return _decode(record, task, checkpoints.folder)
+    return decode_record(record, task, checkpoints.folder, Result.from_dict)
 
 
 def test_checkpoints_base_run_resumes(made):

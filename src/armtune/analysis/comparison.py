@@ -27,6 +27,7 @@ from armtune.optim.stats import FriedmanResult, PairwiseResult, friedman, wilcox
 __all__ = [
     "ALPHA",
     "Comparison",
+    "block_tests",
     "compare",
     "pairwise_records",
     "quartiles",
@@ -115,8 +116,54 @@ def compare(table: Mapping[str, ArrayLike], references: Sequence[str]) -> Compar
     missing = [r for r in references if r not in table]
     if missing:
         raise OptimizationError(f"references {missing} are not among the algorithms {list(names)}")
-    fr = friedman(table) if len(names) >= 3 else None
+    blocks = min((np.size(v) for v in table.values()), default=0)
+    fr = friedman(table) if len(names) >= 3 and blocks >= 2 else None
     return Comparison(names, fr, {r: wilcoxon_pairwise(table, r) for r in references})
+
+
+def block_tests(
+    blocks: Mapping[str, Mapping[str, ArrayLike]],
+    references: Sequence[str],
+    *,
+    labels: Mapping[str, str] | None = None,
+    verdicts: bool = False,
+) -> dict[str, dict[str, Any]]:
+    """The tests of several comparisons (a problem, a space and budget...), JSON-ready, by block key.
+
+    Parameters
+    ----------
+    blocks : mapping key -> mapping algorithm -> array_like, shape (seeds,)
+        The paired scores of each comparison, smaller is better.
+    references : sequence of str
+        The algorithms tested against the others (may be empty: Friedman only).
+    labels : mapping, optional
+        How the verdict sentences name an algorithm (default its name).
+    verdicts : bool
+        Also every reference's tests (``pairwise``) and verdict sentence (``verdict``).
+
+    Returns
+    -------
+    dict
+        ``friedman`` (key -> :class:`FriedmanResult` fields, where it runs: three algorithms, two
+        seeds), ``wilcoxon`` (key -> the first reference's tests, where it has another algorithm to
+        meet) and, with ``verdicts``, ``pairwise`` (key -> reference -> tests) and ``verdict`` (key ->
+        reference -> sentence).
+    """
+    out: dict[str, dict[str, Any]] = {"friedman": {}, "wilcoxon": {}}
+    if verdicts:
+        out |= {"pairwise": {}, "verdict": {}}
+    for key, table in blocks.items():
+        refs = list(references) if len(table) >= 2 else []
+        comparison = compare(table, refs)
+        data = comparison.to_dict()
+        if data["friedman"] is not None:
+            out["friedman"][key] = data["friedman"]
+        if refs:
+            out["wilcoxon"][key] = data["pairwise"][refs[0]]
+        if verdicts:
+            out["pairwise"][key] = data["pairwise"]
+            out["verdict"][key] = {r: verdict_sentence(comparison, r, (labels or {}).get(r, r)) for r in refs}
+    return out
 
 
 def quartiles(values: ArrayLike) -> tuple[float, float, float]:

@@ -33,21 +33,14 @@ import numpy as np
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
 from armtune._io import fmt, json_default, runtime_versions
-from armtune.analysis.comparison import pairwise_records, verdict_word
-from armtune.campaign import (
-    Executor,
-    ExecutorSpec,
-    Seed,
-    Task,
-    TaskProgress,
-    resolve_executor,
-    task_rng,
-)
-from armtune.campaign.checkpoint import claim_folder
-from armtune.errors import ConfigError, ResultsError
+from armtune.analysis.comparison import block_tests, verdict_word
+from armtune.analysis.comparison_tables import grid_rows, markdown_table, no_nan
+from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
+from armtune.campaign.grid import check_workers, decode_record, grid_tasks, run_grid
+from armtune.errors import ConfigError
 from armtune.optim import GoodPointSetWarning, Result, algorithm_names, get_algorithm, get_handling, minimize
 from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
-from armtune.optim.stats import friedman, scores, summarize
+from armtune.optim.stats import scores, summarize
 from armtune.problems import TABLE1_PROBLEMS, engineering_names, get_problem
 
 EXPERIMENT_ID = "table1-v3"
@@ -135,6 +128,7 @@ class Table1Config:
 
 
 Cell = tuple[str, str, str]
+AXES = ("handling", "problem", "algorithm")
 
 
 @dataclass(frozen=True)
@@ -213,7 +207,7 @@ class Table1Result:
         raise KeyError((handling, problem, algorithm))
 
 
-# --- files ----------------------------------------------------------------------------------
+# --- the runs -----------------------------------------------------------------------------
 def task_id(cell: Cell, run: int) -> str:
     """The stable id of one run of a cell (its checkpoint is ``checkpoint/tasks/<id>.json``)."""
     return f"{'__'.join(cell)}__run{run:04d}"
@@ -246,20 +240,19 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     return res.compact().to_dict()
 
 
+def cells(cfg: Table1Config) -> list[Cell]:
+    """Every (handling, problem, algorithm), in table order."""
+    return [(h, p, a) for h in cfg.handling for p in cfg.problems for a in cfg.algorithms]
+
+
 def tasks(cfg: Table1Config) -> list[Task]:
     """The campaign of a Table 1 configuration: one task per handling, problem, algorithm and run."""
-    return [
-        Task(
-            task_id((h, p, a), run),
-            run_task,
-            {"handling": h, "problem": p, "algorithm": a, "evals": cfg.evals, "params": cfg.params_for(a)},
-            (cfg.seed, run),
-        )
-        for h in cfg.handling
-        for p in cfg.problems
-        for a in cfg.algorithms
-        for run in range(cfg.runs)
-    ]
+
+    def config(cell: Cell) -> dict[str, Any]:
+        h, p, a = cell
+        return {"handling": h, "problem": p, "algorithm": a, "evals": cfg.evals, "params": cfg.params_for(a)}
+
+    return grid_tasks(cells(cfg), cfg.runs, cfg.seed, run_task, config, task_id)
 
 
 # --- the experiment -------------------------------------------------------------------------
@@ -336,14 +329,8 @@ def run_table1(
         pop_size=pop_size,
         experiment=experiment,
     )
-    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
-        raise ConfigError(f"table1: workers must be a positive integer, got {workers!r}")
+    n_workers = check_workers(workers, "table1")
     out = Path(out_dir)
-    ckpt = out / "checkpoint"
-    claim_folder(ckpt, cfg.to_dict(), resume=resume, overwrite=overwrite, what="a Table 1")
-
-    cells: list[Cell] = [(h, p, a) for h in cfg.handling for p in cfg.problems for a in cfg.algorithms]
-    campaign = tasks(cfg)
     best: dict[Cell, float] = {}
 
     def note(p: TaskProgress) -> None:
@@ -368,29 +355,28 @@ def run_table1(
                 )
             )
 
-    runner, owned = resolve_executor(executor, int(workers))
-    try:
-        records = runner.map(campaign, checkpoint_dir=ckpt / "tasks", resume=resume, progress=note)
-    finally:
-        if owned:
-            runner.close()
-    decoded = [_decode(r, t, ckpt / "tasks") for r, t in zip(records, campaign, strict=True)]
-    results = {cell: decoded[k * cfg.runs : (k + 1) * cfg.runs] for k, cell in enumerate(cells)}
-    rows = _summary_rows(cfg, results)
-    tests = _tests(cfg, results)
-    res = Table1Result(cfg, out, results, rows, tests)
+    campaign = tasks(cfg)
+    records = run_grid(
+        campaign,
+        cells(cfg),
+        checkpoint=out / "checkpoint",
+        identity=cfg.to_dict(),
+        what="a Table 1",
+        resume=resume,
+        overwrite=overwrite,
+        executor=executor,
+        workers=n_workers,
+        progress=note,
+    )
+    folder = out / "checkpoint" / "tasks"
+    ids = iter(campaign)
+    results = {
+        cell: [decode_record(r, next(ids), folder, Result.from_dict) for r in recs]
+        for cell, recs in records.items()
+    }
+    res = Table1Result(cfg, out, results, _summary_rows(cfg, results), _tests(cfg, results))
     _write_outputs(res, figures, tuple(extra_formats))
     return res
-
-
-def _decode(record: Any, task: Task, folder: Path) -> Result:
-    """The run of ``task`` from its record, a malformed one named by its checkpoint file."""
-    try:
-        return Result.from_dict(record)
-    except ResultsError as exc:
-        raise ResultsError(
-            f"task checkpoint {folder / (task.id + '.json')}: {exc}; delete it to run the task again"
-        ) from None
 
 
 # --- analysis -------------------------------------------------------------------------------
@@ -403,75 +389,58 @@ def _cell_scores(handling: str, runs: Sequence[Result], maximize: bool) -> np.nd
 
 
 def _summary_rows(cfg: Table1Config, results: dict[Cell, list[Result]]) -> list[dict[str, Any]]:
-    rows = []
-    for h in cfg.handling:
-        for p in cfg.problems:
-            prob = get_problem(p, formulation=formulation_for(h))
-            std_prob = get_problem(p)
-            for a in cfg.algorithms:
-                runs = results[(h, p, a)]
-                value = "f" if h == "deb" else "fitness"
-                s = summarize(runs, maximize=prob.maximize, value=value)
-                fits = summarize(runs, maximize=prob.maximize, value="fitness")
-                top = runs[fits.best_run]
-                row: dict[str, Any] = {
-                    "handling": h,
-                    "problem": p,
-                    "formulation": formulation_for(h),
-                    "algorithm": a,
-                    "runs": len(runs),
-                    "feasible_runs": s.n_feasible,
-                    "value": value,
-                    "best": s.best,
-                    "worst": s.worst,
-                    "mean": s.mean,
-                    "median": s.median,
-                    "std": s.std,
-                    "best_run": s.best_run,
-                    "best_fitness": fits.best,
-                    "f_at_best_fitness": top.f,
-                    "violation_at_best_fitness": top.violation,
-                    "feasible_at_best_fitness": top.feasible,
-                    "x_at_best_fitness": " ".join(f"{v:.10g}" for v in top.x),
-                    "known_optimum": std_prob.f_opt,
-                    "paper_value": prob.paper_value,  # type: ignore[attr-defined]
-                    "mean_evals": float(np.mean([r.n_evals for r in runs])),
-                }
-                if h == "deb":
-                    row["gap_to_optimum"] = (
-                        (s.best - std_prob.f_opt) / abs(std_prob.f_opt) if s.n_feasible else np.nan
-                    )
-                    row["rel_error_vs_paper"] = np.nan
-                else:
-                    row["gap_to_optimum"] = np.nan
-                    row["rel_error_vs_paper"] = (fits.best - prob.paper_value) / abs(prob.paper_value)  # type: ignore[attr-defined]
-                rows.append(row)
-    return rows
+    def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
+        h, p, a = cell
+        prob = get_problem(p, formulation=formulation_for(h))
+        std_prob = get_problem(p)
+        value = "f" if h == "deb" else "fitness"
+        s = summarize(runs, maximize=prob.maximize, value=value)
+        fits = summarize(runs, maximize=prob.maximize, value="fitness")
+        top = runs[fits.best_run]
+        deb = h == "deb"
+        return {
+            "handling": h,
+            "problem": p,
+            "formulation": formulation_for(h),
+            "algorithm": a,
+            "runs": len(runs),
+            "feasible_runs": s.n_feasible,
+            "value": value,
+            **{k: getattr(s, k) for k in ("best", "worst", "mean", "median", "std", "best_run")},
+            "best_fitness": fits.best,
+            "f_at_best_fitness": top.f,
+            "violation_at_best_fitness": top.violation,
+            "feasible_at_best_fitness": top.feasible,
+            "x_at_best_fitness": " ".join(f"{v:.10g}" for v in top.x),
+            "known_optimum": std_prob.f_opt,
+            "paper_value": prob.paper_value,  # type: ignore[attr-defined]
+            "mean_evals": float(np.mean([r.n_evals for r in runs])),
+            "gap_to_optimum": (s.best - std_prob.f_opt) / abs(std_prob.f_opt)
+            if deb and s.n_feasible
+            else np.nan,
+            "rel_error_vs_paper": np.nan if deb else (fits.best - prob.paper_value) / abs(prob.paper_value),  # type: ignore[attr-defined]
+        }
+
+    return [row(cell, runs) for cell, runs in results.items()]
 
 
 def _tests(cfg: Table1Config, results: dict[Cell, list[Result]]) -> dict[str, Any]:
-    out: dict[str, Any] = {"friedman": {}, "wilcoxon": {}, "ablation": {}, "friedman_over_problems": {}}
     ref = "idbo" if "idbo" in cfg.algorithms else cfg.algorithms[0]
-    for h in cfg.handling:
-        per_problem_median: dict[str, list[float]] = {a: [] for a in cfg.algorithms}
-        for p in cfg.problems:
-            maximize = get_problem(p, formulation=formulation_for(h)).maximize
-            table = {a: _cell_scores(h, results[(h, p, a)], maximize) for a in cfg.algorithms}
-            key = f"{h}/{p}"
-            if len(cfg.algorithms) >= 3 and cfg.runs >= 2:
-                fr = friedman(table)
-                out["friedman"][key] = asdict(fr)
-            if len(cfg.algorithms) >= 2:
-                out["wilcoxon"][key] = pairwise_records(table, ref)
-            abl = {a: table[a] for a in ABLATION if a in table}
-            if "dbo" in abl and len(abl) >= 2:
-                out["ablation"][key] = pairwise_records(abl, "dbo")
-            for a in cfg.algorithms:
-                per_problem_median[a].append(float(np.median(table[a])))
-        if len(cfg.algorithms) >= 3 and len(cfg.problems) >= 2:
-            # scores differ in scale between problems; ranks within each problem make them comparable
-            out["friedman_over_problems"][h] = asdict(friedman(per_problem_median))
-    return out
+    blocks: dict[str, dict[str, np.ndarray]] = {}
+    medians: dict[str, dict[str, list[float]]] = {h: {a: [] for a in cfg.algorithms} for h in cfg.handling}
+    for h, p, a in cells(cfg):
+        maximize = get_problem(p, formulation=formulation_for(h)).maximize
+        blocks.setdefault(f"{h}/{p}", {})[a] = v = _cell_scores(h, results[(h, p, a)], maximize)
+        medians[h][a].append(float(np.median(v)))
+    ablation = {k: {a: t[a] for a in ABLATION if a in t} for k, t in blocks.items()}
+    tests = block_tests(blocks, [ref])
+    return {
+        "friedman": tests["friedman"],
+        "wilcoxon": tests["wilcoxon"],
+        "ablation": block_tests({k: t for k, t in ablation.items() if "dbo" in t}, ["dbo"])["wilcoxon"],
+        # scores differ in scale between problems; ranks within each problem make them comparable
+        "friedman_over_problems": block_tests(medians, [])["friedman"],
+    }
 
 
 # --- output ---------------------------------------------------------------------------------
@@ -485,57 +454,32 @@ NO_VALUE = ("gap_to_optimum", "rel_error_vs_paper", "best", "worst", "mean", "me
 def table_rows(res: Table1Result) -> list[dict[str, Any]]:
     """The rows of ``table1.csv``: :attr:`Table1Result.rows` with an empty cell in :data:`NO_VALUE`
     where the row holds NaN (no value), so that no written number is a NaN."""
-    out = []
-    for row in res.rows:
-        cells = dict(row)
-        for key in NO_VALUE:
-            v = cells[key]
-            if isinstance(v, (float, np.floating)) and np.isnan(v):
-                cells[key] = ""
-        out.append(cells)
-    return out
+    return no_nan(res.rows, NO_VALUE)
 
 
 def _run_rows(res: Table1Result) -> list[dict[str, Any]]:
-    out = []
-    for (h, p, a), runs in res.results.items():
-        for i, r in enumerate(runs):
-            out.append(
-                {
-                    "handling": h,
-                    "problem": p,
-                    "algorithm": a,
-                    "run": i,
-                    "f": r.f,
-                    "fitness": r.fitness,
-                    "violation": r.violation,
-                    "feasible": r.feasible,
-                    "n_evals": r.n_evals,
-                    "n_iters": r.n_iters,
-                    "n_nonfinite": r.n_nonfinite,
-                    "seed_spawn_key": r.seed.get("spawn_key", [None])[0] if r.seed.get("spawn_key") else "",
-                    "x": " ".join(repr(float(v)) for v in r.x),
-                }
-            )
-    return out
+    def row(r: Result) -> dict[str, Any]:
+        cols = ("f", "fitness", "violation", "feasible", "n_evals", "n_iters", "n_nonfinite")
+        return {k: getattr(r, k) for k in cols} | {
+            "seed_spawn_key": r.seed.get("spawn_key", [None])[0] if r.seed.get("spawn_key") else "",
+            "x": " ".join(repr(float(v)) for v in r.x),
+        }
+
+    return grid_rows(res.results, AXES, row, index="run")
 
 
 def timing_rows(res: Table1Result) -> list[dict[str, Any]]:
     """Wall time of each cell's runs (total and per run) [s]; the only non-deterministic numbers."""
-    out = []
-    for (h, p, a), runs in res.results.items():
+
+    def row(cell: Cell, runs: list[Result]) -> dict[str, float]:
         w = np.array([r.wall_time for r in runs])
-        out.append(
-            {
-                "handling": h,
-                "problem": p,
-                "algorithm": a,
-                "total_s": float(w.sum()),
-                "mean_per_run_s": float(w.mean()),
-                "us_per_eval": float(w.sum() / sum(r.n_evals for r in runs) * 1e6),
-            }
-        )
-    return out
+        return {
+            "total_s": float(w.sum()),
+            "mean_per_run_s": float(w.mean()),
+            "us_per_eval": float(w.sum() / sum(r.n_evals for r in runs) * 1e6),
+        }
+
+    return grid_rows(res.results, AXES, row)
 
 
 def _write_outputs(res: Table1Result, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
@@ -631,6 +575,13 @@ def closing_note(res: Table1Result) -> str:
     return "\n".join(lines)
 
 
+#: The columns of a problem's table under the feasibility rules and under the paper's penalty.
+DEB_HEADER = ("algorithm", "best", "gap to optimum", "mean", "median", "worst", "std", "feasible runs")
+DEB_HEADER += ("mean rank", "vs I-DBO (Holm p)")
+PENALTY_HEADER = ("algorithm", "best", "rel. error vs paper", "f at best", "max viol.", "feasible", "mean")
+PENALTY_HEADER += ("median", "worst", "std", "mean rank", "vs I-DBO (Holm p)")
+
+
 def markdown(res: Table1Result) -> str:
     """The Markdown report: tables under each handling, the paper's values, tests and the closing note."""
     cfg = res.config
@@ -669,40 +620,25 @@ def markdown(res: Table1Result) -> str:
             L.append("")
             fr = res.tests["friedman"].get(f"{h}/{p}")
             wil = {r["other"]: r for r in res.tests["wilcoxon"].get(f"{h}/{p}", [])}
-            if h == "paper-penalty":
-                L.append(
-                    "| algorithm | best | rel. error vs paper | f at best | max viol. | feasible | mean | "
-                    "median | worst | std | mean rank | vs I-DBO (Holm p) |"
-                )
-                L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
-            else:
-                L.append(
-                    "| algorithm | best | gap to optimum | mean | median | worst | std | feasible runs | "
-                    "mean rank | vs I-DBO (Holm p) |"
-                )
-                L.append("|---|---|---|---|---|---|---|---|---|---|")
+            pen = h == "paper-penalty"
+            lines = []
             for a in cfg.algorithms:
                 r = res.row(h, p, a)
-                rank = fmt(fr["mean_ranks"][a], 3) if fr else "-"
                 w = wil.get(a)
-                vs = "-" if w is None else f"{verdict_word(w['verdict'])} ({w['pvalue_holm']:.2g})"
-                if h == "paper-penalty":
-                    L.append(
-                        f"| {a} | {fmt(r['best_fitness'], 10)} | {fmt(r['rel_error_vs_paper'], 3)} | "
-                        f"{fmt(r['f_at_best_fitness'], 10)} | {fmt(r['violation_at_best_fitness'], 3)} | "
-                        f"{'yes' if r['feasible_at_best_fitness'] else '**INFEASIBLE**'} | "
-                        f"{fmt(r['mean'], 10)} | "
-                        f"{fmt(r['median'], 10)} | {fmt(r['worst'], 10)} | {fmt(r['std'], 4)} | {rank} | "
-                        f"{vs} |"
-                    )
+                tail = [
+                    fmt(fr["mean_ranks"][a], 3) if fr else "-",
+                    "-" if w is None else f"{verdict_word(w['verdict'])} ({w['pvalue_holm']:.2g})",
+                ]
+                stats = [fmt(r[k], 10) for k in ("mean", "median", "worst")] + [fmt(r["std"], 4)]
+                if pen:
+                    ok = "yes" if r["feasible_at_best_fitness"] else "**INFEASIBLE**"
+                    head = [fmt(r["best_fitness"], 10), fmt(r["rel_error_vs_paper"], 3)]
+                    head += [fmt(r["f_at_best_fitness"], 10), fmt(r["violation_at_best_fitness"], 3), ok]
+                    lines.append([a, *head, *stats, *tail])
                 else:
-                    L.append(
-                        f"| {a} | {fmt(r['best'], 10)} | {fmt(r['gap_to_optimum'], 3)} | "
-                        f"{fmt(r['mean'], 10)} | "
-                        f""
-                        f"{fmt(r['median'], 10)} | {fmt(r['worst'], 10)} | {fmt(r['std'], 4)} | "
-                        f"{r['feasible_runs']}/{r['runs']} | {rank} | {vs} |"
-                    )
+                    head = [fmt(r["best"], 10), fmt(r["gap_to_optimum"], 3)]
+                    lines.append([a, *head, *stats, f"{r['feasible_runs']}/{r['runs']}", *tail])
+            L += markdown_table(PENALTY_HEADER if pen else DEB_HEADER, lines)
             L.append(
                 "| paper (I-DBO, printed) | "
                 + fmt(prob.paper_value, 10)  # type: ignore[attr-defined]

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -46,21 +45,22 @@ from pydantic import Field, field_validator
 from armtune._io import atomic_write_csv as _write_csv
 from armtune._io import atomic_write_text as _atomic_write
 from armtune._io import fmt, json_default, runtime_versions
-from armtune.analysis.comparison import compare, quartiles, verdict_sentence, verdict_word
-from armtune.campaign import (
-    Executor,
-    ExecutorSpec,
-    Seed,
-    Task,
-    TaskProgress,
-    resolve_executor,
-    task_rng,
+from armtune.analysis.comparison import block_tests, quartiles, verdict_word
+from armtune.analysis.comparison_tables import (
+    curve_grid,
+    curve_quartiles,
+    grid_rows,
+    markdown_table,
+    no_nan,
+    spread,
 )
-from armtune.campaign.checkpoint import claim_folder
+from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
+from armtune.campaign.grid import check_workers, grid_tasks, run_grid
 from armtune.errors import ConfigError
 from armtune.experiments.schema import ExecutionSection, ExperimentConfigFile
 from armtune.experiments.table4 import Bounds, ControllerSection, FuzzySection, check_bounds
 from armtune.optim import Result, algorithm_names, get_algorithm
+from armtune.optim.stats import scores
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import ScenarioConfig, SimulationSection
 from armtune.sim.sensing import Sensing
@@ -289,6 +289,7 @@ class AblationConfig(TunersV2Config):
 
 
 Cell = tuple[str, int, str]
+AXES = ("space", "budget", "algorithm")
 
 
 def preflight(cfg: TunersConfig) -> Any:
@@ -484,11 +485,7 @@ def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
 def tasks(cfg: TunersConfig) -> list[Task]:
     """The campaign: one task per space, budget, algorithm and seed."""
     c = cfg.comparison
-    return [
-        Task(task_id(cell, s), run_task, task_config(cfg, cell), (c.seed, s))
-        for cell in cells(cfg)
-        for s in range(c.seeds)
-    ]
+    return grid_tasks(cells(cfg), c.seeds, c.seed, run_task, lambda cell: task_config(cfg, cell), task_id)
 
 
 # --- the experiment -------------------------------------------------------------------------
@@ -548,27 +545,18 @@ class TunersResult:
         algs = self.config.comparison.algorithms
         if self.config.requirements() is None:
             return {a: np.array([r.f for r in self.results[(space, budget, a)]]) for a in algs}
-        from armtune.optim.stats import scores
-
         n = self.config.comparison.seeds
         flat = scores([r for a in algs for r in self.results[(space, budget, a)]])
         return {a: flat[k * n : (k + 1) * n] for k, a in enumerate(algs)}
 
     def timing(self) -> dict[str, Any]:
         """Wall time of each cell's runs [s] (the manifest's ``timing``; the tables hold none)."""
-        out = []
-        for (s, b, a), runs in self.results.items():
+
+        def row(cell: Cell, runs: list[Result]) -> dict[str, float]:
             w = np.array([r.wall_time for r in runs])
-            out.append(
-                {
-                    "space": s,
-                    "budget": b,
-                    "algorithm": a,
-                    "total_s": float(w.sum()),
-                    "mean_s": float(w.mean()),
-                }
-            )
-        return {"cells": out}
+            return {"total_s": float(w.sum()), "mean_s": float(w.mean())}
+
+        return {"cells": grid_rows(self.results, AXES, row)}
 
 
 def run_tuners(
@@ -615,16 +603,9 @@ def run_tuners(
         An unreadable checkpoint.
     """
     cfg = config or TunersConfig()
-    n_workers = cfg.execution.workers if workers is None else workers
-    if isinstance(n_workers, bool) or int(n_workers) != n_workers or n_workers < 1:
-        raise ConfigError(f"tuners: workers must be a positive integer, got {n_workers!r}")
+    n_workers = check_workers(cfg.execution.workers if workers is None else workers, "tuners")
     preflight(cfg)
     out = Path(out_dir)
-    ckpt = out / "checkpoint"
-    identity = json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True))
-    claim_folder(ckpt, identity, resume=resume, overwrite=overwrite, what="a tuner-comparison")
-
-    campaign = tasks(cfg)
 
     def note(p: TaskProgress) -> None:
         if progress is None:
@@ -643,14 +624,18 @@ def run_tuners(
             )
         )
 
-    runner, owned = resolve_executor(executor, int(n_workers))
-    try:
-        flat = runner.map(campaign, checkpoint_dir=ckpt / "tasks", resume=resume, progress=note)
-    finally:
-        if owned:
-            runner.close()
-    n = cfg.comparison.seeds
-    records = {cell: list(flat[k * n : (k + 1) * n]) for k, cell in enumerate(cells(cfg))}
+    records = run_grid(
+        tasks(cfg),
+        cells(cfg),
+        checkpoint=out / "checkpoint",
+        identity=json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True)),
+        what="a tuner-comparison",
+        resume=resume,
+        overwrite=overwrite,
+        executor=executor,
+        workers=n_workers,
+        progress=note,
+    )
     results = {cell: [Result.from_dict(r["result"]) for r in recs] for cell, recs in records.items()}
     res = TunersResult(cfg, out, records, results, [], {})
     res.rows = summary_rows(res)
@@ -663,60 +648,33 @@ def run_tuners(
 def summary_rows(res: TunersResult) -> list[dict[str, Any]]:
     """One row per (space, budget, algorithm): statistics of the final cost over the seeds (with
     requirements: over the runs that end feasible, their count and the cost's quartiles beside)."""
-    rows = []
     deb = res.config.requirements() is not None
-    for (s, b, a), runs in res.results.items():
+
+    def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
         f = np.array([r.f for r in runs])
-        recs = res.records[(s, b, a)]
+        recs = res.records[cell]
+        extra: dict[str, Any] = {}
+        kept, best = f, int(np.argmin(f))
         if deb:
             ok = np.array([r.feasible for r in runs])
             f = np.where(ok, f, np.nan) if ok.any() else np.full(len(runs), np.nan)
             q25, _, q75 = quartiles(f)
             extra = {"feasible_runs": int(ok.sum()), "q25": q25, "q75": q75}
-            f_ok = f[np.isfinite(f)] if np.isfinite(f).any() else np.array([np.nan])
-            best = int(np.nanargmin(f)) if np.isfinite(f).any() else 0
-            rows.append(
-                {
-                    "space": s,
-                    "budget": b,
-                    "algorithm": a,
-                    "dim": len(runs[0].x),
-                    "runs": len(runs),
-                    **extra,
-                    "best": float(f_ok.min()),
-                    "median": float(np.median(f_ok)),
-                    "mean": float(f_ok.mean()),
-                    "worst": float(f_ok.max()),
-                    "std": float(f_ok.std(ddof=1)) if len(f_ok) > 1 else float("nan"),
-                    "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
-                    "max_simulations": int(max(r["simulations"] for r in recs)),
-                    "failed_candidates": int(sum(r["failures"] for r in recs)),
-                    "best_seed": best,
-                    "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
-                }
-            )
-            continue
-        best = int(np.argmin(f))
-        rows.append(
-            {
-                "space": s,
-                "budget": b,
-                "algorithm": a,
-                "dim": len(runs[0].x),
-                "runs": len(runs),
-                "best": float(f.min()),
-                "median": float(np.median(f)),
-                "mean": float(f.mean()),
-                "worst": float(f.max()),
-                "std": float(f.std(ddof=1)) if len(f) > 1 else float("nan"),
-                "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
-                "max_simulations": int(max(r["simulations"] for r in recs)),
-                "failed_candidates": int(sum(r["failures"] for r in recs)),
-                "best_seed": best,
-                "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
-            }
-        )
-    return rows
+            kept = f[np.isfinite(f)]
+            best = int(np.nanargmin(f)) if kept.size else 0
+        return {
+            "dim": len(runs[0].x),
+            "runs": len(runs),
+            **extra,
+            **spread(kept),
+            "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
+            "max_simulations": int(max(r["simulations"] for r in recs)),
+            "failed_candidates": int(sum(r["failures"] for r in recs)),
+            "best_seed": best,
+            "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
+        }
+
+    return grid_rows(res.results, AXES, row)
 
 
 #: How the verdict sentences name an algorithm.
@@ -728,21 +686,12 @@ def statistics(res: TunersResult) -> dict[str, Any]:
     with several references (tuners-v2) each one's tests and its verdict sentence as well."""
     c = res.config.comparison
     refs = res.config.references()
-    out: dict[str, Any] = {"reference": c.reference, "friedman": {}, "wilcoxon": {}}
     deployable = res.config.requirements() is not None
+    finals = {f"{s}/{b}": res.finals(s, b) for s in c.spaces for b in c.budgets}
+    t = block_tests(finals, refs, labels=LABELS, verdicts=deployable)
+    out: dict[str, Any] = {"reference": c.reference, "friedman": t["friedman"], "wilcoxon": t["wilcoxon"]}
     if deployable:
-        out |= {"references": refs, "pairwise": {}, "verdict": {}}
-    for s in c.spaces:
-        for b in c.budgets:
-            key = f"{s}/{b}"
-            comparison = compare(res.finals(s, b), refs)
-            cmp = comparison.to_dict()
-            if cmp["friedman"] is not None:
-                out["friedman"][key] = cmp["friedman"]
-            out["wilcoxon"][key] = cmp["pairwise"][c.reference]
-            if deployable:
-                out["pairwise"][key] = cmp["pairwise"]
-                out["verdict"][key] = {r: verdict_sentence(comparison, r, LABELS.get(r, r)) for r in refs}
+        out |= {"references": refs, "pairwise": t["pairwise"], "verdict": t["verdict"]}
     return out
 
 
@@ -772,73 +721,36 @@ def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[st
     return sorted(rows, key=lambda r: (r["mean_rank"], r["median"]) if fr else (r["median"], 0.0))
 
 
-def curve_grid(budget: int, points: int = 25) -> np.ndarray:
-    """Simulation counts the convergence curves are tabulated at (1 to ``budget``)."""
-    return np.unique(np.round(np.geomspace(1, budget, points)).astype(int))
-
-
-def best_so_far(run: Result, grid: np.ndarray, feasible: bool) -> np.ndarray:
-    """A run's best-so-far cost at ``grid`` (with ``feasible``: NaN where that best is infeasible)."""
-    f = run.best_at(grid, "f")
-    if not feasible:
-        return f
-    from armtune.optim.problem import FEASIBILITY_TOL
-
-    return np.where(run.best_at(grid, "violation") <= FEASIBILITY_TOL, f, np.nan)
-
-
 def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """Median, lower and upper quartile of the best-so-far cost over the seeds at :func:`curve_grid`
-    (with requirements: of the best feasible so far, NaN in a run until it finds one; the quartiles are
-    NaN where no run is feasible yet, written as empty cells)."""
+    """Median, lower and upper quartile of the best-so-far cost over the seeds at
+    :func:`~armtune.analysis.comparison_tables.curve_grid` (with requirements: of the best feasible so
+    far, NaN in a run until it finds one; the quartiles are NaN where no run is feasible yet)."""
     rows = []
     deb = res.config.requirements() is not None
     for (s, b, a), runs in res.results.items():
         grid = curve_grid(b)
-        vals = np.array([best_so_far(r, grid, deb) for r in runs])
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # a grid point where no run is feasible yet
-            q = np.nanquantile(np.where(np.isfinite(vals), vals, np.nan), [0.25, 0.5, 0.75], axis=0)
-        for k, e in enumerate(grid):
-            rows.append(
-                {
-                    "space": s,
-                    "budget": b,
-                    "algorithm": a,
-                    "simulations": int(e),
-                    "q25": float(q[0, k]),
-                    "median": float(q[1, k]),
-                    "q75": float(q[2, k]),
-                }
-            )
+        q = curve_quartiles(runs, grid, deb)
+        rows.extend(
+            {"space": s, "budget": b, "algorithm": a, "simulations": int(e)}
+            | {"q25": float(q[0, k]), "median": float(q[1, k]), "q75": float(q[2, k])}
+            for k, e in enumerate(grid)
+        )
     return rows
 
 
 # --- output ---------------------------------------------------------------------------------
 def run_rows(res: TunersResult) -> list[dict[str, Any]]:
     """One row per run: final cost, simulations, failures and the tuned vector."""
-    out = []
-    for (s, b, a), recs in res.records.items():
-        for i, rec in enumerate(recs):
-            out.append(
-                {
-                    "space": s,
-                    "budget": b,
-                    "algorithm": a,
-                    "seed": i,
-                    "cost": float(rec["result"]["f"]),
-                    "simulations": rec["simulations"],
-                    "failed_candidates": rec["failures"],
-                    "x": " ".join(repr(float(v)) for v in rec["x"].values()),
-                }
-            )
-    return out
 
+    def row(rec: dict[str, Any]) -> dict[str, Any]:
+        return {
+            "cost": float(rec["result"]["f"]),
+            "simulations": rec["simulations"],
+            "failed_candidates": rec["failures"],
+            "x": " ".join(repr(float(v)) for v in rec["x"].values()),
+        }
 
-def _no_nan(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """``rows`` with every NaN an empty cell: a statistic over no feasible run (a quartile before any
-    run is feasible, the spread of one feasible run) has no value, and says so without a NaN."""
-    return [{k: "" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()} for r in rows]
+    return grid_rows(res.records, AXES, row, index="seed")
 
 
 def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, ...]) -> None:
@@ -853,40 +765,34 @@ def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, .
         },
         "versions": runtime_versions(),
     }
-    files = {
-        "config": out / "config.json",
-        "table": out / "results.csv",
-        "runs": out / "runs.csv",
-        "curves": out / "curves.csv",
-        "tests": out / "tests.json",
-        "markdown": out / "tuners.md",
-    }
+    names = ("config.json", "results.csv", "runs.csv", "curves.csv", "tests.json", "tuners.md")
+    files = dict(
+        zip(("config", "table", "runs", "curves", "tests", "markdown"), (out / n for n in names), strict=True)
+    )
     _atomic_write(files["config"], json.dumps(config, indent=1, default=json_default))
-    _write_csv(files["table"], _no_nan(res.rows))
+    _write_csv(files["table"], no_nan(res.rows))
     _write_csv(files["runs"], run_rows(res))
-    _write_csv(files["curves"], _no_nan(curve_rows(res)))
+    _write_csv(files["curves"], no_nan(curve_rows(res)))
     _atomic_write(files["tests"], json.dumps(res.tests, indent=1, default=json_default))
     _atomic_write(files["markdown"], markdown(res))
     if figures:
         from armtune.plotting.optim import plot_simulation_curves
 
+        deb = cfg.requirements() is not None
         for s in c.spaces:
-            path = out / f"convergence_{s}.png"
+            files[f"convergence_{s}"] = path = out / f"convergence_{s}.png"
             dim = res.row(s, c.budgets[0], c.algorithms[0])["dim"]
-            curves = {
-                f"budget {b} simulations": {a: res.results[(s, b, a)] for a in c.algorithms}
-                for b in c.budgets
-            }
             plot_simulation_curves(
-                curves,
+                {
+                    f"budget {b} simulations": {a: res.results[(s, b, a)] for a in c.algorithms}
+                    for b in c.budgets
+                },
                 path,
                 title=f"Tuner comparison: {SPACE_TITLES[s]} ({dim}-D), {c.seeds} seeds",
-                ylabel=f"cost ({c.cost} + torque rate)"
-                + (", best feasible" if cfg.requirements() is not None else ""),
+                ylabel=f"cost ({c.cost} + torque rate)" + (", best feasible" if deb else ""),
                 extra_formats=extra_formats,
-                feasible_only=cfg.requirements() is not None,
+                feasible_only=deb,
             )
-            files[f"convergence_{s}"] = path
     res.files = files
 
 
@@ -904,135 +810,100 @@ def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
     """``"wins (0.004)"``: ``reference``'s Wilcoxon-Holm verdict against ``other`` ("-" for itself)."""
     if other == reference:
         return "-"
-    for r in res.tests["pairwise"][key][reference]:
+    tests = res.tests["pairwise"][key][reference] if "pairwise" in res.tests else res.tests["wilcoxon"][key]
+    for r in tests:
         if r["other"] == other:
             return f"{verdict_word(r['verdict'])} ({r['pvalue_holm']:.2g})"
     raise KeyError((key, reference, other))
 
 
-def _markdown_deployable(res: TunersResult) -> str:
-    """The report of a comparison with requirements: per space and budget the final costs of the
-    feasible runs (median and quartiles), the ranks, every reference's tests and its verdict."""
+def _preamble(res: TunersResult) -> str:
+    """The paragraph that says what was compared: problem, loop, cost, box, seeds."""
     cfg = res.config
-    what = "I-DBO ablation" if isinstance(cfg, AblationConfig) else "Tuner comparison"
     c = cfg.comparison
-    refs = cfg.references()
     sens = cfg.simulation.sensing
     duration = getattr(cfg.motion, "duration", None)
-    L = [
-        f"# {what} ({cfg.experiment})",
-        "",
-        f"The deployable tuning problem on {cfg.robot.name} ({cfg.motion.kind} motion"
+    req = cfg.requirements()
+    text = (
+        ("The deployable tuning problem" if req is not None else "Table 4's DBO-fuzzy-PD tuning problem")
+        + f" on {cfg.robot.name} ({cfg.motion.kind} motion"
         + (f", {duration:g} s" if duration is not None else "")
         + f"), realistic loop: velocity {sens.velocity} (cutoff {sens.velocity_cutoff:g} Hz, order "
         f"{sens.velocity_order}), delay {sens.delay} samples, actuator lag {sens.actuator_tau:g} s. "
         f"Cost = {c.cost} + {c.torque_rate_weight:g} x torque_rate_sq"
         + (f" + {c.effort_weight:g} x effort_sq" if c.effort_weight else "")
-        + f", subject to {cfg.requirements().describe()}, ranked by Deb's rules (a feasible run beats "
-        "an infeasible one, infeasible ones by violation). Box: "
-        + (
+    )
+    if req is None:
+        text += f"; box Kp {c.kp_bounds}, Kd {c.kd_bounds}, rule levels {c.rule_bounds}. "
+    else:
+        kp = (
             "Kp " + str(c.kp_bounds)
             if c.kp_bounds is not None
             else "Kp up to 1.5 x the largest meeting the margins"
         )
-        + ", "
-        + ("Kd " + str(c.kd_bounds) if c.kd_bounds is not None else "Kd up to 1.5 x the largest meeting them")
-        + f" (per joint in space 'per-joint'), rule levels {c.rule_bounds}. {c.seeds} runs per cell "
-        f"paired by seed (run s: `SeedSequence({c.seed}).spawn({c.seeds})[s]`), population {c.population} "
-        "(CMA-ES: its own 4 + 3 ln d; TPE, GP: their batch). Every evaluation is one simulation. Costs "
-        "are over the runs that end feasible; ranks and tests over all runs in Deb's order.",
-        "",
-    ]
-    for s in c.spaces:
-        for b in c.budgets:
-            key = f"{s}/{b}"
-            dim = res.row(s, b, c.algorithms[0])["dim"]
-            L += [f"## {SPACE_TITLES[s]} ({dim}-D), {b} simulations", ""]
-            L += [
-                "| algorithm | best | median [IQR] | worst | feasible runs | mean simulations | "
-                "failed candidates | mean rank | " + " | ".join(f"{r} vs it (Holm p)" for r in refs) + " |",
-                "|---|---|---|---|---|---|---|---|" + "---|" * len(refs),
-            ]
-            for r in statistics_table(res, s, b):
-                row = res.row(s, b, r["algorithm"])
-                L.append(
-                    f"| {r['algorithm']} | {fmt(row['best'], 6)} | {fmt(row['median'], 6)} "
-                    f"[{fmt(row['q25'], 4)}, {fmt(row['q75'], 4)}] | {fmt(row['worst'], 6)} | "
-                    f"{row['feasible_runs']}/{row['runs']} | {fmt(row['mean_simulations'], 6)} | "
-                    f"{row['failed_candidates']} | {fmt(r['mean_rank'], 3)} | "
-                    + " | ".join(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)
-                    + " |"
-                )
-            fr = res.tests["friedman"].get(key)
-            if fr:
-                L += [
-                    "",
-                    f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
-                    f"p = {fr['pvalue']:.3g}.",
-                ]
-            for ref in refs:
-                L += ["", f"**Verdict.** {res.tests['verdict'][key][ref]}"]
-            L.append("")
-    warned = warnings_by_cell(res)
-    if warned:
-        L += ["## Optimiser warnings", ""]
-        L += [f"- {s}, {b} simulations, {a}: {w}" for (s, b, a), ws in warned.items() for w in ws]
-        L.append("")
-    L += [
-        "Wall times are in the run's manifest.json (`timing`), kept out of the tables so that a resumed run "
-        "writes them byte for byte.",
-        "",
-    ]
-    return "\n".join(L)
+        kd = (
+            "Kd " + str(c.kd_bounds) if c.kd_bounds is not None else "Kd up to 1.5 x the largest meeting them"
+        )
+        text += (
+            f", subject to {req.describe()}, ranked by Deb's rules (a feasible run beats an infeasible one, "
+            f"infeasible ones by violation). Box: {kp}, {kd} (per joint in space 'per-joint'), rule levels "
+            f"{c.rule_bounds}. "
+        )
+    text += (
+        f"{c.seeds} runs per cell paired by seed (run s: `SeedSequence({c.seed}).spawn({c.seeds})[s]`), "
+        f"population {c.population} (CMA-ES: its own 4 + 3 ln d; TPE, GP: their batch). Every evaluation "
+        "is one simulation."
+    )
+    if req is not None:
+        text += " Costs are over the runs that end feasible; ranks and tests over all runs in Deb's order."
+    return text
 
 
 def markdown(res: TunersResult) -> str:
-    """The report: per space and budget, the final costs and the statistics table, then a closing note."""
-    if res.config.requirements() is not None:
-        return _markdown_deployable(res)
+    """The report: per space and budget the final costs (with requirements: of the feasible runs, median
+    and quartiles), the ranks, every reference's tests and verdict; without, a closing note."""
     cfg = res.config
     c = cfg.comparison
-    s_dt = cfg.simulation.sensing
-    duration = getattr(cfg.motion, "duration", None)
-    L = [
-        f"# Tuner comparison ({cfg.experiment})",
-        "",
-        f"Table 4's DBO-fuzzy-PD tuning problem on {cfg.robot.name} ({cfg.motion.kind} motion"
-        + (f", {duration:g} s" if duration is not None else "")
-        + "), realistic "
-        f"loop: velocity {s_dt.velocity} (cutoff {s_dt.velocity_cutoff:g} Hz, order {s_dt.velocity_order}), "
-        f"delay {s_dt.delay} samples, "
-        f"actuator lag {s_dt.actuator_tau:g} s. Cost = {c.cost} + {c.torque_rate_weight:g} x torque_rate_sq"
-        + (f" + {c.effort_weight:g} x effort_sq" if c.effort_weight else "")
-        + f"; box Kp {c.kp_bounds}, Kd {c.kd_bounds}, rule levels {c.rule_bounds}. {c.seeds} runs per "
-        f"cell paired by seed (run s: `SeedSequence({c.seed}).spawn({c.seeds})[s]`), population "
-        f"{c.population} (CMA-ES: its own 4 + 3 ln d; TPE, GP: their batch). Every evaluation is one "
-        "simulation.",
-        "",
-    ]
+    deb = cfg.requirements() is not None
+    refs = cfg.references()
+    what = "I-DBO ablation" if isinstance(cfg, AblationConfig) else "Tuner comparison"
+    L = [f"# {what} ({cfg.experiment})", "", _preamble(res), ""]
+    spread_cols = (
+        ("best", "median [IQR]", "worst", "feasible runs")
+        if deb
+        else ("best", "median", "mean", "worst", "std")
+    )
+    header = ("algorithm", *spread_cols, "mean simulations", "failed candidates", "mean rank")
+    header += tuple(f"{r} vs it (Holm p)" for r in refs)
     for s in c.spaces:
         for b in c.budgets:
             key = f"{s}/{b}"
             dim = res.row(s, b, c.algorithms[0])["dim"]
             L += [f"## {SPACE_TITLES[s]} ({dim}-D), {b} simulations", ""]
-            L += [
-                "| algorithm | best | median | mean | worst | std | mean simulations | failed candidates | "
-                f"mean rank | {c.reference} vs it (Holm p) |",
-                "|---|---|---|---|---|---|---|---|---|---|",
-            ]
+            lines = []
             for r in statistics_table(res, s, b):
                 row = res.row(s, b, r["algorithm"])
-                vs = (
-                    "-"
-                    if r["verdict"] == "reference"
-                    else f"{verdict_word(r['verdict'])} ({r['pvalue_holm']:.2g})"
+                if deb:
+                    med = f"{fmt(row['median'], 6)} [{fmt(row['q25'], 4)}, {fmt(row['q75'], 4)}]"
+                    cols = [
+                        fmt(row["best"], 6),
+                        med,
+                        fmt(row["worst"], 6),
+                        f"{row['feasible_runs']}/{row['runs']}",
+                    ]
+                else:
+                    cols = [fmt(row[k], 6) for k in ("best", "median", "mean", "worst")] + [
+                        fmt(row["std"], 3)
+                    ]
+                cols += [
+                    fmt(row["mean_simulations"], 6),
+                    str(row["failed_candidates"]),
+                    fmt(r["mean_rank"], 3),
+                ]
+                lines.append(
+                    [r["algorithm"], *cols, *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)]
                 )
-                L.append(
-                    f"| {r['algorithm']} | {fmt(row['best'], 6)} | {fmt(row['median'], 6)} | "
-                    f"{fmt(row['mean'], 6)} | {fmt(row['worst'], 6)} | {fmt(row['std'], 3)} | "
-                    f"{fmt(row['mean_simulations'], 6)} | "
-                    f"{row['failed_candidates']} | {fmt(r['mean_rank'], 3)} | {vs} |"
-                )
+            L += markdown_table(header, lines)
             fr = res.tests["friedman"].get(key)
             if fr:
                 L += [
@@ -1040,17 +911,18 @@ def markdown(res: TunersResult) -> str:
                     f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
                     f"p = {fr['pvalue']:.3g}.",
                 ]
+            if deb:
+                for ref in refs:
+                    L += ["", f"**Verdict.** {res.tests['verdict'][key][ref]}"]
             L.append("")
     warned = warnings_by_cell(res)
     if warned:
         L += ["## Optimiser warnings", ""]
         L += [f"- {s}, {b} simulations, {a}: {w}" for (s, b, a), ws in warned.items() for w in ws]
         L.append("")
+    if not deb:
+        L += ["## Closing note", "", closing_note(res), ""]
     L += [
-        "## Closing note",
-        "",
-        closing_note(res),
-        "",
         "Wall times are in the run's manifest.json (`timing`), kept out of the tables so that a resumed run "
         "writes them byte for byte.",
         "",

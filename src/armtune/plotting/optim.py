@@ -15,9 +15,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from armtune.analysis.comparison_tables import curve_quartiles
 from armtune.optim.dbo import linear_factor, sine_factor
 from armtune.optim.init import good_point_population, random_population
-from armtune.optim.problem import FEASIBILITY_TOL
 from armtune.optim.result import Result
 from armtune.plotting.sim import save_extra_formats, save_figure
 
@@ -44,6 +44,16 @@ def _save(fig: Figure, path: str | Path | None, dpi: int, extra_formats: Sequenc
         fig.savefig(path, dpi=dpi, metadata={"Software": None})
         save_extra_formats(fig, path, dpi, extra_formats)
     return fig
+
+
+def _panels(names: Sequence[str], width: float, height: float) -> tuple[Figure, list[Any]]:
+    """A figure of one panel per name, two columns, the unused panels hidden."""
+    ncols = min(2, len(names)) or 1
+    nrows = int(np.ceil(len(names) / ncols)) or 1
+    fig, ax = _new((width * ncols, height * nrows), ncols=ncols, nrows=nrows)
+    for k in range(len(names), nrows * ncols):
+        ax[k // ncols, k % ncols].set_visible(False)
+    return fig, [ax[k // ncols, k % ncols] for k in range(len(names))]
 
 
 def plot_initial_populations(
@@ -134,12 +144,8 @@ def plot_convergence(
         If given (minimisation), the panels show the gap ``f - f*`` on a log scale.
     maximize : mapping problem -> bool, optional
     """
-    names = list(curves)
-    ncols = min(2, len(names)) or 1
-    nrows = int(np.ceil(len(names) / ncols)) or 1
-    fig, ax = _new((6.0 * ncols, 4.0 * nrows), ncols=ncols, nrows=nrows)
-    for k, prob in enumerate(names):
-        a = ax[k // ncols, k % ncols]
+    fig, panels = _panels(list(curves), 6.0, 4.0)
+    for a, prob in zip(panels, curves, strict=True):
         mx = bool(maximize and maximize.get(prob, False))
         f_star = None if optima is None else optima.get(prob)
         for alg, runs in curves[prob].items():
@@ -162,8 +168,6 @@ def plot_convergence(
         a.set_title(prob)
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
-    for k in range(len(names), nrows * ncols):
-        ax[k // ncols, k % ncols].set_visible(False)
     if title:
         fig.suptitle(title)
     return _save(fig, path, dpi, extra_formats)
@@ -191,25 +195,18 @@ def plot_simulation_curves(
     feasible_only : bool
         Draw each run's best feasible cost so far (a run counts from its first feasible candidate).
     """
-    names = list(curves)
-    ncols = min(2, len(names)) or 1
-    nrows = int(np.ceil(len(names) / ncols)) or 1
-    fig, ax = _new((6.5 * ncols, 4.5 * nrows), ncols=ncols, nrows=nrows)
-    for k, panel in enumerate(names):
-        a = ax[k // ncols, k % ncols]
+    fig, panels = _panels(list(curves), 6.5, 4.5)
+    for a, panel in zip(panels, curves, strict=True):
         for i, (alg, runs) in enumerate(curves[panel].items()):
             if not runs:
                 continue
             n = max(r.n_evals for r in runs)
             grid = np.unique(np.geomspace(1, n, 200).astype(int))
-            vals = np.array([r.best_at(grid, "f") for r in runs], dtype=float)
-            if feasible_only:
-                vals[np.array([r.best_at(grid, "violation") for r in runs]) > FEASIBILITY_TOL] = np.nan
-            vals[~np.isfinite(vals)] = np.nan
-            ok = ~np.all(np.isnan(vals), axis=0)
+            q = curve_quartiles(runs, grid, feasible_only)
+            ok = np.isfinite(q[1])
             if not ok.any():
                 continue
-            q25, med, q75 = np.nanquantile(vals[:, ok], [0.25, 0.5, 0.75], axis=0)
+            q25, med, q75 = q[:, ok]
             color = f"C{i % 10}"
             a.plot(grid[ok], med, color=color, linestyle="-" if i < 10 else "--", label=alg)
             a.fill_between(grid[ok], q25, q75, color=color, alpha=0.15, linewidth=0)
@@ -220,8 +217,6 @@ def plot_simulation_curves(
         a.set_title(panel)
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7, ncol=2)
-    for k in range(len(names), nrows * ncols):
-        ax[k // ncols, k % ncols].set_visible(False)
     if title:
         fig.suptitle(title)
     return _save(fig, path, dpi, extra_formats)

@@ -1,0 +1,132 @@
+"""The tables of an algorithm comparison over a grid of cells (a cell such as ``(problem, algorithm)``
+holds one run per seed): rows per cell and per run, the spread of final values, best-so-far curves with
+their quartiles, and Markdown tables of formatted cells.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from armtune.optim.problem import FEASIBILITY_TOL
+from armtune.optim.result import Result
+
+__all__ = [
+    "best_so_far",
+    "curve_grid",
+    "curve_quartiles",
+    "grid_rows",
+    "markdown_table",
+    "no_nan",
+    "spread",
+]
+
+T = TypeVar("T")
+
+
+def grid_rows(
+    cells: Mapping[tuple[Hashable, ...], Sequence[T]],
+    axes: Sequence[str],
+    row: Callable[..., Mapping[str, Any]],
+    *,
+    index: str | None = None,
+) -> list[dict[str, Any]]:
+    """Rows of a grid: the cell's coordinates named by ``axes``, then ``row``'s columns.
+
+    Parameters
+    ----------
+    cells : mapping cell -> runs
+        Cells in table order, runs in seed order.
+    axes : sequence of str
+        The column name of each coordinate of a cell.
+    row : callable
+        ``row(cell, runs)`` (one row per cell) or, with ``index``, ``row(run)`` (one row per run).
+    index : str, optional
+        The column of the run's index in its cell (one row per run).
+    """
+    out = []
+    for cell, runs in cells.items():
+        head = dict(zip(axes, cell, strict=True))
+        if index is None:
+            out.append(head | dict(row(cell, runs)))
+        else:
+            out.extend(head | {index: i} | dict(row(r)) for i, r in enumerate(runs))
+    return out
+
+
+def spread(values: ArrayLike) -> dict[str, float]:
+    """``best`` (minimum), ``median``, ``mean``, ``worst`` (maximum) and ``std`` (``ddof=1``; NaN for one
+    value) of ``values``, all NaN for none."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        v = np.array([np.nan])
+    return {
+        "best": float(v.min()),
+        "median": float(np.median(v)),
+        "mean": float(v.mean()),
+        "worst": float(v.max()),
+        "std": float(v.std(ddof=1)) if v.size > 1 else float("nan"),
+    }
+
+
+def curve_grid(budget: int, points: int = 25) -> np.ndarray:
+    """Evaluation counts a convergence curve is tabulated at, 1 to ``budget`` geometrically spaced."""
+    return np.unique(np.round(np.geomspace(1, budget, points)).astype(int))
+
+
+def best_so_far(run: Result, grid: np.ndarray, feasible: bool) -> np.ndarray:
+    """A run's best-so-far objective at ``grid`` (with ``feasible``: NaN where that best is infeasible)."""
+    f = run.best_at(grid, "f")
+    if not feasible:
+        return f
+    return np.where(run.best_at(grid, "violation") <= FEASIBILITY_TOL, f, np.nan)
+
+
+def curve_quartiles(runs: Sequence[Result], grid: np.ndarray, feasible: bool) -> np.ndarray:
+    """Lower quartile, median and upper quartile over ``runs`` of the best-so-far objective at ``grid``.
+
+    Parameters
+    ----------
+    runs : sequence of Result
+    grid : ndarray of int, shape (n,)
+        Evaluation counts.
+    feasible : bool
+        Of the best feasible design so far (a run counts from its first feasible one).
+
+    Returns
+    -------
+    ndarray, shape (3, n)
+        NaN where no run has a finite value yet.
+    """
+    vals = np.array([best_so_far(r, grid, feasible) for r in runs])
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a grid point where no run is feasible yet
+        return np.nanquantile(np.where(np.isfinite(vals), vals, np.nan), [0.25, 0.5, 0.75], axis=0)
+
+
+def no_nan(rows: Iterable[Mapping[str, Any]], keys: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    """``rows`` with every NaN (in ``keys``, default every column) an empty cell: a statistic over no
+    value says so without writing a NaN."""
+    out = []
+    for r in rows:
+        out.append(
+            {
+                k: "" if (keys is None or k in keys) and isinstance(v, float) and math.isnan(v) else v
+                for k, v in r.items()
+            }
+        )
+    return out
+
+
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """The lines of a Markdown table: the header, its rule, one line per row of formatted cells."""
+    return [
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+        *("| " + " | ".join(r) + " |" for r in rows),
+    ]
