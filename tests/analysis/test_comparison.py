@@ -81,3 +81,23 @@ def test_quartiles_skip_non_finite_and_bad_references_are_refused():
     assert all(np.isnan(quartiles([np.nan])))
     with pytest.raises(OptimizationError, match=r"references \['z'\] are not among"):
         compare({"a": [1, 2], "b": [2, 3]}, ["z"])
+
+
+def test_block_tests_per_block_with_scipys_friedman():
+    from armtune.analysis.comparison import block_tests
+
+    wide = _table({"a": 0.0, "b": 0.5, "c": 1.0})
+    pair = {k: wide[k] for k in ("a", "b")}
+    short = {k: v[:1] for k, v in wide.items()}
+    got = block_tests({"wide": wide, "pair": pair, "short": short}, ["a"], labels={"a": "A"}, verdicts=True)
+    M = np.column_stack(list(wide.values()))
+    assert list(got["friedman"]) == ["wide"]
+    assert got["friedman"]["wide"]["pvalue"] == pytest.approx(friedmanchisquare(*M.T).pvalue, rel=1e-12)
+    assert list(got["wilcoxon"]) == ["wide", "pair", "short"]
+    raw = np.array([wilcoxon(wide["a"], wide[o], zero_method="zsplit").pvalue for o in ("b", "c")])
+    holm = [r["pvalue_holm"] for r in got["wilcoxon"]["wide"]]
+    assert holm == pytest.approx(list(_holm(raw)), rel=1e-12)
+    assert got["pairwise"]["wide"]["a"] == got["wilcoxon"]["wide"]
+    assert got["verdict"]["wide"]["a"] == verdict_sentence(compare(wide, ["a"]), "a", "A")
+    alone = block_tests({"one": {"a": wide["a"]}}, ["a"])
+    assert alone == {"friedman": {}, "wilcoxon": {}}
