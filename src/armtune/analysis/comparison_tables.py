@@ -5,18 +5,23 @@ their quartiles, and Markdown tables of formatted cells.
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
-from typing import Any, TypeVar
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from armtune._io import atomic_write_csv, atomic_write_text, json_default
 from armtune.optim.problem import FEASIBILITY_TOL
 from armtune.optim.result import Result
 
 __all__ = [
+    "GridResult",
     "best_so_far",
     "curve_grid",
     "curve_quartiles",
@@ -24,6 +29,7 @@ __all__ = [
     "markdown_table",
     "no_nan",
     "spread",
+    "write_tables",
 ]
 
 T = TypeVar("T")
@@ -130,3 +136,78 @@ def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list
         "|" + "---|" * len(header),
         *("| " + " | ".join(r) + " |" for r in rows),
     ]
+
+
+def write_tables(out: str | Path, files: Mapping[str, tuple[str, Any]]) -> dict[str, Path]:
+    """Write each ``name -> (file name, content)`` into ``out``, in order and atomically: a string as
+    text, a list of rows as CSV (floats exact), anything else as JSON (indent 1).
+
+    Returns
+    -------
+    dict
+        Name -> path written.
+    """
+    paths = {}
+    for name, (file, content) in files.items():
+        path = paths[name] = Path(out) / file
+        if isinstance(content, str):
+            atomic_write_text(path, content)
+        elif isinstance(content, list):
+            atomic_write_csv(path, content)
+        else:
+            atomic_write_text(path, json.dumps(content, indent=1, default=json_default))
+    return paths
+
+
+@dataclass
+class GridResult:
+    """What a comparison over a grid computed; an experiment's result derives from it.
+
+    Attributes
+    ----------
+    config : object
+        The experiment's resolved configuration.
+    out_dir : Path
+    results : dict
+        Cell -> its runs (:class:`~armtune.optim.Result`, seed order).
+    rows : list of dict
+        One summary row per cell, the cell's coordinates under :attr:`axes`.
+    tests : dict
+        The rank tests (:func:`~armtune.analysis.comparison.block_tests`), JSON-ready.
+    files : dict
+        Name -> path of every file written.
+    records : dict
+        Cell -> the task records behind :attr:`results` (where the experiment keeps more than the run).
+    """
+
+    config: Any
+    out_dir: Path
+    results: dict[tuple[Any, ...], list[Result]]
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    tests: dict[str, Any] = field(default_factory=dict)
+    files: dict[str, Path] = field(default_factory=dict)
+    records: dict[tuple[Any, ...], list[dict[str, Any]]] = field(default_factory=dict)
+    #: The names of a cell's coordinates (the first columns of every row).
+    axes: ClassVar[tuple[str, ...]] = ()
+
+    def row(self, *cell: Any) -> dict[str, Any]:
+        """The summary row of one cell."""
+        for r in self.rows:
+            if tuple(r[k] for k in self.axes) == cell:
+                return r
+        raise KeyError(cell)
+
+    def frame(self) -> Any:
+        """The summary rows as a :class:`pandas.DataFrame`."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
+    def timing_row(self, cell: tuple[Any, ...], runs: list[Result]) -> dict[str, float]:
+        """Wall time of one cell's runs [s]: total and mean per run."""
+        w = np.array([r.wall_time for r in runs])
+        return {"total_s": float(w.sum()), "mean_s": float(w.mean())}
+
+    def timing(self) -> dict[str, Any]:
+        """Wall time of each cell's runs (the manifest's ``timing``; the tables hold no wall time)."""
+        return {"cells": grid_rows(self.results, self.axes, self.timing_row)}

@@ -21,20 +21,17 @@ note), and the figures ``fig3_initial_population.png``, ``fig4_convergence_facto
 
 from __future__ import annotations
 
-import json
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-from armtune._io import atomic_write_csv as _write_csv
-from armtune._io import atomic_write_text as _atomic_write
-from armtune._io import fmt, json_default, runtime_versions
+from armtune._io import fmt, runtime_versions
 from armtune.analysis.comparison import block_tests, verdict_word
-from armtune.analysis.comparison_tables import grid_rows, markdown_table, no_nan
+from armtune.analysis.comparison_tables import GridResult, grid_rows, markdown_table, no_nan, write_tables
 from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
 from armtune.campaign.grid import check_workers, decode_record, grid_tasks, run_grid
 from armtune.errors import ConfigError
@@ -165,46 +162,18 @@ class Table1Progress:
 
 
 @dataclass
-class Table1Result:
-    """Everything :func:`run_table1` computed.
+class Table1Result(GridResult):
+    """Everything :func:`run_table1` computed (:class:`~armtune.analysis.comparison_tables.GridResult`):
+    ``config`` a :class:`Table1Config`; ``results`` by ``(handling, problem, algorithm)`` (per-iteration
+    histories dropped); ``rows`` those of ``table1.csv``; ``tests`` the content of ``tests.json``."""
 
-    Attributes
-    ----------
-    config : Table1Config
-    out_dir : Path
-    results : dict
-        ``(handling, problem, algorithm) -> list of Result`` (per-iteration histories dropped).
-    rows : list of dict
-        One summary row per cell (the rows of ``table1.csv``).
-    tests : dict
-        Friedman and Wilcoxon results (the content of ``tests.json``).
-    files : dict
-        Name -> path of every file written.
-    """
+    axes: ClassVar[tuple[str, ...]] = AXES
 
-    config: Table1Config
-    out_dir: Path
-    results: dict[Cell, list[Result]]
-    rows: list[dict[str, Any]]
-    tests: dict[str, Any]
-    files: dict[str, Path] = field(default_factory=dict)
-
-    def frame(self) -> Any:
-        """The summary rows as a :class:`pandas.DataFrame`."""
-        import pandas as pd
-
-        return pd.DataFrame(self.rows)
-
-    def timing(self) -> dict[str, Any]:
-        """Wall time of each cell's runs (the manifest's ``timing``; the tables hold no wall time)."""
-        return {"cells": timing_rows(self)}
-
-    def row(self, handling: str, problem: str, algorithm: str) -> dict[str, Any]:
-        """The summary row of one cell."""
-        for r in self.rows:
-            if (r["handling"], r["problem"], r["algorithm"]) == (handling, problem, algorithm):
-                return r
-        raise KeyError((handling, problem, algorithm))
+    def timing_row(self, cell: Cell, runs: list[Result]) -> dict[str, float]:
+        """Wall time of one cell's runs, total and per run [s], and per evaluation [us]."""
+        w = np.array([r.wall_time for r in runs])
+        per_eval = w.sum() / sum(r.n_evals for r in runs) * 1e6
+        return {"total_s": float(w.sum()), "mean_per_run_s": float(w.mean()), "us_per_eval": float(per_eval)}
 
 
 # --- the runs -----------------------------------------------------------------------------
@@ -451,12 +420,6 @@ def _tests(cfg: Table1Config, results: dict[Cell, list[Result]]) -> dict[str, An
 NO_VALUE = ("gap_to_optimum", "rel_error_vs_paper", "best", "worst", "mean", "median", "std")
 
 
-def table_rows(res: Table1Result) -> list[dict[str, Any]]:
-    """The rows of ``table1.csv``: :attr:`Table1Result.rows` with an empty cell in :data:`NO_VALUE`
-    where the row holds NaN (no value), so that no written number is a NaN."""
-    return no_nan(res.rows, NO_VALUE)
-
-
 def _run_rows(res: Table1Result) -> list[dict[str, Any]]:
     def row(r: Result) -> dict[str, Any]:
         cols = ("f", "fitness", "violation", "feasible", "n_evals", "n_iters", "n_nonfinite")
@@ -466,20 +429,6 @@ def _run_rows(res: Table1Result) -> list[dict[str, Any]]:
         }
 
     return grid_rows(res.results, AXES, row, index="run")
-
-
-def timing_rows(res: Table1Result) -> list[dict[str, Any]]:
-    """Wall time of each cell's runs (total and per run) [s]; the only non-deterministic numbers."""
-
-    def row(cell: Cell, runs: list[Result]) -> dict[str, float]:
-        w = np.array([r.wall_time for r in runs])
-        return {
-            "total_s": float(w.sum()),
-            "mean_per_run_s": float(w.mean()),
-            "us_per_eval": float(w.sum() / sum(r.n_evals for r in runs) * 1e6),
-        }
-
-    return grid_rows(res.results, AXES, row)
 
 
 def _write_outputs(res: Table1Result, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
@@ -492,18 +441,16 @@ def _write_outputs(res: Table1Result, figures: bool, extra_formats: tuple[str, .
         "feasibility_tolerance": FEASIBILITY_TOL,
         "versions": runtime_versions(),
     }
-    files = {
-        "config": out / "config.json",
-        "table": out / "table1.csv",
-        "runs": out / "runs.csv",
-        "tests": out / "tests.json",
-        "markdown": out / "table1.md",
-    }
-    _atomic_write(files["config"], json.dumps(config, indent=1))
-    _write_csv(files["table"], table_rows(res))
-    _write_csv(files["runs"], _run_rows(res))
-    _atomic_write(files["tests"], json.dumps(res.tests, indent=1, default=json_default))
-    _atomic_write(files["markdown"], markdown(res))
+    files = write_tables(
+        out,
+        {
+            "config": ("config.json", config),
+            "table": ("table1.csv", no_nan(res.rows, NO_VALUE)),
+            "runs": ("runs.csv", _run_rows(res)),
+            "tests": ("tests.json", res.tests),
+            "markdown": ("table1.md", markdown(res)),
+        },
+    )
     if figures:
         files.update(_figures(res, extra_formats))
     res.files = files

@@ -35,24 +35,24 @@ import functools
 import json
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, field_validator
 
-from armtune._io import atomic_write_csv as _write_csv
-from armtune._io import atomic_write_text as _atomic_write
 from armtune._io import fmt, json_default, runtime_versions
 from armtune.analysis.comparison import block_tests, quartiles, verdict_word
 from armtune.analysis.comparison_tables import (
+    GridResult,
     curve_grid,
     curve_quartiles,
     grid_rows,
     markdown_table,
     no_nan,
     spread,
+    write_tables,
 )
 from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
 from armtune.campaign.grid import check_workers, grid_tasks, run_grid
@@ -504,39 +504,13 @@ class TunersProgress:
 
 
 @dataclass
-class TunersResult:
-    """Everything :func:`run_tuners` computed.
+class TunersResult(GridResult):
+    """Everything :func:`run_tuners` computed (:class:`~armtune.analysis.comparison_tables.GridResult`):
+    ``config`` a :class:`TunersConfig`; ``records`` (the task records) and ``results`` by ``(space,
+    budget, algorithm)``; ``rows`` those of ``results.csv``; ``tests`` Friedman and Wilcoxon-Holm per
+    ``"space/budget"`` (``tests.json``)."""
 
-    Attributes
-    ----------
-    config : TunersConfig
-    out_dir : Path
-    records : dict
-        ``(space, budget, algorithm) -> list`` of task records (seed order).
-    results : dict
-        The same cells -> list of :class:`~armtune.optim.Result`.
-    rows : list of dict
-        One summary row per cell (``results.csv``).
-    tests : dict
-        Friedman and Wilcoxon-Holm per ``"space/budget"`` (``tests.json``).
-    files : dict
-        Name -> path of every file written.
-    """
-
-    config: TunersConfig
-    out_dir: Path
-    records: dict[Cell, list[dict[str, Any]]]
-    results: dict[Cell, list[Result]]
-    rows: list[dict[str, Any]]
-    tests: dict[str, Any]
-    files: dict[str, Path] = field(default_factory=dict)
-
-    def row(self, space: str, budget: int, algorithm: str) -> dict[str, Any]:
-        """The summary row of one cell."""
-        for r in self.rows:
-            if (r["space"], r["budget"], r["algorithm"]) == (space, budget, algorithm):
-                return r
-        raise KeyError((space, budget, algorithm))
+    axes: ClassVar[tuple[str, ...]] = AXES
 
     def finals(self, space: str, budget: int) -> dict[str, np.ndarray]:
         """Final score of every run, by algorithm, shape (seeds,) each: the cost, or with requirements
@@ -548,15 +522,6 @@ class TunersResult:
         n = self.config.comparison.seeds
         flat = scores([r for a in algs for r in self.results[(space, budget, a)]])
         return {a: flat[k * n : (k + 1) * n] for k, a in enumerate(algs)}
-
-    def timing(self) -> dict[str, Any]:
-        """Wall time of each cell's runs [s] (the manifest's ``timing``; the tables hold none)."""
-
-        def row(cell: Cell, runs: list[Result]) -> dict[str, float]:
-            w = np.array([r.wall_time for r in runs])
-            return {"total_s": float(w.sum()), "mean_s": float(w.mean())}
-
-        return {"cells": grid_rows(self.results, AXES, row)}
 
 
 def run_tuners(
@@ -637,7 +602,7 @@ def run_tuners(
         progress=note,
     )
     results = {cell: [Result.from_dict(r["result"]) for r in recs] for cell, recs in records.items()}
-    res = TunersResult(cfg, out, records, results, [], {})
+    res = TunersResult(cfg, out, results, records=records)
     res.rows = summary_rows(res)
     res.tests = statistics(res)
     _write_outputs(res, figures, tuple(extra_formats))
@@ -765,16 +730,17 @@ def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, .
         },
         "versions": runtime_versions(),
     }
-    names = ("config.json", "results.csv", "runs.csv", "curves.csv", "tests.json", "tuners.md")
-    files = dict(
-        zip(("config", "table", "runs", "curves", "tests", "markdown"), (out / n for n in names), strict=True)
+    files = write_tables(
+        out,
+        {
+            "config": ("config.json", config),
+            "table": ("results.csv", no_nan(res.rows)),
+            "runs": ("runs.csv", run_rows(res)),
+            "curves": ("curves.csv", no_nan(curve_rows(res))),
+            "tests": ("tests.json", res.tests),
+            "markdown": ("tuners.md", markdown(res)),
+        },
     )
-    _atomic_write(files["config"], json.dumps(config, indent=1, default=json_default))
-    _write_csv(files["table"], no_nan(res.rows))
-    _write_csv(files["runs"], run_rows(res))
-    _write_csv(files["curves"], no_nan(curve_rows(res)))
-    _atomic_write(files["tests"], json.dumps(res.tests, indent=1, default=json_default))
-    _atomic_write(files["markdown"], markdown(res))
     if figures:
         from armtune.plotting.optim import plot_simulation_curves
 
