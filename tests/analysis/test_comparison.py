@@ -101,3 +101,25 @@ def test_block_tests_per_block_with_scipys_friedman():
     assert got["verdict"]["wide"]["a"] == verdict_sentence(compare(wide, ["a"]), "a", "A")
     alone = block_tests({"one": {"a": wide["a"]}}, ["a"])
     assert alone == {"friedman": {}, "wilcoxon": {}}
+
+
+def test_rank_table_orders_by_mean_rank_and_names_the_verdicts():
+    from armtune.analysis.comparison import pairwise_records, rank_table, verdict_groups, vs_text
+
+    table = _table({"a": 0.0, "b": 0.5, "c": 1.0, "d": -0.02})
+    cmp = compare(table, ["a"])
+    records = pairwise_records(table, "a")
+    medians = {k: float(np.median(v)) for k, v in table.items()}
+    rows = rank_table(medians, cmp.to_dict()["friedman"], records)
+    assert [r["algorithm"] for r in rows] == cmp.rank_order()
+    by = {r["algorithm"]: r for r in rows}
+    assert by["a"]["verdict"] == "reference" and by["a"]["pvalue_holm"] is None
+    assert by["c"]["verdict"] == "better" and by["c"]["pvalue_holm"] == cmp.against("a", "c").pvalue_holm
+    no_friedman = rank_table(medians, None, records)
+    assert [r["algorithm"] for r in no_friedman] == sorted(medians, key=medians.get)
+    assert (
+        vs_text(records, "c") == f"wins ({cmp.against('a', 'c').pvalue_holm:.2g})"
+        and vs_text(records, "a") == "-"
+    )
+    groups = verdict_groups(records)
+    assert groups["wins"] == ["b", "c"] and sorted(x for g in groups.values() for x in g) == ["b", "c", "d"]

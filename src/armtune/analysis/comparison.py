@@ -14,7 +14,7 @@ pairwise wins). Otherwise it *does not hold*, and the sentence says which test f
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -31,8 +31,11 @@ __all__ = [
     "compare",
     "pairwise_records",
     "quartiles",
+    "rank_table",
+    "verdict_groups",
     "verdict_sentence",
     "verdict_word",
+    "vs_text",
 ]
 
 ALPHA = 0.05
@@ -46,6 +49,60 @@ VERDICT_WORDS = {"better": "wins", "worse": "loses", "no significant difference"
 def verdict_word(verdict: str) -> str:
     """``"wins"``, ``"loses"`` or ``"ties"`` for a :attr:`PairwiseResult.verdict` (``"-"`` otherwise)."""
     return VERDICT_WORDS.get(verdict, "-")
+
+
+def vs_text(records: Iterable[Mapping[str, Any]], other: str) -> str:
+    """``"wins (0.004)"``: the verdict word and Holm p-value of the test against ``other`` among a
+    reference's ``records`` (:func:`pairwise_records`), ``"-"`` where there is none (the reference)."""
+    for r in records:
+        if r["other"] == other:
+            return f"{verdict_word(r['verdict'])} ({r['pvalue_holm']:.2g})"
+    return "-"
+
+
+def verdict_groups(records: Iterable[Mapping[str, Any]]) -> dict[str, list[str]]:
+    """The other algorithms of a reference's ``records`` by verdict word (``wins``, ``loses``, ``ties``),
+    in the records' order."""
+    out: dict[str, list[str]] = {"wins": [], "loses": [], "ties": []}
+    for r in records:
+        out[verdict_word(r["verdict"])].append(r["other"])
+    return out
+
+
+def rank_table(
+    medians: Mapping[str, float], friedman: Mapping[str, Any] | None, records: Iterable[Mapping[str, Any]]
+) -> list[dict[str, Any]]:
+    """A row per algorithm, best Friedman mean rank first (ties, and no Friedman test: smaller median).
+
+    Parameters
+    ----------
+    medians : mapping algorithm -> float
+        Median final value of each algorithm, in table order.
+    friedman : mapping or None
+        The block's :class:`FriedmanResult` fields (``mean_ranks``), None where it was not run.
+    records : iterable of mapping
+        The reference's tests (:func:`pairwise_records`).
+
+    Returns
+    -------
+    list of dict
+        ``algorithm``, ``median``, ``mean_rank`` (None without a Friedman test), ``pvalue_holm`` and
+        ``verdict`` of the reference against it (None and ``"reference"`` for the reference itself).
+    """
+    tests = {r["other"]: r for r in records}
+    rows = []
+    for a, med in medians.items():
+        w = tests.get(a)
+        rows.append(
+            {
+                "algorithm": a,
+                "median": med,
+                "mean_rank": friedman["mean_ranks"][a] if friedman else None,
+                "pvalue_holm": w["pvalue_holm"] if w else None,
+                "verdict": "reference" if w is None else w["verdict"],
+            }
+        )
+    return sorted(rows, key=lambda r: (r["mean_rank"], r["median"]) if friedman else (r["median"], 0.0))
 
 
 def pairwise_records(table: Mapping[str, ArrayLike], reference: str) -> list[dict[str, Any]]:

@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from armtune._io import fmt, runtime_versions
-from armtune.analysis.comparison import block_tests, verdict_word
+from armtune.analysis.comparison import block_tests, verdict_groups, vs_text
 from armtune.analysis.comparison_tables import GridResult, grid_rows, markdown_table, no_nan, write_tables
 from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
 from armtune.campaign.grid import check_workers, decode_record, grid_tasks, run_grid
@@ -492,9 +492,7 @@ def closing_note(res: Table1Result) -> str:
     )
     n_win = n_lose = 0
     for p in cfg.problems:
-        verdicts: dict[str, list[str]] = {"wins": [], "loses": [], "ties": []}
-        for r in res.tests["wilcoxon"].get(f"deb/{p}", []):
-            verdicts[verdict_word(r["verdict"])].append(r["other"])
+        verdicts = verdict_groups(res.tests["wilcoxon"].get(f"deb/{p}", []))
         n_win += len(verdicts["wins"])
         n_lose += len(verdicts["loses"])
         parts = [f"wins against {', '.join(verdicts['wins']) or 'none'}"]
@@ -566,16 +564,12 @@ def markdown(res: Table1Result) -> str:
             )
             L.append("")
             fr = res.tests["friedman"].get(f"{h}/{p}")
-            wil = {r["other"]: r for r in res.tests["wilcoxon"].get(f"{h}/{p}", [])}
+            wil = res.tests["wilcoxon"].get(f"{h}/{p}", [])
             pen = h == "paper-penalty"
             lines = []
             for a in cfg.algorithms:
                 r = res.row(h, p, a)
-                w = wil.get(a)
-                tail = [
-                    fmt(fr["mean_ranks"][a], 3) if fr else "-",
-                    "-" if w is None else f"{verdict_word(w['verdict'])} ({w['pvalue_holm']:.2g})",
-                ]
+                tail = [fmt(fr["mean_ranks"][a], 3) if fr else "-", vs_text(wil, a)]
                 stats = [fmt(r[k], 10) for k in ("mean", "median", "worst")] + [fmt(r["std"], 4)]
                 if pen:
                     ok = "yes" if r["feasible_at_best_fitness"] else "**INFEASIBLE**"

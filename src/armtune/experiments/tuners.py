@@ -43,7 +43,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from armtune._io import fmt, json_default, runtime_versions
-from armtune.analysis.comparison import block_tests, quartiles, verdict_word
+from armtune.analysis.comparison import block_tests, quartiles, rank_table, vs_text
 from armtune.analysis.comparison_tables import (
     GridResult,
     curve_grid,
@@ -661,29 +661,11 @@ def statistics(res: TunersResult) -> dict[str, Any]:
 
 
 def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[str, Any]]:
-    """The statistics table of one space and budget: a row per algorithm, best mean rank first.
-
-    Columns: ``algorithm``, ``median`` (final cost), ``mean_rank`` (Friedman, 1 = best), ``pvalue_holm``
-    and ``verdict`` (of the reference against it; None and ``"reference"`` for the reference itself);
-    ``mean_rank`` is None where the Friedman test was not run.
-    """
-    c = res.config.comparison
+    """The statistics table of one space and budget (:func:`~armtune.analysis.comparison.rank_table`):
+    a row per algorithm, best mean rank first, with the reference's verdict against it."""
     key = f"{space}/{budget}"
-    fr = res.tests["friedman"].get(key)
-    wil = {r["other"]: r for r in res.tests["wilcoxon"][key]}
-    rows = []
-    for a in c.algorithms:
-        w = wil.get(a)
-        rows.append(
-            {
-                "algorithm": a,
-                "median": res.row(space, budget, a)["median"],
-                "mean_rank": fr["mean_ranks"][a] if fr else None,
-                "pvalue_holm": w["pvalue_holm"] if w else None,
-                "verdict": "reference" if w is None else w["verdict"],
-            }
-        )
-    return sorted(rows, key=lambda r: (r["mean_rank"], r["median"]) if fr else (r["median"], 0.0))
+    medians = {a: res.row(space, budget, a)["median"] for a in res.config.comparison.algorithms}
+    return rank_table(medians, res.tests["friedman"].get(key), res.tests["wilcoxon"][key])
 
 
 def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
@@ -774,13 +756,8 @@ def warnings_by_cell(res: TunersResult) -> dict[Cell, list[str]]:
 
 def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
     """``"wins (0.004)"``: ``reference``'s Wilcoxon-Holm verdict against ``other`` ("-" for itself)."""
-    if other == reference:
-        return "-"
     tests = res.tests["pairwise"][key][reference] if "pairwise" in res.tests else res.tests["wilcoxon"][key]
-    for r in tests:
-        if r["other"] == other:
-            return f"{verdict_word(r['verdict'])} ({r['pvalue_holm']:.2g})"
-    raise KeyError((key, reference, other))
+    return "-" if other == reference else vs_text(tests, other)
 
 
 def _preamble(res: TunersResult) -> str:
