@@ -1,5 +1,6 @@
 """Algorithm comparisons on paired runs: Friedman ranks, Wilcoxon-Holm of chosen references against
-every other algorithm, quartiles of the final costs, and the verdict sentence they support.
+every other algorithm (one block with :func:`compare`, many with :func:`block_tests`), quartiles of the
+final costs, the table ranked by them, and the verdicts they support (a sentence, a table cell).
 
 The runs of every algorithm are paired by seed (run ``s`` of each uses the same child seed), so each
 seed is a block of the Friedman test and a pair of the Wilcoxon signed-rank test. Scores are smaller
@@ -120,7 +121,7 @@ class Comparison:
     algorithms : tuple of str
         In the table's order.
     friedman : FriedmanResult or None
-        None for fewer than three algorithms.
+        None for fewer than three algorithms or two seeds.
     pairwise : dict
         Reference -> its Wilcoxon-Holm tests against every other algorithm.
     """
