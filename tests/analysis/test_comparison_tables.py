@@ -84,3 +84,9 @@ def test_feasible_curves_start_at_the_first_feasible_design(runs):
     q = curve_quartiles(runs, grid, feasible=True)
     first = min(int(np.argmax(r.best_at(grid, "violation") <= FEASIBILITY_TOL)) for r in runs)
     assert np.all(np.isnan(q[:, :first])) and np.all(np.isfinite(q[:, -1]))
+
+
+def test_curves_of_the_handled_value(runs):
+    grid = curve_grid(300)
+    q = curve_quartiles(runs, grid, feasible=False, what="fitness")
+    assert q[:, -1] == pytest.approx(np.quantile([r.fitness for r in runs], [0.25, 0.5, 0.75]), rel=1e-12)

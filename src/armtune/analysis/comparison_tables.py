@@ -85,15 +85,16 @@ def curve_grid(budget: int, points: int = 25) -> np.ndarray:
     return np.unique(np.round(np.geomspace(1, budget, points)).astype(int))
 
 
-def best_so_far(run: Result, grid: np.ndarray, feasible: bool) -> np.ndarray:
-    """A run's best-so-far objective at ``grid`` (with ``feasible``: NaN where that best is infeasible)."""
-    f = run.best_at(grid, "f")
+def best_so_far(run: Result, grid: np.ndarray, feasible: bool, what: str = "f") -> np.ndarray:
+    """A run's best-so-far ``what`` (``"f"``, the objective, or ``"fitness"``, the handled value) at
+    ``grid`` (with ``feasible``: NaN where that best is infeasible)."""
+    f = run.best_at(grid, what)
     if not feasible:
         return f
     return np.where(run.best_at(grid, "violation") <= FEASIBILITY_TOL, f, np.nan)
 
 
-def curve_quartiles(runs: Sequence[Result], grid: np.ndarray, feasible: bool) -> np.ndarray:
+def curve_quartiles(runs: Sequence[Result], grid: np.ndarray, feasible: bool, what: str = "f") -> np.ndarray:
     """Lower quartile, median and upper quartile over ``runs`` of the best-so-far objective at ``grid``.
 
     Parameters
@@ -103,13 +104,15 @@ def curve_quartiles(runs: Sequence[Result], grid: np.ndarray, feasible: bool) ->
         Evaluation counts.
     feasible : bool
         Of the best feasible design so far (a run counts from its first feasible one).
+    what : {"f", "fitness"}
+        The objective or the handled value.
 
     Returns
     -------
     ndarray, shape (3, n)
         NaN where no run has a finite value yet.
     """
-    vals = np.array([best_so_far(r, grid, feasible) for r in runs])
+    vals = np.array([best_so_far(r, grid, feasible, what) for r in runs])
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a grid point where no run is feasible yet
         return np.nanquantile(np.where(np.isfinite(vals), vals, np.nan), [0.25, 0.5, 0.75], axis=0)

@@ -114,17 +114,6 @@ def plot_convergence_factors(
     return _save(fig, path, dpi, extra_formats)
 
 
-def _median_curve(runs: Sequence[Result], grid: np.ndarray, maximize: bool) -> np.ndarray:
-    vals = np.array([r.best_at(grid, "fitness") for r in runs], dtype=float)
-    viol = np.array([r.best_at(grid, "violation") for r in runs], dtype=float)
-    vals[~(viol <= 1e-6)] = np.nan
-    out = np.full(grid.shape, np.nan)
-    some = ~np.all(np.isnan(vals), axis=0)
-    if some.any():
-        out[some] = np.nanmedian(vals[:, some], axis=0)
-    return out
-
-
 def plot_convergence(
     curves: Mapping[str, Mapping[str, Sequence[Result]]],
     path: str | Path | None = None,
@@ -153,7 +142,7 @@ def plot_convergence(
                 continue
             n = max(r.n_evals for r in runs)
             grid = np.unique(np.linspace(1, n, 300).astype(int))
-            med = _median_curve(runs, grid, mx)
+            med = curve_quartiles(runs, grid, feasible=True, what="fitness")[1]
             if f_star is not None and not mx:
                 gap = np.maximum(med - f_star, 1e-12 * max(abs(f_star), 1e-300))
                 a.plot(grid, gap, label=alg)
