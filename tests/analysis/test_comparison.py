@@ -81,3 +81,45 @@ def test_quartiles_skip_non_finite_and_bad_references_are_refused():
     assert all(np.isnan(quartiles([np.nan])))
     with pytest.raises(OptimizationError, match=r"references \['z'\] are not among"):
         compare({"a": [1, 2], "b": [2, 3]}, ["z"])
+
+
+def test_block_tests_per_block_with_scipys_friedman():
+    from armtune.analysis.comparison import block_tests
+
+    wide = _table({"a": 0.0, "b": 0.5, "c": 1.0})
+    pair = {k: wide[k] for k in ("a", "b")}
+    short = {k: v[:1] for k, v in wide.items()}
+    got = block_tests({"wide": wide, "pair": pair, "short": short}, ["a"], labels={"a": "A"}, verdicts=True)
+    M = np.column_stack(list(wide.values()))
+    assert list(got["friedman"]) == ["wide"]
+    assert got["friedman"]["wide"]["pvalue"] == pytest.approx(friedmanchisquare(*M.T).pvalue, rel=1e-12)
+    assert list(got["wilcoxon"]) == ["wide", "pair", "short"]
+    raw = np.array([wilcoxon(wide["a"], wide[o], zero_method="zsplit").pvalue for o in ("b", "c")])
+    holm = [r["pvalue_holm"] for r in got["wilcoxon"]["wide"]]
+    assert holm == pytest.approx(list(_holm(raw)), rel=1e-12)
+    assert got["pairwise"]["wide"]["a"] == got["wilcoxon"]["wide"]
+    assert got["verdict"]["wide"]["a"] == verdict_sentence(compare(wide, ["a"]), "a", "A")
+    alone = block_tests({"one": {"a": wide["a"]}}, ["a"])
+    assert alone == {"friedman": {}, "wilcoxon": {}}
+
+
+def test_rank_table_orders_by_mean_rank_and_names_the_verdicts():
+    from armtune.analysis.comparison import pairwise_records, rank_table, verdict_groups, vs_text
+
+    table = _table({"a": 0.0, "b": 0.5, "c": 1.0, "d": -0.02})
+    cmp = compare(table, ["a"])
+    records = pairwise_records(table, "a")
+    medians = {k: float(np.median(v)) for k, v in table.items()}
+    rows = rank_table(medians, cmp.to_dict()["friedman"], records)
+    assert [r["algorithm"] for r in rows] == cmp.rank_order()
+    by = {r["algorithm"]: r for r in rows}
+    assert by["a"]["verdict"] == "reference" and by["a"]["pvalue_holm"] is None
+    assert by["c"]["verdict"] == "better" and by["c"]["pvalue_holm"] == cmp.against("a", "c").pvalue_holm
+    no_friedman = rank_table(medians, None, records)
+    assert [r["algorithm"] for r in no_friedman] == sorted(medians, key=medians.get)
+    assert (
+        vs_text(records, "c") == f"wins ({cmp.against('a', 'c').pvalue_holm:.2g})"
+        and vs_text(records, "a") == "-"
+    )
+    groups = verdict_groups(records)
+    assert groups["wins"] == ["b", "c"] and sorted(x for g in groups.values() for x in g) == ["b", "c", "d"]

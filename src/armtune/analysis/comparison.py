@@ -1,5 +1,6 @@
 """Algorithm comparisons on paired runs: Friedman ranks, Wilcoxon-Holm of chosen references against
-every other algorithm, quartiles of the final costs, and the verdict sentence they support.
+every other algorithm (one block with :func:`compare`, many with :func:`block_tests`), quartiles of the
+final costs, the table ranked by them, and the verdicts they support (a sentence, a table cell).
 
 The runs of every algorithm are paired by seed (run ``s`` of each uses the same child seed), so each
 seed is a block of the Friedman test and a pair of the Wilcoxon signed-rank test. Scores are smaller
@@ -14,7 +15,7 @@ pairwise wins). Otherwise it *does not hold*, and the sentence says which test f
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -27,11 +28,15 @@ from armtune.optim.stats import FriedmanResult, PairwiseResult, friedman, wilcox
 __all__ = [
     "ALPHA",
     "Comparison",
+    "block_tests",
     "compare",
     "pairwise_records",
     "quartiles",
+    "rank_table",
+    "verdict_groups",
     "verdict_sentence",
     "verdict_word",
+    "vs_text",
 ]
 
 ALPHA = 0.05
@@ -45,6 +50,60 @@ VERDICT_WORDS = {"better": "wins", "worse": "loses", "no significant difference"
 def verdict_word(verdict: str) -> str:
     """``"wins"``, ``"loses"`` or ``"ties"`` for a :attr:`PairwiseResult.verdict` (``"-"`` otherwise)."""
     return VERDICT_WORDS.get(verdict, "-")
+
+
+def vs_text(records: Iterable[Mapping[str, Any]], other: str) -> str:
+    """``"wins (0.004)"``: the verdict word and Holm p-value of the test against ``other`` among a
+    reference's ``records`` (:func:`pairwise_records`), ``"-"`` where there is none (the reference)."""
+    for r in records:
+        if r["other"] == other:
+            return f"{verdict_word(r['verdict'])} ({r['pvalue_holm']:.2g})"
+    return "-"
+
+
+def verdict_groups(records: Iterable[Mapping[str, Any]]) -> dict[str, list[str]]:
+    """The other algorithms of a reference's ``records`` by verdict word (``wins``, ``loses``, ``ties``),
+    in the records' order."""
+    out: dict[str, list[str]] = {"wins": [], "loses": [], "ties": []}
+    for r in records:
+        out[verdict_word(r["verdict"])].append(r["other"])
+    return out
+
+
+def rank_table(
+    medians: Mapping[str, float], friedman: Mapping[str, Any] | None, records: Iterable[Mapping[str, Any]]
+) -> list[dict[str, Any]]:
+    """A row per algorithm, best Friedman mean rank first (ties, and no Friedman test: smaller median).
+
+    Parameters
+    ----------
+    medians : mapping algorithm -> float
+        Median final value of each algorithm, in table order.
+    friedman : mapping or None
+        The block's :class:`FriedmanResult` fields (``mean_ranks``), None where it was not run.
+    records : iterable of mapping
+        The reference's tests (:func:`pairwise_records`).
+
+    Returns
+    -------
+    list of dict
+        ``algorithm``, ``median``, ``mean_rank`` (None without a Friedman test), ``pvalue_holm`` and
+        ``verdict`` of the reference against it (None and ``"reference"`` for the reference itself).
+    """
+    tests = {r["other"]: r for r in records}
+    rows = []
+    for a, med in medians.items():
+        w = tests.get(a)
+        rows.append(
+            {
+                "algorithm": a,
+                "median": med,
+                "mean_rank": friedman["mean_ranks"][a] if friedman else None,
+                "pvalue_holm": w["pvalue_holm"] if w else None,
+                "verdict": "reference" if w is None else w["verdict"],
+            }
+        )
+    return sorted(rows, key=lambda r: (r["mean_rank"], r["median"]) if friedman else (r["median"], 0.0))
 
 
 def pairwise_records(table: Mapping[str, ArrayLike], reference: str) -> list[dict[str, Any]]:
@@ -62,7 +121,7 @@ class Comparison:
     algorithms : tuple of str
         In the table's order.
     friedman : FriedmanResult or None
-        None for fewer than three algorithms.
+        None for fewer than three algorithms or two seeds.
     pairwise : dict
         Reference -> its Wilcoxon-Holm tests against every other algorithm.
     """
@@ -115,8 +174,54 @@ def compare(table: Mapping[str, ArrayLike], references: Sequence[str]) -> Compar
     missing = [r for r in references if r not in table]
     if missing:
         raise OptimizationError(f"references {missing} are not among the algorithms {list(names)}")
-    fr = friedman(table) if len(names) >= 3 else None
+    blocks = min((np.size(v) for v in table.values()), default=0)
+    fr = friedman(table) if len(names) >= 3 and blocks >= 2 else None
     return Comparison(names, fr, {r: wilcoxon_pairwise(table, r) for r in references})
+
+
+def block_tests(
+    blocks: Mapping[str, Mapping[str, ArrayLike]],
+    references: Sequence[str],
+    *,
+    labels: Mapping[str, str] | None = None,
+    verdicts: bool = False,
+) -> dict[str, dict[str, Any]]:
+    """The tests of several comparisons (a problem, a space and budget...), JSON-ready, by block key.
+
+    Parameters
+    ----------
+    blocks : mapping key -> mapping algorithm -> array_like, shape (seeds,)
+        The paired scores of each comparison, smaller is better.
+    references : sequence of str
+        The algorithms tested against the others (may be empty: Friedman only).
+    labels : mapping, optional
+        How the verdict sentences name an algorithm (default its name).
+    verdicts : bool
+        Also every reference's tests (``pairwise``) and verdict sentence (``verdict``).
+
+    Returns
+    -------
+    dict
+        ``friedman`` (key -> :class:`FriedmanResult` fields, where it runs: three algorithms, two
+        seeds), ``wilcoxon`` (key -> the first reference's tests, where it has another algorithm to
+        meet) and, with ``verdicts``, ``pairwise`` (key -> reference -> tests) and ``verdict`` (key ->
+        reference -> sentence).
+    """
+    out: dict[str, dict[str, Any]] = {"friedman": {}, "wilcoxon": {}}
+    if verdicts:
+        out |= {"pairwise": {}, "verdict": {}}
+    for key, table in blocks.items():
+        refs = list(references) if len(table) >= 2 else []
+        comparison = compare(table, refs)
+        data = comparison.to_dict()
+        if data["friedman"] is not None:
+            out["friedman"][key] = data["friedman"]
+        if refs:
+            out["wilcoxon"][key] = data["pairwise"][refs[0]]
+        if verdicts:
+            out["pairwise"][key] = data["pairwise"]
+            out["verdict"][key] = {r: verdict_sentence(comparison, r, (labels or {}).get(r, r)) for r in refs}
+    return out
 
 
 def quartiles(values: ArrayLike) -> tuple[float, float, float]:

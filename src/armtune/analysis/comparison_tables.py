@@ -1,0 +1,216 @@
+"""The tables of an algorithm comparison over a grid of cells (a cell such as ``(problem, algorithm)``
+holds one run per seed): rows per cell and per run, the spread of final values, best-so-far curves with
+their quartiles, and Markdown tables of formatted cells.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from armtune._io import atomic_write_csv, atomic_write_text, json_default
+from armtune.optim.problem import FEASIBILITY_TOL
+from armtune.optim.result import Result
+
+__all__ = [
+    "GridResult",
+    "best_so_far",
+    "curve_grid",
+    "curve_quartiles",
+    "grid_rows",
+    "markdown_table",
+    "no_nan",
+    "spread",
+    "write_tables",
+]
+
+T = TypeVar("T")
+
+
+def grid_rows(
+    cells: Mapping[tuple[Hashable, ...], Sequence[T]],
+    axes: Sequence[str],
+    row: Callable[..., Mapping[str, Any]],
+    *,
+    index: str | None = None,
+) -> list[dict[str, Any]]:
+    """Rows of a grid: the cell's coordinates named by ``axes``, then ``row``'s columns.
+
+    Parameters
+    ----------
+    cells : mapping cell -> runs
+        Cells in table order, runs in seed order.
+    axes : sequence of str
+        The column name of each coordinate of a cell.
+    row : callable
+        ``row(cell, runs)`` (one row per cell) or, with ``index``, ``row(run)`` (one row per run).
+    index : str, optional
+        The column of the run's index in its cell (one row per run).
+    """
+    out = []
+    for cell, runs in cells.items():
+        head = dict(zip(axes, cell, strict=True))
+        if index is None:
+            out.append(head | dict(row(cell, runs)))
+        else:
+            out.extend(head | {index: i} | dict(row(r)) for i, r in enumerate(runs))
+    return out
+
+
+def spread(values: ArrayLike) -> dict[str, float]:
+    """``best`` (minimum), ``median``, ``mean``, ``worst`` (maximum) and ``std`` (``ddof=1``; NaN for one
+    value) of ``values``, all NaN for none."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        v = np.array([np.nan])
+    return {
+        "best": float(v.min()),
+        "median": float(np.median(v)),
+        "mean": float(v.mean()),
+        "worst": float(v.max()),
+        "std": float(v.std(ddof=1)) if v.size > 1 else float("nan"),
+    }
+
+
+def curve_grid(budget: int, points: int = 25) -> np.ndarray:
+    """Evaluation counts a convergence curve is tabulated at, 1 to ``budget`` geometrically spaced."""
+    return np.unique(np.round(np.geomspace(1, budget, points)).astype(int))
+
+
+def best_so_far(run: Result, grid: np.ndarray, feasible: bool, what: str = "f") -> np.ndarray:
+    """A run's best-so-far ``what`` (``"f"``, the objective, or ``"fitness"``, the handled value) at
+    ``grid`` (with ``feasible``: NaN where that best is infeasible)."""
+    f = run.best_at(grid, what)
+    if not feasible:
+        return f
+    return np.where(run.best_at(grid, "violation") <= FEASIBILITY_TOL, f, np.nan)
+
+
+def curve_quartiles(runs: Sequence[Result], grid: np.ndarray, feasible: bool, what: str = "f") -> np.ndarray:
+    """Lower quartile, median and upper quartile over ``runs`` of the best-so-far objective at ``grid``.
+
+    Parameters
+    ----------
+    runs : sequence of Result
+    grid : ndarray of int, shape (n,)
+        Evaluation counts.
+    feasible : bool
+        Of the best feasible design so far (a run counts from its first feasible one).
+    what : {"f", "fitness"}
+        The objective or the handled value.
+
+    Returns
+    -------
+    ndarray, shape (3, n)
+        NaN where no run has a finite value yet.
+    """
+    vals = np.array([best_so_far(r, grid, feasible, what) for r in runs])
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a grid point where no run is feasible yet
+        return np.nanquantile(np.where(np.isfinite(vals), vals, np.nan), [0.25, 0.5, 0.75], axis=0)
+
+
+def no_nan(rows: Iterable[Mapping[str, Any]], keys: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    """``rows`` with every NaN (in ``keys``, default every column) an empty cell: a statistic over no
+    value says so without writing a NaN."""
+    out = []
+    for r in rows:
+        out.append(
+            {
+                k: "" if (keys is None or k in keys) and isinstance(v, float) and math.isnan(v) else v
+                for k, v in r.items()
+            }
+        )
+    return out
+
+
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """The lines of a Markdown table: the header, its rule, one line per row of formatted cells."""
+    return [
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+        *("| " + " | ".join(r) + " |" for r in rows),
+    ]
+
+
+def write_tables(out: str | Path, files: Mapping[str, tuple[str, Any]]) -> dict[str, Path]:
+    """Write each ``name -> (file name, content)`` into ``out``, in order and atomically: a string as
+    text, a list of rows as CSV (floats exact), anything else as JSON (indent 1).
+
+    Returns
+    -------
+    dict
+        Name -> path written.
+    """
+    paths = {}
+    for name, (file, content) in files.items():
+        path = paths[name] = Path(out) / file
+        if isinstance(content, str):
+            atomic_write_text(path, content)
+        elif isinstance(content, list):
+            atomic_write_csv(path, content)
+        else:
+            atomic_write_text(path, json.dumps(content, indent=1, default=json_default))
+    return paths
+
+
+@dataclass
+class GridResult:
+    """What a comparison over a grid computed; an experiment's result derives from it.
+
+    Attributes
+    ----------
+    config : object
+        The experiment's resolved configuration.
+    out_dir : Path
+    results : dict
+        Cell -> its runs (:class:`~armtune.optim.Result`, seed order).
+    rows : list of dict
+        One summary row per cell, the cell's coordinates under :attr:`axes`.
+    tests : dict
+        The rank tests (:func:`~armtune.analysis.comparison.block_tests`), JSON-ready.
+    files : dict
+        Name -> path of every file written.
+    records : dict
+        Cell -> the task records behind :attr:`results` (where the experiment keeps more than the run).
+    """
+
+    config: Any
+    out_dir: Path
+    results: dict[tuple[Any, ...], list[Result]]
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    tests: dict[str, Any] = field(default_factory=dict)
+    files: dict[str, Path] = field(default_factory=dict)
+    records: dict[tuple[Any, ...], list[dict[str, Any]]] = field(default_factory=dict)
+    #: The names of a cell's coordinates (the first columns of every row).
+    axes: ClassVar[tuple[str, ...]] = ()
+
+    def row(self, *cell: Any) -> dict[str, Any]:
+        """The summary row of one cell."""
+        for r in self.rows:
+            if tuple(r[k] for k in self.axes) == cell:
+                return r
+        raise KeyError(cell)
+
+    def frame(self) -> Any:
+        """The summary rows as a :class:`pandas.DataFrame`."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
+    def timing_row(self, cell: tuple[Any, ...], runs: list[Result]) -> dict[str, float]:
+        """Wall time of one cell's runs [s]: total and mean per run."""
+        w = np.array([r.wall_time for r in runs])
+        return {"total_s": float(w.sum()), "mean_s": float(w.mean())}
+
+    def timing(self) -> dict[str, Any]:
+        """Wall time of each cell's runs (the manifest's ``timing``; the tables hold no wall time)."""
+        return {"cells": grid_rows(self.results, self.axes, self.timing_row)}
