@@ -174,7 +174,7 @@ def _before(algorithm: str) -> Any:
     params = dict(DEPLOYABLE_PARAMS.get(algorithm, {}))
 
     class PerTrialTPE(TPE):
-        _fast_log_ndtr = False
+        _fast_truncnorm = False
 
         def _sampler(self, seed: int) -> Any:
             return optuna.samplers.TPESampler(

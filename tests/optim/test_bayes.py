@@ -153,11 +153,11 @@ def _tpe_study_by_ask(sampler, dists, batches, batch, values):
     """Designs of ``batches`` rounds of ``batch`` ``study.ask(dists)`` calls, each round told ``values``."""
     import optuna
 
-    from armtune.optim.bayes import _scipy_log_ndtr
+    from armtune.optim._parzen import scipy_truncnorm
 
     study = optuna.create_study(sampler=sampler)
     out = []
-    with _scipy_log_ndtr():
+    with scipy_truncnorm():
         for _ in range(batches):
             trials = [study.ask(dists) for _ in range(batch)]
             X = np.array([[t.params[n] for n in dists] for t in trials])
@@ -176,12 +176,12 @@ def test_batch_tpe_sampler_of_one_is_optunas_tpe_sampler():
     import optuna
     from optuna.distributions import FloatDistribution
 
-    from armtune.optim.bayes import _batch_sampler_class
+    from armtune.optim._parzen import batch_sampler_class
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     dists = {f"x{j}": FloatDistribution(0.0, 1.0) for j in range(3)}
     kw = {"n_startup_trials": 5, "multivariate": True, "seed": 11}
-    own = _tpe_study_by_ask(_batch_sampler_class()(batch=1, **kw), dists, 25, 1, _bowl)
+    own = _tpe_study_by_ask(batch_sampler_class()(batch=1, **kw), dists, 25, 1, _bowl)
     ref = _tpe_study_by_ask(optuna.samplers.TPESampler(**kw), dists, 25, 1, _bowl)
     np.testing.assert_array_equal(own, ref)
 
@@ -190,7 +190,7 @@ def test_tpe_run_is_optunas_ask_and_tell_with_one_fit_per_batch():
     import optuna
     from optuna.distributions import FloatDistribution
 
-    from armtune.optim.bayes import _batch_sampler_class
+    from armtune.optim._parzen import batch_sampler_class
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     seen: list[np.ndarray] = []
@@ -204,25 +204,98 @@ def test_tpe_run_is_optunas_ask_and_tell_with_one_fit_per_batch():
         p, "tpe", rng=np.random.default_rng(4), max_evals=40, pop_size=5, constant_liar=False, n_startup=7
     )
     seed = int(np.random.default_rng(4).integers(2**32))
-    sampler = _batch_sampler_class()(batch=5, n_startup_trials=7, multivariate=True, seed=seed)
+    sampler = batch_sampler_class()(batch=5, n_startup_trials=7, multivariate=True, seed=seed)
     dists = {f"x{j}": FloatDistribution(lo, hi) for j, (lo, hi) in enumerate([(0, 1), (0.5, 0.5), (0, 1)])}
     ref = _tpe_study_by_ask(sampler, dists, 8, 5, _bowl)
     np.testing.assert_array_equal(np.concatenate(seen), ref)
     assert np.unique(ref[10:, 0]).size == 30  # the batches after the start are TPE's, all distinct
 
 
-def test_tpe_densities_and_log_ndtr_are_optunas():
-    import optuna
-    from optuna.distributions import FloatDistribution
+def test_scipys_normal_functions_are_optunas_truncnorm_helpers():
     from optuna.samplers._tpe import _truncnorm
-    from optuna.samplers._tpe.sampler import _split_trials, default_gamma
-    from optuna.trial import create_trial
-    from scipy.special import log_ndtr
-
-    from armtune.optim.bayes import _batch_sampler_class, _mixture_log_pdf
+    from scipy.special import log_ndtr, ndtr, ndtri_exp
 
     z = np.concatenate((np.linspace(-40.0, 10.0, 501), [-1e3, 0.0, 1e-8]))
     np.testing.assert_allclose(log_ndtr(z), _truncnorm._log_ndtr(z), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ndtr(z), _truncnorm._ndtr(z), rtol=0, atol=3e-16)
+    y = -np.logspace(-12.0, 3.0, 600)
+    np.testing.assert_allclose(ndtri_exp(y), _truncnorm._ndtri_exp(y.copy()), rtol=1e-12)
+
+
+def _study_of(X: np.ndarray, values: np.ndarray, cv: np.ndarray, dists: dict):
+    import optuna
+    from optuna.trial import create_trial
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study()
+    study.add_trials(
+        create_trial(
+            params=dict(zip(dists, x.tolist(), strict=True)),
+            distributions=dists,
+            value=float(v),
+            constraints={"cv": float(c)},
+        )
+        for x, v, c in zip(X, values, cv, strict=True)
+    )
+    return study
+
+
+def test_split_arrays_is_optunas_split_of_trials():
+    from optuna.distributions import FloatDistribution
+    from optuna.samplers._tpe.sampler import _split_trials
+
+    from armtune.optim._parzen import split_arrays
+
+    rng = np.random.default_rng(5)
+    dists = {"x0": FloatDistribution(0.0, 1.0)}
+    for n, n_bad in ((30, 0), (30, 12), (20, 19), (9, 9)):
+        values = rng.integers(0, 6, n).astype(float)  # ties, broken by trial number as Optuna's
+        cv = np.zeros(n)
+        cv[rng.choice(n, n_bad, replace=False)] = rng.integers(1, 4, n_bad)
+        study = _study_of(rng.random((n, 1)), values, cv, dists)
+        trials = study.get_trials(deepcopy=False)
+        for n_below in (0, 1, 3, n - n_bad, n - n_bad + 2, n):
+            ref = _split_trials(study, trials, n_below)
+            own = split_arrays(values, cv, n_below)
+            for part, idx in zip(ref, own, strict=True):
+                assert [t.number for t in part] == idx.tolist(), (n, n_bad, n_below)
+
+
+def test_array_parzen_estimator_is_optunas():
+    from optuna.distributions import FloatDistribution
+    from optuna.samplers._tpe.parzen_estimator import _ParzenEstimator, _ParzenEstimatorParameters
+    from optuna.samplers._tpe.sampler import default_weights
+
+    from armtune.optim._parzen import batch_sampler_class, estimator_arrays
+
+    Array = batch_sampler_class().estimator
+    rng = np.random.default_rng(2)
+    lo, hi = np.array([-1.0, 0.0, 3.0]), np.array([2.0, 0.5, 9.0])
+    dists = {k: FloatDistribution(a, b) for k, a, b in zip("abc", lo.tolist(), hi.tolist(), strict=True)}
+    for n in (0, 1, 2, 3, 7, 40):
+        X = lo + (hi - lo) * rng.random((n, 3))
+        if n > 3:
+            X[1] = X[0]  # a tie in every coordinate
+            X[2, 1] = hi[1]  # a design on the bound
+        for magic, ends in ((True, False), (False, True), (True, True)):
+            params = _ParzenEstimatorParameters(1.0, magic, ends, default_weights, True)
+            ref = _ParzenEstimator({k: X[:, j] for j, k in enumerate(dists)}, dists, params)
+            own = Array(X, dists, params)
+            for a, b in zip(estimator_arrays(own), estimator_arrays(ref), strict=True):
+                np.testing.assert_array_equal(a, b)
+            S = ref.sample(np.random.RandomState(n), 50)
+            lp = own.log_pdf_array(np.column_stack([S[k] for k in dists]))
+            np.testing.assert_allclose(lp, ref.log_pdf(S), rtol=1e-11, atol=1e-9)
+
+
+def test_tpe_densities_are_optunas():
+    import optuna
+    from optuna.distributions import FloatDistribution
+    from optuna.samplers._tpe.sampler import _split_trials, default_gamma
+    from optuna.trial import create_trial
+
+    from armtune.optim._parzen import batch_sampler_class, estimator_arrays, mixture_log_pdf
+
     rng = np.random.default_rng(3)
     dists = {f"x{j}": FloatDistribution(-1.0, 2.0) for j in range(6)}
     X = rng.uniform(-1.0, 2.0, (80, 6))
@@ -235,14 +308,15 @@ def test_tpe_densities_and_log_ndtr_are_optunas():
         )
         for x in X
     )
-    sampler = _batch_sampler_class()(batch=4, multivariate=True, seed=0)
+    sampler = batch_sampler_class()(batch=4, multivariate=True, seed=0)
     trials = study.get_trials(deepcopy=False)
     below, above = _split_trials(study, trials, default_gamma(len(trials)))
     for part, is_below in ((below, True), (above, False)):
         mpe = sampler._build_parzen_estimator(study, dists, part, handle_below=is_below)
         samples = mpe.sample(np.random.RandomState(0), 300)
+        S = np.column_stack([samples[k] for k in dists])
         np.testing.assert_allclose(
-            _mixture_log_pdf(mpe, samples), mpe.log_pdf(samples), rtol=1e-11, atol=1e-9
+            mixture_log_pdf(*estimator_arrays(mpe), S), mpe.log_pdf(samples), rtol=1e-11, atol=1e-9
         )
 
 

@@ -5,15 +5,15 @@ methods, so a campaign compares them at equal simulation budgets. Each asks a ba
 designs per iteration (a campaign's simulations stay batched in one kernel call); how a model proposes
 ``k`` points before it sees their values:
 
-* :class:`TPE` (``"tpe"``) is ``optuna.samplers.TPESampler`` on an in-memory Optuna study. With
-  Optuna's constant liar (``constant_liar=True``: the trials still running count as worse than every
-  finished one, so the ``k`` asks spread out) it runs Optuna's ask-and-tell API as it is, ``k``
+* :class:`TPE` (``"tpe"``) is ``optuna.samplers.TPESampler``. With Optuna's constant liar
+  (``constant_liar=True``: the trials still running count as worse than every finished one, so the
+  ``k`` asks spread out) it runs Optuna's ask-and-tell API on an in-memory study as it is, ``k``
   ``study.ask()`` calls per iteration, then ``k`` ``study.tell()``. Without it a running trial does not
   enter TPE's model, so every ask of a batch would fit the same Parzen estimators: the sampler
-  (``TPESampler`` with that fit shared, :func:`_batch_sampler_class`) fits them once per batch and
-  draws each design as one ask would, and the evaluated designs enter the study by
-  ``study.add_trials`` (the same designs as ``k`` ``study.ask()`` and ``study.tell()``, a test checks,
-  without Optuna's per-trial bookkeeping). The sampler's seed is one
+  (``TPESampler`` with that fit shared, :func:`armtune.optim._parzen.batch_sampler_class`) fits them
+  once per batch, from arrays of the finished designs, values and violations (no Optuna trials or
+  storage), and draws each design as one ask would (the same designs as ``k`` ``study.ask()`` and
+  ``study.tell()`` on a study, a test checks). The sampler's seed is one
   ``rng.integers(2**32)`` draw from the run's generator, so the run is a deterministic function of the
   generator (Optuna's own ``RandomState`` is seeded from it; Optuna offers no way to hand it a
   ``Generator``). Constraints go to TPE's own constrained mode (a trial's constraint ``cv``, Deb-like: a
@@ -65,6 +65,7 @@ from scipy.linalg import cho_solve, cholesky, solve_triangular
 from scipy.special import ndtr, ndtri
 
 from armtune.errors import OptimizationError
+from armtune.optim._parzen import batch_sampler_class, scipy_truncnorm
 from armtune.optim.base import Algorithm
 from armtune.optim.init import random_population
 from armtune.optim.problem import Problem
@@ -101,10 +102,11 @@ class TPE(Algorithm):
 
     Notes
     -----
-    Evaluations: ``pop_size`` per batch, the first batch counting as initialisation. Each run builds a
-    fresh in-memory study; Optuna's log messages below WARNING are silenced for its duration. Asks and
-    tells run with one BLAS thread and SciPy's ``log Phi`` in Optuna's truncated normals
-    (:func:`_scipy_log_ndtr`).
+    Evaluations: ``pop_size`` per batch, the first batch counting as initialisation. With the liar each
+    run builds a fresh in-memory study; Optuna's log messages below WARNING are silenced for its
+    duration. Without it the finished designs, values and violations are kept as arrays for the batch
+    sampler. Asks and tells run with one BLAS thread and SciPy's ``Phi``, ``log Phi`` and its inverse
+    in Optuna's truncated normals (:func:`armtune.optim._parzen.scipy_truncnorm`).
     """
 
     name: ClassVar[str] = "tpe"
@@ -137,18 +139,23 @@ class TPE(Algorithm):
 
         self._problem = problem
         self._names = [f"x{j}" for j in range(problem.dim)]
-        cls = FloatDistribution if self.constant_liar else _shared_float_class()
         self._dists = {
-            n: cls(float(lo), float(hi))
+            n: FloatDistribution(float(lo), float(hi))
             for n, lo, hi in zip(self._names, problem.lower, problem.upper, strict=True)
         }
         with self._quiet():
             sampler = self._sampler(int(rng.integers(2**32)))
-            self._study = optuna.create_study(sampler=sampler, direction="minimize")
             self._by_trials = not hasattr(sampler, "ask_batch")
-            for x in self.initial if self._by_trials and self.initial is not None else ():
-                self._study.enqueue_trial(dict(zip(self._names, x.tolist(), strict=True)))
+            if self._by_trials:
+                self._study = optuna.create_study(sampler=sampler, direction="minimize")
+                for x in self.initial if self.initial is not None else ():
+                    self._study.enqueue_trial(dict(zip(self._names, x.tolist(), strict=True)))
+        self._sampler_ = sampler
         self._trials: list[Any] = []
+        self._X = np.empty((0, problem.dim))
+        self._values = np.empty(0)
+        self._cv = np.empty(0)
+        self._pending = self._X
 
     def _sampler(self, seed: int) -> Any:
         """The run's ``TPESampler`` (the batch-sharing one where the liar is off)."""
@@ -163,17 +170,18 @@ class TPE(Algorithm):
         }
         if self.constant_liar:
             return optuna.samplers.TPESampler(**kw)
-        return _batch_sampler_class()(batch=self.pop_size, **kw)
+        return batch_sampler_class()(batch=self.pop_size, **kw)
 
-    #: Optuna's ``log Phi`` replaced by SciPy's within asks and tells (see :func:`_scipy_log_ndtr`).
-    _fast_log_ndtr: ClassVar[bool] = True
+    #: SciPy's ``Phi``, ``log Phi`` and its inverse in Optuna's truncated normals (see
+    #: :func:`armtune.optim._parzen.scipy_truncnorm`).
+    _fast_truncnorm: ClassVar[bool] = True
 
     def _quiet(self) -> Any:
         import contextlib
 
         import optuna
 
-        fast = self._fast_log_ndtr
+        fast = self._fast_truncnorm
 
         @contextlib.contextmanager
         def quiet() -> Any:
@@ -183,7 +191,7 @@ class TPE(Algorithm):
                 with warnings.catch_warnings(), _blas().limit(limits=1, user_api="blas"):
                     warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
                     if fast:
-                        with _scipy_log_ndtr():
+                        with scipy_truncnorm():
                             yield
                     else:
                         yield
@@ -196,11 +204,10 @@ class TPE(Algorithm):
         with self._quiet():
             if self._by_trials:
                 self._trials = [self._study.ask(self._dists) for _ in range(self.pop_size)]
-                params = [t.params for t in self._trials]
+                X = np.array([[t.params[n] for n in self._names] for t in self._trials], dtype=float)
             else:
-                params = self._study.sampler.ask_batch(self._study, self._dists)
-                self._trials = params
-        X = np.array([[p[n] for n in self._names] for p in params], dtype=float)
+                X = self._sampler_.ask_batch(self._X, self._values, self._cv, self._dists)
+                self._pending = X.copy()
         return np.minimum(np.maximum(X, self._problem.lower), self._problem.upper)
 
     def seed_batch(self, X: FloatArray) -> FloatArray:
@@ -211,54 +218,22 @@ class TPE(Algorithm):
             return X
         X = super().seed_batch(X)
         k = self.initial.shape[0]
-        self._trials[:k] = [dict(zip(self._names, x.tolist(), strict=True)) for x in X[:k]]
+        self._pending[:k] = X[:k]
         return X
 
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
-        from optuna.trial import create_trial
-
         v = np.clip(np.nan_to_num(fk, nan=_BIG, posinf=_BIG, neginf=-_BIG), -_BIG, _BIG)
         c = np.minimum(np.nan_to_num(cv, nan=_BIG, posinf=_BIG), _BIG)
-        with self._quiet():
-            if self._by_trials:
+        if self._by_trials:
+            with self._quiet():
                 for t, vi, ci in zip(self._trials, v.tolist(), c.tolist(), strict=True):
                     t.set_constraint("cv", ci)
                     self._study.tell(t, vi)
-            else:
-                self._study.add_trials(
-                    create_trial(params=p, distributions=self._dists, value=vi, constraints={"cv": ci})
-                    for p, vi, ci in zip(self._trials, v.tolist(), c.tolist(), strict=True)
-                )
+        else:
+            self._X = np.vstack((self._X, self._pending))
+            self._values = np.append(self._values, v)
+            self._cv = np.append(self._cv, c)
         return True
-
-
-def _scipy_log_ndtr() -> Any:
-    """A context in which Optuna's truncated-normal helpers compute ``log Phi`` by
-    ``scipy.special.log_ndtr``.
-
-    Optuna evaluates ``log Phi`` element by element in Python (it avoids a SciPy dependency); its
-    sampler's draws and densities call it for every candidate coordinate, which made it most of a
-    TPE ask's time. SciPy's is the same function, vectorised (the two agree to rounding; a test
-    compares them). Restored on exit; a no-op where Optuna has no such helper.
-    """
-    import contextlib
-
-    @contextlib.contextmanager
-    def swapped() -> Any:
-        from optuna.samplers._tpe import _truncnorm
-        from scipy.special import log_ndtr
-
-        own = getattr(_truncnorm, "_log_ndtr", None)
-        if own is None:
-            yield
-            return
-        _truncnorm._log_ndtr = log_ndtr
-        try:
-            yield
-        finally:
-            _truncnorm._log_ndtr = own
-
-    return swapped()
 
 
 _BLAS: Any = None
@@ -273,189 +248,6 @@ def _blas() -> Any:
 
         _BLAS = ThreadpoolController()
     return _BLAS
-
-
-_SHARED_FLOAT: Any = None
-
-
-def _shared_float_class() -> Any:
-    """``optuna.distributions.FloatDistribution`` whose deep copy is itself.
-
-    Optuna's in-memory storage deep-copies every trial it stores, its distributions with it, and a
-    distribution is a value that is never modified: sharing it leaves every result as it was and drops
-    most of a stored trial's copying cost.
-    """
-    global _SHARED_FLOAT
-    if _SHARED_FLOAT is None:
-        from optuna.distributions import FloatDistribution
-
-        class SharedFloatDistribution(FloatDistribution):
-            def __deepcopy__(self, memo: dict[int, Any]) -> SharedFloatDistribution:
-                return self
-
-        _SHARED_FLOAT = SharedFloatDistribution
-    return _SHARED_FLOAT
-
-
-_BATCH_SAMPLER: Any = None
-
-
-def _batch_sampler_class() -> Any:
-    """:class:`optuna.samplers.TPESampler` with one fit per batch of asks (built on first use, so
-    that importing armtune does not import Optuna)."""
-    global _BATCH_SAMPLER
-    if _BATCH_SAMPLER is not None:
-        return _BATCH_SAMPLER
-    import optuna
-    from optuna.samplers._tpe.sampler import _split_trials, default_gamma
-    from optuna.trial import TrialState
-
-    class BatchTPESampler(optuna.samplers.TPESampler):
-        """Optuna's TPE whose asks between two tells share one pair of Parzen estimators.
-
-        Without the constant liar a running trial does not enter TPE's model, so every ask until the
-        next tell fits the same estimators ``l(x)`` (the best trials) and ``g(x)`` (the rest) and draws
-        ``n_ei_candidates`` from ``l``, keeping the one of largest ``log l - log g``. This sampler
-        fits them once, draws ``batch * n_ei_candidates`` candidates and keeps the best of each
-        consecutive group of ``n_ei_candidates``: each design is distributed as one of
-        ``TPESampler``'s asks (with ``batch = 1`` it is the same draw from the same seed). The
-        estimators' log densities are Optuna's, computed by :func:`_mixture_log_pdf`, and each finished
-        trial's parameters are converted to Optuna's internal representation once.
-
-        Parameters
-        ----------
-        batch : int
-            Designs drawn per fit (the asks between two tells).
-        **kwargs
-            ``TPESampler``'s; ``constant_liar`` must be False.
-        """
-
-        def __init__(self, *, batch: int, **kwargs: Any) -> None:
-            if kwargs.get("constant_liar", False):
-                raise OptimizationError("a batch-sharing TPE sampler needs constant_liar=False")
-            super().__init__(**kwargs)
-            self._batch = int(batch)
-            self._queue: list[dict[str, Any]] = []
-            self._queue_key: Any = None
-            self._repr_key: Any = None
-            self._repr_rows: dict[int, list[float]] = {}
-
-        def ask_batch(self, study: Any, distributions: dict[str, Any]) -> list[dict[str, Any]]:
-            """The next ``batch`` designs, as ``batch`` calls of ``study.ask(distributions)`` would
-            draw them (Optuna's random start below ``n_startup_trials`` finished trials, then TPE over
-            the search space in name order, as Optuna infers it), without creating their trials:
-            they are added once evaluated, by ``study.add_trials``."""
-            trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED))
-            fixed = {n: d.low for n, d in distributions.items() if d.single()}
-            if len(trials) < self._n_startup_trials:
-                rand = self._random_sampler
-                return [
-                    {
-                        n: fixed[n] if n in fixed else rand.sample_independent(study, None, n, d)
-                        for n, d in distributions.items()
-                    }
-                    for _ in range(self._batch)
-                ]
-            space = {n: d for n, d in sorted(distributions.items()) if n not in fixed}
-            return [{**p, **fixed} for p in self._draw(study, trials, space)]
-
-        def _sample(self, study: Any, trial: Any, search_space: dict[str, Any]) -> dict[str, Any]:
-            states = (TrialState.COMPLETE, TrialState.PRUNED)
-            trials = study._get_trials(deepcopy=False, states=states, use_cache=True)
-            key = (len(trials), tuple(search_space))
-            if key != self._queue_key or not self._queue:
-                self._queue = self._draw(study, trials, search_space)
-                self._queue_key = key
-            return self._queue.pop(0)
-
-        def _draw(self, study: Any, trials: list[Any], search_space: dict[str, Any]) -> list[dict[str, Any]]:
-            if self._gamma is None:
-                self._gamma = default_gamma
-            below, above = _split_trials(study, trials, self._gamma(len(trials)))
-            mpe_below = self._build_parzen_estimator(study, search_space, below, handle_below=True)
-            mpe_above = self._build_parzen_estimator(study, search_space, above, handle_below=False)
-            m = self._n_ei_candidates
-            samples = mpe_below.sample(self._rng.rng, self._batch * m)
-            acq = self._compute_acquisition_func(samples, mpe_below, mpe_above)
-            best = np.argmax(acq.reshape(self._batch, m), axis=1) + m * np.arange(self._batch)
-            return [
-                {n: dist.to_external_repr(samples[n][i].item()) for n, dist in search_space.items()}
-                for i in best.tolist()
-            ]
-
-        def _get_internal_repr(
-            self, trials: list[Any], search_space: dict[str, Any], study: Any
-        ) -> dict[str, FloatArray]:
-            """Optuna's, with each finished trial's row converted once per search space."""
-            key = tuple(search_space)
-            if key != self._repr_key:
-                self._repr_key, self._repr_rows = key, {}
-            cache = self._repr_rows
-            rows = []
-            for t in trials:
-                row = cache.get(t.number)
-                if row is None:
-                    params = self._get_params(t, study)
-                    if not search_space.keys() <= params.keys():
-                        continue
-                    row = [d.to_internal_repr(params[n]) for n, d in search_space.items()]
-                    if t.state.is_finished():
-                        cache[t.number] = row
-                rows.append(row)
-            A = np.array(rows, dtype=float).reshape(len(rows), len(key))
-            return {n: A[:, j].copy() for j, n in enumerate(key)}
-
-        def _compute_acquisition_func(self, samples: Any, mpe_below: Any, mpe_above: Any) -> FloatArray:
-            below = _mixture_log_pdf(mpe_below, samples)
-            above = _mixture_log_pdf(mpe_above, samples)
-            if below is None or above is None:
-                return super()._compute_acquisition_func(samples, mpe_below, mpe_above)
-            return below - above
-
-    _BATCH_SAMPLER = BatchTPESampler
-    return _BATCH_SAMPLER
-
-
-def _mixture_log_pdf(mpe: Any, samples: dict[str, FloatArray]) -> FloatArray | None:
-    """Log density of an Optuna Parzen estimator, the mixture of products of truncated normals, at
-    ``samples``; None where a coordinate is not a plain continuous one (Optuna's own then).
-
-    The density is Optuna's (``_ParzenEstimator.log_pdf``): per component ``c``,
-    ``log w_c - sum_d (log sigma_cd + log sqrt(2 pi) + log Z_cd) - sum_d (x_d - mu_cd)^2 / (2 sigma_cd^2)``
-    with ``Z_cd`` the component's mass in the box, then log-sum-exp over components. The quadratic
-    term is expanded into three matrix products, ``O(n C d)`` multiply-adds in BLAS instead of about
-    ten passes over an ``(n, C, d)`` array.
-
-    Parameters
-    ----------
-    mpe : optuna.samplers._tpe.parzen_estimator._ParzenEstimator
-    samples : dict of str to ndarray, each of shape (n,)
-
-    Returns
-    -------
-    ndarray, shape (n,), or None
-    """
-    from optuna.samplers._tpe import _truncnorm
-    from optuna.samplers._tpe.probability_distributions import _BatchedTruncNormDistributions
-
-    mix = mpe._mixture_distribution
-    if not all(type(d) is _BatchedTruncNormDistributions for d in mix.distributions):
-        return None
-    X = mpe._transform(samples)
-    mu = np.array([d.mu for d in mix.distributions]).T
-    sigma = np.array([d.sigma for d in mix.distributions]).T
-    lo = np.array([d.low for d in mix.distributions])
-    hi = np.array([d.high for d in mix.distributions])
-    prec = 1.0 / (sigma * sigma)
-    log_mass = _truncnorm._log_gauss_mass((lo - mu) / sigma, (hi - mu) / sigma)
-    const = np.log(mix.weights) - np.sum(np.log(sigma) + 0.5 * np.log(2.0 * np.pi) + log_mass, axis=1)
-    quad = (X * X) @ prec.T - 2.0 * X @ (mu * prec).T + np.sum(mu * mu * prec, axis=1)
-    lp = const - 0.5 * np.maximum(quad, 0.0)
-    lp[np.any((X < lo) | (X > hi), axis=1)] = -np.inf
-    top = lp.max(axis=1)
-    top[np.isneginf(top)] = 0.0
-    with np.errstate(divide="ignore"):
-        return np.log(np.exp(lp - top[:, None]).sum(axis=1)) + top
 
 
 # --- Gaussian process -----------------------------------------------------------------------
