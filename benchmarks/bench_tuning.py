@@ -162,16 +162,25 @@ class _Constrained(Problem):
         return f, G
 
 
+#: The keywords the comparison gave TPE and the GP before their own time was cut.
+BEFORE_PARAMS: dict[str, dict[str, Any]] = {
+    "tpe": {"constant_liar": False},
+    "gp": {"n_candidates": 500, "max_points": 100, "hyper_growth": 1.5, "hyper_points": 50},
+}
+
+
 def _before(algorithm: str) -> Any:
-    """The optimiser as it ran before its own time was cut, for the same-run comparison: TPE through
-    ``study.ask`` / ``study.tell`` per trial with Optuna's ``log Phi`` and a fit per ask, the GP
-    refitted by scikit-learn at every liar step and predicting through ``GaussianProcessRegressor``."""
+    """The optimiser as it ran before its own time was cut, for the same-run comparison, at the
+    comparison's population and :data:`BEFORE_PARAMS`: TPE through ``study.ask`` / ``study.tell`` per
+    trial with Optuna's ``log Phi`` and a fit per ask, the GP's hyperparameters estimated by
+    scikit-learn's ``GaussianProcessRegressor``, which is refitted at every liar step, predicting
+    fresh EI candidates at each."""
     import optuna
 
-    from armtune.experiments.tuners import DEPLOYABLE_PARAMS
+    from armtune.optim import get_algorithm
     from armtune.optim.bayes import TPE, GaussianProcessBO, expected_improvement
 
-    params = dict(DEPLOYABLE_PARAMS.get(algorithm, {}))
+    params = {"pop_size": get_algorithm(algorithm).params()["pop_size"], **BEFORE_PARAMS[algorithm]}
 
     class PerTrialTPE(TPE):
         _fast_truncnorm = False
@@ -186,6 +195,23 @@ def _before(algorithm: str) -> Any:
             )
 
     class RefitGP(GaussianProcessBO):
+        def _fit(self, U: np.ndarray, y: np.ndarray, kernel: Any = None, optimize: bool = True) -> Any:
+            import warnings
+
+            from sklearn.gaussian_process import GaussianProcessRegressor
+
+            gp = GaussianProcessRegressor(
+                kernel if kernel is not None else self._kernel(),
+                optimizer="fmin_l_bfgs_b" if optimize else None,
+                n_restarts_optimizer=0,
+                normalize_y=False,
+                random_state=0,
+            )
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                gp.fit(U, y)
+            return gp
+
         def _batch(self) -> np.ndarray:
             y = normal_scores(self._cv, self._fk)
             U = self._U
@@ -223,7 +249,7 @@ def _before(algorithm: str) -> Any:
     from armtune.optim.bayes import normal_scores
 
     cls = {"tpe": PerTrialTPE, "gp": RefitGP}[algorithm]
-    return cls(30, **params)
+    return cls(**params)
 
 
 def optimiser_time(

@@ -112,22 +112,22 @@ def test_gp_reestimates_its_hyperparameters_on_the_growth_schedule_and_subset(mo
     from armtune.optim.bayes import GaussianProcessBO
 
     fits: list[tuple[int, bool]] = []
-    real, real_model = GaussianProcessBO._fit, GaussianProcessBO._model
+    real, real_model = GaussianProcessBO._estimate, GaussianProcessBO._model
 
-    def spy(self, U, y, kernel=None, optimize=True):
-        fits.append((U.shape[0], optimize))
-        return real(self, U, y, kernel, optimize)
+    def spy(self, U, y):
+        fits.append((U.shape[0], True))
+        return real(self, U, y)
 
     def spy_model(self, U, y):
         fits.append((U.shape[0], False))
         return real_model(self, U, y)
 
-    monkeypatch.setattr(GaussianProcessBO, "_fit", spy)
+    monkeypatch.setattr(GaussianProcessBO, "_estimate", spy)
     monkeypatch.setattr(GaussianProcessBO, "_model", spy_model)
     kw = {"pop_size": 5, "n_candidates": 200}
     minimize(_smooth(), "gp", rng=np.random.default_rng(0), max_evals=60, **kw)
     every = [n for n, opt in fits if opt]
-    assert every == list(range(5, 60, 5))  # today's behaviour: an estimate each iteration
+    assert every == list(range(5, 60, 5))  # the default: an estimate each iteration
     fits.clear()
     res = minimize(
         _smooth(), "gp", rng=np.random.default_rng(0), max_evals=60, hyper_growth=1.5, hyper_points=12, **kw
@@ -135,16 +135,13 @@ def test_gp_reestimates_its_hyperparameters_on_the_growth_schedule_and_subset(mo
     estimated = [n for n, opt in fits if opt]
     models = [n for n, opt in fits if not opt]
     # designs 5, 10, ..., 55: re-estimated at 5, then at the first n >= 1.5 x the last (on <= 12 of them)
-    schedule, at, last = [], [], 0
+    schedule, last = [], 0
     for n in range(5, 60, 5):
         if not schedule or n >= 1.5 * last:
             schedule.append(min(n, 12))
-            at.append(n)
             last = n
     assert estimated == schedule
-    # the model is fitted to all designs where the estimate took a subset; between estimates at the last
-    assert set(n for n in at if n > 12) <= set(models) and res.f < 0.5
-    assert models == sorted(set(range(5, 60, 5)) - {n for n in at if n <= 12})
+    assert models == list(range(5, 60, 5)) and res.f < 0.5  # the model on all designs, every batch
     with pytest.raises(OptimizationError, match="GP hyper_growth must be a number >= 1"):
         minimize(_smooth(), "gp", rng=np.random.default_rng(0), max_evals=20, hyper_growth=0.5)
 
@@ -320,24 +317,94 @@ def test_tpe_densities_are_optunas():
         )
 
 
-def test_gp_posterior_and_its_liar_rows_are_scikit_learns():
+def _gp_data(d: int, n: int, seed: int):
+    from armtune.optim.bayes import GaussianProcessBO
+
+    rng = np.random.default_rng(seed)
+    U = rng.random((n, d))
+    y = normal_scores(np.zeros(n), np.sin(4.0 * U).sum(axis=1))
+    alg = GaussianProcessBO()
+    alg._problem = FunctionProblem(lambda X: X.sum(axis=1), [0.0] * d, [1.0] * d, vectorized=True)
+    return rng, U, y, alg._kernel()
+
+
+def test_gp_likelihood_and_its_gradient_are_scikit_learns():
     from sklearn.gaussian_process import GaussianProcessRegressor
 
-    from armtune.optim.bayes import GaussianProcessBO, _Posterior
+    from armtune.optim._gp import NegativeLogLikelihood
 
-    rng = np.random.default_rng(8)
-    U, C = rng.random((40, 3)), rng.random((200, 3))
-    y = normal_scores(np.zeros(40), np.sin(4.0 * U).sum(axis=1))
-    alg = GaussianProcessBO()
-    alg._problem = FunctionProblem(lambda X: X.sum(axis=1), [0.0] * 3, [1.0] * 3, vectorized=True)
-    gp = alg._fit(U, y)
-    post = _Posterior(gp.kernel_, U, gp.L_, y)
-    for _ in range(3):  # each liar row: sklearn refitted at the same hyperparameters
-        mu, sd = post.predict(C)
-        ref = GaussianProcessRegressor(gp.kernel_, optimizer=None).fit(post.U, y)
+    for d, n in ((1, 6), (3, 30), (12, 50)):
+        rng, U, y, kernel = _gp_data(d, n, d)
+        gp = GaussianProcessRegressor(kernel, optimizer=None).fit(U, y)
+        f = NegativeLogLikelihood(U, y)
+        lo, hi = kernel.bounds.T
+        for _ in range(5):
+            theta = lo + (hi - lo) * rng.random(lo.size)
+            theta[-1] = min(theta[-1], np.log(1e-3))  # noise small enough to leave structure
+            lml, grad = gp.log_marginal_likelihood(theta, eval_gradient=True)
+            own, own_grad = f(theta)
+            np.testing.assert_allclose(-own, lml, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(-own_grad, grad, rtol=1e-7, atol=1e-7 * np.abs(grad).max())
+
+
+def test_gp_estimate_is_scikit_learns_fit():
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    from armtune.optim._gp import NegativeLogLikelihood, estimate
+
+    for d, n in ((2, 20), (6, 40)):
+        _, U, y, kernel = _gp_data(d, n, 10 + d)
+        ref = GaussianProcessRegressor(kernel, n_restarts_optimizer=0, random_state=0).fit(U, y)
+        own = estimate(kernel, U, y)
+        f = NegativeLogLikelihood(U, y)
+        # the same maximum: L-BFGS-B from the same start on the same function (rounding apart)
+        assert -f(own.theta)[0] == pytest.approx(ref.log_marginal_likelihood_value_, abs=1e-6)
+        np.testing.assert_allclose(own.theta, ref.kernel_.theta, rtol=0, atol=1e-3)
+
+
+def test_gp_posterior_and_its_liar_pool_are_scikit_learns():
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    from armtune.optim._gp import LiarPool, Posterior, estimate
+
+    rng, U, y, kernel = _gp_data(3, 40, 8)
+    C = rng.random((200, 3))
+    kernel = estimate(kernel, U, y)
+    post = Posterior(kernel, U, y)
+    ref = GaussianProcessRegressor(kernel, optimizer=None).fit(U, y)
+    mu, sd = post.predict(C)
+    mu_ref, sd_ref = ref.predict(C, return_std=True)
+    np.testing.assert_allclose(mu, mu_ref, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(sd, sd_ref, rtol=1e-7, atol=1e-7)
+    pool = LiarPool(post, C, 5)
+    best, Ux, yx = float(y.min()), U, y
+    for _ in range(5):  # each liar point: sklearn refitted on the extended data at the same kernel
+        ref = GaussianProcessRegressor(kernel, optimizer=None).fit(Ux, yx)
         mu_ref, sd_ref = ref.predict(C, return_std=True)
-        np.testing.assert_allclose(mu, mu_ref, rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(sd, sd_ref, rtol=1e-7, atol=1e-7)
-        x = C[int(np.argmax(expected_improvement(mu, sd, float(y.min()))))]
-        y = np.append(y, y.min())
-        post = post.extended(x, y)
+        np.testing.assert_allclose(pool.mu, mu_ref, rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(pool.sd(), sd_ref, rtol=1e-6, atol=1e-6)
+        i = int(np.argmax(expected_improvement(pool.mu, pool.sd(), best)))
+        pool.add(i, best)
+        Ux, yx = np.vstack((Ux, C[i])), np.append(yx, best)
+
+
+def test_gp_liar_pool_refactorises_where_the_row_update_breaks_down():
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    from armtune.optim._gp import LiarPool, Posterior, estimate
+
+    rng, U, y, kernel = _gp_data(2, 15, 4)
+    kernel = estimate(kernel, U, y)
+    C = rng.random((50, 2))
+    pool = LiarPool(Posterior(kernel, U, y), C, 2)
+    pool.var[7] = -1.0  # as if rounding had made the pivot non-positive
+    pool.add(7, 0.3)
+    ref = GaussianProcessRegressor(kernel, optimizer=None).fit(np.vstack((U, C[7])), np.append(y, 0.3))
+    mu_ref, sd_ref = ref.predict(C, return_std=True)
+    np.testing.assert_allclose(pool.mu, mu_ref, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(pool.sd(), sd_ref, rtol=1e-6, atol=1e-6)
+    pool.add(3, 0.3)  # and the row update goes on from the fresh factor
+    ref = GaussianProcessRegressor(kernel, optimizer=None).fit(
+        np.vstack((U, C[[7, 3]])), np.append(y, [0.3, 0.3])
+    )
+    np.testing.assert_allclose(pool.mu, ref.predict(C), rtol=1e-8, atol=1e-8)

@@ -21,19 +21,22 @@ designs per iteration (a campaign's simulations stay batched in one kernel call)
   is ``fk`` and the single constraint ``cv``, so the penalty handlings (``cv = 0``) reach TPE as plain
   penalised values.
 * :class:`GaussianProcessBO` (``"gp"``) is Bayesian optimisation with scikit-learn's
-  ``GaussianProcessRegressor`` (Matern 5/2 kernel with one length scale per coordinate, a constant
-  amplitude and a small white-noise term, hyperparameters by maximum marginal likelihood, started from
-  the previous iteration's, no random restarts) and expected improvement (EI). The designs live in the
-  unit cube; the model is fitted to the normal scores of the keys' ranks (a Gaussian copula:
-  ``Phi^-1((r + 1/2) / n)`` of each design's rank ``r`` in the keys' order), which orders infeasible
-  designs after feasible ones and makes the model indifferent to the objective's scale. EI is maximised over
-  candidates drawn from the run's generator (uniform in the cube, and Gaussian steps about the best
-  designs so far, which gives the local refinement), every candidate scored in one vectorised
-  ``predict``. A batch of ``k`` is chosen by the constant liar "min" (Ginsbourger et al.): after each
-  pick the model is refitted with that point at the best score seen, at the fitted hyperparameters (the
-  Cholesky factor grown by one row, the posterior computed as scikit-learn's, :class:`_Posterior`), and
-  EI is maximised again. With more than ``max_points`` designs the model is fitted to the
-  ``max_points`` best ones (a GP's cost grows as ``n^3``).
+  ``GaussianProcessRegressor`` model (Matern 5/2 kernel with one length scale per coordinate, a
+  constant amplitude and a small white-noise term, hyperparameters by maximum marginal likelihood,
+  started from the previous estimate, no random restarts) and expected improvement (EI). The kernel is
+  a scikit-learn kernel object; what the regressor computes from it (the marginal likelihood, its
+  gradient and L-BFGS-B maximisation, the posterior) is computed on arrays by :mod:`armtune.optim._gp`,
+  without the regressor's input validation and kernel objects on the hot calls (equal to
+  scikit-learn's to rounding, tested). The designs live in the unit cube; the model is fitted to the
+  normal scores of the keys' ranks (a Gaussian copula: ``Phi^-1((r + 1/2) / n)`` of each design's rank
+  ``r`` in the keys' order), which orders infeasible designs after feasible ones and makes the model
+  indifferent to the objective's scale. EI is maximised over a batch's candidates drawn from the run's
+  generator (uniform in the cube, and Gaussian steps about the best designs so far, which gives the
+  local refinement). A batch of ``k`` is chosen by the constant liar "min" (Ginsbourger et al.): after
+  each pick the model takes that point at the best score seen, at the fitted hyperparameters (the
+  candidates' posterior updated by one row of the Cholesky factor, :class:`armtune.optim._gp.LiarPool`),
+  and EI is maximised again over the same candidates. With more than ``max_points`` designs the model
+  is fitted to the ``max_points`` best ones (a GP's cost grows as ``n^3``).
 
 Why not the packages named in the literature. Optuna's ``GPSampler`` needs PyTorch, several hundred
 MB for one baseline. The ``bayesian-optimization`` package (scikit-learn based) draws from its own
@@ -61,10 +64,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import cho_solve, cholesky, solve_triangular
 from scipy.special import ndtr, ndtri
 
 from armtune.errors import OptimizationError
+from armtune.optim._gp import LiarPool, Posterior, estimate
 from armtune.optim._parzen import batch_sampler_class, scipy_truncnorm
 from armtune.optim.base import Algorithm
 from armtune.optim.init import random_population
@@ -296,86 +299,6 @@ def expected_improvement(mu: FloatArray, sd: FloatArray, best: float) -> FloatAr
     return (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
 
 
-class _Posterior:
-    """The GP's posterior at fixed hyperparameters, as scikit-learn's ``GaussianProcessRegressor``
-    computes it (``normalize_y=False``, ``alpha = 1e-10`` on the diagonal), for the kernel
-    ``amplitude * Matern(length_scale, nu=5/2) + White(noise)``, without sklearn's input validation
-    and kernel objects on the hot calls.
-
-    Parameters
-    ----------
-    kernel : sklearn kernel
-        The fitted kernel (``gp.kernel_``) of :meth:`GaussianProcessBO._kernel`'s form.
-    U : ndarray, shape (n, d)
-        Designs in the unit cube.
-    L : ndarray, shape (n, n)
-        Lower Cholesky factor of ``kernel(U) + alpha I``.
-    y : ndarray, shape (n,)
-        Scores.
-    """
-
-    alpha: ClassVar[float] = 1e-10
-
-    def __init__(self, kernel: Any, U: FloatArray, L: FloatArray, y: FloatArray) -> None:
-        self.kernel, self.U, self.L = kernel, U, L
-        self.amplitude = float(kernel.k1.k1.constant_value)
-        self.scale = np.broadcast_to(np.asarray(kernel.k1.k2.length_scale, dtype=float), (U.shape[1],))
-        self.noise = float(kernel.k2.noise_level)
-        self._Us = U / self.scale
-        self._sq = np.einsum("ij,ij->i", self._Us, self._Us)
-        self.weights = cho_solve((L, True), y, check_finite=False)
-
-    def cross(self, C: FloatArray) -> FloatArray:
-        """``kernel(C, U)``, shape (m, n): the Matern 5/2 term (the white noise is zero off the data).
-
-        In place, and with ``r`` capped at 700 (a covariance below ``1e-298`` of the amplitude), so that
-        no product runs on subnormal numbers.
-        """
-        Cs = C / self.scale
-        r = Cs @ self._Us.T
-        r *= -2.0
-        r += np.einsum("ij,ij->i", Cs, Cs)[:, None]
-        r += self._sq[None, :]
-        np.maximum(r, 0.0, out=r)
-        r *= 5.0
-        np.sqrt(r, out=r)
-        np.minimum(r, 700.0, out=r)
-        k = r * (1.0 / 3.0)
-        k += 1.0
-        k *= r
-        k += 1.0
-        k *= np.exp(-r)
-        k *= self.amplitude
-        return k
-
-    def predict(self, C: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Posterior mean and standard deviation at ``C`` (shape (m, d)), each of shape (m,)."""
-        Kc = self.cross(C)
-        V = solve_triangular(self.L, Kc.T, lower=True, check_finite=False)
-        var = (self.amplitude + self.noise) - np.einsum("ij,ij->j", V, V)
-        return Kc @ self.weights, np.sqrt(np.maximum(var, 0.0))
-
-    def extended(self, x: FloatArray, y: FloatArray) -> _Posterior:
-        """The posterior with design ``x`` (shape (d,)) appended, scores ``y`` (shape (n + 1,)): the
-        Cholesky factor grown by one row (``O(n^2)``; a full factorisation where that row is not
-        positive definite)."""
-        X = x[None, :]
-        U = np.vstack((self.U, X))
-        row = solve_triangular(self.L, self.cross(X)[0], lower=True, check_finite=False)
-        pivot = self.amplitude + self.noise + self.alpha - float(row @ row)
-        n = U.shape[0]
-        if pivot > 0.0:
-            L = np.zeros((n, n))
-            L[:-1, :-1] = self.L
-            L[-1, :-1] = row
-            L[-1, -1] = np.sqrt(pivot)
-        else:
-            K = self.kernel(U)
-            K[np.diag_indices_from(K)] += self.alpha
-            L = cholesky(K, lower=True, check_finite=False)
-        return _Posterior(self.kernel, U, L, y)
-
-
 class GaussianProcessBO(Algorithm):
     """Bayesian optimisation: a scikit-learn GP and expected improvement, constant-liar batches (``"gp"``).
 
@@ -386,7 +309,8 @@ class GaussianProcessBO(Algorithm):
     n_init : int, optional
         Uniform random designs before the first model; default ``max(5, 2 d + 1)``.
     n_candidates : int
-        EI candidates per pick (half uniform, half Gaussian steps about the best designs).
+        EI candidates per batch (half uniform, half Gaussian steps about the best designs), shared by
+        the batch's liar steps.
     local_sd : float
         Standard deviation of the local steps, in units of the box width.
     max_points : int
@@ -402,11 +326,13 @@ class GaussianProcessBO(Algorithm):
     Notes
     -----
     Evaluations: ``n_init`` at initialisation (default ``max(5, 2 d + 1)``), then ``pop_size`` per
-    iteration. Draws per pick, from the run's generator: ``random((n_candidates // 2, d))`` uniform
+    iteration. Draws per batch, from the run's generator: ``random((n_candidates // 2, d))`` uniform
     candidates, ``integers(0, min(5, n), n_candidates - n_candidates // 2)`` choices among the five
-    best designs and ``standard_normal`` steps of the same shape. A coordinate with ``lb = ub`` stays
-    there. The linear algebra runs with one BLAS thread (threadpoolctl): on a shared 2-core machine
-    OpenBLAS's threads made each small Cholesky solve some 50 times slower.
+    best designs and ``standard_normal`` steps of the same shape. Each of the batch's designs is the
+    candidate of largest EI under the model with the batch's earlier designs added at the best score
+    (:class:`armtune.optim._gp.LiarPool`). A coordinate with ``lb = ub`` stays there. The linear
+    algebra runs with one BLAS thread (threadpoolctl): on a shared 2-core machine OpenBLAS's threads
+    made each small Cholesky solve some 50 times slower.
     """
 
     name: ClassVar[str] = "gp"
@@ -469,30 +395,19 @@ class GaussianProcessBO(Algorithm):
             1e-6, (1e-10, 1e-1)
         )
 
-    def _fit(self, U: FloatArray, y: FloatArray, kernel: Any = None, optimize: bool = True) -> Any:
-        from sklearn.gaussian_process import GaussianProcessRegressor
+    def _estimate(self, U: FloatArray, y: FloatArray) -> Any:
+        """The kernel at maximum marginal likelihood on ``U`` (n, d) and ``y`` (n,), started from the
+        last estimate (:func:`armtune.optim._gp.estimate`)."""
+        start = self._last_kernel if self._last_kernel is not None else self._kernel()
+        return estimate(start, U, y)
 
-        gp = GaussianProcessRegressor(
-            kernel if kernel is not None else self._kernel(),
-            optimizer="fmin_l_bfgs_b" if optimize else None,
-            n_restarts_optimizer=0,
-            normalize_y=False,
-            random_state=0,
-        )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            gp.fit(U, y)
-        return gp
-
-    def _model(self, U: FloatArray, y: FloatArray) -> _Posterior:
+    def _model(self, U: FloatArray, y: FloatArray) -> Posterior:
         """The posterior on ``U`` (n, d) and ``y`` (n,) at the last estimated hyperparameters."""
-        K = self._last_kernel(U)
-        K[np.diag_indices_from(K)] += _Posterior.alpha
-        return _Posterior(self._last_kernel, U, cholesky(K, lower=True, check_finite=False), y)
+        return Posterior(self._last_kernel, U, y)
 
-    def _pick(self, post: _Posterior, y: FloatArray) -> FloatArray:
+    def _candidates(self, U: FloatArray, y: FloatArray) -> FloatArray:
+        """The batch's EI candidates in the unit cube, shape (n_candidates, d)."""
         rng = self._rng
-        U = post.U
         d = U.shape[1]
         n_u = self.n_candidates // 2
         n_l = self.n_candidates - n_u
@@ -501,8 +416,7 @@ class GaussianProcessBO(Algorithm):
         local = centre + self.local_sd * rng.standard_normal((n_l, d))
         C = np.concatenate((rng.random((n_u, d)), np.clip(local, 0.0, 1.0)))
         C[:, self._span == 0] = 0.0
-        mu, sd = post.predict(C)
-        return C[int(np.argmax(expected_improvement(mu, sd, float(y.min()))))]
+        return C
 
     def ask(self) -> FloatArray:
         problem = self._problem
@@ -517,7 +431,6 @@ class GaussianProcessBO(Algorithm):
 
     def _batch(self) -> FloatArray:
         """The next ``pop_size`` designs in the unit cube, by EI and constant liar."""
-        problem = self._problem
         y = normal_scores(self._cv, self._fk)
         U = self._U
         if U.shape[0] > self.max_points:
@@ -526,18 +439,17 @@ class GaussianProcessBO(Algorithm):
         n = U.shape[0]
         if self._last_kernel is None or n >= self.hyper_growth * self._hyper_n:
             h = self.hyper_points
-            sub = None if h is None or n <= h else np.argsort(y, kind="stable")[:h]
-            gp = self._fit(U if sub is None else U[sub], y if sub is None else y[sub], self._last_kernel)
-            self._last_kernel, self._hyper_n = gp.kernel_, n
-            post = _Posterior(gp.kernel_, U, gp.L_, y) if sub is None else self._model(U, y)
-        else:
-            post = self._model(U, y)
-        picks = np.empty((self.pop_size, problem.dim))
+            sub = slice(None) if h is None or n <= h else np.argsort(y, kind="stable")[:h]
+            self._last_kernel, self._hyper_n = self._estimate(U[sub], y[sub]), n
+        C = self._candidates(U, y)
+        pool = LiarPool(self._model(U, y), C, self.pop_size - 1)
+        best = float(y.min())
+        picks = np.empty((self.pop_size, U.shape[1]))
         for k in range(self.pop_size):
-            if k:
-                y = np.append(y, y.min())
-                post = post.extended(picks[k - 1], y)
-            picks[k] = self._pick(post, y)
+            i = int(np.argmax(expected_improvement(pool.mu, pool.sd(), best)))
+            picks[k] = C[i]
+            if k + 1 < self.pop_size:
+                pool.add(i, best)
         return picks
 
     def seed_batch(self, X: FloatArray) -> FloatArray:
