@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 from numpy.linalg import LinAlgError
 from numpy.typing import NDArray
 from scipy.linalg.lapack import dpotrf, dpotri, dpotrs, dtrtrs
@@ -28,25 +29,35 @@ def kernel_values(kernel: Any) -> tuple[float, FloatArray, float]:
     return amplitude, scale, float(kernel.k2.noise_level)
 
 
+@njit(cache=True)
+def _matern52_flat(r2: FloatArray, amplitude: float) -> None:  # pragma: no cover - compiled
+    for i in range(r2.size):
+        r = 5.0 * max(r2[i], 0.0)
+        r = min(np.sqrt(r), 700.0)
+        r2[i] = (((r * (1.0 / 3.0) + 1.0) * r + 1.0) * np.exp(-r)) * amplitude
+
+
+@njit(cache=True)
+def _matern52_cross(
+    G: FloatArray, cn: FloatArray, un: FloatArray, amplitude: float
+) -> None:  # pragma: no cover
+    m, n = G.shape
+    for i in range(m):
+        for j in range(n):
+            r = 5.0 * max(-2.0 * G[i, j] + cn[i] + un[j], 0.0)
+            r = min(np.sqrt(r), 700.0)
+            G[i, j] = (((r * (1.0 / 3.0) + 1.0) * r + 1.0) * np.exp(-r)) * amplitude
+
+
 def matern52(r2: FloatArray, amplitude: float) -> FloatArray:
-    """``amplitude * (1 + r + r^2 / 3) exp(-r)`` with ``r = sqrt(5 r2)``, in place in ``r2``.
+    """``amplitude * (1 + r + r^2 / 3) exp(-r)`` with ``r = sqrt(5 r2)``, in place in ``r2``
+    (C-contiguous), one compiled pass.
 
     ``r`` is capped at 700 (a covariance below ``1e-298`` of the amplitude), so that no product runs
     on subnormal numbers.
     """
-    r = r2
-    np.maximum(r, 0.0, out=r)
-    r *= 5.0
-    np.sqrt(r, out=r)
-    np.minimum(r, 700.0, out=r)
-    e = np.exp(-r)
-    k = r * (1.0 / 3.0)
-    k += 1.0
-    k *= r
-    k += 1.0
-    k *= e
-    k *= amplitude
-    return k
+    _matern52_flat(r2.reshape(-1), float(amplitude))
+    return r2
 
 
 class NegativeLogLikelihood:
@@ -78,26 +89,56 @@ class NegativeLogLikelihood:
         amplitude, noise = np.exp(theta[0]), np.exp(theta[-1])
         inv2 = np.exp(-2.0 * theta[1:-1])
         r2 = (self.sq @ inv2).reshape(n, n)
-        r = np.sqrt(5.0 * r2)
-        e = np.exp(-r)
-        Km = amplitude * (1.0 + r + r * r / 3.0) * e
-        K = Km.copy()
-        K[np.diag_indices(n)] += noise + ALPHA
-        L, info = dpotrf(K, lower=1, clean=1, overwrite_a=1)
+        K, Gm = _likelihood_kernel(r2, amplitude, noise + ALPHA)
+        L, info = dpotrf(K, lower=1, clean=1, overwrite_a=0)
         if info != 0:
             return np.inf, np.zeros_like(theta)
         a = dpotrs(L, self.y, lower=1)[0]
         lml = -0.5 * float(self.y @ a) - float(np.log(np.diag(L)).sum()) - 0.5 * n * np.log(2.0 * np.pi)
         Kinv = dpotri(L, lower=1)[0]
-        W = np.outer(a, a)
-        W -= np.tril(Kinv)
-        W -= np.tril(Kinv, -1).T
+        g_amp, tr = _likelihood_weights(Kinv, a, K, Gm, noise + ALPHA)
         grad = np.empty_like(theta)
-        grad[0] = 0.5 * float(np.sum(W * Km))
-        G = W * ((5.0 / 3.0) * amplitude * (1.0 + r) * e)
-        grad[1:-1] = 0.5 * (G.reshape(-1) @ self.sq) * inv2
-        grad[-1] = 0.5 * noise * float(np.trace(W))
+        grad[0] = 0.5 * g_amp
+        grad[1:-1] = 0.5 * (Gm.reshape(-1) @ self.sq) * inv2
+        grad[-1] = 0.5 * noise * tr
         return -lml, -grad
+
+
+@njit(cache=True)
+def _likelihood_kernel(r2: FloatArray, amplitude: float, jitter: float) -> tuple[FloatArray, FloatArray]:
+    """``K = amplitude M(r2) + jitter I`` and ``dK/d log l`` without its squared differences,
+    ``(5/3) amplitude (1 + r) exp(-r)``, each (n, n)."""
+    n = r2.shape[0]
+    K = np.empty((n, n))
+    G = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            r = np.sqrt(5.0 * max(r2[i, j], 0.0))
+            e = np.exp(-r)
+            K[i, j] = amplitude * (1.0 + r + r * r / 3.0) * e
+            G[i, j] = (5.0 / 3.0) * amplitude * (1.0 + r) * e
+        K[i, i] += jitter
+    return K, G
+
+
+@njit(cache=True)
+def _likelihood_weights(
+    Kinv: FloatArray, a: FloatArray, K: FloatArray, G: FloatArray, jitter: float
+) -> tuple[float, float]:
+    """With ``W = a a' - K^-1`` (``Kinv``'s lower triangle holding ``K^-1``): ``sum(W * (K - jitter I))``
+    and ``tr W``, and ``G`` replaced by ``W * G`` in place."""
+    n = a.shape[0]
+    g = 0.0
+    tr = 0.0
+    for i in range(n):
+        for j in range(n):
+            w = a[i] * a[j] - (Kinv[i, j] if j <= i else Kinv[j, i])
+            km = K[i, j] - jitter if i == j else K[i, j]
+            g += w * km
+            G[i, j] *= w
+            if i == j:
+                tr += w
+    return g, tr
 
 
 def estimate(kernel: Any, U: FloatArray, y: FloatArray) -> Any:
@@ -160,11 +201,9 @@ class Posterior:
     def cross(self, C: FloatArray) -> FloatArray:
         """``kernel(C, U)``, shape (m, n): the Matern 5/2 term (the white noise is zero off the data)."""
         Cs = C / self.scale
-        r2 = Cs @ self._Us.T
-        r2 *= -2.0
-        r2 += np.einsum("ij,ij->i", Cs, Cs)[:, None]
-        r2 += self._sq[None, :]
-        return matern52(r2, self.amplitude)
+        K = Cs @ self._Us.T
+        _matern52_cross(K, np.einsum("ij,ij->i", Cs, Cs), self._sq, self.amplitude)
+        return K
 
     def at(self, C: FloatArray, x: FloatArray) -> FloatArray:
         """``kernel(C, x)`` for one point ``x`` (shape (d,)), shape (m,)."""
