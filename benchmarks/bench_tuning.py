@@ -34,9 +34,10 @@ the optimiser, not the objective), per evaluation, over the time of one simulati
 budget's problem (tuners-v2's 2 s circle on the realistic loop, a batch of 30 fuzzy-PD candidates on
 one thread) measured in the same run. Both are CPU times of the process (``time.process_time``), which
 other jobs on a shared machine do not inflate. TPE and the GP also run as they did before their own time
-was cut (Optuna's ask and tell per trial with a Parzen fit per ask; scikit-learn refitted at each liar
-step), in the same run, and both versions' median best values over five seeds on the 12-D stand-in are
-printed, so that the speed-up is shown not to cost quality.
+was cut (Optuna's ask and tell per trial with a Parzen fit per ask; scikit-learn's regressor estimating
+the hyperparameters and refitted at each liar step, fresh EI candidates at each), at the same population
+and the settings of :data:`BEFORE_PARAMS`, in the same run, and both versions' median best values over
+five seeds on the 12-D stand-in are printed, so that the speed-up is shown not to cost quality.
 
 Run: ``python benchmarks/bench_tuning.py [--overhead]``. The last lines are
 ``paper_budget_tuning_s = <seconds>`` (target: under 20), ``tuning_3000_s = <seconds>`` (target:

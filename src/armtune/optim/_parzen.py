@@ -98,9 +98,14 @@ def mixture_log_pdf(
     ndarray, shape (n,)
     """
     from optuna.samplers._tpe import _truncnorm
+    from scipy.special import ndtr
 
     prec = 1.0 / (sigma * sigma)
-    log_mass = _truncnorm._log_gauss_mass((lo - mu) / sigma, (hi - mu) / sigma)
+    a, b = (lo - mu) / sigma, (hi - mu) / sigma
+    if np.all((a <= 0.0) & (b > 0.0)):  # every component's centre in the box: Optuna's central case
+        log_mass = np.log1p(-ndtr(a) - ndtr(-b))
+    else:
+        log_mass = _truncnorm._log_gauss_mass(a, b)
     const = np.log(weights) - np.sum(np.log(sigma) + 0.5 * np.log(2.0 * np.pi) + log_mass, axis=1)
     quad = (X * X) @ prec.T - 2.0 * X @ (mu * prec).T + np.sum(mu * mu * prec, axis=1)
     lp = const - 0.5 * np.maximum(quad, 0.0)
