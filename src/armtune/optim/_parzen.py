@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError
@@ -107,13 +108,35 @@ def mixture_log_pdf(
     else:
         log_mass = _truncnorm._log_gauss_mass(a, b)
     const = np.log(weights) - np.sum(np.log(sigma) + 0.5 * np.log(2.0 * np.pi) + log_mass, axis=1)
-    quad = (X * X) @ prec.T - 2.0 * X @ (mu * prec).T + np.sum(mu * mu * prec, axis=1)
-    lp = const - 0.5 * np.maximum(quad, 0.0)
-    lp[np.any((X < lo) | (X > hi), axis=1)] = -np.inf
-    top = lp.max(axis=1)
-    top[np.isneginf(top)] = 0.0
-    with np.errstate(divide="ignore"):
-        return np.log(np.exp(lp - top[:, None]).sum(axis=1)) + top
+    quad = (X * X) @ prec.T
+    quad -= 2.0 * X @ (mu * prec).T
+    quad += np.sum(mu * mu * prec, axis=1)
+    out = _log_sum_exp_rows(quad, const)
+    out[np.any((X < lo) | (X > hi), axis=1)] = -np.inf
+    return out
+
+
+@njit(cache=True)
+def _log_sum_exp_rows(quad: FloatArray, const: FloatArray) -> FloatArray:
+    """``log sum_c exp(const_c - max(quad_ic, 0) / 2)`` for each row ``i`` of ``quad`` (n, C), in one
+    compiled pass per row (the largest term factored out)."""
+    n, C = quad.shape
+    out = np.empty(n)
+    for i in range(n):
+        top = -np.inf
+        for c in range(C):
+            v = const[c] - 0.5 * max(quad[i, c], 0.0)
+            quad[i, c] = v
+            if v > top:
+                top = v
+        if top == -np.inf:
+            out[i] = -np.inf
+            continue
+        acc = 0.0
+        for c in range(C):
+            acc += np.exp(quad[i, c] - top)
+        out[i] = np.log(acc) + top
+    return out
 
 
 def estimator_arrays(mpe: Any) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
