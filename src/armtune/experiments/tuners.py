@@ -93,7 +93,7 @@ PINNED: Mapping[str, Mapping[str, Any]] = {"cmaes": {"step_size": "cmaes"}}
 #: time the designs have grown by half.
 DEPLOYABLE_PARAMS: Mapping[str, Mapping[str, Any]] = {
     "tpe": {"constant_liar": False},
-    "gp": {"n_candidates": 500, "max_points": 100, "hyper_growth": 1.5, "hyper_points": 50},
+    "gp": {"n_candidates": 300, "max_points": 100, "hyper_growth": 1.5, "hyper_points": 50},
 }
 #: The sections of the file that define the tuning problem (a task rebuilds it from them).
 PROBLEM_SECTIONS = ("robot", "plant", "motion", "disturbance", "simulation", "controller", "fuzzy")
