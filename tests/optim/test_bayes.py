@@ -408,3 +408,29 @@ def test_gp_liar_pool_refactorises_where_the_row_update_breaks_down():
         np.vstack((U, C[[7, 3]])), np.append(y, [0.3, 0.3])
     )
     np.testing.assert_allclose(pool.mu, ref.predict(C), rtol=1e-8, atol=1e-8)
+
+
+def test_mixture_sample_is_optunas_draw_for_draw():
+    from optuna.samplers._tpe.probability_distributions import (
+        _BatchedTruncNormDistributions,
+        _MixtureOfProductDistribution,
+    )
+
+    from armtune.optim._parzen import sample_mixture, scipy_truncnorm
+
+    rng = np.random.default_rng(6)
+    lo, hi = np.array([0.0, -2.0, 1.0]), np.array([1.0, 2.0, 5.0])
+    for on_bound in (False, True):
+        mu = lo + (hi - lo) * rng.random((9, 3))
+        if on_bound:
+            mu[4, 1] = lo[1]  # a centre on the box: Optuna's ppf itself
+        sigma = (hi - lo) * (0.02 + 0.3 * rng.random((9, 3)))
+        w = rng.random(9)
+        w /= w.sum()
+        mix = _MixtureOfProductDistribution(
+            w, [_BatchedTruncNormDistributions(mu[:, j], sigma[:, j], lo[j], hi[j]) for j in range(3)]
+        )
+        with scipy_truncnorm():
+            own = sample_mixture(np.random.RandomState(3), w, mu, sigma, lo, hi, 400)
+            ref = mix.sample(np.random.RandomState(3), 400)
+        np.testing.assert_array_equal(own, ref)

@@ -139,6 +139,50 @@ def _log_sum_exp_rows(quad: FloatArray, const: FloatArray) -> FloatArray:
     return out
 
 
+def sample_mixture(
+    rng: np.random.RandomState,
+    weights: FloatArray,
+    mu: FloatArray,
+    sigma: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    size: int,
+) -> FloatArray:
+    """``size`` draws from a mixture of products of truncated normals, shape (size, d): Optuna's
+    ``_MixtureOfProductDistribution.sample`` for plain continuous coordinates (the same calls of
+    ``rng``, the same values).
+
+    Where every drawn component's centre lies strictly inside the box (Optuna's left case of ``ppf``
+    with the central mass), the inverse CDF is taken directly,
+    ``ndtri_exp(logaddexp(log Phi(a), log q + log Z))``; otherwise by Optuna's ``ppf``.
+
+    Parameters
+    ----------
+    rng : numpy.random.RandomState
+        The sampler's.
+    weights : ndarray, shape (C,)
+    mu, sigma : ndarray, shape (C, d)
+    lo, hi : ndarray, shape (d,)
+    size : int
+    """
+    from optuna.samplers._tpe import _truncnorm
+    from scipy.special import log_ndtr, ndtr, ndtri_exp
+
+    active = rng.choice(len(weights), p=weights, size=size)
+    m, s = mu[active].T, sigma[active].T
+    a = (lo[:, None] - m) / s
+    b = (hi[:, None] - m) / s
+    q = rng.uniform(low=0, high=1, size=a.shape)
+    if np.all((a < 0.0) & (b > 0.0)):
+        with np.errstate(divide="ignore"):
+            x = ndtri_exp(np.logaddexp(log_ndtr(a), np.log(q) + np.log1p(-ndtr(a) - ndtr(-b))))
+        zero = q == 0
+        x[zero] = a[zero]
+    else:
+        x = _truncnorm.ppf(q, a, b)
+    return (x * s + m).T
+
+
 def estimator_arrays(mpe: Any) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """``(weights, mu, sigma, lo, hi)`` of an Optuna Parzen estimator over plain continuous
     coordinates, the arguments of :func:`mixture_log_pdf`."""
@@ -335,8 +379,11 @@ def batch_sampler_class() -> Any:
             mpe_below = self.estimator(below, search_space, params)
             mpe_above = self.estimator(above, search_space, params)
             m = self._n_ei_candidates
-            S = mpe_below._mixture_distribution.sample(self._rng.rng, self._batch * m)
-            S = np.clip(S, mpe_below.lo, mpe_below.hi)
+            lo, hi = mpe_below.lo, mpe_below.hi
+            S = sample_mixture(
+                self._rng.rng, mpe_below.weights, mpe_below.mu, mpe_below.sigma, lo, hi, self._batch * m
+            )
+            S = np.clip(S, lo, hi)
             acq = mpe_below.log_pdf_array(S) - mpe_above.log_pdf_array(S)
             best = np.argmax(acq.reshape(self._batch, m), axis=1) + m * np.arange(self._batch)
             return S[best]
