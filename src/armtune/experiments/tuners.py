@@ -89,8 +89,8 @@ OWN_POPULATION = ("cmaes", "cmaes-pycma", "tpe", "gp")
 PINNED: Mapping[str, Mapping[str, Any]] = {"cmaes": {"step_size": "cmaes"}}
 #: Algorithm keywords of tuners-v2, so that the model-based tuners' own time stays near a simulation's
 #: (benchmarks/bench_tuning.py --overhead measures it): TPE without the constant liar; the GP fitted to
-#: its 100 best designs, 500 EI candidates per pick, its hyperparameters estimated on the 50 best each
-#: time the designs have grown by half.
+#: its 100 best designs, 300 EI candidates per batch (shared by its liar steps), its hyperparameters
+#: estimated on the 50 best each time the designs have grown by half.
 DEPLOYABLE_PARAMS: Mapping[str, Mapping[str, Any]] = {
     "tpe": {"constant_liar": False},
     "gp": {"n_candidates": 300, "max_points": 100, "hyper_growth": 1.5, "hyper_points": 50},
