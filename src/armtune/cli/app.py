@@ -11,7 +11,8 @@ import errno
 import functools
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 import typer
@@ -82,6 +83,20 @@ def stop_word(exc: BaseException) -> str:
 def stop_status(exc: BaseException) -> int:
     """The exit status of a stopped command: 143 for SIGTERM (128 + 15), 130 for Ctrl-C (128 + 2)."""
     return 128 + (signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
+
+
+@contextmanager
+def saved_on_stop(resume: str) -> Iterator[None]:
+    """Stop a resumable command on Ctrl-C or SIGTERM: one line saying its evaluations are saved and the
+    command ``resume`` that continues it, then the stop's exit status (:func:`stop_status`)."""
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        err_console.print(
+            f"stopped; the evaluations so far are saved. Resume with: {resume} "
+            "--resume (and the same options)"
+        )
+        raise typer.Exit(stop_status(exc)) from None
 
 
 def _terminate(signum: int, frame: Any) -> None:

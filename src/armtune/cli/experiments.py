@@ -65,6 +65,30 @@ def _run_and_report(
         err_console.print(note, highlight=False, soft_wrap=True)
 
 
+def _run_config_and_report(
+    cfg: Any,
+    folder: str,
+    flags: tuple[bool, bool, bool, bool, bool],
+    resume_hint: str,
+    executor: Any = None,
+) -> None:
+    """:func:`~armtune.results.runner.run_config` of ``cfg`` into ``folder`` through :func:`_run_and_report`;
+    ``flags`` are the command's ``(resume, overwrite, report, quiet, as_json)``."""
+    from armtune.results.runner import run_config
+
+    resume, overwrite, report, quiet, as_json = flags
+    _run_and_report(
+        lambda progress: run_config(
+            cfg, folder, resume=resume, overwrite=overwrite, progress=progress, executor=executor
+        ),
+        folder,
+        report,
+        quiet,
+        as_json,
+        resume_hint,
+    )
+
+
 _RESUME = typer.Option(False, "--resume", help="Continue a stopped run in --out (a complete one is kept).")
 _OVERWRITE = typer.Option(False, "--overwrite", help="Delete an earlier run in --out and start afresh.")
 _QUIET = typer.Option(False, "-q", "--quiet", help="No progress bars or tables; print only the paths.")
@@ -161,8 +185,6 @@ def optimize(
     """
     import shlex
 
-    from armtune.results.runner import run_config
-
     cell = {
         "algorithms": [algorithm or _schema_default("benchmark", "algorithms")[0]],
         "problems": [problem or _schema_default("benchmark", "problems")[0]],
@@ -176,14 +198,7 @@ def optimize(
     )
     folder = out or f"results/optimize/{cell['problems'][0]}-{cell['algorithms'][0]}"
     hint = f"armtune run {shlex.quote(folder)}/config.toml --out {shlex.quote(folder)} --resume"
-    _run_and_report(
-        lambda progress: run_config(cfg, folder, resume=resume, overwrite=overwrite, progress=progress),
-        folder,
-        report,
-        quiet,
-        as_json,
-        hint,
-    )
+    _run_config_and_report(cfg, folder, (resume, overwrite, report, quiet, as_json), hint)
 
 
 @app.command("bench-optimizers")
@@ -216,7 +231,6 @@ def bench_optimizers(
     import shlex
 
     from armtune.experiments.registry import shipped_config
-    from armtune.results.runner import run_config
 
     base = shipped_config("table1", "quick" if quick else "full").model_dump(mode="json")
     names = {
@@ -228,14 +242,7 @@ def bench_optimizers(
         base["budget"] = "custom"
     cfg = _table1_config(base, changes, workers, "(command-line options)")
     hint = f"armtune run {shlex.quote(out)}/config.toml --out {shlex.quote(out)} --resume"
-    _run_and_report(
-        lambda progress: run_config(cfg, out, resume=resume, overwrite=overwrite, progress=progress),
-        out,
-        report,
-        quiet,
-        as_json,
-        hint,
-    )
+    _run_config_and_report(cfg, out, (resume, overwrite, report, quiet, as_json), hint)
 
 
 @app.command()
@@ -334,22 +341,12 @@ def run_cmd(
     from pathlib import Path
 
     from armtune.experiments.registry import load_config
-    from armtune.results.runner import run_config
 
     spec = _executor_spec(executor, address)
     cfg = load_config(config)
     folder = out or str(Path("results") / Path(config).stem)
     hint = f"armtune run {shlex.quote(config)} --out {shlex.quote(folder)} --resume" + _executor_hint(spec)
-    _run_and_report(
-        lambda progress: run_config(
-            cfg, folder, resume=resume, overwrite=overwrite, progress=progress, executor=spec
-        ),
-        folder,
-        report,
-        quiet,
-        as_json,
-        hint,
-    )
+    _run_config_and_report(cfg, folder, (resume, overwrite, report, quiet, as_json), hint, spec)
 
 
 config_app = typer.Typer(

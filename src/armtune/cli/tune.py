@@ -8,7 +8,7 @@ import typer
 from rich.table import Table
 
 from armtune._io import atomic_write_json
-from armtune.cli.app import app, console, err_console, handle_errors, stop_status
+from armtune.cli.app import app, console, err_console, handle_errors, saved_on_stop
 from armtune.cli.progress import _progress_bar
 from armtune.cli.simulate import (
     _ARMATURE,
@@ -277,30 +277,23 @@ def tune(
                 description=f"tuning {controller} with {optimizer}: best {cost} {best}",
             )
 
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", BoundWarning)  # printed below from the result
-                res = run_tune(
-                    scenario,
-                    space,
-                    rng=np.random.default_rng(seed),
-                    algorithm=optimizer,
-                    population=population,
-                    max_evals=budget,
-                    cost=Cost(cost, effort_weight=effort_weight),
-                    checkpoint=folder / "checkpoint.json",
-                    resume=resume,
-                    callback=progress,
-                    seed=seed,
-                    robust=rob,
-                    requirements=requirements,
-                )
-        except KeyboardInterrupt as exc:
-            err_console.print(
-                f"stopped; the evaluations so far are saved. Resume with: armtune tune --out {out} "
-                "--resume (and the same options)"
+        with saved_on_stop(f"armtune tune --out {out}"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", BoundWarning)  # printed below from the result
+            res = run_tune(
+                scenario,
+                space,
+                rng=np.random.default_rng(seed),
+                algorithm=optimizer,
+                population=population,
+                max_evals=budget,
+                cost=Cost(cost, effort_weight=effort_weight),
+                checkpoint=folder / "checkpoint.json",
+                resume=resume,
+                callback=progress,
+                seed=seed,
+                robust=rob,
+                requirements=requirements,
             )
-            raise typer.Exit(stop_status(exc)) from None
     limits = {"active": list(res.active), "at_bounds": list(res.at_bounds)}
     velocity = filter_record(scenario.options.sensing if res.sensing is None else res.sensing, design)
     record = res.as_dict() | limits | {"velocity_filter": velocity, "timing": res.timing()}
@@ -516,7 +509,7 @@ def _tune_pareto(
                 task, completed=min(p.n_evals, budget), description=f"NSGA-II: front of {p.front_size}"
             )
 
-        try:
+        with saved_on_stop(f"armtune tune --pareto --out {out}"):
             res = tune_pareto(
                 scenario,
                 space,
@@ -531,12 +524,6 @@ def _tune_pareto(
                 robust=robust,
                 requirements=requirements,
             )
-        except KeyboardInterrupt as exc:
-            err_console.print(
-                f"stopped; the evaluations so far are saved. Resume with: armtune tune --pareto --out {out} "
-                "--resume (and the same options)"
-            )
-            raise typer.Exit(stop_status(exc)) from None
     res.to_frame().to_csv(folder / "pareto.csv", index=False)
     atomic_write_json(folder / "pareto.json", res.as_dict())
     res.plot(folder / "pareto.png")

@@ -445,15 +445,7 @@ def _parse_rule(fail, n: int, text: str, inputs: list[Variable], outputs: list[V
     ante = [0] * len(inputs)
     names = [v.name for v in inputs]
     for clause in clauses:
-        c = _CLAUSE.match(clause.strip())
-        if not c:
-            raise fail(n, "rule", f"expected 'variable is [not] term', got {clause!r}")
-        var, negate, term = c.groups()
-        if var not in names:
-            raise fail(n, "rule", f"unknown input {var!r}; inputs are {', '.join(names)}")
-        i = names.index(var)
-        if ante[i] != 0:
-            raise fail(n, "rule", f"input {var!r} appears twice")
+        i, negate, term = _clause(fail, n, clause, names, ante, "input", "variable")
         if term == "any":
             if negate or connection == 2:
                 raise fail(n, "rule", "'any' is only read in an 'and' rule, without 'not'")
@@ -464,21 +456,30 @@ def _parse_rule(fail, n: int, text: str, inputs: list[Variable], outputs: list[V
     cons = [0] * len(outputs)
     onames = [v.name for v in outputs]
     for clause in re.split(r"\s+and\s+", cons_text):
-        c = _CLAUSE.match(clause.strip())
-        if not c:
-            raise fail(n, "rule", f"expected 'output is [not] term', got {clause!r}")
-        var, negate, term = c.groups()
-        if var not in onames:
-            raise fail(n, "rule", f"unknown output {var!r}; outputs are {', '.join(onames)}")
-        o = onames.index(var)
-        if cons[o] != 0:
-            raise fail(n, "rule", f"output {var!r} appears twice")
+        o, negate, term = _clause(fail, n, clause, onames, cons, "output", "output")
         cons[o] = _index(fail, n, outputs[o], term) * (-1 if negate else 1)
     try:
         weight = 1.0 if weight_text is None else float(weight_text)
         return Rule(tuple(ante), tuple(cons), weight, connection)
     except (ValueError, FuzzyError) as exc:
         raise fail(n, "rule", f"the weight must be a number in [0, 1] ({exc})") from None
+
+
+def _clause(
+    fail, n: int, clause: str, names: list[str], taken: list[int], role: str, word: str
+) -> tuple[int, str | None, str]:
+    """``(index, not, term)`` of a ``'<word> is [not] term'`` clause of rule ``n`` naming one of the
+    ``role`` variables ``names`` not yet set in ``taken``."""
+    c = _CLAUSE.match(clause.strip())
+    if not c:
+        raise fail(n, "rule", f"expected '{word} is [not] term', got {clause!r}")
+    var, negate, term = c.groups()
+    if var not in names:
+        raise fail(n, "rule", f"unknown {role} {var!r}; {role}s are {', '.join(names)}")
+    i = names.index(var)
+    if taken[i] != 0:
+        raise fail(n, "rule", f"{role} {var!r} appears twice")
+    return i, negate, term
 
 
 def _index(fail, n: int, var: Variable, term: str) -> int:

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from armtune.control.inference import input_points
 from armtune.errors import FuzzyError
 
 #: Labels of the paper's five sets: negative large, negative small, zero, positive small, positive large.
@@ -376,18 +377,8 @@ class FuzzySystem:
             If ``x`` has the wrong last dimension or a non-finite entry, or ``scale`` is not positive
             and finite.
         """
-        arr = np.asarray(x, dtype=float)
-        k = self.n_inputs
-        if arr.ndim == 0 and k == 1:
-            arr = arr[None]
-        if arr.ndim == 0 or arr.shape[-1] != k:
-            raise FuzzyError(f"inputs must have shape (..., {k}) (one column per input), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            where = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
-            raise FuzzyError(
-                f"input {where} is {arr[where]}: fuzzy inputs must be finite (a diverged state has no "
-                "gain); check the simulation status before scheduling"
-            )
+        hint = " (a diverged state has no gain); check the simulation status before scheduling"
+        arr = input_points(x, self.n_inputs, hint)
         if scale is not None:
             sc = np.asarray(scale, dtype=float)
             if not (np.all(np.isfinite(sc)) and np.all(sc > 0.0)):
@@ -616,14 +607,7 @@ class FuzzySystem:
             Naming the line and column of a bad label or level, a missing or repeated rule.
         """
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise FuzzyError(f"cannot read rule file {path}: {exc.strerror}") from exc
-        except UnicodeDecodeError as exc:
-            raise FuzzyError(
-                f"rule file {path} is not UTF-8 text ({exc.reason} at byte {exc.start})"
-            ) from None
+        text = _read_rule_text(path)
         rows = [r for r in csv.reader(io.StringIO(text)) if r and not r[0].lstrip().startswith("#")]
         if not rows:
             raise FuzzyError(f"{path}: empty file; expected a header row of input and output names")
@@ -765,6 +749,17 @@ def _unnest(node: Any, inputs: Sequence[GaussianSets], names: Sequence[str], whe
     return np.stack([_unnest(node[lab], inputs[1:], names[1:], f"{where}.{lab}") for lab in sets.labels])
 
 
+def _read_rule_text(path: Path) -> str:
+    """The text of a rule file; :class:`FuzzyError` naming the file where it cannot be read or is not
+    UTF-8."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FuzzyError(f"cannot read rule file {path}: {exc.strerror}") from exc
+    except UnicodeDecodeError as exc:
+        raise FuzzyError(f"rule file {path} is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
 def _read_toml(path: str | Path) -> dict[str, Any]:
     try:
         import tomllib
@@ -772,12 +767,7 @@ def _read_toml(path: str | Path) -> dict[str, Any]:
         import tomli as tomllib
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FuzzyError(f"cannot read rule file {path}: {exc.strerror}") from exc
-    except UnicodeDecodeError as exc:
-        raise FuzzyError(f"rule file {path} is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    text = _read_rule_text(path)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -157,6 +157,25 @@ def _check_params(kind: str, params: tuple[float, ...], n_inputs: int | None) ->
     return None
 
 
+def input_points(x: Any, k: int, hint: str = "") -> np.ndarray:
+    """Fuzzy input points ``x`` as floats, shape (..., k) (a scalar where ``k`` is 1: shape (1,)).
+
+    Raises
+    ------
+    FuzzyError
+        If the last dimension is not ``k``, or an entry is not finite (``hint`` ends that message).
+    """
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 0 and k == 1:
+        arr = arr[None]
+    if arr.ndim == 0 or arr.shape[-1] != k:
+        raise FuzzyError(f"inputs must have shape (..., {k}) (one column per input), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        where = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise FuzzyError(f"input {where} is {arr[where]}; fuzzy inputs must be finite{hint}")
+    return arr
+
+
 @dataclass(frozen=True)
 class MembershipFunction:
     """One named set (or Sugeno output function) of a variable.
@@ -409,15 +428,7 @@ class InferenceSystem:
 
     def clip(self, x: Any) -> np.ndarray:
         """Inputs ``x``, shape (..., n_inputs), checked finite and clipped to each input's range."""
-        arr = np.asarray(x, dtype=float)
-        k = self.n_inputs
-        if arr.ndim == 0 and k == 1:
-            arr = arr[None]
-        if arr.ndim == 0 or arr.shape[-1] != k:
-            raise FuzzyError(f"inputs must have shape (..., {k}) (one column per input), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            where = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
-            raise FuzzyError(f"input {where} is {arr[where]}; fuzzy inputs must be finite")
+        arr = input_points(x, self.n_inputs)
         lo = np.array([v.range[0] for v in self.inputs])
         hi = np.array([v.range[1] for v in self.inputs])
         return np.clip(arr, lo, hi)

@@ -35,7 +35,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -243,37 +243,14 @@ def run_table1_config(
     c = cfg.to_config()
 
     def progress(p: Any) -> None:
-        note(
-            StepProgress(
-                "table1",
-                "runs",
-                f"{p.handling} {p.problem} {p.algorithm}",
-                p.done,
-                p.total,
-                float(p.best),
-                "in cell",
-            )
-        )
+        detail = f"{p.handling} {p.problem} {p.algorithm}"
+        note(StepProgress("table1", "runs", detail, p.done, p.total, float(p.best), "in cell"))
 
-    note(
-        StepProgress(
-            "table1",
-            "runs",
-            "starting the runs",
-            0,
-            len(c.handling) * len(c.problems) * len(c.algorithms) * c.runs,
-        )
-    )
+    total = len(c.handling) * len(c.problems) * len(c.algorithms) * c.runs
+    note(StepProgress("table1", "runs", "starting the runs", 0, total))
     res = run_table1(
         out,
-        runs=c.runs,
-        evals=c.evals,
-        seed=c.seed,
-        algorithms=c.algorithms,
-        problems=c.problems,
-        handling=c.handling,
-        pop_size=c.pop_size,
-        experiment=c.experiment,
+        **asdict(c),
         resume=resume,
         workers=cfg.execution.workers,
         figures=cfg.output.figures,
@@ -285,6 +262,32 @@ def run_table1_config(
     return res
 
 
+def _finite(x: float) -> float | None:
+    """``x`` as a float, None where it is not finite (no candidate has a cost yet)."""
+    return float(x) if np.isfinite(x) else None
+
+
+def _call(run: Callable[..., Any], out: Path, cfg: Any, progress: Callable[[Any], None], **kw: Any) -> Any:
+    """``run(out, cfg, ...)`` with the config's figure switch and extra figure formats."""
+    return run(out, cfg, figures=cfg.output.figures, progress=progress, extra_formats=cfg.extra_formats, **kw)
+
+
+def _stage_progress(experiment: str, optimizer: str, note: ProgressFn) -> Callable[[Any], None]:
+    """Progress of an experiment whose steps are named stages, the tuning ones with an iteration count
+    and the best cost so far."""
+
+    def progress(p: Any) -> None:
+        if p.stage.startswith("tuning"):
+            detail = f"{p.stage} ({optimizer})"
+            note(
+                StepProgress(experiment, p.stage, detail, p.iteration, p.iterations, _finite(p.best), "cost")
+            )
+            return
+        note(StepProgress(experiment, p.stage.split(" (")[0], p.stage))
+
+    return progress
+
+
 def run_table4_config(cfg: Table4Config, out: Path, resume: bool, note: ProgressFn) -> Table4Result:
     """Table 4 from its config file, with progress events."""
     from armtune.experiments.table4 import run_table4
@@ -294,50 +297,32 @@ def run_table4_config(cfg: Table4Config, out: Path, resume: bool, note: Progress
 
     def progress(p: Any) -> None:
         if p.stage == "tuning":
-            best = float(p.best) if np.isfinite(p.best) else None
             detail = f"tuning DBO-fuzzy-PD ({o.name}, population {o.population})"
-            note(StepProgress("table4", "tuning", detail, p.iteration, p.iterations, best, o.cost))
+            note(StepProgress("table4", "tuning", detail, p.iteration, p.iterations, _finite(p.best), o.cost))
             return
         detail = p.stage
         if p.stage.startswith("PD run"):
             detail += "; a fresh install compiles the simulation kernel here (about a minute, once)"
         note(StepProgress("table4", p.stage.split(" (")[0], detail))
 
-    return run_table4(
-        out,
-        cfg,
-        resume=resume and checkpoint.is_file(),
-        figures=cfg.output.figures,
-        progress=progress,
-        extra_formats=cfg.extra_formats,
-    )
+    return _call(run_table4, out, cfg, progress, resume=resume and checkpoint.is_file())
 
 
 def run_table4_v2_config(cfg: Table4V2Config, out: Path, resume: bool, note: ProgressFn) -> Table4V2Result:
     """Table 4 v2 from its config file, with the runner's progress events."""
-    from armtune.experiments.table4 import Table4Progress
     from armtune.experiments.table4_v2 import run_table4_v2
 
-    o = cfg.optimizer
+    return _call(
+        run_table4_v2, out, cfg, _stage_progress("table4-v2", cfg.optimizer.name, note), resume=resume
+    )
 
-    def progress(p: Table4Progress) -> None:
-        if p.stage.startswith("tuning"):
-            best = float(p.best) if np.isfinite(p.best) else None
-            note(
-                StepProgress(
-                    "table4-v2", p.stage, f"{p.stage} ({o.name})", p.iteration, p.iterations, best, "cost"
-                )
-            )
-            return
-        note(StepProgress("table4-v2", p.stage.split(" (")[0], p.stage))
 
-    return run_table4_v2(
-        out,
-        cfg,
-        resume=resume,
-        figures=cfg.output.figures,
-        progress=progress,
-        extra_formats=cfg.extra_formats,
+def run_table4_v3_config(cfg: Table4V3Config, out: Path, resume: bool, note: ProgressFn) -> Table4V3Result:
+    """Table 4 v3 from its config file, with the runner's progress events."""
+    from armtune.experiments.table4_v3 import EXPERIMENT_ID, run_table4_v3
+
+    return _call(
+        run_table4_v3, out, cfg, _stage_progress(EXPERIMENT_ID, cfg.optimizer.name, note), resume=resume
     )
 
 
@@ -345,13 +330,28 @@ def run_ilc_config(cfg: ILCConfig, out: Path, resume: bool, note: ProgressFn) ->
     """The ILC experiment from its config file, with progress events (it has no checkpoint)."""
     from armtune.experiments.ilc import run_ilc
 
-    return run_ilc(
-        out,
-        cfg,
-        figures=cfg.output.figures,
-        progress=lambda s: note(StepProgress("ilc", s.split(",")[0], s)),
-        extra_formats=cfg.extra_formats,
-    )
+    return _call(run_ilc, out, cfg, lambda s: note(StepProgress("ilc", s.split(",")[0], s)))
+
+
+def _draws_progress(experiment: str, cfg: Any, note: ProgressFn, tuning: str = "") -> Callable[[Any], None]:
+    """Progress of a Monte-Carlo experiment: its tuning stages (named ``tuning`` where it is given, else
+    by the stage), its draws in tasks, and its other stages."""
+
+    def progress(p: Any) -> None:
+        if p.stage == "draws":
+            detail = f"{cfg.montecarlo.draws} draws in tasks of {cfg.montecarlo.chunk}"
+            note(StepProgress(experiment, "draws", detail, p.done, p.total))
+        elif p.stage.startswith("tuning"):
+            best = _finite(p.best)
+            note(
+                StepProgress(
+                    experiment, "tuning", tuning or p.stage, p.done, p.total, best, cfg.optimizer.cost
+                )
+            )
+        else:
+            note(StepProgress(experiment, p.stage, p.stage))
+
+    return progress
 
 
 def run_montecarlo_config(
@@ -360,30 +360,8 @@ def run_montecarlo_config(
     """The Monte-Carlo experiment from its config file, with progress events; its draws go to ``executor``."""
     from armtune.experiments.montecarlo import run_montecarlo
 
-    def progress(p: Any) -> None:
-        if p.stage == "tuning":
-            best = float(p.best) if np.isfinite(p.best) else None
-            note(
-                StepProgress(
-                    "montecarlo", "tuning", "tuning DBO-fuzzy-PD", p.done, p.total, best, cfg.optimizer.cost
-                )
-            )
-        elif p.stage == "draws":
-            m = cfg.montecarlo
-            detail = f"{m.draws} draws in tasks of {m.chunk}"
-            note(StepProgress("montecarlo", "draws", detail, p.done, p.total))
-        else:
-            note(StepProgress("montecarlo", p.stage, p.stage))
-
-    return run_montecarlo(
-        out,
-        cfg,
-        resume=resume,
-        figures=cfg.output.figures,
-        progress=progress,
-        extra_formats=cfg.extra_formats,
-        executor=executor,
-    )
+    progress = _draws_progress("montecarlo", cfg, note, "tuning DBO-fuzzy-PD")
+    return _call(run_montecarlo, out, cfg, progress, resume=resume, executor=executor)
 
 
 def run_montecarlo_v2_config(
@@ -392,25 +370,8 @@ def run_montecarlo_v2_config(
     """Monte-Carlo v2 from its config file, with progress events; its draws go to ``executor``."""
     from armtune.experiments.montecarlo_v2 import run_montecarlo_v2
 
-    def progress(p: Any) -> None:
-        if p.stage == "draws":
-            detail = f"{cfg.montecarlo.draws} draws in tasks of {cfg.montecarlo.chunk}"
-            note(StepProgress("montecarlo-v2", "draws", detail, p.done, p.total))
-        elif p.stage.startswith("tuning"):
-            best = float(p.best) if np.isfinite(p.best) else None
-            note(StepProgress("montecarlo-v2", "tuning", p.stage, p.done, p.total, best, cfg.optimizer.cost))
-        else:
-            note(StepProgress("montecarlo-v2", p.stage, p.stage))
-
-    return run_montecarlo_v2(
-        out,
-        cfg,
-        resume=resume,
-        figures=cfg.output.figures,
-        progress=progress,
-        extra_formats=cfg.extra_formats,
-        executor=executor,
-    )
+    progress = _draws_progress("montecarlo-v2", cfg, note)
+    return _call(run_montecarlo_v2, out, cfg, progress, resume=resume, executor=executor)
 
 
 def run_tuners_config(
@@ -429,15 +390,7 @@ def run_tuners_config(
         note(StepProgress("tuners", "runs", detail, p.done, total, best[k], "in space"))
 
     note(StepProgress("tuners", "runs", "starting the runs", 0, total))
-    res = run_tuners(
-        out,
-        cfg,
-        resume=resume,
-        figures=cfg.output.figures,
-        progress=progress,
-        extra_formats=cfg.extra_formats,
-        executor=executor,
-    )
+    res = _call(run_tuners, out, cfg, progress, resume=resume, executor=executor)
     note(StepProgress("tuners", "write", "tables and figures written"))
     return res
 
@@ -822,34 +775,3 @@ __all__ = [
     "run_config",
     "run_file",
 ]
-
-
-def run_table4_v3_config(cfg: Table4V3Config, out: Path, resume: bool, note: ProgressFn) -> Table4V3Result:
-    """Table 4 v3 from its config file, with the runner's progress events."""
-    from armtune.experiments.table4_v3 import EXPERIMENT_ID, run_table4_v3
-
-    def progress(p: Any) -> None:
-        if p.stage.startswith("tuning"):
-            best = float(p.best) if np.isfinite(p.best) else None
-            note(
-                StepProgress(
-                    EXPERIMENT_ID,
-                    p.stage,
-                    f"{p.stage} ({cfg.optimizer.name})",
-                    p.iteration,
-                    p.iterations,
-                    best,
-                    "cost",
-                )
-            )
-            return
-        note(StepProgress(EXPERIMENT_ID, p.stage.split(" (")[0], p.stage))
-
-    return run_table4_v3(
-        out,
-        cfg,
-        resume=resume,
-        figures=cfg.output.figures,
-        progress=progress,
-        extra_formats=cfg.extra_formats,
-    )

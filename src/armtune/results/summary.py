@@ -471,6 +471,29 @@ def ilc_summary(res: ILCExperimentResult, budget: str) -> Summary:
 
 
 # --- Monte-Carlo ----------------------------------------------------------------------------
+def _with_interval(v: Mapping[str, float]) -> str:
+    """``value [ci_low, ci_high]`` of a statistic with its interval."""
+    return f"{fmt(v['value'])} [{fmt(v['ci_low'])}, {fmt(v['ci_high'])}]"
+
+
+def _orderings_headline(title: str, orderings: Mapping[str, Mapping[str, Any]], conf: str) -> Headline:
+    """How often each ordering of the IAE holds across the draws: its count, probability and exact
+    binomial interval at confidence ``conf`` (a label, ``"95 %"``)."""
+    return Headline(
+        f"{title}: how often each ordering of the IAE holds across the draws",
+        ("event", "draws", "probability", f"{conf} interval (exact binomial)"),
+        tuple(
+            (
+                name,
+                f"{v['count']}/{v['n']}",
+                f"{v['probability']:.4f}",
+                f"[{v['ci_low']:.4f}, {v['ci_high']:.4f}]",
+            )
+            for name, v in orderings.items()
+        ),
+    )
+
+
 def montecarlo_summary(res: MonteCarloResult, budget: str) -> Summary:
     """Per controller the IAE's mean, p95 and CVaR_95 with intervals; the ordering's probability."""
     from armtune.experiments.montecarlo import ORDER_EVENT, ROWS, STATISTICS, statistics_label
@@ -478,11 +501,12 @@ def montecarlo_summary(res: MonteCarloResult, budget: str) -> Summary:
     cfg, m = res.config, res.config.montecarlo
     labels = statistics_label(cfg)
 
-    def cell(v: Mapping[str, float]) -> str:
-        return f"{fmt(v['value'])} [{fmt(v['ci_low'])}, {fmt(v['ci_high'])}]"
-
     rows = tuple(
-        (row, *(cell(res.statistics[row][s]) for s in STATISTICS), f"{int(res.ok[row].sum())}/{m.draws}")
+        (
+            row,
+            *(_with_interval(res.statistics[row][s]) for s in STATISTICS),
+            f"{int(res.ok[row].sum())}/{m.draws}",
+        )
         for row in reversed(ROWS)
     )
     conf = f"{100 * m.confidence:g} %"
@@ -496,19 +520,7 @@ def montecarlo_summary(res: MonteCarloResult, budget: str) -> Summary:
             f"tuned again from the same sections (Kp = {res.tuning.x[0]:.4g}, Kd = {res.tuning.x[1]:.4g}).",
         ),
     )
-    orders = Headline(
-        "Monte-Carlo: how often each ordering of the IAE holds across the draws",
-        ("event", "draws", "probability", f"{conf} interval (exact binomial)"),
-        tuple(
-            (
-                name,
-                f"{v['count']}/{v['n']}",
-                f"{v['probability']:.4f}",
-                f"[{v['ci_low']:.4f}, {v['ci_high']:.4f}]",
-            )
-            for name, v in res.orderings.items()
-        ),
-    )
+    orders = _orderings_headline("Monte-Carlo", res.orderings, conf)
     numbers = {
         "draws": m.draws,
         "statistics": res.statistics,
@@ -535,9 +547,6 @@ def montecarlo_v2_summary(res: MonteCarloV2Result, budget: str) -> Summary:
     labels = statistics_label(cfg)  # type: ignore[arg-type]
     conf = f"{100 * m.confidence:g} %"
 
-    def cell(v: Mapping[str, float]) -> str:
-        return f"{fmt(v['value'])} [{fmt(v['ci_low'])}, {fmt(v['ci_high'])}]"
-
     def prob(v: Mapping[str, float]) -> str:
         return f"{v['probability']:.3f} [{v['ci_low']:.3f}, {v['ci_high']:.3f}]"
 
@@ -554,7 +563,7 @@ def montecarlo_v2_summary(res: MonteCarloV2Result, budget: str) -> Summary:
         tuple(
             (
                 row,
-                *(cell(res.statistics[row][s]) for s in STATISTICS),
+                *(_with_interval(res.statistics[row][s]) for s in STATISTICS),
                 f"{int(res.draws['ok'][row].sum())}/{m.draws}",
                 fmt(float(np.median(res.draws["PM"][row]))),
                 prob(res.within[row]),
@@ -569,19 +578,7 @@ def montecarlo_v2_summary(res: MonteCarloV2Result, budget: str) -> Summary:
             "tuned under the same requirements.",
         ),
     )
-    orders = Headline(
-        "Monte-Carlo v2: how often each ordering of the IAE holds across the draws",
-        ("event", "draws", "probability", f"{conf} interval (exact binomial)"),
-        tuple(
-            (
-                name,
-                f"{v['count']}/{v['n']}",
-                f"{v['probability']:.4f}",
-                f"[{v['ci_low']:.4f}, {v['ci_high']:.4f}]",
-            )
-            for name, v in res.orderings.items()
-        ),
-    )
+    orders = _orderings_headline("Monte-Carlo v2", res.orderings, conf)
     numbers = {
         "draws": m.draws,
         "statistics": res.statistics,
