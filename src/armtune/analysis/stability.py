@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from armtune.control.base import Controller
-from armtune.errors import ControllerError, SimulationError
+from armtune.errors import ArmtuneError, ControllerError, SimulationError
 from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
 from armtune.robot.pinocchio import mass_matrix
@@ -54,6 +54,7 @@ __all__ = [
     "analyse_loop",
     "closed_loop_poles",
     "feedback_gain",
+    "gain_axis",
     "linearise",
     "loop_frequency_response",
     "loop_transfer",
@@ -658,12 +659,30 @@ def analyse(linearisation: Linearisation, loop: LoopParameters) -> StabilityRepo
 
 
 # -- the (Kp, Kd) region ---------------------------------------------------------------------
-def _axis(values: Any, name: str) -> np.ndarray:
+def gain_axis(
+    values: Any, name: str, *, at_least: int = 2, error: type[ArmtuneError] = ControllerError
+) -> np.ndarray:
+    """One axis of a grid of gains: ``at_least`` finite, strictly increasing values, none negative.
+
+    Parameters
+    ----------
+    values : array_like, shape (a,)
+    name : str
+        The axis in the message (``"kp"``, ``"landscape kd"``).
+    at_least : int
+        The fewest values.
+    error : type
+        The exception raised (that of the caller's layer).
+
+    Returns
+    -------
+    ndarray, shape (a,)
+    """
     arr = np.asarray(values, dtype=float)
-    if arr.ndim != 1 or arr.size < 2 or not np.all(np.isfinite(arr)) or np.any(np.diff(arr) <= 0):
-        raise ControllerError(f"{name} axis must be at least 2 finite, strictly increasing values")
+    if arr.ndim != 1 or arr.size < at_least or not np.all(np.isfinite(arr)) or np.any(np.diff(arr) <= 0):
+        raise error(f"{name} axis must be at least {at_least} finite, strictly increasing values, got {arr}")
     if arr[0] < 0:
-        raise ControllerError(f"{name} axis starts at {arr[0]}: gains must be >= 0")
+        raise error(f"{name} axis starts at {arr[0]}: gains must be >= 0")
     return arr
 
 
@@ -846,8 +865,8 @@ def stability_region(
     kp, kd : array_like, shape (a,) and (b,)
         Increasing grid axes (the law's units).
     """
-    kp = _axis(kp, "kp")
-    kd = _axis(kd, "kd")
+    kp = gain_axis(kp, "kp")
+    kd = gain_axis(kd, "kd")
     radius = _radius(_systems(linearisation, loop), kp, kd, linearisation.law)
     return StabilityRegion(
         kp, kd, radius.reshape(linearisation.n, len(CASES), kp.size, kd.size), linearisation, loop

@@ -15,7 +15,7 @@ import importlib
 import math
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -486,6 +486,14 @@ def initial_designs(problem: Problem, initial: Any) -> FloatArray:
         )
     X0.setflags(write=False)
     return X0
+
+
+def check_choices(owner: str, choices: Sequence[tuple[str, Any, Sequence[Any]]]) -> None:
+    """Raise OptimizationError naming ``owner`` (``"DBO"``) and the option when a value of
+    ``choices``, ``(option, value, allowed)`` triples, is not one of its allowed values."""
+    for name, value, allowed in choices:
+        if value not in allowed:
+            raise OptimizationError(f"{owner} {name} must be one of {allowed}, got {value!r}")
 
 
 def check_first_batch(alg: Algorithm, X: FloatArray) -> None:

@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
-from armtune.optim.base import Algorithm, clip
+from armtune.optim.base import Algorithm, check_choices, clip
 from armtune.optim.init import random_population
 from armtune.optim.problem import Problem, argbest
 from armtune.optim.termination import Horizon
@@ -157,15 +157,16 @@ class BKA(Algorithm):
         order: str = "synchronous",
     ) -> None:
         super().__init__(pop_size)
-        for name, value, allowed in (
-            ("r_draw", r_draw, ("per-individual", "once")),
-            ("cauchy", cauchy, ("per-dimension", "scalar")),
-            ("attack_noise", attack_noise, ("vector", "scalar")),
-            ("random_individual", random_individual, ("population", "first-30")),
-            ("order", order, ("synchronous", "sequential")),
-        ):
-            if value not in allowed:
-                raise OptimizationError(f"BKA {name} must be one of {allowed}, got {value!r}")
+        check_choices(
+            "BKA",
+            (
+                ("r_draw", r_draw, ("per-individual", "once")),
+                ("cauchy", cauchy, ("per-dimension", "scalar")),
+                ("attack_noise", attack_noise, ("vector", "scalar")),
+                ("random_individual", random_individual, ("population", "first-30")),
+                ("order", order, ("synchronous", "sequential")),
+            ),
+        )
         if not 0.0 <= p <= 1.0:
             raise OptimizationError(f"BKA p must lie in [0, 1], got {p!r}")
         if random_individual == "first-30" and self.pop_size < 30:

@@ -74,7 +74,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
 from armtune.optim import _kernels as K
-from armtune.optim.base import Algorithm
+from armtune.optim.base import Algorithm, check_choices
 from armtune.optim.init import gps_prime as _gps_prime
 from armtune.optim.init import initial_population
 from armtune.optim.problem import Problem, argbest
@@ -427,16 +427,17 @@ class DBO(Algorithm):
         obstacle_draw = obstacle_draw or ("shared" if ref else "per-beetle")
         angle = angle or ("integer-degree" if ref else "continuous")
         memory = memory or "personal-best"
-        for name, value, allowed in (
-            ("obstacle_draw", obstacle_draw, ("per-beetle", "shared")),
-            ("angle", angle, ("continuous", "integer-degree")),
-            ("memory", memory, ("personal-best", "current")),
-            ("init", init, ("random", "good-point-set")),
-            ("convergence", convergence, ("linear", "sine")),
-            ("regions", regions, REGIONS),
-        ):
-            if value not in allowed:
-                raise OptimizationError(f"DBO {name} must be one of {allowed}, got {value!r}")
+        check_choices(
+            "DBO",
+            (
+                ("obstacle_draw", obstacle_draw, ("per-beetle", "shared")),
+                ("angle", angle, ("continuous", "integer-degree")),
+                ("memory", memory, ("personal-best", "current")),
+                ("init", init, ("random", "good-point-set")),
+                ("convergence", convergence, ("linear", "sine")),
+                ("regions", regions, REGIONS),
+            ),
+        )
         for name, value in (("k", k), ("b", b), ("S", S), ("k_sine", k_sine)):
             if not (np.isfinite(value) and value > 0):
                 raise OptimizationError(f"DBO {name} must be a positive number, got {value!r}")

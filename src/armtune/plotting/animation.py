@@ -202,25 +202,21 @@ def arm_points(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (T, n + 2, 3)
         World positions [m]: row 0 the base frame, rows ``1..n`` the joint frames (Pinocchio's
-        forward kinematics, :func:`armtune.robot.pinocchio.link_poses`), row ``n + 1`` the flange
+        forward kinematics, :func:`armtune.robot.kinematics.frame_series`), row ``n + 1`` the flange
         (the translation of :func:`armtune.robot.kinematics.fk`).
+
+    Raises
+    ------
+    KinematicsError
+        If ``q`` is not a finite array of shape (T, n).
     """
-    import pinocchio as pin
+    from armtune.robot.kinematics import frame_series
 
-    from armtune.robot.pinocchio import FLANGE_FRAME, pinocchio_model
-
-    arr = np.asarray(q, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != robot.n or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"q must be a finite array of shape (T, {robot.n}) [rad], got {arr.shape}")
-    model, data = pinocchio_model(robot)
-    fid = model.getFrameId(FLANGE_FRAME)
-    out = np.empty((arr.shape[0], robot.n + 2, 3))
+    origins, flange = frame_series(robot, q)
+    out = np.empty((origins.shape[0], robot.n + 2, 3))
     out[:, 0] = robot.base[:3, 3]
-    for k, qk in enumerate(arr):
-        pin.framesForwardKinematics(model, data, qk)
-        for i in range(robot.n):
-            out[k, i + 1] = data.oMi[i + 1].translation
-        out[k, -1] = data.oMf[fid].translation
+    out[:, 1:-1] = origins
+    out[:, -1] = flange[:, :3, 3]
     return out
 
 

@@ -28,6 +28,7 @@ __all__ = [
     "IKResult",
     "fk",
     "flange_poses",
+    "frame_series",
     "ik",
     "ik_multistart",
     "jacobian",
@@ -267,8 +268,51 @@ def _finite(arr: np.ndarray, name: str) -> None:
         raise KinematicsError(f"{name} holds a non-finite value ({arr[idx]}) at index {idx}")
 
 
+def frame_series(robot: RobotModel, q: np.ndarray, *, joints: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame joint origins and flange poses along a time series of joint angles (Pinocchio's
+    forward kinematics, once per sample).
+
+    Parameters
+    ----------
+    robot : RobotModel
+    q : ndarray, shape (T, n)
+        Joint angles [rad].
+    joints : bool
+        Also read the joint frames' origins (else the first array has no columns).
+
+    Returns
+    -------
+    origins : ndarray, shape (T, n, 3), or (T, 0, 3) without ``joints``
+        Joint frame origins [m] (those of :func:`armtune.robot.pinocchio.link_poses`).
+    flange : ndarray, shape (T, 4, 4)
+        Homogeneous flange poses [m], those of :func:`armtune.robot.fk`.
+
+    Raises
+    ------
+    KinematicsError
+        If ``robot`` is not a RobotModel, or ``q`` is not a finite array of shape (T, n).
+    """
+    if not isinstance(robot, RobotModel):
+        raise KinematicsError(f"robot must be a RobotModel, got {type(robot).__name__}")
+    arr = np.asarray(q, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != robot.n:
+        raise KinematicsError(f"q must have shape (T, {robot.n}) [rad], got {arr.shape}")
+    _finite(arr, "q")
+    model, data = pinocchio_model(robot)
+    fid = model.getFrameId(FLANGE_FRAME)
+    m = robot.n if joints else 0
+    origins = np.empty((arr.shape[0], m, 3))
+    flange = np.empty((arr.shape[0], 4, 4))
+    for k, qk in enumerate(arr):
+        pin.framesForwardKinematics(model, data, qk)
+        for i in range(m):
+            origins[k, i] = data.oMi[i + 1].translation
+        flange[k] = data.oMf[fid].homogeneous
+    return origins, flange
+
+
 def flange_poses(robot: RobotModel, q: np.ndarray) -> np.ndarray:
-    """Flange poses in the world frame for a time series of joint angles (Pinocchio).
+    """Flange poses in the world frame for a time series of joint angles (:func:`frame_series`).
 
     Parameters
     ----------
@@ -281,19 +325,7 @@ def flange_poses(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     ndarray, shape (T, 4, 4)
         Homogeneous flange poses [m], those of :func:`armtune.robot.fk`.
     """
-    if not isinstance(robot, RobotModel):
-        raise KinematicsError(f"robot must be a RobotModel, got {type(robot).__name__}")
-    arr = np.asarray(q, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != robot.n:
-        raise KinematicsError(f"q must have shape (T, {robot.n}) [rad], got {arr.shape}")
-    _finite(arr, "q")
-    model, data = pinocchio_model(robot)
-    fid = model.getFrameId(FLANGE_FRAME)
-    out = np.empty((arr.shape[0], 4, 4))
-    for k, qk in enumerate(arr):
-        pin.framesForwardKinematics(model, data, qk)
-        out[k] = data.oMf[fid].homogeneous
-    return out
+    return frame_series(robot, q, joints=False)[1]
 
 
 def pose_errors(poses: np.ndarray, poses_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -10,7 +10,7 @@ signal of the closed loop, unlike :mod:`armtune.disturbances`).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -194,16 +194,7 @@ def random_mass_mismatch(
     factors = rng.uniform(1.0 - spread, 1.0 + spread, n)
     base = ModelMismatch() if base is None else base
     scale = _check_vector(base.mass_scale, "base.mass_scale", n, "-", positive=True) * factors
-    return ModelMismatch(
-        mass_scale=scale,
-        com_shift=base.com_shift,
-        payload_mass=base.payload_mass,
-        payload_com=base.payload_com,
-        payload_inertia=base.payload_inertia,
-        armature=base.armature,
-        viscous=base.viscous,
-        coulomb=base.coulomb,
-    )
+    return replace(base, mass_scale=scale)
 
 
 _SEED_TYPES = (int, np.integer, np.random.SeedSequence, np.random.Generator)

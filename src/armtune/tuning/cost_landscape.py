@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from armtune.analysis.stability import gain_axis
 from armtune.errors import OptimizationError
 from armtune.tuning.problem import Cost
 
@@ -25,17 +26,6 @@ __all__ = ["Landscape", "landscape"]
 
 #: The label of a cell that simulated to the end but whose cost is not finite.
 NONFINITE = "nonfinite_cost"
-
-
-def _axis(values: Any, name: str) -> np.ndarray:
-    arr = np.asarray(values, dtype=float)
-    if arr.ndim != 1 or arr.size < 1 or not np.all(np.isfinite(arr)) or np.any(np.diff(arr) <= 0):
-        raise OptimizationError(
-            f"landscape {name} axis must be finite, strictly increasing values, got {arr}"
-        )
-    if arr[0] < 0:
-        raise OptimizationError(f"landscape {name} axis starts at {arr[0]}: gains must be >= 0")
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,8 +180,8 @@ def landscape(
         raise OptimizationError(f"scenario {type(scenario).__name__} has no simulate(controllers) method")
     if not callable(getattr(template, "with_gains", None)):
         raise OptimizationError(f"template {type(template).__name__} has no with_gains(kp, kd) method")
-    kp = _axis(kp, "kp")
-    kd = _axis(kd, "kd")
+    kp = gain_axis(kp, "landscape kp", at_least=1, error=OptimizationError)
+    kd = gain_axis(kd, "landscape kd", at_least=1, error=OptimizationError)
     cost = Cost() if cost is None else cost
     controllers = [template.with_gains(float(p), float(d)) for p in kp for d in kd]
     t0 = time.perf_counter()
