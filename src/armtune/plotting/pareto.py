@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from armtune.plotting.sim import save_figure
+from armtune.plotting.sim import new_figure, save_figure
 
 if TYPE_CHECKING:
     from armtune.tuning.pareto import ParetoResult
@@ -47,9 +46,7 @@ def plot_pareto(
     -------
     Figure
     """
-    fig = Figure(figsize=(7, 5), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
+    fig, ax = new_figure((7, 5))
     F, E = result.F, result.F_evaluated
     ok = np.all(np.isfinite(E), axis=1) if len(E) else np.zeros(0, bool)
     if ok.any():

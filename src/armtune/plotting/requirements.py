@@ -9,7 +9,7 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -130,27 +130,13 @@ def plot_margin_landscape(
     landscape: Landscape,
     path: str | Path,
     *,
-    kp: np.ndarray,
-    kd: np.ndarray,
-    phase_margin: np.ndarray,
-    stable: np.ndarray,
-    levels: Sequence[float] = (30.0, 45.0, 60.0),
-    tuned: Mapping[str, tuple[float, float]] | None = None,
-    boxes: Mapping[str, Box] | None = None,
-    title: str | None = None,
     dpi: int = 120,
     extra_formats: Sequence[str] = (),
+    **options: Any,
 ) -> Path:
-    """Write :func:`margin_landscape_figure` to ``path`` (``extra_formats``: see :func:`save_figure`)."""
-    fig = margin_landscape_figure(
-        landscape,
-        kp=kp,
-        kd=kd,
-        phase_margin=phase_margin,
-        stable=stable,
-        levels=levels,
-        tuned=tuned,
-        boxes=boxes,
-        title=title,
+    """Write :func:`margin_landscape_figure` of ``landscape`` with its keywords ``options`` (``kp``,
+    ``kd``, ``phase_margin``, ``stable`` required) to ``path`` (``extra_formats``: see
+    :func:`save_figure`)."""
+    return save_figure(
+        margin_landscape_figure(landscape, **options), path, dpi=dpi, extra_formats=extra_formats
     )
-    return save_figure(fig, path, dpi=dpi, extra_formats=extra_formats)

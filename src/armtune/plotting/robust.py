@@ -6,10 +6,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from armtune.plotting.sim import save_figure
+from armtune.plotting.sim import new_figure, save_figure
 
 __all__ = ["plot_draw_costs"]
 
@@ -41,9 +40,7 @@ def plot_draw_costs(
     """
     from armtune.analysis.risk import risk_measure
 
-    fig = Figure(figsize=(7, 4.5), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
+    fig, ax = new_figure((7, 4.5))
     for i, (name, values) in enumerate(costs.items()):
         v = np.sort(np.asarray(values, dtype=float))
         K = len(v)

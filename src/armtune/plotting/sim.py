@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -16,7 +16,25 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     from armtune.sim.result import SimulationResult
 
-__all__ = ["plot_tracking", "save_extra_formats", "save_figure"]
+__all__ = ["new_figure", "plot_tracking", "save_extra_formats", "save_figure"]
+
+
+def new_figure(figsize: tuple[float, float], *subplots: int, **options: Any) -> tuple[Figure, Any]:
+    """A constrained-layout figure on the Agg canvas and its axes (``Figure.subplots(*subplots,
+    **options)``: one axes by default), drawn without pyplot state.
+
+    Parameters
+    ----------
+    figsize : (float, float)
+        Width and height [in].
+    *subplots : int
+        Rows and columns.
+    **options
+        Further keywords of ``Figure.subplots`` (``sharex=True``).
+    """
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(*subplots, **options)
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120, extra_formats: Sequence[str] = ()) -> Path:

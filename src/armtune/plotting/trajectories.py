@@ -10,12 +10,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from armtune.errors import TrajectoryError
 from armtune.motion import Trajectory
-from armtune.plotting.sim import save_figure
+from armtune.plotting.sim import new_figure, save_figure
 from armtune.robot.model import RobotModel
 
 __all__ = ["plot_trajectory"]
@@ -73,9 +71,7 @@ def plot_trajectory(
         raise TrajectoryError(f"the trajectory has {n} joints but {robot.name} has {robot.n}")
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig = Figure(figsize=(8.0, 9.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(len(_ROWS), 1, sharex=True)
+    fig, axes = new_figure((8.0, 9.0), len(_ROWS), 1, sharex=True)
     t = trajectory.t
     for ax, (name, ylabel) in zip(axes, _ROWS, strict=True):
         data = getattr(trajectory, name)

@@ -312,19 +312,8 @@ def frame_series(robot: RobotModel, q: np.ndarray, *, joints: bool = True) -> tu
 
 
 def flange_poses(robot: RobotModel, q: np.ndarray) -> np.ndarray:
-    """Flange poses in the world frame for a time series of joint angles (:func:`frame_series`).
-
-    Parameters
-    ----------
-    robot : RobotModel
-    q : ndarray, shape (T, n)
-        Joint angles [rad].
-
-    Returns
-    -------
-    ndarray, shape (T, 4, 4)
-        Homogeneous flange poses [m], those of :func:`armtune.robot.fk`.
-    """
+    """The homogeneous flange poses [m], shape (T, 4, 4), in the world frame along the joint angles ``q``
+    [rad], shape (T, n): those of :func:`armtune.robot.fk`, by :func:`frame_series`."""
     return frame_series(robot, q, joints=False)[1]
 
 

@@ -18,6 +18,8 @@ Conventions
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
@@ -176,6 +178,19 @@ def _fext(robot: RobotModel, q: np.ndarray, f_ext: np.ndarray | None):
     return forces
 
 
+def _recursive(
+    algorithm: Any, robot: RobotModel, q: Any, qd: Any, x: Any, name: str, f_ext: np.ndarray | None
+) -> np.ndarray:
+    """Pinocchio's ``algorithm`` (RNEA or ABA) at ``(q, qd)`` and ``x`` (``name``: ``qdd`` or ``tau``),
+    under the flange wrench ``f_ext``; shape (n,)."""
+    model, data = pinocchio_model(robot)
+    q = _vec(robot, q, "q")
+    args = (model, data, q, _vec(robot, qd, "qd"), _vec(robot, x, name))
+    if f_ext is None:
+        return algorithm(*args).copy()
+    return algorithm(*args, _fext(robot, q, f_ext)).copy()
+
+
 def inverse_dynamics(
     robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, f_ext: np.ndarray | None = None
 ) -> np.ndarray:
@@ -183,12 +198,7 @@ def inverse_dynamics(
 
     ``tau = M(q) qdd + C(q, qd) qd + G(q) - J(q)^T f_ext``, shape (n,) [N m] (RNEA).
     """
-    model, data = pinocchio_model(robot)
-    q = _vec(robot, q, "q")
-    args = (model, data, q, _vec(robot, qd, "qd"), _vec(robot, qdd, "qdd"))
-    if f_ext is None:
-        return pin.rnea(*args).copy()
-    return pin.rnea(*args, _fext(robot, q, f_ext)).copy()
+    return _recursive(pin.rnea, robot, q, qd, qdd, "qdd", f_ext)
 
 
 def forward_dynamics(
@@ -198,12 +208,7 @@ def forward_dynamics(
 
     ``qdd = M(q)^-1 (tau + J(q)^T f_ext - C(q, qd) qd - G(q))`` (ABA).
     """
-    model, data = pinocchio_model(robot)
-    q = _vec(robot, q, "q")
-    args = (model, data, q, _vec(robot, qd, "qd"), _vec(robot, tau, "tau"))
-    if f_ext is None:
-        return pin.aba(*args).copy()
-    return pin.aba(*args, _fext(robot, q, f_ext)).copy()
+    return _recursive(pin.aba, robot, q, qd, tau, "tau", f_ext)
 
 
 def kinetic_energy(robot: RobotModel, q: np.ndarray, qd: np.ndarray) -> float:

@@ -135,14 +135,8 @@ def stage_range(lo, hi, qr, qdr, ff, kp, kd, q0, qd0, S, P, arm, Pn, armn, dt, i
 
     Parameters
     ----------
-    qr, qdr : ndarray, shape (T, n)
-        Set points [rad, rad/s], held over each step.
-    ff : ndarray, shape (T, n)
-        Feed-forward torque [N m], held over each step.
-    kp, kd : ndarray, shape (n,)
-        Joint gains [N m/rad, N m s/rad].
-    q0, qd0 : ndarray, shape (B, n)
-        Initial states.
+    qr, qdr, ff, kp, kd, q0, qd0
+        The arrays of :class:`armtune.sim.stage.StageJob` (shapes (T, n), (n,) and (B, n)).
     S, P, arm : ndarray
         The plant's packed structure, inertials (n, 10) and armature (n,)
         (:func:`armtune.sim.dynamics.pack_inertials`).
