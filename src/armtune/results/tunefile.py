@@ -43,7 +43,14 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
-from armtune._io import DEPENDENCIES, atomic_write_csv, atomic_write_json, atomic_write_text, runtime_versions
+from armtune._io import (
+    DEPENDENCIES,
+    atomic_write_csv,
+    atomic_write_json,
+    atomic_write_text,
+    fmt,
+    runtime_versions,
+)
 from armtune.control import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import ConfigError
@@ -421,7 +428,7 @@ def _requirements(res: TuningResult, margins: list[dict[str, Any]]) -> dict[str,
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.4g}" if np.isfinite(x) else str(x)
+    return fmt(x, nan="nan")
 
 
 def _filter_line(f: Mapping[str, Any]) -> str:
