@@ -10,7 +10,7 @@ that ``--resume`` skips is summarised from disk.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -110,6 +110,28 @@ def _shown(algorithms: Sequence[str]) -> list[str]:
     return shown or list(algorithms[:4])
 
 
+def _table1_rows(
+    res: Table1Result,
+    handling: str,
+    key: str,
+    target: tuple[str, Callable[[str, Mapping[str, Any]], float]],
+    tail: Callable[[Mapping[str, Any]], list[str]],
+    algs: Sequence[str],
+    ref: str,
+) -> tuple[tuple[tuple[str, ...], ...], dict[str, dict[str, float]]]:
+    """One row per problem under ``handling``: the problem, its ``target`` value (name, and value of
+    the problem and ``ref``'s row), each algorithm's ``key`` and ``ref``'s ``tail`` cells; and the
+    same numbers by problem."""
+    name, value = target
+    rows, nums = [], {}
+    for p in res.config.problems:
+        r0 = res.row(handling, p, ref)
+        best = {a: res.row(handling, p, a)[key] for a in algs}
+        rows.append((p, fmt(value(p, r0), 10), *(fmt(v, 10) for v in best.values()), *tail(r0)))
+        nums[p] = {name: value(p, r0)} | best
+    return tuple(rows), nums
+
+
 def table1_summary(res: Table1Result, budget: str) -> Summary:
     """Best value per problem under the paper's penalty (beside the paper's) and under Deb's rules."""
     from armtune.problems import get_problem
@@ -123,41 +145,39 @@ def table1_summary(res: Table1Result, budget: str) -> Summary:
         "algorithms, means, medians and tests in table1.md."
     )
     if "paper-penalty" in cfg.handling:
-        rows, nums = [], {}
-        for p in cfg.problems:
-            r0 = res.row("paper-penalty", p, ref)
-            cells = [p, fmt(r0["paper_value"], 10)]
-            cells += [fmt(res.row("paper-penalty", p, a)["best_fitness"], 10) for a in algs]
-            cells += [fmt(r0["rel_error_vs_paper"], 3), "yes" if r0["feasible_at_best_fitness"] else "no"]
-            rows.append(tuple(cells))
-            nums[p] = {"paper": r0["paper_value"]} | {
-                a: res.row("paper-penalty", p, a)["best_fitness"] for a in algs
-            }
+        rows, nums = _table1_rows(
+            res,
+            "paper-penalty",
+            "best_fitness",
+            ("paper", lambda p, r0: r0["paper_value"]),
+            lambda r0: [fmt(r0["rel_error_vs_paper"], 3), "yes" if r0["feasible_at_best_fitness"] else "no"],
+            algs,
+            ref,
+        )
         tables.append(
             Headline(
                 "Table 1 under the paper's penalty f + 1000 sum max(0, g)^2 (its formulations): best value",
                 ("problem", "paper (I-DBO)", *algs, f"{ref} vs paper", f"{ref} design feasible"),
-                tuple(rows),
+                rows,
                 (budget_note,),
             )
         )
         numbers["paper-penalty"] = nums
     if "deb" in cfg.handling:
-        rows, nums = [], {}
-        for p in cfg.problems:
-            r0 = res.row("deb", p, ref)
-            cells = [p, fmt(get_problem(p).f_opt, 10)]
-            cells += [fmt(res.row("deb", p, a)["best"], 10) for a in algs]
-            cells += [fmt(r0["gap_to_optimum"], 3), f"{r0['feasible_runs']}/{r0['runs']}"]
-            rows.append(tuple(cells))
-            nums[p] = {"known_optimum": get_problem(p).f_opt} | {
-                a: res.row("deb", p, a)["best"] for a in algs
-            }
+        rows, nums = _table1_rows(
+            res,
+            "deb",
+            "best",
+            ("known_optimum", lambda p, r0: get_problem(p).f_opt),
+            lambda r0: [fmt(r0["gap_to_optimum"], 3), f"{r0['feasible_runs']}/{r0['runs']}"],
+            algs,
+            ref,
+        )
         tables.append(
             Headline(
                 "Table 1 under the feasibility rules (standard formulations): best f over feasible runs",
                 ("problem", "known optimum", *algs, f"{ref} gap", f"{ref} feasible runs"),
-                tuple(rows),
+                rows,
                 (
                     "The paper prints penalised values of its own formulations (table above); here the "
                     "standard problems are solved with Deb's rules and compared with their known optima.",
