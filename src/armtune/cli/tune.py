@@ -8,7 +8,7 @@ import typer
 from rich.table import Table
 
 from armtune._io import atomic_write_json
-from armtune.cli.app import app, console, err_console, handle_errors, saved_on_stop
+from armtune.cli.app import app, console, err_console, handle_errors, saved_on_stop, stop_status
 from armtune.cli.progress import _progress_bar
 from armtune.cli.simulate import (
     _ARMATURE,
@@ -415,9 +415,9 @@ def _tune_file(file: str, out: str, resume: bool) -> None:
 
         try:
             res = tune_file(file, out, resume=resume, callback=progress)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             err_console.print(f"stopped; resume with: armtune tune {file} --out {out} --resume")
-            raise typer.Exit(130) from None
+            raise typer.Exit(stop_status(exc)) from None
     g = res.gains
     ku, du = g["controller"]["units"]["kp"], g["controller"]["units"]["kd"]
     robot = res.scenario.nominal
