@@ -5,9 +5,11 @@ Every experiment and command that builds the paper's three rows (PD, fuzzy-PD, D
 these: :func:`unit_fuzzy` is the scheduler the preflights check the step against (its factors do not
 depend on the input scaling), :func:`scaled_fuzzy` the scheduler scaled from a recorded run of its
 base, :func:`fuzzy_from_pd_run` the PD run and that scaling, :func:`tune_base_gains` the tuner over a
-template's (Kp, Kd), and :func:`pd_fuzzy_tuned` the whole trio. :func:`trio_gains` and
-:func:`trio_controllers` carry the trio to another process as plain numbers;
-:func:`equivalent_pd` is the fixed PD at a scheduled run's average gains.
+template's (Kp, Kd), :func:`tune_noted` the same with progress notes and a checkpoint, and
+:func:`pd_fuzzy_tuned` the whole trio. :func:`trio_gains` and :func:`trio_controllers` carry the trio to
+another process as plain numbers; :func:`equivalent_pd` is the fixed PD at a scheduled run's average
+gains, :func:`fair_rows` the comparison of a scheduler with the fixed PDs at its average and best gains,
+and :func:`pd_fuzzy_runs` the PD rows and their schedulers on another scenario.
 """
 
 from __future__ import annotations
@@ -30,20 +32,38 @@ from armtune.tuning.robust import Robustness
 from armtune.tuning.velocity_filter import FilterDesign
 
 __all__ = [
+    "FAIR_ROWS",
     "TABLE4_ROWS",
+    "Table4Progress",
     "Table4Trio",
     "equivalent_pd",
+    "fair_rows",
     "fuzzy_from_pd_run",
+    "pd_fuzzy_runs",
     "pd_fuzzy_tuned",
     "scaled_fuzzy",
     "trio_controllers",
     "trio_gains",
     "tune_base_gains",
+    "tune_noted",
     "unit_fuzzy",
 ]
 
 #: The rows of the paper's Table 4, in order.
 TABLE4_ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+#: The rows of the fair comparison (:func:`fair_rows`), in order.
+FAIR_ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
+
+
+@dataclass(frozen=True)
+class Table4Progress:
+    """What a recipe's ``progress`` callback sees: a stage name and, while tuning, the iteration, the
+    iterations in all and the best cost so far."""
+
+    stage: str
+    iteration: int = 0
+    iterations: int = 0
+    best: float = float("nan")
 
 
 def unit_fuzzy(base: Controller, *, rules: str, alpha: float) -> FuzzyPD:
@@ -123,6 +143,32 @@ def tune_base_gains(
         requirements=requirements,
         robust=robust,
         **seeds,
+    )
+
+
+def tune_noted(
+    scenario: Scenario,
+    template: Controller,
+    *,
+    stage: str,
+    note: Callable[[Table4Progress], Any],
+    checkpoint: Path,
+    resume: bool,
+    **tuning: Any,
+) -> TuningResult:
+    """:func:`tune_base_gains` with progress: ``note`` gets ``Table4Progress(stage, 0, iterations)``
+    first, then one per iteration with the best cost. ``resume`` continues from ``checkpoint`` where
+    that file exists (a fresh start otherwise); ``tuning`` are the other keywords of
+    :func:`tune_base_gains` (``iterations`` among them)."""
+    its = tuning["iterations"]
+    note(Table4Progress(stage, 0, its))
+    return tune_base_gains(
+        scenario,
+        template,
+        **tuning,
+        checkpoint=checkpoint,
+        resume=resume and checkpoint.is_file(),
+        callback=lambda info: note(Table4Progress(stage, info.iteration, its, float(info.f))),
     )
 
 
@@ -211,3 +257,57 @@ def equivalent_pd(template: Controller, run: SimulationResult, b: int = 0) -> Co
         kd=kd * g[:, 3 * n : 4 * n].mean(axis=0),
         model_state=getattr(template, "model_state", "desired"),
     )
+
+
+def fair_rows(
+    scenario: Scenario,
+    pd: Controller,
+    pd_run: SimulationResult,
+    fuzzy: FuzzyPD,
+    best_pd: Controller,
+    tuned_fuzzy: FuzzyPD,
+) -> tuple[dict[str, Controller], dict[str, SimulationResult]]:
+    """The fair comparison of :data:`FAIR_ROWS`: the hand-tuned ``pd`` (its recorded ``pd_run``), the
+    ``best_pd`` tuned with the same budget, the scheduler ``fuzzy`` over ``pd``'s gains, the
+    :func:`equivalent_pd` of its run, the scheduler ``tuned_fuzzy`` over tuned base gains and its own
+    equivalent PD, each recorded on ``scenario`` (two batched simulations).
+
+    Tuned rows may sit on the stability edge: they are simulated and labelled, never refused.
+
+    Returns
+    -------
+    controllers, runs : dict
+        Both keyed by :data:`FAIR_ROWS`, in its order.
+    """
+    scheduled = scenario.simulate([fuzzy, tuned_fuzzy], record=True)
+    eq, eq_dbo = equivalent_pd(fuzzy, scheduled, 0), equivalent_pd(tuned_fuzzy, scheduled, 1)
+    fixed = scenario.simulate([best_pd, eq, eq_dbo], record=True)
+    controllers = (pd, best_pd, fuzzy, eq, tuned_fuzzy, eq_dbo)
+    runs = (
+        pd_run,
+        fixed.select(0),
+        scheduled.select(0),
+        fixed.select(1),
+        scheduled.select(1),
+        fixed.select(2),
+    )
+    return dict(zip(FAIR_ROWS, controllers, strict=True)), dict(zip(FAIR_ROWS, runs, strict=True))
+
+
+def pd_fuzzy_runs(
+    scenario: Scenario, bases: Sequence[Controller], *, rules: str, quantile: float, alpha: float
+) -> tuple[SimulationResult, SimulationResult]:
+    """Each of ``bases`` on ``scenario`` (one batch, recorded), then the scheduler over each scaled from
+    its own run (:func:`scaled_fuzzy`; a second batch).
+
+    Returns
+    -------
+    pd, fuzzy : SimulationResult
+        Candidate ``b`` of each is ``bases[b]`` and its scheduler.
+    """
+    first = scenario.simulate(list(bases), record=True)
+    fuzzies = [
+        scaled_fuzzy(base, first, rules=rules, quantile=quantile, alpha=alpha, candidate=b)
+        for b, base in enumerate(bases)
+    ]
+    return first, scenario.simulate(fuzzies, record=True)

@@ -1,0 +1,193 @@
+"""The rows of a controller comparison: how each run ended, the same rows over mass-mismatched draws,
+a tuned row with its box, run, draws and margins, and a tuned point's distance to its box's bounds.
+
+The Table 4 experiments compare rows (a name and a controller) on one scenario; these are the pieces
+they share besides the recipe of :mod:`armtune.tuning.recipes`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from armtune.analysis.loop_margins import worst_margins
+from armtune.analysis.margins import Margins
+from armtune.analysis.requirements import Requirements
+from armtune.control.base import Controller
+from armtune.disturbances.draws import mismatch_draws
+from armtune.robot.model import RobotModel
+from armtune.sim.result import SimulationResult
+from armtune.sim.scenario import Scenario
+from armtune.sim.sensing import Sensing
+from armtune.tuning.problem import TuningResult
+
+__all__ = ["TunedRow", "bound_distance", "mismatch_runs", "outcome", "step_note", "tuning_record"]
+
+
+def outcome(run: SimulationResult, b: int = 0) -> str:
+    """``"ok"`` or how candidate ``b`` of ``run`` stopped: ``"diverged at t = 3.21 s"``."""
+    status = run.status[b]
+    if status == "ok":
+        return "ok"
+    return f"{status.replace('_', ' ')} at t = {float(run.t[int(run.fail_step[b])]):.3g} s"
+
+
+def step_note(runs: Sequence[SimulationResult]) -> str:
+    """The step check's warning of the first flagged run (run under ``step_check = "warn"``), or ''."""
+    for run in runs:
+        flag = run.extra.get("step_check")
+        if flag and not flag["ok"]:
+            return f"Step check (run anyway, step_check = 'warn'): {flag['message']}."
+    return ""
+
+
+def bound_distance(x: Sequence[float], box: Sequence[Sequence[float]]) -> np.ndarray:
+    """Each coordinate's distance to the nearer bound of its interval, a fraction of the range.
+
+    Parameters
+    ----------
+    x : sequence of float, shape (d,)
+        The point [each coordinate in its interval's units].
+    box : sequence of (low, high), shape (d, 2)
+
+    Returns
+    -------
+    ndarray, shape (d,)
+        ``min(x - low, high - x) / (high - low)``: 0 on a bound, 0.5 in the middle.
+    """
+    x = np.asarray(x, dtype=float)
+    lo = np.array([b[0] for b in box], dtype=float)
+    hi = np.array([b[1] for b in box], dtype=float)
+    return np.minimum(x - lo, hi - x) / (hi - lo)
+
+
+def tuning_record(tuning: TuningResult, **extra: object) -> dict[str, object]:
+    """``tuning``'s JSON summary (:meth:`~armtune.tuning.TuningResult.as_dict`), then ``extra``, then its
+    convergence ``{"evals": ..., "best": ...}`` (evaluations spent, best cost per iteration)."""
+    evals, best = tuning.convergence()
+    return tuning.as_dict() | extra | {"convergence": {"evals": evals, "best": best}}
+
+
+def mismatch_runs(
+    scenario: Scenario,
+    controllers: Mapping[str, Controller],
+    metrics: Sequence[str],
+    *,
+    count: int,
+    spread: float,
+    seed: int,
+    preset: str,
+    finish: Callable[[RobotModel], RobotModel] | None = None,
+) -> dict[str, dict[str, np.ndarray]]:
+    """Every row on ``count`` plants with a random +-``spread`` mass mismatch each, under as many
+    disturbance realisations of ``preset`` (:func:`~armtune.disturbances.draws.mismatch_draws`; the
+    disturbance and the masses from the two children of ``SeedSequence(seed)``), with no re-tuning.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The rows' scenario: its nominal model, motion and loop.
+    controllers : mapping of str to Controller
+        The rows, simulated as they are (tuned ones included).
+    metrics : sequence of str
+        Tracking metrics to keep (:meth:`~armtune.sim.SimulationResult.metric`, totals over the joints).
+    count, spread, seed, preset
+        Draws, relative mass spread, root seed and disturbance preset.
+    finish : callable, optional
+        Applied to every drawn plant (the scenario's unmodelled friction).
+
+    Returns
+    -------
+    dict
+        Per row, ``{metric: ndarray, shape (count,)}`` and ``"ok"`` (1.0 where the run ended normally);
+        empty when ``count`` is 0.
+    """
+    if count == 0:
+        return {}
+    dist_seq, mass_seq = np.random.SeedSequence(seed).spawn(2)
+    reference = scenario.reference
+    plants, dist = mismatch_draws(
+        scenario.nominal,
+        mass_seq,
+        dist_seq,
+        spread=spread,
+        preset=preset,
+        T=len(reference.t),
+        dt=reference.dt,
+        count=count,
+        finish=finish,
+    )
+    draws = scenario.replace(plant=plants, disturbance=dist, seeds={"robustness": seed})
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for row, ctrl in controllers.items():
+        res = draws.simulate([ctrl] * count)
+        out[row] = {m: res.metric(m) for m in metrics} | {"ok": res.ok.astype(float)}
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class TunedRow:
+    """One tuned row on one tuning problem.
+
+    Attributes
+    ----------
+    row, problem : str
+        The row (its control structure) and the problem it was tuned on.
+    tuning : TuningResult
+    box : ((kp_low, kp_high), (kd_low, kd_high)[, (fc_low, fc_high)])
+        The search box [law's units; the filter's cutoff in Hz].
+    run : SimulationResult
+        The tuned controller on the scenario's own plant and disturbance.
+    draw_iae : ndarray, shape (K,)
+        Its IAE on each robust draw [rad s].
+    margins : Margins
+        Its loops' margins, fields of shape (F, K, n, 3): scheduler corners, draws, joints, cases.
+    sensing : Sensing
+        The loop it runs (the scenario's, or with the tuned filter cutoff).
+    """
+
+    row: str
+    problem: str
+    tuning: TuningResult
+    box: tuple[tuple[float, float], ...]
+    run: SimulationResult
+    draw_iae: np.ndarray
+    margins: Margins
+    sensing: Sensing
+
+    @property
+    def label(self) -> str:
+        return f"{self.row}, {self.problem}"
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        return float(self.tuning.x[0]), float(self.tuning.x[1])
+
+    def iae(self) -> float:
+        """IAE on the scenario's own plant, summed over the joints [rad s]."""
+        return float(self.run.metric("IAE")[0])
+
+    def worst(self) -> dict[str, np.ndarray]:
+        """:func:`~armtune.analysis.loop_margins.worst_margins` of the row's loops, per joint and case."""
+        return worst_margins(self.margins)
+
+    def meets(self, requirements: Requirements) -> bool:
+        """PM and GM at least the required on every joint, case, corner and draw, every loop stable."""
+        w = self.worst()
+        return bool(
+            w["stable"].all()
+            and (w["phase_margin"] >= requirements.phase_margin_min).all()
+            and (w["gain_margin_db"] >= requirements.gain_margin_min).all()
+        )
+
+    @property
+    def cutoff(self) -> float:
+        """The velocity filter's cutoff [Hz] (tuned, or the scenario's)."""
+        return float(self.sensing.velocity_cutoff)
+
+    def bound_distance(self) -> np.ndarray:
+        """Each tuned variable's distance to the nearer bound of its box, a fraction of the range
+        (Kp, Kd and, with a tuned filter, the cutoff)."""
+        return bound_distance(self.tuning.x, self.box)
