@@ -42,8 +42,6 @@ paper's gains, beside the paper's Table 4.
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,8 +50,9 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, field_validator
 
-from armtune._io import atomic_write_json as _atomic_json
-from armtune._io import atomic_write_text, fmt
+from armtune._io import atomic_write_json, atomic_write_text
+from armtune.analysis.loop_margins import region_limits
+from armtune.analysis.tables import cell, csv_text, md_table, metric_rows
 from armtune.control import ComputedTorquePD, Controller
 from armtune.experiments.paper import is_paper_scenario, scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
@@ -66,8 +65,6 @@ from armtune.experiments.table4 import (
     OptimizerSection,
     RobustnessSection,
     RowTotals,
-    Table4Progress,
-    outcome,
     robustness_runs,
     step_controllers,
     table4_seeds,
@@ -84,11 +81,20 @@ from armtune.sim.scenario import (
 )
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import Cost, TuningResult
-from armtune.tuning.recipes import equivalent_pd, fuzzy_from_pd_run, scaled_fuzzy, tune_base_gains
+from armtune.tuning.recipes import (
+    FAIR_ROWS,
+    Table4Progress,
+    fair_rows,
+    fuzzy_from_pd_run,
+    pd_fuzzy_runs,
+    tune_noted,
+)
+from armtune.tuning.recipes import equivalent_pd as equivalent_pd
+from armtune.tuning.rows import bound_distance, outcome, tuning_record
 from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric
 
 EXPERIMENT_ID = "table4-v2"
-ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
+ROWS = FAIR_ROWS
 #: The rows whose gains are tuned, and the template of each.
 TUNED = {"best fixed PD": "pd", "DBO-fuzzy-PD": "fuzzy"}
 #: An optimum within this fraction of its box's range from a bound is flagged.
@@ -230,14 +236,6 @@ class Table4V2Result(RowTotals):
         return {f"tuning {row}": t.timing() for row, t in self.tunings.items()}
 
 
-def bound_distance(x: Sequence[float], box: Sequence[Sequence[float]]) -> np.ndarray:
-    """Each coordinate's distance to the nearer bound of its interval, as a fraction of the range."""
-    x = np.asarray(x, dtype=float)
-    lo = np.array([b[0] for b in box], dtype=float)
-    hi = np.array([b[1] for b in box], dtype=float)
-    return np.minimum(x - lo, hi - x) / (hi - lo)
-
-
 def preflight(cfg: Table4V2Config) -> Scenario:
     """The checks the run makes before simulating: scenario, paper plant, and the step against the PD
     row, the scheduler at the box's corner (its largest factors) and the paper plant's rows.
@@ -253,8 +251,7 @@ def preflight(cfg: Table4V2Config) -> Scenario:
     cfg.check_step(scenario, [corner])
     if cfg.paper_plant.enabled:
         pcfg = cfg.paper_plant.config(cfg)
-        paper = pcfg.build()
-        pcfg.preflight(paper, [ComputedTorquePD(kp=PAPER_GAINS[0], kd=PAPER_GAINS[1])])
+        pcfg.preflight(pcfg.build(), [ComputedTorquePD(kp=PAPER_GAINS[0], kd=PAPER_GAINS[1])])
     return scenario
 
 
@@ -276,8 +273,7 @@ def run_table4_v2(
     from armtune.analysis.stability import LoopParameters, analyse, linearise, stability_region
     from armtune.tuning.cost_landscape import landscape
 
-    cfg = config or Table4V2Config()
-    out = Path(out_dir)
+    cfg, out = config or Table4V2Config(), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     note = progress or (lambda p: None)
     note(Table4Progress("scenario (IK through the circle, realistic loop)"))
@@ -285,49 +281,26 @@ def run_table4_v2(
     pd = cfg.controller.build()
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
     fuzzy, pd_run = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
-    o = cfg.optimizer
+    o, templates = cfg.optimizer, {"pd": pd, "fuzzy": fuzzy}
     cost = o.build_cost()
-    templates = {"pd": pd, "fuzzy": fuzzy}
-    tunings: dict[str, TuningResult] = {}
-    for row, key in TUNED.items():
-
-        def on_iteration(info: Any, row: str = row) -> None:
-            note(Table4Progress(f"tuning {row}", info.iteration, o.iterations, float(info.f)))
-
-        note(Table4Progress(f"tuning {row}", 0, o.iterations))
-        tunings[row] = tune_base_gains(
+    tunings = {
+        row: tune_noted(
             scenario,
             templates[key],
-            **{**o.tuning(), "cost": cost},
+            stage=f"tuning {row}",
+            note=note,
             checkpoint=out / "checkpoint" / f"tuning_{key}.json",
-            resume=resume and (out / "checkpoint" / f"tuning_{key}.json").is_file(),
-            callback=on_iteration,
+            resume=resume,
+            **{**o.tuning(), "cost": cost},
             requirements=None,
         )
+        for row, key in TUNED.items()
+    }
     note(Table4Progress("final runs"))
-    best_pd, tuned_fuzzy = tunings["best fixed PD"].controller, tunings["DBO-fuzzy-PD"].controller
-    # tuned rows may sit on the stability edge: simulated and labelled (margins in the summary), not refused
-    scheduled = scenario.simulate([fuzzy, tuned_fuzzy], record=True)
-    eq, eq_dbo = equivalent_pd(fuzzy, scheduled, 0), equivalent_pd(tuned_fuzzy, scheduled, 1)
-    fixed = scenario.simulate([best_pd, eq, eq_dbo], record=True)
-    controllers: dict[str, Controller] = {
-        "PD": pd,
-        "best fixed PD": best_pd,
-        "fuzzy-PD": fuzzy,
-        "equivalent PD": eq,
-        "DBO-fuzzy-PD": tuned_fuzzy,
-        "equivalent PD (DBO)": eq_dbo,
-    }
-    runs = {
-        "PD": pd_run,
-        "best fixed PD": fixed.select(0),
-        "fuzzy-PD": scheduled.select(0),
-        "equivalent PD": fixed.select(1),
-        "DBO-fuzzy-PD": scheduled.select(1),
-        "equivalent PD (DBO)": fixed.select(2),
-    }
-    lp = cfg.landscape
-    (kp_lo, kp_hi), (kd_lo, kd_hi) = o.box
+    tuned_fuzzy = tunings["DBO-fuzzy-PD"].controller
+    best = tunings["best fixed PD"].controller
+    controllers, runs = fair_rows(scenario, pd, pd_run, fuzzy, best, tuned_fuzzy)  # type: ignore[arg-type]
+    lp, ((kp_lo, kp_hi), (kd_lo, kd_hi)) = cfg.landscape, o.box
     kp_axis, kd_axis = np.linspace(kp_lo, kp_hi, lp.kp_points), np.linspace(kd_lo, kd_hi, lp.kd_points)
     lands = {}
     for row, key in TUNED.items():
@@ -335,22 +308,23 @@ def run_table4_v2(
         lands[row] = landscape(scenario, templates[key], kp_axis, kd_axis, cost)
     note(Table4Progress("stability region and margins"))
     loop = LoopParameters.from_sensing(scenario.options.sensing, scenario.dt)
-    plant = scenario.plants[0]
-    lin = linearise(plant, scenario.reference, tuned_fuzzy, nominal=scenario.nominal)
-    region = stability_region(
-        lin,
-        loop,
-        np.linspace(kp_lo, kp_hi, lp.region_points),
-        np.linspace(kd_lo, kd_hi, lp.region_points),
-    )
-    margins = analyse(lin, loop)
+    lin = linearise(scenario.plants[0], scenario.reference, tuned_fuzzy, nominal=scenario.nominal)
+    grid = (np.linspace(kp_lo, kp_hi, lp.region_points), np.linspace(kd_lo, kd_hi, lp.region_points))
+    region, margins = stability_region(lin, loop, *grid), analyse(lin, loop)
     rb = cfg.robustness
     note(Table4Progress(f"robustness ({rb.seeds} seeds, +-{100 * rb.mass_spread:g} % mass)"))
-    robustness = robustness_runs(cfg, scenario, controllers)  # type: ignore[arg-type]
+    robustness = robustness_runs(cfg, scenario, controllers)
     paper_plant: dict[str, SimulationResult] = {}
     if cfg.paper_plant.enabled:
         note(Table4Progress("paper plant (no armature, no friction, tool offset)"))
-        paper_plant = _paper_plant(cfg)
+        bases = (pd, cfg.controller.build(*PAPER_GAINS))
+        first, second = pd_fuzzy_runs(cfg.paper_plant.config(cfg).build(), bases, **cfg.fuzzy.scheduler())
+        paper_plant = {
+            "PD": first.select(0),
+            "fuzzy-PD": second.select(0),
+            "PD (paper's gains)": first.select(1),
+            "fuzzy-PD (paper's gains)": second.select(1),
+        }
     res = Table4V2Result(
         cfg, out, controllers, runs, tunings, lands, region, margins, robustness, paper_plant, scenario
     )
@@ -359,34 +333,15 @@ def run_table4_v2(
     return res
 
 
-def _paper_plant(cfg: Table4V2Config) -> dict[str, SimulationResult]:
-    pcfg = cfg.paper_plant.config(cfg)
-    scenario = pcfg.build()
-    pd = cfg.controller.build()
-    paper = cfg.controller.build(*PAPER_GAINS)
-    first = scenario.simulate([pd, paper], record=True)
-    fuzzies = [
-        scaled_fuzzy(base, first, **cfg.fuzzy.scheduler(), candidate=b) for b, base in enumerate((pd, paper))
-    ]
-    second = scenario.simulate(fuzzies, record=True)
-    return {
-        "PD": first.select(0),
-        "fuzzy-PD": second.select(0),
-        "PD (paper's gains)": first.select(1),
-        "fuzzy-PD (paper's gains)": second.select(1),
-    }
-
-
 # --- tables -----------------------------------------------------------------------------------
 def edge_flags(res: Table4V2Result) -> dict[str, dict[str, Any]]:
     """Per tuned row: its gains, the distance of each to the nearer bound (fraction of the range),
     whether it is flagged (within 1 %), whether it is strictly inside (2 % or more), and the landscape's
     grid minimum and its distance to the tuned point in cells."""
-    box = res.config.optimizer.box
     out = {}
     for row in TUNED:
         x = res.tuned_gains(row)
-        d = bound_distance(x, box)
+        d = bound_distance(x, res.config.optimizer.box)
         land = res.landscapes[row]
         out[row] = {
             "kp": x[0],
@@ -401,12 +356,9 @@ def edge_flags(res: Table4V2Result) -> dict[str, dict[str, Any]]:
 
 
 def stability_limits(res: Table4V2Result) -> dict[str, float]:
-    """The largest stable Kp (any Kd) and Kd (any Kp) on the region grid, and whether they pass 200."""
-    reg = res.region
-    st = reg.stable
-    kp_max = float(reg.kp[np.nonzero(st.any(axis=1))[0][-1]]) if st.any() else float("nan")
-    kd_max = float(reg.kd[np.nonzero(st.any(axis=0))[0][-1]]) if st.any() else float("nan")
-    return {"kp_max": kp_max, "kd_max": kd_max, "grid_kp_step": float(reg.kp[1] - reg.kp[0])}
+    """The largest stable Kp (any Kd) and Kd (any Kp) on the region grid
+    (:func:`~armtune.analysis.loop_margins.region_limits`)."""
+    return region_limits(res.region)
 
 
 def scheduling_gains(res: Table4V2Result) -> dict[str, float]:
@@ -432,20 +384,27 @@ def paper_plant_rows(res: Table4V2Result) -> list[dict[str, Any]]:
     """The paper-plant rows: totals, joint 6's share of IAE, ISE/IAE, beside the paper's PD row."""
     rows = []
     for name, run in res.paper_plant.items():
-        iae = run.metric("IAE", total=False)[0]
-        ise = run.metric("ISE", total=False)[0]
+        iae, ise = run.metric("IAE", total=False)[0], run.metric("ISE", total=False)[0]
+        finite = np.isfinite(iae.sum())
         rows.append(
             {
                 "row": name,
                 "status": outcome(run),
                 "ISE": float(ise.sum()),
                 "IAE": float(iae.sum()),
-                "joint6_IAE_share": float(iae[-1] / iae.sum()) if np.isfinite(iae.sum()) else float("nan"),
-                "ISE_over_IAE": float(ise.sum() / iae.sum()) if np.isfinite(iae.sum()) else float("nan"),
+                "joint6_IAE_share": float(iae[-1] / iae.sum()) if finite else float("nan"),
+                "ISE_over_IAE": float(ise.sum() / iae.sum()) if finite else float("nan"),
                 "max_error_joint6": float(run.metric("max_abs_error", total=False)[0][-1]),
             }
         )
     return rows
+
+
+def _gains(ctrl: Controller, n: int) -> tuple[str, str]:
+    kp, kd = ctrl.gains(n)
+    if np.ptp(kp) == 0 and np.ptp(kd) == 0:
+        return cell(kp[0]), cell(kd[0])
+    return "per joint " + ", ".join(cell(v, 3) for v in kp), ", ".join(cell(v, 3) for v in kd)
 
 
 def markdown(res: Table4V2Result) -> str:
@@ -463,8 +422,7 @@ def markdown(res: Table4V2Result) -> str:
         f"disturbance (seed {cfg.disturbance.seed}); {cfg.simulation.dt * 1e3:g} ms. Loop: velocity "
         f"'{s.velocity}' (low-pass {s.velocity_cutoff:g} Hz, order {s.velocity_order}), delay {s.delay} "
         f"samples, actuator lag {s.actuator_tau * 1e3:g} ms, torque-rate limit "
-        f"{s.torque_rate_limit:g} N m/s, "
-        "effort limits of the URDF.",
+        f"{s.torque_rate_limit:g} N m/s, effort limits of the URDF.",
         f"Cost: {o.cost} + {o.torque_rate_weight:g} x torque-rate integral"
         + (f" + {o.feedback_weight:g} x feedback effort" if o.feedback_weight else "")
         + (f" + {o.effort_weight:g} x effort" if o.effort_weight else "")
@@ -473,25 +431,21 @@ def markdown(res: Table4V2Result) -> str:
         "",
         "## Rows (totals over the joints)" if paper else f"## Rows (totals over the {n} joints)",
         "",
-        "| controller | Kp | Kd | IAE [rad s] | ISE [rad^2 s] | torque rate [N^2 m^2/s] | cost | status |",
-        "|---|---|---|---|---|---|---|---|",
+        *md_table(
+            ["controller", "Kp", "Kd", "IAE [rad s]", "ISE [rad^2 s]", "torque rate [N^2 m^2/s]", "cost"]
+            + ["status"],
+            (
+                [
+                    row,
+                    *_gains(res.controllers[row], n),
+                    cell(res.total(row, "IAE")),
+                    cell(res.total(row, "ISE")),
+                ]
+                + [cell(res.total(row, "torque_rate_sq")), cell(res.cost(row)), outcome(res.runs[row])]
+                for row in ROWS
+            ),
+        ),
     ]
-    for row in ROWS:
-        kp, kd = res.controllers[row].gains(n)
-        gains = (
-            (fmt(kp[0], nan="nan"), fmt(kd[0], nan="nan"))
-            if np.ptp(kp) == 0 and np.ptp(kd) == 0
-            else (
-                "per joint " + ", ".join(fmt(v, 3, nan="nan") for v in kp),
-                ", ".join(fmt(v, 3, nan="nan") for v in kd),
-            )
-        )
-        lines.append(
-            f"| {row} | {gains[0]} | {gains[1]} | {fmt(res.total(row, 'IAE'), nan='nan')} | "
-            f"{fmt(res.total(row, 'ISE'), nan='nan')} "
-            f"| {fmt(res.total(row, 'torque_rate_sq'), nan='nan')} | {fmt(res.cost(row), nan='nan')} | "
-            f"{outcome(res.runs[row])} |"
-        )
     g = scheduling_gains(res)
     lines += [
         "",
@@ -511,21 +465,22 @@ def markdown(res: Table4V2Result) -> str:
         "",
         "## Tuned gains, box and landscape",
         "",
-        "| row | Kp | Kd | distance to the nearer bound (Kp, Kd) | on the edge (< 1 %) | strictly inside "
-        "(>= 2 %) | grid minimum | cells from tuned |",
-        "|---|---|---|---|---|---|---|---|",
+        *md_table(
+            ["row", "Kp", "Kd", "distance to the nearer bound (Kp, Kd)", "on the edge (< 1 %)"]
+            + ["strictly inside (>= 2 %)", "grid minimum", "cells from tuned"],
+            (
+                [row, cell(e["kp"]), cell(e["kd"]), f"{100 * d[0]:.1f} %, {100 * d[1]:.1f} %"]
+                + ["**yes**" if e["on_edge"] else "no", "yes" if e["inside"] else "**no**"]
+                + [
+                    f"({cell(e['grid_minimum'][0])}, {cell(e['grid_minimum'][1])})",
+                    e["grid_cells_from_tuned"],
+                ]
+                for row, e in edge_flags(res).items()
+                for d in [e["bound_distance"]]
+            ),
+        ),
     ]
-    for row, e in edge_flags(res).items():
-        d = e["bound_distance"]
-        lines.append(
-            f"| {row} | {fmt(e['kp'], nan='nan')} | {fmt(e['kd'], nan='nan')} | {100 * d[0]:.1f} %, "
-            f"{100 * d[1]:.1f} % | "
-            f""
-            f"{'**yes**' if e['on_edge'] else 'no'} | {'yes' if e['inside'] else '**no**'} | "
-            f"({fmt(e['grid_minimum'][0], nan='nan')}, {fmt(e['grid_minimum'][1], nan='nan')}) | "
-            f"{e['grid_cells_from_tuned']} |"
-        )
-    lim = stability_limits(res)
+    lim, m = stability_limits(res), res.margins
     lines += [
         "",
         f"Landscape grids: {cfg.landscape.kp_points} x {cfg.landscape.kd_points} cells over the box, one "
@@ -533,125 +488,118 @@ def markdown(res: Table4V2Result) -> str:
         "",
         "## Stability (the loop linearised about the motion at the DBO-fuzzy-PD base gains)",
         "",
-        f"Largest stable Kp on the region grid: {fmt(lim['kp_max'], nan='nan')} 1/s^2; largest stable Kd: "
-        f"{fmt(lim['kd_max'], nan='nan')} 1/s"
+        f"Largest stable Kp on the region grid: {cell(lim['kp_max'])} 1/s^2; largest stable Kd: "
+        f"{cell(lim['kd_max'])} 1/s"
         + (
             " - the Kp limit lies far beyond the paper's [0, 200]^2, so the box is widened to the stable "
             "region."
             if lim["kp_max"] > 200 and paper
             else "."
         ),
-        f"Margins at the tuned gains: smallest phase margin "
-        f"{fmt(float(np.nanmin(res.margins.phase_margin)), nan='nan')} "
-        f"deg, smallest gain margin {fmt(float(np.nanmin(res.margins.gain_margin)), nan='nan')} "
-        f"(stable: {res.margins.stable}); per joint in margins.csv and margins.png.",
+        f"Margins at the tuned gains: smallest phase margin {cell(float(np.nanmin(m.phase_margin)))} "
+        f"deg, smallest gain margin {cell(float(np.nanmin(m.gain_margin)))} "
+        f"(stable: {m.stable}); per joint in margins.csv and margins.png.",
         "",
     ]
     if res.robustness:
+        rb = cfg.robustness
         lines += [
-            f"## Robustness: {cfg.robustness.seeds} disturbance seeds x "
-            f"+-{100 * cfg.robustness.mass_spread:g} % "
-            "mass (same gains)",
+            f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass (same gains)",
             "",
-            "| controller | IAE mean | IAE std | runs ok |",
-            "|---|---|---|---|",
+            *md_table(
+                ["controller", "IAE mean", "IAE std", "runs ok"],
+                (
+                    [
+                        row,
+                        cell(r["IAE"].mean()),
+                        cell(r["IAE"].std()),
+                        f"{int(r['ok'].sum())}/{len(r['IAE'])}",
+                    ]
+                    for row in ROWS
+                    for r in [res.robustness[row]]
+                ),
+            ),
+            "",
         ]
-        for row in ROWS:
-            r = res.robustness[row]
-            lines.append(
-                f"| {row} | {fmt(r['IAE'].mean(), nan='nan')} | {fmt(r['IAE'].std(), nan='nan')} | "
-                f"{int(r['ok'].sum())}/{len(r['IAE'])} |"
-            )
-        lines.append("")
     if res.paper_plant:
-        pp = cfg.paper_plant
+        pp, p = cfg.paper_plant, PAPER_TABLE4
+        theirs = [
+            [
+                "paper: PD",
+                p["PD"]["ISE"],
+                p["PD"]["IAE"],
+                f"{100 * p['PD']['IAE_joint6'] / p['PD']['IAE']:.0f} %",
+            ]
+            + [f"{p['PD']['ISE'] / p['PD']['IAE']:.3g}", "-", "-"],
+            ["paper: fuzzy-PD", p["fuzzy-PD"]["ISE"], p["fuzzy-PD"]["IAE"], "-"]
+            + [f"{p['fuzzy-PD']['ISE'] / p['fuzzy-PD']['IAE']:.3g}", "-", "-"],
+            ["paper: DBO-fuzzy-PD", p["DBO-fuzzy-PD"]["ISE"], p["DBO-fuzzy-PD"]["IAE"]]
+            + [f"{100 * p['DBO-fuzzy-PD']['IAE_joints'][-1] / p['DBO-fuzzy-PD']['IAE']:.0f} %"]
+            + [f"{p['DBO-fuzzy-PD']['ISE'] / p['DBO-fuzzy-PD']['IAE']:.3g}", "-", "-"],
+        ]
         lines += [
             "## The paper's plant explained",
             "",
             f"No armature ({pp.armature:g}), no unmodelled friction, the paper's ideal sensing, the flange "
             f"forces applied at a tool offset {pp.tool_offset} m (flange frame), {pp.dt * 1e3:g} ms.",
             "",
-            f"| row | ISE | IAE | joint {n} share of IAE | ISE / IAE [rad] | joint {n} max error [rad] "
-            "| status |",
-            "|---|---|---|---|---|---|---|",
+            *md_table(
+                [
+                    "row",
+                    "ISE",
+                    "IAE",
+                    f"joint {n} share of IAE",
+                    "ISE / IAE [rad]",
+                    f"joint {n} max error [rad]",
+                ]
+                + ["status"],
+                [
+                    [r["row"], cell(r["ISE"]), cell(r["IAE"]), f"{100 * r['joint6_IAE_share']:.0f} %"]
+                    + [cell(r["ISE_over_IAE"], 3), cell(r["max_error_joint6"], 3), r["status"]]
+                    for r in paper_plant_rows(res)
+                ]
+                + (theirs if paper else []),
+            ),
+            "",
         ]
-        for r in paper_plant_rows(res):
-            lines.append(
-                f"| {r['row']} | {fmt(r['ISE'], nan='nan')} | {fmt(r['IAE'], nan='nan')} | "
-                f"{100 * r['joint6_IAE_share']:.0f} % | "
-                f""
-                f"{fmt(r['ISE_over_IAE'], 3, nan='nan')} | {fmt(r['max_error_joint6'], 3, nan='nan')} | "
-                f"{r['status']} |"
-            )
-        p = PAPER_TABLE4
-        lines += (
-            []
-            if not paper
-            else [
-                f"| paper: PD | {p['PD']['ISE']} | {p['PD']['IAE']} | "
-                f"{100 * p['PD']['IAE_joint6'] / p['PD']['IAE']:.0f} % | "
-                f"{p['PD']['ISE'] / p['PD']['IAE']:.3g} | - | - |",
-                f"| paper: fuzzy-PD | {p['fuzzy-PD']['ISE']} | {p['fuzzy-PD']['IAE']} | - | "
-                f"{p['fuzzy-PD']['ISE'] / p['fuzzy-PD']['IAE']:.3g} | - | - |",
-                f"| paper: DBO-fuzzy-PD | {p['DBO-fuzzy-PD']['ISE']} | {p['DBO-fuzzy-PD']['IAE']} | "
-                f"{100 * p['DBO-fuzzy-PD']['IAE_joints'][-1] / p['DBO-fuzzy-PD']['IAE']:.0f} % | "
-                f"{p['DBO-fuzzy-PD']['ISE'] / p['DBO-fuzzy-PD']['IAE']:.3g} | - | - |",
-            ]
-        )
-        lines.append("")
     t = res.tunings
+    lines += ["## Tuning", ""]
     lines += [
-        "## Tuning",
-        "",
-        *(
-            f"- {row}: {t[row].optimizer.n_evals} evaluations in {t[row].optimizer.n_iters} iterations "
-            f"({t[row].failures} candidates stopped as failed), cost {fmt(t[row].cost, nan='nan')}."
-            for row in TUNED
-        ),
-        "",
+        f"- {row}: {t[row].optimizer.n_evals} evaluations in {t[row].optimizer.n_iters} iterations "
+        f"({t[row].failures} candidates stopped as failed), cost {cell(t[row].cost)}."
+        for row in TUNED
     ]
-    return "\n".join(lines)
+    return "\n".join([*lines, ""])
 
 
 def _write(res: Table4V2Result, figures: bool, extra_formats: tuple[str, ...]) -> None:
     out, files = res.out_dir, res.files
-    _atomic_json(out / "config.json", res.config.model_dump(mode="json"))
-    fh = io.StringIO()
-    w = csv.DictWriter(fh, fieldnames=["controller", "joint", "metric", "value"])
-    w.writeheader()
-    for row in ROWS:
-        run = res.runs[row]
-        for m in (*METRICS, "torque_rate_sq", "feedback_effort_sq"):
-            for j, v in enumerate(run.metric(m, total=False)[0]):
-                w.writerow({"controller": row, "joint": str(j + 1), "metric": m, "value": float(v)})
-            w.writerow({"controller": row, "joint": "total", "metric": m, "value": float(run.metric(m)[0])})
-    files["table4_v2.csv"] = atomic_write_text(out / "table4_v2.csv", fh.getvalue())
+    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
+    header = ["controller", "joint", "metric", "value"]
+    rows = metric_rows(res.runs, (*METRICS, "torque_rate_sq", "feedback_effort_sq"))
+    text = csv_text(header, ([r[k] for k in header] for r in rows))
+    files["table4_v2.csv"] = atomic_write_text(out / "table4_v2.csv", text)
     files["table4_v2.md"] = atomic_write_text(out / "table4_v2.md", markdown(res))
     for row, key in TUNED.items():
         atomic_write_text(out / f"landscape_{key}.csv", res.landscapes[row].to_frame().to_csv(index=False))
-        _atomic_json(
-            out / f"tuning_{key}.json",
-            res.tunings[row].as_dict()
-            | {"convergence": dict(zip(("evals", "best"), res.tunings[row].convergence(), strict=True))},
-        )
+        atomic_write_json(out / f"tuning_{key}.json", tuning_record(res.tunings[row]))
     res.margins.to_frame().to_csv(out / "margins.csv", index=False)
-    _atomic_json(
-        out / "metrics.json",
-        {
-            "experiment": res.config.experiment,
-            "rows": {
-                row: {m: {"total": res.total(row, m), "joints": res.per_joint(row, m)} for m in METRICS}
-                | {"cost": res.cost(row), "status": outcome(res.runs[row])}
-                for row in ROWS
-            },
-            "scheduling": scheduling_gains(res),
-            "edges": edge_flags(res),
-            "stability": stability_limits(res),
-            "paper_plant": paper_plant_rows(res),
-            **({"paper": PAPER_TABLE4} if is_paper_scenario(res.config) else {}),
-            "controllers": {k: v.describe() for k, v in res.controllers.items()},
-        },
-    )
+    rows = {
+        row: {m: {"total": res.total(row, m), "joints": res.per_joint(row, m)} for m in METRICS}
+        | {"cost": res.cost(row), "status": outcome(res.runs[row])}
+        for row in ROWS
+    }
+    record = {
+        "experiment": res.config.experiment,
+        "rows": rows,
+        "scheduling": scheduling_gains(res),
+        "edges": edge_flags(res),
+        "stability": stability_limits(res),
+        "paper_plant": paper_plant_rows(res),
+        **({"paper": PAPER_TABLE4} if is_paper_scenario(res.config) else {}),
+        "controllers": {k: v.describe() for k, v in res.controllers.items()},
+    }
+    atomic_write_json(out / "metrics.json", record)
     if figures:
         _figures(res, extra_formats)
 
@@ -661,7 +609,7 @@ def _figures(res: Table4V2Result, extra_formats: tuple[str, ...]) -> None:
     from armtune.plotting.optim import plot_best_cost
     from armtune.plotting.stability import plot_landscape, plot_margins
 
-    out, files, o = res.out_dir, res.files, res.config.optimizer
+    out, files, o, kw = res.out_dir, res.files, res.config.optimizer, {"extra_formats": extra_formats}
     for row, key in TUNED.items():
         files[f"landscape_{key}"] = plot_landscape(
             res.landscapes[row],
@@ -670,46 +618,30 @@ def _figures(res: Table4V2Result, extra_formats: tuple[str, ...]) -> None:
             box=o.box,
             region=res.region,
             title=f"{o.cost} + torque-rate cost over (Kp, Kd), {row} template; star: tuned",
-            extra_formats=extra_formats,
+            **kw,
         )
-        evals, best = res.tunings[row].convergence()
+        title = f"{row}: best cost per iteration"
         files[f"convergence_{key}"] = plot_best_cost(
-            evals,
-            best,
+            *res.tunings[row].convergence(),
             out / f"convergence_{key}.png",
             label=o.name,
             ylabel="best cost",
-            title=f"{row}: best cost per iteration",
-            extra_formats=extra_formats,
+            title=title,
+            **kw,
         )
-    files["margins"] = plot_margins(
-        res.margins,
-        out / "margins.png",
-        title="Phase and gain margins per joint at the DBO-fuzzy-PD base gains",
-        extra_formats=extra_formats,
-    )
+    title = "Phase and gain margins per joint at the DBO-fuzzy-PD base gains"
+    files["margins"] = plot_margins(res.margins, out / "margins.png", title=title, **kw)
+    bars = {row: np.where(np.isfinite(v), v, np.nan) for row in ROWS for v in [res.per_joint(row, "IAE")]}
+    title = "IAE per joint, realistic loop"
     files["iae_per_joint"] = plot_bars(
-        {row: np.where(np.isfinite(v), v, np.nan) for row in ROWS for v in [res.per_joint(row, "IAE")]},
-        out / "iae_per_joint.png",
-        ylabel="IAE [rad s]",
-        title="IAE per joint, realistic loop",
-        extra_formats=extra_formats,
+        bars, out / "iae_per_joint.png", ylabel="IAE [rad s]", title=title, **kw
     )
-    tuned = res.controllers["DBO-fuzzy-PD"]
-    kp, kd = tuned.gains(res.scenario.reference.n)
-    files["gains"] = plot_gains(
-        res.runs["DBO-fuzzy-PD"],
-        out / "gains.png",
-        kp=kp,
-        kd=kd,
-        title="DBO-fuzzy-PD effective gains, raw (thin) and filtered (thick)",
-        extra_formats=extra_formats,
-    )
-    files["tracking"] = res.runs["DBO-fuzzy-PD"].plot(
-        out / "dbo_fuzzy_pd_tracking.png",
-        title="DBO-fuzzy-PD on the realistic loop",
-        extra_formats=extra_formats,
-    )
+    dbo = res.runs["DBO-fuzzy-PD"]
+    kp, kd = res.controllers["DBO-fuzzy-PD"].gains(res.scenario.reference.n)
+    title = "DBO-fuzzy-PD effective gains, raw (thin) and filtered (thick)"
+    files["gains"] = plot_gains(dbo, out / "gains.png", kp=kp, kd=kd, title=title, **kw)
+    title = "DBO-fuzzy-PD on the realistic loop"
+    files["tracking"] = dbo.plot(out / "dbo_fuzzy_pd_tracking.png", title=title, **kw)
 
 
 __all__ = [
