@@ -29,9 +29,7 @@ stability boundary and the tuned points.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,24 +38,16 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, field_validator
 
-from armtune._io import atomic_write_json, atomic_write_text, fmt
-from armtune.analysis.margins import Margins, margins
-from armtune.analysis.requirements import LoopRequirements, Requirements, _factor_corners
+from armtune._io import atomic_write_json, atomic_write_text
+from armtune.analysis.loop_margins import MarginMap, loop_margins, margin_map
+from armtune.analysis.requirements import LoopRequirements
 from armtune.analysis.stability import CASES
-from armtune.control import Controller
+from armtune.analysis.tables import cell, csv_text, md_table
 from armtune.errors import ConfigError
 from armtune.experiments.paper import scenario_words
 from armtune.experiments.schema import ExperimentConfigFile
-from armtune.experiments.table4 import ControllerSection, FuzzySection, Table4Progress, outcome
-from armtune.experiments.table4_v2 import (
-    INSIDE,
-    REALISTIC,
-    TUNED,
-    LandscapeSection,
-    OptimizerV2Section,
-    bound_distance,
-)
-from armtune.sim import SimulationResult
+from armtune.experiments.table4 import ControllerSection, FuzzySection
+from armtune.experiments.table4_v2 import INSIDE, REALISTIC, TUNED, LandscapeSection, OptimizerV2Section
 from armtune.sim.scenario import (
     DisturbanceSection,
     PlantSection,
@@ -66,11 +56,10 @@ from armtune.sim.scenario import (
     ScenarioConfig,
     SimulationSection,
 )
-from armtune.sim.sensing import Sensing
 from armtune.tuning.default_box import requirement_box
-from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
+from armtune.tuning.recipes import Table4Progress, fuzzy_from_pd_run, tune_noted, unit_fuzzy
 from armtune.tuning.robust import RobustScenario
+from armtune.tuning.rows import TunedRow, outcome, tuning_record
 from armtune.tuning.sections import FilterSection, RequirementsSection, RobustSection
 
 EXPERIMENT_ID = "table4-v3"
@@ -80,6 +69,8 @@ UNCONSTRAINED, DEPLOYABLE, FILTERED = "unconstrained", "deployable", "deployable
 PROBLEMS = (UNCONSTRAINED, DEPLOYABLE, FILTERED)
 #: The problems' names in the files written (``tuning_<row>_<key>.json``).
 FILE_KEYS = {UNCONSTRAINED: "unconstrained", DEPLOYABLE: "deployable", FILTERED: "filter"}
+#: The names of a tuned point's coordinates, in order.
+NAMES = ("Kp", "Kd", "f_c")
 #: The phase-margin contours of the landscape figures [deg].
 PM_CONTOURS = (30.0, 45.0, 60.0)
 
@@ -162,130 +153,6 @@ class Table4V3Config(ScenarioConfig, ExperimentConfigFile):
         }
 
 
-@dataclass(frozen=True, eq=False)
-class TunedRow:
-    """One tuned row on one problem.
-
-    Attributes
-    ----------
-    row, problem : str
-        The row of :data:`~armtune.experiments.table4_v2.TUNED` and the problem of :data:`PROBLEMS`.
-    tuning : TuningResult
-    box : ((kp_low, kp_high), (kd_low, kd_high))
-        The search box [law's units].
-    run : SimulationResult
-        The tuned controller on the scenario's own plant and disturbance.
-    draw_iae : ndarray, shape (K,)
-        Its IAE on each robust draw [rad s].
-    margins : Margins
-        Its loops' margins, fields of shape (F, K, n, 3): scheduler corners, draws, joints, cases.
-    sensing : Sensing
-        The loop it runs (the scenario's, or with the tuned filter cutoff).
-    """
-
-    row: str
-    problem: str
-    tuning: TuningResult
-    box: tuple[tuple[float, float], ...]
-    run: SimulationResult
-    draw_iae: np.ndarray
-    margins: Margins
-    sensing: Sensing
-
-    @property
-    def label(self) -> str:
-        return f"{self.row}, {self.problem}"
-
-    @property
-    def gains(self) -> tuple[float, float]:
-        return float(self.tuning.x[0]), float(self.tuning.x[1])
-
-    def iae(self) -> float:
-        return float(self.run.metric("IAE")[0])
-
-    def worst(self) -> dict[str, np.ndarray]:
-        """Per joint and inertia case (n, 3): the smallest PM [deg] and |GM| [dB], the largest Ms, and
-        whether every loop is stable, over the scheduler's corners and the draws."""
-        m = self.margins
-        st = m.stable.all(axis=(0, 1))
-        return {
-            "phase_margin": np.where(m.stable, m.phase_margin, -180.0).min(axis=(0, 1)),
-            "gain_margin_db": np.where(m.stable, np.abs(m.gain_margin_db), 0.0).min(axis=(0, 1)),
-            "ms": np.asarray(m.sensitivity_peak).max(axis=(0, 1)),
-            "stable": st,
-        }
-
-    def meets(self, requirements: Requirements) -> bool:
-        """PM and GM at least the required on every joint, case, corner and draw, every loop stable."""
-        w = self.worst()
-        return bool(
-            w["stable"].all()
-            and (w["phase_margin"] >= requirements.phase_margin_min).all()
-            and (w["gain_margin_db"] >= requirements.gain_margin_min).all()
-        )
-
-    @property
-    def cutoff(self) -> float:
-        """The velocity filter's cutoff [Hz] (tuned, or the scenario's)."""
-        return float(self.sensing.velocity_cutoff)
-
-    def bound_distance(self) -> np.ndarray:
-        """Each tuned variable's distance to the nearer bound of its box, a fraction of the range
-        (Kp, Kd and, with a tuned filter, the cutoff)."""
-        return bound_distance(self.tuning.x, self.box)
-
-
-@dataclass(frozen=True, eq=False)
-class MarginMap:
-    """The smallest phase margin and stability over a (Kp, Kd) grid of one template on the nominal plant.
-
-    Attributes
-    ----------
-    kp, kd : ndarray, shapes (a,), (b,)
-    phase_margin : ndarray, shape (a, b)
-        Smallest PM over joints, inertia cases and scheduler corners [deg] (-180 where unstable).
-    stable : ndarray of bool, shape (a, b)
-        Every loop's closed loop stable.
-    """
-
-    kp: np.ndarray
-    kd: np.ndarray
-    phase_margin: np.ndarray
-    stable: np.ndarray
-
-
-def loop_margins(checks: LoopRequirements, ctrl: Controller) -> Margins:
-    """The margins of ``ctrl``'s loops with the sensitivity peak, fields of shape (F, K, n, 3)."""
-    kp, kd = ctrl.gains(checks.n)
-    f = _factor_corners(ctrl)
-    return margins(
-        checks.bank,
-        kp[None, None, :, None] * f[:, 0, None, None, None],
-        kd[None, None, :, None] * f[:, 1, None, None, None],
-        checks.law,
-        sensitivity=True,
-    )
-
-
-def margin_map(checks: LoopRequirements, template: Controller, kp: np.ndarray, kd: np.ndarray) -> MarginMap:
-    """:class:`MarginMap` of ``template``'s law and scheduler over the grid ``kp`` x ``kd``."""
-    f = _factor_corners(template)
-    kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
-    pm = np.empty((kp.size, kd.size))
-    stable = np.empty((kp.size, kd.size), dtype=bool)
-    for i, p in enumerate(kp):  # one Kp column at a time: the frequency grids of every loop stay small
-        m = margins(
-            checks.bank,
-            p * f[None, :, 0, None, None, None],
-            kd[:, None, None, None, None] * f[None, :, 1, None, None, None],
-            checks.law,
-        )
-        axes = (1, 2, 3, 4)
-        pm[i] = np.where(m.stable, m.phase_margin, -180.0).min(axis=axes)
-        stable[i] = m.stable.all(axis=axes)
-    return MarginMap(kp, kd, pm, stable)
-
-
 @dataclass(frozen=True)
 class Table4V3Result:
     """Everything the experiment computed."""
@@ -350,25 +217,13 @@ def run_table4_v3(
 ) -> Table4V3Result:
     """Run (or resume) Table 4 v3 and write its tables and figures.
 
-    Parameters
-    ----------
-    out_dir : str or Path
-        Results folder.
-    config : Table4V3Config, optional
-        Defaults: the realistic loop, the default requirements, 4 robust draws, the full budget.
-    resume : bool
-        Continue every tuning from its checkpoint (bit-identical end result).
-    figures : bool
-        Write the figures.
-    progress : callable, optional
-        Called with :class:`~armtune.experiments.table4.Table4Progress`.
-    extra_formats : sequence of str
-        Further figure formats beside each PNG.
+    The parameters are those of :func:`~armtune.experiments.table4.run_table4`: ``config`` defaults to
+    the realistic loop, the default requirements, 4 robust draws and the full budget; ``resume``
+    continues every tuning from its checkpoint (bit-identical end result).
     """
     from armtune.tuning.cost_landscape import landscape
 
-    cfg = config or Table4V3Config()
-    out = Path(out_dir)
+    cfg, out = config or Table4V3Config(), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     note = progress or (lambda p: None)
     note(Table4Progress("scenario (IK through the circle, realistic loop)"))
@@ -376,20 +231,16 @@ def run_table4_v3(
     pd = cfg.controller.build()
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
     fuzzy, _ = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
-    templates = {"pd": pd, "fuzzy": fuzzy}
-    o = cfg.optimizer
-    cost = o.build_cost()
-    rq = cfg.requirements.build()
+    templates, o = {"pd": pd, "fuzzy": fuzzy}, cfg.optimizer
+    cost, rq = o.build_cost(), cfg.requirements.build()
     draws = RobustScenario(scenario, cfg.robust.build(cfg.disturbance.preset))
     base = scenario.options.sensing
     problems = PROBLEMS if cfg.filter.enabled else PROBLEMS[:2]
     design = cfg.filter.build(base.velocity_order) if cfg.filter.enabled else None
-    found: dict[str, tuple[TuningResult, Any, Sensing]] = {}
+    found: dict[str, Any] = {}
     for row, key in TUNED.items():
         for problem in problems:
-            label = f"{row}, {problem}"
-            constrained = problem != UNCONSTRAINED
-            filtered = problem == FILTERED
+            label, constrained, filtered = f"{row}, {problem}", problem != UNCONSTRAINED, problem == FILTERED
             box: tuple[tuple[float, float], ...] = o.box
             if constrained:
                 note(Table4Progress(f"box of {label} (requirements on {draws.draws} draws)"))
@@ -403,19 +254,14 @@ def run_table4_v3(
                 fixed, fixed_box, _ = found[f"{row}, {DEPLOYABLE}"]
                 box = tuple((min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(box, fixed_box, strict=True))
                 initial = [(*fixed.x.tolist(), float(base.velocity_cutoff))]
-            ckpt = out / "checkpoint" / f"tuning_{key}_{FILE_KEYS[problem]}.json"
-
-            def on_iteration(info: Any, label: str = label) -> None:
-                note(Table4Progress(f"tuning {label}", info.iteration, o.iterations, float(info.f)))
-
-            note(Table4Progress(f"tuning {label}", 0, o.iterations))
-            t = tune_base_gains(
+            t = tune_noted(
                 scenario,
                 templates[key],
+                stage=f"tuning {label}",
+                note=note,
+                checkpoint=out / "checkpoint" / f"tuning_{key}_{FILE_KEYS[problem]}.json",
+                resume=resume,
                 **{**o.tuning(), "kp_bounds": box[0], "kd_bounds": box[1], "cost": cost},
-                checkpoint=ckpt,
-                resume=resume and ckpt.is_file(),
-                callback=on_iteration,
                 requirements=rq if constrained else None,
                 robust=draws.robustness if constrained else None,
                 velocity_filter=design if filtered else None,
@@ -428,11 +274,9 @@ def run_table4_v3(
     rows: dict[str, TunedRow] = {}
     for row, key in TUNED.items():  # one batch per control structure: every problem of a row
         labels = [f"{row}, {problem}" for problem in problems]
-        ctrls = [found[k][0].controller for k in labels]
-        sensing = [found[k][2] for k in labels]
+        ctrls, sensing = [found[k][0].controller for k in labels], [found[k][2] for k in labels]
         nominal = scenario.simulate(ctrls, sensing=sensing)
-        on_draws = draws.simulate(ctrls, sensing=sensing).metric("IAE")
-        on_draws = on_draws.reshape(len(ctrls), draws.draws)
+        on_draws = draws.simulate(ctrls, sensing=sensing).metric("IAE").reshape(len(ctrls), draws.draws)
         for i, (label, problem) in enumerate(zip(labels, problems, strict=True)):
             t, box, own = found[label]
             loops = [
@@ -442,9 +286,8 @@ def run_table4_v3(
                 for lp in draws.loops
             ]
             checks = LoopRequirements(rq, scenario, templates[key], draws.plants, loops=loops)
-            rows[label] = TunedRow(
-                row, problem, t, box, nominal.select(i), on_draws[i], loop_margins(checks, t.controller), own
-            )
+            margins = loop_margins(checks, t.controller)
+            rows[label] = TunedRow(row, problem, t, box, nominal.select(i), on_draws[i], margins, own)
     lp = cfg.landscape
     kp_hi = max(r.box[0][1] for r in rows.values())
     kd_hi = max(r.box[1][1] for r in rows.values())
@@ -473,10 +316,6 @@ def _margin_axis(near: float, far: float, points: int) -> np.ndarray:
 
 
 # --- tables -----------------------------------------------------------------------------------
-def _f(x: float, digits: int = 4) -> str:
-    return fmt(x, digits, nan="nan")
-
-
 def _problems(res: Table4V3Result) -> tuple[str, ...]:
     """The problems the run solved, in :data:`PROBLEMS`' order."""
     return tuple(p for p in PROBLEMS if f"{next(iter(TUNED))}, {p}" in res.rows)
@@ -484,7 +323,7 @@ def _problems(res: Table4V3Result) -> tuple[str, ...]:
 
 def _worst(w: dict[str, np.ndarray], key: str) -> str:
     """The smallest margin of a row's loops, or "unstable" where some closed loop is."""
-    return _f(float(w[key].min()), 3) if w["stable"].all() else "unstable"
+    return cell(float(w[key].min()), 3) if w["stable"].all() else "unstable"
 
 
 def deployable_rows(res: Table4V3Result) -> list[TunedRow]:
@@ -547,20 +386,19 @@ def markdown(res: Table4V3Result) -> str:
         "IAE, torque rate and cost on the scenario's own plant and disturbance; draws: the IAE mean over "
         "the robust draws; margins: the worst over joints, cases, corners and draws.",
         "",
-        "| row | problem | Kp | Kd | filter [Hz] | IAE [rad s] | torque rate [N^2 m^2/s] | cost | "
-        "IAE on draws | min PM [deg] | min GM [dB] | max Ms | meets | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        *md_table(
+            ["row", "problem", "Kp", "Kd", "filter [Hz]", "IAE [rad s]", "torque rate [N^2 m^2/s]", "cost"]
+            + ["IAE on draws", "min PM [deg]", "min GM [dB]", "max Ms", "meets", "status"],
+            (
+                [r.row, r.problem, cell(r.gains[0]), cell(r.gains[1]), cell(r.cutoff), cell(r.iae())]
+                + [cell(float(r.run.metric("torque_rate_sq")[0])), cell(res.cost(r)), cell(r.draw_iae.mean())]
+                + [_worst(w, "phase_margin"), _worst(w, "gain_margin_db"), cell(float(w["ms"].max()), 3)]
+                + ["yes" if r.meets(rq.build()) else "**no**", outcome(r.run)]
+                for r in res.rows.values()
+                for w in [r.worst()]
+            ),
+        ),
     ]
-    for r in res.rows.values():
-        w = r.worst()
-        lines.append(
-            f"| {r.row} | {r.problem} | {_f(r.gains[0])} | {_f(r.gains[1])} | {_f(r.cutoff)} | "
-            f"{_f(r.iae())} | "
-            f"{_f(float(r.run.metric('torque_rate_sq')[0]))} | {_f(res.cost(r))} | "
-            f"{_f(float(r.draw_iae.mean()))} | {_worst(w, 'phase_margin')} | "
-            f"{_worst(w, 'gain_margin_db')} | {_f(float(w['ms'].max()), 3)} | "
-            f"{'yes' if r.meets(rq.build()) else '**no**'} | {outcome(r.run)} |"
-        )
     problems = _problems(res)
     lines += [
         "",
@@ -569,50 +407,58 @@ def markdown(res: Table4V3Result) -> str:
         f"Each problem's IAE over the unconstrained row's (the fixed filter: {s.velocity_cutoff:g} Hz, "
         f"order {s.velocity_order}).",
         "",
-        "| row | IAE unconstrained | " + " | ".join(f"IAE {p} | ratio" for p in problems[1:]) + " |",
-        "|---|---|" + "---|---|" * (len(problems) - 1),
-        *(
-            f"| {row} | {_f(res.get(row, UNCONSTRAINED).iae())} | "
-            + " | ".join(f"{_f(res.get(row, p).iae())} | {price(res, p)[row]:.3f}" for p in problems[1:])
-            + " |"
-            for row in TUNED
+        *md_table(
+            ["row", "IAE unconstrained", *(h for p in problems[1:] for h in (f"IAE {p}", "ratio"))],
+            (
+                [row, cell(res.get(row, UNCONSTRAINED).iae())]
+                + [
+                    v
+                    for p in problems[1:]
+                    for v in (cell(res.get(row, p).iae()), f"{price(res, p)[row]:.3f}")
+                ]
+                for row in TUNED
+            ),
         ),
         "",
         "## Tuned gains against their boxes",
         "",
-        "| row | problem | box | distance to the nearer bound | inside (>= 2 %) |",
-        "|---|---|---|---|---|",
-    ]
-    for r in res.rows.values():
-        d = r.bound_distance()
-        names = ("Kp", "Kd", "f_c")
-        box = ", ".join(f"{names[i]} [{_f(lo)}, {_f(hi)}]" for i, (lo, hi) in enumerate(r.box))
-        lines.append(
-            f"| {r.row} | {r.problem} | {box} | "
-            + ", ".join(f"{names[i]} {100 * v:.1f} %" for i, v in enumerate(d))
-            + f" | {'yes' if np.all(d >= INSIDE) else '**no**'} |"
-        )
-    lines += [
+        *md_table(
+            ["row", "problem", "box", "distance to the nearer bound", "inside (>= 2 %)"],
+            (
+                [
+                    r.row,
+                    r.problem,
+                    ", ".join(f"{NAMES[i]} [{cell(lo)}, {cell(hi)}]" for i, (lo, hi) in enumerate(r.box)),
+                ]
+                + [", ".join(f"{NAMES[i]} {100 * v:.1f} %" for i, v in enumerate(d))]
+                + ["yes" if np.all(d >= INSIDE) else "**no**"]
+                for r in res.rows.values()
+                for d in [r.bound_distance()]
+            ),
+        ),
         "",
         "## Margins per joint and inertia case",
         "",
         "The worst over the scheduler's factor corners and the robust draws: phase margin [deg], gain "
         "margin [dB] (its magnitude), sensitivity peak Ms, at the min / median / max inertia.",
         "",
-        "| row | problem | joint | PM min/med/max | GM min/med/max | Ms min/med/max |",
-        "|---|---|---|---|---|---|",
+        *md_table(
+            ["row", "problem", "joint", "PM min/med/max", "GM min/med/max", "Ms min/med/max"],
+            (
+                [r.row, r.problem, j + 1]
+                + [
+                    " / ".join(
+                        cell(float(w[k][j, c]), 3) if w["stable"][j, c] or k == "ms" else "unstable"
+                        for c in range(len(CASES))
+                    )
+                    for k in ("phase_margin", "gain_margin_db", "ms")
+                ]
+                for r in res.rows.values()
+                for w in [r.worst()]
+                for j in range(n)
+            ),
+        ),
     ]
-    for r in res.rows.values():
-        w = r.worst()
-        for j in range(n):
-            cells = [
-                " / ".join(
-                    _f(float(w[k][j, c]), 3) if w["stable"][j, c] or k == "ms" else "unstable"
-                    for c in range(len(CASES))
-                )
-                for k in ("phase_margin", "gain_margin_db", "ms")
-            ]
-            lines.append(f"| {r.row} | {r.problem} | {j + 1} | {' | '.join(cells)} |")
     lp = cfg.landscape
     lines += [
         "",
@@ -626,7 +472,7 @@ def markdown(res: Table4V3Result) -> str:
         "",
         *(
             f"- {label}: {r.tuning.optimizer.n_evals} evaluations in {r.tuning.optimizer.n_iters} "
-            f"iterations ({r.tuning.failures} candidates stopped as failed), cost {_f(r.tuning.cost)}"
+            f"iterations ({r.tuning.failures} candidates stopped as failed), cost {cell(r.tuning.cost)}"
             + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem != UNCONSTRAINED else ".")
             for label, r in res.rows.items()
         ),
@@ -636,26 +482,18 @@ def markdown(res: Table4V3Result) -> str:
 
 
 def _margins_csv(res: Table4V3Result) -> str:
-    fh = io.StringIO()
-    w = csv.writer(fh, lineterminator="\n")
-    w.writerow(["row", "problem", "joint", "case", "phase_margin_deg", "gain_margin_db", "ms", "stable"])
+    rows = []
     for r in res.rows.values():
         m = r.worst()
-        for j in range(m["stable"].shape[0]):
-            for c, case in enumerate(CASES):
-                w.writerow(
-                    [
-                        r.row,
-                        r.problem,
-                        j + 1,
-                        case,
-                        repr(float(m["phase_margin"][j, c])),
-                        repr(float(m["gain_margin_db"][j, c])),
-                        repr(float(m["ms"][j, c])),
-                        bool(m["stable"][j, c]),
-                    ]
-                )
-    return fh.getvalue()
+        rows += [
+            [r.row, r.problem, j + 1, case]
+            + [repr(float(m[k][j, c])) for k in ("phase_margin", "gain_margin_db", "ms")]
+            + [bool(m["stable"][j, c])]
+            for j in range(m["stable"].shape[0])
+            for c, case in enumerate(CASES)
+        ]
+    header = ["row", "problem", "joint", "case", "phase_margin_deg", "gain_margin_db", "ms", "stable"]
+    return csv_text(header, rows, lineterminator="\n")
 
 
 def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -> None:
@@ -667,41 +505,29 @@ def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -
     for row, key in TUNED.items():
         atomic_write_text(out / f"landscape_{key}.csv", res.landscapes[row].to_frame().to_csv(index=False))
     for r in res.rows.values():
-        key = f"{TUNED[r.row]}_{FILE_KEYS[r.problem]}"
-        atomic_write_json(
-            out / f"tuning_{key}.json",
-            r.tuning.as_dict()
-            | {
-                "box": [list(b) for b in r.box],
-                "convergence": dict(zip(("evals", "best"), r.tuning.convergence(), strict=True)),
-            },
-        )
-    atomic_write_json(
-        out / "metrics.json",
-        {
-            "experiment": res.config.experiment,
-            "rows": {
-                label: {
-                    "kp": r.gains[0],
-                    "kd": r.gains[1],
-                    "velocity_cutoff_hz": r.cutoff,
-                    "IAE": r.iae(),
-                    "cost": res.cost(r),
-                    "IAE_draws": r.draw_iae,
-                    "bound_distance": r.bound_distance(),
-                    "meets_requirements": r.meets(rq),
-                    "deployable_and_inside": None if r.problem == UNCONSTRAINED else row_passes(res, r),
-                    "min_phase_margin_deg": float(r.worst()["phase_margin"].min()),
-                    "min_gain_margin_db": float(r.worst()["gain_margin_db"].min()),
-                    "max_ms": float(r.worst()["ms"].max()),
-                    "status": outcome(r.run),
-                }
-                for label, r in res.rows.items()
-            },
-            "price_IAE": {p: price(res, p) for p in _problems(res)[1:]},
-            "requirements": rq.identity(),
-        },
-    )
+        record = tuning_record(r.tuning, box=[list(b) for b in r.box])
+        atomic_write_json(out / f"tuning_{TUNED[r.row]}_{FILE_KEYS[r.problem]}.json", record)
+    rows = {
+        label: {
+            "kp": r.gains[0],
+            "kd": r.gains[1],
+            "velocity_cutoff_hz": r.cutoff,
+            "IAE": r.iae(),
+            "cost": res.cost(r),
+            "IAE_draws": r.draw_iae,
+            "bound_distance": r.bound_distance(),
+            "meets_requirements": r.meets(rq),
+            "deployable_and_inside": None if r.problem == UNCONSTRAINED else row_passes(res, r),
+            "min_phase_margin_deg": float(r.worst()["phase_margin"].min()),
+            "min_gain_margin_db": float(r.worst()["gain_margin_db"].min()),
+            "max_ms": float(r.worst()["ms"].max()),
+            "status": outcome(r.run),
+        }
+        for label, r in res.rows.items()
+    }
+    price_iae = {p: price(res, p) for p in _problems(res)[1:]}
+    record = {"experiment": res.config.experiment, "rows": rows, "price_IAE": price_iae}
+    atomic_write_json(out / "metrics.json", record | {"requirements": rq.identity()})
     if figures:
         _figures(res, extra_formats)
 
