@@ -30,7 +30,6 @@ checkpoint ``checkpoint/tuning.json`` (resume), and figures ``fig8_reference.png
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -44,6 +43,7 @@ from armtune.analysis.tables import cell, csv_text, md_table, metric_rows
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.paper import is_paper_scenario, scenario_words
+from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.sections import NonNegativeInt, Section
 from armtune.sim import SimulationResult
@@ -207,35 +207,7 @@ def robustness_runs(
     )
 
 
-def run_table4(
-    out_dir: str | Path,
-    config: Table4Config | None = None,
-    *,
-    resume: bool = False,
-    figures: bool = True,
-    progress: Callable[[Table4Progress], None] | None = None,
-    extra_formats: Sequence[str] = (),
-) -> Table4Result:
-    """Run (or resume) the Table 4 experiment and write its tables and figures.
-
-    Parameters
-    ----------
-    out_dir : str or Path
-        Results folder (created).
-    config : Table4Config, optional
-        Defaults: the paper's budget and our documented scenario.
-    resume : bool
-        Continue the tuning from ``out_dir/checkpoint/tuning.json`` (bit-identical end result).
-    figures : bool
-        Write the PNG figures.
-    progress : callable, optional
-        Called with :class:`~armtune.tuning.recipes.Table4Progress` at every stage and tuning iteration.
-    extra_formats : sequence of str
-        Further figure formats written beside each PNG, e.g. ``("svg",)``.
-    """
-    cfg, out = config or Table4Config(), Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    note = progress or (lambda p: None)
+def _run(cfg: Table4Config, out: Path, resume: bool, note: Note) -> Table4Result:
     note(Table4Progress("reference motion (IK through the circle)"))
     scenario = preflight(cfg)
     note(Table4Progress("PD run (scales the fuzzy inputs)"))
@@ -263,10 +235,7 @@ def run_table4(
     for name, ctrl in _reading_controllers():
         r = scenario.simulate([ctrl])
         readings[name] = {m: float(r.metric(m)[0]) for m in METRICS} | {"status": outcome(r)}
-    res = Table4Result(cfg, out, controllers, paper_run, trio.tuning, robustness, readings, scenario)
-    note(Table4Progress("writing tables and figures"))
-    _write(res, figures, tuple(extra_formats))
-    return res
+    return Table4Result(cfg, out, controllers, paper_run, trio.tuning, robustness, readings, scenario)
 
 
 def flange_errors(res: Table4Result) -> dict[str, dict[str, float]]:
@@ -520,3 +489,28 @@ def _figures(res: Table4Result, extra_formats: tuple[str, ...] = ()) -> None:
     files["animation"] = run_animation(
         cfg.robot.name, nominal, dbo.t, dbo.q[0], dbo.q_ref, out / "animation.gif", title="DBO-fuzzy-PD"
     )
+
+
+run_table4 = declare_run(
+    "run_table4",
+    Table4Config,
+    _run,
+    _write,
+    """Run (or resume) the Table 4 experiment and write its tables and figures.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Results folder (created).
+    config : Table4Config, optional
+        Defaults: the paper's budget and our documented scenario.
+    resume : bool
+        Continue the tuning from ``out_dir/checkpoint/tuning.json`` (bit-identical end result).
+    figures : bool
+        Write the PNG figures.
+    progress : callable, optional
+        Called with :class:`~armtune.tuning.recipes.Table4Progress` at every stage and tuning iteration.
+    extra_formats : sequence of str
+        Further figure formats written beside each PNG, e.g. ``("svg",)``.
+    """,
+)

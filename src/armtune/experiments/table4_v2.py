@@ -42,7 +42,7 @@ paper's gains, beside the paper's Table 4.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -55,6 +55,7 @@ from armtune.analysis.loop_margins import region_limits
 from armtune.analysis.tables import cell, csv_text, md_table, metric_rows
 from armtune.control import ComputedTorquePD, Controller
 from armtune.experiments.paper import is_paper_scenario, scenario_words
+from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import (
     METRICS,
@@ -255,27 +256,10 @@ def preflight(cfg: Table4V2Config) -> Scenario:
     return scenario
 
 
-def run_table4_v2(
-    out_dir: str | Path,
-    config: Table4V2Config | None = None,
-    *,
-    resume: bool = False,
-    figures: bool = True,
-    progress: Callable[[Table4Progress], None] | None = None,
-    extra_formats: Sequence[str] = (),
-) -> Table4V2Result:
-    """Run (or resume) Table 4 v2 and write its tables and figures.
-
-    The parameters are those of :func:`~armtune.experiments.table4.run_table4`: ``config`` defaults to
-    the realistic loop, the widened box and the full budget; ``resume`` continues both tunings from
-    their checkpoints (bit-identical end result).
-    """
+def _run(cfg: Table4V2Config, out: Path, resume: bool, note: Note) -> Table4V2Result:
     from armtune.analysis.stability import LoopParameters, analyse, linearise, stability_region
     from armtune.tuning.cost_landscape import landscape
 
-    cfg, out = config or Table4V2Config(), Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    note = progress or (lambda p: None)
     note(Table4Progress("scenario (IK through the circle, realistic loop)"))
     scenario = preflight(cfg)
     pd = cfg.controller.build()
@@ -325,12 +309,9 @@ def run_table4_v2(
             "PD (paper's gains)": first.select(1),
             "fuzzy-PD (paper's gains)": second.select(1),
         }
-    res = Table4V2Result(
+    return Table4V2Result(
         cfg, out, controllers, runs, tunings, lands, region, margins, robustness, paper_plant, scenario
     )
-    note(Table4Progress("writing tables and figures"))
-    _write(res, figures, tuple(extra_formats))
-    return res
 
 
 # --- tables -----------------------------------------------------------------------------------
@@ -642,6 +623,20 @@ def _figures(res: Table4V2Result, extra_formats: tuple[str, ...]) -> None:
     files["gains"] = plot_gains(dbo, out / "gains.png", kp=kp, kd=kd, title=title, **kw)
     title = "DBO-fuzzy-PD on the realistic loop"
     files["tracking"] = dbo.plot(out / "dbo_fuzzy_pd_tracking.png", title=title, **kw)
+
+
+run_table4_v2 = declare_run(
+    "run_table4_v2",
+    Table4V2Config,
+    _run,
+    _write,
+    """Run (or resume) Table 4 v2 and write its tables and figures.
+
+    The parameters are those of :func:`~armtune.experiments.table4.run_table4`: ``config`` defaults to
+    the realistic loop, the widened box and the full budget; ``resume`` continues both tunings from
+    their checkpoints (bit-identical end result).
+    """,
+)
 
 
 __all__ = [

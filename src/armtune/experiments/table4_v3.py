@@ -29,8 +29,6 @@ stability boundary and the tuned points.
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -45,6 +43,7 @@ from armtune.analysis.stability import CASES
 from armtune.analysis.tables import cell, csv_text, md_table
 from armtune.errors import ConfigError
 from armtune.experiments.paper import scenario_words
+from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import ControllerSection, FuzzySection
 from armtune.experiments.table4_v2 import INSIDE, REALISTIC, TUNED, LandscapeSection, OptimizerV2Section
@@ -56,17 +55,21 @@ from armtune.sim.scenario import (
     ScenarioConfig,
     SimulationSection,
 )
-from armtune.tuning.default_box import requirement_box
-from armtune.tuning.recipes import Table4Progress, fuzzy_from_pd_run, tune_noted, unit_fuzzy
+from armtune.tuning.recipes import (
+    DEPLOYABLE,
+    FILTERED,
+    PROBLEMS,
+    UNCONSTRAINED,
+    Table4Progress,
+    fuzzy_from_pd_run,
+    tune_problems,
+    unit_fuzzy,
+)
 from armtune.tuning.robust import RobustScenario
-from armtune.tuning.rows import TunedRow, outcome, tuning_record
+from armtune.tuning.rows import TunedRow, outcome, tuned_rows, tuning_record
 from armtune.tuning.sections import FilterSection, RequirementsSection, RobustSection
 
 EXPERIMENT_ID = "table4-v3"
-#: The problems every tuned row is solved on: the cost alone, the requirements with the fixed filter,
-#: and the requirements with the velocity filter's cutoff tuned jointly (when ``[filter] enabled``).
-UNCONSTRAINED, DEPLOYABLE, FILTERED = "unconstrained", "deployable", "deployable, filter tuned"
-PROBLEMS = (UNCONSTRAINED, DEPLOYABLE, FILTERED)
 #: The problems' names in the files written (``tuning_<row>_<key>.json``).
 FILE_KEYS = {UNCONSTRAINED: "unconstrained", DEPLOYABLE: "deployable", FILTERED: "filter"}
 #: The names of a tuned point's coordinates, in order.
@@ -206,26 +209,9 @@ def price(res: Table4V3Result, problem: str = DEPLOYABLE) -> dict[str, float]:
     return {row: res.get(row, problem).iae() / res.get(row, UNCONSTRAINED).iae() for row in TUNED}
 
 
-def run_table4_v3(
-    out_dir: str | Path,
-    config: Table4V3Config | None = None,
-    *,
-    resume: bool = False,
-    figures: bool = True,
-    progress: Callable[[Table4Progress], None] | None = None,
-    extra_formats: Sequence[str] = (),
-) -> Table4V3Result:
-    """Run (or resume) Table 4 v3 and write its tables and figures.
-
-    The parameters are those of :func:`~armtune.experiments.table4.run_table4`: ``config`` defaults to
-    the realistic loop, the default requirements, 4 robust draws and the full budget; ``resume``
-    continues every tuning from its checkpoint (bit-identical end result).
-    """
+def _run(cfg: Table4V3Config, out: Path, resume: bool, note: Note) -> Table4V3Result:
     from armtune.tuning.cost_landscape import landscape
 
-    cfg, out = config or Table4V3Config(), Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    note = progress or (lambda p: None)
     note(Table4Progress("scenario (IK through the circle, realistic loop)"))
     scenario = preflight(cfg)
     pd = cfg.controller.build()
@@ -234,60 +220,29 @@ def run_table4_v3(
     templates, o = {"pd": pd, "fuzzy": fuzzy}, cfg.optimizer
     cost, rq = o.build_cost(), cfg.requirements.build()
     draws = RobustScenario(scenario, cfg.robust.build(cfg.disturbance.preset))
-    base = scenario.options.sensing
     problems = PROBLEMS if cfg.filter.enabled else PROBLEMS[:2]
-    design = cfg.filter.build(base.velocity_order) if cfg.filter.enabled else None
-    found: dict[str, Any] = {}
-    for row, key in TUNED.items():
-        for problem in problems:
-            label, constrained, filtered = f"{row}, {problem}", problem != UNCONSTRAINED, problem == FILTERED
-            box: tuple[tuple[float, float], ...] = o.box
-            if constrained:
-                note(Table4Progress(f"box of {label} (requirements on {draws.draws} draws)"))
-                fastest = scenario  # the derived box of a tuned filter: at its highest cutoff, the most phase
-                if filtered and design is not None:
-                    top = dataclasses.replace(base, velocity_cutoff=design.cutoff_bounds[1])
-                    fastest = scenario.with_options(sensing=top)
-                box = requirement_box(fastest, templates[key], rq, plants=draws.plants)
-            initial = None
-            if filtered:  # start from the fixed filter's optimum: its box joined, its point seeded
-                fixed, fixed_box, _ = found[f"{row}, {DEPLOYABLE}"]
-                box = tuple((min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(box, fixed_box, strict=True))
-                initial = [(*fixed.x.tolist(), float(base.velocity_cutoff))]
-            t = tune_noted(
-                scenario,
-                templates[key],
-                stage=f"tuning {label}",
-                note=note,
-                checkpoint=out / "checkpoint" / f"tuning_{key}_{FILE_KEYS[problem]}.json",
-                resume=resume,
-                **{**o.tuning(), "kp_bounds": box[0], "kd_bounds": box[1], "cost": cost},
-                requirements=rq if constrained else None,
-                robust=draws.robustness if constrained else None,
-                velocity_filter=design if filtered else None,
-                initial=initial,
-            )
-            if filtered and design is not None:
-                box = (*box, design.cutoff_bounds)
-            found[label] = (t, box, t.sensing if t.sensing is not None else base)
+    design = cfg.filter.build(scenario.options.sensing.velocity_order) if cfg.filter.enabled else None
+    found = {
+        row: tune_problems(
+            scenario,
+            templates[key],
+            row=row,
+            problems=problems,
+            box=o.box,
+            requirements=rq,
+            draws=draws,
+            design=design,
+            note=note,
+            checkpoint=lambda p, key=key: out / "checkpoint" / f"tuning_{key}_{FILE_KEYS[p]}.json",
+            resume=resume,
+            **{**o.tuning(), "cost": cost},
+        )
+        for row, key in TUNED.items()
+    }
     note(Table4Progress("final runs and margins"))
     rows: dict[str, TunedRow] = {}
     for row, key in TUNED.items():  # one batch per control structure: every problem of a row
-        labels = [f"{row}, {problem}" for problem in problems]
-        ctrls, sensing = [found[k][0].controller for k in labels], [found[k][2] for k in labels]
-        nominal = scenario.simulate(ctrls, sensing=sensing)
-        on_draws = draws.simulate(ctrls, sensing=sensing).metric("IAE").reshape(len(ctrls), draws.draws)
-        for i, (label, problem) in enumerate(zip(labels, problems, strict=True)):
-            t, box, own = found[label]
-            loops = [
-                dataclasses.replace(
-                    lp, velocity_cutoff=own.velocity_cutoff, velocity_order=own.velocity_order
-                )
-                for lp in draws.loops
-            ]
-            checks = LoopRequirements(rq, scenario, templates[key], draws.plants, loops=loops)
-            margins = loop_margins(checks, t.controller)
-            rows[label] = TunedRow(row, problem, t, box, nominal.select(i), on_draws[i], margins, own)
+        rows |= tuned_rows(scenario, draws, rq, templates[key], row, found[row])
     lp = cfg.landscape
     kp_hi = max(r.box[0][1] for r in rows.values())
     kd_hi = max(r.box[1][1] for r in rows.values())
@@ -303,10 +258,7 @@ def run_table4_v3(
             _margin_axis(near[0][1], kp_hi, lp.region_points),
             _margin_axis(near[1][1], kd_hi, lp.region_points),
         )
-    res = Table4V3Result(cfg, out, scenario, rows, lands, maps)
-    note(Table4Progress("writing tables and figures"))
-    _write(res, figures, tuple(extra_formats))
-    return res
+    return Table4V3Result(cfg, out, scenario, rows, lands, maps)
 
 
 def _margin_axis(near: float, far: float, points: int) -> np.ndarray:
@@ -552,3 +504,17 @@ def _figures(res: Table4V3Result, extra_formats: tuple[str, ...]) -> None:
             "stability: the worst joint, inertia case and scheduler corner",
             extra_formats=extra_formats,
         )
+
+
+run_table4_v3 = declare_run(
+    "run_table4_v3",
+    Table4V3Config,
+    _run,
+    _write,
+    """Run (or resume) Table 4 v3 and write its tables and figures.
+
+    The parameters are those of :func:`~armtune.experiments.table4.run_table4`: ``config`` defaults to
+    the realistic loop, the default requirements, 4 robust draws and the full budget; ``resume``
+    continues every tuning from its checkpoint (bit-identical end result).
+    """,
+)

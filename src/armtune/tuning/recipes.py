@@ -14,6 +14,7 @@ and :func:`pd_fuzzy_runs` the PD rows and their schedulers on another scenario.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,12 +29,16 @@ from armtune.control.pd import ComputedTorquePD
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, GainSpace, TuningResult, tune
-from armtune.tuning.robust import Robustness
+from armtune.tuning.robust import Robustness, RobustScenario
 from armtune.tuning.velocity_filter import FilterDesign
 
 __all__ = [
+    "DEPLOYABLE",
     "FAIR_ROWS",
+    "FILTERED",
+    "PROBLEMS",
     "TABLE4_ROWS",
+    "UNCONSTRAINED",
     "Table4Progress",
     "Table4Trio",
     "equivalent_pd",
@@ -46,11 +51,16 @@ __all__ = [
     "trio_gains",
     "tune_base_gains",
     "tune_noted",
+    "tune_problems",
     "unit_fuzzy",
 ]
 
 #: The rows of the paper's Table 4, in order.
 TABLE4_ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+#: The problems a deployable comparison tunes a row on: the cost alone, the margin requirements on the
+#: robust draws with the scenario's velocity filter, and the same with the filter's cutoff tuned too.
+UNCONSTRAINED, DEPLOYABLE, FILTERED = "unconstrained", "deployable", "deployable, filter tuned"
+PROBLEMS = (UNCONSTRAINED, DEPLOYABLE, FILTERED)
 #: The rows of the fair comparison (:func:`fair_rows`), in order.
 FAIR_ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
 
@@ -311,3 +321,81 @@ def pd_fuzzy_runs(
         for b, base in enumerate(bases)
     ]
     return first, scenario.simulate(fuzzies, record=True)
+
+
+def tune_problems(
+    scenario: Scenario,
+    template: Controller,
+    *,
+    row: str,
+    problems: Sequence[str],
+    box: tuple[tuple[float, float], ...],
+    requirements: Requirements,
+    draws: RobustScenario,
+    design: FilterDesign | None,
+    note: Callable[[Table4Progress], Any],
+    checkpoint: Callable[[str], Path],
+    resume: bool,
+    **tuning: Any,
+) -> dict[str, tuple[TuningResult, tuple[tuple[float, float], ...], Any]]:
+    """``template``'s base gains tuned on each of ``problems`` (of :data:`PROBLEMS`, in its order).
+
+    :data:`UNCONSTRAINED` tunes in ``box`` for the cost alone. :data:`DEPLOYABLE` tunes for the mean
+    cost over ``draws`` with ``requirements`` as hard constraints on every draw, in
+    :func:`~armtune.tuning.default_box.requirement_box`'s box. :data:`FILTERED` adds the velocity
+    filter's cutoff of ``design`` as a third variable: its box is derived at the highest cutoff and
+    joined with the deployable one's, and its first population holds the deployable optimum at the
+    scenario's cutoff (so it needs :data:`DEPLOYABLE` before it).
+
+    Parameters
+    ----------
+    row : str
+        The row's name in the progress notes (``"tuning <row>, <problem>"``).
+    checkpoint : callable
+        The checkpoint file of a problem; ``resume`` continues where it exists.
+    tuning
+        The optimiser's keywords of :func:`tune_base_gains` (algorithm, population, iterations, seed,
+        cost).
+
+    Returns
+    -------
+    dict
+        Per problem: the tuning, its box (a third interval, the cutoff's [Hz], when filtered) and the
+        sensing the tuned controller runs with.
+    """
+    from armtune.tuning.default_box import requirement_box
+
+    base = scenario.options.sensing
+    found: dict[str, tuple[TuningResult, tuple[tuple[float, float], ...], Any]] = {}
+    for problem in problems:
+        label, constrained, filtered = f"{row}, {problem}", problem != UNCONSTRAINED, problem == FILTERED
+        space = box
+        if constrained:
+            note(Table4Progress(f"box of {label} (requirements on {draws.draws} draws)"))
+            fastest = scenario  # the derived box of a tuned filter: at its highest cutoff, the most phase
+            if filtered and design is not None:
+                top = dataclasses.replace(base, velocity_cutoff=design.cutoff_bounds[1])
+                fastest = scenario.with_options(sensing=top)
+            space = requirement_box(fastest, template, requirements, plants=draws.plants)
+        initial = None
+        if filtered:  # start from the fixed filter's optimum: its box joined, its point seeded
+            fixed, fixed_box, _ = found[DEPLOYABLE]
+            space = tuple((min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(space, fixed_box, strict=True))
+            initial = [(*fixed.x.tolist(), float(base.velocity_cutoff))]
+        t = tune_noted(
+            scenario,
+            template,
+            stage=f"tuning {label}",
+            note=note,
+            checkpoint=checkpoint(problem),
+            resume=resume,
+            **{**tuning, "kp_bounds": space[0], "kd_bounds": space[1]},
+            requirements=requirements if constrained else None,
+            robust=draws.robustness if constrained else None,
+            velocity_filter=design if filtered else None,
+            initial=initial,
+        )
+        if filtered and design is not None:
+            space = (*space, design.cutoff_bounds)
+        found[problem] = (t, space, t.sensing if t.sensing is not None else base)
+    return found

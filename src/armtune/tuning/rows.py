@@ -7,14 +7,15 @@ they share besides the recipe of :mod:`armtune.tuning.recipes`.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from armtune.analysis.loop_margins import worst_margins
+from armtune.analysis.loop_margins import loop_margins, worst_margins
 from armtune.analysis.margins import Margins
-from armtune.analysis.requirements import Requirements
+from armtune.analysis.requirements import LoopRequirements, Requirements
 from armtune.control.base import Controller
 from armtune.disturbances.draws import mismatch_draws
 from armtune.robot.model import RobotModel
@@ -22,8 +23,17 @@ from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
+from armtune.tuning.robust import RobustScenario
 
-__all__ = ["TunedRow", "bound_distance", "mismatch_runs", "outcome", "step_note", "tuning_record"]
+__all__ = [
+    "TunedRow",
+    "bound_distance",
+    "mismatch_runs",
+    "outcome",
+    "step_note",
+    "tuned_rows",
+    "tuning_record",
+]
 
 
 def outcome(run: SimulationResult, b: int = 0) -> str:
@@ -191,3 +201,37 @@ class TunedRow:
         """Each tuned variable's distance to the nearer bound of its box, a fraction of the range
         (Kp, Kd and, with a tuned filter, the cutoff)."""
         return bound_distance(self.tuning.x, self.box)
+
+
+def tuned_rows(
+    scenario: Scenario,
+    draws: RobustScenario,
+    requirements: Requirements,
+    template: Controller,
+    row: str,
+    found: Mapping[str, tuple[TuningResult, tuple[tuple[float, float], ...], Sensing]],
+) -> dict[str, TunedRow]:
+    """The :class:`TunedRow` of each problem's tuning of one control structure (``found``, as
+    :func:`~armtune.tuning.recipes.tune_problems` returns it): every tuned controller with its own
+    sensing on the scenario and on ``draws`` (one batch each), and its loops' margins on every draw.
+
+    Returns
+    -------
+    dict
+        Keyed ``"<row>, <problem>"``, in ``found``'s order.
+    """
+    ctrls, sensing = [t.controller for t, _, _ in found.values()], [s for _, _, s in found.values()]
+    nominal = scenario.simulate(ctrls, sensing=sensing)
+    on_draws = draws.simulate(ctrls, sensing=sensing).metric("IAE").reshape(len(ctrls), draws.draws)
+    out = {}
+    for i, (problem, (t, box, own)) in enumerate(found.items()):
+        loops = [
+            dataclasses.replace(lp, velocity_cutoff=own.velocity_cutoff, velocity_order=own.velocity_order)
+            for lp in draws.loops
+        ]
+        checks = LoopRequirements(requirements, scenario, template, draws.plants, loops=loops)
+        margins = loop_margins(checks, t.controller)
+        out[f"{row}, {problem}"] = TunedRow(
+            row, problem, t, box, nominal.select(i), on_draws[i], margins, own
+        )
+    return out
