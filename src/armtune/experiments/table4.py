@@ -49,7 +49,14 @@ from armtune.sections import NonNegativeInt, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import TABLE4_ROWS, Table4Progress, pd_fuzzy_tuned, unit_fuzzy
+from armtune.tuning.recipes import (
+    PAPER_GAINS,
+    PAPER_TABLE4,
+    TABLE4_ROWS,
+    Table4Progress,
+    pd_fuzzy_tuned,
+    unit_fuzzy,
+)
 from armtune.tuning.rows import mismatch_runs, outcome, step_note, tuning_record
 from armtune.tuning.sections import (  # noqa: F401  (the sections the other experiments import from here)
     RULE_SUFFIXES,
@@ -64,17 +71,6 @@ __all__ = ["PAPER_TABLE4", "ROWS", "Table4Config", "Table4Progress", "Table4Resu
 
 EXPERIMENT_ID = "table4-v1"
 ROWS = TABLE4_ROWS
-#: The paper's Table 4 (totals over six joints) and what it prints per joint.
-PAPER_TABLE4: dict[str, dict[str, Any]] = {
-    "DBO-fuzzy-PD": {
-        "ISE": 0.0384,
-        "IAE": 0.1843,
-        "IAE_joints": [0.0007, 0.0003, 0.0014, 0.0064, 0.0085, 0.1670],
-    },
-    "fuzzy-PD": {"ISE": 0.0595, "IAE": 0.2332},
-    "PD": {"ISE": 3.4140, "IAE": 1.9876, "ISE_joint6": 3.2525, "IAE_joint6": 1.4545},
-}
-PAPER_GAINS = (120.2798, 157.9241)
 METRICS = ("ISE", "IAE", "ISE_sum", "IAE_sum", "ITAE", "max_abs_error")
 
 

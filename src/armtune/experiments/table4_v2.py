@@ -42,7 +42,6 @@ paper's gains, beside the paper's Table 4.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -59,8 +58,6 @@ from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import ExperimentConfigFile
 from armtune.experiments.table4 import (
     METRICS,
-    PAPER_GAINS,
-    PAPER_TABLE4,
     ControllerSection,
     FuzzySection,
     OptimizerSection,
@@ -84,14 +81,19 @@ from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import Cost, TuningResult
 from armtune.tuning.recipes import (
     FAIR_ROWS,
+    PAPER_GAINS,
+    PAPER_TABLE4,
     Table4Progress,
+    fair_gains,
     fair_rows,
     fuzzy_from_pd_run,
+    paper_rows,
     pd_fuzzy_runs,
     tune_noted,
 )
 from armtune.tuning.recipes import equivalent_pd as equivalent_pd
-from armtune.tuning.rows import bound_distance, outcome, tuning_record
+from armtune.tuning.rows import bound_distance, joint_shares, outcome, tuning_record
+from armtune.tuning.rows import edge_flags as edge_flag
 from armtune.tuning.sections import AlgorithmName, Bounds, CostMetric
 
 EXPERIMENT_ID = "table4-v2"
@@ -316,24 +318,12 @@ def _run(cfg: Table4V2Config, out: Path, resume: bool, note: Note) -> Table4V2Re
 
 # --- tables -----------------------------------------------------------------------------------
 def edge_flags(res: Table4V2Result) -> dict[str, dict[str, Any]]:
-    """Per tuned row: its gains, the distance of each to the nearer bound (fraction of the range),
-    whether it is flagged (within 1 %), whether it is strictly inside (2 % or more), and the landscape's
-    grid minimum and its distance to the tuned point in cells."""
-    out = {}
-    for row in TUNED:
-        x = res.tuned_gains(row)
-        d = bound_distance(x, res.config.optimizer.box)
-        land = res.landscapes[row]
-        out[row] = {
-            "kp": x[0],
-            "kd": x[1],
-            "bound_distance": d.tolist(),
-            "on_edge": bool(np.any(d < EDGE_FLAG)),
-            "inside": bool(np.all(d >= INSIDE)),
-            "grid_minimum": list(land.best[:2]),
-            "grid_cells_from_tuned": land.cell_distance(*x),
-        }
-    return out
+    """Per tuned row, :func:`~armtune.tuning.rows.edge_flags` of its gains in the box: flagged within
+    1 %, strictly inside at 2 % or more."""
+    box = res.config.optimizer.box
+    return {
+        row: edge_flag(res.tuned_gains(row), box, res.landscapes[row], EDGE_FLAG, INSIDE) for row in TUNED
+    }
 
 
 def stability_limits(res: Table4V2Result) -> dict[str, float]:
@@ -343,42 +333,13 @@ def stability_limits(res: Table4V2Result) -> dict[str, float]:
 
 
 def scheduling_gains(res: Table4V2Result) -> dict[str, float]:
-    """What fuzzy scheduling adds on top of gain, as relative IAE and cost differences."""
-
-    def rel(a: str, b: str, what: Callable[[str], float]) -> float:
-        return (what(a) - what(b)) / what(b)
-
-    def iae(r: str) -> float:
-        return res.total(r, "IAE")
-
-    return {
-        "fuzzy_vs_PD_IAE": rel("fuzzy-PD", "PD", iae),
-        "fuzzy_vs_equivalent_IAE": rel("fuzzy-PD", "equivalent PD", iae),
-        "equivalent_vs_PD_IAE": rel("equivalent PD", "PD", iae),
-        "dbo_fuzzy_vs_best_fixed_IAE": rel("DBO-fuzzy-PD", "best fixed PD", iae),
-        "dbo_fuzzy_vs_best_fixed_cost": rel("DBO-fuzzy-PD", "best fixed PD", res.cost),
-        "dbo_fuzzy_vs_equivalent_IAE": rel("DBO-fuzzy-PD", "equivalent PD (DBO)", iae),
-    }
+    """What fuzzy scheduling adds on top of gain (:func:`~armtune.tuning.recipes.fair_gains`)."""
+    return fair_gains(lambda r: res.total(r, "IAE"), res.cost)
 
 
 def paper_plant_rows(res: Table4V2Result) -> list[dict[str, Any]]:
-    """The paper-plant rows: totals, joint 6's share of IAE, ISE/IAE, beside the paper's PD row."""
-    rows = []
-    for name, run in res.paper_plant.items():
-        iae, ise = run.metric("IAE", total=False)[0], run.metric("ISE", total=False)[0]
-        finite = np.isfinite(iae.sum())
-        rows.append(
-            {
-                "row": name,
-                "status": outcome(run),
-                "ISE": float(ise.sum()),
-                "IAE": float(iae.sum()),
-                "joint6_IAE_share": float(iae[-1] / iae.sum()) if finite else float("nan"),
-                "ISE_over_IAE": float(ise.sum() / iae.sum()) if finite else float("nan"),
-                "max_error_joint6": float(run.metric("max_abs_error", total=False)[0][-1]),
-            }
-        )
-    return rows
+    """The paper-plant rows (:func:`~armtune.tuning.rows.joint_shares`)."""
+    return joint_shares(res.paper_plant)
 
 
 def _gains(ctrl: Controller, n: int) -> tuple[str, str]:
@@ -503,20 +464,12 @@ def markdown(res: Table4V2Result) -> str:
             "",
         ]
     if res.paper_plant:
-        pp, p = cfg.paper_plant, PAPER_TABLE4
+        pp = cfg.paper_plant
         theirs = [
-            [
-                "paper: PD",
-                p["PD"]["ISE"],
-                p["PD"]["IAE"],
-                f"{100 * p['PD']['IAE_joint6'] / p['PD']['IAE']:.0f} %",
-            ]
-            + [f"{p['PD']['ISE'] / p['PD']['IAE']:.3g}", "-", "-"],
-            ["paper: fuzzy-PD", p["fuzzy-PD"]["ISE"], p["fuzzy-PD"]["IAE"], "-"]
-            + [f"{p['fuzzy-PD']['ISE'] / p['fuzzy-PD']['IAE']:.3g}", "-", "-"],
-            ["paper: DBO-fuzzy-PD", p["DBO-fuzzy-PD"]["ISE"], p["DBO-fuzzy-PD"]["IAE"]]
-            + [f"{100 * p['DBO-fuzzy-PD']['IAE_joints'][-1] / p['DBO-fuzzy-PD']['IAE']:.0f} %"]
-            + [f"{p['DBO-fuzzy-PD']['ISE'] / p['DBO-fuzzy-PD']['IAE']:.3g}", "-", "-"],
+            [f"paper: {p['row']}", p["ISE"], p["IAE"]]
+            + ["-" if p["IAE_last"] is None else f"{100 * p['IAE_last'] / p['IAE']:.0f} %"]
+            + [f"{p['ISE'] / p['IAE']:.3g}", "-", "-"]
+            for p in paper_rows()
         ]
         lines += [
             "## The paper's plant explained",

@@ -36,14 +36,18 @@ __all__ = [
     "DEPLOYABLE",
     "FAIR_ROWS",
     "FILTERED",
+    "PAPER_GAINS",
+    "PAPER_TABLE4",
     "PROBLEMS",
     "TABLE4_ROWS",
     "UNCONSTRAINED",
     "Table4Progress",
     "Table4Trio",
     "equivalent_pd",
+    "fair_gains",
     "fair_rows",
     "fuzzy_from_pd_run",
+    "paper_rows",
     "pd_fuzzy_runs",
     "pd_fuzzy_tuned",
     "scaled_fuzzy",
@@ -61,6 +65,18 @@ TABLE4_ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
 #: robust draws with the scenario's velocity filter, and the same with the filter's cutoff tuned too.
 UNCONSTRAINED, DEPLOYABLE, FILTERED = "unconstrained", "deployable", "deployable, filter tuned"
 PROBLEMS = (UNCONSTRAINED, DEPLOYABLE, FILTERED)
+#: The paper's Table 4 (totals over six joints) and what it prints per joint [rad^2 s, rad s].
+PAPER_TABLE4: dict[str, dict[str, Any]] = {
+    "DBO-fuzzy-PD": {
+        "ISE": 0.0384,
+        "IAE": 0.1843,
+        "IAE_joints": [0.0007, 0.0003, 0.0014, 0.0064, 0.0085, 0.1670],
+    },
+    "fuzzy-PD": {"ISE": 0.0595, "IAE": 0.2332},
+    "PD": {"ISE": 3.4140, "IAE": 1.9876, "ISE_joint6": 3.2525, "IAE_joint6": 1.4545},
+}
+#: The paper's I-DBO-tuned base gains (Kp, Kd).
+PAPER_GAINS = (120.2798, 157.9241)
 #: The rows of the fair comparison (:func:`fair_rows`), in order.
 FAIR_ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
 
@@ -399,3 +415,31 @@ def tune_problems(
             space = (*space, design.cutoff_bounds)
         found[problem] = (t, space, t.sensing if t.sensing is not None else base)
     return found
+
+
+def fair_gains(iae: Callable[[str], float], cost: Callable[[str], float]) -> dict[str, float]:
+    """What fuzzy scheduling adds on top of gain in the rows of :func:`fair_rows`: relative
+    differences ``(a - b) / b`` of each row's ``iae`` (and of the tuned rows' ``cost``)."""
+
+    def rel(a: str, b: str, what: Callable[[str], float]) -> float:
+        return (what(a) - what(b)) / what(b)
+
+    return {
+        "fuzzy_vs_PD_IAE": rel("fuzzy-PD", "PD", iae),
+        "fuzzy_vs_equivalent_IAE": rel("fuzzy-PD", "equivalent PD", iae),
+        "equivalent_vs_PD_IAE": rel("equivalent PD", "PD", iae),
+        "dbo_fuzzy_vs_best_fixed_IAE": rel("DBO-fuzzy-PD", "best fixed PD", iae),
+        "dbo_fuzzy_vs_best_fixed_cost": rel("DBO-fuzzy-PD", "best fixed PD", cost),
+        "dbo_fuzzy_vs_equivalent_IAE": rel("DBO-fuzzy-PD", "equivalent PD (DBO)", iae),
+    }
+
+
+def paper_rows() -> list[dict[str, Any]]:
+    """The paper's Table 4 rows (:data:`TABLE4_ROWS` order): ``ISE``, ``IAE`` and ``IAE_last``, the
+    last joint's IAE where the paper prints it (``None`` for fuzzy-PD)."""
+    out = []
+    for row in TABLE4_ROWS:
+        p = PAPER_TABLE4[row]
+        last = p["IAE_joints"][-1] if "IAE_joints" in p else p.get("IAE_joint6")
+        out.append({"row": row, "ISE": p["ISE"], "IAE": p["IAE"], "IAE_last": last})
+    return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -28,6 +29,8 @@ from armtune.tuning.robust import RobustScenario
 __all__ = [
     "TunedRow",
     "bound_distance",
+    "edge_flags",
+    "joint_shares",
     "mismatch_runs",
     "outcome",
     "step_note",
@@ -235,3 +238,51 @@ def tuned_rows(
             row, problem, t, box, nominal.select(i), on_draws[i], margins, own
         )
     return out
+
+
+def edge_flags(
+    x: Sequence[float], box: Sequence[Sequence[float]], land: Any, edge: float, inside: float
+) -> dict[str, Any]:
+    """A tuned point ``x`` = (Kp, Kd) against its box and its template's cost landscape ``land``
+    (:class:`~armtune.tuning.cost_landscape.Landscape`).
+
+    Returns
+    -------
+    dict
+        ``kp``, ``kd``; ``bound_distance`` (:func:`bound_distance`); ``on_edge``, some coordinate within
+        ``edge`` of its range from a bound; ``inside``, every one at least ``inside`` from both; the
+        landscape's ``grid_minimum`` (Kp, Kd) and ``grid_cells_from_tuned``, its distance in cells.
+    """
+    d = bound_distance(x, box)
+    return {
+        "kp": x[0],
+        "kd": x[1],
+        "bound_distance": d.tolist(),
+        "on_edge": bool(np.any(d < edge)),
+        "inside": bool(np.all(d >= inside)),
+        "grid_minimum": list(land.best[:2]),
+        "grid_cells_from_tuned": land.cell_distance(*x),
+    }
+
+
+def joint_shares(runs: Mapping[str, SimulationResult]) -> list[dict[str, Any]]:
+    """Per run (candidate 0): its ``status`` (:func:`outcome`), ``ISE`` and ``IAE`` summed over the joints
+    [rad^2 s, rad s], the last joint's share of the IAE ``joint6_IAE_share``, ``ISE_over_IAE`` [rad]
+    (NaN both where the IAE is not finite) and the last joint's ``max_error_joint6`` [rad] (the keys
+    name joint 6, the xArm6's last)."""
+    rows = []
+    for name, run in runs.items():
+        iae, ise = run.metric("IAE", total=False)[0], run.metric("ISE", total=False)[0]
+        finite = np.isfinite(iae.sum())
+        rows.append(
+            {
+                "row": name,
+                "status": outcome(run),
+                "ISE": float(ise.sum()),
+                "IAE": float(iae.sum()),
+                "joint6_IAE_share": float(iae[-1] / iae.sum()) if finite else float("nan"),
+                "ISE_over_IAE": float(ise.sum() / iae.sum()) if finite else float("nan"),
+                "max_error_joint6": float(run.metric("max_abs_error", total=False)[0][-1]),
+            }
+        )
+    return rows
