@@ -9,8 +9,16 @@ import pytest
 
 from armtune.control import ComputedTorquePD
 from armtune.sim.scenario import ScenarioConfig
-from armtune.tuning.recipes import FAIR_ROWS, fair_rows, fuzzy_from_pd_run, pd_fuzzy_runs
-from armtune.tuning.rows import bound_distance, mismatch_runs
+from armtune.tuning.recipes import (
+    FAIR_ROWS,
+    PAPER_TABLE4,
+    fair_gains,
+    fair_rows,
+    fuzzy_from_pd_run,
+    paper_rows,
+    pd_fuzzy_runs,
+)
+from armtune.tuning.rows import bound_distance, edge_flags, joint_shares, mismatch_runs
 
 MOTION = {"kind": "sinusoid", "duration": 1.0, "amplitude": 0.2, "frequency": 0.5}
 SCHEDULER = {"rules": "critical", "quantile": 0.9, "alpha": 0.05}
@@ -76,3 +84,66 @@ def test_fair_rows_equivalent_pds_are_the_recorded_average_gains(cfg):
         np.testing.assert_allclose(
             again.metric("IAE")[0], runs[row].metric("IAE")[0], rtol=1e-12, err_msg=row
         )
+
+
+def test_fair_gains_are_relative_differences():
+    iae = dict(zip(FAIR_ROWS, (2.0, 1.0, 1.5, 1.2, 0.5, 0.8), strict=True))
+    cost = {"best fixed PD": 4.0, "DBO-fuzzy-PD": 3.0}
+    g = fair_gains(iae.__getitem__, cost.__getitem__)
+    assert g == pytest.approx(
+        {
+            "fuzzy_vs_PD_IAE": -0.25,
+            "fuzzy_vs_equivalent_IAE": 0.25,
+            "equivalent_vs_PD_IAE": -0.4,
+            "dbo_fuzzy_vs_best_fixed_IAE": -0.5,
+            "dbo_fuzzy_vs_best_fixed_cost": -0.25,
+            "dbo_fuzzy_vs_equivalent_IAE": -0.375,
+        },
+        rel=1e-15,
+    )
+
+
+def test_paper_rows_are_the_papers_table():
+    rows = paper_rows()
+    assert [r["row"] for r in rows] == ["PD", "fuzzy-PD", "DBO-fuzzy-PD"]
+    assert [(r["ISE"], r["IAE"], r["IAE_last"]) for r in rows] == [
+        (3.4140, 1.9876, 1.4545),
+        (0.0595, 0.2332, None),
+        (0.0384, 0.1843, 0.1670),
+    ]
+    assert sum(PAPER_TABLE4["DBO-fuzzy-PD"]["IAE_joints"]) == pytest.approx(0.1843, abs=1e-12)
+
+
+class _Landscape:
+    best = (120.0, 30.0, 0.5)
+
+    def cell_distance(self, kp: float, kd: float) -> int:
+        return round(abs(kp - 120.0) / 10.0 + abs(kd - 30.0) / 10.0)
+
+
+def test_edge_flags_flag_a_point_on_the_bound():
+    box = ((0.0, 200.0), (0.0, 100.0))
+    inside = edge_flags((100.0, 50.0), box, _Landscape(), 0.01, 0.02)
+    assert inside == {
+        "kp": 100.0,
+        "kd": 50.0,
+        "bound_distance": [0.5, 0.5],
+        "on_edge": False,
+        "inside": True,
+        "grid_minimum": [120.0, 30.0],
+        "grid_cells_from_tuned": 4,
+    }
+    edge = edge_flags((199.5, 1.5), box, _Landscape(), 0.01, 0.02)
+    assert edge["on_edge"] and not edge["inside"] and edge["bound_distance"] == pytest.approx([0.0025, 0.015])
+
+
+def test_joint_shares_are_the_runs_metrics(cfg):
+    scenario = cfg.build()
+    run = scenario.simulate([ComputedTorquePD(kp=100.0, kd=20.0)])
+    (r,) = joint_shares({"PD": run})
+    iae, ise = run.metric("IAE", total=False)[0], run.metric("ISE", total=False)[0]
+    assert r["row"] == "PD" and r["status"] == "ok"
+    assert r["IAE"] == pytest.approx(float(run.metric("IAE")[0]), rel=1e-12)
+    assert r["joint6_IAE_share"] == pytest.approx(iae[5] / iae.sum(), rel=1e-15)
+    assert r["ISE_over_IAE"] == pytest.approx(ise.sum() / iae.sum(), rel=1e-15)
+    assert r["max_error_joint6"] == float(run.metric("max_abs_error", total=False)[0][5])
