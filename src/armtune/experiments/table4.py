@@ -127,12 +127,19 @@ class RowTotals:
 
 
 @dataclass(frozen=True)
-class Table4Result(RowTotals):
-    """Everything the experiment computed (arrays per controller in ``ROWS`` order)."""
+class RowsResult(RowTotals):
+    """A comparison's result: its config, its results folder and its rows' controllers."""
 
-    config: Table4Config
+    config: Any
     out_dir: Path
     controllers: dict[str, Controller]
+
+
+@dataclass(frozen=True)
+class Table4Result(RowsResult):
+    """Everything the experiment computed (``config``: its :class:`Table4Config`; arrays per controller
+    in ``ROWS`` order)."""
+
     paper_run: dict[str, SimulationResult]
     tuning: TuningResult
     robustness: dict[str, dict[str, np.ndarray]]

@@ -62,7 +62,7 @@ from armtune.experiments.table4 import (
     FuzzySection,
     OptimizerSection,
     RobustnessSection,
-    RowTotals,
+    RowsResult,
     robustness_runs,
     step_controllers,
     table4_seeds,
@@ -157,6 +157,10 @@ def _realistic() -> SimulationSection:
     return SimulationSection(sensing=REALISTIC)
 
 
+#: A point in a frame, three finite coordinates [m].
+Point = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_length=3, max_length=3)]
+
+
 class PaperPlantSection(Section):
     """The paper's plant explained: no armature, no unmodelled friction, forces at a tool offset."""
 
@@ -164,11 +168,8 @@ class PaperPlantSection(Section):
     armature: NonNegativeFloat = Field(0.0, description="armature of every joint [kg m^2]")
     viscous: NonNegativeFloat = Field(0.0, description="unmodelled viscous friction [N m s/rad]")
     coulomb: NonNegativeFloat = Field(0.0, description="unmodelled Coulomb friction [N m]")
-    tool_offset: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(
-        [0.02, 0.0, 0.0],
-        min_length=3,
-        max_length=3,
-        description="tool point the flange forces act at, flange frame [m]",
+    tool_offset: Point = Field(
+        [0.02, 0.0, 0.0], description="tool point the flange forces act at, flange frame [m]"
     )
     dt: PositiveFloat = Field(1e-3, description="control period [s] (the finest the step check accepts)")
 
@@ -211,12 +212,9 @@ class Table4V2Config(ScenarioConfig, ExperimentConfigFile):
 
 
 @dataclass(frozen=True)
-class Table4V2Result(RowTotals):
-    """Everything the experiment computed."""
+class Table4V2Result(RowsResult):
+    """Everything the experiment computed (``config``: its :class:`Table4V2Config`)."""
 
-    config: Table4V2Config
-    out_dir: Path
-    controllers: dict[str, Controller]
     runs: dict[str, SimulationResult]
     tunings: dict[str, TuningResult]
     landscapes: dict[str, Any]
