@@ -14,7 +14,7 @@ __all__ = ["cell", "csv_text", "md_table", "metric_rows"]
 
 
 def cell(x: Any, digits: int = 4) -> str:
-    """``x`` in ``digits`` significant digits as the reports print it (:func:`armtune._io.fmt`, with
+    """``x`` in ``digits`` significant digits as the reports print it (``armtune._io.fmt``, with
     ``"nan"`` for a missing number)."""
     return fmt(x, digits, nan="nan")
 
