@@ -5,13 +5,16 @@ Every experiment and command that builds the paper's three rows (PD, fuzzy-PD, D
 these: :func:`unit_fuzzy` is the scheduler the preflights check the step against (its factors do not
 depend on the input scaling), :func:`scaled_fuzzy` the scheduler scaled from a recorded run of its
 base, :func:`fuzzy_from_pd_run` the PD run and that scaling, :func:`tune_base_gains` the tuner over a
-template's (Kp, Kd), and :func:`pd_fuzzy_tuned` the whole trio. :func:`trio_gains` and
-:func:`trio_controllers` carry the trio to another process as plain numbers;
-:func:`equivalent_pd` is the fixed PD at a scheduled run's average gains.
+template's (Kp, Kd), :func:`tune_noted` the same with progress notes and a checkpoint, and
+:func:`pd_fuzzy_tuned` the whole trio. :func:`trio_gains` and :func:`trio_controllers` carry the trio to
+another process as plain numbers; :func:`equivalent_pd` is the fixed PD at a scheduled run's average
+gains, :func:`fair_rows` the comparison of a scheduler with the fixed PDs at its average and best gains,
+and :func:`pd_fuzzy_runs` the PD rows and their schedulers on another scenario.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,24 +29,67 @@ from armtune.control.pd import ComputedTorquePD
 from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, GainSpace, TuningResult, tune
-from armtune.tuning.robust import Robustness
+from armtune.tuning.robust import Robustness, RobustScenario
 from armtune.tuning.velocity_filter import FilterDesign
 
 __all__ = [
+    "DEPLOYABLE",
+    "FAIR_ROWS",
+    "FILTERED",
+    "PAPER_GAINS",
+    "PAPER_TABLE4",
+    "PROBLEMS",
     "TABLE4_ROWS",
+    "UNCONSTRAINED",
+    "Table4Progress",
     "Table4Trio",
     "equivalent_pd",
+    "fair_gains",
+    "fair_rows",
     "fuzzy_from_pd_run",
+    "paper_rows",
+    "pd_fuzzy_runs",
     "pd_fuzzy_tuned",
     "scaled_fuzzy",
     "trio_controllers",
     "trio_gains",
     "tune_base_gains",
+    "tune_noted",
+    "tune_problems",
     "unit_fuzzy",
 ]
 
 #: The rows of the paper's Table 4, in order.
 TABLE4_ROWS = ("PD", "fuzzy-PD", "DBO-fuzzy-PD")
+#: The problems a deployable comparison tunes a row on: the cost alone, the margin requirements on the
+#: robust draws with the scenario's velocity filter, and the same with the filter's cutoff tuned too.
+UNCONSTRAINED, DEPLOYABLE, FILTERED = "unconstrained", "deployable", "deployable, filter tuned"
+PROBLEMS = (UNCONSTRAINED, DEPLOYABLE, FILTERED)
+#: The paper's Table 4 (totals over six joints) and what it prints per joint [rad^2 s, rad s].
+PAPER_TABLE4: dict[str, dict[str, Any]] = {
+    "DBO-fuzzy-PD": {
+        "ISE": 0.0384,
+        "IAE": 0.1843,
+        "IAE_joints": [0.0007, 0.0003, 0.0014, 0.0064, 0.0085, 0.1670],
+    },
+    "fuzzy-PD": {"ISE": 0.0595, "IAE": 0.2332},
+    "PD": {"ISE": 3.4140, "IAE": 1.9876, "ISE_joint6": 3.2525, "IAE_joint6": 1.4545},
+}
+#: The paper's I-DBO-tuned base gains (Kp, Kd).
+PAPER_GAINS = (120.2798, 157.9241)
+#: The rows of the fair comparison (:func:`fair_rows`), in order.
+FAIR_ROWS = ("PD", "best fixed PD", "fuzzy-PD", "equivalent PD", "DBO-fuzzy-PD", "equivalent PD (DBO)")
+
+
+@dataclass(frozen=True)
+class Table4Progress:
+    """What a recipe's ``progress`` callback sees: a stage name and, while tuning, the iteration, the
+    iterations in all and the best cost so far."""
+
+    stage: str
+    iteration: int = 0
+    iterations: int = 0
+    best: float = float("nan")
 
 
 def unit_fuzzy(base: Controller, *, rules: str, alpha: float) -> FuzzyPD:
@@ -123,6 +169,32 @@ def tune_base_gains(
         requirements=requirements,
         robust=robust,
         **seeds,
+    )
+
+
+def tune_noted(
+    scenario: Scenario,
+    template: Controller,
+    *,
+    stage: str,
+    note: Callable[[Table4Progress], Any],
+    checkpoint: Path,
+    resume: bool,
+    **tuning: Any,
+) -> TuningResult:
+    """:func:`tune_base_gains` with progress: ``note`` gets ``Table4Progress(stage, 0, iterations)``
+    first, then one per iteration with the best cost. ``resume`` continues from ``checkpoint`` where
+    that file exists (a fresh start otherwise); ``tuning`` are the other keywords of
+    :func:`tune_base_gains` (``iterations`` among them)."""
+    its = tuning["iterations"]
+    note(Table4Progress(stage, 0, its))
+    return tune_base_gains(
+        scenario,
+        template,
+        **tuning,
+        checkpoint=checkpoint,
+        resume=resume and checkpoint.is_file(),
+        callback=lambda info: note(Table4Progress(stage, info.iteration, its, float(info.f))),
     )
 
 
@@ -211,3 +283,163 @@ def equivalent_pd(template: Controller, run: SimulationResult, b: int = 0) -> Co
         kd=kd * g[:, 3 * n : 4 * n].mean(axis=0),
         model_state=getattr(template, "model_state", "desired"),
     )
+
+
+def fair_rows(
+    scenario: Scenario,
+    pd: Controller,
+    pd_run: SimulationResult,
+    fuzzy: FuzzyPD,
+    best_pd: Controller,
+    tuned_fuzzy: FuzzyPD,
+) -> tuple[dict[str, Controller], dict[str, SimulationResult]]:
+    """The fair comparison of :data:`FAIR_ROWS`: the hand-tuned ``pd`` (its recorded ``pd_run``), the
+    ``best_pd`` tuned with the same budget, the scheduler ``fuzzy`` over ``pd``'s gains, the
+    :func:`equivalent_pd` of its run, the scheduler ``tuned_fuzzy`` over tuned base gains and its own
+    equivalent PD, each recorded on ``scenario`` (two batched simulations).
+
+    Tuned rows may sit on the stability edge: they are simulated and labelled, never refused.
+
+    Returns
+    -------
+    controllers, runs : dict
+        Both keyed by :data:`FAIR_ROWS`, in its order.
+    """
+    scheduled = scenario.simulate([fuzzy, tuned_fuzzy], record=True)
+    eq, eq_dbo = equivalent_pd(fuzzy, scheduled, 0), equivalent_pd(tuned_fuzzy, scheduled, 1)
+    fixed = scenario.simulate([best_pd, eq, eq_dbo], record=True)
+    controllers = (pd, best_pd, fuzzy, eq, tuned_fuzzy, eq_dbo)
+    runs = (
+        pd_run,
+        fixed.select(0),
+        scheduled.select(0),
+        fixed.select(1),
+        scheduled.select(1),
+        fixed.select(2),
+    )
+    return dict(zip(FAIR_ROWS, controllers, strict=True)), dict(zip(FAIR_ROWS, runs, strict=True))
+
+
+def pd_fuzzy_runs(
+    scenario: Scenario, bases: Sequence[Controller], *, rules: str, quantile: float, alpha: float
+) -> tuple[SimulationResult, SimulationResult]:
+    """Each of ``bases`` on ``scenario`` (one batch, recorded), then the scheduler over each scaled from
+    its own run (:func:`scaled_fuzzy`; a second batch).
+
+    Returns
+    -------
+    pd, fuzzy : SimulationResult
+        Candidate ``b`` of each is ``bases[b]`` and its scheduler.
+    """
+    first = scenario.simulate(list(bases), record=True)
+    fuzzies = [
+        scaled_fuzzy(base, first, rules=rules, quantile=quantile, alpha=alpha, candidate=b)
+        for b, base in enumerate(bases)
+    ]
+    return first, scenario.simulate(fuzzies, record=True)
+
+
+def tune_problems(
+    scenario: Scenario,
+    template: Controller,
+    *,
+    row: str,
+    problems: Sequence[str],
+    box: tuple[tuple[float, float], ...],
+    requirements: Requirements,
+    draws: RobustScenario,
+    design: FilterDesign | None,
+    note: Callable[[Table4Progress], Any],
+    checkpoint: Callable[[str], Path],
+    resume: bool,
+    **tuning: Any,
+) -> dict[str, tuple[TuningResult, tuple[tuple[float, float], ...], Any]]:
+    """``template``'s base gains tuned on each of ``problems`` (of :data:`PROBLEMS`, in its order).
+
+    :data:`UNCONSTRAINED` tunes in ``box`` for the cost alone. :data:`DEPLOYABLE` tunes for the mean
+    cost over ``draws`` with ``requirements`` as hard constraints on every draw, in
+    :func:`~armtune.tuning.default_box.requirement_box`'s box. :data:`FILTERED` adds the velocity
+    filter's cutoff of ``design`` as a third variable: its box is derived at the highest cutoff and
+    joined with the deployable one's, and its first population holds the deployable optimum at the
+    scenario's cutoff (so it needs :data:`DEPLOYABLE` before it).
+
+    Parameters
+    ----------
+    row : str
+        The row's name in the progress notes (``"tuning <row>, <problem>"``).
+    checkpoint : callable
+        The checkpoint file of a problem; ``resume`` continues where it exists.
+    tuning
+        The optimiser's keywords of :func:`tune_base_gains` (algorithm, population, iterations, seed,
+        cost).
+
+    Returns
+    -------
+    dict
+        Per problem: the tuning, its box (a third interval, the cutoff's [Hz], when filtered) and the
+        sensing the tuned controller runs with.
+    """
+    from armtune.tuning.default_box import requirement_box
+
+    base = scenario.options.sensing
+    found: dict[str, tuple[TuningResult, tuple[tuple[float, float], ...], Any]] = {}
+    for problem in problems:
+        label, constrained, filtered = f"{row}, {problem}", problem != UNCONSTRAINED, problem == FILTERED
+        space = box
+        if constrained:
+            note(Table4Progress(f"box of {label} (requirements on {draws.draws} draws)"))
+            fastest = scenario  # the derived box of a tuned filter: at its highest cutoff, the most phase
+            if filtered and design is not None:
+                top = dataclasses.replace(base, velocity_cutoff=design.cutoff_bounds[1])
+                fastest = scenario.with_options(sensing=top)
+            space = requirement_box(fastest, template, requirements, plants=draws.plants)
+        initial = None
+        if filtered:  # start from the fixed filter's optimum: its box joined, its point seeded
+            fixed, fixed_box, _ = found[DEPLOYABLE]
+            space = tuple((min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(space, fixed_box, strict=True))
+            initial = [(*fixed.x.tolist(), float(base.velocity_cutoff))]
+        t = tune_noted(
+            scenario,
+            template,
+            stage=f"tuning {label}",
+            note=note,
+            checkpoint=checkpoint(problem),
+            resume=resume,
+            **{**tuning, "kp_bounds": space[0], "kd_bounds": space[1]},
+            requirements=requirements if constrained else None,
+            robust=draws.robustness if constrained else None,
+            velocity_filter=design if filtered else None,
+            initial=initial,
+        )
+        if filtered and design is not None:
+            space = (*space, design.cutoff_bounds)
+        found[problem] = (t, space, t.sensing if t.sensing is not None else base)
+    return found
+
+
+def fair_gains(iae: Callable[[str], float], cost: Callable[[str], float]) -> dict[str, float]:
+    """What fuzzy scheduling adds on top of gain in the rows of :func:`fair_rows`: relative
+    differences ``(a - b) / b`` of each row's ``iae`` (and of the tuned rows' ``cost``)."""
+
+    def rel(a: str, b: str, what: Callable[[str], float]) -> float:
+        return (what(a) - what(b)) / what(b)
+
+    return {
+        "fuzzy_vs_PD_IAE": rel("fuzzy-PD", "PD", iae),
+        "fuzzy_vs_equivalent_IAE": rel("fuzzy-PD", "equivalent PD", iae),
+        "equivalent_vs_PD_IAE": rel("equivalent PD", "PD", iae),
+        "dbo_fuzzy_vs_best_fixed_IAE": rel("DBO-fuzzy-PD", "best fixed PD", iae),
+        "dbo_fuzzy_vs_best_fixed_cost": rel("DBO-fuzzy-PD", "best fixed PD", cost),
+        "dbo_fuzzy_vs_equivalent_IAE": rel("DBO-fuzzy-PD", "equivalent PD (DBO)", iae),
+    }
+
+
+def paper_rows() -> list[dict[str, Any]]:
+    """The paper's Table 4 rows (:data:`TABLE4_ROWS` order): ``ISE``, ``IAE`` and ``IAE_last``, the
+    last joint's IAE where the paper prints it (``None`` for fuzzy-PD)."""
+    out = []
+    for row in TABLE4_ROWS:
+        p = PAPER_TABLE4[row]
+        last = p["IAE_joints"][-1] if "IAE_joints" in p else p.get("IAE_joint6")
+        out.append({"row": row, "ISE": p["ISE"], "IAE": p["IAE"], "IAE_last": last})
+    return out
