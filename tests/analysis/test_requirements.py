@@ -98,6 +98,7 @@ def test_loops_are_the_stability_analysis_at_every_case_draw_and_factor_corner(s
         np.testing.assert_allclose(fm.phase_margin[0, f, 0], ref.phase_margin, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_constraint_mode_gives_the_problem_its_constraints(scenario):
     space = GainSpace(ComputedTorquePD(), per_joint=True, kp_bounds=(0.0, 3000.0), kd_bounds=(0.0, 150.0))
     problem = TuningProblem(scenario, space, requirements=Requirements())
@@ -171,6 +172,7 @@ def test_per_joint_tuning_with_the_defaults_meets_the_margins_off_the_bounds(sce
     assert np.min(np.minimum(res.x - lo, hi - res.x) / (hi - lo)) >= 0.02, res.x
 
 
+@pytest.mark.slow
 def test_per_joint_tuning_of_the_panda_with_the_defaults_meets_the_margins():
     sc = panda_scenario(SENSING)
     space = GainSpace(ComputedTorquePD(), per_joint=True, kp_bounds=(0.0, 1500.0), kd_bounds=(0.0, 150.0))

@@ -73,7 +73,6 @@ class Watched(RayExecutor):
         return super().map(tasks, progress=spy, **kw)
 
 
-@pytest.mark.slow
 def test_cluster_gives_the_local_tables(cluster, quick_toml, reference, tmp_path):
     ex = Watched()
     out = run_config(load_config(quick_toml), tmp_path / "ray", executor=ex)

@@ -91,7 +91,6 @@ def head(tmp_path):
         assert not _session(proc.pid), "processes of the Ray head outlived it"
 
 
-@pytest.mark.slow
 def test_ray_start_head_and_address(head, quick_toml, reference, tmp_path):
     out = tmp_path / "ray-start"
     cmd = run_command(quick_toml, out)

@@ -76,6 +76,7 @@ def _resume(config: Path, out: Path) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_sigterm_stops_like_ctrl_c_and_resumes_to_the_same_tables(longer, tmp_path):
     config, reference = longer
     out = tmp_path / "out"
@@ -96,6 +97,7 @@ def test_sigterm_stops_like_ctrl_c_and_resumes_to_the_same_tables(longer, tmp_pa
     assert tables(out) == reference
 
 
+@pytest.mark.slow
 def test_second_run_into_a_live_runs_folder_is_refused_and_a_dead_runs_lock_is_not(longer, tmp_path):
     config, reference = longer
     out = tmp_path / "out"

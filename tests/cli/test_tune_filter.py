@@ -89,6 +89,7 @@ def test_bad_filter_flags_fail_in_one_line(tmp_path, extra, message):
     assert message in line and "Traceback" not in ran.output
 
 
+@pytest.mark.slow
 def test_the_file_form_prints_the_cutoff_and_refuses_the_filter_flags(tmp_path):
     from tests.results.conftest import vendor_file
 

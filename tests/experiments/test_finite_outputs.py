@@ -13,6 +13,9 @@ from armtune.results.runner import reproduce
 
 from .finite import nonfinite
 
+#: One quick reproduce of every experiment: the slow tier (``pytest -m slow``).
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="session")
 def quick(tmp_path_factory):

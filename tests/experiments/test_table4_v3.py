@@ -79,7 +79,7 @@ def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
     ("run", "problem"),
     [
         pytest.param("small", DEPLOYABLE, id="small-fixed-filter"),
-        pytest.param("small", FILTERED, id="small-filter-tuned"),
+        pytest.param("small", FILTERED, id="small-filter-tuned", marks=pytest.mark.slow),
         pytest.param("quick", DEPLOYABLE, id="quick-fixed-filter", marks=pytest.mark.slow),
         pytest.param("quick", FILTERED, id="quick-filter-tuned", marks=pytest.mark.slow),
     ],
@@ -196,6 +196,7 @@ def test_rows_are_what_they_say(small):
         assert (res.out_dir / name).is_file(), name
 
 
+@pytest.mark.slow
 def test_tables_are_byte_identical_on_a_rerun(small, tmp_path):
     cfg, res = small
     again = run_table4_v3(tmp_path, cfg, figures=False)

@@ -105,7 +105,7 @@ def _rotated_ellipsoid(d, cond, ties):
 
 
 @pytest.mark.filterwarnings("ignore:divide by zero:RuntimeWarning")  # the package's, at lambda = 3
-@pytest.mark.parametrize("d", [2, 4, 10, 30])
+@pytest.mark.parametrize("d", [2, 4, 10, pytest.param(30, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("lam", [None, 3, 9, 32])
 @pytest.mark.parametrize("ties", [False, True])
 def test_state_is_the_cmaes_package_generation_by_generation(d, lam, ties):

@@ -54,6 +54,7 @@ def _table_headers(markdown: str) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 def test_a_seven_joint_run_prints_no_paper_column(tmp_path):
     path = _xarm7_config(tmp_path)
     assert not is_paper_scenario(load_config(path))
