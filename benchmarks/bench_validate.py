@@ -21,10 +21,10 @@ import numpy as np
 
 from armtune.control import ComputedTorquePD
 from armtune.control.fuzzy_pd import FuzzyPD
-from armtune.experiments.table4_v2 import REALISTIC
 from armtune.results.mujoco_loop import mujoco_plant, run_mujoco
 from armtune.robot import xarm6_urdf_path
 from armtune.sim.scenario import ScenarioConfig, SimulationSection
+from armtune.sim.sensing import REALISTIC
 
 
 def main() -> None:

@@ -350,7 +350,7 @@ def _sensing(name: str) -> Any:
 
     if name != "realistic":
         raise ConfigError(f"--sensing = {name!r}: must be 'realistic' (or left out: the scenario schema's)")
-    from armtune.experiments.table4_v2 import REALISTIC
+    from armtune.sim.sensing import REALISTIC
 
     return REALISTIC
 

@@ -72,7 +72,7 @@ from armtune.sim.scenario import (
     ScenarioConfig,
     SimulationSection,
 )
-from armtune.sim.sensing import Sensing
+from armtune.sim.sensing import REALISTIC
 from armtune.tuning.problem import Cost, TuningResult
 from armtune.tuning.recipes import (
     FAIR_ROWS,
@@ -142,10 +142,6 @@ class LandscapeSection(Section):
     region_points: Annotated[int, Field(ge=5, le=401)] = Field(
         81, description="points per axis of the (linear, cheap) stability region"
     )
-
-
-#: The realistic loop's defaults (sources in the module docstring).
-REALISTIC = Sensing(velocity="difference", velocity_cutoff=40.0, velocity_order=2, delay=2, actuator_tau=2e-3)
 
 
 def _realistic() -> SimulationSection:

@@ -63,7 +63,7 @@ from armtune.optim import Result, algorithm_names, get_algorithm
 from armtune.optim.stats import scores
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import SimulationSection
-from armtune.sim.sensing import Sensing
+from armtune.sim.sensing import REALISTIC, Sensing
 from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
 EXPERIMENT_ID = "tuners-v1"
@@ -99,12 +99,8 @@ DEPLOYABLE_PARAMS: Mapping[str, Mapping[str, Any]] = {
 PROBLEM_SECTIONS = ("robot", "plant", "motion", "disturbance", "simulation", "controller", "fuzzy")
 
 
-#: The realistic loop of the comparison, Table 4 v2's (values and sources in ``configs/table4-v2.toml``):
-#: velocity from the encoder's backward difference through a 40 Hz second-order low-pass, 2 samples from
-#: measurement to torque, a 2 ms actuator lag.
-REALISTIC_LOOP = Sensing(
-    velocity="difference", velocity_cutoff=40.0, velocity_order=2, delay=2, actuator_tau=0.002
-)
+#: The realistic loop of the comparison, Table 4 v2's.
+REALISTIC_LOOP = REALISTIC
 
 
 class RealisticSimulationSection(SimulationSection):

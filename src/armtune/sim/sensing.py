@@ -183,3 +183,9 @@ def _number(value: Any, name: str) -> float:
         return float(value)
     except (TypeError, ValueError):
         raise SimulationError(f"sensing.{name} must be a number, got {value!r}") from None
+
+
+#: The realistic loop every experiment on it and ``--sensing realistic`` use (sources in
+#: ``configs/table4-v2.toml`` and docs/sensing.md): velocity from the encoder's backward difference through
+#: a 40 Hz second-order low-pass, 2 samples from measurement to torque, a 2 ms actuator lag.
+REALISTIC = Sensing(velocity="difference", velocity_cutoff=40.0, velocity_order=2, delay=2, actuator_tau=2e-3)
