@@ -12,10 +12,10 @@ from armtune.analysis.comparison_tables import (
     curve_grid,
     curve_quartiles,
     grid_rows,
-    markdown_table,
     no_nan,
     spread,
 )
+from armtune.analysis.tables import md_table
 from armtune.optim import minimize
 from armtune.optim.problem import FEASIBILITY_TOL
 from armtune.problems import get_problem
@@ -56,7 +56,7 @@ def test_no_nan_and_markdown_table():
     rows = [{"a": float("nan"), "b": float("nan"), "c": 1.5}]
     assert no_nan(rows) == [{"a": "", "b": "", "c": 1.5}]
     assert no_nan(rows, ("a",))[0]["a"] == "" and math.isnan(no_nan(rows, ("a",))[0]["b"])
-    assert markdown_table(("x", "y"), [["1", "2"]]) == ["| x | y |", "|---|---|", "| 1 | 2 |"]
+    assert md_table(("x", "y"), [["1", "2"]]) == ["| x | y |", "|---|---|", "| 1 | 2 |"]
 
 
 def test_curve_grid_spans_the_budget():

@@ -26,7 +26,6 @@ __all__ = [
     "curve_grid",
     "curve_quartiles",
     "grid_rows",
-    "markdown_table",
     "no_nan",
     "spread",
     "write_tables",
@@ -130,15 +129,6 @@ def no_nan(rows: Iterable[Mapping[str, Any]], keys: Sequence[str] | None = None)
             }
         )
     return out
-
-
-def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
-    """The lines of a Markdown table: the header, its rule, one line per row of formatted cells."""
-    return [
-        "| " + " | ".join(header) + " |",
-        "|" + "---|" * len(header),
-        *("| " + " | ".join(r) + " |" for r in rows),
-    ]
 
 
 def write_tables(out: str | Path, files: Mapping[str, tuple[str, Any]]) -> dict[str, Path]:

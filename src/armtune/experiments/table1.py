@@ -31,7 +31,8 @@ import numpy as np
 
 from armtune._io import fmt, runtime_versions
 from armtune.analysis.comparison import block_tests, verdict_groups, vs_text
-from armtune.analysis.comparison_tables import GridResult, grid_rows, markdown_table, no_nan, write_tables
+from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan, write_tables
+from armtune.analysis.tables import md_table
 from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
 from armtune.campaign.grid import check_workers, decode_record, grid_tasks, run_grid
 from armtune.errors import ConfigError
@@ -579,7 +580,7 @@ def markdown(res: Table1Result) -> str:
                 else:
                     head = [fmt(r["best"], 10), fmt(r["gap_to_optimum"], 3)]
                     lines.append([a, *head, *stats, f"{r['feasible_runs']}/{r['runs']}", *tail])
-            L += markdown_table(PENALTY_HEADER if pen else DEB_HEADER, lines)
+            L += md_table(PENALTY_HEADER if pen else DEB_HEADER, lines)
             L.append(
                 "| paper (I-DBO, printed) | "
                 + fmt(prob.paper_value, 10)  # type: ignore[attr-defined]

@@ -49,11 +49,11 @@ from armtune.analysis.comparison_tables import (
     curve_grid,
     curve_quartiles,
     grid_rows,
-    markdown_table,
     no_nan,
     spread,
     write_tables,
 )
+from armtune.analysis.tables import md_table
 from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
 from armtune.campaign.grid import check_workers, grid_tasks, run_grid
 from armtune.errors import ConfigError
@@ -852,7 +852,7 @@ def markdown(res: TunersResult) -> str:
                 lines.append(
                     [r["algorithm"], *cols, *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)]
                 )
-            L += markdown_table(header, lines)
+            L += md_table(header, lines)
             fr = res.tests["friedman"].get(key)
             if fr:
                 L += [
