@@ -48,9 +48,9 @@ from armtune._io import (
     atomic_write_csv,
     atomic_write_json,
     atomic_write_text,
-    fmt,
     runtime_versions,
 )
+from armtune.analysis.tables import cell
 from armtune.control import CascadePD, ComputedTorquePD, Controller, IndependentJointPD
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.errors import ConfigError
@@ -427,10 +427,6 @@ def _requirements(res: TuningResult, margins: list[dict[str, Any]]) -> dict[str,
     return out
 
 
-def _fmt(x: float) -> str:
-    return fmt(x, nan="nan")
-
-
 def _filter_line(f: Mapping[str, Any]) -> str:
     if f["velocity"] != "difference":
         return f"Velocity estimate: {f['velocity']} (no filter)."
@@ -481,7 +477,7 @@ def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list
         "|---|---|---|---|",
     ]
     for r in tracking:
-        lines.append(f"| {r['joint']} | {_fmt(r['IAE'])} | {_fmt(r['ISE'])} | {_fmt(r['max_abs_error'])} |")
+        lines.append(f"| {r['joint']} | {cell(r['IAE'])} | {cell(r['ISE'])} | {cell(r['max_abs_error'])} |")
     req = g["requirements"]
     rob = g["robust"]
     if rob is not None:
@@ -499,7 +495,7 @@ def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list
                 f"{k} {v:.4g}" for k, v in d.items() if k not in ("draw", "link_masses_kg", "cost")
             )
             masses = " ".join(f"{m:.4g}" for m in d["link_masses_kg"])
-            lines.append(f"| {d['draw']} | {drawn or '-'} | {masses} | {_fmt(d['cost'])} |")
+            lines.append(f"| {d['draw']} | {drawn or '-'} | {masses} | {cell(d['cost'])} |")
     lines += [
         "",
         "## Stability margins per joint and inertia case",
@@ -517,7 +513,7 @@ def _markdown(res: TuneFileResult, tracking: list[dict[str, Any]], margins: list
     for r in margins:
         lines.append(
             f"| {r['joint']} | {r['case']} | {r['inertia_kg_m2']:.4g} | {'yes' if r['stable'] else 'no'} | "
-            f"{_fmt(r['phase_margin_deg'])} | {_fmt(r['gain_margin_db'])} | {'yes' if r['meets'] else 'no'} |"
+            f"{cell(r['phase_margin_deg'])} | {cell(r['gain_margin_db'])} | {'yes' if r['meets'] else 'no'} |"
         )
     if req["active"] or req["at_bounds"]:
         lines += ["", "## What limits the gains", ""]
