@@ -1,12 +1,13 @@
-"""Tuning a controller's gains on a scenario: the search space and cost, single-objective tuning,
-robust tuning over plant and disturbance draws, the velocity filter as a design variable, Pareto
-fronts and cost landscapes.
+"""Tuning a controller's gains on a scenario: the search space and cost, the one candidate evaluator,
+single-objective tuning, robust tuning over plant and disturbance draws, the velocity filter as a design
+variable, Pareto fronts and cost landscapes.
 """
 
 from armtune.tuning.cost_landscape import (
     Landscape,
     landscape,
 )
+from armtune.tuning.evaluator import UNSIMULATED, CandidateEvaluator, Evaluation
 from armtune.tuning.pareto import (
     UNITS,
     ParetoProgress,
@@ -48,7 +49,10 @@ __all__ = [
     "META_PARTS",
     "RISKS",
     "UNITS",
+    "UNSIMULATED",
+    "CandidateEvaluator",
     "Cost",
+    "Evaluation",
     "EvaluationLog",
     "FilterDesign",
     "GainSpace",

@@ -36,10 +36,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from armtune.analysis.requirements import LoopRequirements, Requirements
+from armtune.analysis.requirements import Requirements
 from armtune.control.base import Controller
 from armtune.errors import BudgetError, OptimizationError
 from armtune.sim.scenario import Scenario
+from armtune.tuning.evaluator import CandidateEvaluator
 from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, EvaluationLog, GainSpace, checkpoint_meta
 from armtune.tuning.robust import Robustness, RobustScenario
 
@@ -503,38 +504,13 @@ def tune_pareto(
         if checkpoint is not None
         else {}
     )
-    stats = {"time": 0.0}
-    checks = (
-        None
-        if requirements is None
-        else LoopRequirements(
-            requirements,
-            scenario,
-            space.template,
-            None if draws is None else draws.plants,
-            None if draws is None else draws.loops,
-        )
+    evaluator = CandidateEvaluator(
+        scenario, space, lambda res: np.stack([c(res) for c in costs], axis=-1), draws, requirements
     )
-    hard = requirements is not None and requirements.mode == "constraint"
-
-    def scores(res: Any) -> np.ndarray:
-        return np.stack([c(res) for c in costs], axis=-1)
 
     def evaluate(X: np.ndarray) -> np.ndarray:
-        t0 = time.perf_counter()
-        ctrls = [space.decode(x, n) for x in X]
-        if draws is None:
-            F = scores(scenario.simulate(ctrls))
-        else:
-            values = draws.draw_values(ctrls, scores)
-            F = draws.robustness.reduce(np.moveaxis(values, 1, -1))
-        stats["time"] += time.perf_counter() - t0
-        if checks is None:
-            return F
-        G = checks.violations(ctrls)
-        if hard:
-            return np.column_stack([F, G])
-        return F + checks.requirements.penalty(G)[:, None]
+        ev = evaluator(X)
+        return ev.cost if not evaluator.hard else np.column_stack([ev.cost, ev.constraints])
 
     t0 = time.perf_counter()
     res = pareto_search(
@@ -554,12 +530,12 @@ def tune_pareto(
         callback=callback,
         seed=seed,
         simulations_per_evaluation=1 if draws is None else draws.draws,
-        n_constraints=len(requirements.names) if hard and requirements is not None else 0,
+        n_constraints=len(evaluator.constraint_names) if evaluator.hard else 0,
     )
     return dataclasses.replace(
         res,
         controllers=tuple(space.decode(x, n) for x in res.x),
-        simulation_time=stats["time"],
+        simulation_time=evaluator.simulation_time,
         wall_time=time.perf_counter() - t0,
         robustness=robust,
     )

@@ -49,17 +49,15 @@ from armtune.optim import IterationInfo, Problem, Result, minimize
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, digest, identity_difference
 from armtune.sim.sensing import Sensing
+from armtune.tuning.evaluator import UNSIMULATED, CandidateEvaluator
 from armtune.tuning.robust import Robustness, RobustScenario
-from armtune.tuning.velocity_filter import FilterDesign, encoder_noise_variance
+from armtune.tuning.velocity_filter import FilterDesign
 
 #: The optimiser :func:`tune` uses unless told: I-DBO with the classical good-point-set prime, a shifted
 #: set and translation-invariant areas, so that no coordinate starts or stays pinned at a bound.
 DEFAULT_ALGORITHM = "idbo-tuning"
 #: The margins :func:`tune` requires unless told.
 DEFAULT_REQUIREMENTS = Requirements()
-#: The cost recorded for a candidate the step does not resolve, which is not simulated (``"constraint"``
-#: mode): finite, so that the feasibility rules rank it by its violation; never feasible.
-UNSIMULATED = float(np.finfo(float).max)
 #: A tuned variable within this fraction of its range from a bound is reported at the bound [-].
 BOUND_TOL = 0.02
 
@@ -548,13 +546,10 @@ class TuningProblem(Problem):
 
     Notes
     -----
-    With requirements, on a scenario whose ``[simulation] step_check`` is ``"error"`` and a box
-    whose gains reach past what the step resolves, the step resolution is one more constraint
-    (:data:`~armtune.analysis.requirements.STEP`,
-    :meth:`~armtune.analysis.requirements.LoopRequirements.step_violations`): a candidate beyond it
-    is not simulated (the simulator would refuse it); its cost is :data:`UNSIMULATED` in
-    ``"constraint"`` mode, finite so that the feasibility rules rank it by its violation, and +inf
-    in ``"penalty"`` mode.
+    Candidates are scored by one :class:`~armtune.tuning.evaluator.CandidateEvaluator` with the step
+    resolution as a constraint where the box reaches past it: a candidate beyond it is not simulated
+    and costs :data:`~armtune.tuning.evaluator.UNSIMULATED` in ``"constraint"`` mode, +inf in
+    ``"penalty"`` mode.
     """
 
     def __init__(
@@ -569,117 +564,86 @@ class TuningProblem(Problem):
     ) -> None:
         n = scenario.nominal.n
         lo, hi = space.bounds(n)
-        hard = requirements is not None and requirements.mode == "constraint"
         robust_draws = RobustScenario(scenario, robust) if isinstance(robust, Robustness) else robust
-        checks = None
-        if requirements is not None:
-            plants = None if robust_draws is None else robust_draws.plants
-            loops = None if robust_draws is None else robust_draws.loops
-            checks = LoopRequirements(requirements, scenario, space.template, plants, loops)
-        #: Whether the step resolution is a constraint (the box reaches past what the step resolves).
-        self.step_limited = (
-            checks is not None
-            and scenario.options.step_check == "error"
-            and bool(np.any(checks.step_violations(space.fastest(n)) > 0.0))
+        self.cost = cost or Cost()
+        #: The one evaluator of candidates (:mod:`armtune.tuning.evaluator`).
+        self.evaluator = CandidateEvaluator(
+            scenario, space, self.cost, robust_draws, requirements, step_constraint=True
         )
-        names: tuple[str, ...] = ()
-        if requirements is not None:
-            names = requirements.names + ((STEP,) if self.step_limited else ())
-        #: The constraints' names, in the order of their columns.
-        self.constraint_names = names
         super().__init__(
             lo,
             hi,
-            n_constraints=len(names) if hard else 0,
+            n_constraints=len(self.evaluator.constraint_names) if self.evaluator.hard else 0,
             name="closed-loop tuning",
             variable_names=space.names(n),
         )
         self.scenario = scenario
         self.space = space
-        self.cost = cost or Cost()
         self.log = log or EvaluationLog(None, {})
         self.simulations = 0
-        self.simulation_time = 0.0
         self.failures = 0
         self.reuse = bool(reuse)
         self._replayable = frozenset(self.log.costs)
         self.robust = robust_draws
         self.requirements = requirements
-        #: Encoder noise variance per joint [rad^2] the tuned velocity filter is priced on (None without one).
-        self.encoder_variance: np.ndarray | None = None
-        if space.velocity_filter is not None:
-            space.sensing(lo, scenario.options.sensing)  # refuses a loop without the differenced velocity
-            dist = scenario.disturbance if self.robust is None else self.robust.disturbance
-            self.encoder_variance = encoder_noise_variance(dist, n)
-        self.checks: LoopRequirements | None = checks
-        self.requirement_time = 0.0
         #: Candidates not simulated because the step does not resolve them.
         self.unsimulated = 0
 
+    @property
+    def checks(self) -> LoopRequirements | None:
+        """The requirements' margins of candidates (None without requirements)."""
+        return self.evaluator.checks
+
+    @property
+    def step_limited(self) -> bool:
+        """Whether the step resolution is a constraint (the box reaches past what the step resolves)."""
+        return self.evaluator.step_limited
+
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        """The constraints' names, in the order of their columns."""
+        return self.evaluator.constraint_names
+
+    @property
+    def encoder_variance(self) -> np.ndarray | None:
+        """Encoder noise variance per joint [rad^2] the tuned filter is priced on (None without one)."""
+        return self.evaluator.encoder_variance
+
+    @property
+    def simulation_time(self) -> float:
+        """Seconds spent in this run's simulations."""
+        return self.evaluator.simulation_time
+
+    @property
+    def requirement_time(self) -> float:
+        """Seconds spent in the requirements' margins."""
+        return self.evaluator.requirement_time
+
     def controllers(self, X: np.ndarray) -> list[Controller]:
         """The controllers of the rows of ``X`` (n, dim)."""
-        n = self.scenario.nominal.n
-        return [self.space.decode(x, n) for x in np.atleast_2d(X)]
+        return self.evaluator.controllers(X)
 
     def noise(self, X: np.ndarray) -> np.ndarray:
         """The velocity filter's noise term of the rows of ``X`` (B, dim), shape (B,)
-        (:meth:`armtune.tuning.velocity_filter.FilterDesign.noise`; zeros without a tuned filter)."""
-        X = np.atleast_2d(X)
-        design = self.space.velocity_filter
-        if design is None or self.encoder_variance is None:
-            return np.zeros(len(X))
-        n = self.scenario.nominal.n
-        kd = np.array([c.gains(n)[1] for c in self.controllers(X)])
-        return design.noise(kd, X[:, -1], self.encoder_variance, self.scenario.dt)
+        (:meth:`armtune.tuning.evaluator.CandidateEvaluator.noise`)."""
+        return self.evaluator.noise(X)
 
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         keys = [EvaluationLog.key(x) for x in X]
         known = self.log.costs if self.reuse else self._replayable
         todo = [i for i, k in enumerate(keys) if k not in known]
         if todo:
-            ctrls = self.controllers(X[todo])
-            sensing = self.space.sensing(X[todo], self.scenario.options.sensing)
-            G = None
-            if self.checks is not None:
-                t1 = time.perf_counter()
-                filters = (
-                    None if sensing is None else [(s.velocity_cutoff, s.velocity_order) for s in sensing]
-                )
-                G = self.checks.violations(ctrls, filters)
-                if self.step_limited:
-                    G = np.concatenate([G, self.checks.step_violations(ctrls)], axis=1)
-                self.requirement_time += time.perf_counter() - t1
-            run = np.ones(len(todo), dtype=bool) if G is None or not self.step_limited else G[:, -1] <= 0.0
-            costs = np.full(len(todo), UNSIMULATED if self.n_constraints else np.inf)
-            simulated = 0
-            if run.any():
-                t0 = time.perf_counter()
-                idx = np.flatnonzero(run)
-                sub = [ctrls[i] for i in idx]
-                sub_sensing = None if sensing is None else [sensing[i] for i in idx]
-                if self.robust is None:
-                    values = self.cost(self.scenario.simulate(sub, sensing=sub_sensing))
-                    simulated = len(sub)
-                else:
-                    draws = self.robust.draw_values(sub, self.cost, sub_sensing)
-                    values = self.robust.robustness.reduce(draws)
-                    simulated = draws.size
-                if sensing is not None:
-                    values = values + self.noise(X[todo][idx])
-                costs[idx] = values
-                self.simulation_time += time.perf_counter() - t0
-            self.simulations += simulated
-            self.unsimulated += int(np.sum(~run))
-            if G is not None:
-                if self.n_constraints == 0:
-                    costs = costs + self.checks.requirements.penalty(G)  # type: ignore[union-attr]
-                for i, g in zip(todo, G, strict=True):
+            ev = self.evaluator(X[todo])
+            self.simulations += ev.simulations
+            self.unsimulated += int(np.sum(~ev.simulated))
+            if ev.constraints is not None:
+                for i, g in zip(todo, ev.constraints, strict=True):
                     self.log.constraints[keys[i]] = [float(v) for v in g]
-            failed = int(np.sum(~np.isfinite(costs[run])))
+            failed = int(np.sum(~np.isfinite(ev.cost[ev.simulated])))
             self.failures += failed
-            self.log.simulations += simulated
+            self.log.simulations += ev.simulations
             self.log.failures += failed
-            for i, c in zip(todo, costs, strict=True):
+            for i, c in zip(todo, ev.cost, strict=True):
                 self.log.costs[keys[i]] = float(c)
             self.log.save()
         f = np.array([self.log.costs[k] for k in keys])
