@@ -76,15 +76,18 @@ def _python_control(L: control.StateSpace, dt: float) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize(
-    ("run", "problem"),
+    ("run", "problem", "every_loop"),
     [
-        pytest.param("small", DEPLOYABLE, id="small-fixed-filter"),
-        pytest.param("small", FILTERED, id="small-filter-tuned", marks=pytest.mark.slow),
-        pytest.param("quick", DEPLOYABLE, id="quick-fixed-filter", marks=pytest.mark.slow),
-        pytest.param("quick", FILTERED, id="quick-filter-tuned", marks=pytest.mark.slow),
+        pytest.param("small", DEPLOYABLE, False, id="small-fixed-filter-worst-loops"),
+        pytest.param("small", DEPLOYABLE, True, id="small-fixed-filter", marks=pytest.mark.slow),
+        pytest.param("small", FILTERED, True, id="small-filter-tuned", marks=pytest.mark.slow),
+        pytest.param("quick", DEPLOYABLE, True, id="quick-fixed-filter", marks=pytest.mark.slow),
+        pytest.param("quick", FILTERED, True, id="quick-filter-tuned", marks=pytest.mark.slow),
     ],
 )
-def test_deployable_rows_meet_the_margins_by_python_control(run, problem, request):
+def test_deployable_rows_meet_the_margins_by_python_control(run, problem, every_loop, request):
+    """Every loop's poles lie inside the unit circle, and python-control's margins of the loops (every
+    loop, or the two the experiment names its worst PM and GM at) give the experiment's worst margins."""
     cfg, res = request.getfixturevalue(run)
     sc = res.scenario
     from armtune.tuning.robust import RobustScenario
@@ -97,18 +100,27 @@ def test_deployable_rows_meet_the_margins_by_python_control(run, problem, reques
         assert r.tuning.feasible and r.meets(cfg.requirements.build())
         ctrl = r.tuning.controller
         kp, kd = ctrl.gains(sc.nominal.n)
-        worst_pm, worst_gm = np.inf, np.inf
-        for plant in plants:
+        m = r.margins  # fields (corners, draws, joints, cases)
+        named = {
+            np.unravel_index(np.argmin(np.where(m.stable, m.phase_margin, -180.0)), m.stable.shape),
+            np.unravel_index(np.argmin(np.where(m.stable, np.abs(m.gain_margin_db), 0.0)), m.stable.shape),
+        }
+        worst_pm, worst_gm, checked = np.inf, np.inf, 0
+        for k, plant in enumerate(plants):
             lin = linearise(plant, sc.reference, ctrl, nominal=sc.nominal)
-            for fp, fd in _factor_corners(ctrl):
+            for f, (fp, fd) in enumerate(_factor_corners(ctrl)):
                 for j in range(lin.n):
-                    for case in CASES:
+                    for c, case in enumerate(CASES):
                         joint = lin.joint(j, case)
                         p, d = kp[j] * fp, kd[j] * fd
                         assert np.abs(closed_loop_poles(p, d, joint, loop, lin.law)).max() < 1.0
+                        if not every_loop and (f, k, j, c) not in named:
+                            continue
                         gm, pm = _python_control(loop_transfer(p, d, joint, loop, lin.law), loop.dt)
                         worst_pm = min(worst_pm, pm)
                         worst_gm = min(worst_gm, abs(20.0 * math.log10(gm)))
+                        checked += 1
+        assert checked == (m.stable.size if every_loop else len(named))
         assert worst_pm >= 45.0 and worst_gm >= 6.0, (row, worst_pm, worst_gm)
         # the experiment's own worst margins are python-control's
         w = r.worst()
