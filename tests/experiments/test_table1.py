@@ -11,20 +11,23 @@ import pytest
 from armtune.errors import ConfigError
 from armtune.experiments.table1 import Table1Config, run_table1
 
-SMALL = {
+CFG = {
     "runs": 2,
     "evals": 600,
     "seed": 3,
     "algorithms": ("idbo", "dbo", "gwo", "bka"),
     "problems": ("three-bar-truss", "pressure-vessel"),
     "handling": ("deb", "paper-penalty"),
-    "figures": False,
 }
+
+
+def small(**kw):
+    return Table1Config(**{**CFG, **kw})
 
 
 def test_outputs_and_tables(tmp_path):
     seen = []
-    res = run_table1(tmp_path / "t1", progress=seen.append, **SMALL)
+    res = run_table1(tmp_path / "t1", small(), figures=False, progress=seen.append)
     assert [p.done for p in seen] == list(range(1, 33)) and seen[-1].total == 32
     assert not any(p.resumed for p in seen)
     for name in ("config.json", "table1.csv", "runs.csv", "tests.json", "table1.md"):
@@ -51,7 +54,7 @@ def test_outputs_and_tables(tmp_path):
 
 
 def test_resume_gives_bit_identical_results(tmp_path):
-    full = run_table1(tmp_path / "full", **SMALL)
+    full = run_table1(tmp_path / "full", small(), figures=False)
     part = tmp_path / "part"
 
     class Interrupt(Exception):
@@ -65,12 +68,12 @@ def test_resume_gives_bit_identical_results(tmp_path):
         return cb
 
     with pytest.raises(Interrupt):
-        run_table1(part, progress=stop_after(11), **SMALL)
+        run_table1(part, small(), figures=False, progress=stop_after(11))
     assert len(list((part / "checkpoint" / "tasks").glob("*__run*.json"))) == 11
     with pytest.raises(ConfigError, match="resume"):
-        run_table1(part, **SMALL)
+        run_table1(part, small(), figures=False)
     seen = []
-    resumed = run_table1(part, resume=True, progress=seen.append, **SMALL)
+    resumed = run_table1(part, small(), figures=False, resume=True, progress=seen.append)
     assert sum(p.resumed for p in seen) == 11 and len(seen) == 32
     for name in ("table1.csv", "runs.csv", "tests.json", "table1.md"):
         assert (part / name).read_bytes() == (tmp_path / "full" / name).read_bytes(), name
@@ -81,29 +84,24 @@ def test_resume_gives_bit_identical_results(tmp_path):
 
 
 def test_resume_with_other_settings_is_refused(tmp_path):
-    run_table1(tmp_path / "a", **SMALL)
+    run_table1(tmp_path / "a", small(), figures=False)
     with pytest.raises(ConfigError, match="evals"):
-        run_table1(tmp_path / "a", resume=True, **{**SMALL, "evals": 900})
-    res = run_table1(tmp_path / "a", overwrite=True, **{**SMALL, "evals": 900})
+        run_table1(tmp_path / "a", small(evals=900), figures=False, resume=True)
+    res = run_table1(tmp_path / "a", small(evals=900), figures=False, overwrite=True)
     assert res.config.evals == 900
 
 
 def test_workers_do_not_change_results(tmp_path):
-    kw = {
-        **SMALL,
-        "algorithms": ("idbo", "gwo", "pso"),
-        "problems": ("three-bar-truss",),
-        "handling": ("deb",),
-    }
-    a = run_table1(tmp_path / "one", **kw)
-    b = run_table1(tmp_path / "two", workers=2, **kw)
+    cfg = small(algorithms=("idbo", "gwo", "pso"), problems=("three-bar-truss",), handling=("deb",))
+    a = run_table1(tmp_path / "one", cfg, figures=False)
+    b = run_table1(tmp_path / "two", cfg, figures=False, workers=2)
     assert (tmp_path / "one" / "runs.csv").read_bytes() == (tmp_path / "two" / "runs.csv").read_bytes()
     for cell, runs in a.results.items():
         assert [r.f for r in runs] == [r.f for r in b.results[cell]]
 
 
 def test_bad_configuration():
-    with pytest.raises(ConfigError, match="unknown algorithms"):
+    with pytest.raises(ConfigError, match=r"algorithms = .*unknown 'woa'"):
         Table1Config(algorithms=("idbo", "woa"))
     with pytest.raises(ConfigError, match="runs"):
         Table1Config(runs=0)
@@ -123,9 +121,9 @@ def test_v2_runs_cmaes_with_the_package_step_size_and_v3_with_pycmas(tmp_path):
     assert Table1Config(experiment="table1-v2").params_for("cmaes") == {"step_size": "cmaes"}
     for a in ("idbo", "de", "cmaes-pycma"):  # nothing else moves between v2 and v3
         assert Table1Config(experiment="table1-v2").params_for(a) == Table1Config().params_for(a)
-    kw = {**SMALL, "algorithms": ("cmaes",), "problems": ("three-bar-truss",), "handling": ("deb",)}
-    v2 = run_table1(tmp_path / "v2", experiment="table1-v2", **kw)
-    v3 = run_table1(tmp_path / "v3", **kw)
+    kw = {"algorithms": ("cmaes",), "problems": ("three-bar-truss",), "handling": ("deb",)}
+    v2 = run_table1(tmp_path / "v2", small(experiment="table1-v2", **kw), figures=False)
+    v3 = run_table1(tmp_path / "v3", small(**kw), figures=False)
     for res, step_size in ((v2, "cmaes"), (v3, "pycma")):
         cfg = json.loads((res.out_dir / "config.json").read_text())
         assert cfg["experiment"] == res.config.experiment
@@ -134,8 +132,8 @@ def test_v2_runs_cmaes_with_the_package_step_size_and_v3_with_pycmas(tmp_path):
             ref = minimize(
                 get_problem("three-bar-truss"),
                 "cmaes",
-                rng=task_rng((SMALL["seed"], i)),
-                max_evals=SMALL["evals"],
+                rng=task_rng((CFG["seed"], i)),
+                max_evals=CFG["evals"],
                 step_size=step_size,
             )
             assert run.params["step_size"] == step_size

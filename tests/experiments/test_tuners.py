@@ -16,13 +16,13 @@ from armtune.experiments.tuners import (
     REALISTIC_LOOP,
     TunersConfig,
     _problem,
-    build_space,
     run_task,
     run_tuners,
     statistics_table,
     task_config,
 )
 from armtune.results.summary import tuners_summary
+from armtune.tuning.compare import build_space
 from armtune.tuning.problem import Cost
 
 #: 2 algorithms x 2 seeds x 20 simulations on a 1 s motion, 2-D and 12-D.

@@ -183,6 +183,35 @@ class GridResult:
     #: The names of a cell's coordinates (the first columns of every row).
     axes: ClassVar[tuple[str, ...]] = ()
 
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """The rows of :attr:`rows`, computed from :attr:`results` (an experiment defines them)."""
+        raise NotImplementedError
+
+    def statistics(self) -> dict[str, Any]:
+        """The content of :attr:`tests`, computed from :attr:`results` (an experiment defines them)."""
+        raise NotImplementedError
+
+    def outputs(self) -> dict[str, tuple[str, Any]]:
+        """Name -> (file name, content) of every table :meth:`write` writes (see :func:`write_tables`)."""
+        raise NotImplementedError
+
+    def figures(self, extra_formats: tuple[str, ...] = ()) -> dict[str, Path]:
+        """Draw the figures into :attr:`out_dir` (PNG, and each of ``extra_formats`` beside it); name ->
+        path. None by default."""
+        return {}
+
+    def analyse(self) -> None:
+        """Fill :attr:`rows` and :attr:`tests` from :attr:`results`."""
+        self.rows = self.summary_rows()
+        self.tests = self.statistics()
+
+    def write(self, figures: bool = True, extra_formats: tuple[str, ...] = ()) -> None:
+        """Write the tables of :meth:`outputs` and, with ``figures``, the figures (:attr:`files`)."""
+        files = write_tables(self.out_dir, self.outputs())
+        if figures:
+            files.update(self.figures(tuple(extra_formats)))
+        self.files = files
+
     def row(self, *cell: Any) -> dict[str, Any]:
         """The summary row of one cell."""
         for r in self.rows:

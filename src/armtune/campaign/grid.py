@@ -9,6 +9,7 @@ on another executor, hands back the same records.
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +19,48 @@ from armtune.campaign.spec import ExecutorSpec, resolve_executor
 from armtune.campaign.task import Seed, Task, TaskProgress
 from armtune.errors import ConfigError, ResultsError
 
-__all__ = ["check_workers", "decode_record", "grid_tasks", "run_grid"]
+__all__ = ["GridProgress", "check_workers", "decode_record", "grid_tasks", "run_grid"]
 
 Cell = tuple[Hashable, ...]
+
+
+@dataclass(frozen=True)
+class GridProgress:
+    """What a grid's progress callback sees after each run (resumed runs first).
+
+    Attributes
+    ----------
+    done, total : int
+        Finished runs (resumed ones included) and all runs.
+    cell : dict
+        The run's cell by coordinate name (``{"problem": ..., "algorithm": ...}``); each coordinate is an
+        attribute as well (``progress.algorithm``).
+    run : int
+        The run's index in its cell (its seed's).
+    value : float
+        The run's final value (the optimiser's sense).
+    best : float
+        The best final value of the cell so far.
+    feasible : bool
+        Whether the run's best design is feasible.
+    resumed : bool
+        Loaded from the checkpoint rather than computed.
+    """
+
+    done: int
+    total: int
+    cell: Mapping[str, Any]
+    run: int
+    value: float
+    best: float
+    feasible: bool
+    resumed: bool
+
+    def __getattr__(self, name: str) -> Any:
+        cell = self.__dict__.get("cell", {})
+        if name in cell:
+            return cell[name]
+        raise AttributeError(name)
 
 
 def check_workers(workers: Any, name: str) -> int:

@@ -18,18 +18,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, TypeVar
 
-from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from armtune.errors import ConfigError
-from armtune.experiments.table1 import EARLIER, Table1Config
-from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error, format_value
+from armtune.experiments.table1 import EARLIER, EXPERIMENT_ID, BenchmarkSection, Table1Config
+from armtune.sections import Section, describe_error, format_value
 from armtune.sim.scenario import ScenarioConfig
 from armtune.tuning.sections import ControllerSection, FuzzySection
 
 C = TypeVar("C", bound="ExperimentConfigFile")
 S = TypeVar("S", bound=Section)
-
-_T1 = Table1Config()
 
 #: Keys that moved, with where they live now (an old file names the new place in its error).
 MOVED = {("motion", "dt"): "[simulation] dt"}
@@ -41,35 +39,6 @@ class OutputSection(Section):
 
     figures: bool = Field(True, description="write the figures")
     svg: bool = Field(True, description="write each figure as SVG beside the PNG")
-
-
-def _allowed(field: str) -> Sequence[str]:
-    from armtune.optim import algorithm_names
-    from armtune.optim.problem import HANDLING_NAMES
-    from armtune.problems import engineering_names
-
-    return {"algorithms": algorithm_names, "problems": engineering_names}.get(field, lambda: HANDLING_NAMES)()
-
-
-class BenchmarkSection(Section):
-    """Table 1: every optimiser on the engineering problems, equal evaluations, runs paired by seed."""
-
-    runs: PositiveInt = Field(_T1.runs, description="independent runs per algorithm, problem and handling")
-    evals: Annotated[int, Field(ge=10)] = Field(_T1.evals, description="objective evaluations per run")
-    seed: NonNegativeInt = Field(_T1.seed, description="run i uses SeedSequence(seed).spawn(runs)[i]")
-    pop_size: Annotated[int, Field(ge=4)] = Field(_T1.pop_size, description="population (DE, CMA-ES: own)")
-    algorithms: list[str] = Field(list(_T1.algorithms), min_length=1, description="registered algorithms")
-    problems: list[str] = Field(list(_T1.problems), min_length=1, description="engineering problems")
-    handling: list[str] = Field(
-        list(_T1.handling),
-        min_length=1,
-        description="constraint handling: deb, paper-penalty, penalty, death",
-    )
-
-    @field_validator("algorithms", "problems", "handling")
-    @classmethod
-    def _members(cls, value: list[str], info: ValidationInfo) -> list[str]:
-        return _unique_members(value, _allowed(str(info.field_name)))
 
 
 def _unique_members(values: list[str], allowed: Sequence[str]) -> list[str]:
@@ -162,7 +131,7 @@ class ControlledExperimentConfig(ArmExperimentConfig):
 class Table1ConfigFile(ExperimentConfigFile):
     """``table1``: the optimiser benchmark."""
 
-    EXPERIMENT = _T1.experiment
+    EXPERIMENT = EXPERIMENT_ID
     TITLE = "Table 1: I-DBO against DBO, GWO, BKA and baselines on four engineering problems"
     OUTPUTS = "Table 1, Figs. 3-5"
     EARLIER = tuple(EARLIER)
@@ -175,8 +144,7 @@ class Table1ConfigFile(ExperimentConfigFile):
 
     def to_config(self) -> Table1Config:
         """Table 1's own config (its runner's arguments)."""
-        b = {k: tuple(v) if isinstance(v, list) else v for k, v in self.benchmark.model_dump().items()}
-        return Table1Config(**b, experiment=self.experiment)
+        return Table1Config(**self.benchmark.model_dump(), experiment=self.experiment)
 
     def seeds(self) -> dict[str, int]:
         return {"seed": self.benchmark.seed}

@@ -2,44 +2,41 @@
 engineering problems, under the feasibility rules (standard formulations, true objective over feasible
 runs) and under the paper's penalty (the paper's formulations, penalised values beside the paper's).
 
-A thin layer over :mod:`armtune.optim`: every run is ``minimize(problem, algorithm, rng=..., max_evals=...,
-handling=...)`` with run ``i`` seeded by ``SeedSequence(seed).spawn(runs)[i]`` (the same child for every
-algorithm, so runs pair by seed). Every run is a task of an :mod:`armtune.campaign` (run here, in a
-process pool or on a Ray cluster) and is checkpointed on its own (``checkpoint/tasks/<task id>.json``,
-written atomically); ``resume=True`` loads the finished runs and computes only the missing ones. Every
-table is computed from the checkpointed records, merged in task order, so a resumed experiment, or one
-run on another executor, writes bit-identical tables.
+A grid of :mod:`armtune.optim` runs (:func:`~armtune.experiments.runs.declare_grid_run`): every run is
+``minimize(problem, algorithm, rng=..., max_evals=..., handling=...)`` with run ``i`` seeded by
+``SeedSequence(seed).spawn(runs)[i]`` (the same child for every algorithm, so runs pair by seed).
 
 Outputs in ``out_dir``: ``config.json`` (resolved configuration, algorithm and handling parameters,
 versions), ``table1.csv`` (one row per handling, problem and algorithm; an empty cell where no value
-applies, see :data:`NO_VALUE`), ``runs.csv`` (one row per run),
-``tests.json`` (Friedman and Wilcoxon), ``table1.md`` (the tables with the paper's values and a closing
-note), and the figures ``fig3_initial_population.png``, ``fig4_convergence_factor.png``,
-``fig5_convergence_<handling>.png``. The wall time of each cell is :meth:`Table1Result.timing`
-(a results folder's manifest records it).
+applies, see :data:`NO_VALUE`), ``runs.csv`` (one row per run), ``tests.json`` (Friedman and Wilcoxon),
+``table1.md`` (the tables with the paper's values and a closing note), and the figures
+``fig3_initial_population.png``, ``fig4_convergence_factor.png``, ``fig5_convergence_<handling>.png``.
+The wall time of each cell is :meth:`Table1Result.timing` (a results folder's manifest records it).
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
+from pydantic import Field, ValidationError, ValidationInfo, field_validator
 
 from armtune._io import fmt, runtime_versions
 from armtune.analysis.comparison import block_tests, verdict_groups, vs_text
-from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan, write_tables
+from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan
 from armtune.analysis.tables import md_table
-from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
-from armtune.campaign.grid import check_workers, decode_record, grid_tasks, run_grid
+from armtune.campaign import Seed, Task, task_rng
+from armtune.campaign.grid import grid_tasks
 from armtune.errors import ConfigError
+from armtune.experiments.runs import GridExperiment, declare_grid_run
 from armtune.optim import GoodPointSetWarning, Result, algorithm_names, get_algorithm, get_handling, minimize
 from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
 from armtune.optim.stats import scores, summarize
 from armtune.problems import TABLE1_PROBLEMS, engineering_names, get_problem
+from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error
 
 EXPERIMENT_ID = "table1-v3"
 #: Earlier versions this code still runs, with the algorithm keywords that define them: table1-v2's
@@ -59,65 +56,60 @@ def formulation_for(handling: str) -> str:
     return "paper" if handling == "paper-penalty" else "standard"
 
 
-@dataclass(frozen=True)
-class Table1Config:
-    """Resolved parameters of a Table 1 experiment.
+class BenchmarkSection(Section):
+    """Table 1: every optimiser on the engineering problems, equal evaluations, runs paired by seed."""
 
-    Attributes
-    ----------
-    runs : int
-        Independent runs per algorithm, problem and handling.
-    evals : int
-        Objective evaluations per run.
-    seed : int
-        Root seed; run ``i`` uses ``SeedSequence(seed).spawn(runs)[i]``.
-    algorithms, problems, handling : tuple of str
-        Registered algorithm names, engineering problem names, constraint handling names.
-    pop_size : int
-        Population of every algorithm except those in :data:`OWN_POPULATION`.
-    experiment : str
-        Versioned experiment id: :data:`EXPERIMENT_ID` or one of :data:`EARLIER`.
-    """
+    runs: PositiveInt = Field(30, description="independent runs per algorithm, problem and handling")
+    evals: Annotated[int, Field(ge=10)] = Field(15000, description="objective evaluations per run")
+    seed: NonNegativeInt = Field(DEFAULT_SEED, description="run i uses SeedSequence(seed).spawn(runs)[i]")
+    pop_size: Annotated[int, Field(ge=4)] = Field(30, description="population (DE, CMA-ES: own)")
+    algorithms: list[str] = Field(list(DEFAULT_ALGORITHMS), min_length=1, description="registered algorithms")
+    problems: list[str] = Field(list(TABLE1_PROBLEMS), min_length=1, description="engineering problems")
+    handling: list[str] = Field(
+        list(DEFAULT_HANDLING),
+        min_length=1,
+        description="constraint handling: deb, paper-penalty, penalty, death",
+    )
 
-    runs: int = 30
-    evals: int = 15000
-    seed: int = DEFAULT_SEED
-    algorithms: tuple[str, ...] = DEFAULT_ALGORITHMS
-    problems: tuple[str, ...] = TABLE1_PROBLEMS
-    handling: tuple[str, ...] = DEFAULT_HANDLING
-    pop_size: int = 30
+    @field_validator("algorithms", "problems", "handling", mode="before")
+    @classmethod
+    def _as_list(cls, value: Any) -> Any:
+        return list(value) if isinstance(value, tuple) else value
+
+    @field_validator("algorithms", "problems", "handling")
+    @classmethod
+    def _members(cls, value: list[str], info: ValidationInfo) -> list[str]:
+        from armtune.experiments.schema import _unique_members
+
+        allowed = {"algorithms": algorithm_names, "problems": engineering_names}
+        return _unique_members(value, allowed.get(str(info.field_name), lambda: HANDLING_NAMES)())
+
+
+class Table1Config(BenchmarkSection):
+    """A Table 1 experiment: the ``[benchmark]`` section and the versioned id, :data:`EXPERIMENT_ID` or
+    one of :data:`EARLIER` (a bad value is a one-line :class:`~armtune.errors.ConfigError`)."""
+
     experiment: str = EXPERIMENT_ID
 
-    def __post_init__(self) -> None:
-        if self.experiment != EXPERIMENT_ID and self.experiment not in EARLIER:
+    def __init__(self, **data: Any) -> None:
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
             raise ConfigError(
-                f"table1: experiment must be {EXPERIMENT_ID} or one of {', '.join(EARLIER)}, got "
-                f"{self.experiment!r}"
-            )
-        for name in ("runs", "evals", "pop_size"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ConfigError(f"table1: {name} must be a positive integer, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ConfigError(f"table1: seed must be a non-negative integer, got {self.seed!r}")
-        for name, allowed in (
-            ("algorithms", algorithm_names()),
-            ("problems", engineering_names()),
-            ("handling", HANDLING_NAMES),
-        ):
-            values = tuple(getattr(self, name))
-            object.__setattr__(self, name, values)
-            if not values:
-                raise ConfigError(f"table1: {name} is empty; allowed: {', '.join(allowed)}")
-            bad = [v for v in values if v not in allowed]
-            if bad:
-                raise ConfigError(f"table1: unknown {name} {bad}; allowed: {', '.join(allowed)}")
-            if len(set(values)) != len(values):
-                raise ConfigError(f"table1: {name} has duplicates: {list(values)}")
+                f"table1: {describe_error(type(self), exc.errors(include_url=False)[0])}"
+            ) from None
+
+    @field_validator("experiment")
+    @classmethod
+    def _experiment(cls, value: str) -> str:
+        if value != EXPERIMENT_ID and value not in EARLIER:
+            raise ValueError(f"must be {EXPERIMENT_ID} or one of {', '.join(EARLIER)}")
+        return value
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary (tuples as lists)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        """JSON-ready dictionary."""
+        keys = ("runs", "evals", "seed", "algorithms", "problems", "handling", "pop_size", "experiment")
+        return {k: getattr(self, k) for k in keys}
 
     def params_for(self, algorithm: str) -> dict[str, Any]:
         """Keyword arguments for :func:`minimize` beyond the name (an earlier version's included)."""
@@ -127,54 +119,6 @@ class Table1Config:
 
 Cell = tuple[str, str, str]
 AXES = ("handling", "problem", "algorithm")
-
-
-@dataclass(frozen=True)
-class Table1Progress:
-    """What the ``progress`` callback of :func:`run_table1` sees after each run.
-
-    Attributes
-    ----------
-    done, total : int
-        Finished runs (including resumed ones) and all runs.
-    handling, problem, algorithm : str
-    run : int
-        Run index.
-    fitness : float
-        The run's best handled value (problem's sense).
-    best : float
-        Best handled value in this cell so far.
-    feasible : bool
-        Whether the run's best design is feasible.
-    resumed : bool
-        Loaded from the checkpoint rather than computed.
-    """
-
-    done: int
-    total: int
-    handling: str
-    problem: str
-    algorithm: str
-    run: int
-    fitness: float
-    best: float
-    feasible: bool
-    resumed: bool
-
-
-@dataclass
-class Table1Result(GridResult):
-    """Everything :func:`run_table1` computed (:class:`~armtune.analysis.comparison_tables.GridResult`):
-    ``config`` a :class:`Table1Config`; ``results`` by ``(handling, problem, algorithm)`` (per-iteration
-    histories dropped); ``rows`` those of ``table1.csv``; ``tests`` the content of ``tests.json``."""
-
-    axes: ClassVar[tuple[str, ...]] = AXES
-
-    def timing_row(self, cell: Cell, runs: list[Result]) -> dict[str, float]:
-        """Wall time of one cell's runs, total and per run [s], and per evaluation [us]."""
-        w = np.array([r.wall_time for r in runs])
-        per_eval = w.sum() / sum(r.n_evals for r in runs) * 1e6
-        return {"total_s": float(w.sum()), "mean_per_run_s": float(w.mean()), "us_per_eval": float(per_eval)}
 
 
 # --- the runs -----------------------------------------------------------------------------
@@ -225,131 +169,14 @@ def tasks(cfg: Table1Config) -> list[Task]:
     return grid_tasks(cells(cfg), cfg.runs, cfg.seed, run_task, config, task_id)
 
 
-# --- the experiment -------------------------------------------------------------------------
-def run_table1(
-    out_dir: str | Path,
-    *,
-    runs: int = 30,
-    evals: int = 15000,
-    seed: int = DEFAULT_SEED,
-    algorithms: Sequence[str] = DEFAULT_ALGORITHMS,
-    problems: Sequence[str] = TABLE1_PROBLEMS,
-    handling: Sequence[str] = DEFAULT_HANDLING,
-    pop_size: int = 30,
-    experiment: str = EXPERIMENT_ID,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int = 1,
-    figures: bool = True,
-    progress: Callable[[Table1Progress], None] | None = None,
-    extra_formats: Sequence[str] = (),
-    executor: Executor | ExecutorSpec | str | None = None,
-) -> Table1Result:
-    """Run (or resume) the Table 1 experiment and write its tables and figures.
-
-    Parameters
-    ----------
-    out_dir : str or Path
-        Results folder (created).
-    runs, evals, seed, algorithms, problems, handling, pop_size, experiment
-        See :class:`Table1Config`.
-    resume : bool
-        Continue from the checkpoint in ``out_dir`` (its configuration must match).
-    overwrite : bool
-        Discard an existing checkpoint instead of refusing to start.
-    workers : int
-        Processes for the runs (1: in this process), or CPUs of a Ray instance started here. Results
-        do not depend on it.
-    figures : bool
-        Write the PNG figures.
-    progress : callable, optional
-        Called with a :class:`Table1Progress` after each run (resumed runs first).
-    extra_formats : sequence of str
-        Further figure formats written beside each PNG, e.g. ``("svg",)``.
-    executor : Executor, ExecutorSpec or str, optional
-        Where the runs go (:mod:`armtune.campaign`): an executor (left open), or a name or spec built
-        with ``workers`` (default ``local``). Results do not depend on it.
-
-    Notes
-    -----
-    Every run is a campaign task (:func:`tasks`) that checkpoints to ``checkpoint/tasks/<id>.json``.
-    An interruption (Ctrl-C, ``KeyboardInterrupt``) cancels the runs not yet started, lets the running
-    ones finish and checkpoints them, then propagates; ``resume=True`` continues from there. Worker
-    processes ignore SIGINT, so a Ctrl-C at the terminal reaches only this process.
-
-    Returns
-    -------
-    Table1Result
-
-    Raises
-    ------
-    ConfigError
-        For a bad configuration, a checkpoint of another configuration, or an existing checkpoint
-        without ``resume`` or ``overwrite``.
-    ResultsError
-        For an unreadable checkpoint.
-    """
-    cfg = Table1Config(
-        runs=runs,
-        evals=evals,
-        seed=seed,
-        algorithms=tuple(algorithms),
-        problems=tuple(problems),
-        handling=tuple(handling),
-        pop_size=pop_size,
-        experiment=experiment,
-    )
-    n_workers = check_workers(workers, "table1")
-    out = Path(out_dir)
-    best: dict[Cell, float] = {}
-
-    def note(p: TaskProgress) -> None:
-        if p.failure is not None:  # the campaign stops on it with one line naming the task
-            return
-        cell = (p.task.config["handling"], p.task.config["problem"], p.task.config["algorithm"])
-        maximize = get_problem(cell[1], formulation=formulation_for(cell[0])).maximize
-        prev = best.get(cell)
-        fit = float(p.result["fitness"])
-        best[cell] = fit if prev is None else (max(prev, fit) if maximize else min(prev, fit))
-        if progress is not None:
-            progress(
-                Table1Progress(
-                    p.done,
-                    p.total,
-                    *cell,
-                    run=int(p.task.seed[1]),  # type: ignore[index]
-                    fitness=fit,
-                    best=best[cell],
-                    feasible=p.result["feasible"],
-                    resumed=p.resumed,
-                )
-            )
-
-    campaign = tasks(cfg)
-    records = run_grid(
-        campaign,
-        cells(cfg),
-        checkpoint=out / "checkpoint",
-        identity=cfg.to_dict(),
-        what="a Table 1",
-        resume=resume,
-        overwrite=overwrite,
-        executor=executor,
-        workers=n_workers,
-        progress=note,
-    )
-    folder = out / "checkpoint" / "tasks"
-    ids = iter(campaign)
-    results = {
-        cell: [decode_record(r, next(ids), folder, Result.from_dict) for r in recs]
-        for cell, recs in records.items()
-    }
-    res = Table1Result(cfg, out, results, _summary_rows(cfg, results), _tests(cfg, results))
-    _write_outputs(res, figures, tuple(extra_formats))
-    return res
+# --- the result -----------------------------------------------------------------------------
+#: The columns of ``table1.csv`` that hold no number where none applies (an empty cell, where the in-memory
+#: row holds NaN): the gap to the known optimum under the paper's penalty and the error against the paper
+#: under the feasibility rules, the statistics of a cell without a feasible run (``feasible_runs`` = 0),
+#: the spread of a single run.
+NO_VALUE = ("gap_to_optimum", "rel_error_vs_paper", "best", "worst", "mean", "median", "std")
 
 
-# --- analysis -------------------------------------------------------------------------------
 def _cell_scores(handling: str, runs: Sequence[Result], maximize: bool) -> np.ndarray:
     if handling == "deb":
         return scores(runs, maximize=maximize)
@@ -358,127 +185,152 @@ def _cell_scores(handling: str, runs: Sequence[Result], maximize: bool) -> np.nd
     return np.where(np.isfinite(v), v, np.finfo(float).max / 4)
 
 
-def _summary_rows(cfg: Table1Config, results: dict[Cell, list[Result]]) -> list[dict[str, Any]]:
-    def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
-        h, p, a = cell
-        prob = get_problem(p, formulation=formulation_for(h))
-        std_prob = get_problem(p)
-        value = "f" if h == "deb" else "fitness"
-        s = summarize(runs, maximize=prob.maximize, value=value)
-        fits = summarize(runs, maximize=prob.maximize, value="fitness")
-        top = runs[fits.best_run]
-        deb = h == "deb"
+class Table1Result(GridResult):
+    """Everything :func:`run_table1` computed (:class:`~armtune.analysis.comparison_tables.GridResult`):
+    ``config`` a :class:`Table1Config`; ``results`` by ``(handling, problem, algorithm)`` (per-iteration
+    histories dropped); ``rows`` those of ``table1.csv``; ``tests`` the content of ``tests.json``."""
+
+    axes: ClassVar[tuple[str, ...]] = AXES
+
+    def timing_row(self, cell: Cell, runs: list[Result]) -> dict[str, float]:
+        """Wall time of one cell's runs, total and per run [s], and per evaluation [us]."""
+        w = np.array([r.wall_time for r in runs])
+        per_eval = w.sum() / sum(r.n_evals for r in runs) * 1e6
+        return {"total_s": float(w.sum()), "mean_per_run_s": float(w.mean()), "us_per_eval": float(per_eval)}
+
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """One row per cell: the statistics of the handled value, the best run's design, the known
+        optimum and the paper's value with the gaps to them."""
+
+        def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
+            h, p, a = cell
+            prob = get_problem(p, formulation=formulation_for(h))
+            std_prob = get_problem(p)
+            value = "f" if h == "deb" else "fitness"
+            s = summarize(runs, maximize=prob.maximize, value=value)
+            fits = summarize(runs, maximize=prob.maximize, value="fitness")
+            top = runs[fits.best_run]
+            deb = h == "deb"
+            return {
+                "handling": h,
+                "problem": p,
+                "formulation": formulation_for(h),
+                "algorithm": a,
+                "runs": len(runs),
+                "feasible_runs": s.n_feasible,
+                "value": value,
+                **{k: getattr(s, k) for k in ("best", "worst", "mean", "median", "std", "best_run")},
+                "best_fitness": fits.best,
+                "f_at_best_fitness": top.f,
+                "violation_at_best_fitness": top.violation,
+                "feasible_at_best_fitness": top.feasible,
+                "x_at_best_fitness": " ".join(f"{v:.10g}" for v in top.x),
+                "known_optimum": std_prob.f_opt,
+                "paper_value": prob.paper_value,  # type: ignore[attr-defined]
+                "mean_evals": float(np.mean([r.n_evals for r in runs])),
+                "gap_to_optimum": (s.best - std_prob.f_opt) / abs(std_prob.f_opt)
+                if deb and s.n_feasible
+                else np.nan,
+                "rel_error_vs_paper": np.nan
+                if deb
+                else (fits.best - prob.paper_value) / abs(prob.paper_value),  # type: ignore[attr-defined]
+            }
+
+        return [row(cell, runs) for cell, runs in self.results.items()]
+
+    def statistics(self) -> dict[str, Any]:
+        """Friedman and Wilcoxon-Holm of I-DBO per handling and problem, the ablation against DBO, and
+        Friedman over the problems' median scores."""
+        cfg = self.config
+        ref = "idbo" if "idbo" in cfg.algorithms else cfg.algorithms[0]
+        blocks: dict[str, dict[str, np.ndarray]] = {}
+        medians: dict[str, dict[str, list[float]]] = {
+            h: {a: [] for a in cfg.algorithms} for h in cfg.handling
+        }
+        for h, p, a in cells(cfg):
+            maximize = get_problem(p, formulation=formulation_for(h)).maximize
+            blocks.setdefault(f"{h}/{p}", {})[a] = v = _cell_scores(h, self.results[(h, p, a)], maximize)
+            medians[h][a].append(float(np.median(v)))
+        ablation = {k: {a: t[a] for a in ABLATION if a in t} for k, t in blocks.items()}
+        tests = block_tests(blocks, [ref])
         return {
-            "handling": h,
-            "problem": p,
-            "formulation": formulation_for(h),
-            "algorithm": a,
-            "runs": len(runs),
-            "feasible_runs": s.n_feasible,
-            "value": value,
-            **{k: getattr(s, k) for k in ("best", "worst", "mean", "median", "std", "best_run")},
-            "best_fitness": fits.best,
-            "f_at_best_fitness": top.f,
-            "violation_at_best_fitness": top.violation,
-            "feasible_at_best_fitness": top.feasible,
-            "x_at_best_fitness": " ".join(f"{v:.10g}" for v in top.x),
-            "known_optimum": std_prob.f_opt,
-            "paper_value": prob.paper_value,  # type: ignore[attr-defined]
-            "mean_evals": float(np.mean([r.n_evals for r in runs])),
-            "gap_to_optimum": (s.best - std_prob.f_opt) / abs(std_prob.f_opt)
-            if deb and s.n_feasible
-            else np.nan,
-            "rel_error_vs_paper": np.nan if deb else (fits.best - prob.paper_value) / abs(prob.paper_value),  # type: ignore[attr-defined]
+            "friedman": tests["friedman"],
+            "wilcoxon": tests["wilcoxon"],
+            "ablation": block_tests({k: t for k, t in ablation.items() if "dbo" in t}, ["dbo"])["wilcoxon"],
+            # scores differ in scale between problems; ranks within each problem make them comparable
+            "friedman_over_problems": block_tests(medians, [])["friedman"],
         }
 
-    return [row(cell, runs) for cell, runs in results.items()]
+    def outputs(self) -> dict[str, tuple[str, Any]]:
+        cfg = self.config
 
+        def run_row(r: Result) -> dict[str, Any]:
+            cols = ("f", "fitness", "violation", "feasible", "n_evals", "n_iters", "n_nonfinite")
+            return {k: getattr(r, k) for k in cols} | {
+                "seed_spawn_key": r.seed.get("spawn_key", [None])[0] if r.seed.get("spawn_key") else "",
+                "x": " ".join(repr(float(v)) for v in r.x),
+            }
 
-def _tests(cfg: Table1Config, results: dict[Cell, list[Result]]) -> dict[str, Any]:
-    ref = "idbo" if "idbo" in cfg.algorithms else cfg.algorithms[0]
-    blocks: dict[str, dict[str, np.ndarray]] = {}
-    medians: dict[str, dict[str, list[float]]] = {h: {a: [] for a in cfg.algorithms} for h in cfg.handling}
-    for h, p, a in cells(cfg):
-        maximize = get_problem(p, formulation=formulation_for(h)).maximize
-        blocks.setdefault(f"{h}/{p}", {})[a] = v = _cell_scores(h, results[(h, p, a)], maximize)
-        medians[h][a].append(float(np.median(v)))
-    ablation = {k: {a: t[a] for a in ABLATION if a in t} for k, t in blocks.items()}
-    tests = block_tests(blocks, [ref])
-    return {
-        "friedman": tests["friedman"],
-        "wilcoxon": tests["wilcoxon"],
-        "ablation": block_tests({k: t for k, t in ablation.items() if "dbo" in t}, ["dbo"])["wilcoxon"],
-        # scores differ in scale between problems; ranks within each problem make them comparable
-        "friedman_over_problems": block_tests(medians, [])["friedman"],
-    }
-
-
-# --- output ---------------------------------------------------------------------------------
-#: The columns of ``table1.csv`` that hold no number where none applies (an empty cell, where the in-memory
-#: row holds NaN): the gap to the known optimum under the paper's penalty and the error against the paper
-#: under the feasibility rules, the statistics of a cell without a feasible run (``feasible_runs`` = 0),
-#: the spread of a single run.
-NO_VALUE = ("gap_to_optimum", "rel_error_vs_paper", "best", "worst", "mean", "median", "std")
-
-
-def _run_rows(res: Table1Result) -> list[dict[str, Any]]:
-    def row(r: Result) -> dict[str, Any]:
-        cols = ("f", "fitness", "violation", "feasible", "n_evals", "n_iters", "n_nonfinite")
-        return {k: getattr(r, k) for k in cols} | {
-            "seed_spawn_key": r.seed.get("spawn_key", [None])[0] if r.seed.get("spawn_key") else "",
-            "x": " ".join(repr(float(v)) for v in r.x),
+        config = {
+            "experiment": cfg.experiment,
+            "config": cfg.to_dict(),
+            "algorithms": {a: get_algorithm(a, **cfg.params_for(a)).params() for a in cfg.algorithms},
+            "handling": {h: get_handling(h).params() for h in cfg.handling},
+            "feasibility_tolerance": FEASIBILITY_TOL,
+            "versions": runtime_versions(),
         }
-
-    return grid_rows(res.results, AXES, row, index="run")
-
-
-def _write_outputs(res: Table1Result, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
-    out, cfg = res.out_dir, res.config
-    config = {
-        "experiment": cfg.experiment,
-        "config": cfg.to_dict(),
-        "algorithms": {a: get_algorithm(a, **cfg.params_for(a)).params() for a in cfg.algorithms},
-        "handling": {h: get_handling(h).params() for h in cfg.handling},
-        "feasibility_tolerance": FEASIBILITY_TOL,
-        "versions": runtime_versions(),
-    }
-    files = write_tables(
-        out,
-        {
+        return {
             "config": ("config.json", config),
-            "table": ("table1.csv", no_nan(res.rows, NO_VALUE)),
-            "runs": ("runs.csv", _run_rows(res)),
-            "tests": ("tests.json", res.tests),
-            "markdown": ("table1.md", markdown(res)),
-        },
-    )
-    if figures:
-        files.update(_figures(res, extra_formats))
-    res.files = files
+            "table": ("table1.csv", no_nan(self.rows, NO_VALUE)),
+            "runs": ("runs.csv", grid_rows(self.results, AXES, run_row, index="run")),
+            "tests": ("tests.json", self.tests),
+            "markdown": ("table1.md", markdown(self)),
+        }
 
-
-def _figures(res: Table1Result, extra_formats: tuple[str, ...] = ()) -> dict[str, Path]:
-    from armtune.plotting.optim import plot_convergence, plot_convergence_factors, plot_initial_populations
-
-    out, cfg = res.out_dir, res.config
-    files = {"fig3": out / "fig3_initial_population.png", "fig4": out / "fig4_convergence_factor.png"}
-    plot_initial_populations(files["fig3"], extra_formats=extra_formats)
-    plot_convergence_factors(files["fig4"], extra_formats=extra_formats)
-    for h in cfg.handling:
-        curves = {p: {a: res.results[(h, p, a)] for a in cfg.algorithms} for p in cfg.problems}
-        optima = {p: get_problem(p).f_opt for p in cfg.problems} if h == "deb" else None
-        maximize = {p: get_problem(p, formulation=formulation_for(h)).maximize for p in cfg.problems}
-        path = out / f"fig5_convergence_{h}.png"
-        plot_convergence(
-            curves,
-            path,
-            optima=optima,
-            maximize=maximize,
-            title=f"Table 1 runs, handling = {h}",
-            extra_formats=extra_formats,
+    def figures(self, extra_formats: tuple[str, ...] = ()) -> dict[str, Path]:
+        from armtune.plotting.optim import (
+            plot_convergence,
+            plot_convergence_factors,
+            plot_initial_populations,
         )
-        files[f"fig5_{h}"] = path
-    return files
+
+        out, cfg = self.out_dir, self.config
+        files = {"fig3": out / "fig3_initial_population.png", "fig4": out / "fig4_convergence_factor.png"}
+        plot_initial_populations(files["fig3"], extra_formats=extra_formats)
+        plot_convergence_factors(files["fig4"], extra_formats=extra_formats)
+        for h in cfg.handling:
+            files[f"fig5_{h}"] = path = out / f"fig5_convergence_{h}.png"
+            plot_convergence(
+                {p: {a: self.results[(h, p, a)] for a in cfg.algorithms} for p in cfg.problems},
+                path,
+                optima={p: get_problem(p).f_opt for p in cfg.problems} if h == "deb" else None,
+                maximize={p: get_problem(p, formulation=formulation_for(h)).maximize for p in cfg.problems},
+                title=f"Table 1 runs, handling = {h}",
+                extra_formats=extra_formats,
+            )
+        return files
+
+
+#: Table 1 over :func:`~armtune.experiments.runs.declare_grid_run`.
+TABLE1 = GridExperiment(
+    name="table1",
+    what="a Table 1",
+    default=Table1Config,
+    cells=cells,
+    tasks=tasks,
+    identity=lambda cfg: cfg.to_dict(),
+    result=Table1Result,
+    decode=Result.from_dict,
+    maximize=lambda cell: get_problem(cell[1], formulation=formulation_for(cell[0])).maximize,
+)
+run_table1 = declare_grid_run(
+    TABLE1,
+    "run_table1",
+    title="the Table 1 experiment",
+    config="Table1Config",
+    default="the paper's budget (30 runs of 15,000 evaluations per cell)",
+    workers="1, this process",
+)
 
 
 def closing_note(res: Table1Result) -> str:
@@ -615,8 +467,8 @@ __all__ = [
     "DEFAULT_HANDLING",
     "DEFAULT_SEED",
     "EXPERIMENT_ID",
+    "BenchmarkSection",
     "Table1Config",
-    "Table1Progress",
     "Table1Result",
     "closing_note",
     "formulation_for",

@@ -5,22 +5,16 @@ The problem is Table 4's DBO-fuzzy-PD tuning (the scenario's sections, the fuzzy
 the PD run) on the realistic loop of ``[simulation.sensing]`` (velocity from the encoder's backward
 difference through a low-pass filter, a control delay, an actuator lag), with a cost that adds the
 torque rate to the tracking error. On that loop the delay and the lag bound the gains from above, so
-the optimum lies inside the box instead of at its upper corner (where every optimiser ties). Three
-search spaces (:class:`~armtune.tuning.problem.GainSpace`):
+the optimum lies inside the box instead of at its upper corner (where every optimiser ties). The search
+spaces are those of :mod:`armtune.tuning.compare`: ``shared`` (2-D, the paper's search), ``per-joint``
+(12-D on the xArm6), ``rules`` (the shared pair and the scheduler's 24 free rule levels, 26-D).
 
-* ``shared``: one (Kp, Kd) pair for every joint (2-D, the paper's search);
-* ``per-joint``: a pair per joint (12-D on the xArm6);
-* ``rules``: the shared pair and the 24 free output levels of the scheduler's two rule tables (26-D).
-
-Every (space, budget, algorithm, seed) run is one task of an :mod:`armtune.campaign` (local process pool
-or Ray), a pure function of its config and seed that checkpoints on its own
-(``checkpoint/tasks/<id>.json``). Seed ``s`` is ``SeedSequence(seed).spawn(seeds)[s]`` for every
-algorithm, space and budget, so the runs pair by seed. Every evaluation is a simulation (the tuning
-problem's reuse of repeated candidates is off), so an equal evaluation budget is an equal simulation
-budget (an algorithm that works in whole iterations stops at the last one the budget covers: BKA, which
-spends two per candidate and iteration, or CMA-ES; ``mean simulations`` says what each spent). The
-tables are computed from the checkpointed records in task order: a resumed or Ray run
-writes byte-identical tables; wall times go to :meth:`TunersResult.timing` (the manifest) only.
+Every (space, budget, algorithm, seed) run is a :func:`~armtune.tuning.compare.tuner_run` task of the
+run function :func:`~armtune.experiments.runs.declare_grid_run` makes. Seed ``s`` is
+``SeedSequence(seed).spawn(seeds)[s]`` for every algorithm, space and budget, so the runs pair by seed.
+Every evaluation is a simulation, so equal evaluation budgets are equal simulation budgets (BKA, which
+spends two per candidate and iteration, and CMA-ES stop at the last whole iteration a budget covers;
+``mean simulations`` says what each spent). Wall times go to :meth:`TunersResult.timing` only.
 
 Outputs in ``out_dir``: ``config.json``, ``results.csv`` (one row per space, budget and algorithm),
 ``runs.csv`` (one row per run), ``curves.csv`` (median best-so-far cost at a grid of simulation counts),
@@ -33,9 +27,7 @@ from __future__ import annotations
 
 import functools
 import json
-import warnings
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
@@ -51,12 +43,13 @@ from armtune.analysis.comparison_tables import (
     grid_rows,
     no_nan,
     spread,
-    write_tables,
 )
+from armtune.analysis.requirements import Requirements
 from armtune.analysis.tables import md_table
-from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
-from armtune.campaign.grid import check_workers, grid_tasks, run_grid
+from armtune.campaign import Seed, Task, task_rng
+from armtune.campaign.grid import grid_tasks
 from armtune.errors import ConfigError
+from armtune.experiments.runs import GridExperiment, declare_grid_run
 from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection
 from armtune.experiments.table4 import Bounds, check_bounds
 from armtune.optim import Result, algorithm_names, get_algorithm
@@ -64,6 +57,8 @@ from armtune.optim.stats import scores
 from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import SimulationSection
 from armtune.sim.sensing import REALISTIC, Sensing
+from armtune.tuning.compare import SPACE_TITLES, SPACES, build_space, smallest_budget, tuner_run
+from armtune.tuning.problem import COST_METRICS, Cost
 from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
 EXPERIMENT_ID = "tuners-v1"
@@ -74,12 +69,6 @@ EXPERIMENT_V2 = "tuners-v2"
 EXPERIMENT_ABLATION = "ablation-v1"
 #: DBO, DBO + the good point set, DBO + the sine learning factor, I-DBO and the non-pinning I-DBO.
 ABLATION_ALGORITHMS = ("dbo", "idbo-gps-only", "idbo-sine-only", "idbo", "idbo-tuning")
-SPACES = ("shared", "per-joint", "rules")
-SPACE_TITLES = {
-    "shared": "2-D shared gains (Kp, Kd)",
-    "per-joint": "per-joint gains (Kp_j, Kd_j)",
-    "rules": "shared gains and the rule levels",
-}
 DEFAULT_ALGORITHMS = ("idbo", "idbo-tuning", "dbo", "gwo", "bka", "pso", "de", "cmaes", "random", "tpe", "gp")
 #: Algorithms that size their own population or batch (CMA-ES: 4 + 3 ln d; TPE, GP: their batch). DE runs
 #: with the comparison's population: SciPy's 15 d would spend 390 simulations per generation in 26-D.
@@ -158,8 +147,6 @@ class ComparisonSection(Section):
     @field_validator("cost")
     @classmethod
     def _cost(cls, value: str) -> str:
-        from armtune.tuning.problem import COST_METRICS
-
         return one_of(value, COST_METRICS)
 
     @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
@@ -269,8 +256,6 @@ class TunersV2Config(TunersConfig):
         return dict(DEPLOYABLE_PARAMS.get(algorithm, {}))
 
     def requirements(self) -> Any:
-        from armtune.analysis.requirements import Requirements
-
         c = self.comparison
         return Requirements(c.phase_margin_min, c.gain_margin_min)
 
@@ -302,14 +287,14 @@ def preflight(cfg: TunersConfig) -> Any:
     """What the run checks before simulating: robot, motion, disturbance, the step against the PD law and,
     under ``step_check = "error"``, the scheduler at the box's upper corner (the fastest candidate of
     every space; the shipped ``"warn"`` lets a box that reaches past the stability limit run), and
-    that every algorithm can spend the smallest budget.
+    that every algorithm can spend the smallest budget in every space.
 
     Raises
     ------
     ConfigError
-        One line naming the field.
+        One line naming the field (``comparison.budgets = [...]: gp needs at least 58 simulations in
+        space 'rules' (26-D, population 6)``).
     """
-
     cfg.check()
     scenario = cfg.build()
     pd = cfg.controller.build()
@@ -318,40 +303,19 @@ def preflight(cfg: TunersConfig) -> Any:
     cfg.preflight(scenario, [pd])
     if cfg.simulation.step_check == "error" and c.kp_bounds is not None and c.kd_bounds is not None:
         cfg.preflight(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
-    check_budgets(cfg, fuzzy, scenario.nominal.n)
+    for space in c.spaces:
+        lo, hi = build_space(fuzzy, space, box(cfg)).bounds(scenario.nominal.n)
+        for a in c.algorithms:
+            need = smallest_budget(lo, hi, a, cfg.population_for(a))
+            if min(c.budgets) < need:
+                raise ConfigError(
+                    f"comparison.budgets = {c.budgets}: {a} needs at least {need} simulations in space "
+                    f"{space!r} ({len(lo)}-D, population {cfg.population_for(a)})"
+                )
     return scenario
 
 
-def check_budgets(cfg: TunersConfig, template: Any, n: int) -> None:
-    """Refuse a budget that some algorithm cannot spend on some space (initialisation plus one iteration).
-
-    Raises
-    ------
-    ConfigError
-        ``comparison.budgets = [...]: gp needs at least 58 simulations in space 'rules' (26-D)``.
-    """
-    from armtune.errors import BudgetError
-    from armtune.optim import Problem
-    from armtune.optim.termination import Termination
-
-    c = cfg.comparison
-    for space in c.spaces:
-        lo, hi = build_space(template, space, task_config_bounds(cfg)).bounds(n)
-        for a in c.algorithms:
-            pop = cfg.population_for(a)
-            alg = get_algorithm(a) if pop is None else get_algorithm(a, pop_size=pop)
-            alg.prepare(Problem(lo, hi))
-            try:
-                Termination(max_evals=min(c.budgets)).horizon(alg.evals_init(), alg.evals_per_iter())
-            except BudgetError:
-                need = alg.evals_init() + alg.evals_per_iter()
-                raise ConfigError(
-                    f"comparison.budgets = {c.budgets}: {a} needs at least {need} simulations in space "
-                    f"{space!r} ({len(lo)}-D, population {pop})"
-                ) from None
-
-
-def task_config_bounds(cfg: TunersConfig) -> dict[str, Any]:
+def box(cfg: TunersConfig) -> dict[str, Any]:
     """The search box of the config (``kp_bounds``, ``kd_bounds``, ``rule_bounds``)."""
     c = cfg.comparison
     return {
@@ -365,32 +329,15 @@ def task_config_bounds(cfg: TunersConfig) -> dict[str, Any]:
 @functools.lru_cache(maxsize=4)
 def _problem(key: str) -> tuple[Any, Any]:
     """Scenario and fuzzy template of a problem (cached per process: every task of a worker shares it)."""
-
     cfg = TunersConfig.model_validate({"experiment": EXPERIMENT_ID, **json.loads(key)})
     scenario = cfg.build()
     return scenario, fuzzy_from_pd_run(scenario, cfg.controller.build(), **cfg.fuzzy.scheduler())[0]
-
-
-def build_space(template: Any, space: str, config: Mapping[str, Any]) -> Any:
-    """The :class:`~armtune.tuning.GainSpace` named ``space`` over ``template`` with the config's box."""
-    from armtune.tuning.problem import GainSpace
-
-    return GainSpace(
-        template,
-        per_joint=space == "per-joint",
-        tune_rules=space == "rules",
-        kp_bounds=None if config.get("kp_bounds") is None else tuple(config["kp_bounds"]),
-        kd_bounds=None if config.get("kd_bounds") is None else tuple(config["kd_bounds"]),
-        rule_bounds=tuple(config["rule_bounds"]),
-    )
 
 
 @functools.lru_cache(maxsize=8)
 def _deployable_space(key: str, space: str, bounds: str, requirements: str) -> Any:
     """The space of a task with requirements, its box not given derived from them once per process
     (:meth:`~armtune.tuning.problem.GainSpace.for_requirements`: the same box for every task)."""
-    from armtune.analysis.requirements import Requirements
-
     scenario, template = _problem(key)
     return build_space(template, space, json.loads(bounds)).for_requirements(
         scenario, Requirements(**json.loads(requirements))
@@ -398,60 +345,38 @@ def _deployable_space(key: str, space: str, bounds: str, requirements: str) -> A
 
 
 def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
-    """One tuning run at a simulation budget, as a JSON-ready record: the campaign task.
+    """One tuning run at a simulation budget: the campaign task, :func:`~armtune.tuning.compare.tuner_run`
+    on the problem the config's sections define.
 
     Parameters
     ----------
     config : mapping
-        ``problem`` (:meth:`TunersConfig.problem`), ``space``, ``algorithm``, ``budget`` (simulations),
-        ``population``, ``params`` (only where :data:`PINNED` names the algorithm: its keywords),
-        ``cost`` (:class:`~armtune.tuning.problem.Cost` fields) and the bounds.
+        :func:`task_config`'s: ``problem`` (:meth:`TunersConfig.problem`), ``space``, ``algorithm``,
+        ``budget`` (simulations), ``population``, ``params`` (where the experiment pins the algorithm's
+        keywords), ``cost`` (:class:`~armtune.tuning.problem.Cost` fields), the box and, on the
+        deployable problem, ``requirements``.
     seed : tuple of int
         ``(root seed, s)``: the generator of ``SeedSequence(root).spawn(seeds)[s]``.
-
-    Returns
-    -------
-    dict
-        ``result`` (the optimiser's compact :class:`~armtune.optim.Result`), ``simulations``,
-        ``failures`` (candidates that diverged or broke a limit), ``x`` by variable name and
-        ``warnings`` (what the optimiser warned, e.g. a good point set that pins coordinates; kept out
-        of the terminal and listed in the report).
     """
-
-    from armtune.analysis.requirements import Requirements
-    from armtune.tuning.problem import Cost, tune
-
     key = json.dumps(config["problem"], sort_keys=True, allow_nan=True)
     scenario, template = _problem(key)
     req = config.get("requirements")
     if req is None:
         space = build_space(template, config["space"], config)
     else:
-        box = {k: config[k] for k in ("kp_bounds", "kd_bounds", "rule_bounds")}
-        space = _deployable_space(key, config["space"], json.dumps(box), json.dumps(req, sort_keys=True))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        # the box reaches past the stability limit on purpose (step_check = "warn"): not news per run
-        warnings.filterwarnings("ignore", message=r"dt = .* unstable", category=UserWarning)
-        tuned = tune(
-            scenario,
-            space,
-            rng=task_rng(seed),
-            algorithm=config["algorithm"],
-            population=config["population"],
-            max_evals=int(config["budget"]),
-            cost=Cost(**config["cost"]),
-            reuse=False,
-            requirements=None if req is None else Requirements(**req),
-            **config.get("params", {}),
-        )
-    return {
-        "result": tuned.optimizer.compact().to_dict(),
-        "simulations": int(tuned.simulations),
-        "failures": int(tuned.failures),
-        "x": dict(zip(tuned.names, map(float, tuned.x), strict=True)),
-        "warnings": sorted({f"{w.category.__name__}: {w.message}" for w in caught}),
-    }
+        bounds = json.dumps({k: config[k] for k in ("kp_bounds", "kd_bounds", "rule_bounds")})
+        space = _deployable_space(key, config["space"], bounds, json.dumps(req, sort_keys=True))
+    return tuner_run(
+        scenario,
+        space,
+        algorithm=config["algorithm"],
+        budget=int(config["budget"]),
+        rng=task_rng(seed),
+        population=config["population"],
+        cost=Cost(**config["cost"]),
+        requirements=None if req is None else Requirements(**req),
+        **config.get("params", {}),
+    )
 
 
 def task_id(cell: Cell, s: int) -> str:
@@ -483,7 +408,7 @@ def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
             "effort_weight": c.effort_weight,
             "torque_rate_weight": c.torque_rate_weight,
         },
-        **task_config_bounds(cfg),
+        **box(cfg),
         **({} if req is None else {"requirements": req.identity()}),
     }
 
@@ -494,22 +419,11 @@ def tasks(cfg: TunersConfig) -> list[Task]:
     return grid_tasks(cells(cfg), c.seeds, c.seed, run_task, lambda cell: task_config(cfg, cell), task_id)
 
 
-# --- the experiment -------------------------------------------------------------------------
-@dataclass(frozen=True)
-class TunersProgress:
-    """What the ``progress`` callback sees after each run (resumed ones first)."""
-
-    done: int
-    total: int
-    space: str
-    budget: int
-    algorithm: str
-    seed: int
-    cost: float
-    resumed: bool
+# --- the result -----------------------------------------------------------------------------
+#: How the verdict sentences name an algorithm.
+LABELS = {"idbo": "I-DBO"}
 
 
-@dataclass
 class TunersResult(GridResult):
     """Everything :func:`run_tuners` computed (:class:`~armtune.analysis.comparison_tables.GridResult`):
     ``config`` a :class:`TunersConfig`; ``records`` (the task records) and ``results`` by ``(space,
@@ -529,141 +443,131 @@ class TunersResult(GridResult):
         flat = scores([r for a in algs for r in self.results[(space, budget, a)]])
         return {a: flat[k * n : (k + 1) * n] for k, a in enumerate(algs)}
 
+    def dim(self, space: str) -> int:
+        """The dimension of ``space``."""
+        c = self.config.comparison
+        return int(self.row(space, c.budgets[0], c.algorithms[0])["dim"])
 
-def run_tuners(
-    out_dir: str | Path,
-    config: TunersConfig | None = None,
-    *,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int | None = None,
-    figures: bool = True,
-    progress: Callable[[TunersProgress], None] | None = None,
-    extra_formats: Sequence[str] = (),
-    executor: Executor | ExecutorSpec | str | None = None,
-) -> TunersResult:
-    """Run (or resume) the tuner comparison and write its tables and figures.
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """One row per (space, budget, algorithm): statistics of the final cost over the seeds (with
+        requirements: over the runs that end feasible, their count and the cost's quartiles beside)."""
+        deb = self.config.requirements() is not None
 
-    Parameters
-    ----------
-    out_dir : str or Path
-        Results folder (created).
-    config : TunersConfig, optional
-        Default: the full budget of the shipped file's keys.
-    resume : bool
-        Continue from the task checkpoints in ``out_dir`` (the configuration must match).
-    overwrite : bool
-        Discard an existing checkpoint instead of refusing to start.
-    workers : int, optional
-        Processes for the runs (default the config's ``[execution] workers``); results do not depend
-        on it.
-    figures : bool
-        Write the convergence figures.
-    progress : callable, optional
-        Called with a :class:`TunersProgress` after each run.
-    extra_formats : sequence of str
-        Further figure formats beside each PNG.
-    executor : Executor, ExecutorSpec or str, optional
-        Where the runs go (:mod:`armtune.campaign`); results do not depend on it.
+        def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
+            f = np.array([r.f for r in runs])
+            recs = self.records[cell]
+            extra: dict[str, Any] = {}
+            kept, best = f, int(np.argmin(f))
+            if deb:
+                ok = np.array([r.feasible for r in runs])
+                f = np.where(ok, f, np.nan) if ok.any() else np.full(len(runs), np.nan)
+                q25, _, q75 = quartiles(f)
+                extra = {"feasible_runs": int(ok.sum()), "q25": q25, "q75": q75}
+                kept = f[np.isfinite(f)]
+                best = int(np.nanargmin(f)) if kept.size else 0
+            return {
+                "dim": len(runs[0].x),
+                "runs": len(runs),
+                **extra,
+                **spread(kept),
+                "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
+                "max_simulations": int(max(r["simulations"] for r in recs)),
+                "failed_candidates": int(sum(r["failures"] for r in recs)),
+                "best_seed": best,
+                "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
+            }
 
-    Raises
-    ------
-    ConfigError
-        A checkpoint of another configuration, or one without ``resume`` or ``overwrite``.
-    ResultsError
-        An unreadable checkpoint.
-    """
-    cfg = config or TunersConfig()
-    n_workers = check_workers(cfg.execution.workers if workers is None else workers, "tuners")
-    preflight(cfg)
-    out = Path(out_dir)
+        return grid_rows(self.results, AXES, row)
 
-    def note(p: TaskProgress) -> None:
-        if progress is None:
-            return
-        c = p.task.config
-        progress(
-            TunersProgress(
-                p.done,
-                p.total,
-                c["space"],
-                int(c["budget"]),
-                c["algorithm"],
-                int(p.task.seed[1]),  # type: ignore[index]
-                float(p.result["result"]["f"]),
-                p.resumed,
-            )
-        )
+    def statistics(self) -> dict[str, Any]:
+        """Friedman over the algorithms (blocks: seeds) and Wilcoxon-Holm of the reference against each;
+        with several references (tuners-v2) each one's tests and its verdict sentence as well."""
+        c = self.config.comparison
+        refs = self.config.references()
+        deployable = self.config.requirements() is not None
+        finals = {f"{s}/{b}": self.finals(s, b) for s in c.spaces for b in c.budgets}
+        t = block_tests(finals, refs, labels=LABELS, verdicts=deployable)
+        out: dict[str, Any] = {"reference": c.reference, "friedman": t["friedman"], "wilcoxon": t["wilcoxon"]}
+        if deployable:
+            out |= {"references": refs, "pairwise": t["pairwise"], "verdict": t["verdict"]}
+        return out
 
-    records = run_grid(
-        tasks(cfg),
-        cells(cfg),
-        checkpoint=out / "checkpoint",
-        identity=json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True)),
-        what="a tuner-comparison",
-        resume=resume,
-        overwrite=overwrite,
-        executor=executor,
-        workers=n_workers,
-        progress=note,
-    )
-    results = {cell: [Result.from_dict(r["result"]) for r in recs] for cell, recs in records.items()}
-    res = TunersResult(cfg, out, results, records=records)
-    res.rows = summary_rows(res)
-    res.tests = statistics(res)
-    _write_outputs(res, figures, tuple(extra_formats))
-    return res
+    def outputs(self) -> dict[str, tuple[str, Any]]:
+        cfg = self.config
 
+        def run_row(rec: dict[str, Any]) -> dict[str, Any]:
+            return {
+                "cost": float(rec["result"]["f"]),
+                "simulations": rec["simulations"],
+                "failed_candidates": rec["failures"],
+                "x": " ".join(repr(float(v)) for v in rec["x"].values()),
+            }
 
-# --- analysis -------------------------------------------------------------------------------
-def summary_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """One row per (space, budget, algorithm): statistics of the final cost over the seeds (with
-    requirements: over the runs that end feasible, their count and the cost's quartiles beside)."""
-    deb = res.config.requirements() is not None
-
-    def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
-        f = np.array([r.f for r in runs])
-        recs = res.records[cell]
-        extra: dict[str, Any] = {}
-        kept, best = f, int(np.argmin(f))
-        if deb:
-            ok = np.array([r.feasible for r in runs])
-            f = np.where(ok, f, np.nan) if ok.any() else np.full(len(runs), np.nan)
-            q25, _, q75 = quartiles(f)
-            extra = {"feasible_runs": int(ok.sum()), "q25": q25, "q75": q75}
-            kept = f[np.isfinite(f)]
-            best = int(np.nanargmin(f)) if kept.size else 0
+        config = {
+            "experiment": cfg.experiment,
+            "config": _identity(cfg),
+            "algorithms": {
+                a: get_algorithm(a, **cfg.params_for(a)).params() | {"pop_size": cfg.population_for(a)}
+                for a in cfg.comparison.algorithms
+            },
+            "versions": runtime_versions(),
+        }
         return {
-            "dim": len(runs[0].x),
-            "runs": len(runs),
-            **extra,
-            **spread(kept),
-            "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
-            "max_simulations": int(max(r["simulations"] for r in recs)),
-            "failed_candidates": int(sum(r["failures"] for r in recs)),
-            "best_seed": best,
-            "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
+            "config": ("config.json", config),
+            "table": ("results.csv", no_nan(self.rows)),
+            "runs": ("runs.csv", grid_rows(self.records, AXES, run_row, index="seed")),
+            "curves": ("curves.csv", no_nan(curve_rows(self))),
+            "tests": ("tests.json", self.tests),
+            "markdown": ("tuners.md", markdown(self)),
         }
 
-    return grid_rows(res.results, AXES, row)
+    def figures(self, extra_formats: tuple[str, ...] = ()) -> dict[str, Path]:
+        from armtune.plotting.optim import plot_simulation_curves
+
+        c, files = self.config.comparison, {}
+        deb = self.config.requirements() is not None
+        for s in c.spaces:
+            files[f"convergence_{s}"] = path = self.out_dir / f"convergence_{s}.png"
+            plot_simulation_curves(
+                {
+                    f"budget {b} simulations": {a: self.results[(s, b, a)] for a in c.algorithms}
+                    for b in c.budgets
+                },
+                path,
+                title=f"Tuner comparison: {SPACE_TITLES[s]} ({self.dim(s)}-D), {c.seeds} seeds",
+                ylabel=f"cost ({c.cost} + torque rate)" + (", best feasible" if deb else ""),
+                extra_formats=extra_formats,
+                feasible_only=deb,
+            )
+        return files
 
 
-#: How the verdict sentences name an algorithm.
-LABELS = {"idbo": "I-DBO"}
+def _identity(cfg: TunersConfig) -> dict[str, Any]:
+    return json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True))
 
 
-def statistics(res: TunersResult) -> dict[str, Any]:
-    """Friedman over the algorithms (blocks: seeds) and Wilcoxon-Holm of the reference against each;
-    with several references (tuners-v2) each one's tests and its verdict sentence as well."""
-    c = res.config.comparison
-    refs = res.config.references()
-    deployable = res.config.requirements() is not None
-    finals = {f"{s}/{b}": res.finals(s, b) for s in c.spaces for b in c.budgets}
-    t = block_tests(finals, refs, labels=LABELS, verdicts=deployable)
-    out: dict[str, Any] = {"reference": c.reference, "friedman": t["friedman"], "wilcoxon": t["wilcoxon"]}
-    if deployable:
-        out |= {"references": refs, "pairwise": t["pairwise"], "verdict": t["verdict"]}
-    return out
+#: The tuner comparison over :func:`~armtune.experiments.runs.declare_grid_run`.
+TUNERS = GridExperiment(
+    name="tuners",
+    what="a tuner-comparison",
+    default=TunersConfig,
+    cells=cells,
+    tasks=tasks,
+    identity=_identity,
+    result=TunersResult,
+    decode=lambda record: Result.from_dict(record["result"]),
+    preflight=preflight,
+    workers=lambda cfg: cfg.execution.workers,
+    value="f",
+)
+run_tuners = declare_grid_run(
+    TUNERS,
+    "run_tuners",
+    title="the tuner comparison (tuners-v1, tuners-v2 or the ablation, by the config's type)",
+    config="TunersConfig",
+    default="tuners-v1 at the full budget of the shipped file's keys",
+    workers="the config's ``[execution] workers``",
+)
 
 
 def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[str, Any]]:
@@ -689,65 +593,6 @@ def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
             for k, e in enumerate(grid)
         )
     return rows
-
-
-# --- output ---------------------------------------------------------------------------------
-def run_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """One row per run: final cost, simulations, failures and the tuned vector."""
-
-    def row(rec: dict[str, Any]) -> dict[str, Any]:
-        return {
-            "cost": float(rec["result"]["f"]),
-            "simulations": rec["simulations"],
-            "failed_candidates": rec["failures"],
-            "x": " ".join(repr(float(v)) for v in rec["x"].values()),
-        }
-
-    return grid_rows(res.records, AXES, row, index="seed")
-
-
-def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, ...]) -> None:
-    out, cfg = res.out_dir, res.config
-    c = cfg.comparison
-    config = {
-        "experiment": cfg.experiment,
-        "config": json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True)),
-        "algorithms": {
-            a: get_algorithm(a, **cfg.params_for(a)).params() | {"pop_size": cfg.population_for(a)}
-            for a in c.algorithms
-        },
-        "versions": runtime_versions(),
-    }
-    files = write_tables(
-        out,
-        {
-            "config": ("config.json", config),
-            "table": ("results.csv", no_nan(res.rows)),
-            "runs": ("runs.csv", run_rows(res)),
-            "curves": ("curves.csv", no_nan(curve_rows(res))),
-            "tests": ("tests.json", res.tests),
-            "markdown": ("tuners.md", markdown(res)),
-        },
-    )
-    if figures:
-        from armtune.plotting.optim import plot_simulation_curves
-
-        deb = cfg.requirements() is not None
-        for s in c.spaces:
-            files[f"convergence_{s}"] = path = out / f"convergence_{s}.png"
-            dim = res.row(s, c.budgets[0], c.algorithms[0])["dim"]
-            plot_simulation_curves(
-                {
-                    f"budget {b} simulations": {a: res.results[(s, b, a)] for a in c.algorithms}
-                    for b in c.budgets
-                },
-                path,
-                title=f"Tuner comparison: {SPACE_TITLES[s]} ({dim}-D), {c.seeds} seeds",
-                ylabel=f"cost ({c.cost} + torque rate)" + (", best feasible" if deb else ""),
-                extra_formats=extra_formats,
-                feasible_only=deb,
-            )
-    res.files = files
 
 
 def warnings_by_cell(res: TunersResult) -> dict[Cell, list[str]]:
@@ -827,7 +672,7 @@ def markdown(res: TunersResult) -> str:
     for s in c.spaces:
         for b in c.budgets:
             key = f"{s}/{b}"
-            dim = res.row(s, b, c.algorithms[0])["dim"]
+            dim = res.dim(s)
             L += [f"## {SPACE_TITLES[s]} ({dim}-D), {b} simulations", ""]
             lines = []
             for r in statistics_table(res, s, b):
@@ -908,16 +753,13 @@ __all__ = [
     "ComparisonSection",
     "RealisticSimulationSection",
     "TunersConfig",
-    "TunersProgress",
     "TunersResult",
-    "build_space",
     "closing_note",
     "curve_rows",
     "markdown",
     "preflight",
     "run_task",
     "run_tuners",
-    "statistics",
     "statistics_table",
     "tasks",
 ]

@@ -35,7 +35,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -250,7 +250,7 @@ def run_table1_config(
     note(StepProgress("table1", "runs", "starting the runs", 0, total))
     res = run_table1(
         out,
-        **asdict(c),
+        c,
         resume=resume,
         workers=cfg.execution.workers,
         figures=cfg.output.figures,
@@ -385,8 +385,8 @@ def run_tuners_config(
 
     def progress(p: Any) -> None:
         k = (p.space, p.budget)
-        best[k] = min(best.get(k, np.inf), p.cost)
-        detail = f"{p.space} {p.budget} simulations {p.algorithm} seed {p.seed}"
+        best[k] = min(best.get(k, np.inf), p.value)
+        detail = f"{p.space} {p.budget} simulations {p.algorithm} seed {p.run}"
         note(StepProgress("tuners", "runs", detail, p.done, total, best[k], "in space"))
 
     note(StepProgress("tuners", "runs", "starting the runs", 0, total))
