@@ -38,6 +38,18 @@ def one_of(value: str, allowed: Sequence[str], what: str = "") -> str:
     return value
 
 
+def members(values: list[Any], allowed: Sequence[Any] | None = None) -> list[Any]:
+    """``values`` if each is in ``allowed`` (None: anything) and none repeats, else a ValueError naming
+    the unknown ones and what is allowed, or the repetition (for field validators of list fields)."""
+    unknown = [v for v in values if allowed is not None and v not in allowed]
+    if unknown:
+        allowed_text = ", ".join(map(str, allowed or ()))
+        raise ValueError(f"unknown {', '.join(repr(v) for v in unknown)}; allowed: {allowed_text}")
+    if len(set(values)) != len(values):
+        raise ValueError("has duplicates")
+    return values
+
+
 def resolve_file(value: str, info: ValidationInfo, kind: str, suffixes: tuple[str, ...]) -> str:
     """An existing file, resolved against the config file's folder, as an absolute path."""
     path = Path(value).expanduser()
@@ -178,6 +190,7 @@ __all__ = [
     "Section",
     "describe_error",
     "format_value",
+    "members",
     "one_of",
     "resolve_file",
 ]

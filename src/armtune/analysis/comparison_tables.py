@@ -25,9 +25,11 @@ __all__ = [
     "best_so_far",
     "curve_grid",
     "curve_quartiles",
+    "curve_rows",
     "grid_rows",
     "no_nan",
     "spread",
+    "wall_time_note",
     "write_tables",
 ]
 
@@ -117,6 +119,38 @@ def curve_quartiles(runs: Sequence[Result], grid: np.ndarray, feasible: bool, wh
         return np.nanquantile(np.where(np.isfinite(vals), vals, np.nan), [0.25, 0.5, 0.75], axis=0)
 
 
+def curve_rows(
+    cells: Mapping[tuple[Hashable, ...], Sequence[Result]],
+    axes: Sequence[str],
+    budget: Callable[[tuple[Hashable, ...]], int],
+    feasible: bool,
+) -> list[dict[str, Any]]:
+    """The best-so-far curves of every cell: its lower quartile, median and upper quartile over the
+    cell's runs at :func:`curve_grid` (:func:`curve_quartiles`), one row per cell and evaluation count.
+
+    Parameters
+    ----------
+    cells : mapping cell -> runs
+    axes : sequence of str
+        The column name of each coordinate of a cell.
+    budget : callable
+        ``budget(cell)``: the evaluations of the cell's runs (the grid's end).
+    feasible : bool
+        Of the best feasible design so far (NaN in a run until it finds one).
+    """
+    rows = []
+    for cell, runs in cells.items():
+        grid = curve_grid(budget(cell))
+        q = curve_quartiles(runs, grid, feasible)
+        head = dict(zip(axes, cell, strict=True))
+        rows.extend(
+            head
+            | {"simulations": int(e), "q25": float(q[0, k]), "median": float(q[1, k]), "q75": float(q[2, k])}
+            for k, e in enumerate(grid)
+        )
+    return rows
+
+
 def no_nan(rows: Iterable[Mapping[str, Any]], keys: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """``rows`` with every NaN (in ``keys``, default every column) an empty cell: a statistic over no
     value says so without writing a NaN."""
@@ -129,6 +163,15 @@ def no_nan(rows: Iterable[Mapping[str, Any]], keys: Sequence[str] | None = None)
             }
         )
     return out
+
+
+def wall_time_note(exactly: str) -> str:
+    """The sentence a report ends with: where the wall times are, and why not in the tables (a resumed
+    run writes them ``exactly``, e.g. ``"byte for byte"``)."""
+    return (
+        "Wall times are in the run's manifest.json (`timing`), kept out of the tables so that a resumed run "
+        f"writes them {exactly}."
+    )
 
 
 def write_tables(out: str | Path, files: Mapping[str, tuple[str, Any]]) -> dict[str, Path]:

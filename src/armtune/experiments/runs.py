@@ -3,6 +3,7 @@ writer of its tables and figures: the results folder, the default config, the pr
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,7 +11,7 @@ from typing import Any, TypeVar
 
 from armtune.analysis.comparison_tables import GridResult
 from armtune.campaign import Executor, ExecutorSpec, Task, TaskProgress
-from armtune.campaign.grid import GridProgress, check_workers, decode_record, run_grid
+from armtune.campaign.grid import GridProgress, check_workers, decode_record, grid_tasks, run_grid
 from armtune.optim import Result
 from armtune.tuning.recipes import Table4Progress
 
@@ -70,7 +71,8 @@ def declare_run(
 
 @dataclass(frozen=True)
 class GridExperiment:
-    """The parts of an algorithm comparison over a grid of cells that its run function puts together.
+    """The parts of an algorithm comparison over a grid of cells (every combination of its axes' values)
+    that its run function puts together; each cell runs once per seed.
 
     Attributes
     ----------
@@ -80,11 +82,16 @@ class GridExperiment:
         How a refused checkpoint names it (``"a Table 1"``).
     default : callable
         The default config.
-    cells : callable
-        ``cells(cfg)``: every cell, in table order.
-    tasks : callable
-        ``tasks(cfg)``: one campaign task per cell and seed, cell by cell
-        (:func:`~armtune.campaign.grid.grid_tasks`).
+    grid : callable
+        ``grid(cfg)``: the values of each axis (:attr:`GridResult.axes`), in table order.
+    runs : callable
+        ``runs(cfg)``: ``(seeds, root seed)``; run ``s`` of every cell is seeded by ``(root, s)``.
+    fn : callable
+        The campaign task, ``fn(config, seed) -> JSON-ready record``.
+    cell_config : callable
+        ``cell_config(cfg, cell)``: the config of every task of a cell.
+    task_id : str
+        The format of a task's id, of the cell's coordinates ``{0}``, ``{1}``, ... and the run ``{s}``.
     identity : callable
         ``identity(cfg)``: the JSON-ready fields a resumed checkpoint must match.
     result : type
@@ -104,8 +111,11 @@ class GridExperiment:
     name: str
     what: str
     default: Callable[[], Any]
-    cells: Callable[[Any], list[tuple[Any, ...]]]
-    tasks: Callable[[Any], list[Task]]
+    grid: Callable[[Any], tuple[Sequence[Any], ...]]
+    runs: Callable[[Any], tuple[int, int]]
+    fn: Callable[[Mapping[str, Any], Any], Any]
+    cell_config: Callable[[Any, tuple[Any, ...]], Mapping[str, Any]]
+    task_id: str
     identity: Callable[[Any], Mapping[str, Any]]
     result: type[GridResult]
     decode: Callable[[Any], Result]
@@ -113,6 +123,22 @@ class GridExperiment:
     workers: Callable[[Any], int] = lambda cfg: 1
     maximize: Callable[[tuple[Any, ...]], bool] = lambda cell: False
     value: str = "fitness"
+
+    def cells(self, cfg: Any) -> list[tuple[Any, ...]]:
+        """Every cell of ``cfg``'s grid, in table order (the last axis fastest)."""
+        return list(itertools.product(*self.grid(cfg)))
+
+    def tasks(self, cfg: Any) -> list[Task]:
+        """The campaign: one task per cell and seed (:func:`~armtune.campaign.grid.grid_tasks`)."""
+        seeds, root = self.runs(cfg)
+        return grid_tasks(
+            self.cells(cfg),
+            seeds,
+            root,
+            self.fn,
+            lambda cell: self.cell_config(cfg, cell),
+            lambda cell, s: self.task_id.format(*cell, s=s),
+        )
 
 
 GRID_RUN_DOC = """Run (or resume) {title} and write its tables and figures.

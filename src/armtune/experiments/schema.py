@@ -14,7 +14,7 @@ so a resolved config (``config.toml`` in a results folder) runs from anywhere.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, TypeVar
 
@@ -39,15 +39,6 @@ class OutputSection(Section):
 
     figures: bool = Field(True, description="write the figures")
     svg: bool = Field(True, description="write each figure as SVG beside the PNG")
-
-
-def _unique_members(values: list[str], allowed: Sequence[str]) -> list[str]:
-    bad = [v for v in values if v not in allowed]
-    if bad:
-        raise ValueError(f"unknown {', '.join(repr(b) for b in bad)}; allowed: {', '.join(allowed)}")
-    if len(set(values)) != len(values):
-        raise ValueError("has duplicates")
-    return values
 
 
 class ExecutionSection(Section):

@@ -26,17 +26,16 @@ from pydantic import Field, ValidationError, ValidationInfo, field_validator
 
 from armtune._io import fmt, runtime_versions
 from armtune.analysis.comparison import block_tests, verdict_groups, vs_text
-from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan
+from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan, wall_time_note
 from armtune.analysis.tables import md_table
-from armtune.campaign import Seed, Task, task_rng
-from armtune.campaign.grid import grid_tasks
+from armtune.campaign import Seed, task_rng
 from armtune.errors import ConfigError
 from armtune.experiments.runs import GridExperiment, declare_grid_run
 from armtune.optim import GoodPointSetWarning, Result, algorithm_names, get_algorithm, get_handling, minimize
 from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
 from armtune.optim.stats import scores, summarize
 from armtune.problems import TABLE1_PROBLEMS, engineering_names, get_problem
-from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error
+from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error, members
 
 EXPERIMENT_ID = "table1-v3"
 #: Earlier versions this code still runs, with the algorithm keywords that define them: table1-v2's
@@ -79,10 +78,8 @@ class BenchmarkSection(Section):
     @field_validator("algorithms", "problems", "handling")
     @classmethod
     def _members(cls, value: list[str], info: ValidationInfo) -> list[str]:
-        from armtune.experiments.schema import _unique_members
-
         allowed = {"algorithms": algorithm_names, "problems": engineering_names}
-        return _unique_members(value, allowed.get(str(info.field_name), lambda: HANDLING_NAMES)())
+        return members(value, allowed.get(str(info.field_name), lambda: HANDLING_NAMES)())
 
 
 class Table1Config(BenchmarkSection):
@@ -122,11 +119,6 @@ AXES = ("handling", "problem", "algorithm")
 
 
 # --- the runs -----------------------------------------------------------------------------
-def task_id(cell: Cell, run: int) -> str:
-    """The stable id of one run of a cell (its checkpoint is ``checkpoint/tasks/<id>.json``)."""
-    return f"{'__'.join(cell)}__run{run:04d}"
-
-
 def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     """One run of one cell, as a JSON-ready record: the campaign task of Table 1.
 
@@ -154,19 +146,10 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     return res.compact().to_dict()
 
 
-def cells(cfg: Table1Config) -> list[Cell]:
-    """Every (handling, problem, algorithm), in table order."""
-    return [(h, p, a) for h in cfg.handling for p in cfg.problems for a in cfg.algorithms]
-
-
-def tasks(cfg: Table1Config) -> list[Task]:
-    """The campaign of a Table 1 configuration: one task per handling, problem, algorithm and run."""
-
-    def config(cell: Cell) -> dict[str, Any]:
-        h, p, a = cell
-        return {"handling": h, "problem": p, "algorithm": a, "evals": cfg.evals, "params": cfg.params_for(a)}
-
-    return grid_tasks(cells(cfg), cfg.runs, cfg.seed, run_task, config, task_id)
+def task_config(cfg: Table1Config, cell: Cell) -> dict[str, Any]:
+    """The config of every run of ``cell``: its coordinates, the evaluations and the algorithm's keywords."""
+    h, p, a = cell
+    return {"handling": h, "problem": p, "algorithm": a, "evals": cfg.evals, "params": cfg.params_for(a)}
 
 
 # --- the result -----------------------------------------------------------------------------
@@ -311,18 +294,23 @@ class Table1Result(GridResult):
         return files
 
 
-#: Table 1 over :func:`~armtune.experiments.runs.declare_grid_run`.
+#: Table 1 over :func:`~armtune.experiments.runs.declare_grid_run`: one run per handling, problem,
+#: algorithm and seed, its checkpoint ``checkpoint/tasks/<handling>__<problem>__<algorithm>__run<i>.json``.
 TABLE1 = GridExperiment(
     name="table1",
     what="a Table 1",
     default=Table1Config,
-    cells=cells,
-    tasks=tasks,
+    grid=lambda cfg: (cfg.handling, cfg.problems, cfg.algorithms),
+    runs=lambda cfg: (cfg.runs, cfg.seed),
+    fn=run_task,
+    cell_config=task_config,
+    task_id="{0}__{1}__{2}__run{s:04d}",
     identity=lambda cfg: cfg.to_dict(),
     result=Table1Result,
     decode=Result.from_dict,
     maximize=lambda cell: get_problem(cell[1], formulation=formulation_for(cell[0])).maximize,
 )
+cells, tasks = TABLE1.cells, TABLE1.tasks
 run_table1 = declare_grid_run(
     TABLE1,
     "run_table1",
@@ -453,25 +441,9 @@ def markdown(res: Table1Result) -> str:
                 + "."
             )
             L.append("")
-    L += ["## Closing note", "", closing_note(res), ""]
-    L.append(
-        "Wall times are in the run's manifest.json (`timing`), kept out of the tables so that a resumed run "
-        "writes them bit for bit."
-    )
-    L.append("")
+    L += ["## Closing note", "", closing_note(res), "", wall_time_note("bit for bit"), ""]
     return "\n".join(L)
 
 
-__all__ = [
-    "DEFAULT_ALGORITHMS",
-    "DEFAULT_HANDLING",
-    "DEFAULT_SEED",
-    "EXPERIMENT_ID",
-    "BenchmarkSection",
-    "Table1Config",
-    "Table1Result",
-    "closing_note",
-    "formulation_for",
-    "markdown",
-    "run_table1",
-]
+__all__ = ["DEFAULT_ALGORITHMS", "DEFAULT_HANDLING", "DEFAULT_SEED", "EXPERIMENT_ID", "BenchmarkSection"]
+__all__ += ["Table1Config", "Table1Result", "closing_note", "formulation_for", "markdown", "run_table1"]

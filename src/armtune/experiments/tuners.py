@@ -26,39 +26,39 @@ budget).
 from __future__ import annotations
 
 import functools
+import itertools
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from armtune._io import fmt, json_default, runtime_versions
-from armtune.analysis.comparison import block_tests, quartiles, rank_table, vs_text
-from armtune.analysis.comparison_tables import (
-    GridResult,
-    curve_grid,
-    curve_quartiles,
-    grid_rows,
-    no_nan,
-    spread,
-)
+from armtune.analysis.comparison import block_tests, rank_table, vs_text
+from armtune.analysis.comparison_tables import GridResult, curve_rows, grid_rows, no_nan, wall_time_note
 from armtune.analysis.requirements import Requirements
 from armtune.analysis.tables import md_table
-from armtune.campaign import Seed, Task, task_rng
-from armtune.campaign.grid import grid_tasks
+from armtune.campaign import Seed, task_rng
 from armtune.errors import ConfigError
 from armtune.experiments.runs import GridExperiment, declare_grid_run
 from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection
-from armtune.experiments.table4 import Bounds, check_bounds
-from armtune.optim import Result, algorithm_names, get_algorithm
+from armtune.optim import Result, get_algorithm
 from armtune.optim.stats import scores
-from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import SimulationSection
 from armtune.sim.sensing import REALISTIC, Sensing
-from armtune.tuning.compare import SPACE_TITLES, SPACES, build_space, smallest_budget, tuner_run
-from armtune.tuning.problem import COST_METRICS, Cost
+from armtune.tuning.compare import (
+    DEFAULT_ALGORITHMS,
+    SPACE_TITLES,
+    SPACES,
+    ComparisonSection,
+    DeployableComparisonSection,
+    build_space,
+    cell_summary,
+    tuner_run,
+)
+from armtune.tuning.problem import Cost
 from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
 EXPERIMENT_ID = "tuners-v1"
@@ -69,7 +69,6 @@ EXPERIMENT_V2 = "tuners-v2"
 EXPERIMENT_ABLATION = "ablation-v1"
 #: DBO, DBO + the good point set, DBO + the sine learning factor, I-DBO and the non-pinning I-DBO.
 ABLATION_ALGORITHMS = ("dbo", "idbo-gps-only", "idbo-sine-only", "idbo", "idbo-tuning")
-DEFAULT_ALGORITHMS = ("idbo", "idbo-tuning", "dbo", "gwo", "bka", "pso", "de", "cmaes", "random", "tpe", "gp")
 #: Algorithms that size their own population or batch (CMA-ES: 4 + 3 ln d; TPE, GP: their batch). DE runs
 #: with the comparison's population: SciPy's 15 d would spend 390 simulations per generation in 26-D.
 OWN_POPULATION = ("cmaes", "cmaes-pycma", "tpe", "gp")
@@ -107,87 +106,13 @@ class RealisticSimulationSection(SimulationSection):
     )
 
 
-class ComparisonSection(Section):
-    """The comparison: algorithms, spaces, simulation budgets, seeds, the cost and the search box."""
-
-    algorithms: list[str] = Field(list(DEFAULT_ALGORITHMS), min_length=2, description="registered algorithms")
-    spaces: list[Literal["shared", "per-joint", "rules"]] = Field(
-        list(SPACES), min_length=1, description="search spaces: 'shared' (2-D), 'per-joint', 'rules'"
-    )
-    budgets: list[Annotated[int, Field(ge=10)]] = Field(
-        [330, 3000], min_length=1, description="simulations per run (each budget is its own set of runs)"
-    )
-    seeds: Annotated[int, Field(ge=2)] = Field(10, description="runs per algorithm, paired by seed")
-    seed: NonNegativeInt = Field(20251215, description="run s uses SeedSequence(seed).spawn(seeds)[s]")
-    population: Annotated[int, Field(ge=4)] = Field(30, description="population (CMA-ES, TPE, GP: own)")
-    reference: str = Field("idbo", description="the algorithm the Wilcoxon tests compare with the others")
-    cost: str = Field("IAE", description="tracking metric of the cost (IAE, IAE_sum, ISE, ...)")
-    torque_rate_weight: NonNegativeFloat = Field(
-        1e-7, description="weight of the torque rate integral sum ||dtau/dt||^2 dt in the cost"
-    )
-    effort_weight: NonNegativeFloat = Field(0.0, description="weight of the control effort")
-    kp_bounds: Bounds = Field([0.0, 8000.0], description="search interval of Kp [1/s^2]")
-    kd_bounds: Bounds = Field([0.0, 250.0], description="search interval of Kd [1/s]")
-    rule_bounds: Bounds = Field([0.5, 2.0], description="search interval of the rule levels (space 'rules')")
-
-    @field_validator("algorithms")
-    @classmethod
-    def _algorithms(cls, value: list[str]) -> list[str]:
-        from armtune.experiments.schema import _unique_members
-
-        return _unique_members(value, algorithm_names())
-
-    @field_validator("spaces", "budgets")
-    @classmethod
-    def _unique(cls, value: list[Any]) -> list[Any]:
-        if len(set(value)) != len(value):
-            raise ValueError("has duplicates")
-        return value
-
-    @field_validator("cost")
-    @classmethod
-    def _cost(cls, value: str) -> str:
-        return one_of(value, COST_METRICS)
-
-    @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
-    @classmethod
-    def _check_bounds(cls, value: list[float]) -> list[float]:
-        return check_bounds(value)
-
-
-class DeployableComparisonSection(ComparisonSection):
-    """The comparison on the deployable problem: the margins every joint loop must meet (hard
-    constraints, ranked by Deb's rules), the box derived from them, and the references tested."""
-
-    kp_bounds: Bounds | None = Field(
-        None, description="search interval of Kp [1/s^2] (default: 1.5 x the largest Kp meeting the margins)"
-    )
-    kd_bounds: Bounds | None = Field(
-        None, description="search interval of Kd [1/s] (default: 1.5 x the largest Kd meeting the margins)"
-    )
-    references: list[str] = Field(
-        ["idbo", "idbo-tuning"],
-        min_length=1,
-        description="algorithms each tested (Wilcoxon, Holm) against every other; the first gets the verdict",
-    )
-    phase_margin_min: Annotated[float, Field(ge=0.0, lt=180.0)] = Field(
-        45.0, description="smallest phase margin of every joint loop and inertia case [deg]"
-    )
-    gain_margin_min: NonNegativeFloat = Field(
-        6.0, description="smallest gain margin of every joint loop and inertia case [dB]"
-    )
-
-    @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
-    @classmethod
-    def _check_bounds(cls, value: list[float] | None) -> list[float] | None:
-        return None if value is None else check_bounds(value)
-
-
 class TunersConfig(ControlledExperimentConfig):
     """``tuners``: every optimiser on Table 4's tuning problem (the scenario's sections, Table 4's
     ``[controller]`` and ``[fuzzy]``, and ``[comparison]``)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    #: The algorithms' keywords the experiment pins (:data:`PINNED`, :data:`DEPLOYABLE_PARAMS`).
+    PARAMS: ClassVar[Mapping[str, Mapping[str, Any]]] = PINNED
     TITLE = "Tuner comparison: every optimiser on Table 4's tuning problem at equal simulation budgets"
     OUTPUTS = "a tuner comparison (convergence curves, final costs, Friedman and Wilcoxon-Holm)"
 
@@ -197,7 +122,7 @@ class TunersConfig(ControlledExperimentConfig):
 
     def check(self) -> None:
         c = self.comparison
-        for name, refs in (("reference", [c.reference]), ("references", self.references())):
+        for name, refs in (("reference", [c.reference]), ("references", c.tested())):
             bad = [r for r in refs if r not in c.algorithms]
             if bad:
                 value = repr(c.reference) if name == "reference" else str(refs)
@@ -208,11 +133,11 @@ class TunersConfig(ControlledExperimentConfig):
 
     def references(self) -> list[str]:
         """The algorithms tested against every other (the first gets the verdict sentence)."""
-        return [self.comparison.reference]
+        return self.comparison.tested()
 
     def requirements(self) -> Any:
         """The margin requirements of the tuning problem (None: the cost alone)."""
-        return None
+        return self.comparison.requirements()
 
     def seeds(self) -> dict[str, int]:
         return {"disturbance": self.disturbance.seed, "comparison": self.comparison.seed}
@@ -224,8 +149,8 @@ class TunersConfig(ControlledExperimentConfig):
         )
 
     def params_for(self, algorithm: str) -> dict[str, Any]:
-        """The keywords :data:`PINNED` gives ``algorithm`` (passed to the optimiser; usually none)."""
-        return dict(PINNED.get(algorithm, {}))
+        """The keywords :attr:`PARAMS` gives ``algorithm`` (passed to the optimiser; usually none)."""
+        return dict(self.PARAMS.get(algorithm, {}))
 
     def population_for(self, algorithm: str) -> int | None:
         """The population (or batch) ``algorithm`` runs with."""
@@ -239,6 +164,7 @@ class TunersV2Config(TunersConfig):
     hard constraints, the box derived from them), I-DBO and the default tuner each tested against all."""
 
     EXPERIMENT = EXPERIMENT_V2
+    PARAMS = DEPLOYABLE_PARAMS
     TITLE = "Tuner comparison on the deployable problem: margins as constraints, the box derived from them"
     OUTPUTS = (
         "a tuner comparison with a verdict: Friedman ranks, Wilcoxon-Holm of I-DBO and of the default "
@@ -246,18 +172,6 @@ class TunersV2Config(TunersConfig):
     )
 
     comparison: DeployableComparisonSection = Field(default_factory=DeployableComparisonSection)
-
-    def references(self) -> list[str]:
-        c = self.comparison
-        return list(dict.fromkeys([c.reference, *c.references]))
-
-    def params_for(self, algorithm: str) -> dict[str, Any]:
-        """The keywords :data:`DEPLOYABLE_PARAMS` gives ``algorithm`` (passed to the optimiser)."""
-        return dict(DEPLOYABLE_PARAMS.get(algorithm, {}))
-
-    def requirements(self) -> Any:
-        c = self.comparison
-        return Requirements(c.phase_margin_min, c.gain_margin_min)
 
 
 class AblationSection(DeployableComparisonSection):
@@ -303,26 +217,8 @@ def preflight(cfg: TunersConfig) -> Any:
     cfg.preflight(scenario, [pd])
     if cfg.simulation.step_check == "error" and c.kp_bounds is not None and c.kd_bounds is not None:
         cfg.preflight(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
-    for space in c.spaces:
-        lo, hi = build_space(fuzzy, space, box(cfg)).bounds(scenario.nominal.n)
-        for a in c.algorithms:
-            need = smallest_budget(lo, hi, a, cfg.population_for(a))
-            if min(c.budgets) < need:
-                raise ConfigError(
-                    f"comparison.budgets = {c.budgets}: {a} needs at least {need} simulations in space "
-                    f"{space!r} ({len(lo)}-D, population {cfg.population_for(a)})"
-                )
+    c.check_budgets(fuzzy, scenario.nominal.n, cfg.population_for)
     return scenario
-
-
-def box(cfg: TunersConfig) -> dict[str, Any]:
-    """The search box of the config (``kp_bounds``, ``kd_bounds``, ``rule_bounds``)."""
-    c = cfg.comparison
-    return {
-        "kp_bounds": None if c.kp_bounds is None else list(c.kp_bounds),
-        "kd_bounds": None if c.kd_bounds is None else list(c.kd_bounds),
-        "rule_bounds": list(c.rule_bounds),
-    }
 
 
 # --- the task -------------------------------------------------------------------------------
@@ -379,18 +275,6 @@ def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
     )
 
 
-def task_id(cell: Cell, s: int) -> str:
-    """The stable id of run ``s`` of a cell (its checkpoint is ``checkpoint/tasks/<id>.json``)."""
-    space, budget, algorithm = cell
-    return f"{space}__b{budget}__{algorithm}__seed{s:03d}"
-
-
-def cells(cfg: TunersConfig) -> list[Cell]:
-    """Every (space, budget, algorithm), in table order."""
-    c = cfg.comparison
-    return [(s, b, a) for s in c.spaces for b in c.budgets for a in c.algorithms]
-
-
 def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
     """The config of every task of ``cell``."""
     c = cfg.comparison
@@ -403,20 +287,10 @@ def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
         "budget": budget,
         "population": cfg.population_for(algorithm),
         **({"params": cfg.params_for(algorithm)} if cfg.params_for(algorithm) else {}),
-        "cost": {
-            "metric": c.cost,
-            "effort_weight": c.effort_weight,
-            "torque_rate_weight": c.torque_rate_weight,
-        },
-        **box(cfg),
+        "cost": c.cost_fields(),
+        **c.box(),
         **({} if req is None else {"requirements": req.identity()}),
     }
-
-
-def tasks(cfg: TunersConfig) -> list[Task]:
-    """The campaign: one task per space, budget, algorithm and seed."""
-    c = cfg.comparison
-    return grid_tasks(cells(cfg), c.seeds, c.seed, run_task, lambda cell: task_config(cfg, cell), task_id)
 
 
 # --- the result -----------------------------------------------------------------------------
@@ -449,35 +323,11 @@ class TunersResult(GridResult):
         return int(self.row(space, c.budgets[0], c.algorithms[0])["dim"])
 
     def summary_rows(self) -> list[dict[str, Any]]:
-        """One row per (space, budget, algorithm): statistics of the final cost over the seeds (with
-        requirements: over the runs that end feasible, their count and the cost's quartiles beside)."""
-        deb = self.config.requirements() is not None
-
-        def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
-            f = np.array([r.f for r in runs])
-            recs = self.records[cell]
-            extra: dict[str, Any] = {}
-            kept, best = f, int(np.argmin(f))
-            if deb:
-                ok = np.array([r.feasible for r in runs])
-                f = np.where(ok, f, np.nan) if ok.any() else np.full(len(runs), np.nan)
-                q25, _, q75 = quartiles(f)
-                extra = {"feasible_runs": int(ok.sum()), "q25": q25, "q75": q75}
-                kept = f[np.isfinite(f)]
-                best = int(np.nanargmin(f)) if kept.size else 0
-            return {
-                "dim": len(runs[0].x),
-                "runs": len(runs),
-                **extra,
-                **spread(kept),
-                "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
-                "max_simulations": int(max(r["simulations"] for r in recs)),
-                "failed_candidates": int(sum(r["failures"] for r in recs)),
-                "best_seed": best,
-                "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
-            }
-
-        return grid_rows(self.results, AXES, row)
+        """One row per (space, budget, algorithm): :func:`~armtune.tuning.compare.cell_summary`."""
+        feasible = self.config.requirements() is not None
+        return grid_rows(
+            self.results, AXES, lambda cell, runs: cell_summary(runs, self.records[cell], feasible)
+        )
 
     def statistics(self) -> dict[str, Any]:
         """Friedman over the algorithms (blocks: seeds) and Wilcoxon-Holm of the reference against each;
@@ -494,6 +344,7 @@ class TunersResult(GridResult):
 
     def outputs(self) -> dict[str, tuple[str, Any]]:
         cfg = self.config
+        deb = cfg.requirements() is not None
 
         def run_row(rec: dict[str, Any]) -> dict[str, Any]:
             return {
@@ -516,7 +367,7 @@ class TunersResult(GridResult):
             "config": ("config.json", config),
             "table": ("results.csv", no_nan(self.rows)),
             "runs": ("runs.csv", grid_rows(self.records, AXES, run_row, index="seed")),
-            "curves": ("curves.csv", no_nan(curve_rows(self))),
+            "curves": ("curves.csv", no_nan(curve_rows(self.results, AXES, lambda cell: cell[1], deb))),
             "tests": ("tests.json", self.tests),
             "markdown": ("tuners.md", markdown(self)),
         }
@@ -546,13 +397,17 @@ def _identity(cfg: TunersConfig) -> dict[str, Any]:
     return json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True))
 
 
-#: The tuner comparison over :func:`~armtune.experiments.runs.declare_grid_run`.
+#: The tuner comparison over :func:`~armtune.experiments.runs.declare_grid_run`: one run per space, budget,
+#: algorithm and seed, checkpointed as ``checkpoint/tasks/<space>__b<budget>__<algorithm>__seed<s>.json``.
 TUNERS = GridExperiment(
     name="tuners",
     what="a tuner-comparison",
     default=TunersConfig,
-    cells=cells,
-    tasks=tasks,
+    grid=lambda cfg: (cfg.comparison.spaces, cfg.comparison.budgets, cfg.comparison.algorithms),
+    runs=lambda cfg: (cfg.comparison.seeds, cfg.comparison.seed),
+    fn=run_task,
+    cell_config=task_config,
+    task_id="{0}__b{1}__{2}__seed{s:03d}",
     identity=_identity,
     result=TunersResult,
     decode=lambda record: Result.from_dict(record["result"]),
@@ -560,6 +415,7 @@ TUNERS = GridExperiment(
     workers=lambda cfg: cfg.execution.workers,
     value="f",
 )
+cells, tasks = TUNERS.cells, TUNERS.tasks
 run_tuners = declare_grid_run(
     TUNERS,
     "run_tuners",
@@ -576,23 +432,6 @@ def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[st
     key = f"{space}/{budget}"
     medians = {a: res.row(space, budget, a)["median"] for a in res.config.comparison.algorithms}
     return rank_table(medians, res.tests["friedman"].get(key), res.tests["wilcoxon"][key])
-
-
-def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """Median, lower and upper quartile of the best-so-far cost over the seeds at
-    :func:`~armtune.analysis.comparison_tables.curve_grid` (with requirements: of the best feasible so
-    far, NaN in a run until it finds one; the quartiles are NaN where no run is feasible yet)."""
-    rows = []
-    deb = res.config.requirements() is not None
-    for (s, b, a), runs in res.results.items():
-        grid = curve_grid(b)
-        q = curve_quartiles(runs, grid, deb)
-        rows.extend(
-            {"space": s, "budget": b, "algorithm": a, "simulations": int(e)}
-            | {"q25": float(q[0, k]), "median": float(q[1, k]), "q75": float(q[2, k])}
-            for k, e in enumerate(grid)
-        )
-    return rows
 
 
 def warnings_by_cell(res: TunersResult) -> dict[Cell, list[str]]:
@@ -656,72 +495,46 @@ def _preamble(res: TunersResult) -> str:
 def markdown(res: TunersResult) -> str:
     """The report: per space and budget the final costs (with requirements: of the feasible runs, median
     and quartiles), the ranks, every reference's tests and verdict; without, a closing note."""
-    cfg = res.config
-    c = cfg.comparison
-    deb = cfg.requirements() is not None
-    refs = cfg.references()
+    cfg, c = res.config, res.config.comparison
+    deb, refs = cfg.requirements() is not None, cfg.references()
     what = "I-DBO ablation" if isinstance(cfg, AblationConfig) else "Tuner comparison"
-    L = [f"# {what} ({cfg.experiment})", "", _preamble(res), ""]
-    spread_cols = (
-        ("best", "median [IQR]", "worst", "feasible runs")
-        if deb
-        else ("best", "median", "mean", "worst", "std")
-    )
-    header = ("algorithm", *spread_cols, "mean simulations", "failed candidates", "mean rank")
+    spread_cols = ("median [IQR]", "worst", "feasible runs") if deb else ("median", "mean", "worst", "std")
+    header = ("algorithm", "best", *spread_cols, "mean simulations", "failed candidates", "mean rank")
     header += tuple(f"{r} vs it (Holm p)" for r in refs)
-    for s in c.spaces:
-        for b in c.budgets:
-            key = f"{s}/{b}"
-            dim = res.dim(s)
-            L += [f"## {SPACE_TITLES[s]} ({dim}-D), {b} simulations", ""]
-            lines = []
-            for r in statistics_table(res, s, b):
-                row = res.row(s, b, r["algorithm"])
-                if deb:
-                    med = f"{fmt(row['median'], 6)} [{fmt(row['q25'], 4)}, {fmt(row['q75'], 4)}]"
-                    cols = [
-                        fmt(row["best"], 6),
-                        med,
-                        fmt(row["worst"], 6),
-                        f"{row['feasible_runs']}/{row['runs']}",
-                    ]
-                else:
-                    cols = [fmt(row[k], 6) for k in ("best", "median", "mean", "worst")] + [
-                        fmt(row["std"], 3)
-                    ]
-                cols += [
-                    fmt(row["mean_simulations"], 6),
-                    str(row["failed_candidates"]),
-                    fmt(r["mean_rank"], 3),
-                ]
-                lines.append(
-                    [r["algorithm"], *cols, *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)]
-                )
-            L += md_table(header, lines)
-            fr = res.tests["friedman"].get(key)
-            if fr:
-                L += [
-                    "",
-                    f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
-                    f"p = {fr['pvalue']:.3g}.",
-                ]
+    L = [f"# {what} ({cfg.experiment})", "", _preamble(res), ""]
+    for s, b in itertools.product(c.spaces, c.budgets):
+        key, lines = f"{s}/{b}", []
+        for r in statistics_table(res, s, b):
+            row = res.row(s, b, r["algorithm"])
             if deb:
-                for ref in refs:
-                    L += ["", f"**Verdict.** {res.tests['verdict'][key][ref]}"]
-            L.append("")
-    warned = warnings_by_cell(res)
-    if warned:
-        L += ["## Optimiser warnings", ""]
-        L += [f"- {s}, {b} simulations, {a}: {w}" for (s, b, a), ws in warned.items() for w in ws]
+                med = f"{fmt(row['median'], 6)} [{fmt(row['q25'], 4)}, {fmt(row['q75'], 4)}]"
+                cols = [
+                    fmt(row["best"], 6),
+                    med,
+                    fmt(row["worst"], 6),
+                    f"{row['feasible_runs']}/{row['runs']}",
+                ]
+            else:
+                cols = [*(fmt(row[k], 6) for k in ("best", "median", "mean", "worst")), fmt(row["std"], 3)]
+            cols += [fmt(row["mean_simulations"], 6), str(row["failed_candidates"]), fmt(r["mean_rank"], 3)]
+            lines.append([r["algorithm"], *cols, *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)])
+        L += [f"## {SPACE_TITLES[s]} ({res.dim(s)}-D), {b} simulations", "", *md_table(header, lines)]
+        if fr := res.tests["friedman"].get(key):
+            L += [
+                "",
+                f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
+                f"p = {fr['pvalue']:.3g}.",
+            ]
+        L += [
+            x for ref in (refs if deb else []) for x in ("", f"**Verdict.** {res.tests['verdict'][key][ref]}")
+        ]
         L.append("")
+    if warned := warnings_by_cell(res):
+        L += ["## Optimiser warnings", ""]
+        L += [f"- {s}, {b} simulations, {a}: {w}" for (s, b, a), ws in warned.items() for w in ws] + [""]
     if not deb:
         L += ["## Closing note", "", closing_note(res), ""]
-    L += [
-        "Wall times are in the run's manifest.json (`timing`), kept out of the tables so that a resumed run "
-        "writes them byte for byte.",
-        "",
-    ]
-    return "\n".join(L)
+    return "\n".join([*L, wall_time_note("byte for byte"), ""])
 
 
 def closing_note(res: TunersResult) -> str:
@@ -745,21 +558,6 @@ def closing_note(res: TunersResult) -> str:
     return "\n".join(lines)
 
 
-__all__ = [
-    "DEFAULT_ALGORITHMS",
-    "EXPERIMENT_ID",
-    "REALISTIC_LOOP",
-    "SPACES",
-    "ComparisonSection",
-    "RealisticSimulationSection",
-    "TunersConfig",
-    "TunersResult",
-    "closing_note",
-    "curve_rows",
-    "markdown",
-    "preflight",
-    "run_task",
-    "run_tuners",
-    "statistics_table",
-    "tasks",
-]
+__all__ = ["DEFAULT_ALGORITHMS", "EXPERIMENT_ID", "REALISTIC_LOOP", "SPACES", "ComparisonSection"]
+__all__ += ["RealisticSimulationSection", "TunersConfig", "TunersResult", "closing_note", "markdown"]
+__all__ += ["preflight", "run_task", "run_tuners", "statistics_table", "tasks"]

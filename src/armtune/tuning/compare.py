@@ -12,18 +12,25 @@ the budget covers (``simulations`` in the record says what it spent). On your ow
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
 
+from armtune.analysis.comparison import quartiles
+from armtune.analysis.comparison_tables import spread
 from armtune.analysis.requirements import Requirements
 from armtune.control import Controller
-from armtune.optim import Problem, get_algorithm
+from armtune.errors import ConfigError
+from armtune.optim import Problem, Result, algorithm_names, get_algorithm
+from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, members, one_of
 from armtune.sim.scenario import Scenario
-from armtune.tuning.problem import Cost, GainSpace, tune
+from armtune.tuning.problem import COST_METRICS, Cost, GainSpace, tune
+from armtune.tuning.sections import Bounds, check_bounds
 
-__all__ = ["SPACES", "SPACE_TITLES", "build_space", "smallest_budget", "tuner_run"]
+__all__ = ["DEFAULT_ALGORITHMS", "SPACES", "SPACE_TITLES", "ComparisonSection", "DeployableComparisonSection"]
+__all__ += ["build_space", "cell_summary", "smallest_budget", "tuner_run"]
 
 #: The search spaces: one (Kp, Kd) pair for every joint; a pair per joint; the shared pair and the free
 #: output levels of a fuzzy scheduler's rule tables.
@@ -33,6 +40,7 @@ SPACE_TITLES = {
     "per-joint": "per-joint gains (Kp_j, Kd_j)",
     "rules": "shared gains and the rule levels",
 }
+DEFAULT_ALGORITHMS = ("idbo", "idbo-tuning", "dbo", "gwo", "bka", "pso", "de", "cmaes", "random", "tpe", "gp")
 
 
 def build_space(template: Controller, space: str, box: Mapping[str, Any]) -> GainSpace:
@@ -81,6 +89,52 @@ def smallest_budget(lo: np.ndarray, hi: np.ndarray, algorithm: str, population: 
     alg = get_algorithm(algorithm) if population is None else get_algorithm(algorithm, pop_size=population)
     alg.prepare(Problem(lo, hi))
     return int(alg.evals_init() + alg.evals_per_iter())
+
+
+def cell_summary(
+    runs: Sequence[Result], records: Sequence[Mapping[str, Any]], feasible: bool
+) -> dict[str, Any]:
+    """Statistics of one cell's runs (one per seed) of :func:`tuner_run`.
+
+    Parameters
+    ----------
+    runs : sequence of Result
+        The runs' optimiser results (``record["result"]``), seed order.
+    records : sequence of dict
+        The runs' records.
+    feasible : bool
+        Under requirements: the cost's statistics over the runs that end feasible, with their count
+        (``feasible_runs``) and the quartiles ``q25``, ``q75`` (NaN where none is feasible).
+
+    Returns
+    -------
+    dict
+        ``dim``, ``runs``, (``feasible_runs``, ``q25``, ``q75``), ``best``, ``median``, ``mean``,
+        ``worst``, ``std`` of the final cost (:func:`~armtune.analysis.comparison_tables.spread`),
+        ``mean_simulations``, ``max_simulations``, ``failed_candidates`` (over the runs), ``best_seed``
+        and ``x_at_best`` (its tuned vector, ``name=value`` pairs).
+    """
+    f = np.array([r.f for r in runs])
+    extra: dict[str, Any] = {}
+    kept, best = f, int(np.argmin(f))
+    if feasible:
+        ok = np.array([r.feasible for r in runs])
+        f = np.where(ok, f, np.nan) if ok.any() else np.full(len(runs), np.nan)
+        q25, _, q75 = quartiles(f)
+        extra = {"feasible_runs": int(ok.sum()), "q25": q25, "q75": q75}
+        kept = f[np.isfinite(f)]
+        best = int(np.nanargmin(f)) if kept.size else 0
+    return {
+        "dim": len(runs[0].x),
+        "runs": len(runs),
+        **extra,
+        **spread(kept),
+        "mean_simulations": float(np.mean([r["simulations"] for r in records])),
+        "max_simulations": int(max(r["simulations"] for r in records)),
+        "failed_candidates": int(sum(r["failures"] for r in records)),
+        "best_seed": best,
+        "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in records[best]["x"].items()),
+    }
 
 
 def tuner_run(
@@ -147,3 +201,129 @@ def tuner_run(
         "x": dict(zip(tuned.names, map(float, tuned.x), strict=True)),
         "warnings": sorted({f"{w.category.__name__}: {w.message}" for w in caught}),
     }
+
+
+class ComparisonSection(Section):
+    """The comparison: algorithms, spaces, simulation budgets, seeds, the cost and the search box."""
+
+    algorithms: list[str] = Field(list(DEFAULT_ALGORITHMS), min_length=2, description="registered algorithms")
+    spaces: list[Literal["shared", "per-joint", "rules"]] = Field(
+        list(SPACES), min_length=1, description="search spaces: 'shared' (2-D), 'per-joint', 'rules'"
+    )
+    budgets: list[Annotated[int, Field(ge=10)]] = Field(
+        [330, 3000], min_length=1, description="simulations per run (each budget is its own set of runs)"
+    )
+    seeds: Annotated[int, Field(ge=2)] = Field(10, description="runs per algorithm, paired by seed")
+    seed: NonNegativeInt = Field(20251215, description="run s uses SeedSequence(seed).spawn(seeds)[s]")
+    population: Annotated[int, Field(ge=4)] = Field(30, description="population (CMA-ES, TPE, GP: own)")
+    reference: str = Field("idbo", description="the algorithm the Wilcoxon tests compare with the others")
+    cost: str = Field("IAE", description="tracking metric of the cost (IAE, IAE_sum, ISE, ...)")
+    torque_rate_weight: NonNegativeFloat = Field(
+        1e-7, description="weight of the torque rate integral sum ||dtau/dt||^2 dt in the cost"
+    )
+    effort_weight: NonNegativeFloat = Field(0.0, description="weight of the control effort")
+    kp_bounds: Bounds = Field([0.0, 8000.0], description="search interval of Kp [1/s^2]")
+    kd_bounds: Bounds = Field([0.0, 250.0], description="search interval of Kd [1/s]")
+    rule_bounds: Bounds = Field([0.5, 2.0], description="search interval of the rule levels (space 'rules')")
+
+    @field_validator("algorithms", "spaces", "budgets")
+    @classmethod
+    def _unique(cls, value: list[Any], info: ValidationInfo) -> list[Any]:
+        return members(value, algorithm_names() if info.field_name == "algorithms" else None)
+
+    @field_validator("cost")
+    @classmethod
+    def _cost(cls, value: str) -> str:
+        return one_of(value, COST_METRICS)
+
+    @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
+    @classmethod
+    def _check_bounds(cls, value: list[float]) -> list[float]:
+        return check_bounds(value)
+
+    def box(self) -> dict[str, Any]:
+        """The search box: ``kp_bounds`` [1/s^2], ``kd_bounds`` [1/s] (None: derived from the
+        requirements) and ``rule_bounds``, as :func:`build_space` takes it."""
+        kp, kd = self.kp_bounds, self.kd_bounds
+        return {
+            "kp_bounds": None if kp is None else list(kp),
+            "kd_bounds": None if kd is None else list(kd),
+            "rule_bounds": list(self.rule_bounds),
+        }
+
+    def cost_fields(self) -> dict[str, Any]:
+        """The :class:`~armtune.tuning.problem.Cost` of the comparison, as its keyword arguments."""
+        return {
+            "metric": self.cost,
+            "effort_weight": self.effort_weight,
+            "torque_rate_weight": self.torque_rate_weight,
+        }
+
+    def requirements(self) -> Requirements | None:
+        """The margin requirements every run must meet (None: the cost alone)."""
+        return None
+
+    def tested(self) -> list[str]:
+        """The algorithms each tested against every other (the first gets the verdict)."""
+        return [self.reference]
+
+    def check_budgets(self, template: Controller, n: int, population: Callable[[str], int | None]) -> None:
+        """Refuse a budget that some algorithm cannot spend in some space (:func:`smallest_budget`).
+
+        Parameters
+        ----------
+        template : Controller
+            The controller the spaces search over.
+        n : int
+            Joints.
+        population : callable
+            ``population(algorithm)``: the population or batch it runs with.
+
+        Raises
+        ------
+        ConfigError
+            ``comparison.budgets = [...]: gp needs at least 58 simulations in space 'rules' (26-D, ...)``.
+        """
+        for space in self.spaces:
+            lo, hi = build_space(template, space, self.box()).bounds(n)
+            for a in self.algorithms:
+                need = smallest_budget(lo, hi, a, population(a))
+                if min(self.budgets) < need:
+                    raise ConfigError(
+                        f"comparison.budgets = {self.budgets}: {a} needs at least {need} simulations in "
+                        f"space {space!r} ({len(lo)}-D, population {population(a)})"
+                    )
+
+
+class DeployableComparisonSection(ComparisonSection):
+    """The comparison on the deployable problem: the margins every joint loop must meet (hard
+    constraints, ranked by Deb's rules), the box derived from them, and the references tested."""
+
+    kp_bounds: Bounds | None = Field(
+        None, description="search interval of Kp [1/s^2] (default: 1.5 x the largest Kp meeting the margins)"
+    )
+    kd_bounds: Bounds | None = Field(
+        None, description="search interval of Kd [1/s] (default: 1.5 x the largest Kd meeting the margins)"
+    )
+    references: list[str] = Field(
+        ["idbo", "idbo-tuning"],
+        min_length=1,
+        description="algorithms each tested (Wilcoxon, Holm) against every other; the first gets the verdict",
+    )
+    phase_margin_min: Annotated[float, Field(ge=0.0, lt=180.0)] = Field(
+        45.0, description="smallest phase margin of every joint loop and inertia case [deg]"
+    )
+    gain_margin_min: NonNegativeFloat = Field(
+        6.0, description="smallest gain margin of every joint loop and inertia case [dB]"
+    )
+
+    @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
+    @classmethod
+    def _check_bounds(cls, value: list[float] | None) -> list[float] | None:
+        return None if value is None else check_bounds(value)
+
+    def requirements(self) -> Requirements:
+        return Requirements(self.phase_margin_min, self.gain_margin_min)
+
+    def tested(self) -> list[str]:
+        return list(dict.fromkeys([self.reference, *self.references]))
