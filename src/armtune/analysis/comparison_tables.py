@@ -16,7 +16,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from armtune._io import atomic_write_csv, atomic_write_text, json_default
+from armtune._io import atomic_write_csv, atomic_write_text, json_default, runtime_versions
 from armtune.optim.problem import FEASIBILITY_TOL
 from armtune.optim.result import Result
 
@@ -237,6 +237,16 @@ class GridResult:
     def outputs(self) -> dict[str, tuple[str, Any]]:
         """Name -> (file name, content) of every table :meth:`write` writes (see :func:`write_tables`)."""
         raise NotImplementedError
+
+    def config_record(self, identity: Any, algorithms: Mapping[str, Any], **more: Any) -> dict[str, Any]:
+        """The content of ``config.json``: the experiment's id, its resolved ``identity``, each
+        algorithm's parameters, ``more`` and the package versions."""
+        versions = {"versions": runtime_versions()}
+        return (
+            {"experiment": self.config.experiment, "config": identity, "algorithms": dict(algorithms)}
+            | more
+            | versions
+        )
 
     def figures(self, extra_formats: tuple[str, ...] = ()) -> dict[str, Path]:
         """Draw the figures into :attr:`out_dir` (PNG, and each of ``extra_formats`` beside it); name ->

@@ -106,6 +106,8 @@ class GridExperiment:
         ``maximize(cell)``: whether the cell's values are maximised (the progress's ``best``).
     value : str
         The :class:`~armtune.optim.Result` field the progress reports (``"f"`` or ``"fitness"``).
+    title : str
+        What the run function runs (the first line of its docstring, :data:`GRID_RUN_DOC`).
     """
 
     name: str
@@ -123,6 +125,7 @@ class GridExperiment:
     workers: Callable[[Any], int] = lambda cfg: 1
     maximize: Callable[[tuple[Any, ...]], bool] = lambda cell: False
     value: str = "fitness"
+    title: str = "the experiment"
 
     def cells(self, cfg: Any) -> list[tuple[Any, ...]]:
         """Every cell of ``cfg``'s grid, in table order (the last axis fastest)."""
@@ -148,14 +151,14 @@ GRID_RUN_DOC = """Run (or resume) {title} and write its tables and figures.
     out_dir : str or Path
         Results folder (created).
     config : {config}, optional
-        Default: {default}.
+        Default: ``{config}()``, the experiment's full budget.
     resume : bool
         Continue from the task checkpoints in ``out_dir`` (the configuration must match).
     overwrite : bool
         Discard an existing checkpoint instead of refusing to start.
     workers : int, optional
-        Processes for the runs, or CPUs of a Ray instance started here (default: {workers}). Results do
-        not depend on it.
+        Processes for the runs, or CPUs of a Ray instance started here (default: the experiment's for its
+        config). Results do not depend on it.
     figures : bool
         Write the figures.
     progress : callable, optional
@@ -189,7 +192,7 @@ GRID_RUN_DOC = """Run (or resume) {title} and write its tables and figures.
     """
 
 
-def declare_grid_run(spec: GridExperiment, name: str, **doc: str) -> Callable[..., Any]:
+def declare_grid_run(spec: GridExperiment, name: str) -> Callable[..., Any]:
     """The function ``name(out_dir, config=None, *, resume=False, overwrite=False, workers=None,
     figures=True, progress=None, extra_formats=(), executor=None)`` of a grid experiment.
 
@@ -197,10 +200,7 @@ def declare_grid_run(spec: GridExperiment, name: str, **doc: str) -> Callable[..
     ----------
     spec : GridExperiment
     name : str
-        The function's name.
-    **doc : str
-        The fields of :data:`GRID_RUN_DOC`: ``title`` (what it runs), ``config`` (the config's type),
-        ``default`` (the default config), ``workers`` (the default process count).
+        The function's name (its docstring: :data:`GRID_RUN_DOC` of ``spec``).
     """
 
     def run(
@@ -261,5 +261,7 @@ def declare_grid_run(spec: GridExperiment, name: str, **doc: str) -> Callable[..
         return res
 
     run.__name__ = run.__qualname__ = name
-    run.__doc__ = GRID_RUN_DOC.format(result=spec.result.__name__, **doc)
+    run.__doc__ = GRID_RUN_DOC.format(
+        title=spec.title, config=spec.default.__name__, result=spec.result.__name__
+    )
     return run

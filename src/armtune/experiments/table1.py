@@ -24,7 +24,7 @@ from typing import Annotated, Any, ClassVar
 import numpy as np
 from pydantic import Field, ValidationError, ValidationInfo, field_validator
 
-from armtune._io import fmt, runtime_versions
+from armtune._io import fmt
 from armtune.analysis.comparison import block_tests, verdict_groups, vs_text
 from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan, wall_time_note
 from armtune.analysis.tables import md_table
@@ -254,14 +254,12 @@ class Table1Result(GridResult):
                 "x": " ".join(repr(float(v)) for v in r.x),
             }
 
-        config = {
-            "experiment": cfg.experiment,
-            "config": cfg.to_dict(),
-            "algorithms": {a: get_algorithm(a, **cfg.params_for(a)).params() for a in cfg.algorithms},
-            "handling": {h: get_handling(h).params() for h in cfg.handling},
-            "feasibility_tolerance": FEASIBILITY_TOL,
-            "versions": runtime_versions(),
-        }
+        config = self.config_record(
+            cfg.to_dict(),
+            {a: get_algorithm(a, **cfg.params_for(a)).params() for a in cfg.algorithms},
+            handling={h: get_handling(h).params() for h in cfg.handling},
+            feasibility_tolerance=FEASIBILITY_TOL,
+        )
         return {
             "config": ("config.json", config),
             "table": ("table1.csv", no_nan(self.rows, NO_VALUE)),
@@ -309,16 +307,10 @@ TABLE1 = GridExperiment(
     result=Table1Result,
     decode=Result.from_dict,
     maximize=lambda cell: get_problem(cell[1], formulation=formulation_for(cell[0])).maximize,
+    title="the Table 1 experiment",
 )
 cells, tasks = TABLE1.cells, TABLE1.tasks
-run_table1 = declare_grid_run(
-    TABLE1,
-    "run_table1",
-    title="the Table 1 experiment",
-    config="Table1Config",
-    default="the paper's budget (30 runs of 15,000 evaluations per cell)",
-    workers="1, this process",
-)
+run_table1 = declare_grid_run(TABLE1, "run_table1")
 
 
 def closing_note(res: Table1Result) -> str:

@@ -35,7 +35,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import Field
 
-from armtune._io import fmt, json_default, runtime_versions
+from armtune._io import fmt, json_default
 from armtune.analysis.comparison import block_tests, rank_table, vs_text
 from armtune.analysis.comparison_tables import GridResult, curve_rows, grid_rows, no_nan, wall_time_note
 from armtune.analysis.requirements import Requirements
@@ -56,6 +56,7 @@ from armtune.tuning.compare import (
     DeployableComparisonSection,
     build_space,
     cell_summary,
+    record_row,
     tuner_run,
 )
 from armtune.tuning.problem import Cost
@@ -346,27 +347,15 @@ class TunersResult(GridResult):
         cfg = self.config
         deb = cfg.requirements() is not None
 
-        def run_row(rec: dict[str, Any]) -> dict[str, Any]:
-            return {
-                "cost": float(rec["result"]["f"]),
-                "simulations": rec["simulations"],
-                "failed_candidates": rec["failures"],
-                "x": " ".join(repr(float(v)) for v in rec["x"].values()),
-            }
-
-        config = {
-            "experiment": cfg.experiment,
-            "config": _identity(cfg),
-            "algorithms": {
-                a: get_algorithm(a, **cfg.params_for(a)).params() | {"pop_size": cfg.population_for(a)}
-                for a in cfg.comparison.algorithms
-            },
-            "versions": runtime_versions(),
+        algorithms = {
+            a: get_algorithm(a, **cfg.params_for(a)).params() | {"pop_size": cfg.population_for(a)}
+            for a in cfg.comparison.algorithms
         }
+        config = self.config_record(_identity(cfg), algorithms)
         return {
             "config": ("config.json", config),
             "table": ("results.csv", no_nan(self.rows)),
-            "runs": ("runs.csv", grid_rows(self.records, AXES, run_row, index="seed")),
+            "runs": ("runs.csv", grid_rows(self.records, AXES, record_row, index="seed")),
             "curves": ("curves.csv", no_nan(curve_rows(self.results, AXES, lambda cell: cell[1], deb))),
             "tests": ("tests.json", self.tests),
             "markdown": ("tuners.md", markdown(self)),
@@ -403,27 +392,21 @@ TUNERS = GridExperiment(
     name="tuners",
     what="a tuner-comparison",
     default=TunersConfig,
+    preflight=preflight,
+    workers=lambda cfg: cfg.execution.workers,
+    identity=_identity,
+    result=TunersResult,
+    decode=lambda record: Result.from_dict(record["result"]),
+    value="f",
     grid=lambda cfg: (cfg.comparison.spaces, cfg.comparison.budgets, cfg.comparison.algorithms),
     runs=lambda cfg: (cfg.comparison.seeds, cfg.comparison.seed),
     fn=run_task,
     cell_config=task_config,
     task_id="{0}__b{1}__{2}__seed{s:03d}",
-    identity=_identity,
-    result=TunersResult,
-    decode=lambda record: Result.from_dict(record["result"]),
-    preflight=preflight,
-    workers=lambda cfg: cfg.execution.workers,
-    value="f",
+    title="the tuner comparison (tuners-v1, tuners-v2 or the ablation, by the type of config)",
 )
 cells, tasks = TUNERS.cells, TUNERS.tasks
-run_tuners = declare_grid_run(
-    TUNERS,
-    "run_tuners",
-    title="the tuner comparison (tuners-v1, tuners-v2 or the ablation, by the config's type)",
-    config="TunersConfig",
-    default="tuners-v1 at the full budget of the shipped file's keys",
-    workers="the config's ``[execution] workers``",
-)
+run_tuners = declare_grid_run(TUNERS, "run_tuners")
 
 
 def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[str, Any]]:
@@ -451,45 +434,18 @@ def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
 
 
 def _preamble(res: TunersResult) -> str:
-    """The paragraph that says what was compared: problem, loop, cost, box, seeds."""
+    """The paragraph that says what was compared: problem, loop, then the comparison's cost, box, seeds."""
     cfg = res.config
-    c = cfg.comparison
-    sens = cfg.simulation.sensing
-    duration = getattr(cfg.motion, "duration", None)
-    req = cfg.requirements()
-    text = (
-        ("The deployable tuning problem" if req is not None else "Table 4's DBO-fuzzy-PD tuning problem")
+    sens, duration = cfg.simulation.sensing, getattr(cfg.motion, "duration", None)
+    deb = cfg.requirements() is not None
+    return (
+        ("The deployable tuning problem" if deb else "Table 4's DBO-fuzzy-PD tuning problem")
         + f" on {cfg.robot.name} ({cfg.motion.kind} motion"
         + (f", {duration:g} s" if duration is not None else "")
         + f"), realistic loop: velocity {sens.velocity} (cutoff {sens.velocity_cutoff:g} Hz, order "
         f"{sens.velocity_order}), delay {sens.delay} samples, actuator lag {sens.actuator_tau:g} s. "
-        f"Cost = {c.cost} + {c.torque_rate_weight:g} x torque_rate_sq"
-        + (f" + {c.effort_weight:g} x effort_sq" if c.effort_weight else "")
+        + cfg.comparison.describe()
     )
-    if req is None:
-        text += f"; box Kp {c.kp_bounds}, Kd {c.kd_bounds}, rule levels {c.rule_bounds}. "
-    else:
-        kp = (
-            "Kp " + str(c.kp_bounds)
-            if c.kp_bounds is not None
-            else "Kp up to 1.5 x the largest meeting the margins"
-        )
-        kd = (
-            "Kd " + str(c.kd_bounds) if c.kd_bounds is not None else "Kd up to 1.5 x the largest meeting them"
-        )
-        text += (
-            f", subject to {req.describe()}, ranked by Deb's rules (a feasible run beats an infeasible one, "
-            f"infeasible ones by violation). Box: {kp}, {kd} (per joint in space 'per-joint'), rule levels "
-            f"{c.rule_bounds}. "
-        )
-    text += (
-        f"{c.seeds} runs per cell paired by seed (run s: `SeedSequence({c.seed}).spawn({c.seeds})[s]`), "
-        f"population {c.population} (CMA-ES: its own 4 + 3 ln d; TPE, GP: their batch). Every evaluation "
-        "is one simulation."
-    )
-    if req is not None:
-        text += " Costs are over the runs that end feasible; ranks and tests over all runs in Deb's order."
-    return text
 
 
 def markdown(res: TunersResult) -> str:

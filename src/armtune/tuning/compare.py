@@ -30,7 +30,7 @@ from armtune.tuning.problem import COST_METRICS, Cost, GainSpace, tune
 from armtune.tuning.sections import Bounds, check_bounds
 
 __all__ = ["DEFAULT_ALGORITHMS", "SPACES", "SPACE_TITLES", "ComparisonSection", "DeployableComparisonSection"]
-__all__ += ["build_space", "cell_summary", "smallest_budget", "tuner_run"]
+__all__ += ["build_space", "cell_summary", "record_row", "smallest_budget", "tuner_run"]
 
 #: The search spaces: one (Kp, Kd) pair for every joint; a pair per joint; the shared pair and the free
 #: output levels of a fuzzy scheduler's rule tables.
@@ -134,6 +134,17 @@ def cell_summary(
         "failed_candidates": int(sum(r["failures"] for r in records)),
         "best_seed": best,
         "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in records[best]["x"].items()),
+    }
+
+
+def record_row(record: Mapping[str, Any]) -> dict[str, Any]:
+    """The columns of one :func:`tuner_run` record in a table of runs: final ``cost``, ``simulations``,
+    ``failed_candidates`` and the tuned vector ``x`` (exact, space-separated)."""
+    return {
+        "cost": float(record["result"]["f"]),
+        "simulations": record["simulations"],
+        "failed_candidates": record["failures"],
+        "x": " ".join(repr(float(v)) for v in record["x"].values()),
     }
 
 
@@ -267,6 +278,19 @@ class ComparisonSection(Section):
         """The algorithms each tested against every other (the first gets the verdict)."""
         return [self.reference]
 
+    def describe(self) -> str:
+        """What a report says of the comparison: the cost, the box (and the constraints), the seeds."""
+        effort = f" + {self.effort_weight:g} x effort_sq" if self.effort_weight else ""
+        seeds = f"`SeedSequence({self.seed}).spawn({self.seeds})[s]`"
+        return (
+            f"Cost = {self.cost} + {self.torque_rate_weight:g} x torque_rate_sq{effort}{self._box_text()}"
+            f"{self.seeds} runs per cell paired by seed (run s: {seeds}), population {self.population} "
+            "(CMA-ES: its own 4 + 3 ln d; TPE, GP: their batch). Every evaluation is one simulation."
+        )
+
+    def _box_text(self) -> str:
+        return f"; box Kp {self.kp_bounds}, Kd {self.kd_bounds}, rule levels {self.rule_bounds}. "
+
     def check_budgets(self, template: Controller, n: int, population: Callable[[str], int | None]) -> None:
         """Refuse a budget that some algorithm cannot spend in some space (:func:`smallest_budget`).
 
@@ -327,3 +351,26 @@ class DeployableComparisonSection(ComparisonSection):
 
     def tested(self) -> list[str]:
         return list(dict.fromkeys([self.reference, *self.references]))
+
+    def describe(self) -> str:
+        return (
+            super().describe()
+            + " Costs are over the runs that end feasible; ranks and tests over all runs in Deb's order."
+        )
+
+    def _box_text(self) -> str:
+        kp = (
+            f"Kp {self.kp_bounds}"
+            if self.kp_bounds is not None
+            else "Kp up to 1.5 x the largest meeting the margins"
+        )
+        kd = (
+            f"Kd {self.kd_bounds}"
+            if self.kd_bounds is not None
+            else "Kd up to 1.5 x the largest meeting them"
+        )
+        return (
+            f", subject to {self.requirements().describe()}, ranked by Deb's rules (a feasible run beats an "
+            f"infeasible one, infeasible ones by violation). Box: {kp}, {kd} (per joint in space "
+            f"'per-joint'), rule levels {self.rule_bounds}. "
+        )
