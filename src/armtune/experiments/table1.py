@@ -316,40 +316,34 @@ run_table1 = declare_grid_run(TABLE1, "run_table1")
 def closing_note(res: Table1Result) -> str:
     """Plain-language summary: where I-DBO wins and loses (feasibility rules), and the ablation."""
     cfg = res.config
-    lines = []
     if "deb" not in cfg.handling or "idbo" not in cfg.algorithms:
         return "No closing note: it needs the feasibility-rules runs of I-DBO."
-    lines.append(
+    lines = [
         f"Under the feasibility rules, {cfg.runs} runs of {cfg.evals} evaluations each, Wilcoxon signed-rank "
         "tests paired by seed, Holm-corrected at 5 %:"
-    )
+    ]
     n_win = n_lose = 0
     for p in cfg.problems:
-        verdicts = verdict_groups(res.tests["wilcoxon"].get(f"deb/{p}", []))
-        n_win += len(verdicts["wins"])
-        n_lose += len(verdicts["loses"])
-        parts = [f"wins against {', '.join(verdicts['wins']) or 'none'}"]
-        parts.append(f"loses against {', '.join(verdicts['loses']) or 'none'}")
-        if verdicts["ties"]:
-            parts.append(f"no significant difference from {', '.join(verdicts['ties'])}")
+        v = verdict_groups(res.tests["wilcoxon"].get(f"deb/{p}", []))
+        n_win, n_lose = n_win + len(v["wins"]), n_lose + len(v["loses"])
+        parts = [
+            f"wins against {', '.join(v['wins']) or 'none'}",
+            f"loses against {', '.join(v['loses']) or 'none'}",
+        ]
+        parts += [f"no significant difference from {', '.join(v['ties'])}"] if v["ties"] else []
         lines.append(f"- {p}: I-DBO " + "; ".join(parts) + ".")
     lines.append(f"In all, {n_win} significant wins and {n_lose} significant losses.")
-    abl = [(p, res.tests["ablation"].get(f"deb/{p}", [])) for p in cfg.problems]
-    if any(a for _, a in abl):
-        lines.append("")
-        lines.append("Ablation (each variant against DBO; mean of the true objective over feasible runs):")
-        for p, rs in abl:
-            if not rs:
-                continue
-            dbo_mean = res.row("deb", p, "dbo")["mean"]
-            parts = []
-            for r in rs:
-                m = res.row("deb", p, r["other"])["mean"]
-                verdict = {"better": "worse than DBO", "worse": "better than DBO"}.get(
-                    r["verdict"], "no significant difference"
-                )
-                parts.append(f"{r['other']} {fmt(m, 8)} ({verdict}, p = {r['pvalue_holm']:.2g})")
-            lines.append(f"- {p}: DBO {fmt(dbo_mean, 8)}; " + "; ".join(parts) + ".")
+    abl = [(p, rs) for p in cfg.problems if (rs := res.tests["ablation"].get(f"deb/{p}", []))]
+    if abl:
+        lines += ["", "Ablation (each variant against DBO; mean of the true objective over feasible runs):"]
+    word = {"better": "worse than DBO", "worse": "better than DBO"}
+    for p, rs in abl:
+        parts = [
+            f"{r['other']} {fmt(res.row('deb', p, r['other'])['mean'], 8)} "
+            f"({word.get(r['verdict'], 'no significant difference')}, p = {r['pvalue_holm']:.2g})"
+            for r in rs
+        ]
+        lines.append(f"- {p}: DBO {fmt(res.row('deb', p, 'dbo')['mean'], 8)}; " + "; ".join(parts) + ".")
     return "\n".join(lines)
 
 
@@ -358,6 +352,32 @@ DEB_HEADER = ("algorithm", "best", "gap to optimum", "mean", "median", "worst", 
 DEB_HEADER += ("mean rank", "vs I-DBO (Holm p)")
 PENALTY_HEADER = ("algorithm", "best", "rel. error vs paper", "f at best", "max viol.", "feasible", "mean")
 PENALTY_HEADER += ("median", "worst", "std", "mean rank", "vs I-DBO (Holm p)")
+#: The heading and paragraph of each handling's section.
+SECTIONS = {
+    "paper-penalty": (
+        "## Under the paper's penalty f + 1000 sum max(0, g)^2 (the paper's formulations)",
+        "Values are penalised fitnesses (the I-beam is maximised with the printed g2), as in the paper's "
+        "Table 1; 'f' and 'max viol.' describe the design behind the best value.",
+    ),
+    "": (
+        "## Under {} (standard formulations)",
+        "Statistics of the true objective over the feasible runs. The paper's printed 'best' is a penalised "
+        "value of another formulation (see the next section), shown for reference only.",
+    ),
+}
+
+
+def _algorithm_row(res: Table1Result, h: str, p: str, a: str) -> list[str]:
+    """One algorithm's cells in the table of problem ``p`` under handling ``h``."""
+    r, fr = res.row(h, p, a), res.tests["friedman"].get(f"{h}/{p}")
+    tail = [fmt(fr["mean_ranks"][a], 3) if fr else "-", vs_text(res.tests["wilcoxon"].get(f"{h}/{p}", []), a)]
+    stats = [fmt(r[k], 10) for k in ("mean", "median", "worst")] + [fmt(r["std"], 4)]
+    if h == "paper-penalty":
+        ok = "yes" if r["feasible_at_best_fitness"] else "**INFEASIBLE**"
+        best = [fmt(r["best_fitness"], 10), fmt(r["rel_error_vs_paper"], 3), fmt(r["f_at_best_fitness"], 10)]
+        return [a, *best, fmt(r["violation_at_best_fitness"], 3), ok, *stats, *tail]
+    best = [fmt(r["best"], 10), fmt(r["gap_to_optimum"], 3)]
+    return [a, *best, *stats, f"{r['feasible_runs']}/{r['runs']}", *tail]
 
 
 def markdown(res: Table1Result) -> str:
@@ -373,66 +393,31 @@ def markdown(res: Table1Result) -> str:
         "",
     ]
     for h in cfg.handling:
-        if h == "paper-penalty":
-            L += [
-                "## Under the paper's penalty f + 1000 sum max(0, g)^2 (the paper's formulations)",
-                "",
-                "Values are penalised fitnesses (the I-beam is maximised with the printed g2), as in the "
-                "paper's Table 1; 'f' and 'max viol.' describe the design behind the best value.",
-                "",
-            ]
-        else:
-            L += [
-                f"## Under {'the feasibility rules (Deb)' if h == 'deb' else h} (standard formulations)",
-                "",
-                "Statistics of the true objective over the feasible runs. The paper's printed 'best' is a "
-                "penalised value of another formulation (see the next section), shown for reference only.",
-                "",
-            ]
+        pen = h == "paper-penalty"
+        title, text = SECTIONS[h if pen else ""]
+        L += [title.format("the feasibility rules (Deb)" if h == "deb" else h), "", text, ""]
         for p in cfg.problems:
             prob = get_problem(p, formulation=formulation_for(h))
-            L.append(
-                f"### {p}: known optimum {get_problem(p).f_opt:.10g}, paper's best {prob.paper_value:.10g}"  # type: ignore[attr-defined]
-                + (" (maximised)" if prob.maximize else "")
+            paper = prob.paper_value  # type: ignore[attr-defined]
+            maximised = " (maximised)" if prob.maximize else ""
+            L += [
+                f"### {p}: known optimum {get_problem(p).f_opt:.10g}, paper's best {paper:.10g}{maximised}",
+                "",
+            ]
+            L += md_table(
+                PENALTY_HEADER if pen else DEB_HEADER, [_algorithm_row(res, h, p, a) for a in cfg.algorithms]
             )
+            L.append("| paper (I-DBO, printed) | " + fmt(paper, 10) + " |" + " |" * (11 if pen else 9))
+            if fr := res.tests["friedman"].get(f"{h}/{p}"):
+                L += ["", f"Friedman test over {fr['n_blocks']} paired runs: p = {fr['pvalue']:.3g}."]
             L.append("")
-            fr = res.tests["friedman"].get(f"{h}/{p}")
-            wil = res.tests["wilcoxon"].get(f"{h}/{p}", [])
-            pen = h == "paper-penalty"
-            lines = []
-            for a in cfg.algorithms:
-                r = res.row(h, p, a)
-                tail = [fmt(fr["mean_ranks"][a], 3) if fr else "-", vs_text(wil, a)]
-                stats = [fmt(r[k], 10) for k in ("mean", "median", "worst")] + [fmt(r["std"], 4)]
-                if pen:
-                    ok = "yes" if r["feasible_at_best_fitness"] else "**INFEASIBLE**"
-                    head = [fmt(r["best_fitness"], 10), fmt(r["rel_error_vs_paper"], 3)]
-                    head += [fmt(r["f_at_best_fitness"], 10), fmt(r["violation_at_best_fitness"], 3), ok]
-                    lines.append([a, *head, *stats, *tail])
-                else:
-                    head = [fmt(r["best"], 10), fmt(r["gap_to_optimum"], 3)]
-                    lines.append([a, *head, *stats, f"{r['feasible_runs']}/{r['runs']}", *tail])
-            L += md_table(PENALTY_HEADER if pen else DEB_HEADER, lines)
-            L.append(
-                "| paper (I-DBO, printed) | "
-                + fmt(prob.paper_value, 10)  # type: ignore[attr-defined]
-                + " |"
-                + " |" * (11 if h == "paper-penalty" else 9)
-            )
-            if fr:
-                L.append("")
-                L.append(f"Friedman test over {fr['n_blocks']} paired runs: p = {fr['pvalue']:.3g}.")
-            L.append("")
-        fo = res.tests["friedman_over_problems"].get(h)
-        if fo:
-            L.append(
+        if fo := res.tests["friedman_over_problems"].get(h):
+            ranks = ", ".join(f"{a} {v:.2f}" for a, v in sorted(fo["mean_ranks"].items(), key=lambda t: t[1]))
+            L += [
                 f"Friedman test over the {fo['n_blocks']} problems (median scores): p = {fo['pvalue']:.3g}; "
-                "mean "
-                "ranks "
-                + ", ".join(f"{a} {v:.2f}" for a, v in sorted(fo["mean_ranks"].items(), key=lambda t: t[1]))
-                + "."
-            )
-            L.append("")
+                f"mean ranks {ranks}.",
+                "",
+            ]
     L += ["## Closing note", "", closing_note(res), "", wall_time_note("bit for bit"), ""]
     return "\n".join(L)
 

@@ -2,25 +2,19 @@
 budgets, paired by seed, with convergence curves, final costs and rank tests.
 
 The problem is Table 4's DBO-fuzzy-PD tuning (the scenario's sections, the fuzzy scheduler scaled from
-the PD run) on the realistic loop of ``[simulation.sensing]`` (velocity from the encoder's backward
-difference through a low-pass filter, a control delay, an actuator lag), with a cost that adds the
-torque rate to the tracking error. On that loop the delay and the lag bound the gains from above, so
-the optimum lies inside the box instead of at its upper corner (where every optimiser ties). The search
-spaces are those of :mod:`armtune.tuning.compare`: ``shared`` (2-D, the paper's search), ``per-joint``
-(12-D on the xArm6), ``rules`` (the shared pair and the scheduler's 24 free rule levels, 26-D).
-
-Every (space, budget, algorithm, seed) run is a :func:`~armtune.tuning.compare.tuner_run` task of the
-run function :func:`~armtune.experiments.runs.declare_grid_run` makes. Seed ``s`` is
-``SeedSequence(seed).spawn(seeds)[s]`` for every algorithm, space and budget, so the runs pair by seed.
-Every evaluation is a simulation, so equal evaluation budgets are equal simulation budgets (BKA, which
-spends two per candidate and iteration, and CMA-ES stop at the last whole iteration a budget covers;
-``mean simulations`` says what each spent). Wall times go to :meth:`TunersResult.timing` only.
+the PD run) on the realistic loop of ``[simulation.sensing]`` (filtered encoder velocity, a control
+delay, an actuator lag), with a cost that adds the torque rate to the tracking error: the delay and the
+lag bound the gains from above, so the optimum lies inside the box instead of at its upper corner (where
+every optimiser ties). Its spaces, runs and ``[comparison]`` section are :mod:`armtune.tuning.compare`'s;
+each (space, budget, algorithm, seed) run is one :func:`~armtune.tuning.compare.tuner_run` task, seed
+``s`` drawn from ``SeedSequence(seed).spawn(seeds)[s]`` for every cell. Every evaluation is a
+simulation (BKA, which spends two per candidate and iteration, and CMA-ES stop at the last whole
+iteration a budget covers; ``mean simulations`` says what each spent).
 
 Outputs in ``out_dir``: ``config.json``, ``results.csv`` (one row per space, budget and algorithm),
 ``runs.csv`` (one row per run), ``curves.csv`` (median best-so-far cost at a grid of simulation counts),
 ``tests.json`` (Friedman and Wilcoxon-Holm per space and budget), ``tuners.md`` (the tables and
-statistics) and ``convergence_<space>.png`` (median best-so-far against simulations, a panel per
-budget).
+statistics) and ``convergence_<space>.png`` (a panel per budget).
 """
 
 from __future__ import annotations
@@ -419,12 +413,10 @@ def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[st
 
 def warnings_by_cell(res: TunersResult) -> dict[Cell, list[str]]:
     """The distinct warnings of each cell's runs (cells without any left out)."""
-    out = {}
-    for cell, recs in res.records.items():
-        ws = sorted({w for r in recs for w in r.get("warnings", ())})
-        if ws:
-            out[cell] = ws
-    return out
+    found = {
+        cell: sorted({w for r in recs for w in r.get("warnings", ())}) for cell, recs in res.records.items()
+    }
+    return {cell: ws for cell, ws in found.items() if ws}
 
 
 def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
