@@ -2,7 +2,7 @@
 engineering problems, under the feasibility rules (standard formulations, true objective over feasible
 runs) and under the paper's penalty (the paper's formulations, penalised values beside the paper's).
 
-A grid of :mod:`armtune.optim` runs (:func:`~armtune.experiments.runs.declare_grid_run`): every run is
+A grid of :mod:`armtune.optim` runs (:func:`~armtune.campaign.grid.declare_grid_run`): every run is
 ``minimize(problem, algorithm, rng=..., max_evals=..., handling=...)`` with run ``i`` seeded by
 ``SeedSequence(seed).spawn(runs)[i]`` (the same child for every algorithm, so runs pair by seed).
 
@@ -29,8 +29,8 @@ from armtune.analysis.comparison import block_tests, verdict_groups, vs_text
 from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan, wall_time_note
 from armtune.analysis.tables import md_table
 from armtune.campaign import Seed, task_rng
+from armtune.campaign.grid import GridExperiment, declare_grid_run
 from armtune.errors import ConfigError
-from armtune.experiments.runs import GridExperiment, declare_grid_run
 from armtune.optim import GoodPointSetWarning, Result, algorithm_names, get_algorithm, get_handling, minimize
 from armtune.optim.problem import FEASIBILITY_TOL, HANDLING_NAMES
 from armtune.optim.stats import scores, summarize
@@ -292,7 +292,7 @@ class Table1Result(GridResult):
         return files
 
 
-#: Table 1 over :func:`~armtune.experiments.runs.declare_grid_run`: one run per handling, problem,
+#: Table 1 over :func:`~armtune.campaign.grid.declare_grid_run`: one run per handling, problem,
 #: algorithm and seed, its checkpoint ``checkpoint/tasks/<handling>__<problem>__<algorithm>__run<i>.json``.
 TABLE1 = GridExperiment(
     name="table1",

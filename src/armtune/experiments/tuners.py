@@ -35,8 +35,8 @@ from armtune.analysis.comparison_tables import GridResult, curve_rows, grid_rows
 from armtune.analysis.requirements import Requirements
 from armtune.analysis.tables import md_table
 from armtune.campaign import Seed, task_rng
+from armtune.campaign.grid import GridExperiment, declare_grid_run
 from armtune.errors import ConfigError
-from armtune.experiments.runs import GridExperiment, declare_grid_run
 from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection
 from armtune.optim import Result, get_algorithm
 from armtune.optim.stats import scores
@@ -380,7 +380,7 @@ def _identity(cfg: TunersConfig) -> dict[str, Any]:
     return json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True))
 
 
-#: The tuner comparison over :func:`~armtune.experiments.runs.declare_grid_run`: one run per space, budget,
+#: The tuner comparison over :func:`~armtune.campaign.grid.declare_grid_run`: one run per space, budget,
 #: algorithm and seed, checkpointed as ``checkpoint/tasks/<space>__b<budget>__<algorithm>__seed<s>.json``.
 TUNERS = GridExperiment(
     name="tuners",
