@@ -2,68 +2,58 @@
 budgets, paired by seed, with convergence curves, final costs and rank tests.
 
 The problem is Table 4's DBO-fuzzy-PD tuning (the scenario's sections, the fuzzy scheduler scaled from
-the PD run) on the realistic loop of ``[simulation.sensing]`` (velocity from the encoder's backward
-difference through a low-pass filter, a control delay, an actuator lag), with a cost that adds the
-torque rate to the tracking error. On that loop the delay and the lag bound the gains from above, so
-the optimum lies inside the box instead of at its upper corner (where every optimiser ties). Three
-search spaces (:class:`~armtune.tuning.problem.GainSpace`):
-
-* ``shared``: one (Kp, Kd) pair for every joint (2-D, the paper's search);
-* ``per-joint``: a pair per joint (12-D on the xArm6);
-* ``rules``: the shared pair and the 24 free output levels of the scheduler's two rule tables (26-D).
-
-Every (space, budget, algorithm, seed) run is one task of an :mod:`armtune.campaign` (local process pool
-or Ray), a pure function of its config and seed that checkpoints on its own
-(``checkpoint/tasks/<id>.json``). Seed ``s`` is ``SeedSequence(seed).spawn(seeds)[s]`` for every
-algorithm, space and budget, so the runs pair by seed. Every evaluation is a simulation (the tuning
-problem's reuse of repeated candidates is off), so an equal evaluation budget is an equal simulation
-budget (an algorithm that works in whole iterations stops at the last one the budget covers: BKA, which
-spends two per candidate and iteration, or CMA-ES; ``mean simulations`` says what each spent). The
-tables are computed from the checkpointed records in task order: a resumed or Ray run
-writes byte-identical tables; wall times go to :meth:`TunersResult.timing` (the manifest) only.
+the PD run) on the realistic loop of ``[simulation.sensing]`` (filtered encoder velocity, a control
+delay, an actuator lag), with a cost that adds the torque rate to the tracking error: the delay and the
+lag bound the gains from above, so the optimum lies inside the box instead of at its upper corner (where
+every optimiser ties). Its spaces, runs and ``[comparison]`` section are :mod:`armtune.tuning.compare`'s;
+each (space, budget, algorithm, seed) run is one :func:`~armtune.tuning.compare.tuner_run` task, seed
+``s`` drawn from ``SeedSequence(seed).spawn(seeds)[s]`` for every cell. Every evaluation is a
+simulation (BKA, which spends two per candidate and iteration, and CMA-ES stop at the last whole
+iteration a budget covers; ``mean simulations`` says what each spent).
 
 Outputs in ``out_dir``: ``config.json``, ``results.csv`` (one row per space, budget and algorithm),
 ``runs.csv`` (one row per run), ``curves.csv`` (median best-so-far cost at a grid of simulation counts),
 ``tests.json`` (Friedman and Wilcoxon-Holm per space and budget), ``tuners.md`` (the tables and
-statistics) and ``convergence_<space>.png`` (median best-so-far against simulations, a panel per
-budget).
+statistics) and ``convergence_<space>.png`` (a panel per budget).
 """
 
 from __future__ import annotations
 
 import functools
+import itertools
 import json
-import warnings
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
-from armtune._io import fmt, json_default, runtime_versions
-from armtune.analysis.comparison import block_tests, quartiles, rank_table, vs_text
-from armtune.analysis.comparison_tables import (
-    GridResult,
-    curve_grid,
-    curve_quartiles,
-    grid_rows,
-    no_nan,
-    spread,
-    write_tables,
-)
+from armtune._io import fmt, json_default
+from armtune.analysis.comparison import block_tests, rank_table, vs_text
+from armtune.analysis.comparison_tables import GridResult, curve_rows, grid_rows, no_nan, wall_time_note
+from armtune.analysis.requirements import Requirements
 from armtune.analysis.tables import md_table
-from armtune.campaign import Executor, ExecutorSpec, Seed, Task, TaskProgress, task_rng
-from armtune.campaign.grid import check_workers, grid_tasks, run_grid
+from armtune.campaign import Seed, task_rng
+from armtune.campaign.grid import GridExperiment, declare_grid_run
 from armtune.errors import ConfigError
 from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection
-from armtune.experiments.table4 import Bounds, check_bounds
-from armtune.optim import Result, algorithm_names, get_algorithm
+from armtune.optim import Result, get_algorithm
 from armtune.optim.stats import scores
-from armtune.sections import NonNegativeFloat, NonNegativeInt, Section, one_of
 from armtune.sim.scenario import SimulationSection
 from armtune.sim.sensing import REALISTIC, Sensing
+from armtune.tuning.compare import (
+    DEFAULT_ALGORITHMS,
+    SPACE_TITLES,
+    SPACES,
+    ComparisonSection,
+    DeployableComparisonSection,
+    build_space,
+    cell_summary,
+    record_row,
+    tuner_run,
+)
+from armtune.tuning.problem import Cost
 from armtune.tuning.recipes import fuzzy_from_pd_run, unit_fuzzy
 
 EXPERIMENT_ID = "tuners-v1"
@@ -74,13 +64,6 @@ EXPERIMENT_V2 = "tuners-v2"
 EXPERIMENT_ABLATION = "ablation-v1"
 #: DBO, DBO + the good point set, DBO + the sine learning factor, I-DBO and the non-pinning I-DBO.
 ABLATION_ALGORITHMS = ("dbo", "idbo-gps-only", "idbo-sine-only", "idbo", "idbo-tuning")
-SPACES = ("shared", "per-joint", "rules")
-SPACE_TITLES = {
-    "shared": "2-D shared gains (Kp, Kd)",
-    "per-joint": "per-joint gains (Kp_j, Kd_j)",
-    "rules": "shared gains and the rule levels",
-}
-DEFAULT_ALGORITHMS = ("idbo", "idbo-tuning", "dbo", "gwo", "bka", "pso", "de", "cmaes", "random", "tpe", "gp")
 #: Algorithms that size their own population or batch (CMA-ES: 4 + 3 ln d; TPE, GP: their batch). DE runs
 #: with the comparison's population: SciPy's 15 d would spend 390 simulations per generation in 26-D.
 OWN_POPULATION = ("cmaes", "cmaes-pycma", "tpe", "gp")
@@ -118,89 +101,13 @@ class RealisticSimulationSection(SimulationSection):
     )
 
 
-class ComparisonSection(Section):
-    """The comparison: algorithms, spaces, simulation budgets, seeds, the cost and the search box."""
-
-    algorithms: list[str] = Field(list(DEFAULT_ALGORITHMS), min_length=2, description="registered algorithms")
-    spaces: list[Literal["shared", "per-joint", "rules"]] = Field(
-        list(SPACES), min_length=1, description="search spaces: 'shared' (2-D), 'per-joint', 'rules'"
-    )
-    budgets: list[Annotated[int, Field(ge=10)]] = Field(
-        [330, 3000], min_length=1, description="simulations per run (each budget is its own set of runs)"
-    )
-    seeds: Annotated[int, Field(ge=2)] = Field(10, description="runs per algorithm, paired by seed")
-    seed: NonNegativeInt = Field(20251215, description="run s uses SeedSequence(seed).spawn(seeds)[s]")
-    population: Annotated[int, Field(ge=4)] = Field(30, description="population (CMA-ES, TPE, GP: own)")
-    reference: str = Field("idbo", description="the algorithm the Wilcoxon tests compare with the others")
-    cost: str = Field("IAE", description="tracking metric of the cost (IAE, IAE_sum, ISE, ...)")
-    torque_rate_weight: NonNegativeFloat = Field(
-        1e-7, description="weight of the torque rate integral sum ||dtau/dt||^2 dt in the cost"
-    )
-    effort_weight: NonNegativeFloat = Field(0.0, description="weight of the control effort")
-    kp_bounds: Bounds = Field([0.0, 8000.0], description="search interval of Kp [1/s^2]")
-    kd_bounds: Bounds = Field([0.0, 250.0], description="search interval of Kd [1/s]")
-    rule_bounds: Bounds = Field([0.5, 2.0], description="search interval of the rule levels (space 'rules')")
-
-    @field_validator("algorithms")
-    @classmethod
-    def _algorithms(cls, value: list[str]) -> list[str]:
-        from armtune.experiments.schema import _unique_members
-
-        return _unique_members(value, algorithm_names())
-
-    @field_validator("spaces", "budgets")
-    @classmethod
-    def _unique(cls, value: list[Any]) -> list[Any]:
-        if len(set(value)) != len(value):
-            raise ValueError("has duplicates")
-        return value
-
-    @field_validator("cost")
-    @classmethod
-    def _cost(cls, value: str) -> str:
-        from armtune.tuning.problem import COST_METRICS
-
-        return one_of(value, COST_METRICS)
-
-    @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
-    @classmethod
-    def _check_bounds(cls, value: list[float]) -> list[float]:
-        return check_bounds(value)
-
-
-class DeployableComparisonSection(ComparisonSection):
-    """The comparison on the deployable problem: the margins every joint loop must meet (hard
-    constraints, ranked by Deb's rules), the box derived from them, and the references tested."""
-
-    kp_bounds: Bounds | None = Field(
-        None, description="search interval of Kp [1/s^2] (default: 1.5 x the largest Kp meeting the margins)"
-    )
-    kd_bounds: Bounds | None = Field(
-        None, description="search interval of Kd [1/s] (default: 1.5 x the largest Kd meeting the margins)"
-    )
-    references: list[str] = Field(
-        ["idbo", "idbo-tuning"],
-        min_length=1,
-        description="algorithms each tested (Wilcoxon, Holm) against every other; the first gets the verdict",
-    )
-    phase_margin_min: Annotated[float, Field(ge=0.0, lt=180.0)] = Field(
-        45.0, description="smallest phase margin of every joint loop and inertia case [deg]"
-    )
-    gain_margin_min: NonNegativeFloat = Field(
-        6.0, description="smallest gain margin of every joint loop and inertia case [dB]"
-    )
-
-    @field_validator("kp_bounds", "kd_bounds", "rule_bounds")
-    @classmethod
-    def _check_bounds(cls, value: list[float] | None) -> list[float] | None:
-        return None if value is None else check_bounds(value)
-
-
 class TunersConfig(ControlledExperimentConfig):
     """``tuners``: every optimiser on Table 4's tuning problem (the scenario's sections, Table 4's
     ``[controller]`` and ``[fuzzy]``, and ``[comparison]``)."""
 
     EXPERIMENT = EXPERIMENT_ID
+    #: The algorithms' keywords the experiment pins (:data:`PINNED`, :data:`DEPLOYABLE_PARAMS`).
+    PARAMS: ClassVar[Mapping[str, Mapping[str, Any]]] = PINNED
     TITLE = "Tuner comparison: every optimiser on Table 4's tuning problem at equal simulation budgets"
     OUTPUTS = "a tuner comparison (convergence curves, final costs, Friedman and Wilcoxon-Holm)"
 
@@ -210,7 +117,7 @@ class TunersConfig(ControlledExperimentConfig):
 
     def check(self) -> None:
         c = self.comparison
-        for name, refs in (("reference", [c.reference]), ("references", self.references())):
+        for name, refs in (("reference", [c.reference]), ("references", c.tested())):
             bad = [r for r in refs if r not in c.algorithms]
             if bad:
                 value = repr(c.reference) if name == "reference" else str(refs)
@@ -221,11 +128,11 @@ class TunersConfig(ControlledExperimentConfig):
 
     def references(self) -> list[str]:
         """The algorithms tested against every other (the first gets the verdict sentence)."""
-        return [self.comparison.reference]
+        return self.comparison.tested()
 
     def requirements(self) -> Any:
         """The margin requirements of the tuning problem (None: the cost alone)."""
-        return None
+        return self.comparison.requirements()
 
     def seeds(self) -> dict[str, int]:
         return {"disturbance": self.disturbance.seed, "comparison": self.comparison.seed}
@@ -237,8 +144,8 @@ class TunersConfig(ControlledExperimentConfig):
         )
 
     def params_for(self, algorithm: str) -> dict[str, Any]:
-        """The keywords :data:`PINNED` gives ``algorithm`` (passed to the optimiser; usually none)."""
-        return dict(PINNED.get(algorithm, {}))
+        """The keywords :attr:`PARAMS` gives ``algorithm`` (passed to the optimiser; usually none)."""
+        return dict(self.PARAMS.get(algorithm, {}))
 
     def population_for(self, algorithm: str) -> int | None:
         """The population (or batch) ``algorithm`` runs with."""
@@ -252,6 +159,7 @@ class TunersV2Config(TunersConfig):
     hard constraints, the box derived from them), I-DBO and the default tuner each tested against all."""
 
     EXPERIMENT = EXPERIMENT_V2
+    PARAMS = DEPLOYABLE_PARAMS
     TITLE = "Tuner comparison on the deployable problem: margins as constraints, the box derived from them"
     OUTPUTS = (
         "a tuner comparison with a verdict: Friedman ranks, Wilcoxon-Holm of I-DBO and of the default "
@@ -259,20 +167,6 @@ class TunersV2Config(TunersConfig):
     )
 
     comparison: DeployableComparisonSection = Field(default_factory=DeployableComparisonSection)
-
-    def references(self) -> list[str]:
-        c = self.comparison
-        return list(dict.fromkeys([c.reference, *c.references]))
-
-    def params_for(self, algorithm: str) -> dict[str, Any]:
-        """The keywords :data:`DEPLOYABLE_PARAMS` gives ``algorithm`` (passed to the optimiser)."""
-        return dict(DEPLOYABLE_PARAMS.get(algorithm, {}))
-
-    def requirements(self) -> Any:
-        from armtune.analysis.requirements import Requirements
-
-        c = self.comparison
-        return Requirements(c.phase_margin_min, c.gain_margin_min)
 
 
 class AblationSection(DeployableComparisonSection):
@@ -302,14 +196,14 @@ def preflight(cfg: TunersConfig) -> Any:
     """What the run checks before simulating: robot, motion, disturbance, the step against the PD law and,
     under ``step_check = "error"``, the scheduler at the box's upper corner (the fastest candidate of
     every space; the shipped ``"warn"`` lets a box that reaches past the stability limit run), and
-    that every algorithm can spend the smallest budget.
+    that every algorithm can spend the smallest budget in every space.
 
     Raises
     ------
     ConfigError
-        One line naming the field.
+        One line naming the field (``comparison.budgets = [...]: gp needs at least 58 simulations in
+        space 'rules' (26-D, population 6)``).
     """
-
     cfg.check()
     scenario = cfg.build()
     pd = cfg.controller.build()
@@ -318,79 +212,23 @@ def preflight(cfg: TunersConfig) -> Any:
     cfg.preflight(scenario, [pd])
     if cfg.simulation.step_check == "error" and c.kp_bounds is not None and c.kd_bounds is not None:
         cfg.preflight(scenario, [fuzzy.with_gains(float(c.kp_bounds[1]), float(c.kd_bounds[1]))])
-    check_budgets(cfg, fuzzy, scenario.nominal.n)
+    c.check_budgets(fuzzy, scenario.nominal.n, cfg.population_for)
     return scenario
-
-
-def check_budgets(cfg: TunersConfig, template: Any, n: int) -> None:
-    """Refuse a budget that some algorithm cannot spend on some space (initialisation plus one iteration).
-
-    Raises
-    ------
-    ConfigError
-        ``comparison.budgets = [...]: gp needs at least 58 simulations in space 'rules' (26-D)``.
-    """
-    from armtune.errors import BudgetError
-    from armtune.optim import Problem
-    from armtune.optim.termination import Termination
-
-    c = cfg.comparison
-    for space in c.spaces:
-        lo, hi = build_space(template, space, task_config_bounds(cfg)).bounds(n)
-        for a in c.algorithms:
-            pop = cfg.population_for(a)
-            alg = get_algorithm(a) if pop is None else get_algorithm(a, pop_size=pop)
-            alg.prepare(Problem(lo, hi))
-            try:
-                Termination(max_evals=min(c.budgets)).horizon(alg.evals_init(), alg.evals_per_iter())
-            except BudgetError:
-                need = alg.evals_init() + alg.evals_per_iter()
-                raise ConfigError(
-                    f"comparison.budgets = {c.budgets}: {a} needs at least {need} simulations in space "
-                    f"{space!r} ({len(lo)}-D, population {pop})"
-                ) from None
-
-
-def task_config_bounds(cfg: TunersConfig) -> dict[str, Any]:
-    """The search box of the config (``kp_bounds``, ``kd_bounds``, ``rule_bounds``)."""
-    c = cfg.comparison
-    return {
-        "kp_bounds": None if c.kp_bounds is None else list(c.kp_bounds),
-        "kd_bounds": None if c.kd_bounds is None else list(c.kd_bounds),
-        "rule_bounds": list(c.rule_bounds),
-    }
 
 
 # --- the task -------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=4)
 def _problem(key: str) -> tuple[Any, Any]:
     """Scenario and fuzzy template of a problem (cached per process: every task of a worker shares it)."""
-
     cfg = TunersConfig.model_validate({"experiment": EXPERIMENT_ID, **json.loads(key)})
     scenario = cfg.build()
     return scenario, fuzzy_from_pd_run(scenario, cfg.controller.build(), **cfg.fuzzy.scheduler())[0]
-
-
-def build_space(template: Any, space: str, config: Mapping[str, Any]) -> Any:
-    """The :class:`~armtune.tuning.GainSpace` named ``space`` over ``template`` with the config's box."""
-    from armtune.tuning.problem import GainSpace
-
-    return GainSpace(
-        template,
-        per_joint=space == "per-joint",
-        tune_rules=space == "rules",
-        kp_bounds=None if config.get("kp_bounds") is None else tuple(config["kp_bounds"]),
-        kd_bounds=None if config.get("kd_bounds") is None else tuple(config["kd_bounds"]),
-        rule_bounds=tuple(config["rule_bounds"]),
-    )
 
 
 @functools.lru_cache(maxsize=8)
 def _deployable_space(key: str, space: str, bounds: str, requirements: str) -> Any:
     """The space of a task with requirements, its box not given derived from them once per process
     (:meth:`~armtune.tuning.problem.GainSpace.for_requirements`: the same box for every task)."""
-    from armtune.analysis.requirements import Requirements
-
     scenario, template = _problem(key)
     return build_space(template, space, json.loads(bounds)).for_requirements(
         scenario, Requirements(**json.loads(requirements))
@@ -398,72 +236,38 @@ def _deployable_space(key: str, space: str, bounds: str, requirements: str) -> A
 
 
 def run_task(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
-    """One tuning run at a simulation budget, as a JSON-ready record: the campaign task.
+    """One tuning run at a simulation budget: the campaign task, :func:`~armtune.tuning.compare.tuner_run`
+    on the problem the config's sections define.
 
     Parameters
     ----------
     config : mapping
-        ``problem`` (:meth:`TunersConfig.problem`), ``space``, ``algorithm``, ``budget`` (simulations),
-        ``population``, ``params`` (only where :data:`PINNED` names the algorithm: its keywords),
-        ``cost`` (:class:`~armtune.tuning.problem.Cost` fields) and the bounds.
+        :func:`task_config`'s: ``problem`` (:meth:`TunersConfig.problem`), ``space``, ``algorithm``,
+        ``budget`` (simulations), ``population``, ``params`` (where the experiment pins the algorithm's
+        keywords), ``cost`` (:class:`~armtune.tuning.problem.Cost` fields), the box and, on the
+        deployable problem, ``requirements``.
     seed : tuple of int
         ``(root seed, s)``: the generator of ``SeedSequence(root).spawn(seeds)[s]``.
-
-    Returns
-    -------
-    dict
-        ``result`` (the optimiser's compact :class:`~armtune.optim.Result`), ``simulations``,
-        ``failures`` (candidates that diverged or broke a limit), ``x`` by variable name and
-        ``warnings`` (what the optimiser warned, e.g. a good point set that pins coordinates; kept out
-        of the terminal and listed in the report).
     """
-
-    from armtune.analysis.requirements import Requirements
-    from armtune.tuning.problem import Cost, tune
-
     key = json.dumps(config["problem"], sort_keys=True, allow_nan=True)
     scenario, template = _problem(key)
     req = config.get("requirements")
     if req is None:
         space = build_space(template, config["space"], config)
     else:
-        box = {k: config[k] for k in ("kp_bounds", "kd_bounds", "rule_bounds")}
-        space = _deployable_space(key, config["space"], json.dumps(box), json.dumps(req, sort_keys=True))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        # the box reaches past the stability limit on purpose (step_check = "warn"): not news per run
-        warnings.filterwarnings("ignore", message=r"dt = .* unstable", category=UserWarning)
-        tuned = tune(
-            scenario,
-            space,
-            rng=task_rng(seed),
-            algorithm=config["algorithm"],
-            population=config["population"],
-            max_evals=int(config["budget"]),
-            cost=Cost(**config["cost"]),
-            reuse=False,
-            requirements=None if req is None else Requirements(**req),
-            **config.get("params", {}),
-        )
-    return {
-        "result": tuned.optimizer.compact().to_dict(),
-        "simulations": int(tuned.simulations),
-        "failures": int(tuned.failures),
-        "x": dict(zip(tuned.names, map(float, tuned.x), strict=True)),
-        "warnings": sorted({f"{w.category.__name__}: {w.message}" for w in caught}),
-    }
-
-
-def task_id(cell: Cell, s: int) -> str:
-    """The stable id of run ``s`` of a cell (its checkpoint is ``checkpoint/tasks/<id>.json``)."""
-    space, budget, algorithm = cell
-    return f"{space}__b{budget}__{algorithm}__seed{s:03d}"
-
-
-def cells(cfg: TunersConfig) -> list[Cell]:
-    """Every (space, budget, algorithm), in table order."""
-    c = cfg.comparison
-    return [(s, b, a) for s in c.spaces for b in c.budgets for a in c.algorithms]
+        bounds = json.dumps({k: config[k] for k in ("kp_bounds", "kd_bounds", "rule_bounds")})
+        space = _deployable_space(key, config["space"], bounds, json.dumps(req, sort_keys=True))
+    return tuner_run(
+        scenario,
+        space,
+        algorithm=config["algorithm"],
+        budget=int(config["budget"]),
+        rng=task_rng(seed),
+        population=config["population"],
+        cost=Cost(**config["cost"]),
+        requirements=None if req is None else Requirements(**req),
+        **config.get("params", {}),
+    )
 
 
 def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
@@ -478,38 +282,17 @@ def task_config(cfg: TunersConfig, cell: Cell) -> dict[str, Any]:
         "budget": budget,
         "population": cfg.population_for(algorithm),
         **({"params": cfg.params_for(algorithm)} if cfg.params_for(algorithm) else {}),
-        "cost": {
-            "metric": c.cost,
-            "effort_weight": c.effort_weight,
-            "torque_rate_weight": c.torque_rate_weight,
-        },
-        **task_config_bounds(cfg),
+        "cost": c.cost_fields(),
+        **c.box(),
         **({} if req is None else {"requirements": req.identity()}),
     }
 
 
-def tasks(cfg: TunersConfig) -> list[Task]:
-    """The campaign: one task per space, budget, algorithm and seed."""
-    c = cfg.comparison
-    return grid_tasks(cells(cfg), c.seeds, c.seed, run_task, lambda cell: task_config(cfg, cell), task_id)
+# --- the result -----------------------------------------------------------------------------
+#: How the verdict sentences name an algorithm.
+LABELS = {"idbo": "I-DBO"}
 
 
-# --- the experiment -------------------------------------------------------------------------
-@dataclass(frozen=True)
-class TunersProgress:
-    """What the ``progress`` callback sees after each run (resumed ones first)."""
-
-    done: int
-    total: int
-    space: str
-    budget: int
-    algorithm: str
-    seed: int
-    cost: float
-    resumed: bool
-
-
-@dataclass
 class TunersResult(GridResult):
     """Everything :func:`run_tuners` computed (:class:`~armtune.analysis.comparison_tables.GridResult`):
     ``config`` a :class:`TunersConfig`; ``records`` (the task records) and ``results`` by ``(space,
@@ -529,141 +312,95 @@ class TunersResult(GridResult):
         flat = scores([r for a in algs for r in self.results[(space, budget, a)]])
         return {a: flat[k * n : (k + 1) * n] for k, a in enumerate(algs)}
 
+    def dim(self, space: str) -> int:
+        """The dimension of ``space``."""
+        c = self.config.comparison
+        return int(self.row(space, c.budgets[0], c.algorithms[0])["dim"])
 
-def run_tuners(
-    out_dir: str | Path,
-    config: TunersConfig | None = None,
-    *,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int | None = None,
-    figures: bool = True,
-    progress: Callable[[TunersProgress], None] | None = None,
-    extra_formats: Sequence[str] = (),
-    executor: Executor | ExecutorSpec | str | None = None,
-) -> TunersResult:
-    """Run (or resume) the tuner comparison and write its tables and figures.
-
-    Parameters
-    ----------
-    out_dir : str or Path
-        Results folder (created).
-    config : TunersConfig, optional
-        Default: the full budget of the shipped file's keys.
-    resume : bool
-        Continue from the task checkpoints in ``out_dir`` (the configuration must match).
-    overwrite : bool
-        Discard an existing checkpoint instead of refusing to start.
-    workers : int, optional
-        Processes for the runs (default the config's ``[execution] workers``); results do not depend
-        on it.
-    figures : bool
-        Write the convergence figures.
-    progress : callable, optional
-        Called with a :class:`TunersProgress` after each run.
-    extra_formats : sequence of str
-        Further figure formats beside each PNG.
-    executor : Executor, ExecutorSpec or str, optional
-        Where the runs go (:mod:`armtune.campaign`); results do not depend on it.
-
-    Raises
-    ------
-    ConfigError
-        A checkpoint of another configuration, or one without ``resume`` or ``overwrite``.
-    ResultsError
-        An unreadable checkpoint.
-    """
-    cfg = config or TunersConfig()
-    n_workers = check_workers(cfg.execution.workers if workers is None else workers, "tuners")
-    preflight(cfg)
-    out = Path(out_dir)
-
-    def note(p: TaskProgress) -> None:
-        if progress is None:
-            return
-        c = p.task.config
-        progress(
-            TunersProgress(
-                p.done,
-                p.total,
-                c["space"],
-                int(c["budget"]),
-                c["algorithm"],
-                int(p.task.seed[1]),  # type: ignore[index]
-                float(p.result["result"]["f"]),
-                p.resumed,
-            )
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """One row per (space, budget, algorithm): :func:`~armtune.tuning.compare.cell_summary`."""
+        feasible = self.config.requirements() is not None
+        return grid_rows(
+            self.results, AXES, lambda cell, runs: cell_summary(runs, self.records[cell], feasible)
         )
 
-    records = run_grid(
-        tasks(cfg),
-        cells(cfg),
-        checkpoint=out / "checkpoint",
-        identity=json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True)),
-        what="a tuner-comparison",
-        resume=resume,
-        overwrite=overwrite,
-        executor=executor,
-        workers=n_workers,
-        progress=note,
-    )
-    results = {cell: [Result.from_dict(r["result"]) for r in recs] for cell, recs in records.items()}
-    res = TunersResult(cfg, out, results, records=records)
-    res.rows = summary_rows(res)
-    res.tests = statistics(res)
-    _write_outputs(res, figures, tuple(extra_formats))
-    return res
+    def statistics(self) -> dict[str, Any]:
+        """Friedman over the algorithms (blocks: seeds) and Wilcoxon-Holm of the reference against each;
+        with several references (tuners-v2) each one's tests and its verdict sentence as well."""
+        c = self.config.comparison
+        refs = self.config.references()
+        deployable = self.config.requirements() is not None
+        finals = {f"{s}/{b}": self.finals(s, b) for s in c.spaces for b in c.budgets}
+        t = block_tests(finals, refs, labels=LABELS, verdicts=deployable)
+        out: dict[str, Any] = {"reference": c.reference, "friedman": t["friedman"], "wilcoxon": t["wilcoxon"]}
+        if deployable:
+            out |= {"references": refs, "pairwise": t["pairwise"], "verdict": t["verdict"]}
+        return out
 
+    def outputs(self) -> dict[str, tuple[str, Any]]:
+        cfg = self.config
+        deb = cfg.requirements() is not None
 
-# --- analysis -------------------------------------------------------------------------------
-def summary_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """One row per (space, budget, algorithm): statistics of the final cost over the seeds (with
-    requirements: over the runs that end feasible, their count and the cost's quartiles beside)."""
-    deb = res.config.requirements() is not None
-
-    def row(cell: Cell, runs: list[Result]) -> dict[str, Any]:
-        f = np.array([r.f for r in runs])
-        recs = res.records[cell]
-        extra: dict[str, Any] = {}
-        kept, best = f, int(np.argmin(f))
-        if deb:
-            ok = np.array([r.feasible for r in runs])
-            f = np.where(ok, f, np.nan) if ok.any() else np.full(len(runs), np.nan)
-            q25, _, q75 = quartiles(f)
-            extra = {"feasible_runs": int(ok.sum()), "q25": q25, "q75": q75}
-            kept = f[np.isfinite(f)]
-            best = int(np.nanargmin(f)) if kept.size else 0
+        algorithms = {
+            a: get_algorithm(a, **cfg.params_for(a)).params() | {"pop_size": cfg.population_for(a)}
+            for a in cfg.comparison.algorithms
+        }
+        config = self.config_record(_identity(cfg), algorithms)
         return {
-            "dim": len(runs[0].x),
-            "runs": len(runs),
-            **extra,
-            **spread(kept),
-            "mean_simulations": float(np.mean([r["simulations"] for r in recs])),
-            "max_simulations": int(max(r["simulations"] for r in recs)),
-            "failed_candidates": int(sum(r["failures"] for r in recs)),
-            "best_seed": best,
-            "x_at_best": " ".join(f"{k}={v:.6g}" for k, v in recs[best]["x"].items()),
+            "config": ("config.json", config),
+            "table": ("results.csv", no_nan(self.rows)),
+            "runs": ("runs.csv", grid_rows(self.records, AXES, record_row, index="seed")),
+            "curves": ("curves.csv", no_nan(curve_rows(self.results, AXES, lambda cell: cell[1], deb))),
+            "tests": ("tests.json", self.tests),
+            "markdown": ("tuners.md", markdown(self)),
         }
 
-    return grid_rows(res.results, AXES, row)
+    def figures(self, extra_formats: tuple[str, ...] = ()) -> dict[str, Path]:
+        from armtune.plotting.optim import plot_simulation_curves
+
+        c, files = self.config.comparison, {}
+        deb = self.config.requirements() is not None
+        for s in c.spaces:
+            files[f"convergence_{s}"] = path = self.out_dir / f"convergence_{s}.png"
+            plot_simulation_curves(
+                {
+                    f"budget {b} simulations": {a: self.results[(s, b, a)] for a in c.algorithms}
+                    for b in c.budgets
+                },
+                path,
+                title=f"Tuner comparison: {SPACE_TITLES[s]} ({self.dim(s)}-D), {c.seeds} seeds",
+                ylabel=f"cost ({c.cost} + torque rate)" + (", best feasible" if deb else ""),
+                extra_formats=extra_formats,
+                feasible_only=deb,
+            )
+        return files
 
 
-#: How the verdict sentences name an algorithm.
-LABELS = {"idbo": "I-DBO"}
+def _identity(cfg: TunersConfig) -> dict[str, Any]:
+    return json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True))
 
 
-def statistics(res: TunersResult) -> dict[str, Any]:
-    """Friedman over the algorithms (blocks: seeds) and Wilcoxon-Holm of the reference against each;
-    with several references (tuners-v2) each one's tests and its verdict sentence as well."""
-    c = res.config.comparison
-    refs = res.config.references()
-    deployable = res.config.requirements() is not None
-    finals = {f"{s}/{b}": res.finals(s, b) for s in c.spaces for b in c.budgets}
-    t = block_tests(finals, refs, labels=LABELS, verdicts=deployable)
-    out: dict[str, Any] = {"reference": c.reference, "friedman": t["friedman"], "wilcoxon": t["wilcoxon"]}
-    if deployable:
-        out |= {"references": refs, "pairwise": t["pairwise"], "verdict": t["verdict"]}
-    return out
+#: The tuner comparison over :func:`~armtune.campaign.grid.declare_grid_run`: one run per space, budget,
+#: algorithm and seed, checkpointed as ``checkpoint/tasks/<space>__b<budget>__<algorithm>__seed<s>.json``.
+TUNERS = GridExperiment(
+    name="tuners",
+    what="a tuner-comparison",
+    default=TunersConfig,
+    preflight=preflight,
+    workers=lambda cfg: cfg.execution.workers,
+    identity=_identity,
+    result=TunersResult,
+    decode=lambda record: Result.from_dict(record["result"]),
+    value="f",
+    grid=lambda cfg: (cfg.comparison.spaces, cfg.comparison.budgets, cfg.comparison.algorithms),
+    runs=lambda cfg: (cfg.comparison.seeds, cfg.comparison.seed),
+    fn=run_task,
+    cell_config=task_config,
+    task_id="{0}__b{1}__{2}__seed{s:03d}",
+    title="the tuner comparison (tuners-v1, tuners-v2 or the ablation, by the type of config)",
+)
+cells, tasks = TUNERS.cells, TUNERS.tasks
+run_tuners = declare_grid_run(TUNERS, "run_tuners")
 
 
 def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[str, Any]]:
@@ -674,90 +411,12 @@ def statistics_table(res: TunersResult, space: str, budget: int) -> list[dict[st
     return rank_table(medians, res.tests["friedman"].get(key), res.tests["wilcoxon"][key])
 
 
-def curve_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """Median, lower and upper quartile of the best-so-far cost over the seeds at
-    :func:`~armtune.analysis.comparison_tables.curve_grid` (with requirements: of the best feasible so
-    far, NaN in a run until it finds one; the quartiles are NaN where no run is feasible yet)."""
-    rows = []
-    deb = res.config.requirements() is not None
-    for (s, b, a), runs in res.results.items():
-        grid = curve_grid(b)
-        q = curve_quartiles(runs, grid, deb)
-        rows.extend(
-            {"space": s, "budget": b, "algorithm": a, "simulations": int(e)}
-            | {"q25": float(q[0, k]), "median": float(q[1, k]), "q75": float(q[2, k])}
-            for k, e in enumerate(grid)
-        )
-    return rows
-
-
-# --- output ---------------------------------------------------------------------------------
-def run_rows(res: TunersResult) -> list[dict[str, Any]]:
-    """One row per run: final cost, simulations, failures and the tuned vector."""
-
-    def row(rec: dict[str, Any]) -> dict[str, Any]:
-        return {
-            "cost": float(rec["result"]["f"]),
-            "simulations": rec["simulations"],
-            "failed_candidates": rec["failures"],
-            "x": " ".join(repr(float(v)) for v in rec["x"].values()),
-        }
-
-    return grid_rows(res.records, AXES, row, index="seed")
-
-
-def _write_outputs(res: TunersResult, figures: bool, extra_formats: tuple[str, ...]) -> None:
-    out, cfg = res.out_dir, res.config
-    c = cfg.comparison
-    config = {
-        "experiment": cfg.experiment,
-        "config": json.loads(json.dumps(cfg.identity(), default=json_default, allow_nan=True)),
-        "algorithms": {
-            a: get_algorithm(a, **cfg.params_for(a)).params() | {"pop_size": cfg.population_for(a)}
-            for a in c.algorithms
-        },
-        "versions": runtime_versions(),
-    }
-    files = write_tables(
-        out,
-        {
-            "config": ("config.json", config),
-            "table": ("results.csv", no_nan(res.rows)),
-            "runs": ("runs.csv", run_rows(res)),
-            "curves": ("curves.csv", no_nan(curve_rows(res))),
-            "tests": ("tests.json", res.tests),
-            "markdown": ("tuners.md", markdown(res)),
-        },
-    )
-    if figures:
-        from armtune.plotting.optim import plot_simulation_curves
-
-        deb = cfg.requirements() is not None
-        for s in c.spaces:
-            files[f"convergence_{s}"] = path = out / f"convergence_{s}.png"
-            dim = res.row(s, c.budgets[0], c.algorithms[0])["dim"]
-            plot_simulation_curves(
-                {
-                    f"budget {b} simulations": {a: res.results[(s, b, a)] for a in c.algorithms}
-                    for b in c.budgets
-                },
-                path,
-                title=f"Tuner comparison: {SPACE_TITLES[s]} ({dim}-D), {c.seeds} seeds",
-                ylabel=f"cost ({c.cost} + torque rate)" + (", best feasible" if deb else ""),
-                extra_formats=extra_formats,
-                feasible_only=deb,
-            )
-    res.files = files
-
-
 def warnings_by_cell(res: TunersResult) -> dict[Cell, list[str]]:
     """The distinct warnings of each cell's runs (cells without any left out)."""
-    out = {}
-    for cell, recs in res.records.items():
-        ws = sorted({w for r in recs for w in r.get("warnings", ())})
-        if ws:
-            out[cell] = ws
-    return out
+    found = {
+        cell: sorted({w for r in recs for w in r.get("warnings", ())}) for cell, recs in res.records.items()
+    }
+    return {cell: ws for cell, ws in found.items() if ws}
 
 
 def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
@@ -767,116 +426,63 @@ def vs_cell(res: TunersResult, key: str, reference: str, other: str) -> str:
 
 
 def _preamble(res: TunersResult) -> str:
-    """The paragraph that says what was compared: problem, loop, cost, box, seeds."""
+    """The paragraph that says what was compared: problem, loop, then the comparison's cost, box, seeds."""
     cfg = res.config
-    c = cfg.comparison
-    sens = cfg.simulation.sensing
-    duration = getattr(cfg.motion, "duration", None)
-    req = cfg.requirements()
-    text = (
-        ("The deployable tuning problem" if req is not None else "Table 4's DBO-fuzzy-PD tuning problem")
+    sens, duration = cfg.simulation.sensing, getattr(cfg.motion, "duration", None)
+    deb = cfg.requirements() is not None
+    return (
+        ("The deployable tuning problem" if deb else "Table 4's DBO-fuzzy-PD tuning problem")
         + f" on {cfg.robot.name} ({cfg.motion.kind} motion"
         + (f", {duration:g} s" if duration is not None else "")
         + f"), realistic loop: velocity {sens.velocity} (cutoff {sens.velocity_cutoff:g} Hz, order "
         f"{sens.velocity_order}), delay {sens.delay} samples, actuator lag {sens.actuator_tau:g} s. "
-        f"Cost = {c.cost} + {c.torque_rate_weight:g} x torque_rate_sq"
-        + (f" + {c.effort_weight:g} x effort_sq" if c.effort_weight else "")
+        + cfg.comparison.describe()
     )
-    if req is None:
-        text += f"; box Kp {c.kp_bounds}, Kd {c.kd_bounds}, rule levels {c.rule_bounds}. "
-    else:
-        kp = (
-            "Kp " + str(c.kp_bounds)
-            if c.kp_bounds is not None
-            else "Kp up to 1.5 x the largest meeting the margins"
-        )
-        kd = (
-            "Kd " + str(c.kd_bounds) if c.kd_bounds is not None else "Kd up to 1.5 x the largest meeting them"
-        )
-        text += (
-            f", subject to {req.describe()}, ranked by Deb's rules (a feasible run beats an infeasible one, "
-            f"infeasible ones by violation). Box: {kp}, {kd} (per joint in space 'per-joint'), rule levels "
-            f"{c.rule_bounds}. "
-        )
-    text += (
-        f"{c.seeds} runs per cell paired by seed (run s: `SeedSequence({c.seed}).spawn({c.seeds})[s]`), "
-        f"population {c.population} (CMA-ES: its own 4 + 3 ln d; TPE, GP: their batch). Every evaluation "
-        "is one simulation."
-    )
-    if req is not None:
-        text += " Costs are over the runs that end feasible; ranks and tests over all runs in Deb's order."
-    return text
 
 
 def markdown(res: TunersResult) -> str:
     """The report: per space and budget the final costs (with requirements: of the feasible runs, median
     and quartiles), the ranks, every reference's tests and verdict; without, a closing note."""
-    cfg = res.config
-    c = cfg.comparison
-    deb = cfg.requirements() is not None
-    refs = cfg.references()
+    cfg, c = res.config, res.config.comparison
+    deb, refs = cfg.requirements() is not None, cfg.references()
     what = "I-DBO ablation" if isinstance(cfg, AblationConfig) else "Tuner comparison"
-    L = [f"# {what} ({cfg.experiment})", "", _preamble(res), ""]
-    spread_cols = (
-        ("best", "median [IQR]", "worst", "feasible runs")
-        if deb
-        else ("best", "median", "mean", "worst", "std")
-    )
-    header = ("algorithm", *spread_cols, "mean simulations", "failed candidates", "mean rank")
+    spread_cols = ("median [IQR]", "worst", "feasible runs") if deb else ("median", "mean", "worst", "std")
+    header = ("algorithm", "best", *spread_cols, "mean simulations", "failed candidates", "mean rank")
     header += tuple(f"{r} vs it (Holm p)" for r in refs)
-    for s in c.spaces:
-        for b in c.budgets:
-            key = f"{s}/{b}"
-            dim = res.row(s, b, c.algorithms[0])["dim"]
-            L += [f"## {SPACE_TITLES[s]} ({dim}-D), {b} simulations", ""]
-            lines = []
-            for r in statistics_table(res, s, b):
-                row = res.row(s, b, r["algorithm"])
-                if deb:
-                    med = f"{fmt(row['median'], 6)} [{fmt(row['q25'], 4)}, {fmt(row['q75'], 4)}]"
-                    cols = [
-                        fmt(row["best"], 6),
-                        med,
-                        fmt(row["worst"], 6),
-                        f"{row['feasible_runs']}/{row['runs']}",
-                    ]
-                else:
-                    cols = [fmt(row[k], 6) for k in ("best", "median", "mean", "worst")] + [
-                        fmt(row["std"], 3)
-                    ]
-                cols += [
-                    fmt(row["mean_simulations"], 6),
-                    str(row["failed_candidates"]),
-                    fmt(r["mean_rank"], 3),
-                ]
-                lines.append(
-                    [r["algorithm"], *cols, *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)]
-                )
-            L += md_table(header, lines)
-            fr = res.tests["friedman"].get(key)
-            if fr:
-                L += [
-                    "",
-                    f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
-                    f"p = {fr['pvalue']:.3g}.",
-                ]
+    L = [f"# {what} ({cfg.experiment})", "", _preamble(res), ""]
+    for s, b in itertools.product(c.spaces, c.budgets):
+        key, lines = f"{s}/{b}", []
+        for r in statistics_table(res, s, b):
+            row = res.row(s, b, r["algorithm"])
             if deb:
-                for ref in refs:
-                    L += ["", f"**Verdict.** {res.tests['verdict'][key][ref]}"]
-            L.append("")
-    warned = warnings_by_cell(res)
-    if warned:
-        L += ["## Optimiser warnings", ""]
-        L += [f"- {s}, {b} simulations, {a}: {w}" for (s, b, a), ws in warned.items() for w in ws]
+                med = f"{fmt(row['median'], 6)} [{fmt(row['q25'], 4)}, {fmt(row['q75'], 4)}]"
+                cols = [
+                    fmt(row["best"], 6),
+                    med,
+                    fmt(row["worst"], 6),
+                    f"{row['feasible_runs']}/{row['runs']}",
+                ]
+            else:
+                cols = [*(fmt(row[k], 6) for k in ("best", "median", "mean", "worst")), fmt(row["std"], 3)]
+            cols += [fmt(row["mean_simulations"], 6), str(row["failed_candidates"]), fmt(r["mean_rank"], 3)]
+            lines.append([r["algorithm"], *cols, *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)])
+        L += [f"## {SPACE_TITLES[s]} ({res.dim(s)}-D), {b} simulations", "", *md_table(header, lines)]
+        if fr := res.tests["friedman"].get(key):
+            L += [
+                "",
+                f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
+                f"p = {fr['pvalue']:.3g}.",
+            ]
+        L += [
+            x for ref in (refs if deb else []) for x in ("", f"**Verdict.** {res.tests['verdict'][key][ref]}")
+        ]
         L.append("")
+    if warned := warnings_by_cell(res):
+        L += ["## Optimiser warnings", ""]
+        L += [f"- {s}, {b} simulations, {a}: {w}" for (s, b, a), ws in warned.items() for w in ws] + [""]
     if not deb:
         L += ["## Closing note", "", closing_note(res), ""]
-    L += [
-        "Wall times are in the run's manifest.json (`timing`), kept out of the tables so that a resumed run "
-        "writes them byte for byte.",
-        "",
-    ]
-    return "\n".join(L)
+    return "\n".join([*L, wall_time_note("byte for byte"), ""])
 
 
 def closing_note(res: TunersResult) -> str:
@@ -900,24 +506,6 @@ def closing_note(res: TunersResult) -> str:
     return "\n".join(lines)
 
 
-__all__ = [
-    "DEFAULT_ALGORITHMS",
-    "EXPERIMENT_ID",
-    "REALISTIC_LOOP",
-    "SPACES",
-    "ComparisonSection",
-    "RealisticSimulationSection",
-    "TunersConfig",
-    "TunersProgress",
-    "TunersResult",
-    "build_space",
-    "closing_note",
-    "curve_rows",
-    "markdown",
-    "preflight",
-    "run_task",
-    "run_tuners",
-    "statistics",
-    "statistics_table",
-    "tasks",
-]
+__all__ = ["DEFAULT_ALGORITHMS", "EXPERIMENT_ID", "REALISTIC_LOOP", "SPACES", "ComparisonSection"]
+__all__ += ["RealisticSimulationSection", "TunersConfig", "TunersResult", "closing_note", "markdown"]
+__all__ += ["preflight", "run_task", "run_tuners", "statistics_table", "tasks"]
