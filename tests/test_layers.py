@@ -38,6 +38,7 @@ ROOT_LAYERS: dict[str, int] = {
     "errors": 0,
     "_io": 0,
     "sections": 1,
+    "config_files": 1,
     "uncertainty": 1,
     "": len(FOLDER_LAYERS),
 }

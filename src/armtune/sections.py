@@ -4,7 +4,8 @@ Every table of a config file (``[robot]``, ``[motion]``, ``[optimizer]``, ...) i
 strict types (``30.0`` is not an integer, ``"30"`` not a number; an integer is a valid number),
 unknown keys forbidden, immutable. Sections are declared where what they configure lives (the motion
 kinds in :mod:`armtune.motion.kinds`, the scenario in :mod:`armtune.sim.scenario`, each experiment's own in
-its module); :mod:`armtune.experiments.schema` turns their validation errors into one-line messages.
+its module); :mod:`armtune.config_files` reads them from TOML with one-line messages. A field typed as a
+section and given no default takes that section's defaults (``optimizer: OptimizerSection``).
 
 A path given in a section (a URDF file, a rule table) is resolved against the folder of the config
 file (``base_dir`` in the validation context) and stored absolute.
@@ -26,9 +27,27 @@ Fraction = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]
 
 
 class Section(BaseModel):
-    """A table of a config file: strict types, no unknown keys, immutable."""
+    """A table of a config file: strict types, no unknown keys, immutable; a field typed as a section
+    and given no default defaults to that section's defaults."""
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        super().__pydantic_init_subclass__(**kwargs)
+        bare = [f for f in cls.model_fields.values() if f.is_required() and _is_section(f.annotation)]
+        for f in bare:
+            f.default_factory = f.annotation
+        if bare:
+            cls.model_rebuild(force=True)
+
+    def check(self) -> None:
+        """Checks across fields beyond the schema's (raise :class:`~armtune.errors.ConfigError`); none
+        by default."""
+
+
+def _is_section(annotation: Any) -> bool:
+    return isinstance(annotation, type) and issubclass(annotation, Section)
 
 
 def one_of(value: str, allowed: Sequence[str], what: str = "") -> str:

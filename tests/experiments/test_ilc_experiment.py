@@ -6,9 +6,9 @@ import json
 
 import pytest
 
+from armtune.config_files import validate
 from armtune.errors import ConfigError
 from armtune.experiments.ilc import ILCConfig, run_ilc
-from armtune.experiments.schema import validate
 
 
 def test_ilc_experiment_verdicts_and_files(tmp_path):

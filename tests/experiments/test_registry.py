@@ -236,11 +236,11 @@ def test_file_errors(tmp_path):
 def test_an_earlier_table1_version_is_still_accepted(tmp_path):
 
     v2 = get_experiment("table1-v2")
-    assert (v2.id, v2.version, v2.slug, v2.runner) == (
+    assert (v2.id, v2.version, v2.slug, v2.schema) == (
         "table1-v2",
         2,
         "table1",
-        get_experiment("table1").runner,
+        get_experiment("table1").schema,
     )
     assert get_experiment("table1").id == "table1-v3" and "table1-v2" not in experiment_ids()
     cfg = parse_config({"experiment": "table1-v2", "benchmark": {"runs": 2}}, "x")
@@ -272,7 +272,7 @@ def test_an_earlier_version_is_accepted_by_its_schema_only():
 
 
 def test_an_override_of_another_motion_kind_replaces_the_table():
-    from armtune.experiments.schema import merge
+    from armtune.config_files import merge
 
     base = {"motion": {"kind": "circle", "radius": 0.1}, "optimizer": {"population": 30, "seed": 1}}
     over = {"motion": {"kind": "sinusoid", "amplitude": 0.2}, "optimizer": {"population": 6}}

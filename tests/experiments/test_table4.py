@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from armtune.config_files import validate
 from armtune.control import ComputedTorquePD
 from armtune.errors import ConfigError
-from armtune.experiments.schema import validate
 from armtune.experiments.table4 import PAPER_TABLE4, ROWS, Table4Config, markdown, ordering, run_table4
 
 SMALL = Table4Config().override({"optimizer": {"population": 6, "iterations": 3}, "robustness": {"seeds": 3}})

@@ -8,10 +8,10 @@ import re
 import numpy as np
 import pytest
 
+from armtune.config_files import validate
 from armtune.control import ComputedTorquePD
 from armtune.disturbances import make_disturbance
 from armtune.errors import ConfigError
-from armtune.experiments.schema import validate
 from armtune.motion import paper_circle
 from armtune.motion.kinds import DEFAULT_KIND, MotionSpec, PaperCircleMotion, kinds
 from armtune.robot import load_robot

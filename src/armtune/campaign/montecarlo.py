@@ -56,10 +56,12 @@ __all__ = [
     "margin_table",
     "metrics",
     "probability_table",
+    "run_draws",
     "run_study",
     "statistics_label",
     "statistics_table",
     "study_seeds",
+    "tuning_options",
 ]
 
 #: The keys of a probability (:func:`~armtune.analysis.risk.event_probability`), in its CSV's order.
@@ -162,8 +164,12 @@ class Study:
     fields : tuple of str
         Per-draw fields of a task's result, in ``draws.csv`` order (``IAE`` first; ``BOOL`` ones as 0/1).
     task : callable
-        The campaign task, ``task(config, seed) -> {"start", "stop", row: {field: list}}`` (a module's
-        function, so that a worker process can import it).
+        The campaign task, ``task(config, seed) -> {"start", "stop", row: {field: list}}``: a module's
+        function, so that a worker process can import it, calling :func:`run_draws` of the study.
+    model : type
+        The study's config model (what a task validates its config with).
+    rebuild : callable
+        ``rebuild(cfg, gains) -> {row: Controller}``: the controllers from the tuning's JSON data.
     preflight : callable
         ``preflight(cfg) -> Scenario``: the checks before the work.
     tune : callable
@@ -178,11 +184,16 @@ class Study:
         ``title(cfg)``: the CDF figure's title.
     extra : callable, optional
         ``extra(result) -> {file name: JSON data}`` written beside the tables.
+    ranges : callable, optional
+        ``ranges(cfg, plant, sensing, k) -> (plant, sensing)``: draw ``k``'s further changes to its plant
+        and loop, in the simulation and in the margins alike.
     """
 
     rows: tuple[str, ...]
     fields: tuple[str, ...]
     task: Callable[[Mapping[str, Any], Seed], dict[str, Any]]
+    model: type
+    rebuild: Callable[[Any, Mapping[str, Any]], dict[str, Controller]]
     preflight: Callable[[Any], Scenario]
     tune: Callable[..., tuple[dict[str, Controller], dict[str, TuningResult], Mapping[str, Any]]]
     probabilities: Callable[[Any, dict[str, dict[str, np.ndarray]]], dict[str, tuple[str, dict[str, Any]]]]
@@ -190,9 +201,12 @@ class Study:
     metrics: Callable[[MonteCarloResult], dict[str, Any]]
     title: Callable[[Any], str]
     extra: Callable[[MonteCarloResult], dict[str, Any]] | None = None
+    ranges: Callable[[Any, RobotModel, Any, int], tuple[RobotModel, Any]] | None = None
 
     #: Per-draw fields held as flags.
     BOOL = ("ok", "stable", "within")
+    #: Per-draw fields of the worst margins (:func:`margin_fields`).
+    MARGINS = ("PM", "GM_dB", "stable", "within")
 
     def tasks(self, cfg: Any, gains: Mapping[str, Any]) -> list[Task]:
         """The campaign: one task per ``montecarlo.chunk`` draws, ids ``draws-<first>-<end>``."""
@@ -280,6 +294,44 @@ def run_study(
     note(MonteCarloProgress("writing tables and figure"))
     _write(study, res, {name: first for name, (first, _) in tables.items()}, figures, tuple(extra_formats))
     return res
+
+
+def run_draws(study: Study, config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
+    """A study's campaign task: draws ``start`` to ``stop - 1`` under its controllers.
+
+    ``config`` holds ``config`` (the study's config as JSON data), ``gains`` (what ``study.rebuild``
+    makes the controllers of), ``start`` and ``stop``; ``seed`` is ``montecarlo.seed``. Returns
+    ``start``, ``stop`` and per controller a list per field of ``study.fields``: each simulation metric
+    (inf for a run that stopped), ``ok`` and, where the study has them, the worst margins.
+    """
+    cfg, scenario, ks = draw_setup(study.model, config, seed)
+    plants, disturbance = draw_batch(cfg, scenario, ks)
+    sensing = None
+    if study.ranges is not None:
+        drawn = [study.ranges(cfg, p, scenario.options.sensing, k) for k, p in zip(ks, plants, strict=True)]
+        plants, sensing = [p for p, _ in drawn], [s for _, s in drawn]
+    batch = scenario.replace(plant=tuple(plants), disturbance=disturbance)
+    ctrls = study.rebuild(cfg, config["gains"])
+    metrics = [f for f in study.fields if f != "ok" and f not in study.MARGINS]
+    out = draw_results(ks, batch, ctrls, metrics, sensing=sensing)
+    if "within" not in study.fields:
+        return out
+    sensing = sensing or [scenario.options.sensing] * len(ks)
+    return margin_fields(out, cfg.requirements.build(), scenario, ctrls, plants, sensing)
+
+
+def tuning_options(
+    checkpoint: Path, resume: bool, note: Callable[[MonteCarloProgress], Any], stage: str, iterations: int
+) -> dict[str, Any]:
+    """The ``checkpoint``, ``resume`` and ``callback`` keywords of one of a study's tunings
+    (:func:`~armtune.tuning.recipes.tune_base_gains`): resumed where its checkpoint exists, its
+    iterations reported to ``note`` as ``stage`` (announced at 0 here)."""
+    note(MonteCarloProgress(stage, 0, iterations))
+    return {
+        "checkpoint": checkpoint,
+        "resume": resume and checkpoint.is_file(),
+        "callback": lambda info: note(MonteCarloProgress(stage, info.iteration, iterations, float(info.f))),
+    }
 
 
 def study_seeds(cfg: Any, **more: int) -> dict[str, int]:

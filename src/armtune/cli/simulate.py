@@ -40,7 +40,7 @@ def _scenario(
     seed: int | None,
 ) -> Any:
     """The scenario of the command line's settings (the rest: the ScenarioConfig's defaults)."""
-    from armtune.experiments.schema import validate
+    from armtune.config_files import validate
     from armtune.sim.scenario import ScenarioConfig
 
     data = {
@@ -54,9 +54,9 @@ def _scenario(
 def _controller(kind: str, kp: Any, kd: Any, rules: str | None, scenario: Any) -> Any:
     """The command line's controller; a fuzzy one is scaled from a run of its base as Table 4 does,
     with the table4 schema's ``[fuzzy]`` settings (``rules`` None: its default table)."""
+    from armtune.config_files import validate
     from armtune.control import CascadePD, ComputedTorquePD, IndependentJointPD
     from armtune.errors import ControllerError
-    from armtune.experiments.schema import validate
     from armtune.tuning.recipes import fuzzy_from_pd_run
     from armtune.tuning.sections import FuzzySection
 

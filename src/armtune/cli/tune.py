@@ -162,7 +162,7 @@ def tune(
     import numpy as np
 
     from armtune.analysis.requirements import LoopRequirements, Requirements
-    from armtune.experiments.schema import validate
+    from armtune.config_files import validate
     from armtune.plotting.optim import plot_best_cost
     from armtune.results.tunefile import filter_record
     from armtune.sim.scenario import ScenarioConfig

@@ -63,8 +63,8 @@ class ILCConfig(ArmExperimentConfig):
     TITLE = "Iterative learning (eq. 17): the error over repeated trials of the circle"
     OUTPUTS = "the ILC trial curve (eq. 17, 20-28)"
 
-    learning: LearningSection = Field(default_factory=LearningSection)
-    shared_gains: SharedGainsSection = Field(default_factory=SharedGainsSection)
+    learning: LearningSection
+    shared_gains: SharedGainsSection
 
 
 @dataclass(frozen=True)
@@ -78,9 +78,15 @@ class ILCExperimentResult:
     shared_step: StepReport | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
+    def variants(self) -> dict[str, ILCResult]:
+        """The two runs by the name the tables give them."""
+        return {"per-joint gains": self.learned, "shared scalar pair": self.shared}
+
     def verdicts(self) -> dict[str, Any]:
+        """Per variant: trials that ran, whether IAE and V fall monotonically, the last trial's IAE
+        relative to the first, and whether that is below 10 %."""
         out: dict[str, Any] = {}
-        for name, res in (("per-joint gains", self.learned), ("shared scalar pair", self.shared)):
+        for name, res in self.variants().items():
             rel = res.relative("iae")
             out[name] = {
                 "trials_ok": int(sum(s == "ok" for s in res.status)),
@@ -90,24 +96,6 @@ class ILCExperimentResult:
                 "below_10_percent": bool(np.isfinite(rel[-1]) and rel[-1] < 0.1),
             }
         return out
-
-
-def _learners(cfg: ILCConfig, scenario: Scenario) -> tuple[IterativeLearningPD, IterativeLearningPD]:
-    ln = cfg.learning
-    schedule = GainSchedule(growth=ln.growth, cap=ln.cap)
-    learner = IterativeLearningPD.from_inertia(
-        scenario.nominal,
-        scenario.reference,
-        omega=ln.omega,
-        zeta=ln.zeta,
-        schedule=schedule,
-        q_filter=QFilter(cutoff=ln.q_cutoff),
-        initial=ln.initial,
-    )
-    shared = IterativeLearningPD(
-        cfg.shared_gains.kp, cfg.shared_gains.kd, schedule, QFilter(cutoff=ln.q_cutoff), ln.initial
-    )
-    return learner, shared
 
 
 def preflight(
@@ -122,28 +110,33 @@ def preflight(
     -------
     scenario, learner, shared learner, the shared pair's step report (None when the check is off)
     """
-    scenario = cfg.build()
-    learner, shared = _learners(cfg, scenario)
-    n, trials = scenario.nominal.n, cfg.learning.trials
-    cfg.preflight(scenario, [learner.controller(j, n) for j in range(1, trials + 1)])
-    shared_step = None
-    if cfg.simulation.step_check != "off":
-        shared_step = estimate_for(scenario, [shared.controller(j, n) for j in range(1, trials + 1)])
-    return scenario, learner, shared, shared_step
-
-
-def estimate_for(scenario: Scenario, controllers: list[Any]) -> StepReport:
-    """The step report of ``controllers`` on ``scenario`` without acting on it."""
-    return estimate(
+    scenario, ln, gains = cfg.build(), cfg.learning, cfg.shared_gains
+    schedule, q_filter = GainSchedule(growth=ln.growth, cap=ln.cap), QFilter(cutoff=ln.q_cutoff)
+    learner = IterativeLearningPD.from_inertia(
+        scenario.nominal,
+        scenario.reference,
+        omega=ln.omega,
+        zeta=ln.zeta,
+        schedule=schedule,
+        q_filter=q_filter,
+        initial=ln.initial,
+    )
+    shared = IterativeLearningPD(gains.kp, gains.kd, schedule, q_filter, ln.initial)
+    n, trials = scenario.nominal.n, range(1, ln.trials + 1)
+    cfg.preflight(scenario, [learner.controller(j, n) for j in trials])
+    if cfg.simulation.step_check == "off":
+        return scenario, learner, shared, None
+    shared_step = estimate(
         scenario.plants,
         scenario.nominal,
         scenario.reference,
-        controllers,
+        [shared.controller(j, n) for j in trials],
         friction_velocity=scenario.friction_velocity,
         substeps=scenario.substeps,
         inertia=scenario.path_inertia,
         sensing=scenario.options.sensing,
     )
+    return scenario, learner, shared, shared_step
 
 
 def run_ilc(
@@ -223,27 +216,26 @@ def markdown(res: ILCExperimentResult) -> str:
 
 
 def _write(res: ILCExperimentResult, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
-    out, files = res.out_dir, res.files
-    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
-    frames = []
-    for name, r in (("per-joint gains", res.learned), ("shared scalar pair", res.shared)):
-        f = r.to_frame()
-        f.insert(0, "variant", name)
-        frames.append(f)
     import pandas as pd
 
-    atomic_write_text(out / "ilc.csv", pd.concat(frames).to_csv(index=False, float_format="%.10g"))
-    files["ilc.csv"] = out / "ilc.csv"
-    atomic_write_text(out / "ilc.md", markdown(res))
-    files["ilc.md"] = out / "ilc.md"
+    out, learned = res.out_dir, res.learned
+    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
+    frames = pd.concat({name: r.to_frame() for name, r in res.variants().items()}, names=["variant"])
+    text = {
+        "ilc.csv": frames.reset_index(level=0).to_csv(index=False, float_format="%.10g"),
+        "ilc.md": markdown(res),
+    }
+    for name, body in text.items():
+        atomic_write_text(out / name, body)
+        res.files[name] = out / name
     metrics = {
         "experiment": res.config.experiment,
         "verdicts": res.verdicts(),
-        "iae": res.learned.iae.tolist(),
-        "V": res.learned.V.tolist(),
+        "iae": learned.iae.tolist(),
+        "V": learned.V.tolist(),
         "iae_shared": [float(x) for x in res.shared.iae],
     }
     atomic_write_json(out / "metrics.json", metrics)
-    np.savez_compressed(out / "feedforward.npz", t=res.learned.last.t, feedforward=res.learned.feedforward)
+    np.savez_compressed(out / "feedforward.npz", t=learned.last.t, feedforward=learned.feedforward)
     if figures:
-        files["ilc_trials"] = res.learned.plot(out / "ilc_trials.png", extra_formats=extra_formats)
+        res.files["ilc_trials"] = learned.plot(out / "ilc_trials.png", extra_formats=extra_formats)

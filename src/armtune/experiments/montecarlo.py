@@ -17,13 +17,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pydantic import Field
-
 from armtune.analysis.risk import STATISTICS, ordering_probabilities
 from armtune.campaign import Seed
 from armtune.campaign import montecarlo as mc
 from armtune.campaign.montecarlo import (
-    MonteCarloProgress,
     MonteCarloResult,
     MonteCarloSection,
     draw,
@@ -59,8 +56,8 @@ class MonteCarloConfig(ControlledExperimentConfig):
     TITLE = "Monte-Carlo robustness: Table 4's tuned controllers over disturbance and mass-mismatch draws"
     OUTPUTS = "the IAE distribution (CDF), mean, p95, CVaR_95 and ordering probabilities of Table 4's rows"
 
-    optimizer: OptimizerSection = Field(default_factory=OptimizerSection)
-    montecarlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
+    optimizer: OptimizerSection
+    montecarlo: MonteCarloSection
     execution: ExecutionSection = in_process()
 
     def seeds(self) -> dict[str, int]:
@@ -95,16 +92,14 @@ def tune_table4(
     """Table 4's three controllers (the calls of :func:`~armtune.experiments.table4.run_table4`: the PD
     row, the scheduler scaled from its run, the scheduler over the tuned base gains), the tuning and
     :func:`controller_gains`."""
-    n, ckpt, t4 = cfg.optimizer.iterations, out / "checkpoint" / "tuning.json", cfg.table4_config()
-    note(MonteCarloProgress("tuning", 0, n))
+    t4, ckpt = cfg.table4_config(), out / "checkpoint" / "tuning.json"
+    progress = mc.tuning_options(ckpt, resume, note, "tuning", cfg.optimizer.iterations)
     trio = pd_fuzzy_tuned(
         scenario,
         t4.controller.build(),
         **t4.fuzzy.scheduler(),
         **t4.optimizer.tuning(),
-        checkpoint=ckpt,
-        resume=resume and ckpt.is_file(),
-        callback=lambda info: note(MonteCarloProgress("tuning", info.iteration, n, float(info.f))),
+        **progress,
         requirements=None,
     )
     controllers = trio.controllers()
@@ -112,18 +107,13 @@ def tune_table4(
 
 
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
-    """Campaign task: draws ``start`` to ``stop - 1`` under the three controllers.
+    """Campaign task: :func:`~armtune.campaign.montecarlo.run_draws` of :data:`STUDY` (per controller
+    ``IAE``, ``ISE`` and ``ok``)."""
+    return mc.run_draws(STUDY, config, seed)
 
-    ``config`` holds ``config`` (the experiment's config as JSON data), ``gains``
-    (:func:`controller_gains`), ``start`` and ``stop``; ``seed`` is ``montecarlo.seed``. Returns
-    ``start``, ``stop`` and per controller ``IAE``, ``ISE`` (inf when stopped) and ``ok`` lists.
-    """
-    cfg, scenario, ks = mc.draw_setup(MonteCarloConfig, config, seed)
-    plants, disturbance = mc.draw_batch(cfg, scenario, ks)
-    batch = scenario.replace(plant=tuple(plants), disturbance=disturbance)
-    f = cfg.fuzzy
-    ctrls = trio_controllers(cfg.controller.build(), config["gains"], rules=f.rules, alpha=f.alpha)
-    return mc.draw_results(ks, batch, ctrls, ("IAE", "ISE"))
+
+def _rebuild(cfg: MonteCarloConfig, gains: Mapping[str, Any]) -> dict[str, Controller]:
+    return trio_controllers(cfg.controller.build(), gains, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
 
 
 def markdown(res: MonteCarloResult) -> str:
@@ -157,6 +147,8 @@ STUDY = mc.Study(
     rows=ROWS,
     fields=("IAE", "ISE", "ok"),
     task=run_draws,
+    model=MonteCarloConfig,
+    rebuild=_rebuild,
     preflight=preflight,
     tune=tune_table4,
     probabilities=lambda cfg, d: {

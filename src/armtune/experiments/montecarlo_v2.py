@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field
 
 from armtune.analysis.risk import STATISTICS, event_probability, ordering_probabilities, wilson_interval
 from armtune.analysis.stability import LoopParameters
@@ -76,10 +75,10 @@ class MonteCarloV2Config(RealisticLoopConfig):
     TITLE = "Monte-Carlo on the realistic loop: PD, fuzzy-PD, the tuned and the deployable controllers"
     OUTPUTS = "the IAE's mean, p95, CVaR_95, the probability of meeting the margins, and orderings"
 
-    optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
-    requirements: RequirementsSection = Field(default_factory=RequirementsSection)
-    ranges: RangesSection = Field(default_factory=RangesSection)
-    montecarlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
+    optimizer: OptimizerV2Section
+    requirements: RequirementsSection
+    ranges: RangesSection
+    montecarlo: MonteCarloSection
     execution: ExecutionSection = in_process()
 
     def seeds(self) -> dict[str, int]:
@@ -114,16 +113,11 @@ def tune_rows(
     tunings = {}
     for row, (key, deployable) in TUNED.items():
         ckpt = out / "checkpoint" / f"tuning_{key}{'_deployable' if deployable else ''}.json"
-        note(mc.MonteCarloProgress(f"tuning {row}", 0, n))
         tunings[row] = tune_base_gains(
             scenario,
             templates[key],
             **cfg.optimizer.tuning(),
-            checkpoint=ckpt,
-            resume=resume and ckpt.is_file(),
-            callback=lambda info, row=row: note(
-                mc.MonteCarloProgress(f"tuning {row}", info.iteration, n, float(info.f))
-            ),
+            **mc.tuning_options(ckpt, resume, note, f"tuning {row}", n),
             requirements=cfg.requirements.build() if deployable else None,
         )
     controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
@@ -151,20 +145,9 @@ def controllers_from(cfg: MonteCarloV2Config, gains: Mapping[str, Any]) -> dict[
 
 
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
-    """Campaign task: draws ``start`` to ``stop - 1`` under the six controllers, and their margins.
-
-    ``config`` holds ``config`` (the experiment's config as JSON data), ``gains``
-    (:func:`controller_gains`), ``start`` and ``stop``. Returns ``start``, ``stop`` and per controller
-    a list per field of :data:`FIELDS`.
-    """
-    cfg, scenario, ks = mc.draw_setup(MonteCarloV2Config, config, seed)
-    plants, disturbance = mc.draw_batch(cfg, scenario, ks)
-    drawn = [draw_ranges(cfg, p, scenario.options.sensing, k) for k, p in zip(ks, plants, strict=True)]
-    plants, sensing = [p for p, _ in drawn], [s for _, s in drawn]
-    batch = scenario.replace(plant=tuple(plants), disturbance=disturbance)
-    ctrls = controllers_from(cfg, config["gains"])
-    out = mc.draw_results(ks, batch, ctrls, ("IAE",), sensing=sensing)
-    return mc.margin_fields(out, cfg.requirements.build(), scenario, ctrls, plants, sensing)
+    """Campaign task: :func:`~armtune.campaign.montecarlo.run_draws` of :data:`STUDY` (per controller
+    a list per field of :data:`FIELDS`)."""
+    return mc.run_draws(STUDY, config, seed)
 
 
 def markdown(res: MonteCarloResult) -> str:
@@ -210,6 +193,8 @@ STUDY = mc.Study(
     rows=ROWS,
     fields=FIELDS,
     task=run_draws,
+    model=MonteCarloV2Config,
+    rebuild=controllers_from,
     preflight=preflight,
     tune=tune_rows,
     probabilities=_probabilities,
@@ -219,6 +204,7 @@ STUDY = mc.Study(
         f"IAE on the realistic loop over {cfg.montecarlo.draws} disturbance and "
         f"+-{100 * cfg.montecarlo.mass_spread:g} % mass draws"
     ),
+    ranges=draw_ranges,
 )
 
 

@@ -16,7 +16,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import tomllib
+from armtune.config_files import read_toml, validate
+from armtune.sim.scenario import ScenarioConfig
 
 #: The config sections that make a scenario the paper's.
 SCENARIO_SECTIONS = ("robot", "motion", "disturbance")
@@ -25,18 +26,11 @@ SCENARIO_SECTIONS = ("robot", "motion", "disturbance")
 @functools.cache
 def _paper_sections() -> tuple[str, ...]:
     """The shipped ``table4`` config's scenario sections, validated, as canonical JSON."""
-    from armtune.experiments.schema import validate
-    from armtune.sim.scenario import ScenarioConfig
-
     shipped = resources.files("armtune") / "experiments" / "configs" / "table4.toml"
     with resources.as_file(shipped) as path:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-        cfg = validate(
-            ScenarioConfig,
-            {k: data[k] for k in SCENARIO_SECTIONS},
-            "table4.toml (shipped)",
-            Path(path).parent,
-        )
+        source = "table4.toml (shipped)"
+        data = read_toml(Path(path), source)
+        cfg = validate(ScenarioConfig, {k: data[k] for k in SCENARIO_SECTIONS}, source, Path(path).parent)
     return tuple(_canonical(getattr(cfg, k)) for k in SCENARIO_SECTIONS)
 
 

@@ -20,137 +20,107 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import json
-import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from pydantic import BaseModel
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
+from armtune.config_files import merge, read_toml, validate
+from armtune.config_files import to_toml as section_toml
 from armtune.errors import ConfigError
 from armtune.experiments.ilc import ILCConfig
 from armtune.experiments.montecarlo import MonteCarloConfig
 from armtune.experiments.montecarlo_v2 import MonteCarloV2Config
-from armtune.experiments.schema import ExperimentConfigFile, Table1ConfigFile, format_value, merge, validate
+from armtune.experiments.schema import ExperimentConfigFile, Table1ConfigFile
 from armtune.experiments.table4 import Table4Config
 from armtune.experiments.table4_v2 import Table4V2Config
 from armtune.experiments.table4_v3 import Table4V3Config
 from armtune.experiments.tuners import AblationConfig, TunersConfig, TunersV2Config
+from armtune.sections import format_value
 
 BUDGETS = ("quick", "standard", "full")
 
 
 @dataclass(frozen=True)
 class Experiment:
-    """A registered experiment.
+    """A registered experiment, read off its config model.
 
     Attributes
     ----------
-    name, version : str, int
-        Short name (``"table4"``) and the version, bumped by every change to the reported numbers.
-    title, outputs : str
-        One line for tables and reports; what it reproduces (tables and figures of the paper).
     schema : type
-        The pydantic model of its TOML file.
-    runner, summary : str
-        ``"module:function"`` of its runner, ``f(config, folder, resume, progress) -> result``, and of
-        its headline, ``f(result, budget) -> Summary`` (imported when first used).
-    check : str, optional
-        ``"module:function"`` of what its run checks before the work starts, ``f(config)``, raising
-        :class:`~armtune.errors.ConfigError` (``armtune config check`` runs it too).
-    campaign : bool
-        Its work is a campaign (:mod:`armtune.campaign`): the runner takes an ``executor`` keyword.
-    key : str, optional
-        Its registry key, subfolder and shipped TOML name (default: ``name``).
-    earlier : tuple of int
-        Earlier versions still accepted in a file, run by the same runner with that version's
-        definition (read off the config's ``experiment``); not shipped, not part of ``armtune reproduce``.
+        The pydantic model of its TOML file: its id (``EXPERIMENT``), the earlier ids it still accepts
+        (``EARLIER``), ``TITLE`` and ``OUTPUTS``; a campaign (:mod:`armtune.campaign`, the runner takes
+        an ``executor``) when it has an ``[execution]`` section.
+    slug : str
+        Its registry key, subfolder and shipped TOML name: the name (``"table4"``), or the id where an
+        earlier-registered version has the name.
+    version : int
+        The version, bumped by every change to the reported numbers (an earlier one still accepted in a
+        file is run by the same runner with that version's definition, read off the config).
     """
 
-    name: str
-    version: int
-    title: str
     schema: type[ExperimentConfigFile]
-    outputs: str
-    runner: str
-    summary: str
-    check: str | None = None
-    campaign: bool = False
-    key: str = ""
-    earlier: tuple[int, ...] = ()
+    slug: str
+    version: int
+
+    name = property(lambda self: self.schema.EXPERIMENT.rsplit("-v", 1)[0], doc="The name, ``table4``.")
+    id = property(lambda self: f"{self.name}-v{self.version}", doc="The versioned id, ``name-vN``.")
+    title = property(lambda self: self.schema.TITLE, doc="One line for tables and reports.")
+    outputs = property(lambda self: self.schema.OUTPUTS, doc="What it reproduces of the paper.")
+    campaign = property(lambda self: "execution" in self.schema.model_fields, doc="Its work is a campaign.")
 
     @property
-    def id(self) -> str:
-        """The versioned id, ``name-vN``."""
-        return f"{self.name}-v{self.version}"
+    def earlier(self) -> tuple[int, ...]:
+        """Earlier versions still accepted in a file (not shipped, not part of ``armtune reproduce``)."""
+        return tuple(int(e.rsplit("-v", 1)[1]) for e in self.schema.EARLIER)
 
     @property
-    def slug(self) -> str:
-        """The registry key: the subfolder in ``armtune reproduce`` and the shipped TOML's name."""
-        return self.key or self.name
+    def check(self) -> Callable[[Any], Any] | None:
+        """Its module's ``preflight(config)``, what its run checks before the work starts, raising
+        :class:`~armtune.errors.ConfigError` (``armtune config check`` runs it too), if it has one."""
+        return getattr(importlib.import_module(self.schema.__module__), "preflight", None)
+
+    def _named(self, module: str, pattern: str) -> Any:
+        """``module``'s function ``pattern`` of the schema's module name (the name for the schema's own)."""
+        stem = self.schema.__module__.rsplit(".", 1)[1]
+        name = pattern.format(self.name if stem == "schema" else stem)
+        return getattr(importlib.import_module(module), name)
 
     def run(
         self, config: ExperimentConfigFile, folder: Path, resume: bool, progress: Any, executor: Any = None
     ) -> Any:
-        """Run ``config`` into ``folder`` with the registered runner; returns its result object
-        (``executor``, an :class:`~armtune.campaign.Executor`, spec or name, goes to campaign runners)."""
+        """Run ``config`` into ``folder`` with its runner, ``armtune.results.runner.run_<module>_config``;
+        returns its result object (``executor``, an :class:`~armtune.campaign.Executor`, spec or name,
+        goes to campaign runners)."""
         extra = {"executor": executor} if self.campaign else {}
-        return _resolve(self.runner)(config, folder, resume, progress, **extra)
+        runner = self._named("armtune.results.runner", "run_{}_config")
+        return runner(config, folder, resume, progress, **extra)
 
     def preflight(self, config: ExperimentConfigFile) -> None:
         """Everything the run checks at its start (robot, motion, disturbance, step), nothing simulated."""
         if self.check is not None:
-            _resolve(self.check)(config)
+            self.check(config)
 
     def summarize(self, result: Any, budget: str) -> Any:
-        """The registered headline of a run's result (a :class:`~armtune.results.summary.Summary`)."""
-        return _resolve(self.summary)(result, budget)
+        """Its headline, :mod:`armtune.results.summary`'s ``<module>_summary`` of a run's result."""
+        return self._named("armtune.results.summary", "{}_summary")(result, budget)
 
 
-def _resolve(ref: str) -> Any:
-    module, _, attr = ref.partition(":")
-    return getattr(importlib.import_module(module), attr)
+def _registered(*schemas: type[ExperimentConfigFile]) -> dict[str, Experiment]:
+    """The experiments of ``schemas`` by key, in order (a later version of a name under its id)."""
+    out: dict[str, Experiment] = {}
+    for schema in schemas:
+        name, version = schema.EXPERIMENT.rsplit("-v", 1)
+        key = schema.EXPERIMENT if any(e.name == name for e in out.values()) else name
+        out[key] = Experiment(schema, key, int(version))
+    return out
 
 
-def _register(schema: type[ExperimentConfigFile]) -> None:
-    """Register ``schema``'s experiment: its ``EXPERIMENT`` id, ``EARLIER`` ids, ``TITLE`` and ``OUTPUTS``;
-    the runner and headline named after its module, its check that module's ``preflight`` where it has
-    one, a campaign where it has an ``[execution]`` section, the key its id where an earlier version of
-    the name is registered before it."""
-    name, version = schema.EXPERIMENT.rsplit("-v", 1)
-    module = importlib.import_module(schema.__module__)
-    stem = name if schema.__module__.endswith(".schema") else schema.__module__.rsplit(".", 1)[1]
-    key = schema.EXPERIMENT if any(e.name == name for e in _REGISTERED.values()) else name
-    _REGISTERED[key] = Experiment(
-        name,
-        int(version),
-        schema.TITLE,
-        schema,
-        schema.OUTPUTS,
-        f"armtune.results.runner:run_{stem}_config",
-        f"armtune.results.summary:{stem}_summary",
-        f"{schema.__module__}:preflight" if hasattr(module, "preflight") else None,
-        "execution" in schema.model_fields,
-        key if key != name else "",
-        tuple(int(e.rsplit("-v", 1)[1]) for e in schema.EARLIER),
-    )
-
-
-_REGISTERED: dict[str, Experiment] = {}
-for _schema in (Table1ConfigFile, Table4Config, Table4V2Config, Table4V3Config, ILCConfig, MonteCarloConfig):
-    _register(_schema)
-for _schema in (MonteCarloV2Config, TunersConfig, TunersV2Config, AblationConfig):
-    _register(_schema)
-EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(_REGISTERED)
+_SCHEMAS = (Table1ConfigFile, Table4Config, Table4V2Config, Table4V3Config, ILCConfig, MonteCarloConfig)
+_SCHEMAS += (MonteCarloV2Config, TunersConfig, TunersV2Config, AblationConfig)
+EXPERIMENTS: Mapping[str, Experiment] = MappingProxyType(_registered(*_SCHEMAS))
 
 
 def experiment_names() -> tuple[str, ...]:
@@ -193,7 +163,7 @@ def _shipped(exp: Experiment) -> tuple[dict[str, Any], Path]:
     with resources.as_file(
         resources.files("armtune") / "experiments" / "configs" / f"{exp.slug}.toml"
     ) as path:
-        return _read_toml(Path(path), f"{exp.slug}.toml (shipped)"), Path(path).parent
+        return read_toml(Path(path), f"{exp.slug}.toml (shipped)"), Path(path).parent
 
 
 def _has_standard(exp: Experiment) -> bool:
@@ -267,25 +237,10 @@ def parse_config(data: Mapping[str, Any], source: str, base_dir: Path | None = N
     return validate(exp.schema, {**data, "experiment": exp.id}, source, base_dir)
 
 
-def _read_toml(path: Path, source: str) -> dict[str, Any]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"config {source}: no such file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"config {source}: is a folder, not a TOML file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"config {source}: cannot read it ({exc})") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config {source}: not valid TOML: {exc}") from None
-
-
 def load_config(path: str | Path) -> ExperimentConfigFile:
     """Read and validate a user's experiment file (relative paths in it: against its folder)."""
     p = Path(path)
-    data = _read_toml(p, str(path))
+    data = read_toml(p, str(path))
     for key in ("quick", "standard"):
         if isinstance(data.get(key), dict):
             raise ConfigError(
@@ -302,57 +257,19 @@ def shipped_config(name: str, budget: str = "quick") -> ExperimentConfigFile:
     exp = get_experiment(name)
     _check_budget(budget)
     data, base_dir = _shipped(exp)
-    quick = data.pop("quick", {})
-    standard = data.pop("standard", None)
-    if budget == "quick" or (budget == "standard" and standard is None):
-        data = merge(data, quick)
-    elif budget == "standard":
-        data = merge(data, standard)
+    quick, standard = data.pop("quick", {}), data.pop("standard", None)
+    if budget != "full":
+        data = merge(data, quick if budget == "quick" or standard is None else standard)
     data["budget"] = budget
     return parse_config(data, f"{exp.slug} ({budget}, shipped)", base_dir)
 
 
-# --- writing --------------------------------------------------------------------------------
-def _comment(model: type[BaseModel], key: str) -> str:
-    field = model.model_fields.get(key)
-    return f"  # {field.description}" if field is not None and field.description else ""
-
-
 def to_toml(cfg: ExperimentConfigFile, header: str = "") -> str:
-    """The resolved config as TOML with a comment per key (valid input to :func:`load_config`)."""
-    exp = get_experiment(cfg.experiment)
-    lines = [f"# {exp.id}: {exp.title}", f"# reproduces {exp.outputs}"]
-    if header:
-        lines += [f"# {h}" if h else "#" for h in header.splitlines()]
-    lines.append("")
-    model = type(cfg)
-    sections: list[tuple[str, BaseModel]] = []
-    for key in model.model_fields:
-        value = getattr(cfg, key)
-        if isinstance(value, BaseModel):
-            sections.append((key, value))
-        else:
-            lines.append(f"{key} = {format_value(value)}{_comment(model, key)}")
-    sections.sort(key=lambda item: item[0] in cfg.NEUTRAL)
-    for key, section in sections:
-        doc = (type(section).__doc__ or "").strip().splitlines()
-        lines += ["", *(f"# {doc[0]}" for _ in doc[:1]), f"[{key}]"]
-        tables = []
-        for name in type(section).model_fields:
-            value, comment = getattr(section, name), _comment(type(section), name)
-            if dataclasses.is_dataclass(value):  # an options bundle (Sensing): its own sub-table
-                tables.append((name, value))
-            elif value is None:  # an optional key left unset: shown, commented out
-                lines.append(f"# {name} ={comment}")
-            elif isinstance(value, dict):
-                inline = ", ".join(f"{json.dumps(str(k))} = {format_value(v)}" for k, v in value.items())
-                lines.append(f"{name} = {{{inline}}}{comment}")
-            else:
-                lines.append(f"{name} = {format_value(value)}{comment}")
-        for name, value in tables:
-            lines += ["", f"[{key}.{name}]{_comment(type(section), name)}"]
-            lines += [f"{f.name} = {format_value(getattr(value, f.name))}" for f in dataclasses.fields(value)]
-    return "\n".join(lines) + "\n"
+    """The resolved config as TOML with a comment per key (valid input to :func:`load_config`): under
+    its id, title and what it reproduces, and ``header``'s lines, the sections that do not change the
+    numbers last."""
+    top = [f"{cfg.experiment}: {cfg.TITLE}", f"reproduces {cfg.OUTPUTS}", *header.splitlines()]
+    return section_toml(cfg, top, last=cfg.NEUTRAL)
 
 
 __all__ = ["BUDGETS", "EXPERIMENTS", "Experiment", "describe", "experiment_ids", "experiment_names"]

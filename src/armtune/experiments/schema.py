@@ -3,10 +3,10 @@
 A user's file is nested by topic (``[robot]``, ``[motion]``, ``[optimizer]``, ...), may leave sections
 out (defaults are the paper's budget), holds paths relative to itself, and fails with one line naming
 the field, its value and what is allowed (``config my.toml: optimizer.population = 0: must be an
-integer >= 4``). Each experiment declares its file as one pydantic model derived from
-:class:`ExperimentConfigFile` (``experiment``, ``budget``, ``[output]``; its id in ``EXPERIMENT``),
-for an arm experiment :class:`ArmExperimentConfig` (the scenario's sections) or
-:class:`ControlledExperimentConfig` (and ``[controller]``, ``[fuzzy]``). The models are strict and
+integer >= 4``, :func:`armtune.config_files.validate`). Each experiment declares its file as one
+pydantic model derived from :class:`ExperimentConfigFile` (``experiment``, ``budget``, ``[output]``;
+its id in ``EXPERIMENT``), for an arm experiment :class:`ArmExperimentConfig` (the scenario's sections)
+or :class:`ControlledExperimentConfig` (and ``[controller]``, ``[fuzzy]``). The models are strict and
 forbid unknown fields (:class:`armtune.sections.Section`). A path given for a robot or a rule table is
 resolved against the config file's folder (``base_dir`` in the validation context) and stored absolute,
 so a resolved config (``config.toml`` in a results folder) runs from anywhere.
@@ -15,24 +15,19 @@ so a resolved config (``config.toml`` in a results folder) runs from anywhere.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Annotated, Any, ClassVar, TypeVar
 
-from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
-from armtune.errors import ConfigError
+from armtune.config_files import merge
 from armtune.experiments.table1 import EARLIER, Table1Config
-from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error, format_value
+from armtune.sections import NonNegativeInt, PositiveInt, Section
 from armtune.sim.scenario import ScenarioConfig
 from armtune.tuning.sections import ControllerSection, FuzzySection
 
 C = TypeVar("C", bound="ExperimentConfigFile")
-S = TypeVar("S", bound=Section)
 
 _T1 = Table1Config()
-
-#: Keys that moved, with where they live now (an old file names the new place in its error).
-MOVED = {("motion", "dt"): "[simulation] dt"}
 
 
 # --- sections -------------------------------------------------------------------------------
@@ -112,7 +107,7 @@ class ExperimentConfigFile(Section):
 
     experiment: str = Field(description="versioned experiment id")
     budget: str = Field("custom", description="budget label: 'quick', 'full' or your own")
-    output: OutputSection = Field(default_factory=OutputSection)
+    output: OutputSection
 
     @model_validator(mode="before")
     @classmethod
@@ -127,9 +122,6 @@ class ExperimentConfigFile(Section):
         if cls.EXPERIMENT and value not in (cls.EXPERIMENT, *cls.EARLIER):
             raise ValueError(f"must be {cls.EXPERIMENT!r} for this schema")
         return value
-
-    def check(self) -> None:
-        """Checks across fields beyond the schema's (raise :class:`ConfigError`); none by default."""
 
     def override(self: C, changes: Mapping[str, Any]) -> C:
         """A copy with nested ``changes`` (``{"optimizer": {"population": 6}}``), validated again."""
@@ -155,8 +147,8 @@ class ArmExperimentConfig(ScenarioConfig, ExperimentConfigFile):
 class ControlledExperimentConfig(ArmExperimentConfig):
     """An arm experiment of Table 4's controllers: ``[controller]`` (the PD law) and ``[fuzzy]``."""
 
-    controller: ControllerSection = Field(default_factory=ControllerSection)
-    fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+    controller: ControllerSection
+    fuzzy: FuzzySection
 
 
 class Table1ConfigFile(ExperimentConfigFile):
@@ -182,46 +174,5 @@ class Table1ConfigFile(ExperimentConfigFile):
         return {"seed": self.benchmark.seed}
 
 
-# --- validation and messages ----------------------------------------------------------------
-def validate(model: type[S], data: Mapping[str, Any], source: str, base_dir: Path | None) -> S:
-    """Validate ``data`` against ``model``; the first problem becomes a one-line :class:`ConfigError`.
-
-    ``model`` is an experiment's config model or any :class:`~armtune.sections.Section`; ``data`` the
-    parsed TOML; ``source`` how the message names the file (``"my.toml"``); ``base_dir`` the folder
-    relative paths in it are resolved against.
-    """
-    for (section, key), where in MOVED.items():
-        table = data.get(section)
-        if isinstance(table, Mapping) and key in table:
-            raise ConfigError(
-                f"config {source}: {section}.{key} = {format_value(table[key])}: moved to {where}"
-            )
-    try:
-        cfg = model.model_validate(data, context={"base_dir": base_dir})
-    except ValidationError as exc:
-        errors = exc.errors(include_url=False)
-        more = ""
-        if len(errors) > 1:
-            more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})"
-        raise ConfigError(f"config {source}: {describe_error(model, errors[0])}{more}") from None
-    try:
-        if isinstance(cfg, ExperimentConfigFile):
-            cfg.check()
-    except ConfigError as exc:
-        raise ConfigError(f"config {source}: {exc}") from None
-    return cfg
-
-
-def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    """``base`` with ``over``'s keys, tables merged key by key; a table of another ``kind`` (another
-    motion) replaces the base's whole."""
-    out = dict(base)
-    for k, v in over.items():
-        old = out.get(k)
-        deep = isinstance(v, Mapping) and isinstance(old, Mapping)
-        out[k] = merge(old, v) if deep and old.get("kind") == v.get("kind", old.get("kind")) else v
-    return out
-
-
-__all__ = ["MOVED", "ArmExperimentConfig", "ControlledExperimentConfig", "ExperimentConfigFile", "merge"]
-__all__ += ["Table1ConfigFile", "describe_error", "format_value", "in_process", "validate"]
+__all__ = ["ArmExperimentConfig", "ControlledExperimentConfig", "ExperimentConfigFile", "Table1ConfigFile"]
+__all__ += ["in_process"]

@@ -264,11 +264,10 @@ def read_tune_file(path: str | Path) -> tuple[TuneFileConfig, tuple[str, ...]]:
     ConfigError
         One line naming the file, the field, its value and what is allowed.
     """
-    from armtune.experiments.registry import _read_toml
-    from armtune.experiments.schema import validate
+    from armtune.config_files import read_toml, validate
 
     p = Path(path)
-    data = _read_toml(p, str(path))
+    data = read_toml(p, str(path))
     keep = (*SCENARIO_SECTIONS, *TUNING_SECTIONS)
     used = {k: v for k, v in data.items() if k in keep}
     ignored = tuple(k for k in data if k not in keep)
