@@ -8,7 +8,7 @@ import pytest
 import tomllib
 from pydantic import Field
 
-from armtune.config_files import merge, read_toml, to_toml, validate
+from armtune.config_files import BUDGETS, at_budget, merge, one_budget, read_toml, to_toml, validate
 from armtune.errors import ConfigError
 from armtune.sections import PositiveInt, Section
 
@@ -104,3 +104,22 @@ def test_merge_overrides_key_by_key_and_replaces_a_table_of_another_kind():
     assert merge(base, over) == {"a": 1, "t": {"x": 1, "y": 3}, "m": {"kind": "sinusoid", "f": 0.5}, "b": 2}
     assert merge(base, {"m": {"r": 0.2}})["m"] == {"kind": "circle", "r": 0.2}
     assert base["t"] == {"x": 1, "y": 2}
+
+
+def test_a_shipped_file_at_each_budget():
+    data = {"a": 1, "t": {"x": 1, "y": 2}, "quick": {"t": {"x": 5}}, "standard": {"a": 3}}
+    assert at_budget(data, "full") == {"a": 1, "t": {"x": 1, "y": 2}, "budget": "full"}
+    assert at_budget(data, "quick") == {"a": 1, "t": {"x": 5, "y": 2}, "budget": "quick"}
+    assert at_budget(data, "standard") == {"a": 3, "t": {"x": 1, "y": 2}, "budget": "standard"}
+    no_standard = {k: v for k, v in data.items() if k != "standard"}
+    assert at_budget(no_standard, "standard") == {"a": 1, "t": {"x": 5, "y": 2}, "budget": "standard"}
+    assert "quick" in data and "budget" not in data and BUDGETS == ("quick", "standard", "full")
+    with pytest.raises(ConfigError, match=r"^budget must be one of quick, standard, full, got 'huge'$"):
+        at_budget(data, "huge")
+
+
+def test_a_users_file_holds_one_budget():
+    one_budget({"a": 1, "quick": 3}, "mine.toml")
+    refused = r"^config mine\.toml: standard = a table: the \[standard\] overrides belong to the shipped"
+    with pytest.raises(ConfigError, match=refused):
+        one_budget({"standard": {"a": 2}}, "mine.toml")

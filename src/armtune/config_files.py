@@ -6,6 +6,9 @@ is allowed (``config my.toml: optimizer.population = 0: must be an integer >= 4`
 :func:`read_toml` reads a file, :func:`validate` checks its data against a :class:`~armtune.sections.
 Section` model, :func:`merge` lays overrides over it, and :func:`to_toml` writes a validated model back
 as TOML with each key's description as its comment, which :func:`validate` accepts again.
+
+A file shipped with a budget holds the full budget's keys and tables of overrides for the smaller
+:data:`BUDGETS`, ``[quick]`` and ``[standard]`` (:func:`at_budget`); a user's file holds one budget.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ S = TypeVar("S", bound=Section)
 
 #: Keys that moved, with where they live now (an old file names the new place in its error).
 MOVED = {("motion", "dt"): "[simulation] dt"}
+#: The budgets of a shipped file, smallest first: ``full`` is its keys, the others its override tables.
+BUDGETS = ("quick", "standard", "full")
 
 
 def read_toml(path: Path, source: str) -> dict[str, Any]:
@@ -94,6 +99,33 @@ def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def check_budget(budget: str) -> None:
+    """Raise :class:`ConfigError` unless ``budget`` is one of :data:`BUDGETS`."""
+    if budget not in BUDGETS:
+        raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+
+
+def at_budget(data: Mapping[str, Any], budget: str) -> dict[str, Any]:
+    """A shipped file's keys at ``budget``: its ``[quick]`` or ``[standard]`` table merged over them
+    (a file without a ``[standard]`` table runs its quick budget at ``standard``), ``budget`` set."""
+    check_budget(budget)
+    data = dict(data)
+    quick, standard = data.pop("quick", {}), data.pop("standard", None)
+    if budget != "full":
+        data = merge(data, quick if budget == "quick" or standard is None else standard)
+    return {**data, "budget": budget}
+
+
+def one_budget(data: Mapping[str, Any], source: str) -> None:
+    """Raise :class:`ConfigError` if a user's file ``data`` holds a shipped file's override tables."""
+    for key in BUDGETS[:-1]:
+        if isinstance(data.get(key), dict):
+            raise ConfigError(
+                f"config {source}: {key} = a table: the [{key}] overrides belong to the shipped files only; "
+                "resolve them with 'armtune config show NAME'"
+            )
+
+
 def _comment(model: type[BaseModel], key: str) -> str:
     field = model.model_fields.get(key)
     return f"  # {field.description}" if field is not None and field.description else ""
@@ -135,4 +167,5 @@ def to_toml(cfg: Section, header: Sequence[str] = (), last: Sequence[str] = ()) 
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["MOVED", "merge", "read_toml", "to_toml", "validate"]
+__all__ = ["BUDGETS", "MOVED", "at_budget", "check_budget", "merge", "one_budget", "read_toml", "to_toml"]
+__all__ += ["validate"]

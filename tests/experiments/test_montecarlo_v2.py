@@ -13,8 +13,8 @@ from scipy.stats import binomtest
 
 from armtune.analysis.risk import wilson_interval
 from armtune.analysis.stability import CASES, LoopParameters, linearise, loop_transfer
+from armtune.campaign.montecarlo import draw
 from armtune.errors import ConfigError
-from armtune.experiments.montecarlo import draw
 from armtune.experiments.montecarlo_v2 import (
     PAIRS,
     ROWS,

@@ -51,6 +51,7 @@ __all__ = [
     "draw_batch",
     "draw_results",
     "draw_setup",
+    "draws_text",
     "lightest_plant",
     "margin_fields",
     "margin_table",
@@ -60,6 +61,7 @@ __all__ = [
     "run_study",
     "statistics_label",
     "statistics_table",
+    "study_markdown",
     "study_seeds",
     "tuning_options",
 ]
@@ -363,13 +365,17 @@ def draw_batch(cfg: Any, scenario: Scenario, ks: range) -> tuple[list[RobotModel
     return [p for p, _ in made], stack([d for _, d in made])
 
 
-def lightest_plant(cfg: Any, nominal: RobotModel) -> RobotModel:
-    """The plant with every link mass and inertia at ``1 - mass_spread`` of nominal (and the friction).
+def lightest_plant(cfg: Any, nominal: RobotModel, friction_scale: float = 1.0) -> RobotModel:
+    """The plant with every link mass and inertia at ``1 - mass_spread`` of nominal, and the ``[plant]``
+    friction times ``friction_scale`` (the largest a study draws).
 
     ``M(q)`` is a sum of positive semi-definite terms linear in each link's mass factor, so its
     diagonal, hence the step check's inertia, is smallest on this plant for every draw.
     """
-    return cfg.plant.apply(ModelMismatch(mass_scale=1.0 - cfg.montecarlo.mass_spread).apply(nominal))
+    plant = cfg.plant.apply(ModelMismatch(mass_scale=1.0 - cfg.montecarlo.mass_spread).apply(nominal))
+    if friction_scale == 1.0:
+        return plant
+    return plant.replace(viscous=plant.viscous * friction_scale, coulomb=plant.coulomb * friction_scale)
 
 
 # --- the tasks ------------------------------------------------------------------------------
@@ -448,6 +454,38 @@ def statistics_label(cfg: Any) -> dict[str, str]:
 
 def _cell(v: Mapping[str, float]) -> str:
     return f"{fmt(v['value'], nan='nan')} [{fmt(v['ci_low'], nan='nan')}, {fmt(v['ci_high'], nan='nan')}]"
+
+
+def draws_text(cfg: Any, plant: str = "", drawn: str = "") -> str:
+    """How a study's draws are made, for its Markdown: ``Each draw: a '<preset>' disturbance realisation
+    and a plant with every link mass times a factor uniform in 1 +- <spread><plant>, seeded by
+    SeedSequence(<seed>).spawn(<N>)[k]<drawn>. Motion: <motion>; <integrator> at <dt> ms``."""
+    m, sim = cfg.montecarlo, cfg.simulation
+    return (
+        f"Each draw: a '{cfg.disturbance.preset}' disturbance realisation and a plant with every link mass "
+        f"times a factor uniform in 1 +- {m.mass_spread:g}{plant}, seeded by "
+        f"SeedSequence({m.seed}).spawn({m.draws})[k]{drawn}. Motion: {cfg.motion.fields_text()}; "
+        f"{sim.integrator} at {sim.dt * 1e3:g} ms"
+    )
+
+
+def study_markdown(
+    res: MonteCarloResult, rows: Sequence[str], title: str, about: str, middle: list[str]
+) -> str:
+    """A study's ``montecarlo.md``: ``# title``, the paragraph ``about`` its draws and controllers, the
+    IAE statistics of ``rows``, the lines ``middle``, then the orderings."""
+    lines = [
+        f"# {title}",
+        "",
+        about,
+        "",
+        *statistics_table(res, rows),
+        "",
+        *middle,
+        "",
+        *probability_table(res),
+    ]
+    return "\n".join([*lines, ""])
 
 
 def statistics_table(res: MonteCarloResult, rows: Sequence[str]) -> list[str]:

@@ -278,8 +278,8 @@ def reproduce(
     """
     import shlex
 
+    from armtune.config_files import BUDGETS
     from armtune.errors import ConfigError
-    from armtune.experiments.registry import BUDGETS
     from armtune.results.runner import reproduce as run_reproduce
 
     if budget not in BUDGETS:

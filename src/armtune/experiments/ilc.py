@@ -26,6 +26,7 @@ from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text
 from armtune.analysis.stepcheck import StepReport, estimate
+from armtune.analysis.tables import md_table
 from armtune.control.ilc import GainSchedule, IterativeLearningPD, QFilter
 from armtune.experiments.schema import ArmExperimentConfig
 from armtune.robot.model import RobotModel
@@ -112,14 +113,9 @@ def preflight(
     """
     scenario, ln, gains = cfg.build(), cfg.learning, cfg.shared_gains
     schedule, q_filter = GainSchedule(growth=ln.growth, cap=ln.cap), QFilter(cutoff=ln.q_cutoff)
+    sized = ln.model_dump(include={"omega", "zeta", "initial"})
     learner = IterativeLearningPD.from_inertia(
-        scenario.nominal,
-        scenario.reference,
-        omega=ln.omega,
-        zeta=ln.zeta,
-        schedule=schedule,
-        q_filter=q_filter,
-        initial=ln.initial,
+        scenario.nominal, scenario.reference, schedule=schedule, q_filter=q_filter, **sized
     )
     shared = IterativeLearningPD(gains.kp, gains.kd, schedule, q_filter, ln.initial)
     n, trials = scenario.nominal.n, range(1, ln.trials + 1)
@@ -157,17 +153,13 @@ def run_ilc(
     note = progress or (lambda s: None)
     note("reference motion")
     scenario, learner, shared_learner, shared_step = preflight(cfg)
-    ln = cfg.learning
-    plant = scenario.plant
+    plant, trials, options = scenario.plant, cfg.learning.trials, scenario.simulate_options()
     assert isinstance(plant, RobotModel)
-    options = scenario.simulate_options()
-    note(f"learning, {ln.trials} trials (per-joint gains)")
-    learned = run_trials(learner, plant, scenario.reference, trials=ln.trials, **options)
-    note(f"learning, {ln.trials} trials (one shared gain pair, the paper's style)")
-    # the shared pair's step check is the preflight's report, shown beside its trials
-    shared = run_trials(
-        shared_learner, plant, scenario.reference, trials=ln.trials, **options, step_check="off"
-    )
+    note(f"learning, {trials} trials (per-joint gains)")
+    learned = run_trials(learner, plant, scenario.reference, trials=trials, **options)
+    note(f"learning, {trials} trials (one shared gain pair, the paper's style)")
+    # its step check is the preflight's report, shown beside its trials
+    shared = run_trials(shared_learner, plant, scenario.reference, trials=trials, **options, step_check="off")
     res = ILCExperimentResult(cfg, out, learned, shared, shared_step)
     note("writing tables and figures")
     _write(res, figures, tuple(extra_formats))
@@ -185,17 +177,17 @@ def markdown(res: ILCExperimentResult) -> str:
         f"disturbance (seed {cfg.disturbance.seed}) in every trial; tau^0 = {ln.initial}; gains beta(j) = "
         f"1 + {ln.growth:g} (j - 1) up to {ln.cap:g}; Q-filter {ln.q_cutoff:g} Hz zero-phase.",
         "",
-        "| trial | IAE, per-joint gains [rad s] | relative | V [J s] | IAE, shared pair [rad s] "
-        "| status (shared) |",
-        "|---|---|---|---|---|---|",
     ]
-    for j in range(res.learned.trials):
-        shared = f"{res.shared.iae[j]:.4g}" if j < res.shared.trials else "-"
-        status = res.shared.status[j] if j < res.shared.trials else "not run"
-        lines.append(
-            f"| {j + 1} | {res.learned.iae[j]:.4g} | {res.learned.relative('iae')[j]:.3g} | "
-            f"{res.learned.V[j]:.4g} | {shared} | {status} |"
-        )
+    learned, shared, ran = res.learned, res.shared, res.shared.trials
+    head = ["trial", "IAE, per-joint gains [rad s]", "relative", "V [J s]", "IAE, shared pair [rad s]"]
+    lines += md_table(
+        [*head, "status (shared)"],
+        (
+            (j + 1, f"{learned.iae[j]:.4g}", f"{learned.relative('iae')[j]:.3g}", f"{learned.V[j]:.4g}")
+            + ((f"{shared.iae[j]:.4g}", shared.status[j]) if j < ran else ("-", "not run"))
+            for j in range(learned.trials)
+        ),
+    )
     step = res.shared_step
     if step is not None and not step.ok:
         lines += [

@@ -17,16 +17,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from armtune.analysis.risk import STATISTICS, ordering_probabilities
+from armtune.analysis.risk import ordering_probabilities
 from armtune.campaign import Seed
 from armtune.campaign import montecarlo as mc
-from armtune.campaign.montecarlo import (
-    MonteCarloResult,
-    MonteCarloSection,
-    draw,
-    lightest_plant,
-    statistics_label,
-)
+from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant
 from armtune.control import Controller
 from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection, in_process
 from armtune.experiments.table4 import OptimizerSection, RobustnessSection, Table4Config, step_controllers
@@ -71,13 +65,8 @@ class MonteCarloConfig(ControlledExperimentConfig):
 
 def preflight(cfg: MonteCarloConfig) -> Scenario:
     """Table 4's checks on these controllers (robot, motion, disturbance, step), and the step check
-    on :func:`lightest_plant`, which bounds every draw's; nothing simulated.
-
-    Raises
-    ------
-    ConfigError
-        One line naming the field.
-    """
+    on :func:`~armtune.campaign.montecarlo.lightest_plant`, which bounds every draw's; nothing simulated
+    (a refusal: a :class:`~armtune.errors.ConfigError` naming the field)."""
     scenario = table4_preflight(cfg.table4_config())
     pd, fuzzy, corner = step_controllers(cfg)
     light = scenario.replace(plant=lightest_plant(cfg, scenario.nominal))
@@ -92,16 +81,10 @@ def tune_table4(
     """Table 4's three controllers (the calls of :func:`~armtune.experiments.table4.run_table4`: the PD
     row, the scheduler scaled from its run, the scheduler over the tuned base gains), the tuning and
     :func:`controller_gains`."""
-    t4, ckpt = cfg.table4_config(), out / "checkpoint" / "tuning.json"
+    ckpt = out / "checkpoint" / "tuning.json"
     progress = mc.tuning_options(ckpt, resume, note, "tuning", cfg.optimizer.iterations)
-    trio = pd_fuzzy_tuned(
-        scenario,
-        t4.controller.build(),
-        **t4.fuzzy.scheduler(),
-        **t4.optimizer.tuning(),
-        **progress,
-        requirements=None,
-    )
+    tuning = {**cfg.fuzzy.scheduler(), **cfg.optimizer.tuning(), **progress}
+    trio = pd_fuzzy_tuned(scenario, cfg.controller.build(), **tuning, requirements=None)
     controllers = trio.controllers()
     return controllers, {"DBO-fuzzy-PD": trio.tuning}, controller_gains(controllers, scenario.nominal.n)
 
@@ -118,29 +101,22 @@ def _rebuild(cfg: MonteCarloConfig, gains: Mapping[str, Any]) -> dict[str, Contr
 
 def markdown(res: MonteCarloResult) -> str:
     """The statistics and orderings with their intervals, and how the draws were made."""
-    cfg, m, t = res.config, res.config.montecarlo, res.tuning
-    labels = statistics_label(cfg)
-    lines = [
-        f"# Monte-Carlo robustness ({cfg.experiment}): Table 4's controllers over {m.draws} draws",
-        "",
-        f"Each draw: a '{cfg.disturbance.preset}' disturbance realisation and a plant with every link mass "
-        f"times a factor uniform in 1 +- {m.mass_spread:g} (and the unmodelled friction: viscous "
-        f"{cfg.plant.viscous:g} N m s/rad, Coulomb {cfg.plant.coulomb:g} N m), seeded by "
-        f"SeedSequence({m.seed}).spawn({m.draws})[k]. Motion: {cfg.motion.fields_text()}; "
-        f"{cfg.simulation.integrator} at {cfg.simulation.dt * 1e3:g} ms. Controllers as in Table 4: PD Kp = "
-        f"{cfg.controller.kp:g}, Kd = {cfg.controller.kd:g}; fuzzy-PD the '{cfg.fuzzy.rules}' scheduler on "
-        f"them; DBO-fuzzy-PD the scheduler on the base gains tuned by {cfg.optimizer.name} (population "
-        f"{cfg.optimizer.population}, {cfg.optimizer.iterations} iterations, cost {cfg.optimizer.cost}): "
-        f"Kp = {t.x[0]:.4f}, Kd = {t.x[1]:.4f}.",
-        "",
-        *mc.statistics_table(res, ROWS),
-        "",
+    cfg, m, t, o = res.config, res.config.montecarlo, res.tuning, res.config.optimizer
+    labels = mc.statistics_label(cfg)
+    friction = f"viscous {cfg.plant.viscous:g} N m s/rad, Coulomb {cfg.plant.coulomb:g} N m"
+    about = (
+        f"{mc.draws_text(cfg, plant=f' (and the unmodelled friction: {friction})')}. Controllers as in "
+        f"Table 4: PD Kp = {cfg.controller.kp:g}, Kd = {cfg.controller.kd:g}; fuzzy-PD the "
+        f"'{cfg.fuzzy.rules}' scheduler on them; DBO-fuzzy-PD the scheduler on the base gains tuned by "
+        f"{o.name} (population {o.population}, {o.iterations} iterations, cost {o.cost}): Kp = {t.x[0]:.4f}, "
+        f"Kd = {t.x[1]:.4f}."
+    )
+    tail = [
         f"{labels['p95']}: the order statistic x_(ceil({m.level:g} N)); {labels['cvar95']}: the mean of the "
-        f"worst {100 * (1 - m.level):g} % of the draws. A draw that stopped counts with IAE = inf.",
-        "",
-        *mc.probability_table(res),
+        f"worst {100 * (1 - m.level):g} % of the draws. A draw that stopped counts with IAE = inf."
     ]
-    return "\n".join([*lines, ""])
+    title = f"Monte-Carlo robustness ({cfg.experiment}): Table 4's controllers over {m.draws} draws"
+    return mc.study_markdown(res, ROWS, title, about, tail)
 
 
 STUDY = mc.Study(
@@ -171,5 +147,4 @@ def run_montecarlo(
     return mc.run_study(STUDY, out_dir, config or MonteCarloConfig(), **options)
 
 
-__all__ = ["ORDERINGS", "ORDER_EVENT", "ROWS", "STATISTICS", "STUDY", "MonteCarloConfig", "MonteCarloResult"]
-__all__ += ["MonteCarloSection", "draw", "run_montecarlo", "statistics_label"]
+__all__ = ["ORDERINGS", "ORDER_EVENT", "ROWS", "STUDY", "MonteCarloConfig", "run_montecarlo"]

@@ -22,20 +22,25 @@ from typing import Any
 
 import numpy as np
 
-from armtune.analysis.risk import STATISTICS, event_probability, ordering_probabilities, wilson_interval
+from armtune.analysis.risk import event_probability, ordering_probabilities, wilson_interval
 from armtune.analysis.stability import LoopParameters
 from armtune.campaign import Seed
 from armtune.campaign import montecarlo as mc
-from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant, statistics_label
+from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant
 from armtune.control import Controller
-from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExecutionSection, in_process
 from armtune.experiments.table4_v2 import OptimizerV2Section, RealisticLoopConfig
 from armtune.robot.model import RobotModel
 from armtune.sim.scenario import Scenario
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
+from armtune.tuning.recipes import (
+    fuzzy_from_pd_run,
+    trio_controllers,
+    trio_gains,
+    tune_base_gains,
+    unit_fuzzy,
+)
 from armtune.tuning.robust import apply_draw
 from armtune.tuning.sections import RangesSection, RequirementsSection
 
@@ -86,17 +91,14 @@ class MonteCarloV2Config(RealisticLoopConfig):
 
 
 def preflight(cfg: MonteCarloV2Config) -> Scenario:
-    """The scenario and the step check on the lightest plant (:func:`~armtune.experiments.montecarlo.
+    """The scenario and the step check on the lightest plant (:func:`~armtune.campaign.montecarlo.
     lightest_plant`, its friction at the top of ``ranges.friction_scale``: a payload only adds inertia,
     so it bounds every draw's) for the PD row and the scheduler at the box's corner."""
     scenario, pd, o = cfg.build(), cfg.controller.build(), cfg.optimizer
     corner = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     corner = corner.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
-    light = lightest_plant(cfg, scenario.nominal)
-    if cfg.ranges.friction_scale is not None:
-        f = max(cfg.ranges.friction_scale)
-        light = light.replace(viscous=light.viscous * f, coulomb=light.coulomb * f)
-    light = scenario.replace(plant=light)
+    top = max(cfg.ranges.friction_scale or [1.0])
+    light = scenario.replace(plant=lightest_plant(cfg, scenario.nominal, friction_scale=top))
     cfg.preflight(light, [pd])
     cfg.check_step(light, [corner])
     return scenario
@@ -126,27 +128,22 @@ def tune_rows(
 
 
 def controller_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, Any]:
-    """What a task needs besides the config: the fuzzy input scales and every tuned row's base gains."""
-    sch = controllers["fuzzy-PD"].scheduling(n)  # type: ignore[attr-defined]
+    """What a task needs besides the config: Table 4's :func:`~armtune.tuning.recipes.trio_gains`
+    (the fuzzy input scales) and every tuned row's base gains (Kp, Kd), by row."""
     rows = {row: [float(g[0]) for g in controllers[row].gains(n)] for row in TUNED}
-    return {"e_max": [float(v) for v in sch.e_max], "de_max": [float(v) for v in sch.de_max], "rows": rows}
+    return trio_gains(controllers, n) | {"rows": rows}
 
 
 def controllers_from(cfg: MonteCarloV2Config, gains: Mapping[str, Any]) -> dict[str, Controller]:
     """The six controllers from the config and :func:`controller_gains` (what a task rebuilds)."""
-    pd = cfg.controller.build()
-    e_max, de_max = (np.asarray(gains[k], dtype=float) for k in ("e_max", "de_max"))
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=e_max, de_max=de_max, alpha=cfg.fuzzy.alpha)
-    out: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
-    for row, (key, _) in TUNED.items():
-        kp, kd = (float(v) for v in gains["rows"][row])
-        out[row] = (fuzzy if key == "fuzzy" else pd).with_gains(kp, kd)
-    return out
+    trio = trio_controllers(cfg.controller.build(), gains, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
+    templates = {"pd": trio["PD"], "fuzzy": trio["fuzzy-PD"]}
+    tuned = {row: templates[key].with_gains(*gains["rows"][row]) for row, (key, _) in TUNED.items()}
+    return {"PD": trio["PD"], "fuzzy-PD": trio["fuzzy-PD"], **tuned}
 
 
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
-    """Campaign task: :func:`~armtune.campaign.montecarlo.run_draws` of :data:`STUDY` (per controller
-    a list per field of :data:`FIELDS`)."""
+    """Campaign task: :func:`~armtune.campaign.montecarlo.run_draws` of :data:`STUDY` (:data:`FIELDS`)."""
     return mc.run_draws(STUDY, config, seed)
 
 
@@ -155,27 +152,15 @@ def markdown(res: MonteCarloResult) -> str:
     cfg, m, rq, o = res.config, res.config.montecarlo, res.config.requirements, res.config.optimizer
     gains = "; ".join(f"{row} Kp = {t.x[0]:.4g}, Kd = {t.x[1]:.4g}" for row, t in res.tunings.items())
     loop = LoopParameters.from_sensing(res.scenario.options.sensing, res.scenario.dt).describe()
-    lines = [
-        f"# Monte-Carlo robustness ({cfg.experiment}): six controllers, realistic loop, {m.draws} draws",
-        "",
-        f"Each draw: a '{cfg.disturbance.preset}' disturbance realisation and a plant with every link mass "
-        f"times a factor uniform in 1 +- {m.mass_spread:g}, seeded by "
-        f"SeedSequence({m.seed}).spawn({m.draws})[k]; {cfg.ranges.describe()}. "
-        f"Motion: {cfg.motion.fields_text()}; "
-        f"{cfg.simulation.integrator} at {cfg.simulation.dt * 1e3:g} ms; loop: {loop}. "
-        f"Tuned by {o.name} (population {o.population}, "
-        f"{o.iterations} iterations, cost {o.cost} + {o.torque_rate_weight:g} x torque rate), the deployable "
-        f"rows under PM >= {rq.phase_margin_min:g} deg and |GM| >= {rq.gain_margin_min:g} dB: {gains}.",
-        "",
-        *mc.statistics_table(res, ROWS),
-        "",
-        f"## Within the requirements on the draw's plant ({100 * m.confidence:g} % Wilson intervals)",
-        "",
-        *mc.margin_table(res, ROWS, DEPLOYABLE),
-        "",
-        *mc.probability_table(res),
-    ]
-    return "\n".join([*lines, ""])
+    about = (
+        f"{mc.draws_text(cfg, drawn=f'; {cfg.ranges.describe()}')}; loop: {loop}. Tuned by {o.name} "
+        f"(population {o.population}, {o.iterations} iterations, cost {o.cost} + {o.torque_rate_weight:g} x "
+        f"torque rate), the deployable rows under PM >= {rq.phase_margin_min:g} deg and |GM| >= "
+        f"{rq.gain_margin_min:g} dB: {gains}."
+    )
+    within = f"## Within the requirements on the draw's plant ({100 * m.confidence:g} % Wilson intervals)"
+    title = f"Monte-Carlo robustness ({cfg.experiment}): six controllers, realistic loop, {m.draws} draws"
+    return mc.study_markdown(res, ROWS, title, about, [within, "", *mc.margin_table(res, ROWS, DEPLOYABLE)])
 
 
 def _probabilities(cfg: MonteCarloV2Config, d: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
@@ -217,5 +202,5 @@ def run_montecarlo_v2(
 
 
 MonteCarloV2Result = MonteCarloResult
-__all__ = ["FIELDS", "PAIRS", "ROWS", "STATISTICS", "STUDY", "MonteCarloV2Config", "MonteCarloV2Result"]
-__all__ += ["TUNED", "draw_ranges", "run_montecarlo_v2", "statistics_label"]
+__all__ = ["FIELDS", "PAIRS", "ROWS", "STUDY", "TUNED", "MonteCarloV2Config", "MonteCarloV2Result"]
+__all__ += ["draw_ranges", "run_montecarlo_v2"]

@@ -1,19 +1,13 @@
-"""The registry of versioned experiments and their configuration files.
+"""The registry of versioned experiments, read off their config models, and their configuration files.
 
 Every paper experiment is registered under a versioned id (``table1-v3``, ``table4-v1``): a change that
-alters the numbers it reports bumps the version, so a results folder says which definition produced
-it. An earlier version the code still runs stays accepted in a file (``experiment = "table1-v2"``) and
-its folder says that version. Each ships a TOML file in ``armtune/experiments/configs/`` with the
-paper's budget (``full``), a ``[quick]`` table of overrides for ``armtune reproduce`` and, where it has
-one, a ``[standard]`` table (without it the standard budget is the quick one): :func:`shipped_config`.
-:func:`load_config` reads and validates a user's file, :func:`to_toml` writes a resolved config back
-as commented TOML it accepts (``armtune config show``, ``config.toml`` in every results folder).
-
-A bare name (``"table4"``) in a file means the first registered version; a later version registered
-beside it (``table4-v2``) has its own key, which is also its subfolder and shipped file's name.
-:func:`resolve` is what ``armtune reproduce NAME --budget B`` runs: a versioned id or key exactly that
-experiment; a bare name its first version at the quick and full budgets, and at the standard budget
-its newest version with a ``[standard]`` table (``tuners``: ``tuners-v2``).
+alters the numbers it reports bumps the version, so a results folder says which definition produced it;
+an earlier version the code still runs stays accepted in a file (``experiment = "table1-v2"``). A bare
+name (``"table4"``) means the first registered version; a later one (``table4-v2``) has its own key, its
+subfolder and shipped file's name in ``armtune/experiments/configs/`` (:func:`shipped_config`, at the
+budgets of :func:`~armtune.config_files.at_budget`). :func:`resolve` is what ``armtune reproduce NAME
+--budget B`` runs; :func:`load_config` reads a user's file, :func:`to_toml` writes a config back as the
+commented TOML it accepts (``armtune config show``, ``config.toml`` in every results folder).
 """
 
 from __future__ import annotations
@@ -27,7 +21,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from armtune.config_files import merge, read_toml, validate
+from armtune.config_files import at_budget, check_budget, one_budget, read_toml, validate
 from armtune.config_files import to_toml as section_toml
 from armtune.errors import ConfigError
 from armtune.experiments.ilc import ILCConfig
@@ -39,8 +33,6 @@ from armtune.experiments.table4_v2 import Table4V2Config
 from armtune.experiments.table4_v3 import Table4V3Config
 from armtune.experiments.tuners import AblationConfig, TunersConfig, TunersV2Config
 from armtune.sections import format_value
-
-BUDGETS = ("quick", "standard", "full")
 
 
 @dataclass(frozen=True)
@@ -171,11 +163,6 @@ def _has_standard(exp: Experiment) -> bool:
     return isinstance(_shipped(exp)[0].get("standard"), dict)
 
 
-def _check_budget(budget: str) -> None:
-    if budget not in BUDGETS:
-        raise ConfigError(f"budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
-
-
 def resolve(name: str, budget: str = "quick") -> Experiment:
     """The experiment ``armtune reproduce name --budget budget`` runs.
 
@@ -188,7 +175,7 @@ def resolve(name: str, budget: str = "quick") -> Experiment:
     ConfigError
         For an unknown name or budget.
     """
-    _check_budget(budget)
+    check_budget(budget)
     exp = get_experiment(name)
     if budget != "standard" or name != exp.name:
         return exp
@@ -241,27 +228,17 @@ def load_config(path: str | Path) -> ExperimentConfigFile:
     """Read and validate a user's experiment file (relative paths in it: against its folder)."""
     p = Path(path)
     data = read_toml(p, str(path))
-    for key in ("quick", "standard"):
-        if isinstance(data.get(key), dict):
-            raise ConfigError(
-                f"config {path}: {key} = a table: the [{key}] overrides belong to the shipped files only; "
-                "resolve them with 'armtune config show NAME'"
-            )
+    one_budget(data, str(path))
     return parse_config(data, str(path), p.parent.resolve())
 
 
 def shipped_config(name: str, budget: str = "quick") -> ExperimentConfigFile:
     """A registered experiment's shipped config at the ``quick``, ``standard`` or ``full`` (paper's)
-    budget: the file's keys with its ``[quick]`` or ``[standard]`` overrides (the standard budget of a
-    file without a ``[standard]`` table is its quick one)."""
+    budget (:func:`~armtune.config_files.at_budget`)."""
     exp = get_experiment(name)
-    _check_budget(budget)
+    check_budget(budget)
     data, base_dir = _shipped(exp)
-    quick, standard = data.pop("quick", {}), data.pop("standard", None)
-    if budget != "full":
-        data = merge(data, quick if budget == "quick" or standard is None else standard)
-    data["budget"] = budget
-    return parse_config(data, f"{exp.slug} ({budget}, shipped)", base_dir)
+    return parse_config(at_budget(data, budget), f"{exp.slug} ({budget}, shipped)", base_dir)
 
 
 def to_toml(cfg: ExperimentConfigFile, header: str = "") -> str:
@@ -272,5 +249,5 @@ def to_toml(cfg: ExperimentConfigFile, header: str = "") -> str:
     return section_toml(cfg, top, last=cfg.NEUTRAL)
 
 
-__all__ = ["BUDGETS", "EXPERIMENTS", "Experiment", "describe", "experiment_ids", "experiment_names"]
+__all__ = ["EXPERIMENTS", "Experiment", "describe", "experiment_ids", "experiment_names"]
 __all__ += ["get_experiment", "load_config", "parse_config", "resolve", "shipped_config", "to_toml"]

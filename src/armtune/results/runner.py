@@ -48,9 +48,9 @@ from armtune._io import atomic_write_text as _atomic_text
 from armtune._io import package_versions as dependency_versions
 from armtune._version import __version__
 from armtune.campaign import Executor, ExecutorSpec
+from armtune.config_files import BUDGETS
 from armtune.errors import ConfigError, ResultsError
 from armtune.experiments.registry import (
-    BUDGETS,
     experiment_names,
     get_experiment,
     load_config,

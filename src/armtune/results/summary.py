@@ -516,7 +516,9 @@ def _orderings_headline(title: str, orderings: Mapping[str, Mapping[str, Any]], 
 
 def montecarlo_summary(res: MonteCarloResult, budget: str) -> Summary:
     """Per controller the IAE's mean, p95 and CVaR_95 with intervals; the ordering's probability."""
-    from armtune.experiments.montecarlo import ORDER_EVENT, ROWS, STATISTICS, statistics_label
+    from armtune.analysis.risk import STATISTICS
+    from armtune.campaign.montecarlo import statistics_label
+    from armtune.experiments.montecarlo import ORDER_EVENT, ROWS
 
     cfg, m = res.config, res.config.montecarlo
     labels = statistics_label(cfg)
@@ -561,7 +563,9 @@ def montecarlo_summary(res: MonteCarloResult, budget: str) -> Summary:
 def montecarlo_v2_summary(res: MonteCarloV2Result, budget: str) -> Summary:
     """Per controller the IAE's mean, p95 and CVaR_95 with intervals and the probability of meeting
     the margins; the orderings' probabilities."""
-    from armtune.experiments.montecarlo_v2 import ROWS, STATISTICS, statistics_label
+    from armtune.analysis.risk import STATISTICS
+    from armtune.campaign.montecarlo import statistics_label
+    from armtune.experiments.montecarlo_v2 import ROWS
 
     cfg, m, rq = res.config, res.config.montecarlo, res.config.requirements
     labels = statistics_label(cfg)  # type: ignore[arg-type]
