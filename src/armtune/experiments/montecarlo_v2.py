@@ -28,19 +28,14 @@ from armtune.campaign import Seed
 from armtune.campaign import montecarlo as mc
 from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant
 from armtune.control import Controller
+from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExecutionSection, in_process
 from armtune.experiments.table4_v2 import OptimizerV2Section, RealisticLoopConfig
 from armtune.robot.model import RobotModel
 from armtune.sim.scenario import Scenario
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import (
-    fuzzy_from_pd_run,
-    trio_controllers,
-    trio_gains,
-    tune_base_gains,
-    unit_fuzzy,
-)
+from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
 from armtune.tuning.robust import apply_draw
 from armtune.tuning.sections import RangesSection, RequirementsSection
 
@@ -128,18 +123,22 @@ def tune_rows(
 
 
 def controller_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, Any]:
-    """What a task needs besides the config: Table 4's :func:`~armtune.tuning.recipes.trio_gains`
-    (the fuzzy input scales) and every tuned row's base gains (Kp, Kd), by row."""
+    """What a task needs besides the config: the fuzzy input scales and every tuned row's base gains."""
+    sch = controllers["fuzzy-PD"].scheduling(n)  # type: ignore[attr-defined]
     rows = {row: [float(g[0]) for g in controllers[row].gains(n)] for row in TUNED}
-    return trio_gains(controllers, n) | {"rows": rows}
+    return {"e_max": [float(v) for v in sch.e_max], "de_max": [float(v) for v in sch.de_max], "rows": rows}
 
 
 def controllers_from(cfg: MonteCarloV2Config, gains: Mapping[str, Any]) -> dict[str, Controller]:
     """The six controllers from the config and :func:`controller_gains` (what a task rebuilds)."""
-    trio = trio_controllers(cfg.controller.build(), gains, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
-    templates = {"pd": trio["PD"], "fuzzy": trio["fuzzy-PD"]}
-    tuned = {row: templates[key].with_gains(*gains["rows"][row]) for row, (key, _) in TUNED.items()}
-    return {"PD": trio["PD"], "fuzzy-PD": trio["fuzzy-PD"], **tuned}
+    pd = cfg.controller.build()
+    e_max, de_max = (np.asarray(gains[k], dtype=float) for k in ("e_max", "de_max"))
+    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=e_max, de_max=de_max, alpha=cfg.fuzzy.alpha)
+    out: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
+    for row, (key, _) in TUNED.items():
+        kp, kd = (float(v) for v in gains["rows"][row])
+        out[row] = (fuzzy if key == "fuzzy" else pd).with_gains(kp, kd)
+    return out
 
 
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
