@@ -46,10 +46,19 @@ class File(Section):
             raise ConfigError("label = 'forbidden': not allowed with these counts")
 
 
+class Early(Section):
+    later: Later
+
+
+class Later(Section):
+    size: int = 4
+
+
 def test_a_field_typed_as_a_section_takes_its_defaults():
     assert File().inner == Inner() and File().output == Output()
     assert not File.model_fields["inner"].is_required()
     assert File(inner={"count": 5}).inner.count == 5
+    assert Early().later == Later(size=4) and Early(later={"size": 1}).later.size == 1
 
 
 def test_to_toml_writes_comments_sections_last_and_reads_back():

@@ -26,6 +26,22 @@ NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Fraction = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]
 
 
+def _default_sections(model: type[Section]) -> None:
+    """Give each field of ``model`` typed as a section and without a default that section's defaults,
+    once its annotations are resolved (at its definition, or when a forward reference is)."""
+    if not getattr(model, "__pydantic_fields_complete__", True):
+        return
+    bare = [f for f in model.model_fields.values() if f.is_required() and _is_section(f.annotation)]
+    for f in bare:
+        f.default_factory = f.annotation
+    if bare:
+        model.model_rebuild(force=True)
+
+
+def _is_section(annotation: Any) -> bool:
+    return isinstance(annotation, type) and issubclass(annotation, Section)
+
+
 class Section(BaseModel):
     """A table of a config file: strict types, no unknown keys, immutable; a field typed as a section
     and given no default defaults to that section's defaults."""
@@ -33,21 +49,17 @@ class Section(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
     @classmethod
+    def __pydantic_on_complete__(cls) -> None:
+        _default_sections(cls)
+
+    @classmethod
     def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
         super().__pydantic_init_subclass__(**kwargs)
-        bare = [f for f in cls.model_fields.values() if f.is_required() and _is_section(f.annotation)]
-        for f in bare:
-            f.default_factory = f.annotation
-        if bare:
-            cls.model_rebuild(force=True)
+        _default_sections(cls)
 
     def check(self) -> None:
         """Checks across fields beyond the schema's (raise :class:`~armtune.errors.ConfigError`); none
         by default."""
-
-
-def _is_section(annotation: Any) -> bool:
-    return isinstance(annotation, type) and issubclass(annotation, Section)
 
 
 def one_of(value: str, allowed: Sequence[str], what: str = "") -> str:
