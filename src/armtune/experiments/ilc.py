@@ -26,6 +26,7 @@ from pydantic import Field
 
 from armtune._io import atomic_write_json, atomic_write_text
 from armtune.analysis.stepcheck import StepReport, estimate
+from armtune.analysis.tables import md_table
 from armtune.control.ilc import GainSchedule, IterativeLearningPD, QFilter
 from armtune.experiments.schema import ArmExperimentConfig
 from armtune.robot.model import RobotModel
@@ -63,8 +64,8 @@ class ILCConfig(ArmExperimentConfig):
     TITLE = "Iterative learning (eq. 17): the error over repeated trials of the circle"
     OUTPUTS = "the ILC trial curve (eq. 17, 20-28)"
 
-    learning: LearningSection = Field(default_factory=LearningSection)
-    shared_gains: SharedGainsSection = Field(default_factory=SharedGainsSection)
+    learning: LearningSection
+    shared_gains: SharedGainsSection
 
 
 @dataclass(frozen=True)
@@ -78,9 +79,15 @@ class ILCExperimentResult:
     shared_step: StepReport | None = None
     files: dict[str, Path] = field(default_factory=dict)
 
+    def variants(self) -> dict[str, ILCResult]:
+        """The two runs by the name the tables give them."""
+        return {"per-joint gains": self.learned, "shared scalar pair": self.shared}
+
     def verdicts(self) -> dict[str, Any]:
+        """Per variant: trials that ran, whether IAE and V fall monotonically, the last trial's IAE
+        relative to the first, and whether that is below 10 %."""
         out: dict[str, Any] = {}
-        for name, res in (("per-joint gains", self.learned), ("shared scalar pair", self.shared)):
+        for name, res in self.variants().items():
             rel = res.relative("iae")
             out[name] = {
                 "trials_ok": int(sum(s == "ok" for s in res.status)),
@@ -90,24 +97,6 @@ class ILCExperimentResult:
                 "below_10_percent": bool(np.isfinite(rel[-1]) and rel[-1] < 0.1),
             }
         return out
-
-
-def _learners(cfg: ILCConfig, scenario: Scenario) -> tuple[IterativeLearningPD, IterativeLearningPD]:
-    ln = cfg.learning
-    schedule = GainSchedule(growth=ln.growth, cap=ln.cap)
-    learner = IterativeLearningPD.from_inertia(
-        scenario.nominal,
-        scenario.reference,
-        omega=ln.omega,
-        zeta=ln.zeta,
-        schedule=schedule,
-        q_filter=QFilter(cutoff=ln.q_cutoff),
-        initial=ln.initial,
-    )
-    shared = IterativeLearningPD(
-        cfg.shared_gains.kp, cfg.shared_gains.kd, schedule, QFilter(cutoff=ln.q_cutoff), ln.initial
-    )
-    return learner, shared
 
 
 def preflight(
@@ -122,28 +111,28 @@ def preflight(
     -------
     scenario, learner, shared learner, the shared pair's step report (None when the check is off)
     """
-    scenario = cfg.build()
-    learner, shared = _learners(cfg, scenario)
-    n, trials = scenario.nominal.n, cfg.learning.trials
-    cfg.preflight(scenario, [learner.controller(j, n) for j in range(1, trials + 1)])
-    shared_step = None
-    if cfg.simulation.step_check != "off":
-        shared_step = estimate_for(scenario, [shared.controller(j, n) for j in range(1, trials + 1)])
-    return scenario, learner, shared, shared_step
-
-
-def estimate_for(scenario: Scenario, controllers: list[Any]) -> StepReport:
-    """The step report of ``controllers`` on ``scenario`` without acting on it."""
-    return estimate(
+    scenario, ln, gains = cfg.build(), cfg.learning, cfg.shared_gains
+    schedule, q_filter = GainSchedule(growth=ln.growth, cap=ln.cap), QFilter(cutoff=ln.q_cutoff)
+    sized = ln.model_dump(include={"omega", "zeta", "initial"})
+    learner = IterativeLearningPD.from_inertia(
+        scenario.nominal, scenario.reference, schedule=schedule, q_filter=q_filter, **sized
+    )
+    shared = IterativeLearningPD(gains.kp, gains.kd, schedule, q_filter, ln.initial)
+    n, trials = scenario.nominal.n, range(1, ln.trials + 1)
+    cfg.preflight(scenario, [learner.controller(j, n) for j in trials])
+    if cfg.simulation.step_check == "off":
+        return scenario, learner, shared, None
+    shared_step = estimate(
         scenario.plants,
         scenario.nominal,
         scenario.reference,
-        controllers,
+        [shared.controller(j, n) for j in trials],
         friction_velocity=scenario.friction_velocity,
         substeps=scenario.substeps,
         inertia=scenario.path_inertia,
         sensing=scenario.options.sensing,
     )
+    return scenario, learner, shared, shared_step
 
 
 def run_ilc(
@@ -164,17 +153,13 @@ def run_ilc(
     note = progress or (lambda s: None)
     note("reference motion")
     scenario, learner, shared_learner, shared_step = preflight(cfg)
-    ln = cfg.learning
-    plant = scenario.plant
+    plant, trials, options = scenario.plant, cfg.learning.trials, scenario.simulate_options()
     assert isinstance(plant, RobotModel)
-    options = scenario.simulate_options()
-    note(f"learning, {ln.trials} trials (per-joint gains)")
-    learned = run_trials(learner, plant, scenario.reference, trials=ln.trials, **options)
-    note(f"learning, {ln.trials} trials (one shared gain pair, the paper's style)")
-    # the shared pair's step check is the preflight's report, shown beside its trials
-    shared = run_trials(
-        shared_learner, plant, scenario.reference, trials=ln.trials, **options, step_check="off"
-    )
+    note(f"learning, {trials} trials (per-joint gains)")
+    learned = run_trials(learner, plant, scenario.reference, trials=trials, **options)
+    note(f"learning, {trials} trials (one shared gain pair, the paper's style)")
+    # its step check is the preflight's report, shown beside its trials
+    shared = run_trials(shared_learner, plant, scenario.reference, trials=trials, **options, step_check="off")
     res = ILCExperimentResult(cfg, out, learned, shared, shared_step)
     note("writing tables and figures")
     _write(res, figures, tuple(extra_formats))
@@ -192,17 +177,17 @@ def markdown(res: ILCExperimentResult) -> str:
         f"disturbance (seed {cfg.disturbance.seed}) in every trial; tau^0 = {ln.initial}; gains beta(j) = "
         f"1 + {ln.growth:g} (j - 1) up to {ln.cap:g}; Q-filter {ln.q_cutoff:g} Hz zero-phase.",
         "",
-        "| trial | IAE, per-joint gains [rad s] | relative | V [J s] | IAE, shared pair [rad s] "
-        "| status (shared) |",
-        "|---|---|---|---|---|---|",
     ]
-    for j in range(res.learned.trials):
-        shared = f"{res.shared.iae[j]:.4g}" if j < res.shared.trials else "-"
-        status = res.shared.status[j] if j < res.shared.trials else "not run"
-        lines.append(
-            f"| {j + 1} | {res.learned.iae[j]:.4g} | {res.learned.relative('iae')[j]:.3g} | "
-            f"{res.learned.V[j]:.4g} | {shared} | {status} |"
-        )
+    learned, shared, ran = res.learned, res.shared, res.shared.trials
+    head = ["trial", "IAE, per-joint gains [rad s]", "relative", "V [J s]", "IAE, shared pair [rad s]"]
+    lines += md_table(
+        [*head, "status (shared)"],
+        (
+            (j + 1, f"{learned.iae[j]:.4g}", f"{learned.relative('iae')[j]:.3g}", f"{learned.V[j]:.4g}")
+            + ((f"{shared.iae[j]:.4g}", shared.status[j]) if j < ran else ("-", "not run"))
+            for j in range(learned.trials)
+        ),
+    )
     step = res.shared_step
     if step is not None and not step.ok:
         lines += [
@@ -223,27 +208,26 @@ def markdown(res: ILCExperimentResult) -> str:
 
 
 def _write(res: ILCExperimentResult, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
-    out, files = res.out_dir, res.files
-    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
-    frames = []
-    for name, r in (("per-joint gains", res.learned), ("shared scalar pair", res.shared)):
-        f = r.to_frame()
-        f.insert(0, "variant", name)
-        frames.append(f)
     import pandas as pd
 
-    atomic_write_text(out / "ilc.csv", pd.concat(frames).to_csv(index=False, float_format="%.10g"))
-    files["ilc.csv"] = out / "ilc.csv"
-    atomic_write_text(out / "ilc.md", markdown(res))
-    files["ilc.md"] = out / "ilc.md"
+    out, learned = res.out_dir, res.learned
+    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
+    frames = pd.concat({name: r.to_frame() for name, r in res.variants().items()}, names=["variant"])
+    text = {
+        "ilc.csv": frames.reset_index(level=0).to_csv(index=False, float_format="%.10g"),
+        "ilc.md": markdown(res),
+    }
+    for name, body in text.items():
+        atomic_write_text(out / name, body)
+        res.files[name] = out / name
     metrics = {
         "experiment": res.config.experiment,
         "verdicts": res.verdicts(),
-        "iae": res.learned.iae.tolist(),
-        "V": res.learned.V.tolist(),
+        "iae": learned.iae.tolist(),
+        "V": learned.V.tolist(),
         "iae_shared": [float(x) for x in res.shared.iae],
     }
     atomic_write_json(out / "metrics.json", metrics)
-    np.savez_compressed(out / "feedforward.npz", t=res.learned.last.t, feedforward=res.learned.feedforward)
+    np.savez_compressed(out / "feedforward.npz", t=learned.last.t, feedforward=learned.feedforward)
     if figures:
-        files["ilc_trials"] = res.learned.plot(out / "ilc_trials.png", extra_formats=extra_formats)
+        res.files["ilc_trials"] = learned.plot(out / "ilc_trials.png", extra_formats=extra_formats)

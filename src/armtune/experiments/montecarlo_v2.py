@@ -21,13 +21,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field
 
-from armtune.analysis.risk import STATISTICS, event_probability, ordering_probabilities, wilson_interval
+from armtune.analysis.risk import event_probability, ordering_probabilities, wilson_interval
 from armtune.analysis.stability import LoopParameters
 from armtune.campaign import Seed
 from armtune.campaign import montecarlo as mc
-from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant, statistics_label
+from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant
 from armtune.control import Controller
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExecutionSection, in_process
@@ -76,10 +75,10 @@ class MonteCarloV2Config(RealisticLoopConfig):
     TITLE = "Monte-Carlo on the realistic loop: PD, fuzzy-PD, the tuned and the deployable controllers"
     OUTPUTS = "the IAE's mean, p95, CVaR_95, the probability of meeting the margins, and orderings"
 
-    optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
-    requirements: RequirementsSection = Field(default_factory=RequirementsSection)
-    ranges: RangesSection = Field(default_factory=RangesSection)
-    montecarlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
+    optimizer: OptimizerV2Section
+    requirements: RequirementsSection
+    ranges: RangesSection
+    montecarlo: MonteCarloSection
     execution: ExecutionSection = in_process()
 
     def seeds(self) -> dict[str, int]:
@@ -87,17 +86,14 @@ class MonteCarloV2Config(RealisticLoopConfig):
 
 
 def preflight(cfg: MonteCarloV2Config) -> Scenario:
-    """The scenario and the step check on the lightest plant (:func:`~armtune.experiments.montecarlo.
+    """The scenario and the step check on the lightest plant (:func:`~armtune.campaign.montecarlo.
     lightest_plant`, its friction at the top of ``ranges.friction_scale``: a payload only adds inertia,
     so it bounds every draw's) for the PD row and the scheduler at the box's corner."""
     scenario, pd, o = cfg.build(), cfg.controller.build(), cfg.optimizer
     corner = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
     corner = corner.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
-    light = lightest_plant(cfg, scenario.nominal)
-    if cfg.ranges.friction_scale is not None:
-        f = max(cfg.ranges.friction_scale)
-        light = light.replace(viscous=light.viscous * f, coulomb=light.coulomb * f)
-    light = scenario.replace(plant=light)
+    top = max(cfg.ranges.friction_scale or [1.0])
+    light = scenario.replace(plant=lightest_plant(cfg, scenario.nominal, friction_scale=top))
     cfg.preflight(light, [pd])
     cfg.check_step(light, [corner])
     return scenario
@@ -114,16 +110,11 @@ def tune_rows(
     tunings = {}
     for row, (key, deployable) in TUNED.items():
         ckpt = out / "checkpoint" / f"tuning_{key}{'_deployable' if deployable else ''}.json"
-        note(mc.MonteCarloProgress(f"tuning {row}", 0, n))
         tunings[row] = tune_base_gains(
             scenario,
             templates[key],
             **cfg.optimizer.tuning(),
-            checkpoint=ckpt,
-            resume=resume and ckpt.is_file(),
-            callback=lambda info, row=row: note(
-                mc.MonteCarloProgress(f"tuning {row}", info.iteration, n, float(info.f))
-            ),
+            **mc.tuning_options(ckpt, resume, note, f"tuning {row}", n),
             requirements=cfg.requirements.build() if deployable else None,
         )
     controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
@@ -151,20 +142,8 @@ def controllers_from(cfg: MonteCarloV2Config, gains: Mapping[str, Any]) -> dict[
 
 
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:
-    """Campaign task: draws ``start`` to ``stop - 1`` under the six controllers, and their margins.
-
-    ``config`` holds ``config`` (the experiment's config as JSON data), ``gains``
-    (:func:`controller_gains`), ``start`` and ``stop``. Returns ``start``, ``stop`` and per controller
-    a list per field of :data:`FIELDS`.
-    """
-    cfg, scenario, ks = mc.draw_setup(MonteCarloV2Config, config, seed)
-    plants, disturbance = mc.draw_batch(cfg, scenario, ks)
-    drawn = [draw_ranges(cfg, p, scenario.options.sensing, k) for k, p in zip(ks, plants, strict=True)]
-    plants, sensing = [p for p, _ in drawn], [s for _, s in drawn]
-    batch = scenario.replace(plant=tuple(plants), disturbance=disturbance)
-    ctrls = controllers_from(cfg, config["gains"])
-    out = mc.draw_results(ks, batch, ctrls, ("IAE",), sensing=sensing)
-    return mc.margin_fields(out, cfg.requirements.build(), scenario, ctrls, plants, sensing)
+    """Campaign task: :func:`~armtune.campaign.montecarlo.run_draws` of :data:`STUDY` (:data:`FIELDS`)."""
+    return mc.run_draws(STUDY, config, seed)
 
 
 def markdown(res: MonteCarloResult) -> str:
@@ -172,27 +151,15 @@ def markdown(res: MonteCarloResult) -> str:
     cfg, m, rq, o = res.config, res.config.montecarlo, res.config.requirements, res.config.optimizer
     gains = "; ".join(f"{row} Kp = {t.x[0]:.4g}, Kd = {t.x[1]:.4g}" for row, t in res.tunings.items())
     loop = LoopParameters.from_sensing(res.scenario.options.sensing, res.scenario.dt).describe()
-    lines = [
-        f"# Monte-Carlo robustness ({cfg.experiment}): six controllers, realistic loop, {m.draws} draws",
-        "",
-        f"Each draw: a '{cfg.disturbance.preset}' disturbance realisation and a plant with every link mass "
-        f"times a factor uniform in 1 +- {m.mass_spread:g}, seeded by "
-        f"SeedSequence({m.seed}).spawn({m.draws})[k]; {cfg.ranges.describe()}. "
-        f"Motion: {cfg.motion.fields_text()}; "
-        f"{cfg.simulation.integrator} at {cfg.simulation.dt * 1e3:g} ms; loop: {loop}. "
-        f"Tuned by {o.name} (population {o.population}, "
-        f"{o.iterations} iterations, cost {o.cost} + {o.torque_rate_weight:g} x torque rate), the deployable "
-        f"rows under PM >= {rq.phase_margin_min:g} deg and |GM| >= {rq.gain_margin_min:g} dB: {gains}.",
-        "",
-        *mc.statistics_table(res, ROWS),
-        "",
-        f"## Within the requirements on the draw's plant ({100 * m.confidence:g} % Wilson intervals)",
-        "",
-        *mc.margin_table(res, ROWS, DEPLOYABLE),
-        "",
-        *mc.probability_table(res),
-    ]
-    return "\n".join([*lines, ""])
+    about = (
+        f"{mc.draws_text(cfg, drawn=f'; {cfg.ranges.describe()}')}; loop: {loop}. Tuned by {o.name} "
+        f"(population {o.population}, {o.iterations} iterations, cost {o.cost} + {o.torque_rate_weight:g} x "
+        f"torque rate), the deployable rows under PM >= {rq.phase_margin_min:g} deg and |GM| >= "
+        f"{rq.gain_margin_min:g} dB: {gains}."
+    )
+    within = f"## Within the requirements on the draw's plant ({100 * m.confidence:g} % Wilson intervals)"
+    title = f"Monte-Carlo robustness ({cfg.experiment}): six controllers, realistic loop, {m.draws} draws"
+    return mc.study_markdown(res, ROWS, title, about, [within, "", *mc.margin_table(res, ROWS, DEPLOYABLE)])
 
 
 def _probabilities(cfg: MonteCarloV2Config, d: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
@@ -210,6 +177,8 @@ STUDY = mc.Study(
     rows=ROWS,
     fields=FIELDS,
     task=run_draws,
+    model=MonteCarloV2Config,
+    rebuild=controllers_from,
     preflight=preflight,
     tune=tune_rows,
     probabilities=_probabilities,
@@ -219,6 +188,7 @@ STUDY = mc.Study(
         f"IAE on the realistic loop over {cfg.montecarlo.draws} disturbance and "
         f"+-{100 * cfg.montecarlo.mass_spread:g} % mass draws"
     ),
+    ranges=draw_ranges,
 )
 
 
@@ -231,5 +201,5 @@ def run_montecarlo_v2(
 
 
 MonteCarloV2Result = MonteCarloResult
-__all__ = ["FIELDS", "PAIRS", "ROWS", "STATISTICS", "STUDY", "MonteCarloV2Config", "MonteCarloV2Result"]
-__all__ += ["TUNED", "draw_ranges", "run_montecarlo_v2", "statistics_label"]
+__all__ = ["FIELDS", "PAIRS", "ROWS", "STUDY", "TUNED", "MonteCarloV2Config", "MonteCarloV2Result"]
+__all__ += ["draw_ranges", "run_montecarlo_v2"]
