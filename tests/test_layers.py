@@ -37,6 +37,7 @@ ROOT_LAYERS: dict[str, int] = {
     "_version": 0,
     "errors": 0,
     "_io": 0,
+    "_forward": 0,
     "sections": 1,
     "uncertainty": 1,
     "": len(FOLDER_LAYERS),

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from armtune._forward import Forwarded
 from armtune.control.base import Controller, ParameterSpec, Scheduling, per_joint
 from armtune.control.rules import SchedulerRules
 from armtune.errors import ControllerError
@@ -110,21 +111,10 @@ class FuzzyPD(Controller):
         object.__setattr__(self, "rate", rate)
 
     # -- what the engine reads ---------------------------------------------------------------
-    @property
-    def law(self) -> str:  # type: ignore[override]
-        return self.base.law
-
-    @property
-    def mode(self) -> str:  # type: ignore[override]
-        return self.base.mode
-
-    @property
-    def kp(self) -> Any:  # type: ignore[override]
-        return self.base.kp
-
-    @property
-    def kd(self) -> Any:  # type: ignore[override]
-        return self.base.kd
+    law = Forwarded[str]("base")  # type: ignore[assignment]
+    mode = Forwarded[str]("base")  # type: ignore[assignment]
+    kp = Forwarded[Any]("base")
+    kd = Forwarded[Any]("base")
 
     def gains(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The base gains ``(kp, kd)``, shape (n,) each (the factors act on top of them)."""

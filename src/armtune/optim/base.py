@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import importlib
+import inspect
 import math
 import time
 from abc import ABC, abstractmethod
@@ -270,7 +271,9 @@ class Algorithm(ABC):
     """Base class of population-based optimisers driven by the ask/tell loop.
 
     Subclasses implement :meth:`setup`, :meth:`ask` and :meth:`tell`, declare their evaluation cost
-    (:meth:`evals_init`, :meth:`evals_per_iter`) and list their parameters in ``_param_names``.
+    (:meth:`evals_init`, :meth:`evals_per_iter`). Their parameters (:meth:`params`) are the keyword
+    arguments of their ``__init__``, read as attributes of the same name; a class whose attributes are
+    not its arguments lists them in ``_param_names``.
 
     Parameters
     ----------
@@ -283,6 +286,12 @@ class Algorithm(ABC):
     _param_names: ClassVar[tuple[str, ...]] = ("pop_size",)
     #: Designs the first batch evaluates in its first rows (:func:`minimize`'s ``initial``), or None.
     initial: FloatArray | None = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "_param_names" not in vars(cls):
+            args = list(inspect.signature(cls.__init__).parameters.values())[1:]
+            cls._param_names = tuple(a.name for a in args if a.kind is not a.VAR_KEYWORD)
 
     def __init__(self, pop_size: int = 30) -> None:
         if isinstance(pop_size, bool) or int(pop_size) != pop_size or pop_size < self.min_pop_size:

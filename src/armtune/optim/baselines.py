@@ -98,7 +98,6 @@ class ScipyDE(Algorithm):
     """
 
     name: ClassVar[str] = "de"
-    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "strategy", "mutation", "recombination")
 
     def __init__(
         self,
@@ -282,7 +281,6 @@ class PyCMAES(Algorithm):
     """
 
     name: ClassVar[str] = "cmaes-pycma"
-    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "sigma0", "restarts", "incpopsize")
 
     def __init__(
         self, pop_size: int | None = None, *, sigma0: float = 0.3, restarts: bool = True, incpopsize: int = 2
@@ -404,7 +402,6 @@ class CMAES(PyCMAES):
     """
 
     name: ClassVar[str] = "cmaes"
-    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "sigma0", "restarts", "incpopsize", "step_size")
 
     def __init__(
         self,

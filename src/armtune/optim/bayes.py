@@ -113,13 +113,6 @@ class TPE(Algorithm):
     """
 
     name: ClassVar[str] = "tpe"
-    _param_names: ClassVar[tuple[str, ...]] = (
-        "pop_size",
-        "n_startup",
-        "multivariate",
-        "n_ei_candidates",
-        "constant_liar",
-    )
 
     def __init__(
         self,
@@ -336,15 +329,6 @@ class GaussianProcessBO(Algorithm):
     """
 
     name: ClassVar[str] = "gp"
-    _param_names: ClassVar[tuple[str, ...]] = (
-        "pop_size",
-        "n_init",
-        "n_candidates",
-        "local_sd",
-        "max_points",
-        "hyper_growth",
-        "hyper_points",
-    )
 
     def __init__(
         self,

@@ -135,15 +135,6 @@ class BKA(Algorithm):
     """
 
     name: ClassVar[str] = "bka"
-    _param_names: ClassVar[tuple[str, ...]] = (
-        "pop_size",
-        "p",
-        "r_draw",
-        "cauchy",
-        "attack_noise",
-        "random_individual",
-        "order",
-    )
 
     def __init__(
         self,

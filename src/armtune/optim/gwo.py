@@ -140,7 +140,6 @@ class GWO(Algorithm):
     """
 
     name: ClassVar[str] = "gwo"
-    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "leader_update")
 
     def __init__(self, pop_size: int = 30, *, leader_update: str = "reference") -> None:
         super().__init__(pop_size)

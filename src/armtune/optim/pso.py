@@ -75,7 +75,6 @@ class PSO(Algorithm):
     """
 
     name: ClassVar[str] = "pso"
-    _param_names: ClassVar[tuple[str, ...]] = ("pop_size", "w_start", "w_end", "c1", "c2", "vmax_frac")
 
     def __init__(
         self,

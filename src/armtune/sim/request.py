@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from armtune._forward import Forwarded
 from armtune.control.base import Controller, Scheduling
 from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
@@ -57,9 +58,7 @@ class Request:
     def dt(self) -> float:
         return float(self.reference.dt)
 
-    @property
-    def sensing(self) -> Sensing:
-        return self.options.sensing
+    sensing = Forwarded[Sensing]("options")
 
 
 def _as_tuple(value: Any, kind: type, name: str) -> tuple:

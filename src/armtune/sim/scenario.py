@@ -37,6 +37,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
+from armtune._forward import Forwarded
 from armtune.control.base import Controller
 from armtune.disturbances import Disturbance, make_disturbance
 from armtune.errors import ConfigError, KinematicsError, ModelError, SimulationError, TrajectoryError
@@ -154,21 +155,10 @@ class Scenario:
         """Control period [s]."""
         return float(self.reference.dt)
 
-    @property
-    def integrator(self) -> str:
-        return self.options.integrator
-
-    @property
-    def substeps(self) -> int:
-        return self.options.substeps
-
-    @property
-    def friction_velocity(self) -> float:
-        return self.options.friction_velocity
-
-    @property
-    def error_bound(self) -> float:
-        return self.options.error_bound
+    integrator = Forwarded[str]("options")
+    substeps = Forwarded[int]("options")
+    friction_velocity = Forwarded[float]("options")
+    error_bound = Forwarded[float]("options")
 
     @property
     def plants(self) -> tuple[RobotModel, ...]:
