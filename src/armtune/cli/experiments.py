@@ -4,24 +4,64 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import typer
 from rich.table import Table
 
 from armtune.cli.app import app, console, err_console, handle_errors, stop_status, stop_word
+from armtune.cli.options import OptionGroup, expand_groups
 from armtune.cli.progress import _print_summaries, _step_bars, _StepBars, _StepLines
 
 
-def _run_and_report(
-    job: Callable[[Any], Any], folder: str, report: bool, quiet: bool, as_json: bool, resume_hint: str
-) -> None:
+@dataclass(frozen=True)
+class RunFlags:
+    """How an experiment command runs (its options, see :mod:`armtune.cli.options`)."""
+
+    resume: bool = typer.Option(
+        False, "--resume", help="Continue a stopped run in --out (a complete one is kept)."
+    )
+    overwrite: bool = typer.Option(
+        False, "--overwrite", help="Delete an earlier run in --out and start afresh."
+    )
+    quiet: bool = typer.Option(
+        False, "-q", "--quiet", help="No progress bars or tables; print only the paths."
+    )
+    as_json: bool = typer.Option(
+        False, "--json", help="Print a machine-readable summary on stdout, nothing else."
+    )
+    report: bool = typer.Option(True, "--report/--no-report", help="Build report.html in the results folder.")
+
+
+@dataclass(frozen=True)
+class ExecutorFlags:
+    """Where an experiment's campaign tasks run (its options, see :mod:`armtune.cli.options`)."""
+
+    executor: str = typer.Option(
+        "local",
+        "--executor",
+        help="Where campaign tasks run: local (process pool) or ray (numbers identical).",
+    )
+    address: str = typer.Option(
+        "", "--address", help="Ray cluster to join (host:port or auto; default: start Ray on this machine)."
+    )
+
+    def spec(self) -> Any:
+        """The :class:`~armtune.campaign.ExecutorSpec` of these options."""
+        from armtune.campaign import ExecutorSpec
+
+        return ExecutorSpec(self.executor, self.address or None)
+
+
+def _run_and_report(job: Callable[[Any], Any], folder: str, run: RunFlags, resume_hint: str) -> None:
     """Run ``job(progress)`` with bars (unless quiet/JSON), then the tables, the report and the paths."""
     import json
     import time
 
     from armtune.results.runner import build_report_if_available
 
+    quiet, as_json = run.quiet, run.as_json
     t0 = time.perf_counter()
     try:
         if quiet or as_json:
@@ -39,7 +79,7 @@ def _run_and_report(
         )
         raise typer.Exit(stop_status(exc)) from None
     outcomes = getattr(outcome, "outcomes", (outcome,))
-    page, note = build_report_if_available(folder) if report else (None, "report skipped (--no-report)")
+    page, note = build_report_if_available(folder) if run.report else (None, "report skipped (--no-report)")
     wall = time.perf_counter() - t0
     if as_json:
         data = {
@@ -66,46 +106,20 @@ def _run_and_report(
 
 
 def _run_config_and_report(
-    cfg: Any,
-    folder: str,
-    flags: tuple[bool, bool, bool, bool, bool],
-    resume_hint: str,
-    executor: Any = None,
+    cfg: Any, folder: str, run: RunFlags, resume_hint: str, executor: Any = None
 ) -> None:
-    """:func:`~armtune.results.runner.run_config` of ``cfg`` into ``folder`` through :func:`_run_and_report`;
-    ``flags`` are the command's ``(resume, overwrite, report, quiet, as_json)``."""
+    """Run ``cfg`` into ``folder`` by :func:`~armtune.results.runner.run_config`, through
+    :func:`_run_and_report`."""
     from armtune.results.runner import run_config
 
-    resume, overwrite, report, quiet, as_json = flags
     _run_and_report(
         lambda progress: run_config(
-            cfg, folder, resume=resume, overwrite=overwrite, progress=progress, executor=executor
+            cfg, folder, resume=run.resume, overwrite=run.overwrite, progress=progress, executor=executor
         ),
         folder,
-        report,
-        quiet,
-        as_json,
+        run,
         resume_hint,
     )
-
-
-_RESUME = typer.Option(False, "--resume", help="Continue a stopped run in --out (a complete one is kept).")
-_OVERWRITE = typer.Option(False, "--overwrite", help="Delete an earlier run in --out and start afresh.")
-_QUIET = typer.Option(False, "-q", "--quiet", help="No progress bars or tables; print only the paths.")
-_JSON = typer.Option(False, "--json", help="Print a machine-readable summary on stdout, nothing else.")
-_REPORT = typer.Option(True, "--report/--no-report", help="Build report.html in the results folder.")
-_EXECUTOR = typer.Option(
-    "local", "--executor", help="Where campaign tasks run: local (process pool) or ray (numbers identical)."
-)
-_ADDRESS = typer.Option(
-    "", "--address", help="Ray cluster to join (host:port or auto; default: start Ray on this machine)."
-)
-
-
-def _executor_spec(executor: str, address: str) -> Any:
-    from armtune.campaign import ExecutorSpec
-
-    return ExecutorSpec(executor, address or None)
 
 
 def _executor_hint(spec: Any) -> str:
@@ -143,6 +157,7 @@ _FROM_SCHEMA = "default: the table1 schema's"
 
 @app.command()
 @handle_errors
+@expand_groups
 def optimize(
     problem: str = typer.Option(
         None, help=f"Engineering problem ({_FROM_SCHEMA}: its first).", show_default=False
@@ -171,11 +186,7 @@ def optimize(
     out: str = typer.Option(
         "", "--out", help="Results folder (default results/optimize/<problem>-<algorithm>)."
     ),
-    resume: bool = _RESUME,
-    overwrite: bool = _OVERWRITE,
-    quiet: bool = _QUIET,
-    as_json: bool = _JSON,
-    report: bool = _REPORT,
+    run: RunFlags = OptionGroup(RunFlags),
 ) -> None:
     """One optimiser on one problem, N runs: a one-cell Table 1 run (the same folder, tables and manifest
     as 'armtune run' of a table1 config with one algorithm, problem and handling).
@@ -198,11 +209,12 @@ def optimize(
     )
     folder = out or f"results/optimize/{cell['problems'][0]}-{cell['algorithms'][0]}"
     hint = f"armtune run {shlex.quote(folder)}/config.toml --out {shlex.quote(folder)} --resume"
-    _run_config_and_report(cfg, folder, (resume, overwrite, report, quiet, as_json), hint)
+    _run_config_and_report(cfg, folder, run, hint)
 
 
 @app.command("bench-optimizers")
 @handle_errors
+@expand_groups
 def bench_optimizers(
     quick: bool = typer.Option(
         False, "--quick", help="The shipped quick budget (default: the paper's, full)."
@@ -220,11 +232,7 @@ def bench_optimizers(
     algorithms: str = typer.Option("", help="Comma-separated algorithms (default: the budget's)."),
     problems: str = typer.Option("", help="Comma-separated problems (default: the four of Table 1)."),
     out: str = typer.Option("results/table1", "--out", help="Results folder."),
-    resume: bool = _RESUME,
-    overwrite: bool = _OVERWRITE,
-    quiet: bool = _QUIET,
-    as_json: bool = _JSON,
-    report: bool = _REPORT,
+    run: RunFlags = OptionGroup(RunFlags),
 ) -> None:
     """The whole Table 1: 'armtune run' of the shipped table1 config (full budget, or --quick), with
     the options given overriding its keys."""
@@ -242,11 +250,12 @@ def bench_optimizers(
         base["budget"] = "custom"
     cfg = _table1_config(base, changes, workers, "(command-line options)")
     hint = f"armtune run {shlex.quote(out)}/config.toml --out {shlex.quote(out)} --resume"
-    _run_config_and_report(cfg, out, (resume, overwrite, report, quiet, as_json), hint)
+    _run_config_and_report(cfg, out, run, hint)
 
 
 @app.command()
 @handle_errors
+@expand_groups
 def reproduce(
     experiments: list[str] = typer.Argument(
         None, help="Experiments to run (see armtune config list; default all).", show_default=False
@@ -262,13 +271,8 @@ def reproduce(
     out: str = typer.Option(
         "", "--out", help="Results folder (default results/reproduce, or results/reproduce-BUDGET)."
     ),
-    resume: bool = _RESUME,
-    overwrite: bool = _OVERWRITE,
-    quiet: bool = _QUIET,
-    as_json: bool = _JSON,
-    report: bool = _REPORT,
-    executor: str = _EXECUTOR,
-    address: str = _ADDRESS,
+    run: RunFlags = OptionGroup(RunFlags),
+    where: ExecutorFlags = OptionGroup(ExecutorFlags),
 ) -> None:
     """Reproduce the paper: every registered experiment (see 'armtune config list'), or those named.
 
@@ -287,10 +291,10 @@ def reproduce(
     if full and budget not in ("quick", "full"):
         raise ConfigError(f"--full with --budget {budget}: --full means --budget full; give one of them")
     budget = "full" if full else budget
-    spec = _executor_spec(executor, address)
+    spec = where.spec()
     folder = out or ("results/reproduce" if budget == "quick" else f"results/reproduce-{budget}")
     names = list(experiments or [])
-    if not as_json:
+    if not run.as_json:
         from armtune.experiments.registry import describe, experiment_ids
 
         for name in names or experiment_ids():  # every experiment: each by its id
@@ -308,33 +312,27 @@ def reproduce(
             folder,
             names or None,
             budget=budget,
-            resume=resume,
-            overwrite=overwrite,
+            resume=run.resume,
+            overwrite=run.overwrite,
             progress=progress,
             executor=spec,
         ),
         folder,
-        report,
-        quiet,
-        as_json,
+        run,
         hint,
     )
 
 
 @app.command("run")
 @handle_errors
+@expand_groups
 def run_cmd(
     config: str = typer.Argument(..., help="An experiment TOML file (start from 'armtune config show')."),
     out: str = typer.Option(
         "", "--out", help="Results folder (default results/ and the file's name without .toml)."
     ),
-    resume: bool = _RESUME,
-    overwrite: bool = _OVERWRITE,
-    quiet: bool = _QUIET,
-    as_json: bool = _JSON,
-    report: bool = _REPORT,
-    executor: str = _EXECUTOR,
-    address: str = _ADDRESS,
+    run: RunFlags = OptionGroup(RunFlags),
+    where: ExecutorFlags = OptionGroup(ExecutorFlags),
 ) -> None:
     """Run your own experiment file (robot or URDF, motion, disturbance, controller, optimiser, budget)."""
     import shlex
@@ -342,11 +340,11 @@ def run_cmd(
 
     from armtune.experiments.registry import load_config
 
-    spec = _executor_spec(executor, address)
+    spec = where.spec()
     cfg = load_config(config)
     folder = out or str(Path("results") / Path(config).stem)
     hint = f"armtune run {shlex.quote(config)} --out {shlex.quote(folder)} --resume" + _executor_hint(spec)
-    _run_config_and_report(cfg, folder, (resume, overwrite, report, quiet, as_json), hint, spec)
+    _run_config_and_report(cfg, folder, run, hint, spec)
 
 
 config_app = typer.Typer(

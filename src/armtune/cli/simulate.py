@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import typer
@@ -9,6 +10,7 @@ from rich.table import Table
 
 from armtune._io import atomic_write_json
 from armtune.cli.app import app, console, handle_errors
+from armtune.cli.options import OptionGroup, expand_groups
 
 CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")
 
@@ -73,25 +75,39 @@ def _controller(kind: str, kp: Any, kd: Any, rules: str | None, scenario: Any) -
 
 _SCENARIO = "default: the scenario schema's, 'armtune config show table4'"
 _T4 = "default: the table4 schema's"
-_ROBOT = typer.Option(
-    None, help=f"Robot: 'xarm6' or the path of a URDF file ({_SCENARIO}).", show_default=False
-)
-_ARMATURE = typer.Option(
-    None, help=f"Reflected rotor inertia on every joint [kg m^2] ({_SCENARIO}).", show_default=False
-)
-_VISCOUS = typer.Option(
-    None,
-    help=f"Unmodelled viscous joint friction of the plant [N m s/rad] ({_SCENARIO}).",
-    show_default=False,
-)
-_COULOMB = typer.Option(
-    None, help=f"Unmodelled Coulomb joint friction of the plant [N m] ({_SCENARIO}).", show_default=False
-)
-_DIST = typer.Option(None, help=f"Disturbance preset: paper or none ({_SCENARIO}).", show_default=False)
+
+
+@dataclass(frozen=True)
+class ScenarioFlags:
+    """The scenario's command-line options, None: the scenario schema's default (see
+    :mod:`armtune.cli.options`)."""
+
+    robot: str = typer.Option(
+        None, help=f"Robot: 'xarm6' or the path of a URDF file ({_SCENARIO}).", show_default=False
+    )
+    armature: float = typer.Option(
+        None, help=f"Reflected rotor inertia on every joint [kg m^2] ({_SCENARIO}).", show_default=False
+    )
+    viscous: float = typer.Option(
+        None,
+        help=f"Unmodelled viscous joint friction of the plant [N m s/rad] ({_SCENARIO}).",
+        show_default=False,
+    )
+    coulomb: float = typer.Option(
+        None, help=f"Unmodelled Coulomb joint friction of the plant [N m] ({_SCENARIO}).", show_default=False
+    )
+    disturbance: str = typer.Option(
+        None, help=f"Disturbance preset: paper or none ({_SCENARIO}).", show_default=False
+    )
+
+    def scenario(self, seed: int | None) -> Any:
+        """The scenario of these options and the disturbance ``seed``."""
+        return _scenario(self.robot, self.armature, self.viscous, self.coulomb, self.disturbance, seed)
 
 
 @app.command("simulate")
 @handle_errors
+@expand_groups
 def simulate_cmd(
     controller: str = typer.Option("pd", help=f"One of {', '.join(CONTROLLERS)}."),
     kp: str = typer.Option(
@@ -106,11 +122,7 @@ def simulate_cmd(
         "(default: the table4 schema's).",
         show_default=False,
     ),
-    robot: str = _ROBOT,
-    armature: float = _ARMATURE,
-    viscous: float = _VISCOUS,
-    coulomb: float = _COULOMB,
-    disturbance: str = _DIST,
+    scene: ScenarioFlags = OptionGroup(ScenarioFlags),
     seed: int = typer.Option(None, help=f"Seed of the disturbance draw ({_SCENARIO}).", show_default=False),
     out: str = typer.Option("results/simulate", "--out", help="Results folder."),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics as JSON only."),
@@ -121,7 +133,7 @@ def simulate_cmd(
 
     from armtune.tuning.sections import ControllerSection
 
-    scenario = _scenario(robot, armature, viscous, coulomb, disturbance, seed)
+    scenario = scene.scenario(seed)
     gains = ControllerSection()
     kp_ = gains.kp if kp is None else _gains(kp, "kp")
     kd_ = gains.kd if kd is None else _gains(kd, "kd")

@@ -9,19 +9,15 @@ from rich.table import Table
 
 from armtune._io import atomic_write_json
 from armtune.cli.app import app, console, err_console, handle_errors, saved_on_stop, stop_status
+from armtune.cli.options import OptionGroup, expand_groups
 from armtune.cli.progress import _progress_bar
 from armtune.cli.simulate import (
-    _ARMATURE,
-    _COULOMB,
-    _DIST,
-    _ROBOT,
     _SCENARIO,
     _T4,
-    _VISCOUS,
     CONTROLLERS,
+    ScenarioFlags,
     _controller,
     _given,
-    _scenario,
 )
 from armtune.uncertainty import RANGE_FLAGS, RANGES
 
@@ -41,6 +37,7 @@ _RANGE = {name: _range_option(name) for name in RANGES}
 
 @app.command()
 @handle_errors
+@expand_groups
 def tune(
     file: str = typer.Argument(
         None,
@@ -77,11 +74,7 @@ def tune(
         help="Fuzzy rule table of the fuzzy controllers (default: the table4 schema's).",
         show_default=False,
     ),
-    robot: str = _ROBOT,
-    armature: float = _ARMATURE,
-    viscous: float = _VISCOUS,
-    coulomb: float = _COULOMB,
-    disturbance: str = _DIST,
+    scene: ScenarioFlags = OptionGroup(ScenarioFlags),
     seed: int = typer.Option(None, help=f"Seed of the optimiser ({_T4}).", show_default=False),
     disturbance_seed: int = typer.Option(
         None, help=f"Seed of the disturbance draw ({_SCENARIO}).", show_default=False
@@ -182,8 +175,9 @@ def tune(
     if file is not None:
         flags = {
             "--optimizer": optimizer, "--budget": budget, "--population": population, "--cost": cost,
-            "--effort-weight": effort_weight, "--rules": rules, "--robot": robot, "--armature": armature,
-            "--viscous": viscous, "--coulomb": coulomb, "--disturbance": disturbance, "--seed": seed,
+            "--effort-weight": effort_weight, "--rules": rules, "--robot": scene.robot,
+            "--armature": scene.armature, "--viscous": scene.viscous, "--coulomb": scene.coulomb,
+            "--disturbance": scene.disturbance, "--seed": seed,
             "--disturbance-seed": disturbance_seed, "--sensing": sensing, "--filter-cutoff": filter_cutoff,
             "--noise-weight": noise_weight,
         }  # fmt: skip
@@ -221,7 +215,7 @@ def tune(
         if no_requirements
         else Requirements(phase_margin_min, gain_margin_min, disk_margin_min, ms_max, requirements_mode)
     )
-    scenario = _scenario(robot, armature, viscous, coulomb, disturbance, disturbance_seed)
+    scenario = scene.scenario(disturbance_seed)
     if sensing is not None:
         scenario = scenario.with_options(sensing=_sensing(sensing))
     design = _filter_design(filter_cutoff, noise_weight, scenario)
@@ -241,7 +235,7 @@ def tune(
         Robustness(
             draws=robust,
             mass_spread=mass_spread,
-            preset=drawn.preset if disturbance is None else disturbance,
+            preset=drawn.preset if scene.disturbance is None else scene.disturbance,
             seed=drawn.seed if disturbance_seed is None else disturbance_seed,
             risk=risk,
             alpha=alpha,

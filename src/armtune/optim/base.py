@@ -10,6 +10,7 @@ arrays and random draws in each algorithm module; the classes only orchestrate.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import importlib
 import inspect
@@ -284,6 +285,8 @@ class Algorithm(ABC):
     name: ClassVar[str] = "algorithm"
     min_pop_size: ClassVar[int] = 1
     _param_names: ClassVar[tuple[str, ...]] = ("pop_size",)
+    #: BLAS threads of the whole run, the evaluations included (threadpoolctl), or None: no limit.
+    blas_threads: ClassVar[int | None] = None
     #: Designs the first batch evaluates in its first rows (:func:`minimize`'s ``initial``), or None.
     initial: FloatArray | None = None
 
@@ -524,6 +527,15 @@ def seed_record(rng: np.random.Generator) -> dict[str, Any]:
     return {"entropy": None, "spawn_key": []}
 
 
+def _blas_limit(threads: int | None) -> Any:
+    """A context limiting BLAS to ``threads`` threads (threadpoolctl), or doing nothing for None."""
+    if threads is None:
+        return contextlib.nullcontext()
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController().limit(limits=threads, user_api="blas")
+
+
 def minimize(
     problem: Problem,
     algorithm: str | Algorithm = "idbo",
@@ -603,7 +615,8 @@ def minimize(
     evaluator = Evaluator(problem, strategy)
     seed = seed_record(rng)
     t0 = time.perf_counter()
-    n_iters, reason = alg.run(problem, evaluator, termination, rng, callback, t0)
+    with _blas_limit(alg.blas_threads):
+        n_iters, reason = alg.run(problem, evaluator, termination, rng, callback, t0)
     wall = time.perf_counter() - t0
     if evaluator.best_x is None:
         raise OptimizationError(f"{alg.name} stopped before evaluating anything; raise the budget")

@@ -394,14 +394,15 @@ class CMAES(PyCMAES):
     ``cmaes`` package's (with ``step_size="pycma"``: the package with its ``_c_sigma`` and ``_d_sigma``
     set to pycma's). Each restart draws its mean from the run's generator.
 
-    The whole run, the evaluations included, runs with one BLAS thread (threadpoolctl, entered once in
-    :meth:`run`, left when the run ends): without it BLAS threads contend with the evaluator's, and entering
-    the limit around every ask and tell (two a generation) costs a noticeable share of a run. The
-    objective's own BLAS calls run under the limit too; the numbers are the same (Table 1 and ``armtune
-    tune`` outputs compared).
+    The whole run, the evaluations included, runs with one BLAS thread (``blas_threads``: threadpoolctl,
+    entered once by :func:`~armtune.optim.base.minimize`, left when the run ends): without it BLAS
+    threads contend with the evaluator's, and entering the limit around every ask and tell (two a
+    generation) costs a noticeable share of a run. The objective's own BLAS calls run under the limit
+    too; the numbers are the same (Table 1 and ``armtune tune`` outputs compared).
     """
 
     name: ClassVar[str] = "cmaes"
+    blas_threads: ClassVar[int | None] = 1
 
     def __init__(
         self,
@@ -414,21 +415,6 @@ class CMAES(PyCMAES):
     ) -> None:
         super().__init__(pop_size, sigma0=sigma0, restarts=restarts, incpopsize=incpopsize)
         self.step_size = check_step_size(step_size)
-
-    def run(
-        self,
-        problem: Problem,
-        evaluator: Evaluator,
-        termination: Termination,
-        rng: np.random.Generator,
-        callback: Callback | None,
-        t0: float,
-    ) -> tuple[int, str]:
-        """:meth:`Algorithm.run` under one BLAS thread (the objective's own BLAS calls too)."""
-        from threadpoolctl import ThreadpoolController
-
-        with ThreadpoolController().limit(limits=1, user_api="blas"):
-            return super().run(problem, evaluator, termination, rng, callback, t0)
 
     def setup(self, problem: Problem, rng: np.random.Generator, horizon: Horizon) -> None:
         self._rng = rng

@@ -18,7 +18,6 @@ import numba
 import numpy as np
 
 from armtune.control.base import Controller
-from armtune.disturbances import Disturbance
 from armtune.errors import SimulationError
 from armtune.motion import Trajectory
 from armtune.robot.model import RobotModel
@@ -32,7 +31,7 @@ from armtune.sim.kernel.bundles import (
     SensingData,
 )
 from armtune.sim.kernel.loader import ALL_FEATURES, load_kernel
-from armtune.sim.options import INTEGRATORS, SimulationSection
+from armtune.sim.options import INTEGRATORS
 from armtune.sim.request import Request, prepare
 from armtune.sim.result import SimulationResult, metrics_rows
 
@@ -259,19 +258,14 @@ def simulate(
     reference: Trajectory,
     controllers: Controller | Sequence[Controller],
     *,
-    nominal: RobotModel | None = None,
-    disturbance: Disturbance | None = None,
-    record: bool = True,
     engine: str = "kernel",
     dynamics: str = "generated",
-    feedforward: np.ndarray | None = None,
-    q0: np.ndarray | None = None,
-    qd0: np.ndarray | None = None,
-    seed: int | None = None,
-    options: SimulationSection | None = None,
-    **changes: Any,
+    **request: Any,
 ) -> SimulationResult:
     """Simulate a batch of closed loops following ``reference`` at its sampling step.
+
+    ``plant``, ``reference``, ``controllers`` and ``request`` (every keyword below but ``engine`` and
+    ``dynamics``) are validated by :func:`~armtune.sim.request.prepare`.
 
     The step check (:func:`armtune.analysis.stepcheck.check_step`) runs first: in the default
     ``step_check = "error"`` a step that does not resolve the loop's fastest mode is refused
@@ -317,21 +311,7 @@ def simulate(
     -------
     SimulationResult
     """
-    req = prepare(
-        plant,
-        reference,
-        controllers,
-        nominal=nominal,
-        disturbance=disturbance,
-        record=record,
-        feedforward=feedforward,
-        q0=q0,
-        qd0=qd0,
-        seed=seed,
-        options=options,
-        **changes,
-    )
-    return run(req, engine, dynamics)
+    return run(prepare(plant, reference, controllers, **request), engine, dynamics)
 
 
 def run(
