@@ -253,10 +253,15 @@ def tune(
         if requirements is not None
         else "requirements: off (--no-requirements): the gains are not checked for margins"
     )
+    common = {
+        "rng": np.random.default_rng(seed),
+        "seed": seed,
+        "resume": resume,
+        "robust": rob,
+        "requirements": requirements,
+    }
     if pareto:
-        _tune_pareto(
-            scenario, space, objectives, rob, population, budget, seed, folder, resume, out, requirements
-        )
+        _tune_pareto(scenario, space, objectives, population, budget, folder, out, **common)
         return
     from armtune.tuning.problem import UNSIMULATED
 
@@ -276,17 +281,13 @@ def tune(
             res = run_tune(
                 scenario,
                 space,
-                rng=np.random.default_rng(seed),
                 algorithm=optimizer,
                 population=population,
                 max_evals=budget,
                 cost=Cost(cost, effort_weight=effort_weight),
                 checkpoint=folder / "checkpoint.json",
-                resume=resume,
                 callback=progress,
-                seed=seed,
-                robust=rob,
-                requirements=requirements,
+                **common,
             )
     limits = {"active": list(res.active), "at_bounds": list(res.at_bounds)}
     velocity = filter_record(scenario.options.sensing if res.sensing is None else res.sensing, design)
@@ -480,18 +481,15 @@ def _tune_pareto(
     scenario: Any,
     space: Any,
     objectives: str,
-    robust: Any,
     population: int,
     budget: int,
-    seed: int,
     folder: Any,
-    resume: bool,
     out: str,
-    requirements: Any = None,
+    **common: Any,
 ) -> None:
-    """``armtune tune --pareto``: :func:`armtune.tuning.pareto.tune_pareto`, then its files and table."""
-    import numpy as np
-
+    """``armtune tune --pareto``: :func:`armtune.tuning.pareto.tune_pareto`, then its files and table;
+    ``common``: the keywords it shares with :func:`armtune.tuning.problem.tune` (generator, seed,
+    resume, robustness, requirements)."""
     from armtune.tuning.pareto import tune_pareto
 
     names = [o.strip() for o in objectives.split(",") if o.strip()]
@@ -508,15 +506,11 @@ def _tune_pareto(
                 scenario,
                 space,
                 names,
-                rng=np.random.default_rng(seed),
                 pop_size=population,
                 max_evals=budget,
                 checkpoint=folder / "pareto-checkpoint.json",
-                resume=resume,
                 callback=progress,
-                seed=seed,
-                robust=robust,
-                requirements=requirements,
+                **common,
             )
     res.to_frame().to_csv(folder / "pareto.csv", index=False)
     atomic_write_json(folder / "pareto.json", res.as_dict())

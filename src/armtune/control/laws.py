@@ -117,6 +117,19 @@ def unpack_row(row, n):
 
 
 @njit(_nrt=False)
+def difference_velocity(qm_j, j, qm_prev, sections, order, fa, dt):
+    """Joint ``j``'s velocity estimate from its measured position ``qm_j`` [rad]: the backward
+    difference over ``dt`` [s] through ``order`` first-order low-passes of coefficient ``fa``, in place
+    on ``qm_prev`` (n,) (the last measured positions) and ``sections`` (>= order, n) (the low-passes)."""
+    x = (qm_j - qm_prev[j]) / dt
+    qm_prev[j] = qm_j
+    for s in range(order):
+        sections[s, j] += fa * (x - sections[s, j])
+        x = sections[s, j]
+    return x
+
+
+@njit(_nrt=False)
 def filter_factors(k, alpha, rate, dt, raw, filt):
     """Low-pass the scheduler's factors in place (eq. 29): ``filt`` (2, n) from ``raw`` (2, n) at step k.
 

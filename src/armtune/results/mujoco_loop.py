@@ -35,6 +35,7 @@ from armtune.control.fuzzy import schedule_factors
 from armtune.control.laws import (
     CT_MEASURED,
     PD_GRAVITY,
+    difference_velocity,
     filter_factors,
     gain_term,
     mode_torque,
@@ -204,12 +205,7 @@ def measure(k, q, v, qd0, dt, difference, fa, n_sections, qm_prev, sections, qm,
             for s in range(2):
                 sections[s, j] = qd0[j]
     for j in range(n):
-        x = (qm[j] - qm_prev[j]) / dt
-        qm_prev[j] = qm[j]
-        for s in range(n_sections):
-            sections[s, j] += fa * (x - sections[s, j])
-            x = sections[s, j]
-        vm[j] = x
+        vm[j] = difference_velocity(qm[j], j, qm_prev, sections, n_sections, fa, dt)
 
 
 @njit(cache=True)

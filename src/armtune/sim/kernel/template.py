@@ -56,6 +56,7 @@ from armtune.control.laws import (
     CT_DESIRED,
     CT_MEASURED,
     PD_GRAVITY,
+    difference_velocity,
     filter_factors,
     gain_term,
     mode_torque,
@@ -545,12 +546,7 @@ def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6)
             if SENSING and difference:
                 if k == 0:
                     qm_prev[j] = qm[j] - plant.qd0[pq, j] * dt
-                vr = (qm[j] - qm_prev[j]) / dt
-                qm_prev[j] = qm[j]
-                for o in range(order):
-                    vsec[o, j] += fa * (vr - vsec[o, j])
-                    vr = vsec[o, j]
-                vm[j] = vr
+                vm[j] = difference_velocity(qm[j], j, qm_prev, vsec, order, fa, dt)
             elif NOISE:
                 vm[j] = quantize(v[j] + nqd[pn, k, j], dist.quant_qd[j])
             else:
