@@ -10,8 +10,10 @@ arrays and random draws in each algorithm module; the classes only orchestrate.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import importlib
+import inspect
 import math
 import time
 from abc import ABC, abstractmethod
@@ -270,7 +272,9 @@ class Algorithm(ABC):
     """Base class of population-based optimisers driven by the ask/tell loop.
 
     Subclasses implement :meth:`setup`, :meth:`ask` and :meth:`tell`, declare their evaluation cost
-    (:meth:`evals_init`, :meth:`evals_per_iter`) and list their parameters in ``_param_names``.
+    (:meth:`evals_init`, :meth:`evals_per_iter`). Their parameters (:meth:`params`) are the keyword
+    arguments of their ``__init__``, read as attributes of the same name; a class whose attributes are
+    not its arguments lists them in ``_param_names``.
 
     Parameters
     ----------
@@ -281,8 +285,16 @@ class Algorithm(ABC):
     name: ClassVar[str] = "algorithm"
     min_pop_size: ClassVar[int] = 1
     _param_names: ClassVar[tuple[str, ...]] = ("pop_size",)
+    #: BLAS threads of the whole run, the evaluations included (threadpoolctl), or None: no limit.
+    blas_threads: ClassVar[int | None] = None
     #: Designs the first batch evaluates in its first rows (:func:`minimize`'s ``initial``), or None.
     initial: FloatArray | None = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "_param_names" not in vars(cls):
+            args = list(inspect.signature(cls.__init__).parameters.values())[1:]
+            cls._param_names = tuple(a.name for a in args if a.kind is not a.VAR_KEYWORD)
 
     def __init__(self, pop_size: int = 30) -> None:
         if isinstance(pop_size, bool) or int(pop_size) != pop_size or pop_size < self.min_pop_size:
@@ -515,6 +527,15 @@ def seed_record(rng: np.random.Generator) -> dict[str, Any]:
     return {"entropy": None, "spawn_key": []}
 
 
+def _blas_limit(threads: int | None) -> Any:
+    """A context limiting BLAS to ``threads`` threads (threadpoolctl), or doing nothing for None."""
+    if threads is None:
+        return contextlib.nullcontext()
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController().limit(limits=threads, user_api="blas")
+
+
 def minimize(
     problem: Problem,
     algorithm: str | Algorithm = "idbo",
@@ -594,7 +615,8 @@ def minimize(
     evaluator = Evaluator(problem, strategy)
     seed = seed_record(rng)
     t0 = time.perf_counter()
-    n_iters, reason = alg.run(problem, evaluator, termination, rng, callback, t0)
+    with _blas_limit(alg.blas_threads):
+        n_iters, reason = alg.run(problem, evaluator, termination, rng, callback, t0)
     wall = time.perf_counter() - t0
     if evaluator.best_x is None:
         raise OptimizationError(f"{alg.name} stopped before evaluating anything; raise the budget")
