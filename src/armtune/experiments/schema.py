@@ -23,7 +23,8 @@ from pydantic import Field, ValidationError, ValidationInfo, field_validator, mo
 from armtune.errors import ConfigError
 from armtune.experiments.table1 import EARLIER, Table1Config
 from armtune.sections import NonNegativeInt, PositiveInt, Section, describe_error, format_value
-from armtune.sim.scenario import ScenarioConfig
+from armtune.sim.scenario import ScenarioConfig, SimulationSection
+from armtune.sim.sensing import REALISTIC
 from armtune.tuning.sections import ControllerSection, FuzzySection
 
 C = TypeVar("C", bound="ExperimentConfigFile")
@@ -157,6 +158,13 @@ class ControlledExperimentConfig(ArmExperimentConfig):
 
     controller: ControllerSection = Field(default_factory=ControllerSection)
     fuzzy: FuzzySection = Field(default_factory=FuzzySection)
+
+
+class RealisticLoopConfig(ControlledExperimentConfig):
+    """An experiment of Table 4's controllers on the realistic loop
+    (:data:`~armtune.sim.sensing.REALISTIC` by default)."""
+
+    simulation: SimulationSection = Field(default_factory=lambda: SimulationSection(sensing=REALISTIC))
 
 
 class Table1ConfigFile(ExperimentConfigFile):

@@ -1,30 +1,15 @@
 """Table 4, version 3: the tuned rows on the deployable problem, beside the unconstrained ones.
 
-Version 2 (:mod:`armtune.experiments.table4_v2`) tunes the best fixed PD and the DBO-fuzzy-PD for
-IAE plus torque rate alone: on its realistic loop the optimum hugs the stability edge (about half a
-degree of phase margin). Version 3 runs the same loop, cost, optimiser and budget on three problems
-per tuned row:
-
-* **unconstrained**: v2's problem, the cost alone in v2's box ``[optimizer] kp_bounds, kd_bounds``;
-* **deployable**: every joint loop must meet ``[requirements]`` (default PM >= 45 deg, GM >= 6 dB) at
-  the smallest, median and largest inertia along the path, at the scheduler's factor corners and on
-  every robust draw of ``[robust]`` (link masses drawn within +-10 %), as hard constraints
-  (:mod:`armtune.analysis.requirements`); the cost is the mean over the draws, and the box is
-  :func:`armtune.tuning.default_box.requirement_box`'s, so that an optimum the requirements bound lies
-  inside it;
-* **deployable, filter tuned**: the same with the velocity filter's cutoff a third variable
-  (``[filter]``, :mod:`armtune.tuning.velocity_filter`: each candidate simulated and checked with its
-  own filter, the noise the filter passes priced in the cost), the box derived at the highest cutoff
-  and joined with the deployable row's. Its first population holds the deployable row's optimum at
-  the scenario's cutoff (feasible by construction: the same loops, draws and requirements), so the
-  joint search meets the requirements whenever the fixed-filter one did and can only improve on its
-  margins-feasible cost.
-
-It reports the price of deployability (IAE of each deployable row over its unconstrained twin, on the
-scenario's own plant and disturbance), the margins (PM, GM, Ms) of every tuned row per joint and
-inertia case (the worst over the scheduler's corners and the draws), each tuned gain's distance to its
-box's bounds, and per template the IAE landscape with the phase-margin contours (30, 45, 60 deg), the
-stability boundary and the tuned points.
+On version 2's realistic loop (:mod:`armtune.experiments.table4_v2`) the IAE-plus-torque-rate optimum
+hugs the stability edge. Version 3 tunes each of its rows (best fixed PD, DBO-fuzzy-PD) with the same
+cost, optimiser and budget on three problems: **unconstrained** (v2's, in v2's box), **deployable**
+(every joint loop meets ``[requirements]`` at the path's inertia cases, the scheduler's factor corners
+and every ``[robust]`` draw, as hard constraints on the mean cost over the draws, in
+:func:`~armtune.tuning.default_box.requirement_box`'s box) and **deployable, filter tuned** (the
+velocity filter's cutoff a third variable, ``[filter]``, its first population seeded with the deployable
+optimum). It reports the price of deployability (IAE over the unconstrained twin), every tuned row's
+margins per joint and inertia case, the gains against their boxes, and the landscapes with the
+phase-margin contours. How to read them: ``docs/experiment-table4-v3.md``.
 """
 
 from __future__ import annotations
@@ -36,37 +21,38 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field
 
-from armtune._io import atomic_write_json, atomic_write_text
 from armtune.analysis.loop_margins import MarginMap, loop_margins, margin_map
 from armtune.analysis.requirements import LoopRequirements
 from armtune.analysis.stability import CASES
 from armtune.analysis.tables import cell, csv_text, md_table
 from armtune.errors import ConfigError
+from armtune.experiments.outputs import files_writer, run_doc
 from armtune.experiments.paper import scenario_words
 from armtune.experiments.runs import Note, declare_run
-from armtune.experiments.table4_v2 import (
-    INSIDE,
-    TUNED,
-    LandscapeSection,
-    OptimizerV2Section,
-    RealisticLoopConfig,
-)
-from armtune.sim.scenario import (
-    Scenario,
-)
+from armtune.experiments.schema import RealisticLoopConfig
+from armtune.experiments.table4_v2 import INSIDE, TUNED, landscape_tables
+from armtune.sim.scenario import Scenario
 from armtune.tuning.recipes import (
     DEPLOYABLE,
     FILTERED,
     PROBLEMS,
     UNCONSTRAINED,
     Table4Progress,
-    fuzzy_from_pd_run,
+    check_rows,
+    pd_templates,
+    template_landscapes,
     tune_problems,
-    unit_fuzzy,
 )
 from armtune.tuning.robust import RobustScenario
+from armtune.tuning.row_tables import box_words, loop_words, tuner_words, tuning_words
 from armtune.tuning.rows import TunedRow, outcome, tuned_rows, tuning_record
-from armtune.tuning.sections import FilterSection, RequirementsSection, RobustSection
+from armtune.tuning.sections import (
+    FilterSection,
+    LandscapeSection,
+    OptimizerV2Section,
+    RequirementsSection,
+    RobustSection,
+)
 
 EXPERIMENT_ID = "table4-v3"
 #: The problems' names in the files written (``tuning_<row>_<key>.json``).
@@ -76,27 +62,10 @@ NAMES = ("Kp", "Kd", "f_c")
 #: The phase-margin contours of the landscape figures [deg].
 PM_CONTOURS = (30.0, 45.0, 60.0)
 
-__all__ = [
-    "EXPERIMENT_ID",
-    "PM_CONTOURS",
-    "PROBLEMS",
-    "FilterSection",
-    "MarginMap",
-    "OptimizerV3Section",
-    "RequirementsSection",
-    "RobustSection",
-    "Table4V3Config",
-    "Table4V3Result",
-    "TunedRow",
-    "deployable_rows",
-    "loop_margins",
-    "margin_map",
-    "markdown",
-    "preflight",
-    "price",
-    "row_passes",
-    "run_table4_v3",
-]
+__all__ = ["EXPERIMENT_ID", "PM_CONTOURS", "PROBLEMS", "FilterSection", "MarginMap", "OptimizerV3Section"]
+__all__ += ["RequirementsSection", "RobustSection", "Table4V3Config", "Table4V3Result", "TunedRow"]
+__all__ += ["deployable_rows", "loop_margins", "margin_map", "markdown", "preflight", "price", "row_passes"]
+__all__ += ["run_table4_v3"]
 
 
 class OptimizerV3Section(OptimizerV2Section):
@@ -174,11 +143,7 @@ def preflight(cfg: Table4V3Config) -> Scenario:
         One line naming the field.
     """
     scenario = cfg.build()
-    pd = cfg.controller.build()
-    o = cfg.optimizer
-    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
-    cfg.preflight(scenario, [pd])
-    cfg.check_step(scenario, [fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))])
+    check_rows(cfg, scenario)
     lo, hi = cfg.filter.cutoff_bounds
     cutoff = scenario.options.sensing.velocity_cutoff
     if cfg.filter.enabled and not lo <= cutoff <= hi:
@@ -195,14 +160,10 @@ def price(res: Table4V3Result, problem: str = DEPLOYABLE) -> dict[str, float]:
 
 
 def _run(cfg: Table4V3Config, out: Path, resume: bool, note: Note) -> Table4V3Result:
-    from armtune.tuning.cost_landscape import landscape
-
     note(Table4Progress("scenario (IK through the circle, realistic loop)"))
     scenario = preflight(cfg)
-    pd = cfg.controller.build()
-    note(Table4Progress("PD run (scales the fuzzy inputs)"))
-    fuzzy, _ = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
-    templates, o = {"pd": pd, "fuzzy": fuzzy}, cfg.optimizer
+    _, temps = pd_templates(cfg, scenario, note)
+    o = cfg.optimizer
     cost, rq = o.build_cost(), cfg.requirements.build()
     draws = RobustScenario(scenario, cfg.robust.build(cfg.disturbance.preset))
     problems = PROBLEMS if cfg.filter.enabled else PROBLEMS[:2]
@@ -210,7 +171,7 @@ def _run(cfg: Table4V3Config, out: Path, resume: bool, note: Note) -> Table4V3Re
     found = {
         row: tune_problems(
             scenario,
-            templates[key],
+            temps[key],
             row=row,
             problems=problems,
             box=o.box,
@@ -220,29 +181,30 @@ def _run(cfg: Table4V3Config, out: Path, resume: bool, note: Note) -> Table4V3Re
             note=note,
             checkpoint=lambda p, key=key: out / "checkpoint" / f"tuning_{key}_{FILE_KEYS[p]}.json",
             resume=resume,
-            **{**o.tuning(), "cost": cost},
+            **o.tuning(),
         )
         for row, key in TUNED.items()
     }
     note(Table4Progress("final runs and margins"))
     rows: dict[str, TunedRow] = {}
     for row, key in TUNED.items():  # one batch per control structure: every problem of a row
-        rows |= tuned_rows(scenario, draws, rq, templates[key], row, found[row])
+        rows |= tuned_rows(scenario, draws, rq, temps[key], row, found[row])
     lp = cfg.landscape
     kp_hi = max(r.box[0][1] for r in rows.values())
     kd_hi = max(r.box[1][1] for r in rows.values())
     kp_axis, kd_axis = np.linspace(0.0, kp_hi, lp.kp_points), np.linspace(0.0, kd_hi, lp.kd_points)
-    lands, maps = {}, {}
-    for row, key in TUNED.items():
-        note(Table4Progress(f"landscape of the {row} template ({kp_axis.size * kd_axis.size} cells)"))
-        lands[row] = landscape(scenario, templates[key], kp_axis, kd_axis, cost)
-        near = rows[f"{row}, deployable"].box
-        maps[row] = margin_map(
-            LoopRequirements(rq, scenario, templates[key]),
-            templates[key],
-            _margin_axis(near[0][1], kp_hi, lp.region_points),
-            _margin_axis(near[1][1], kd_hi, lp.region_points),
+    lands = template_landscapes(
+        scenario, {row: temps[key] for row, key in TUNED.items()}, kp_axis, kd_axis, cost, note
+    )
+    maps = {
+        row: margin_map(
+            LoopRequirements(rq, scenario, temps[key]),
+            temps[key],
+            _margin_axis(rows[f"{row}, deployable"].box[0][1], kp_hi, lp.region_points),
+            _margin_axis(rows[f"{row}, deployable"].box[1][1], kd_hi, lp.region_points),
         )
+        for row, key in TUNED.items()
+    }
     return Table4V3Result(cfg, out, scenario, rows, lands, maps)
 
 
@@ -289,15 +251,10 @@ def markdown(res: Table4V3Result) -> str:
     lines = [
         f"# Table 4 ({cfg.experiment}): the tuned rows on the deployable problem, {scenario_words(cfg, n)}",
         "",
-        f"Plant: {cfg.robot.name}, armature {cfg.robot.armature:g} kg m^2, unmodelled friction (viscous "
-        f"{cfg.plant.viscous:g} N m s/rad, Coulomb {cfg.plant.coulomb:g} N m); '{cfg.disturbance.preset}' "
-        f"disturbance (seed {cfg.disturbance.seed}); {cfg.simulation.dt * 1e3:g} ms. Loop: velocity "
-        f"'{s.velocity}' (low-pass {s.velocity_cutoff:g} Hz, order {s.velocity_order}), delay {s.delay} "
-        f"samples, actuator lag {s.actuator_tau * 1e3:g} ms.",
-        f"Cost: {o.cost} + {o.torque_rate_weight:g} x torque-rate integral; tuner {o.name}, population "
-        f"{o.population}, {o.iterations} iterations, seed {o.seed}, for every row.",
-        f"Unconstrained: the cost alone, box Kp in [{o.kp_bounds[0]:g}, {o.kp_bounds[1]:g}], Kd in "
-        f"[{o.kd_bounds[0]:g}, {o.kd_bounds[1]:g}]. Deployable: PM >= {rq.phase_margin_min:g} deg and "
+        f"{loop_words(cfg)}.",
+        f"{tuner_words(o)}, seed {o.seed}, for every row.",
+        f"Unconstrained: the cost alone, box {box_words(o.kp_bounds, o.kd_bounds)}. Deployable: PM >= "
+        f"{rq.phase_margin_min:g} deg and "
         f"GM >= {rq.gain_margin_min:g} dB on every joint, inertia case (min, median, max along the path), "
         f"scheduler corner and robust draw ({rb.draws} draws, link masses +-{100 * rb.mass_spread:g} %, "
         f"seed {rb.seed}) as hard constraints, the cost the mean over the draws, the box "
@@ -408,8 +365,7 @@ def markdown(res: Table4V3Result) -> str:
         "## Tuning",
         "",
         *(
-            f"- {label}: {r.tuning.optimizer.n_evals} evaluations in {r.tuning.optimizer.n_iters} "
-            f"iterations ({r.tuning.failures} candidates stopped as failed), cost {cell(r.tuning.cost)}"
+            f"- {label}: {tuning_words(r.tuning)}, cost {cell(r.tuning.cost)}"
             + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem != UNCONSTRAINED else ".")
             for label, r in res.rows.items()
         ),
@@ -418,11 +374,13 @@ def markdown(res: Table4V3Result) -> str:
     return "\n".join(lines)
 
 
-def _margins_csv(res: Table4V3Result) -> str:
-    rows = []
+def tables(res: Table4V3Result) -> dict[str, Any]:
+    """The files of the run by name: table4_v3.md, margins.csv (per row, joint and inertia case, the
+    worst margins), the landscapes', every tuning's record and metrics.json."""
+    rq, margins = res.config.requirements.build(), []
     for r in res.rows.values():
         m = r.worst()
-        rows += [
+        margins += [
             [r.row, r.problem, j + 1, case]
             + [repr(float(m[k][j, c])) for k in ("phase_margin", "gain_margin_db", "ms")]
             + [bool(m["stable"][j, c])]
@@ -430,20 +388,6 @@ def _margins_csv(res: Table4V3Result) -> str:
             for c, case in enumerate(CASES)
         ]
     header = ["row", "problem", "joint", "case", "phase_margin_deg", "gain_margin_db", "ms", "stable"]
-    return csv_text(header, rows, lineterminator="\n")
-
-
-def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -> None:
-    out, files = res.out_dir, res.files
-    rq = res.config.requirements.build()
-    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
-    files["table4_v3.md"] = atomic_write_text(out / "table4_v3.md", markdown(res))
-    files["margins.csv"] = atomic_write_text(out / "margins.csv", _margins_csv(res))
-    for row, key in TUNED.items():
-        atomic_write_text(out / f"landscape_{key}.csv", res.landscapes[row].to_frame().to_csv(index=False))
-    for r in res.rows.values():
-        record = tuning_record(r.tuning, box=[list(b) for b in r.box])
-        atomic_write_json(out / f"tuning_{TUNED[r.row]}_{FILE_KEYS[r.problem]}.json", record)
     rows = {
         label: {
             "kp": r.gains[0],
@@ -464,20 +408,31 @@ def _write(res: Table4V3Result, figures: bool, extra_formats: tuple[str, ...]) -
     }
     price_iae = {p: price(res, p) for p in _problems(res)[1:]}
     record = {"experiment": res.config.experiment, "rows": rows, "price_IAE": price_iae}
-    atomic_write_json(out / "metrics.json", record | {"requirements": rq.identity()})
-    if figures:
-        _figures(res, extra_formats)
+    return {
+        "table4_v3.md": markdown(res),
+        "margins.csv": csv_text(header, margins, lineterminator="\n"),
+        **landscape_tables(res),
+        **{
+            f"tuning_{TUNED[r.row]}_{FILE_KEYS[r.problem]}.json": tuning_record(
+                r.tuning, box=[list(b) for b in r.box]
+            )
+            for r in res.rows.values()
+        },
+        "metrics.json": record | {"requirements": rq.identity()},
+    }
 
 
-def _figures(res: Table4V3Result, extra_formats: tuple[str, ...]) -> None:
+def figures(res: Table4V3Result, extra_formats: tuple[str, ...]) -> dict[str, Path]:
+    """Per template, the cost landscape over both boxes with the phase-margin contours, the stability
+    boundary, every problem's box and tuned point."""
     from armtune.plotting.requirements import plot_margin_landscape
 
-    out, files = res.out_dir, res.files
+    files = {}
     for row, key in TUNED.items():
         m = res.margin_maps[row]
         files[f"landscape_{key}"] = plot_margin_landscape(
             res.landscapes[row],
-            out / f"landscape_{key}.png",
+            res.out_dir / f"landscape_{key}.png",
             kp=m.kp,
             kd=m.kd,
             phase_margin=m.phase_margin,
@@ -489,17 +444,18 @@ def _figures(res: Table4V3Result, extra_formats: tuple[str, ...]) -> None:
             "stability: the worst joint, inertia case and scheduler corner",
             extra_formats=extra_formats,
         )
+    return files
 
 
 run_table4_v3 = declare_run(
     "run_table4_v3",
     Table4V3Config,
     _run,
-    _write,
-    """Run (or resume) Table 4 v3 and write its tables and figures.
-
-    The parameters are those of :func:`~armtune.experiments.table4.run_table4`: ``config`` defaults to
-    the realistic loop, the default requirements, 4 robust draws and the full budget; ``resume``
-    continues every tuning from its checkpoint (bit-identical end result).
-    """,
+    files_writer(tables, figures),
+    run_doc(
+        "Run (or resume) Table 4 v3 and write its tables and figures.",
+        "Table4V3Config",
+        "the realistic loop, the default requirements, 4 robust draws and the full budget",
+        "every tuning from its checkpoint in ``out_dir/checkpoint``",
+    ),
 )

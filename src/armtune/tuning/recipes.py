@@ -30,6 +30,7 @@ from armtune.sim.result import SimulationResult
 from armtune.sim.scenario import Scenario
 from armtune.tuning.problem import DEFAULT_REQUIREMENTS, Cost, GainSpace, TuningResult, tune
 from armtune.tuning.robust import Robustness, RobustScenario
+from armtune.tuning.rows import mismatch_runs
 from armtune.tuning.velocity_filter import FilterDesign
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "UNCONSTRAINED",
     "Table4Progress",
     "Table4Trio",
+    "check_rows",
     "equivalent_pd",
     "fair_gains",
     "fair_rows",
@@ -50,7 +52,11 @@ __all__ = [
     "paper_rows",
     "pd_fuzzy_runs",
     "pd_fuzzy_tuned",
+    "pd_templates",
+    "robustness_runs",
     "scaled_fuzzy",
+    "step_controllers",
+    "template_landscapes",
     "trio_controllers",
     "trio_gains",
     "tune_base_gains",
@@ -443,3 +449,83 @@ def paper_rows() -> list[dict[str, Any]]:
         last = p["IAE_joints"][-1] if "IAE_joints" in p else p.get("IAE_joint6")
         out.append({"row": row, "ISE": p["ISE"], "IAE": p["IAE"], "IAE_last": last})
     return out
+
+
+def template_landscapes(
+    scenario: Scenario,
+    templates: Mapping[str, Controller],
+    kp: np.ndarray,
+    kd: np.ndarray,
+    cost: Cost,
+    note: Callable[[Table4Progress], Any],
+) -> dict[str, Any]:
+    """Per row, the :func:`~armtune.tuning.cost_landscape.landscape` of its template's ``cost`` over the
+    grid ``kp`` x ``kd`` [1/s^2, 1/s] on ``scenario`` (one batched simulation each), a progress note
+    before each.
+
+    Returns
+    -------
+    dict
+        Per row of ``templates`` (in its order), its :class:`~armtune.tuning.cost_landscape.Landscape`.
+    """
+    from armtune.tuning.cost_landscape import landscape
+
+    out = {}
+    for row, template in templates.items():
+        note(Table4Progress(f"landscape of the {row} template ({kp.size * kd.size} cells)"))
+        out[row] = landscape(scenario, template, kp, kd, cost)
+    return out
+
+
+def step_controllers(cfg: Any) -> tuple[Controller, FuzzyPD, FuzzyPD]:
+    """What a preflight checks the step against: the ``[controller]`` PD row, the unit-scale scheduler
+    over it (:func:`unit_fuzzy`) and that scheduler at the upper corner of the ``[optimizer]`` box (the
+    largest gains a tuner may try)."""
+    pd = cfg.controller.build()
+    fuzzy = unit_fuzzy(pd, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha)
+    o = cfg.optimizer
+    return pd, fuzzy, fuzzy.with_gains(float(o.kp_bounds[1]), float(o.kd_bounds[1]))
+
+
+def check_rows(cfg: Any, scenario: Scenario, *, scheduler: bool = False) -> None:
+    """The step checks of a comparison's rows on ``scenario``: the ``[controller]`` PD row (and, with
+    ``scheduler``, the unit-scale scheduler over it) under the stability rule (``cfg.preflight``), and
+    the scheduler at the corner of the ``[optimizer]`` box under the accuracy rule (``cfg.check_step``);
+    the controllers of :func:`step_controllers`.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the field (``simulation.dt = ...: ...``).
+    """
+    pd, fuzzy, corner = step_controllers(cfg)
+    for row in (pd, fuzzy) if scheduler else (pd,):
+        cfg.preflight(scenario, [row])
+    cfg.check_step(scenario, [corner])
+
+
+def pd_templates(
+    cfg: Any, scenario: Scenario, note: Callable[[Table4Progress], Any]
+) -> tuple[SimulationResult, dict[str, Controller]]:
+    """The ``[controller]`` PD row's run on ``scenario`` and the templates of the tuned rows:
+    ``{"pd": the PD, "fuzzy": the ``[fuzzy]`` scheduler over it, its inputs scaled from that run}``
+    (:func:`fuzzy_from_pd_run`)."""
+    pd = cfg.controller.build()
+    note(Table4Progress("PD run (scales the fuzzy inputs)"))
+    fuzzy, pd_run = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
+    return pd_run, {"pd": pd, "fuzzy": fuzzy}
+
+
+def robustness_runs(
+    cfg: Any,
+    scenario: Scenario,
+    controllers: Mapping[str, Controller],
+    metrics: Sequence[str],
+    note: Callable[[Table4Progress], Any],
+) -> dict[str, dict[str, np.ndarray]]:
+    """:func:`~armtune.tuning.rows.mismatch_runs` of the rows under ``cfg``'s ``[robustness]`` (seeds,
+    mass spread, root seed), its ``[disturbance] preset`` and ``[plant]`` friction, a note first."""
+    rb = cfg.robustness
+    note(Table4Progress(f"robustness ({rb.seeds} seeds, +-{100 * rb.mass_spread:g} % mass)"))
+    kw = {"count": int(rb.seeds), "spread": rb.mass_spread, "seed": rb.seed, "finish": cfg.plant.apply}
+    return mismatch_runs(scenario, controllers, metrics, preset=cfg.disturbance.preset, **kw)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,6 +28,8 @@ from armtune.tuning.problem import TuningResult
 from armtune.tuning.robust import RobustScenario
 
 __all__ = [
+    "RowTotals",
+    "RowsResult",
     "TunedRow",
     "bound_distance",
     "edge_flags",
@@ -45,6 +48,34 @@ def outcome(run: SimulationResult, b: int = 0) -> str:
     if status == "ok":
         return "ok"
     return f"{status.replace('_', ' ')} at t = {float(run.t[int(run.fail_step[b])]):.3g} s"
+
+
+class RowTotals:
+    """``total``, ``per_joint`` and ``stopped`` of a comparison whose ``runs`` map each row to its run."""
+
+    runs: Mapping[str, SimulationResult]
+
+    def total(self, row: str, metric: str) -> float:
+        """``metric`` of ``row``'s run (candidate 0) summed over the joints."""
+        return float(self.runs[row].metric(metric)[0])
+
+    def per_joint(self, row: str, metric: str) -> np.ndarray:
+        """``metric`` of ``row``'s run (candidate 0) per joint, shape (n,)."""
+        return self.runs[row].metric(metric, total=False)[0]
+
+    def stopped(self, row: str) -> str:
+        """``" (diverged at t = ... s)"`` for a row that did not run to the end (:func:`outcome`), else ''."""
+        state = outcome(self.runs[row])
+        return "" if state == "ok" else f" ({state})"
+
+
+@dataclass(frozen=True)
+class RowsResult(RowTotals):
+    """A comparison's result: its config, its results folder and its rows' controllers."""
+
+    config: Any
+    out_dir: Path
+    controllers: dict[str, Controller]
 
 
 def step_note(runs: Sequence[SimulationResult]) -> str:

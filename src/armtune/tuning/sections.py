@@ -166,11 +166,14 @@ __all__ = [
     "CostMetric",
     "FilterSection",
     "FuzzySection",
+    "LandscapeSection",
     "OptimizerSection",
+    "OptimizerV2Section",
     "Range",
     "RangesSection",
     "RequirementsSection",
     "RobustSection",
+    "RobustnessSection",
     "check_bounds",
 ]
 
@@ -295,3 +298,55 @@ class RangesSection(Section):
         units = {k: "" if u == "-" else f" {u}" for k, (u, _) in RANGES.items()}
         parts = [f"{k} {lo:g}-{hi:g}{units[k]}" for k, (lo, hi) in rob.ranges.items()]
         return "uniform " + ", ".join(parts) + f" (seed {rob.seed})" if parts else "no further ranges"
+
+
+class OptimizerV2Section(OptimizerSection):
+    """The tuner of the best-fixed-PD and DBO-fuzzy-PD rows: same optimiser, budget and cost for both."""
+
+    name: AlgorithmName = Field(
+        "idbo-classical-gps", description="registered optimiser (never pins a coordinate)"
+    )
+    cost: CostMetric = Field(
+        "IAE", description="tracking metric of the cost: IAE (integral), IAE_sum, ISE, ..."
+    )
+    torque_rate_weight: NonNegativeFloat = Field(
+        1e-7, description="weight of the torque-rate integral [rad s per N^2 m^2/s]"
+    )
+    feedback_weight: NonNegativeFloat = Field(
+        0.0, description="weight of the feedback-effort integral [rad s per N^2 m^2 s]"
+    )
+    kp_bounds: Bounds = Field([0.0, 8000.0], description="search interval of Kp [1/s^2]")
+    kd_bounds: Bounds = Field([0.0, 250.0], description="search interval of Kd [1/s]")
+
+    def build_cost(self) -> Cost:
+        """The :class:`~armtune.tuning.problem.Cost` of this section."""
+        return Cost(
+            self.cost,
+            effort_weight=self.effort_weight,
+            torque_rate_weight=self.torque_rate_weight,
+            feedback_weight=self.feedback_weight,
+        )
+
+    @property
+    def box(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        return (tuple(self.kp_bounds), tuple(self.kd_bounds))  # type: ignore[return-value]
+
+
+class LandscapeSection(Section):
+    """The cost over a (Kp, Kd) grid spanning the box, and the stability region drawn over it."""
+
+    kp_points: Annotated[int, Field(ge=2, le=101)] = Field(17, description="grid points along Kp")
+    kd_points: Annotated[int, Field(ge=2, le=101)] = Field(11, description="grid points along Kd")
+    region_points: Annotated[int, Field(ge=5, le=401)] = Field(
+        81, description="points per axis of the (linear, cheap) stability region"
+    )
+
+
+class RobustnessSection(Section):
+    """The same controllers over other disturbance draws and mass-mismatched plants."""
+
+    seeds: NonNegativeInt = Field(20, description="realisations (0: skip)")
+    mass_spread: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = Field(
+        0.1, description="relative +- spread of every link mass"
+    )
+    seed: NonNegativeInt = Field(100, description="root seed of the realisations")
