@@ -38,7 +38,8 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def runs(scenario):
-    batch = scenario.simulate([ComputedTorquePD(kp=100.0, kd=20.0), ComputedTorquePD(kp=400.0, kd=40.0)])
+    pds = [ComputedTorquePD(kp=100.0, kd=20.0), ComputedTorquePD(kp=400.0, kd=40.0)]
+    batch = scenario.simulate(pds, record=True)
     return {"soft": batch.select(0), "stiff": batch.select(1)}
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 from armtune._io import fmt
 
-__all__ = ["cell", "csv_text", "md_table", "metric_rows"]
+__all__ = ["cell", "csv_text", "md_blocks", "md_table", "metric_rows"]
 
 
 def cell(x: Any, digits: int = 4) -> str:
@@ -56,3 +56,15 @@ def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]], lineterminato
     w.writerow(header)
     w.writerows(rows)
     return fh.getvalue()
+
+
+def md_blocks(*blocks: str | Sequence[str] | None) -> list[str]:
+    """The lines of Markdown blocks, one blank line between blocks: a ``str`` is a one-line block
+    (a heading, a paragraph), a sequence its lines (a table, lines without a break between them);
+    ``None`` and empty sequences are left out (a section a run does not have)."""
+    lines: list[str] = []
+    for block in blocks:
+        if block is None or (not isinstance(block, str) and not block):
+            continue
+        lines += [*([""] if lines else []), *([block] if isinstance(block, str) else block)]
+    return lines

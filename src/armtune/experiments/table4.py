@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import Field
 
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
-from armtune.analysis.tables import cell, csv_text, md_table, metric_rows
+from armtune.analysis.tables import cell, csv_text, md_blocks, md_table, metric_rows
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.outputs import files_writer, run_doc
@@ -196,115 +196,85 @@ def markdown(res: Table4Result) -> str:
     and motion."""
     cfg, n = res.config, len(res.per_joint("PD", "IAE"))
     paper = is_paper_scenario(cfg)
-    t, c, o, sim = res.tuning, cfg.controller, cfg.optimizer, cfg.simulation
+    t, c, o, sim, rb = res.tuning, cfg.controller, cfg.optimizer, cfg.simulation, cfg.robustness
     title = f"# Table 4 ({cfg.experiment}): PD, fuzzy-PD and DBO-fuzzy-PD"
-    if paper:
-        head = [f"{title} on the reference circle", ""]
-    else:
-        head = [f"{title}, {scenario_words(cfg, n)}", "", f"Motion: {cfg.motion.describe()}."]
-    lines = [
-        *head,
-        f"Plant: {cfg.robot.name} with armature {cfg.robot.armature:g} kg m^2 (in the nominal model too) "
-        f"and unmodelled joint friction (viscous {cfg.plant.viscous:g} N m s/rad, Coulomb "
-        f"{cfg.plant.coulomb:g} N m); '{cfg.disturbance.preset}' disturbance (seed "
-        f"{cfg.disturbance.seed}); {sim.integrator} at {sim.dt * 1e3:g} ms; law: {c.law} "
-        f"({'eq. 4' if c.law == 'parallel' else 'eq. 6-8'}), model on the {c.model_state} state.",
-        f"PD and fuzzy-PD gains: Kp = {c.kp:g}, Kd = {c.kd:g} (our choice: the paper does not "
-        f"say). Rule table '{cfg.fuzzy.rules}', alpha = {cfg.fuzzy.alpha:g}. DBO-fuzzy-PD base gains "
-        f"tuned by {o.name} (population {o.population}, {o.iterations} iterations, cost {o.cost}"
-        + (f" + {o.effort_weight:g} x effort" if o.effort_weight else "")
-        + f"): Kp = {t.x[0]:.4f}, Kd = {t.x[1]:.4f}"
-        + (f" (paper: {PAPER_GAINS[0]}, {PAPER_GAINS[1]})." if paper else "."),
-        "",
-        "## Totals over the six joints, paper scenario" if paper else f"## Totals over the {n} joints",
-        "",
-        "ISE and IAE are trapezoid integrals over time [rad^2 s, rad s]; the *_sum columns are the "
-        "per-sample sums of the authors' code at the 1 kHz control rate [rad^2, rad]"
-        + (" (they scale with the logging rate, which the paper does not give)." if paper else "."),
-        "",
-    ]
     sums = ("ISE", "IAE", "ISE_sum", "IAE_sum")
-    lines += md_table(
-        ["controller", *((f"{m} (ours)" for m in sums) if paper else sums)]
-        + (["ISE (paper)", "IAE (paper)"] if paper else []),
-        (
-            [row + res.stopped(row), *(cell(res.total(row, m)) for m in sums)]
-            + ([PAPER_TABLE4[row]["ISE"], PAPER_TABLE4[row]["IAE"]] if paper else [])
-            for row in ROWS
-        ),
-    )
     flange = ["position RMS [mm]", "position max [mm]", "orientation RMS [deg]", "orientation max [deg]"]
     ratio = res.total("PD", "IAE") / res.total("DBO-fuzzy-PD", "IAE")
     share = res.per_joint("PD", "IAE")[-1] / res.total("PD", "IAE")
-    lines += [
-        "",
+    stats = [("IAE", "mean"), ("IAE", "std"), ("IAE", "min"), ("IAE", "max"), ("ISE", "mean"), ("ISE", "std")]
+    warned = step_note(list(res.runs.values()))
+    lines = md_blocks(
+        f"{title} on the reference circle" if paper else f"{title}, {scenario_words(cfg, n)}",
+        f"**{warned}**" if warned else None,
+        [
+            *([] if paper else [f"Motion: {cfg.motion.describe()}."]),
+            f"Plant: {cfg.robot.name} with armature {cfg.robot.armature:g} kg m^2 (in the nominal model too) "
+            f"and unmodelled joint friction (viscous {cfg.plant.viscous:g} N m s/rad, Coulomb "
+            f"{cfg.plant.coulomb:g} N m); '{cfg.disturbance.preset}' disturbance (seed "
+            f"{cfg.disturbance.seed}); {sim.integrator} at {sim.dt * 1e3:g} ms; law: {c.law} "
+            f"({'eq. 4' if c.law == 'parallel' else 'eq. 6-8'}), model on the {c.model_state} state.",
+            f"PD and fuzzy-PD gains: Kp = {c.kp:g}, Kd = {c.kd:g} (our choice: the paper does not "
+            f"say). Rule table '{cfg.fuzzy.rules}', alpha = {cfg.fuzzy.alpha:g}. DBO-fuzzy-PD base gains "
+            f"tuned by {o.name} (population {o.population}, {o.iterations} iterations, cost {o.cost}"
+            + (f" + {o.effort_weight:g} x effort" if o.effort_weight else "")
+            + f"): Kp = {t.x[0]:.4f}, Kd = {t.x[1]:.4f}"
+            + (f" (paper: {PAPER_GAINS[0]}, {PAPER_GAINS[1]})." if paper else "."),
+        ],
+        "## Totals over the six joints, paper scenario" if paper else f"## Totals over the {n} joints",
+        "ISE and IAE are trapezoid integrals over time [rad^2 s, rad s]; the *_sum columns are the "
+        "per-sample sums of the authors' code at the 1 kHz control rate [rad^2, rad]"
+        + (" (they scale with the logging rate, which the paper does not give)." if paper else "."),
+        md_table(
+            ["controller", *((f"{m} (ours)" for m in sums) if paper else sums)]
+            + (["ISE (paper)", "IAE (paper)"] if paper else []),
+            (
+                [row + res.stopped(row), *(cell(res.total(row, m)) for m in sums)]
+                + ([PAPER_TABLE4[row]["ISE"], PAPER_TABLE4[row]["IAE"]] if paper else [])
+                for row in ROWS
+            ),
+        ),
         "Flange (Cartesian) tracking, through forward kinematics of the recorded and desired joint angles:",
-        "",
-        *md_table(
+        md_table(
             ["controller", *flange],
             ([row, *(cell(e[k]) for k in CARTESIAN_COLUMNS)] for row, e in flange_errors(res).items()),
         ),
-        "",
         f"PD / DBO-fuzzy-PD total IAE: ours {ratio:.2f}, paper {1.9876 / 0.1843:.2f}."
         if paper
         else f"PD / DBO-fuzzy-PD total IAE: {ratio:.2f}.",
-        "",
         "## Per joint (IAE, rad s)",
-        "",
-        *md_table(
+        md_table(
             ["controller", *(f"joint {j + 1}" for j in range(n))],
             [[row + res.stopped(row), *map(cell, res.per_joint(row, "IAE"))] for row in ROWS]
             + ([["DBO-fuzzy-PD (paper)", *PAPER_TABLE4["DBO-fuzzy-PD"]["IAE_joints"]]] if paper else []),
         ),
-        "",
         f"Joint {n}'s share of the PD row's IAE: "
         + (
             f"ours {100 * share:.0f} %, paper {100 * 1.4545 / 1.9876:.0f} %."
             if paper
             else f"{100 * share:.0f} %."
         ),
-        "",
-    ]
-    if res.robustness:
-        rb = cfg.robustness
-        stats = [
-            ("IAE", "mean"),
-            ("IAE", "std"),
-            ("IAE", "min"),
-            ("IAE", "max"),
-            ("ISE", "mean"),
-            ("ISE", "std"),
-        ]
-        lines += [
-            f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % "
-            "mass mismatch (same gains, no re-tuning)",
-            "",
-            *robustness_table(res.robustness, stats),
-            "",
-        ]
-    lines += ["## Orderings", ""]
-    lines += [f"- {name}: {'holds' if ok else 'does NOT hold'}" for name, ok in ordering(res).items()]
-    readings = ["IAE", "ISE", "max_abs_error"]
-    lines += [
-        "",
+        f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass mismatch "
+        "(same gains, no re-tuning)"
+        if res.robustness
+        else None,
+        robustness_table(res.robustness, stats) if res.robustness else None,
+        "## Orderings",
+        [f"- {name}: {'holds' if ok else 'does NOT hold'}" for name, ok in ordering(res).items()],
         "## The paper's tuned gains under both readings of its PD law"
         if paper
         else f"## The gains Kp = {PAPER_GAINS[0]}, Kd = {PAPER_GAINS[1]} under both readings of the PD law",
-        "",
-        *md_table(
+        md_table(
             ["reading", "IAE", "ISE", "max abs error", "status"],
-            ([name, *(cell(r[m]) for m in readings), r["status"]] for name, r in res.readings.items()),
+            (
+                [name, *(cell(r[m]) for m in ("IAE", "ISE", "max_abs_error")), r["status"]]
+                for name, r in res.readings.items()
+            ),
         ),
-        "",
         "## Tuning",
-        "",
         f"{tuning_words(t, simulations=True)}. Wall times are in manifest.json.",
-        "",
-    ]
-    warned = step_note(list(res.runs.values()))
-    if warned:
-        lines[2:2] = [f"**{warned}**", ""]
-    return "\n".join(lines)
+    )
+    return "\n".join([*lines, ""])
 
 
 def tables(res: Table4Result) -> dict[str, Any]:

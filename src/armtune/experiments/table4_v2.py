@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import Field
 
 from armtune.analysis.loop_margins import region_limits
-from armtune.analysis.tables import cell, csv_text, md_table, metric_rows
+from armtune.analysis.tables import cell, csv_text, md_blocks, md_table, metric_rows
 from armtune.control import ComputedTorquePD, Controller
 from armtune.experiments.outputs import files_writer, run_doc
 from armtune.experiments.paper import is_paper_scenario, scenario_words
@@ -241,30 +241,37 @@ def _gains(ctrl: Controller, n: int) -> tuple[str, str]:
 def markdown(res: Table4V2Result) -> str:
     """table4_v2.md: the rows, what scheduling adds, the tuned gains against the box and landscape,
     the stability limits and margins, robustness, and the paper plant beside the paper."""
-    cfg, o = res.config, res.config.optimizer
+    cfg, o, s, rb, pp = (
+        res.config,
+        res.config.optimizer,
+        res.config.simulation.sensing,
+        res.config.robustness,
+        res.config.paper_plant,
+    )
     n = len(res.per_joint("PD", "IAE"))
     paper = is_paper_scenario(cfg)
-    s = cfg.simulation.sensing
-    lines = [
+    g = {k: f"{100 * v:+.1f} %" for k, v in scheduling_gains(res).items()}
+    lim, mg, t = stability_limits(res), res.margins, res.tunings
+    widened = (
+        " - the Kp limit lies far beyond the paper's [0, 200]^2, so the box is widened to the stable region."
+    )
+    theirs = [
+        [f"paper: {p['row']}", p["ISE"], p["IAE"]]
+        + ["-" if p["IAE_last"] is None else f"{100 * p['IAE_last'] / p['IAE']:.0f} %"]
+        + [f"{p['ISE'] / p['IAE']:.3g}", "-", "-"]
+        for p in paper_rows()
+    ]
+    lines = md_blocks(
         f"# Table 4 ({cfg.experiment}): the realistic loop and the fair comparisons"
         + ("" if paper else f", {scenario_words(cfg, n)}"),
-        "",
-        f"{loop_words(cfg)}, torque-rate limit {s.torque_rate_limit:g} N m/s, effort limits of the URDF.",
-        f"{tuner_words(o)}, box {box_words(o.kp_bounds, o.kd_bounds)}.",
-        "",
+        [
+            f"{loop_words(cfg)}, torque-rate limit {s.torque_rate_limit:g} N m/s, effort limits of the URDF.",
+            f"{tuner_words(o)}, box {box_words(o.kp_bounds, o.kd_bounds)}.",
+        ],
         "## Rows (totals over the joints)" if paper else f"## Rows (totals over the {n} joints)",
-        "",
-        *md_table(
-            [
-                "controller",
-                "Kp",
-                "Kd",
-                "IAE [rad s]",
-                "ISE [rad^2 s]",
-                "torque rate [N^2 m^2/s]",
-                "cost",
-                "status",
-            ],
+        md_table(
+            ["controller", "Kp", "Kd", "IAE [rad s]", "ISE [rad^2 s]", "torque rate [N^2 m^2/s]"]
+            + ["cost", "status"],
             (
                 [row, *_gains(res.controllers[row], n)]
                 + [cell(res.total(row, m)) for m in ("IAE", "ISE", "torque_rate_sq")]
@@ -272,26 +279,20 @@ def markdown(res: Table4V2Result) -> str:
                 for row in ROWS
             ),
         ),
-    ]
-    g = {k: f"{100 * v:+.1f} %" for k, v in scheduling_gains(res).items()}
-    lines += [
-        "",
         "Fuzzy rows: base gains (the scheduler multiplies them). Equivalent PD: the time-averaged effective "
         "gains of the scheduled run, per joint.",
-        "",
         "## What fuzzy scheduling adds on top of gain",
-        "",
-        f"- fuzzy-PD vs PD (same base gains): IAE {g['fuzzy_vs_PD_IAE']}",
-        f"- equivalent PD vs PD (only the average gain change): IAE {g['equivalent_vs_PD_IAE']}",
-        "- fuzzy-PD vs its equivalent PD (what the scheduling adds beyond the average gain): IAE "
-        f"{g['fuzzy_vs_equivalent_IAE']}",
-        "- DBO-fuzzy-PD vs the best fixed PD (both tuned, same budget): IAE "
-        f"{g['dbo_fuzzy_vs_best_fixed_IAE']}, cost {g['dbo_fuzzy_vs_best_fixed_cost']}",
-        f"- DBO-fuzzy-PD vs its equivalent PD: IAE {g['dbo_fuzzy_vs_equivalent_IAE']}",
-        "",
+        [
+            f"- fuzzy-PD vs PD (same base gains): IAE {g['fuzzy_vs_PD_IAE']}",
+            f"- equivalent PD vs PD (only the average gain change): IAE {g['equivalent_vs_PD_IAE']}",
+            "- fuzzy-PD vs its equivalent PD (what the scheduling adds beyond the average gain): IAE "
+            f"{g['fuzzy_vs_equivalent_IAE']}",
+            "- DBO-fuzzy-PD vs the best fixed PD (both tuned, same budget): IAE "
+            f"{g['dbo_fuzzy_vs_best_fixed_IAE']}, cost {g['dbo_fuzzy_vs_best_fixed_cost']}",
+            f"- DBO-fuzzy-PD vs its equivalent PD: IAE {g['dbo_fuzzy_vs_equivalent_IAE']}",
+        ],
         "## Tuned gains, box and landscape",
-        "",
-        *md_table(
+        md_table(
             ["row", "Kp", "Kd", "distance to the nearer bound (Kp, Kd)", "on the edge (< 1 %)"]
             + ["strictly inside (>= 2 %)", "grid minimum", "cells from tuned"],
             (
@@ -302,69 +303,40 @@ def markdown(res: Table4V2Result) -> str:
                 for d, gm in [(e["bound_distance"], e["grid_minimum"])]
             ),
         ),
-    ]
-    lim, m = stability_limits(res), res.margins
-    widened = (
-        " - the Kp limit lies far beyond the paper's [0, 200]^2, so the box is widened to the stable region."
-    )
-    lines += [
-        "",
         f"Landscape grids: {cfg.landscape.kp_points} x {cfg.landscape.kd_points} cells over the box, one "
         "batched simulation each (landscape_*.png, landscape_*.csv).",
-        "",
         "## Stability (the loop linearised about the motion at the DBO-fuzzy-PD base gains)",
-        "",
-        f"Largest stable Kp on the region grid: {cell(lim['kp_max'])} 1/s^2; largest stable Kd: "
-        f"{cell(lim['kd_max'])} 1/s" + (widened if lim["kp_max"] > 200 and paper else "."),
-        f"Margins at the tuned gains: smallest phase margin {cell(float(np.nanmin(m.phase_margin)))} "
-        f"deg, smallest gain margin {cell(float(np.nanmin(m.gain_margin)))} "
-        f"(stable: {m.stable}); per joint in margins.csv and margins.png.",
-        "",
-    ]
-    if res.robustness:
-        rb = cfg.robustness
-        lines += [
-            f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass (same gains)",
-            "",
-            *robustness_table(res.robustness, [("IAE", "mean"), ("IAE", "std")]),
-            "",
-        ]
-    if res.paper_plant:
-        pp = cfg.paper_plant
-        theirs = [
-            [f"paper: {p['row']}", p["ISE"], p["IAE"]]
-            + ["-" if p["IAE_last"] is None else f"{100 * p['IAE_last'] / p['IAE']:.0f} %"]
-            + [f"{p['ISE'] / p['IAE']:.3g}", "-", "-"]
-            for p in paper_rows()
-        ]
-        lines += [
-            "## The paper's plant explained",
-            "",
-            f"No armature ({pp.armature:g}), no unmodelled friction, the paper's ideal sensing, the flange "
-            f"forces applied at a tool offset {pp.tool_offset} m (flange frame), {pp.dt * 1e3:g} ms.",
-            "",
-            *md_table(
-                [
-                    "row",
-                    "ISE",
-                    "IAE",
-                    f"joint {n} share of IAE",
-                    "ISE / IAE [rad]",
-                    f"joint {n} max error [rad]",
-                ]
-                + ["status"],
-                [
-                    [r["row"], cell(r["ISE"]), cell(r["IAE"]), f"{100 * r['joint6_IAE_share']:.0f} %"]
-                    + [cell(r["ISE_over_IAE"], 3), cell(r["max_error_joint6"], 3), r["status"]]
-                    for r in paper_plant_rows(res)
-                ]
-                + (theirs if paper else []),
-            ),
-            "",
-        ]
-    t = res.tunings
-    lines += ["## Tuning", ""]
-    lines += [f"- {row}: {tuning_words(t[row])}, cost {cell(t[row].cost)}." for row in TUNED]
+        [
+            f"Largest stable Kp on the region grid: {cell(lim['kp_max'])} 1/s^2; largest stable Kd: "
+            f"{cell(lim['kd_max'])} 1/s" + (widened if lim["kp_max"] > 200 and paper else "."),
+            f"Margins at the tuned gains: smallest phase margin {cell(float(np.nanmin(mg.phase_margin)))} "
+            f"deg, smallest gain margin {cell(float(np.nanmin(mg.gain_margin)))} "
+            f"(stable: {mg.stable}); per joint in margins.csv and margins.png.",
+        ],
+        f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass (same gains)"
+        if res.robustness
+        else None,
+        robustness_table(res.robustness, [("IAE", "mean"), ("IAE", "std")]) if res.robustness else None,
+        "## The paper's plant explained" if res.paper_plant else None,
+        f"No armature ({pp.armature:g}), no unmodelled friction, the paper's ideal sensing, the flange "
+        f"forces applied at a tool offset {pp.tool_offset} m (flange frame), {pp.dt * 1e3:g} ms."
+        if res.paper_plant
+        else None,
+        md_table(
+            ["row", "ISE", "IAE", f"joint {n} share of IAE", "ISE / IAE [rad]", f"joint {n} max error [rad]"]
+            + ["status"],
+            [
+                [r["row"], cell(r["ISE"]), cell(r["IAE"]), f"{100 * r['joint6_IAE_share']:.0f} %"]
+                + [cell(r["ISE_over_IAE"], 3), cell(r["max_error_joint6"], 3), r["status"]]
+                for r in paper_plant_rows(res)
+            ]
+            + (theirs if paper else []),
+        )
+        if res.paper_plant
+        else None,
+        "## Tuning",
+        [f"- {row}: {tuning_words(t[row])}, cost {cell(t[row].cost)}." for row in TUNED],
+    )
     return "\n".join([*lines, ""])
 
 

@@ -24,7 +24,7 @@ from pydantic import Field
 from armtune.analysis.loop_margins import MarginMap, loop_margins, margin_map
 from armtune.analysis.requirements import LoopRequirements
 from armtune.analysis.stability import CASES
-from armtune.analysis.tables import cell, csv_text, md_table
+from armtune.analysis.tables import cell, csv_text, md_blocks, md_table
 from armtune.errors import ConfigError
 from armtune.experiments.outputs import files_writer, run_doc
 from armtune.experiments.paper import scenario_words
@@ -246,41 +246,35 @@ def markdown(res: Table4V3Result) -> str:
     """table4_v3.md: the tuned rows on both problems, the price of deployability, the gains against
     their boxes, and the margins per joint and inertia case."""
     cfg, o, s, rq = res.config, res.config.optimizer, res.config.simulation.sensing, res.config.requirements
-    n = res.scenario.nominal.n
-    rb = cfg.robust
-    lines = [
+    n, rb, lp, problems = res.scenario.nominal.n, cfg.robust, cfg.landscape, _problems(res)
+    filtered = (
+        f" Deployable, filter tuned: the same with the velocity filter's cutoff in "
+        f"[{cfg.filter.cutoff_bounds[0]:g}, {cfg.filter.cutoff_bounds[1]:g}] Hz (order "
+        f"{s.velocity_order}) a third variable, its noise priced with weight "
+        f"{cfg.filter.noise_weight:g}, the box derived at the highest cutoff and joined with the "
+        f"deployable row's, the first population seeded with the deployable optimum at "
+        f"{s.velocity_cutoff:g} Hz."
+    )
+    lines = md_blocks(
         f"# Table 4 ({cfg.experiment}): the tuned rows on the deployable problem, {scenario_words(cfg, n)}",
-        "",
-        f"{loop_words(cfg)}.",
-        f"{tuner_words(o)}, seed {o.seed}, for every row.",
-        f"Unconstrained: the cost alone, box {box_words(o.kp_bounds, o.kd_bounds)}. Deployable: PM >= "
-        f"{rq.phase_margin_min:g} deg and "
-        f"GM >= {rq.gain_margin_min:g} dB on every joint, inertia case (min, median, max along the path), "
-        f"scheduler corner and robust draw ({rb.draws} draws, link masses +-{100 * rb.mass_spread:g} %, "
-        f"seed {rb.seed}) as hard constraints, the cost the mean over the draws, the box "
-        "requirement_box's (1.5 x the largest gains meeting the requirements)."
-        + (
-            f" Deployable, filter tuned: the same with the velocity filter's cutoff in "
-            f"[{cfg.filter.cutoff_bounds[0]:g}, {cfg.filter.cutoff_bounds[1]:g}] Hz (order "
-            f"{s.velocity_order}) a third variable, its noise priced with weight "
-            f"{cfg.filter.noise_weight:g}, the box derived at the highest cutoff and joined with the "
-            f"deployable row's, the first population seeded with the deployable optimum at "
-            f"{s.velocity_cutoff:g} Hz."
-            if cfg.filter.enabled
-            else ""
-        ),
-        "",
+        [
+            f"{loop_words(cfg)}.",
+            f"{tuner_words(o)}, seed {o.seed}, for every row.",
+            f"Unconstrained: the cost alone, box {box_words(o.kp_bounds, o.kd_bounds)}. Deployable: PM >= "
+            f"{rq.phase_margin_min:g} deg and GM >= {rq.gain_margin_min:g} dB on every joint, inertia case "
+            f"(min, median, max along the path), scheduler corner and robust draw ({rb.draws} draws, link "
+            f"masses +-{100 * rb.mass_spread:g} %, seed {rb.seed}) as hard constraints, the cost the mean "
+            "over the draws, the box requirement_box's (1.5 x the largest gains meeting the requirements)."
+            + (filtered if cfg.filter.enabled else ""),
+        ],
         "The unconstrained rows are the reference the price of deployability is taken against; they are "
         "not required to meet the margins. Every deployable row must meet them on every joint, case, "
         "corner and draw, with each tuned variable at least 2 % of its range from its box's bounds: "
         + _verdict(res),
-        "",
         "## Tuned rows",
-        "",
         "IAE, torque rate and cost on the scenario's own plant and disturbance; draws: the IAE mean over "
         "the robust draws; margins: the worst over joints, cases, corners and draws.",
-        "",
-        *md_table(
+        md_table(
             ["row", "problem", "Kp", "Kd", "filter [Hz]", "IAE [rad s]", "torque rate [N^2 m^2/s]", "cost"]
             + ["IAE on draws", "min PM [deg]", "min GM [dB]", "max Ms", "meets", "status"],
             (
@@ -292,16 +286,10 @@ def markdown(res: Table4V3Result) -> str:
                 for w in [r.worst()]
             ),
         ),
-    ]
-    problems = _problems(res)
-    lines += [
-        "",
         "## The price of deployability in IAE",
-        "",
         f"Each problem's IAE over the unconstrained row's (the fixed filter: {s.velocity_cutoff:g} Hz, "
         f"order {s.velocity_order}).",
-        "",
-        *md_table(
+        md_table(
             ["row", "IAE unconstrained", *(h for p in problems[1:] for h in (f"IAE {p}", "ratio"))],
             (
                 [row, cell(res.get(row, UNCONSTRAINED).iae())]
@@ -313,10 +301,8 @@ def markdown(res: Table4V3Result) -> str:
                 for row in TUNED
             ),
         ),
-        "",
         "## Tuned gains against their boxes",
-        "",
-        *md_table(
+        md_table(
             ["row", "problem", "box", "distance to the nearer bound", "inside (>= 2 %)"],
             (
                 [
@@ -330,13 +316,10 @@ def markdown(res: Table4V3Result) -> str:
                 for d in [r.bound_distance()]
             ),
         ),
-        "",
         "## Margins per joint and inertia case",
-        "",
         "The worst over the scheduler's factor corners and the robust draws: phase margin [deg], gain "
         "margin [dB] (its magnitude), sensitivity peak Ms, at the min / median / max inertia.",
-        "",
-        *md_table(
+        md_table(
             ["row", "problem", "joint", "PM min/med/max", "GM min/med/max", "Ms min/med/max"],
             (
                 [r.row, r.problem, j + 1]
@@ -352,26 +335,19 @@ def markdown(res: Table4V3Result) -> str:
                 for j in range(n)
             ),
         ),
-    ]
-    lp = cfg.landscape
-    lines += [
-        "",
         f"Landscapes: {lp.kp_points} x {lp.kd_points} cells of the cost over both boxes, one batched "
         f"simulation per template; the phase-margin contours ({', '.join(f'{v:g}' for v in PM_CONTOURS)} "
         f"deg) and the stability boundary from the nominal plant's margins on a grid of "
         f"{lp.region_points - 1} steps over the deployable box and as many over both "
         "(landscape_*.png, landscape_*.csv).",
-        "",
         "## Tuning",
-        "",
-        *(
+        [
             f"- {label}: {tuning_words(r.tuning)}, cost {cell(r.tuning.cost)}"
             + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem != UNCONSTRAINED else ".")
             for label, r in res.rows.items()
-        ),
-        "",
-    ]
-    return "\n".join(lines)
+        ],
+    )
+    return "\n".join([*lines, ""])
 
 
 def tables(res: Table4V3Result) -> dict[str, Any]:
