@@ -22,7 +22,8 @@ from pydantic import Field, field_validator, model_validator
 from armtune.config_files import merge
 from armtune.experiments.table1 import EARLIER, EXPERIMENT_ID, BenchmarkSection, Table1Config
 from armtune.sections import Section
-from armtune.sim.scenario import ScenarioConfig
+from armtune.sim.scenario import ScenarioConfig, SimulationSection
+from armtune.sim.sensing import REALISTIC
 from armtune.tuning.sections import ControllerSection, FuzzySection
 
 C = TypeVar("C", bound="ExperimentConfigFile")
@@ -109,6 +110,13 @@ class ControlledExperimentConfig(ArmExperimentConfig):
 
     controller: ControllerSection
     fuzzy: FuzzySection
+
+
+class RealisticLoopConfig(ControlledExperimentConfig):
+    """An experiment of Table 4's controllers on the realistic loop
+    (:data:`~armtune.sim.sensing.REALISTIC` by default)."""
+
+    simulation: SimulationSection = Field(default_factory=lambda: SimulationSection(sensing=REALISTIC))
 
 
 class Table1ConfigFile(ExperimentConfigFile):
