@@ -167,6 +167,12 @@ def _armtune(*args: str) -> list[str]:
     return [sys.executable, "-m", "armtune.cli", *args]
 
 
+def _terminal_sigint() -> None:
+    """A terminal's Ctrl-C disposition in the child, whatever the test runner's process inherited (an
+    ignored SIGINT is inherited across exec, and Python then installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(config: Path, out: Path, *extra: str) -> subprocess.Popen:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     return subprocess.Popen(
@@ -175,6 +181,7 @@ def _start(config: Path, out: Path, *extra: str) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        preexec_fn=_terminal_sigint,
     )
 
 

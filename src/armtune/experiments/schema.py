@@ -127,8 +127,8 @@ class Table1ConfigFile(ExperimentConfigFile):
     OUTPUTS = "Table 1, Figs. 3-5"
     EARLIER = tuple(EARLIER)
 
-    benchmark: BenchmarkSection = Field(default_factory=BenchmarkSection)
-    execution: ExecutionSection = Field(default_factory=ExecutionSection)
+    benchmark: BenchmarkSection
+    execution: ExecutionSection
 
     def check(self) -> None:
         self.to_config()

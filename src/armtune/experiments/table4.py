@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field
 
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
 from armtune.analysis.tables import cell, csv_text, md_blocks, md_table, metric_rows
@@ -77,8 +76,8 @@ class Table4Config(ControlledExperimentConfig):
     TITLE = "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance"
     OUTPUTS = "Table 4, Figs. 8-13"
 
-    optimizer: OptimizerSection = Field(default_factory=OptimizerSection)
-    robustness: RobustnessSection = Field(default_factory=RobustnessSection)
+    optimizer: OptimizerSection
+    robustness: RobustnessSection
 
     def seeds(self) -> dict[str, int]:
         return table4_seeds(self)

@@ -108,10 +108,10 @@ class Table4V2Config(RealisticLoopConfig):
     TITLE = "Table 4 on a realistic loop: best fixed PD, equivalent PD, landscape, stability, paper plant"
     OUTPUTS = "Table 4 with fair comparisons (best fixed PD, equivalent PD)"
 
-    optimizer: OptimizerV2Section = Field(default_factory=OptimizerV2Section)
-    landscape: LandscapeSection = Field(default_factory=LandscapeSection)
-    robustness: RobustnessSection = Field(default_factory=RobustnessSection)
-    paper_plant: PaperPlantSection = Field(default_factory=PaperPlantSection)
+    optimizer: OptimizerV2Section
+    landscape: LandscapeSection
+    robustness: RobustnessSection
+    paper_plant: PaperPlantSection
 
     def seeds(self) -> dict[str, int]:
         return table4_seeds(self)

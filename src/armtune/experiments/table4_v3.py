@@ -96,11 +96,11 @@ class Table4V3Config(RealisticLoopConfig):
     TITLE = "Table 4 on the deployable problem: tuned rows meeting PM and GM on every joint, case and draw"
     OUTPUTS = "Table 4's tuned rows with and without margin requirements (the price of deployability)"
 
-    optimizer: OptimizerV3Section = Field(default_factory=OptimizerV3Section)
-    requirements: RequirementsSection = Field(default_factory=RequirementsSection)
-    robust: RobustSection = Field(default_factory=RobustSection)
-    filter: FilterSection = Field(default_factory=FilterSection)
-    landscape: MarginLandscapeSection = Field(default_factory=MarginLandscapeSection)
+    optimizer: OptimizerV3Section
+    requirements: RequirementsSection
+    robust: RobustSection
+    filter: FilterSection
+    landscape: MarginLandscapeSection
 
     def seeds(self) -> dict[str, int]:
         return {

@@ -111,9 +111,9 @@ class TunersConfig(ControlledExperimentConfig):
     TITLE = "Tuner comparison: every optimiser on Table 4's tuning problem at equal simulation budgets"
     OUTPUTS = "a tuner comparison (convergence curves, final costs, Friedman and Wilcoxon-Holm)"
 
-    simulation: RealisticSimulationSection = Field(default_factory=RealisticSimulationSection)
-    comparison: ComparisonSection = Field(default_factory=ComparisonSection)
-    execution: ExecutionSection = Field(default_factory=ExecutionSection)
+    simulation: RealisticSimulationSection
+    comparison: ComparisonSection
+    execution: ExecutionSection
 
     def check(self) -> None:
         c = self.comparison
@@ -166,7 +166,7 @@ class TunersV2Config(TunersConfig):
         "tuner against each, median costs with IQR, convergence curves"
     )
 
-    comparison: DeployableComparisonSection = Field(default_factory=DeployableComparisonSection)
+    comparison: DeployableComparisonSection
 
 
 class AblationSection(DeployableComparisonSection):
@@ -185,7 +185,7 @@ class AblationConfig(TunersV2Config):
     TITLE = "I-DBO ablation on the deployable problem: DBO, + good point set, + sine factor, I-DBO"
     OUTPUTS = "the I-DBO ablation on tuning (tuners-v2's problem, budgets and statistics)"
 
-    comparison: AblationSection = Field(default_factory=AblationSection)
+    comparison: AblationSection
 
 
 Cell = tuple[str, int, str]

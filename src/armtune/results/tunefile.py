@@ -197,8 +197,8 @@ class TuneFileConfig(ScenarioConfig):
     """The sections ``armtune tune FILE`` reads: the scenario's, ``[tuning]``, ``[requirements]``,
     ``[robust]`` and ``[filter]``."""
 
-    tuning: TuningSection = Field(default_factory=TuningSection)
-    requirements: TuneRequirementsSection = Field(default_factory=TuneRequirementsSection)
+    tuning: TuningSection
+    requirements: TuneRequirementsSection
     robust: TuneRobustSection | None = Field(None, description="robust draws (absent: none)")
     filter: FilterSection | None = Field(
         None, description="the velocity filter's cutoff tuned (absent: fixed)"

@@ -424,11 +424,11 @@ class ScenarioConfig(Section):
     experiment, the CLI and the Python API build their scenarios from the same declaration.
     """
 
-    robot: RobotSection = Field(default_factory=RobotSection)
-    plant: PlantSection = Field(default_factory=PlantSection)
+    robot: RobotSection
+    plant: PlantSection
     motion: Motion = Field(default_factory=PaperCircleMotion)
-    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
-    simulation: SimulationSection = Field(default_factory=SimulationSection)
+    disturbance: DisturbanceSection
+    simulation: SimulationSection
 
     def scenario_config(self) -> ScenarioConfig:
         """Only the scenario's sections (of an experiment's config, which has more)."""
