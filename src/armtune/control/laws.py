@@ -116,7 +116,7 @@ def unpack_row(row, n):
     return row[0:n], row[n : 2 * n], row[2 * n : 3 * n], row[3 * n : 4 * n], row[4 * n], row[4 * n + 1]
 
 
-@njit(_nrt=False)
+@njit(_nrt=False, inline="always")
 def difference_velocity(qm_j, j, qm_prev, sections, order, fa, dt):
     """Joint ``j``'s velocity estimate from its measured position ``qm_j`` [rad]: the backward
     difference over ``dt`` [s] through ``order`` first-order low-passes of coefficient ``fa``, in place
