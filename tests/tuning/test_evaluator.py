@@ -9,28 +9,12 @@ import pytest
 
 from armtune.analysis.requirements import Requirements
 from armtune.control import ComputedTorquePD
-from armtune.motion import via_point_spline
-from armtune.robot import xarm6
-from armtune.sim.scenario import Scenario
 from armtune.tuning.evaluator import UNSIMULATED, CandidateEvaluator
 from armtune.tuning.problem import Cost, GainSpace, TuningProblem
 from armtune.tuning.robust import Robustness, RobustScenario
 
-from ..helpers import rough_disturbance
-
 #: Three candidates: one that meets PM >= 45 deg and GM >= 6 dB, two that do not.
 X = np.array([[60.0, 15.0], [900.0, 20.0], [1000.0, 5.0]])
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    arm = xarm6(armature=0.05)
-    ready = arm.configurations["ready"]
-    points = np.stack([ready, ready + [0.2, -0.1, 0.15, 0.2, -0.2, 0.3], ready])
-    motion = via_point_spline(np.array([0.0, 0.2, 0.4]), points, dt=1e-3)
-    dist = rough_disturbance(len(motion.t), 6, np.random.default_rng(3))
-    plant = xarm6(armature=0.05, friction=True).replace(viscous=np.full(6, 0.1), coulomb=np.full(6, 0.05))
-    return Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
 
 
 def _controllers(X):

@@ -7,23 +7,8 @@ import pytest
 
 from armtune.control import CascadePD, ComputedTorquePD, IndependentJointPD
 from armtune.errors import OptimizationError, ResultsError
-from armtune.motion import via_point_spline
-from armtune.robot import xarm6
-from armtune.sim.scenario import Scenario, ScenarioConfig
+from armtune.sim.scenario import ScenarioConfig
 from armtune.tuning.problem import Cost, GainSpace, TuningProblem, tune
-
-from ..helpers import rough_disturbance
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    arm = xarm6(armature=0.05)
-    ready = arm.configurations["ready"]
-    points = np.stack([ready, ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5], ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
-    dist = rough_disturbance(len(motion.t), 6, np.random.default_rng(5))
-    plant = xarm6(armature=0.05, friction=True).replace(viscous=np.full(6, 0.1), coulomb=np.full(6, 0.05))
-    return Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
 
 
 def test_gain_space_decodes_shared_and_per_joint():

@@ -156,7 +156,7 @@ class CandidateEvaluator:
                 G = np.concatenate([G, self.checks.step_violations(ctrls)], axis=1)
             self.requirement_time += time.perf_counter() - t1
         run = np.ones(len(X), dtype=bool) if G is None or not self.step_limited else G[:, -1] <= 0.0
-        cost: np.ndarray | None = None
+        unsimulated = UNSIMULATED if self.hard else np.inf
         simulations = 0
         if run.any():
             t0 = time.perf_counter()
@@ -172,11 +172,11 @@ class CandidateEvaluator:
                 simulations = len(sub) * self.robust.draws
             if sensing is not None:
                 values = values + self.noise(X[idx])
-            cost = np.full((len(X), *values.shape[1:]), UNSIMULATED if self.hard else np.inf)
+            cost = np.full((len(X), *values.shape[1:]), unsimulated)
             cost[idx] = values
             self.simulation_time += time.perf_counter() - t0
         else:
-            cost = np.full(len(X), UNSIMULATED if self.hard else np.inf)
+            cost = np.full(len(X), unsimulated)
         if G is not None and not self.hard:
             penalty = self.checks.requirements.penalty(G)  # type: ignore[union-attr]
             cost = cost + (penalty if cost.ndim == 1 else penalty[:, None])
