@@ -87,6 +87,7 @@ def membership(kind: str, params: Sequence[float], x: Any) -> np.ndarray:
         ``gbellmf [a b c]`` (``1 / (1 + |(x - c) / a|^(2b))``) or ``sigmf [a c]``
         (``1 / (1 + exp(-a (x - c)))``).
     params : sequence of float
+        The set's parameters in that order, in the units of the variable's range.
     x : array_like
         Any shape.
 
@@ -183,6 +184,7 @@ class MembershipFunction:
     Parameters
     ----------
     name : str
+        The set's name (a linguistic term such as ``'NB'``); rules refer to the set by it.
     kind : str
         One of :data:`SET_TYPES` or :data:`SUGENO_TYPES`.
     params : tuple of float
@@ -286,9 +288,13 @@ class InferenceSystem:
     Parameters
     ----------
     name : str
+        The system's name (the file's ``Name``).
     type : {'mamdani', 'sugeno'}
+        Mamdani (fuzzy output sets, defuzzified) or Sugeno (weighted average of output functions).
     inputs, outputs : tuple of Variable
+        The input and output variables, in the order the rules list them.
     rules : tuple of Rule
+        The rule base, in the file's order.
     and_method, or_method, imp_method, agg_method, defuzz_method : str
         See the module notes; Sugeno systems take ``imp_method='prod'`` and ``agg_method='sum'``
         (MATLAB's only choices there, which the inference does not use).

@@ -87,6 +87,7 @@ def cartesian_path(
     Parameters
     ----------
     robot : RobotModel
+        The arm: its kinematics for the IK and its limits for ``check_limits``.
     times : ndarray, shape (K,)
         Waypoint times [s], strictly increasing.
     poses : ndarray, shape (K, 4, 4)
@@ -313,6 +314,7 @@ def cartesian_shape(
     Parameters
     ----------
     robot : RobotModel
+        The arm whose flange draws the shape; its joint and speed limits are the ones checked.
     shape : {"circle", "line", "figure_eight"}
         See :func:`shape_poses`.
     size : float

@@ -156,7 +156,11 @@ class SinusoidMotion(MotionSpec):
 
 
 class CartesianMotion(MotionSpec):
-    """A flange shape relative to the start pose, tool orientation held, solved by multi-start IK."""
+    """A flange shape relative to the start pose, tool orientation held, solved by multi-start IK.
+
+    Its fields are the arguments of the same names of :func:`~armtune.motion.cartesian.cartesian_shape`,
+    which :meth:`build` passes on as they are (``seed`` as an array).
+    """
 
     title: ClassVar[str] = "a Cartesian shape through IK"
     kind: Literal["cartesian"] = Field("cartesian", description="motion kind: 'cartesian'")
@@ -180,20 +184,9 @@ class CartesianMotion(MotionSpec):
     def build(self, robot: RobotModel, *, dt: float) -> Trajectory:
         if self.seed is not None and len(self.seed) != robot.n:
             raise _shape_error("seed", f"{robot.n} joint angles", robot, (len(self.seed),))
-        return cartesian_shape(
-            robot,
-            self.shape,
-            size=self.size,
-            duration=self.duration,
-            centre=self.centre,
-            plane=self.plane,
-            laps=self.laps,
-            timing=self.timing,
-            seed=None if self.seed is None else np.asarray(self.seed, dtype=float),
-            starts=self.starts,
-            ik_step=self.ik_step,
-            dt=dt,
-        )
+        seed = None if self.seed is None else np.asarray(self.seed, dtype=float)
+        options = self.model_dump(exclude={"kind", "shape", "seed"})
+        return cartesian_shape(robot, self.shape, seed=seed, dt=dt, **options)
 
 
 class CsvMotion(MotionSpec):
@@ -254,17 +247,4 @@ def _tag(value: Any) -> Any:
 Motion = Annotated[
     Union[tuple(Annotated[cls, Tag(tag)] for tag, cls in kinds().items())],  # noqa: UP007
     Discriminator(_tag),
-]
-
-
-__all__ = [
-    "DEFAULT_KIND",
-    "CartesianMotion",
-    "CsvMotion",
-    "JointViaMotion",
-    "Motion",
-    "MotionSpec",
-    "PaperCircleMotion",
-    "SinusoidMotion",
-    "kinds",
 ]
