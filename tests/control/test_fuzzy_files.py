@@ -11,14 +11,16 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from armtune.control.fis import from_fis_text, read_fis, to_fis_text, write_fis
-from armtune.control.fll import from_fll_text, read_fll, to_fll_text
+from armtune.control.fis import from_fis_text, to_fis_text
+from armtune.control.fll import from_fll_text, to_fll_text
 from armtune.control.fuzzy import FuzzySystem, GaussianSets
 from armtune.control.fuzzy_files import (
     from_inference_system,
     read_fuzzy_system,
+    read_inference_system,
     to_inference_system,
     write_fuzzy_system,
+    write_inference_system,
 )
 from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, defuzzify
 from armtune.control.rules import SchedulerRules, available_rules
@@ -195,7 +197,7 @@ def test_negation_and_left_out_inputs_follow_matlab():
 def test_scheduler_matches_simpful_through_its_fis_file(tmp_path):
     rules = _scheduler()
     path = write_fuzzy_system(rules, tmp_path / "scheduler.fis")
-    isys = read_fis(path)
+    isys = read_inference_system(path)
     grid = np.array(list(itertools.product(np.linspace(-1, 1, 9), np.linspace(-1, 1, 9))))
     got = isys.evaluate(grid)
     from tests.control.test_fuzzy import simpful_eval, simpful_system
@@ -256,8 +258,8 @@ def test_paper_scheduler_round_trips_bit_for_bit(tmp_path):
         assert (tmp_path / f"again{suffix}").read_text() == path.read_text()
     assert SchedulerRules.load(tmp_path / "scheduler.fll").description == rules.description
     # read -> write -> read gives equal objects
-    isys = read_fis(tmp_path / "scheduler.fis")
-    assert read_fis(write_fis(isys, tmp_path / "b.fis")) == isys
+    isys = read_inference_system(tmp_path / "scheduler.fis")
+    assert read_inference_system(write_inference_system(isys, tmp_path / "b.fis")) == isys
 
 
 def test_general_fuzzy_system_round_trips(tmp_path):
@@ -288,7 +290,7 @@ def test_shipped_fis_files_are_the_shipped_tables():
 
 # --- what armtune's system cannot express, and malformed files -----------------------------
 def test_mamdani_file_is_refused_as_a_scheduler_with_its_line(tmp_path):
-    path = write_fis(_general("gaussmf", "mamdani"), tmp_path / "m.fis")
+    path = write_inference_system(_general("gaussmf", "mamdani"), tmp_path / "m.fis")
     with pytest.raises(FuzzyFileError) as err:
         read_fuzzy_system(path)
     msg = str(err.value)
@@ -350,7 +352,7 @@ def test_scheduler_file_armtune_cannot_express(tmp_path, old, new, line, key):
 def test_malformed_fis_names_line_and_key(tmp_path, old, new, line, key):
     text = to_fis_text(to_inference_system(_scheduler()))
     assert text.splitlines()[line - 1] == old
-    _refused_edit(tmp_path / "bad.fis", text, read_fis, old, new, key, line)
+    _refused_edit(tmp_path / "bad.fis", text, read_inference_system, old, new, key, line)
 
 
 @pytest.mark.parametrize(
@@ -369,7 +371,7 @@ def test_malformed_fis_names_line_and_key(tmp_path, old, new, line, key):
 )
 def test_malformed_fll_names_line_and_key(tmp_path, old, new, key):
     text = to_fll_text(to_inference_system(_scheduler()))
-    _refused_edit(tmp_path / "bad.fll", text, read_fll, old, new, key)
+    _refused_edit(tmp_path / "bad.fll", text, read_inference_system, old, new, key)
 
 
 def test_writers_refuse_what_the_format_cannot_say():
@@ -452,7 +454,7 @@ def test_cli_converts_between_formats_and_names_the_bad_line(tmp_path):
         assert fis.read_text() == p.read_text()
     back = SchedulerRules.load(toml)
     assert np.array_equal(back.levels, _scheduler().levels) and back.sets.same_as(_scheduler().sets)
-    mamdani = write_fis(_general("gbellmf", "mamdani"), tmp_path / "m.fis")
+    mamdani = write_inference_system(_general("gbellmf", "mamdani"), tmp_path / "m.fis")
     assert runner.invoke(app, ["fuzzy-file", str(mamdani), str(tmp_path / "m.fll")]).exit_code == 2
     (tmp_path / "bad.fis").write_text(fis.read_text().replace("NumMFs=3", "NumMFs=4"))
     bad = runner.invoke(app, ["fuzzy-file", str(tmp_path / "bad.fis"), str(tmp_path / "x.toml")])

@@ -1,4 +1,4 @@
-"""MATLAB ``.fis`` files: read and write :class:`~armtune.control.inference.InferenceSystem`.
+"""MATLAB ``.fis`` text: parse and write :class:`~armtune.control.inference.InferenceSystem`.
 
 The text format of MATLAB's Fuzzy Logic Toolbox (``readfis``, ``writefis``)::
 
@@ -36,15 +36,15 @@ A rule line lists one set index per input, a comma, one per output, the weight i
 the connection (1: AND, 2: OR). Numbers are written in the shortest form that reads back to the
 same double, so write, read and write again gives the same text, and read, write and read again the
 same system. A malformed file raises :class:`~armtune.errors.FuzzyFileError` naming the file, the
-line and the key.
+line and the key. Files are read and written by suffix with
+:func:`~armtune.control.fuzzy_files.read_inference_system` and
+:func:`~armtune.control.fuzzy_files.write_inference_system`.
 """
 
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
-from armtune._io import atomic_write_text
 from armtune.control.inference import (
     AGG_METHODS,
     AND_METHODS,
@@ -148,39 +148,6 @@ def to_fis_text(system: InferenceSystem) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_fis(system: InferenceSystem, path: str | Path) -> Path:
-    """Write ``system`` to a ``.fis`` file (see :func:`to_fis_text`)."""
-    return atomic_write_text(path, to_fis_text(system))
-
-
-def read_fis(path: str | Path) -> InferenceSystem:
-    """Read a MATLAB ``.fis`` file.
-
-    Raises
-    ------
-    FuzzyFileError
-        One line naming the file, the line number and the key of the first problem.
-    """
-    return from_fis_text(read_system_text(path, "a MATLAB .fis file"), str(path))
-
-
-def read_system_text(path: str | Path, expected: str) -> str:
-    """The text of a fuzzy system file (``expected`` names its format in the error).
-
-    Raises
-    ------
-    FuzzyFileError
-        One line naming the file, if it cannot be read or is not UTF-8 text.
-    """
-    path = Path(path)
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FuzzyFileError(f"cannot read fuzzy system file {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise FuzzyFileError(f"{path} is not a text file; expected {expected}") from None
-
-
 class _Parser:
     def __init__(self, source: str) -> None:
         self.source = source
@@ -212,7 +179,7 @@ class _Parser:
 
 
 def from_fis_text(text: str, source: str = "<fis text>") -> InferenceSystem:
-    """Parse ``.fis`` text (see :func:`read_fis`); ``source`` names it in errors."""
+    """Parse ``.fis`` text; ``source`` names it in errors."""
     p = _Parser(source)
     sections: list[tuple[str, int, list[tuple[int, str, str]]]] = []
     rules_lines: list[tuple[int, str]] = []

@@ -1,4 +1,4 @@
-"""fuzzylite ``.fll`` files: read and write :class:`~armtune.control.inference.InferenceSystem`.
+"""fuzzylite ``.fll`` text: parse and write :class:`~armtune.control.inference.InferenceSystem`.
 
 The fuzzylite language (fuzzylite, pyfuzzylite, QtFuzzyLite)::
 
@@ -35,16 +35,16 @@ N midpoints, as fuzzylite does; ``WeightedAverage`` and ``WeightedSum`` are Suge
 ``wtsum``. What fuzzylite computes differently from the inference armtune evaluates (its bisector,
 mean of maximum with a tolerance, rule chaining, activation other than General, stateful outputs)
 is refused with a :class:`~armtune.errors.FuzzyFileError` naming the file, the line and the key.
-armtune clips every input to its range (``lock-range: true``).
+armtune clips every input to its range (``lock-range: true``). Files are read and written by suffix
+with :func:`~armtune.control.fuzzy_files.read_inference_system` and
+:func:`~armtune.control.fuzzy_files.write_inference_system`.
 """
 
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
-from armtune._io import atomic_write_text
-from armtune.control.fis import format_number, read_system_text
+from armtune.control.fis import format_number
 from armtune.control.inference import (
     MAX_MAGNITUDE,
     InferenceSystem,
@@ -165,22 +165,6 @@ def _rule_text(system: InferenceSystem, rule: Rule) -> str:
     return text if rule.weight == 1.0 else f"{text} with {format_number(rule.weight)}"
 
 
-def write_fll(system: InferenceSystem, path: str | Path) -> Path:
-    """Write ``system`` to a ``.fll`` file (see :func:`to_fll_text`)."""
-    return atomic_write_text(path, to_fll_text(system))
-
-
-def read_fll(path: str | Path) -> InferenceSystem:
-    """Read a fuzzylite ``.fll`` file.
-
-    Raises
-    ------
-    FuzzyFileError
-        One line naming the file, the line number and the key of the first problem.
-    """
-    return from_fll_text(read_system_text(path, "a fuzzylite .fll file"), str(path))
-
-
 _BLOCK_KEYS = {
     "Engine": ("description",),
     "InputVariable": ("description", "enabled", "range", "lock-range", "term"),
@@ -208,7 +192,7 @@ _BLOCK_KEYS = {
 
 
 def from_fll_text(text: str, source: str = "<fll text>") -> InferenceSystem:
-    """Parse ``.fll`` text (see :func:`read_fll`); ``source`` names it in errors."""
+    """Parse ``.fll`` text; ``source`` names it in errors."""
 
     def fail(line: int, key: str, message: str) -> FuzzyFileError:
         return FuzzyFileError(f"{source}, line {line}, {key}: {message}")

@@ -28,14 +28,21 @@ from typing import Any
 
 import numpy as np
 
-from armtune.control.fis import read_fis, write_fis
-from armtune.control.fll import read_fll, write_fll
+from armtune._io import atomic_write_text
+from armtune.control.fis import from_fis_text, to_fis_text
+from armtune.control.fll import from_fll_text, to_fll_text
 from armtune.control.fuzzy import FuzzySystem, GaussianSets
 from armtune.control.inference import InferenceSystem, MembershipFunction, Rule, Variable
 from armtune.errors import FuzzyError, FuzzyFileError
 
 #: File suffixes of fuzzy systems armtune reads and writes.
 SUFFIXES = (".fis", ".fll", ".toml", ".csv")
+
+#: Suffix of an inference system file -> (its parser, its writer, the format's name for messages).
+_FORMATS = {
+    ".fis": (from_fis_text, to_fis_text, "a MATLAB .fis file"),
+    ".fll": (from_fll_text, to_fll_text, "a fuzzylite .fll file"),
+}
 
 
 def _fuzzy_system(system: Any) -> FuzzySystem:
@@ -174,26 +181,40 @@ def from_inference_system(isys: InferenceSystem) -> FuzzySystem:
     )
 
 
+def _format(path: Path) -> tuple[Any, Any, str]:
+    """The parser, writer and format name of an inference system file, by its suffix."""
+    fmt = _FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise FuzzyFileError(f"{path}: a fuzzy inference system file ends in .fis or .fll")
+    return fmt
+
+
 def read_inference_system(path: str | Path) -> InferenceSystem:
-    """Read a ``.fis`` or ``.fll`` file as a general :class:`InferenceSystem`."""
+    """Read a MATLAB ``.fis`` or fuzzylite ``.fll`` file (by the suffix) as a general
+    :class:`InferenceSystem`.
+
+    Raises
+    ------
+    FuzzyFileError
+        One line naming the file (and for a malformed one the line number and the key of the first
+        problem), if it has another suffix, cannot be read, is not UTF-8 text or is malformed.
+    """
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".fis":
-        return read_fis(path)
-    if suffix == ".fll":
-        return read_fll(path)
-    raise FuzzyFileError(f"{path}: a fuzzy inference system file ends in .fis or .fll")
+    parse, _, expected = _format(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FuzzyFileError(f"cannot read fuzzy system file {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise FuzzyFileError(f"{path} is not a text file; expected {expected}") from None
+    return parse(text, str(path))
 
 
 def write_inference_system(system: InferenceSystem, path: str | Path) -> Path:
     """Write a general :class:`InferenceSystem` as ``.fis`` or ``.fll`` (by the suffix)."""
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".fis":
-        return write_fis(system, path)
-    if suffix == ".fll":
-        return write_fll(system, path)
-    raise FuzzyFileError(f"{path}: a fuzzy inference system file ends in .fis or .fll")
+    _, to_text, _ = _format(path)
+    return atomic_write_text(path, to_text(system))
 
 
 def read_fuzzy_system(path: str | Path) -> FuzzySystem:
