@@ -10,7 +10,7 @@ import pytest
 from armtune.errors import OptimizationError
 from armtune.optim import minimize
 from armtune.optim.base import Evaluator, clip
-from armtune.optim.gwo import GWO, gwo_a, gwo_positions, update_leaders_ranked, update_leaders_reference
+from armtune.optim.gwo import GWO, gwo_a, gwo_positions, update_leaders
 from armtune.optim.problem import get_handling
 from armtune.optim.termination import Horizon
 from armtune.problems import get_problem
@@ -33,16 +33,14 @@ def test_reference_leader_update_does_not_push_alpha_down():
     cv = np.zeros(4)
     fk = np.array([5.0, 3.0, 4.0, 1.0])
     lx, lc, lf = np.zeros((3, 2)), [np.inf] * 3, [np.inf] * 3
-    update_leaders_reference(X, cv, fk, lx, lc, lf)
+    update_leaders(X, cv, fk, lx, lc, lf)
     assert lf == [1.0, 4.0, np.inf]
     np.testing.assert_array_equal(lx, [X[3], X[2], [0.0, 0.0]])
     # leaders persist: a later wolf between alpha and beta becomes beta
-    update_leaders_reference(
-        np.array([[9.0, 9.0], [8.0, 8.0]]), np.zeros(2), np.array([2.0, 0.5]), lx, lc, lf
-    )
+    update_leaders(np.array([[9.0, 9.0], [8.0, 8.0]]), np.zeros(2), np.array([2.0, 0.5]), lx, lc, lf)
     assert lf == [0.5, 2.0, np.inf]
     lx, lc, lf = np.zeros((3, 2)), [np.inf] * 3, [np.inf] * 3
-    update_leaders_ranked(X, cv, fk, lx, lc, lf)
+    update_leaders(X, cv, fk, lx, lc, lf, "ranked")
     assert lf == [1.0, 3.0, 4.0]
     np.testing.assert_array_equal(lx, [X[3], X[1], X[2]])
 
@@ -59,7 +57,7 @@ def test_one_iteration_replayed():
     cv, fk = ev(X0)
     alg.tell(cv, fk)
     lx, lc, lf = np.zeros((3, 4)), [np.inf] * 3, [np.inf] * 3
-    update_leaders_reference(X0, cv, fk, lx, lc, lf)
+    update_leaders(X0, cv, fk, lx, lc, lf)
     r = clone.random((2, 3, 10, 4))
     A = 2 * 2.0 * r[0] - 2.0
     C = 2 * r[1]
@@ -87,7 +85,7 @@ def test_every_iteration_replayed_with_a_linear_in_the_iteration():
         np.testing.assert_allclose(got, X, rtol=1e-13, atol=1e-12, err_msg=f"iteration {l}")
         cv, fk = ev(got)
         alg.tell(cv, fk)
-        update_leaders_reference(got, cv, fk, lx, lc, lf)
+        update_leaders(got, cv, fk, lx, lc, lf)
         a = 2.0 - 2.0 * l / T
         r = clone.random((2, 3, 10, 4))
         A, C = 2 * a * r[0] - a, 2 * r[1]

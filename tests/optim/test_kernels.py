@@ -277,13 +277,13 @@ def test_select_and_store_select_keep_a_feasible_best_against_an_infeasible_tria
 
 
 def test_gwo_leaders_follow_debs_rules():
-    from armtune.optim.gwo import update_leaders_reference
+    from armtune.optim.gwo import update_leaders
 
     X = np.arange(12.0).reshape(6, 2)
     leaders, lc, lf = np.zeros((3, 2)), np.full(3, np.inf), np.full(3, np.inf)
     K.gwo_leaders_reference(X, CV, FK, leaders, lc, lf)
     rx, rc, rf = np.zeros((3, 2)), [np.inf] * 3, [np.inf] * 3
-    update_leaders_reference(X, CV, FK, rx, rc, rf)
+    update_leaders(X, CV, FK, rx, rc, rf)
     np.testing.assert_array_equal(leaders, rx)
     np.testing.assert_array_equal(lc, rc)
     np.testing.assert_array_equal(lf, rf)

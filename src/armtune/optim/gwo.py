@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError
 from armtune.optim import _kernels as K
-from armtune.optim.base import Algorithm, clip
+from armtune.optim.base import Algorithm, check_choices, clip
 from armtune.optim.init import random_population
 from armtune.optim.problem import Problem, order
 from armtune.optim.termination import Horizon
@@ -84,35 +84,44 @@ def _f64(a: object, shape: tuple[int, ...] | None = None) -> FloatArray:
     return np.ascontiguousarray(a)
 
 
-def update_leaders_reference(
+#: The ``leader_update`` rules (module notes).
+LEADER_UPDATES = ("reference", "ranked")
+
+
+def update_leaders(
     X: FloatArray,
     cv: FloatArray,
     fk: FloatArray,
     lead_x: FloatArray,
     lead_cv: list[float],
     lead_fk: list[float],
+    rule: str = "reference",
 ) -> None:
-    """``GWO.m``'s sequential leader update, in place on ``lead_x`` (3, d), ``lead_cv``, ``lead_fk`` (lists).
+    """Update the leaders with the wolves ``X`` ``(n, d)`` and their keys, in place.
 
-    Wolf ``i`` becomes alpha if better than alpha; beta if alpha < wolf < beta; delta if
-    alpha, beta < wolf < delta ("<" in the key order of :mod:`armtune.optim.problem`). Compiled
-    (:func:`armtune.optim._kernels.gwo_leaders_reference`); ``lead_x``, a float array, is updated in place.
+    Parameters
+    ----------
+    X : ndarray, shape (n, d)
+        The wolves, in the order ``GWO.m`` visits them.
+    cv, fk : ndarray, shape (n,)
+        Their comparison keys (violation, fitness; :mod:`armtune.optim.problem`).
+    lead_x : ndarray, shape (3, d)
+        Alpha, beta and delta, overwritten (a float array).
+    lead_cv, lead_fk : list of float, length 3
+        Their keys, overwritten.
+    rule : {"reference", "ranked"}
+        ``"reference"``, ``GWO.m``'s sequential update: wolf ``i`` becomes alpha if better than alpha;
+        beta if alpha < wolf < beta; delta if alpha, beta < wolf < delta ("<" in the key order),
+        compiled (:func:`armtune.optim._kernels.gwo_leaders_reference`). ``"ranked"``: the three best
+        of the leaders and the wolves (stable key order).
     """
-    lc, lf = np.array(lead_cv, dtype=np.float64), np.array(lead_fk, dtype=np.float64)
-    K.gwo_leaders_reference(_f64(X), _f64(cv), _f64(fk), lead_x, lc, lf)
-    lead_cv[:] = lc.tolist()
-    lead_fk[:] = lf.tolist()
-
-
-def update_leaders_ranked(
-    X: FloatArray,
-    cv: FloatArray,
-    fk: FloatArray,
-    lead_x: FloatArray,
-    lead_cv: list[float],
-    lead_fk: list[float],
-) -> None:
-    """The three best of the leaders and the wolves (stable key order), in place."""
+    if rule == "reference":
+        lc, lf = np.array(lead_cv, dtype=np.float64), np.array(lead_fk, dtype=np.float64)
+        K.gwo_leaders_reference(_f64(X), _f64(cv), _f64(fk), lead_x, lc, lf)
+        lead_cv[:] = lc.tolist()
+        lead_fk[:] = lf.tolist()
+        return
+    check_choices("GWO", (("leader_update", rule, LEADER_UPDATES),))
     allx = np.concatenate((lead_x, X))
     allcv = np.concatenate((np.asarray(lead_cv), cv))
     allfk = np.concatenate((np.asarray(lead_fk), fk))
@@ -143,9 +152,9 @@ class GWO(Algorithm):
 
     def __init__(self, pop_size: int = 30, *, leader_update: str = "reference") -> None:
         super().__init__(pop_size)
-        if leader_update not in ("reference", "ranked"):
+        if leader_update not in LEADER_UPDATES:
             raise OptimizationError(
-                f"GWO leader_update must be 'reference' or 'ranked', got {leader_update!r}"
+                f"GWO leader_update must be one of {LEADER_UPDATES}, got {leader_update!r}"
             )
         self.leader_update = leader_update
 
@@ -179,7 +188,7 @@ class GWO(Algorithm):
             K.gwo_leaders_reference(self.X, _f64(cv), _f64(fk), self.leaders, self._lead_cv, self._lead_fk)
             self.leader_cv, self.leader_fk = self._lead_cv.tolist(), self._lead_fk.tolist()
         else:
-            update_leaders_ranked(self.X, cv, fk, self.leaders, self.leader_cv, self.leader_fk)
+            update_leaders(self.X, cv, fk, self.leaders, self.leader_cv, self.leader_fk, "ranked")
         T = self._horizon.iterations
         a = gwo_a(self._l / T if T is not None else self._horizon.fraction(self._l))
         r = self._rng.random((2, 3, *self.X.shape))
