@@ -65,17 +65,17 @@ class _WrongShape(_Random):
 
 
 class _Overspends(_Random):
-    def run(self, problem, evaluator, termination, rng, callback, t0):
-        self.setup(problem, rng, None)
-        while evaluator.n_evals <= termination.max_evals:
-            evaluator(self.ask())
+    def run(self, run):
+        self.setup(run.problem, run.rng, None)
+        while run.evaluator.n_evals <= run.termination.max_evals:
+            run.evaluator(self.ask())
         return 1, "max_evals"
 
 
 class _Uncounted(_Random):
-    def run(self, problem, evaluator, termination, rng, callback, t0):
-        out = super().run(problem, evaluator, termination, rng, callback, t0)
-        problem.evaluate(self.draw())  # behind the evaluator's back
+    def run(self, run):
+        out = super().run(run)
+        run.problem.evaluate(self.draw())  # behind the evaluator's back
         return out
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from armtune.errors import BudgetError
 from armtune.optim import Termination, get_algorithm, minimize
-from armtune.optim.base import Evaluator
+from armtune.optim.base import Evaluator, RunContext
 from armtune.optim.problem import get_handling
 from armtune.problems import get_problem
 
@@ -48,7 +48,9 @@ def _drive(name, termination, **params):
     problem = get_problem("sphere", dim=3)
     alg = get_algorithm(name, **params)
     ev = Evaluator(problem, get_handling("deb"))
-    n_iters, reason = alg.run(problem, ev, termination, np.random.default_rng(1), None, time.perf_counter())
+    n_iters, reason = alg.run(
+        RunContext(problem, ev, termination, np.random.default_rng(1), None, time.perf_counter())
+    )
     return alg, ev, n_iters, reason
 
 

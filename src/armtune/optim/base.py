@@ -263,6 +263,70 @@ class Evaluator:
         )
 
 
+@dataclass(frozen=True)
+class RunContext:
+    """One optimisation run, as :func:`minimize` hands it to :meth:`Algorithm.run`, and the stopping
+    checks every algorithm's loop makes in the same order.
+
+    Attributes
+    ----------
+    problem : Problem
+        The problem being optimised.
+    evaluator : Evaluator
+        Evaluates every batch, counts the evaluations and keeps the best design and the histories.
+    termination : Termination
+        The stopping criteria.
+    rng : numpy.random.Generator
+        The run's only source of randomness.
+    callback : callable or None
+        Called with an :class:`IterationInfo` after initialisation and every iteration; True stops.
+    t0 : float
+        :func:`time.perf_counter` at the start of the run [s].
+    """
+
+    problem: Problem
+    evaluator: Evaluator
+    termination: Termination
+    rng: np.random.Generator
+    callback: Callback | None
+    t0: float
+
+    def horizon(self, alg: Algorithm) -> int | None:
+        """Resolve ``alg``'s problem-dependent sizes and return its iteration budget (None: open).
+
+        Raises
+        ------
+        BudgetError
+            For a budget too small for one iteration.
+        """
+        alg.prepare(self.problem)
+        return self.termination.horizon(alg.evals_init(), alg.evals_per_iter())
+
+    def completed(self, n_iters: int, algorithm: str) -> str | None:
+        """Record the end of iteration ``n_iters`` (0: initialisation) and return ``"callback"`` or
+        ``"max_iters"`` when the callback or the iteration count stops the run, else None."""
+        ev = self.evaluator
+        ev.record_iteration(n_iters)
+        if self.callback is not None and self.callback(
+            ev.info(n_iters, time.perf_counter() - self.t0, algorithm)
+        ):
+            return "callback"
+        max_iters = self.termination.max_iters
+        if max_iters is not None and n_iters >= max_iters:
+            return "max_iters"
+        return None
+
+    def reached(self) -> str | None:
+        """``"target"`` or ``"max_time"`` when the best design so far or the clock stops the run, else
+        None (checked after every batch)."""
+        term = self.termination
+        if term.target is not None and self.evaluator.reached(term.target):
+            return "target"
+        if term.max_time is not None and time.perf_counter() - self.t0 >= term.max_time:
+            return "max_time"
+        return None
+
+
 def clip(X: FloatArray, lower: FloatArray, upper: FloatArray) -> FloatArray:
     """``min(max(X, lower), upper)`` componentwise; ``upper`` wins where ``lower > upper`` (``Bounds.m``)."""
     return np.minimum(np.maximum(X, lower), upper)
@@ -346,23 +410,13 @@ class Algorithm(ABC):
         X[: self.initial.shape[0]] = self.initial
         return X
 
-    def run(
-        self,
-        problem: Problem,
-        evaluator: Evaluator,
-        termination: Termination,
-        rng: np.random.Generator,
-        callback: Callback | None,
-        t0: float,
-    ) -> tuple[int, str]:
+    def run(self, run: RunContext) -> tuple[int, str]:
         """Drive the ask/tell loop until a criterion is met; returns ``(iterations, stop reason)``."""
-        self.prepare(problem)
-        T = termination.horizon(self.evals_init(), self.evals_per_iter())
-        self.setup(problem, rng, Horizon(T, termination.max_time, t0))
+        evaluator = run.evaluator
+        self.setup(run.problem, run.rng, Horizon(run.horizon(self), run.termination.max_time, run.t0))
         init_pending = self.evals_init() > 0
         n_iters = 0
-        max_evals, max_iters, max_time = termination.max_evals, termination.max_iters, termination.max_time
-        target = termination.target
+        max_evals = run.termination.max_evals
         first = self.initial is not None
         while True:
             X = self.ask()
@@ -378,19 +432,14 @@ class Algorithm(ABC):
                     init_pending = False
                 else:
                     n_iters += 1
-                evaluator.record_iteration(n_iters)
-                if callback is not None and callback(
-                    evaluator.info(n_iters, time.perf_counter() - t0, self.name)
-                ):
-                    return n_iters, "callback"
-                if max_iters is not None and n_iters >= max_iters:
-                    return n_iters, "max_iters"
+                reason = run.completed(n_iters, self.name)
+                if reason is not None:
+                    return n_iters, reason
                 if max_evals is not None and evaluator.n_evals + self.evals_per_iter() > max_evals:
                     return n_iters, "max_evals"
-            if target is not None and evaluator.reached(target):
-                return n_iters, "target"
-            if max_time is not None and time.perf_counter() - t0 >= max_time:
-                return n_iters, "max_time"
+            reason = run.reached()
+            if reason is not None:
+                return n_iters, reason
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.params().items() if k != "name")
@@ -616,7 +665,7 @@ def minimize(
     seed = seed_record(rng)
     t0 = time.perf_counter()
     with _blas_limit(alg.blas_threads):
-        n_iters, reason = alg.run(problem, evaluator, termination, rng, callback, t0)
+        n_iters, reason = alg.run(RunContext(problem, evaluator, termination, rng, callback, t0))
     wall = time.perf_counter() - t0
     if evaluator.best_x is None:
         raise OptimizationError(f"{alg.name} stopped before evaluating anything; raise the budget")

@@ -54,7 +54,6 @@ A. Auger, N. Hansen, "A restart CMA evolution strategy with increasing populatio
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from typing import Any, ClassVar
 
@@ -62,11 +61,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
-from armtune.optim.base import Algorithm, Callback, Evaluator, check_first_batch, clip
+from armtune.optim.base import Algorithm, RunContext, check_first_batch, clip
 from armtune.optim.cma import CMAState, check_step_size, linquad_genotype, linquad_unit
 from armtune.optim.init import random_population
 from armtune.optim.problem import FeasibilityRules, Problem, order
-from armtune.optim.termination import Horizon, Termination
+from armtune.optim.termination import Horizon
 
 FloatArray = NDArray[np.float64]
 
@@ -135,20 +134,12 @@ class ScipyDE(Algorithm):
     def tell(self, cv: FloatArray, fk: FloatArray) -> bool:
         raise OptimizationError("ScipyDE runs SciPy's own loop; call minimize(), not setup/ask/tell")
 
-    def run(
-        self,
-        problem: Problem,
-        evaluator: Evaluator,
-        termination: Termination,
-        rng: np.random.Generator,
-        callback: Callback | None,
-        t0: float,
-    ) -> tuple[int, str]:
+    def run(self, run: RunContext) -> tuple[int, str]:
         from scipy.optimize import NonlinearConstraint, differential_evolution
 
-        self.prepare(problem)
+        problem, evaluator, termination, rng = run.problem, run.evaluator, run.termination, run.rng
+        T = run.horizon(self)
         S = int(self._S)  # type: ignore[arg-type]
-        T = termination.horizon(S, S)
         maxiter = T if T is not None else 10**9
         native = isinstance(evaluator.handling, FeasibilityRules) and problem.n_constraints > 0
         tol = evaluator.handling.tol if native else 0.0  # type: ignore[attr-defined]
@@ -193,20 +184,9 @@ class ScipyDE(Algorithm):
 
         def on_generation(intermediate_result: Any) -> bool:
             state["iters"] += 1
-            evaluator.record_iteration(state["iters"])
-            if callback is not None and callback(
-                evaluator.info(state["iters"], time.perf_counter() - t0, self.name)
-            ):
-                state["reason"] = "callback"
-                return True
-            if termination.max_iters is not None and state["iters"] >= termination.max_iters:
-                state["reason"] = "max_iters"
-                return True
-            if evaluator.reached(termination.target):
-                state["reason"] = "target"
-                return True
-            if termination.max_time is not None and time.perf_counter() - t0 >= termination.max_time:
-                state["reason"] = "max_time"
+            reason = run.completed(state["iters"], self.name) or run.reached()
+            if reason is not None:
+                state["reason"] = reason
                 return True
             return False
 
