@@ -596,6 +596,7 @@ class FuzzySystem:
         Parameters
         ----------
         path : str or Path
+            The CSV file.
         n_inputs : int
             How many leading columns are inputs.
         sets : GaussianSets or sequence of GaussianSets, optional

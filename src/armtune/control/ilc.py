@@ -70,6 +70,7 @@ class GainSchedule:
     cap : float
         Upper bound on beta (>= 1).
     kind : {"linear", "geometric"}
+        The growth law (see ``growth``).
     """
 
     growth: float = 0.25

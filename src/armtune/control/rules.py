@@ -203,6 +203,7 @@ class SchedulerRules:
         Returns
         -------
         kp, kd : ndarray, shape (..., n)
+            The scheduler's gain factors (dimensionless), the shape of the broadcast errors.
         """
         e_arr, ed_arr = np.broadcast_arrays(np.asarray(e, dtype=float), np.asarray(ed, dtype=float))
         x = np.stack([e_arr, ed_arr], axis=-1)

@@ -35,6 +35,7 @@ def ik_via_points(
     Parameters
     ----------
     robot : RobotModel
+        The arm whose flange is placed (its kinematics and joint ranges).
     poses : ndarray, shape (K, 4, 4)
         Flange poses in the world frame [m].
     q0 : ndarray, shape (n,), optional

@@ -34,7 +34,9 @@ def from_csv(
     Parameters
     ----------
     path : str or Path
+        The CSV file.
     kind : {"samples", "via"}
+        What the rows are: samples of the motion, or via points of the spline (see above).
     n : int, optional
         Expected number of joints (the robot's); checked against the columns.
     dt : float

@@ -83,7 +83,9 @@ class Evaluator:
     Parameters
     ----------
     problem : Problem
+        The problem whose batches are evaluated.
     handling : ConstraintHandling
+        Turns objective and constraint values into the comparison keys ``(cv, fk)``.
     """
 
     def __init__(self, problem: Problem, handling: ConstraintHandling) -> None:

@@ -92,6 +92,7 @@ def bka_migrate(
     Parameters
     ----------
     y : ndarray, shape (k, d)
+        The migrating kites.
     leader : ndarray, shape (d,)
         Leader ``L`` of the iteration.
     first_better : ndarray of bool, shape (k,)

@@ -197,6 +197,7 @@ def dance(p: FloatArray, q: FloatArray, theta: FloatArray, skip_degenerate: bool
     Parameters
     ----------
     p, q : ndarray, shape (n, d)
+        Current and previous positions of the dancing beetles.
     theta : ndarray, shape (n,)
         Angles [rad].
     """
@@ -231,6 +232,7 @@ def area(
     Returns
     -------
     lo, hi : ndarray, shape of ``center``
+        Lower and upper ends of each area.
     """
     if regions not in REGIONS:
         raise OptimizationError(f"DBO regions must be one of {REGIONS}, got {regions!r}")
@@ -256,6 +258,7 @@ def breeding(
     x_star : ndarray, shape (d,)
         Local best ``X*``.
     p : ndarray, shape (n, d)
+        Current positions of the brood balls.
     lb_star, ub_star : ndarray, shape (d,)
         Spawning area.
     b1, b2 : ndarray, shape (n, d)
@@ -282,6 +285,7 @@ def foraging(p: FloatArray, lb_b: FloatArray, ub_b: FloatArray, c1: FloatArray, 
     Parameters
     ----------
     p : ndarray, shape (n, d)
+        Current positions of the small beetles.
     lb_b, ub_b : ndarray, shape (d,)
         Optimal foraging area.
     c1 : ndarray, shape (n,)
@@ -304,6 +308,7 @@ def stealing(
     Parameters
     ----------
     p : ndarray, shape (n, d)
+        Current positions of the thieves.
     x_star, x_best : ndarray, shape (d,)
         Local best ``X*`` and global best ``X^b``.
     g : ndarray, shape (n, d)

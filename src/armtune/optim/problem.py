@@ -172,6 +172,7 @@ class Problem:
         Parameters
         ----------
         X : array_like, shape (n, d)
+            Designs, one per row.
 
         Returns
         -------

@@ -43,7 +43,9 @@ def pso_velocity(
     Parameters
     ----------
     v, x, pbest : ndarray, shape (n, d)
+        Velocities, positions and personal bests of the particles.
     gbest : ndarray, shape (d,)
+        The swarm's best position.
     w, c1, c2 : float
         Inertia weight and acceleration coefficients.
     r1, r2 : ndarray, shape (n, d)

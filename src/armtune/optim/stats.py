@@ -59,7 +59,9 @@ def run_many(
     Parameters
     ----------
     problem : Problem
+        The problem every run optimises.
     algorithm : str or Algorithm
+        Registered name or instance (see :func:`~armtune.optim.base.minimize`).
     runs : int
         Number of runs ``N``; run ``i`` uses ``SeedSequence(seed).spawn(N)[i]``.
     seed : int
@@ -67,6 +69,7 @@ def run_many(
     max_evals : int, optional
         Evaluation budget per run (or pass ``termination``).
     handling : str or ConstraintHandling
+        Constraint handling of every run (see :func:`~armtune.optim.base.minimize`).
     progress : callable, optional
         ``progress(i, result)`` after run ``i``.
     **params
@@ -131,6 +134,7 @@ def summarize(results: Sequence[Result], *, maximize: bool = False, value: str =
     Parameters
     ----------
     results : sequence of Result
+        The runs (of one algorithm on one problem).
     maximize : bool
         The problem is maximised (best = largest).
     value : {"f", "fitness"}
@@ -185,9 +189,11 @@ class FriedmanResult:
     Attributes
     ----------
     statistic, pvalue : float
+        Friedman's chi-square statistic and its p-value.
     mean_ranks : dict
         Mean rank of each algorithm (1 = best).
     n_blocks : int
+        Number of blocks ``n`` (paired runs) ranked.
     """
 
     statistic: float
@@ -227,7 +233,9 @@ class PairwiseResult:
     Attributes
     ----------
     reference, other : str
+        Names of the two algorithms compared.
     pvalue, pvalue_holm : float
+        The test's p-value and its Holm-adjusted value over the comparisons with ``reference``.
     wins, losses, ties : int
         Paired runs where ``reference`` scored lower / higher / equal.
     median_difference : float
@@ -310,8 +318,11 @@ def compare_at_evals(
     Parameters
     ----------
     results : mapping name -> sequence of Result
+        Runs of each algorithm, by name.
     evals : array_like of int, shape (k,)
+        Evaluation counts to read the best-so-far at.
     what : {"fitness", "f", "violation"}
+        Which trace (see :meth:`~armtune.optim.result.History.best_at`).
 
     Returns
     -------

@@ -195,6 +195,7 @@ def arm_points(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     robot : RobotModel
+        The arm drawn (its kinematic chain and base pose).
     q : ndarray, shape (T, n)
         Joint angles [rad].
 
@@ -242,6 +243,7 @@ class ArmScene:
     size : tuple of int
         Frame width and height [px].
     title : str
+        Caption above every frame (none when empty).
     """
 
     t: np.ndarray
@@ -518,6 +520,7 @@ def write_animation(scene: ArmScene, path: str | Path, *, fps: float = 15.0) -> 
     Parameters
     ----------
     scene : ArmScene
+        What to draw (:func:`arm_scene`).
     path : str or Path
         ``.gif`` (Pillow) or ``.mp4`` (needs ``imageio-ffmpeg``). Parent folders are created.
     fps : float

@@ -42,12 +42,15 @@ def plot_iae_cdf(
     samples : mapping of str to ndarray, shape (N,)
         IAE per draw [rad s]; inf (a stopped run) stays above every finite value (the curve ends below 1).
     path : str or Path
+        The figure file (format from the suffix).
     markers : mapping, optional
         ``markers[name]["p95"]["value"]``, ``markers[name]["cvar95"]["value"]`` drawn as vertical lines.
     title : str
+        Figure title (none when empty).
     log : bool
         Logarithmic IAE axis.
     extra_formats : sequence of str
+        Further formats written beside ``path`` (e.g. ``("svg",)``).
     """
     fig = Figure(figsize=(11, 4.8), layout="constrained")
     ax, rel = fig.subplots(1, 2, sharey=True)

@@ -129,9 +129,11 @@ def plot_convergence(
     Parameters
     ----------
     curves : mapping problem -> mapping algorithm -> runs
+        The runs to draw, by problem and algorithm name.
     optima : mapping problem -> known optimum, optional
         If given (minimisation), the panels show the gap ``f - f*`` on a log scale.
     maximize : mapping problem -> bool, optional
+        Problems that are maximised; their panels show the median itself, never the gap to ``optima``.
     """
     fig, panels = _panels(list(curves), 6.0, 4.0)
     for a, prob in zip(panels, curves, strict=True):

@@ -34,9 +34,11 @@ def plot_pareto(
     Parameters
     ----------
     result : ParetoResult
+        The Pareto tuning run: its front, knee and every candidate evaluated.
     path : str or Path, optional
         File to write (format from the suffix).
     title : str
+        Figure title (none when empty).
     log : bool, optional
         Logarithmic axes; default: an axis whose front spans more than two decades is logarithmic.
     extra_formats : sequence of str

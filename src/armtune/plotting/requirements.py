@@ -64,6 +64,7 @@ def margin_landscape_figure(
     boxes : mapping of str to ((kp_low, kp_high), (kd_low, kd_high)), optional
         Search boxes, dashed, labelled by the key.
     title : str, optional
+        Figure title; by default the metric and the phase-margin contours are named.
     """
     pm = np.asarray(phase_margin, dtype=float)
     st = np.asarray(stable, dtype=bool)

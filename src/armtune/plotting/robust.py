@@ -29,10 +29,13 @@ def plot_draw_costs(
     costs : mapping of str to ndarray, shape (K,)
         Each controller's cost on every draw (+inf for a failed draw is drawn at the top edge).
     path : str or Path, optional
+        File to write (format from the suffix); none by default.
     alpha : float
         CVaR level of the dotted lines.
     ylabel, title : str
+        Label of the cost axis and figure title (none when empty).
     extra_formats : sequence of str
+        Further formats written beside ``path`` (e.g. ``("svg",)``).
 
     Returns
     -------

@@ -43,6 +43,7 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 120, extra_formats: Se
     Parameters
     ----------
     fig : Figure
+        The matplotlib figure to render.
     path : str or Path
         Output file; its suffix picks the format.
     dpi : int

@@ -44,6 +44,7 @@ def landscape_figure(
     Parameters
     ----------
     landscape : Landscape
+        The cost over the (Kp, Kd) grid.
     tuned : (kp, kd), optional
         A tuned gain pair, marked with a star.
     box : ((kp_low, kp_high), (kd_low, kd_high)), optional
@@ -54,6 +55,7 @@ def landscape_figure(
     log : bool
         Colour by log10 of the cost (when every finite cost is positive).
     title : str, optional
+        Figure title; by default the metric and the controller.
     """
     fig = Figure(figsize=(7.0, 6.0))
     ax = fig.add_subplot(1, 1, 1)

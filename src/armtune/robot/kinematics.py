@@ -104,6 +104,7 @@ def ik(
     Parameters
     ----------
     robot : RobotModel
+        The arm: its kinematic chain, flange frame and joint ranges.
     pose : ndarray, shape (4, 4)
         Target flange pose in the world frame [m].
     q0 : ndarray, shape (n,)
@@ -218,6 +219,7 @@ def ik_multistart(
     Parameters
     ----------
     robot : RobotModel
+        The arm; its joint ranges bound the further seeds.
     pose : ndarray, shape (4, 4)
         Target flange pose [m].
     seed : ndarray, shape (n,)
@@ -275,6 +277,7 @@ def frame_series(robot: RobotModel, q: np.ndarray, *, joints: bool = True) -> tu
     Parameters
     ----------
     robot : RobotModel
+        The arm whose kinematic chain is evaluated.
     q : ndarray, shape (T, n)
         Joint angles [rad].
     joints : bool

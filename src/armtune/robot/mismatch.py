@@ -43,6 +43,7 @@ def merge_payload(
     Parameters
     ----------
     robot : RobotModel
+        The arm; the payload is added to the last link of a copy of it.
     mass : float
         Payload mass [kg] (0 returns an equal copy).
     com : ndarray, shape (3,)
@@ -216,6 +217,7 @@ def mass_mismatch_models(
     Parameters
     ----------
     nominal : RobotModel
+        The model the controllers are designed on; each plant is a copy with its masses changed.
     seeds : sequence of int, SeedSequence or Generator; or one SeedSequence
         One entry per plant. A single :class:`numpy.random.SeedSequence` with ``count`` gives
         ``seeds.spawn(count)``.

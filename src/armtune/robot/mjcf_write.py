@@ -32,6 +32,7 @@ def to_mjcf(robot: RobotModel, *, zero_friction: bool = False, timestep: float =
     Parameters
     ----------
     robot : RobotModel
+        The arm to write (kinematics, inertias, joint ranges, friction, armature).
     zero_friction : bool
         Write damping, frictionloss and armature as zero (the rigid-body comparison).
     timestep : float

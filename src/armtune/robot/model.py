@@ -84,6 +84,7 @@ class RobotModel:
     name : str
         Human-readable name, e.g. ``"xArm6"``.
     joint_names : tuple of str, length n
+        Joint names, base to flange (a URDF's or MJCF's own names when read from one).
     placements : ndarray, shape (n, 4, 4)
         Homogeneous transform of joint ``i``'s frame in link ``i - 1``'s frame at q = 0 [m].
     axes : ndarray, shape (n, 3)
