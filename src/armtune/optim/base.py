@@ -340,7 +340,8 @@ class Algorithm(ABC):
     Subclasses implement :meth:`setup`, :meth:`ask` and :meth:`tell`, declare their evaluation cost
     (:meth:`evals_init`, :meth:`evals_per_iter`). Their parameters (:meth:`params`) are the keyword
     arguments of their ``__init__``, read as attributes of the same name; a class whose attributes are
-    not its arguments lists them in ``_param_names``.
+    not its arguments lists them in ``_param_names``. One that runs a loop of its own (SciPy's DE)
+    overrides :meth:`run` instead, and stops by the same checks of its :class:`RunContext`.
 
     Parameters
     ----------
