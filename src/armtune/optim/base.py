@@ -560,6 +560,22 @@ def check_choices(owner: str, choices: Sequence[tuple[str, Any, Sequence[Any]]])
             raise OptimizationError(f"{owner} {name} must be one of {allowed}, got {value!r}")
 
 
+def check_positive(owner: str, values: Sequence[tuple[str, float]]) -> None:
+    """Raise OptimizationError naming ``owner`` and the parameter when a value of ``values``,
+    ``(parameter, value)`` pairs, is not a positive finite number."""
+    for name, value in values:
+        if not (np.isfinite(value) and value > 0):
+            raise OptimizationError(f"{owner} {name} must be a positive number, got {value!r}")
+
+
+def check_unit_interval(owner: str, values: Sequence[tuple[str, float]]) -> None:
+    """Raise OptimizationError naming ``owner`` and the parameter when a value of ``values``,
+    ``(parameter, value)`` pairs (probabilities, thresholds), lies outside [0, 1]."""
+    for name, value in values:
+        if not 0.0 <= value <= 1.0:
+            raise OptimizationError(f"{owner} {name} must lie in [0, 1], got {value!r}")
+
+
 def check_first_batch(alg: Algorithm, X: FloatArray) -> None:
     """Raise OptimizationError when the first batch ``X`` has fewer rows than ``alg.initial``."""
     assert alg.initial is not None

@@ -69,7 +69,7 @@ from scipy.special import ndtr, ndtri
 from armtune.errors import OptimizationError
 from armtune.optim._gp import LiarPool, Posterior, estimate
 from armtune.optim._parzen import batch_sampler_class, scipy_truncnorm
-from armtune.optim.base import Algorithm
+from armtune.optim.base import Algorithm, check_positive
 from armtune.optim.init import random_population
 from armtune.optim.problem import Problem
 from armtune.optim.termination import Horizon
@@ -344,8 +344,7 @@ class GaussianProcessBO(Algorithm):
         super().__init__(pop_size)
         self.n_init = None if n_init is None else _check_int("GP n_init", n_init, 2)
         self.n_candidates = _check_int("GP n_candidates", n_candidates, 2)
-        if not (np.isfinite(local_sd) and local_sd > 0):
-            raise OptimizationError(f"GP local_sd must be a positive number, got {local_sd!r}")
+        check_positive("GP", (("local_sd", local_sd),))
         self.local_sd = float(local_sd)
         self.max_points = _check_int("GP max_points", max_points, 10)
         if not (np.isfinite(hyper_growth) and hyper_growth >= 1.0):

@@ -45,8 +45,8 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from armtune.errors import OptimizationError, PopulationSizeError
-from armtune.optim.base import Algorithm, check_choices, clip
+from armtune.errors import PopulationSizeError
+from armtune.optim.base import Algorithm, check_choices, check_unit_interval, clip
 from armtune.optim.init import random_population
 from armtune.optim.problem import Problem, argbest
 from armtune.optim.termination import Horizon
@@ -159,8 +159,7 @@ class BKA(Algorithm):
                 ("order", order, ("synchronous", "sequential")),
             ),
         )
-        if not 0.0 <= p <= 1.0:
-            raise OptimizationError(f"BKA p must lie in [0, 1], got {p!r}")
+        check_unit_interval("BKA", (("p", p),))
         if random_individual == "first-30" and self.pop_size < 30:
             raise PopulationSizeError(
                 f"BKA random_individual='first-30' (BKA.m's randi([1,30])) needs pop_size >= 30, got "

@@ -74,7 +74,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from armtune.errors import OptimizationError, PopulationSizeError
 from armtune.optim import _kernels as K
-from armtune.optim.base import Algorithm, check_choices
+from armtune.optim.base import Algorithm, check_choices, check_positive, check_unit_interval
 from armtune.optim.init import gps_prime as _gps_prime
 from armtune.optim.init import initial_population
 from armtune.optim.problem import Problem, argbest
@@ -443,12 +443,8 @@ class DBO(Algorithm):
                 ("regions", regions, REGIONS),
             ),
         )
-        for name, value in (("k", k), ("b", b), ("S", S), ("k_sine", k_sine)):
-            if not (np.isfinite(value) and value > 0):
-                raise OptimizationError(f"DBO {name} must be a positive number, got {value!r}")
-        for name, value in (("lam", lam), ("roll_prob", roll_prob)):
-            if not 0.0 <= value <= 1.0:
-                raise OptimizationError(f"DBO {name} must lie in [0, 1], got {value!r}")
+        check_positive("DBO", (("k", k), ("b", b), ("S", S), ("k_sine", k_sine)))
+        check_unit_interval("DBO", (("lam", lam), ("roll_prob", roll_prob)))
         gps_prime_checked = gps_prime if gps_prime in ("paper", "classical") else _gps_prime(1, gps_prime)
         self.k, self.b, self.S, self.lam, self.roll_prob = (
             float(k),

@@ -17,8 +17,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from armtune.errors import OptimizationError
-from armtune.optim.base import Algorithm, clip
+from armtune.optim.base import Algorithm, check_positive, clip
 from armtune.optim.init import random_population
 from armtune.optim.problem import Problem, argbest
 from armtune.optim.termination import Horizon
@@ -89,9 +88,7 @@ class PSO(Algorithm):
         vmax_frac: float = 0.2,
     ) -> None:
         super().__init__(pop_size)
-        for name, value in (("c1", c1), ("c2", c2), ("vmax_frac", vmax_frac)):
-            if not (np.isfinite(value) and value > 0):
-                raise OptimizationError(f"PSO {name} must be a positive number, got {value!r}")
+        check_positive("PSO", (("c1", c1), ("c2", c2), ("vmax_frac", vmax_frac)))
         self.w_start, self.w_end = float(w_start), float(w_end)
         self.c1, self.c2, self.vmax_frac = float(c1), float(c2), float(vmax_frac)
 
