@@ -336,6 +336,7 @@ class LoopAnalysis:
     spectral_radius : float
         Largest pole modulus; the loop is stable when it is below 1.
     stable : bool
+        Whether the spectral radius is below 1.
     gain_margin : float
         Factor by which the loop gain may grow before instability (inf when it never crosses -180 deg
         above the gain crossover) [-].
@@ -575,8 +576,11 @@ class StabilityReport:
     Attributes
     ----------
     linearisation : Linearisation
+        The linearised joints and the gains analysed (from :func:`linearise`).
     loop : LoopParameters
+        The sampling, sensing and actuation the loops were closed with.
     analyses : tuple of tuple of LoopAnalysis, shape (n, 3)
+        One analysis per joint (rows) and inertia case (columns, in the order of :data:`CASES`).
     """
 
     linearisation: Linearisation
@@ -692,12 +696,14 @@ class StabilityRegion:
 
     Attributes
     ----------
-    kp : ndarray, shape (a,)
-    kd : ndarray, shape (b,)
+    kp, kd : ndarray, shape (a,) and (b,)
+        The increasing grid axes of the gains every joint shares (the law's units).
     radius : ndarray, shape (n, 3, a, b)
         Spectral radius of each joint's closed loop at each inertia case and grid point.
     linearisation : Linearisation
+        The linearised joints (its own gains are not used).
     loop : LoopParameters
+        The sampling, sensing and actuation the loops were closed with.
     """
 
     kp: np.ndarray

@@ -371,6 +371,7 @@ class StepReport:
     dt : float
         Control period [s].
     substeps : int
+        Plant integration steps per control period.
     loop : ndarray, shape (n,)
         Fastest loop mode per joint over the batch [1/s].
     friction : ndarray, shape (n,)

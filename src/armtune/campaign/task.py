@@ -131,6 +131,7 @@ class TaskFailure:
     Attributes
     ----------
     task : Task
+        The task that failed.
     error : str
         ``ExceptionType: message`` on one line.
     traceback : str

@@ -237,14 +237,19 @@ class TuneFileResult:
     Attributes
     ----------
     config : TuneFileConfig
+        The file's validated scenario and ``[tuning]`` sections.
     scenario : Scenario
+        The scenario built from them.
     tuning : TuningResult
+        The optimiser's run (best gains, costs, convergence).
     gains : dict
         The content of ``gains.json``.
     out_dir : Path
+        The results folder written.
     ignored : tuple of str
         The file's sections that are not the scenario's nor ``[tuning]``.
     files : dict of str to Path
+        The files written into ``out_dir`` (``gains.json``, ``tune.md``, ...), by name.
     """
 
     config: TuneFileConfig

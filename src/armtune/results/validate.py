@@ -41,6 +41,7 @@ class TunedFolder:
     Attributes
     ----------
     folder : Path
+        The results folder read.
     kind : str
         ``"tune"``, ``"table4-v1"`` or ``"table4-v2"``.
     config : ScenarioConfig
@@ -172,15 +173,21 @@ class ValidationResult:
     Attributes
     ----------
     folder : Path
+        The tuned results folder validated (the files are written into it).
     kind : str
+        The folder's kind, as :attr:`TunedFolder.kind`.
     joints : tuple of str
+        Joint names, in the order of the per-joint arrays.
     armtune, mujoco : dict of str to ndarray, shape (n,)
         Per-joint IAE [rad s] by row.
     friction : str
+        ``"viscous"`` (Coulomb friction set to zero in both engines) or ``"coulomb"`` (kept).
     urdf : str
+        Path of the URDF file MuJoCo compiled the arm from.
     wall_time : dict of str to float
         MuJoCo run time per row [s].
     files : dict of str to Path
+        The files written (``validation.csv``, ``validation.md``, and ``report.html`` when rebuilt), by name.
     """
 
     folder: Path
