@@ -173,9 +173,11 @@ def requirement_box(
     Parameters
     ----------
     scenario : Scenario
+        Its plant, path, control period and sensing set the loops the requirements are checked on.
     template : Controller
         The law, torque mode and scheduler of the controllers tuned.
     requirements : Requirements
+        The margins every joint loop of a gain pair in the box must meet.
     plants : sequence of RobotModel, optional
         The plants the requirements hold on (a robust tuning's draws); default the scenario's.
     margin : float

@@ -446,8 +446,8 @@ def tune_pareto(
 
     Parameters
     ----------
-    scenario : Scenario
-    space : GainSpace
+    scenario, space :
+        As in :func:`armtune.tuning.problem.tune`.
     objectives : pair of str or Cost
         Metric names (``"IAE"``, ``"torque_rate_sq"``, ``"feedback_effort_sq"``, any of
         :data:`armtune.tuning.COST_METRICS`) or weighted :class:`~armtune.tuning.Cost` objects.

@@ -793,7 +793,9 @@ def tune(
     Parameters
     ----------
     scenario : Scenario
+        The plant, trajectory and disturbance every candidate is simulated on.
     space : GainSpace
+        The gains searched and their box.
         With requirements, a bound it was not given is derived from the scenario
         (:meth:`GainSpace.for_requirements`: 1.5 times the largest gain meeting them and resolved by
         the step). Where the box reaches past what the step resolves, the step resolution is a
