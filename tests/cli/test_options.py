@@ -3,7 +3,7 @@ from dataclasses import dataclass
 import typer
 from typer.testing import CliRunner
 
-from armtune.cli.options import OptionGroup, expand_groups
+from armtune.cli.options import OptionGroup, expand_groups, unset_option
 
 
 @dataclass(frozen=True)
@@ -35,3 +35,17 @@ def test_the_help_lists_the_group_s_options_where_the_parameter_stands():
     text = res.output
     assert text.index("--first") < text.index("--left") < text.index("--right") < text.index("--last")
     assert "The left one." in text and "--pair" not in text
+
+
+def test_an_unset_option_is_none_unless_given_and_shows_no_default():
+    seen: dict = {}
+    app = typer.Typer()
+
+    @app.command()
+    def cmd(size: int = unset_option("The size in metres.", "--size", "-s"), other: int = 3) -> None:
+        seen.update(size=size)
+
+    assert CliRunner().invoke(app, []).exit_code == 0 and seen == {"size": None}
+    assert CliRunner().invoke(app, ["-s", "4"]).exit_code == 0 and seen == {"size": 4}
+    text = CliRunner().invoke(app, ["--help"], env={"COLUMNS": "200"}).output
+    assert "The size in metres." in text and "[default: 3]" in text and "default: None" not in text

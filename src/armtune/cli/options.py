@@ -16,7 +16,15 @@ import typing
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+import typer
+
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+def unset_option(help: str, *flags: str) -> Any:
+    """A ``typer.Option`` that is None unless given (the command then takes its default from a
+    schema or a file), listed without a default; ``flags`` are its names when not the parameter's."""
+    return typer.Option(None, *flags, help=help, show_default=False)
 
 
 @dataclasses.dataclass(frozen=True)

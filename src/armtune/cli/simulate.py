@@ -10,7 +10,7 @@ from rich.table import Table
 
 from armtune._io import atomic_write_json
 from armtune.cli.app import app, console, handle_errors
-from armtune.cli.options import OptionGroup, expand_groups
+from armtune.cli.options import OptionGroup, expand_groups, unset_option
 
 CONTROLLERS = ("pd", "cascade", "fuzzy-pd", "cascade-fuzzy", "ij-pd")
 
@@ -82,23 +82,13 @@ class ScenarioFlags:
     """The scenario's command-line options, None: the scenario schema's default (see
     :mod:`armtune.cli.options`)."""
 
-    robot: str = typer.Option(
-        None, help=f"Robot: 'xarm6' or the path of a URDF file ({_SCENARIO}).", show_default=False
+    robot: str = unset_option(f"Robot: 'xarm6' or the path of a URDF file ({_SCENARIO}).")
+    armature: float = unset_option(f"Reflected rotor inertia on every joint [kg m^2] ({_SCENARIO}).")
+    viscous: float = unset_option(
+        f"Unmodelled viscous joint friction of the plant [N m s/rad] ({_SCENARIO})."
     )
-    armature: float = typer.Option(
-        None, help=f"Reflected rotor inertia on every joint [kg m^2] ({_SCENARIO}).", show_default=False
-    )
-    viscous: float = typer.Option(
-        None,
-        help=f"Unmodelled viscous joint friction of the plant [N m s/rad] ({_SCENARIO}).",
-        show_default=False,
-    )
-    coulomb: float = typer.Option(
-        None, help=f"Unmodelled Coulomb joint friction of the plant [N m] ({_SCENARIO}).", show_default=False
-    )
-    disturbance: str = typer.Option(
-        None, help=f"Disturbance preset: paper or none ({_SCENARIO}).", show_default=False
-    )
+    coulomb: float = unset_option(f"Unmodelled Coulomb joint friction of the plant [N m] ({_SCENARIO}).")
+    disturbance: str = unset_option(f"Disturbance preset: paper or none ({_SCENARIO}).")
 
     def scenario(self, seed: int | None) -> Any:
         """The scenario of these options and the disturbance ``seed``."""
@@ -110,20 +100,14 @@ class ScenarioFlags:
 @expand_groups
 def simulate_cmd(
     controller: str = typer.Option("pd", help=f"One of {', '.join(CONTROLLERS)}."),
-    kp: str = typer.Option(
-        None, help=f"Kp: a number or one per joint, comma-separated ({_T4} [controller]).", show_default=False
-    ),
-    kd: str = typer.Option(
-        None, help=f"Kd: a number or one per joint, comma-separated ({_T4} [controller]).", show_default=False
-    ),
-    rules: str = typer.Option(
-        None,
-        help="Fuzzy rule table: critical, overdamped or a .toml/.csv/.fis/.fll path "
-        "(default: the table4 schema's).",
-        show_default=False,
+    kp: str = unset_option(f"Kp: a number or one per joint, comma-separated ({_T4} [controller])."),
+    kd: str = unset_option(f"Kd: a number or one per joint, comma-separated ({_T4} [controller])."),
+    rules: str = unset_option(
+        "Fuzzy rule table: critical, overdamped or a .toml/.csv/.fis/.fll path "
+        "(default: the table4 schema's)."
     ),
     scene: ScenarioFlags = OptionGroup(ScenarioFlags),
-    seed: int = typer.Option(None, help=f"Seed of the disturbance draw ({_SCENARIO}).", show_default=False),
+    seed: int = unset_option(f"Seed of the disturbance draw ({_SCENARIO})."),
     out: str = typer.Option("results/simulate", "--out", help="Results folder."),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics as JSON only."),
 ) -> None:

@@ -9,7 +9,7 @@ from rich.table import Table
 
 from armtune._io import atomic_write_json
 from armtune.cli.app import app, console, err_console, handle_errors, saved_on_stop, stop_status
-from armtune.cli.options import OptionGroup, expand_groups
+from armtune.cli.options import OptionGroup, expand_groups, unset_option
 from armtune.cli.progress import _progress_bar
 from armtune.cli.simulate import (
     _SCENARIO,
@@ -24,11 +24,9 @@ from armtune.uncertainty import RANGE_FLAGS, RANGES
 
 def _range_option(name: str) -> Any:
     unit, what = RANGES[name]
-    return typer.Option(
-        None,
+    return unset_option(
+        f"--robust: the {what}, uniform in LOW,HIGH [{unit}] per draw (default: off).",
         f"--{RANGE_FLAGS[name]}",
-        help=f"--robust: the {what}, uniform in LOW,HIGH [{unit}] per draw (default: off).",
-        show_default=False,
     )
 
 
@@ -47,38 +45,24 @@ def tune(
         show_default=False,
     ),
     controller: str = typer.Option("fuzzy-pd", help=f"One of {', '.join(CONTROLLERS)}."),
-    optimizer: str = typer.Option(
-        None,
-        help="Registered optimiser (default idbo-tuning, the I-DBO that pins no gain; the paper's idbo, "
-        "dbo, gwo, bka, pso, de, cmaes...).",
-        show_default=False,
+    optimizer: str = unset_option(
+        "Registered optimiser (default idbo-tuning, the I-DBO that pins no gain; the paper's idbo, "
+        "dbo, gwo, bka, pso, de, cmaes...)."
     ),
-    budget: int = typer.Option(
-        None,
-        help="Closed-loop simulations (default: population x (iterations + 1) of the table4 schema).",
-        show_default=False,
+    budget: int = unset_option(
+        "Closed-loop simulations (default: population x (iterations + 1) of the table4 schema)."
     ),
-    population: int = typer.Option(None, help=f"Population size ({_T4}).", show_default=False),
+    population: int = unset_option(f"Population size ({_T4})."),
     per_joint: bool = typer.Option(False, "--per-joint", help="Tune a (Kp, Kd) pair per joint (12-D)."),
     tune_rules: bool = typer.Option(
         False, "--tune-rules", help="Also tune the fuzzy rule levels (symmetric tables, 24 more dimensions)."
     ),
-    cost: str = typer.Option(
-        None, help=f"Cost metric: IAE_sum (the authors' code), IAE, ISE, ... ({_T4}).", show_default=False
-    ),
-    effort_weight: float = typer.Option(
-        None, help=f"Weight of the control effort in the cost ({_T4}).", show_default=False
-    ),
-    rules: str = typer.Option(
-        None,
-        help="Fuzzy rule table of the fuzzy controllers (default: the table4 schema's).",
-        show_default=False,
-    ),
+    cost: str = unset_option(f"Cost metric: IAE_sum (the authors' code), IAE, ISE, ... ({_T4})."),
+    effort_weight: float = unset_option(f"Weight of the control effort in the cost ({_T4})."),
+    rules: str = unset_option("Fuzzy rule table of the fuzzy controllers (default: the table4 schema's)."),
     scene: ScenarioFlags = OptionGroup(ScenarioFlags),
-    seed: int = typer.Option(None, help=f"Seed of the optimiser ({_T4}).", show_default=False),
-    disturbance_seed: int = typer.Option(
-        None, help=f"Seed of the disturbance draw ({_SCENARIO}).", show_default=False
-    ),
+    seed: int = unset_option(f"Seed of the optimiser ({_T4})."),
+    disturbance_seed: int = unset_option(f"Seed of the disturbance draw ({_SCENARIO})."),
     out: str = typer.Option("results/tune", "--out", help="Results folder (checkpoint inside)."),
     resume: bool = typer.Option(False, "--resume", help="Continue a stopped run from its checkpoint."),
     pareto: bool = typer.Option(
@@ -108,34 +92,25 @@ def tune(
     ),
     phase_margin_min: float = typer.Option(45.0, help="Required phase margin of every joint loop [deg]."),
     gain_margin_min: float = typer.Option(6.0, help="Required gain margin of every joint loop [dB]."),
-    disk_margin_min: float = typer.Option(
-        None, help="Required balanced disk margin (python-control's disk_margins) [-].", show_default=False
+    disk_margin_min: float = unset_option(
+        "Required balanced disk margin (python-control's disk_margins) [-]."
     ),
-    ms_max: float = typer.Option(None, help="Largest sensitivity peak max |S| [-].", show_default=False),
+    ms_max: float = unset_option("Largest sensitivity peak max |S| [-]."),
     requirements_mode: str = typer.Option(
         "constraint", help="The requirements as hard constraints ('constraint') or a cost 'penalty'."
     ),
-    sensing: str = typer.Option(
-        None,
-        "--sensing",
-        help="'realistic': the realistic loop of table4-v2 (the differenced encoder through a 40 Hz "
+    sensing: str = unset_option(
+        "'realistic': the realistic loop of table4-v2 (the differenced encoder through a 40 Hz "
         "second-order velocity filter, 2 samples of delay, a 2 ms actuator lag); default: the scenario "
         "schema's sensing.",
-        show_default=False,
     ),
-    filter_cutoff: str = typer.Option(
-        None,
-        "--filter-cutoff",
-        help="Tune the velocity filter's cutoff with the gains, within LOW,HIGH [Hz] (needs a differenced "
+    filter_cutoff: str = unset_option(
+        "Tune the velocity filter's cutoff with the gains, within LOW,HIGH [Hz] (needs a differenced "
         "velocity estimate: --sensing realistic).",
-        show_default=False,
     ),
-    noise_weight: float = typer.Option(
-        None,
-        "--noise-weight",
-        help="--filter-cutoff: weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in "
+    noise_weight: float = unset_option(
+        "--filter-cutoff: weight of the velocity noise the filter passes, sum_j Kd_j^2 var_v_j, in "
         "the cost (default 0.01).",
-        show_default=False,
     ),
 ) -> None:
     """Tune a controller's gains: on FILE's scenario (your arm), or with the options on the paper's circle.
