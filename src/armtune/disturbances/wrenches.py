@@ -70,9 +70,16 @@ def pulse_profile(shape: Shape, m: int) -> np.ndarray:
     raise DisturbanceError(f"shape must be one of {_SHAPES}, got {shape!r}")
 
 
-def _add_pulse(out: np.ndarray, cols: slice, k0: int, profile: np.ndarray, vec: np.ndarray) -> None:
-    k1 = min(out.shape[0], k0 + profile.size)
-    out[k0:k1, cols] += profile[: k1 - k0, None] * vec[None, :]
+def _pulse_train(
+    T: int, cols: slice, onsets: np.ndarray, profiles: Sequence[np.ndarray], vectors: np.ndarray
+) -> np.ndarray:
+    """The sum of pulses on a wrench (T, 6): pulse ``i`` is ``profiles[i][:, None] * vectors[i]`` (3,)
+    on the columns ``cols`` from sample ``onsets[i]`` on, cut at the end of the horizon."""
+    out = np.zeros((T, 6))
+    for k0, profile, vec in zip(onsets.astype(int), profiles, vectors, strict=True):
+        k1 = min(T, k0 + profile.size)
+        out[k0:k1, cols] += profile[: k1 - k0, None] * vec[None, :]
+    return out
 
 
 def step_wrench(
@@ -122,14 +129,11 @@ def step_wrench(
     cols, fixed = _check_space(space), _check_direction(direction)
 
     def draw() -> np.ndarray:
-        out = np.zeros((T, 6))
         onsets = rng.integers(k_start, T, size=count)
         lengths = np.maximum(1, np.round(_uniform(rng, d_lo, d_hi, count) / dt).astype(int))
         mags = _uniform(rng, a_lo, a_hi, count)
         dirs = _directions(rng, count, fixed)
-        for k0, m, a, d in zip(onsets, lengths, mags, dirs, strict=True):
-            _add_pulse(out, cols, int(k0), np.ones(int(m)), a * d)
-        return out
+        return _pulse_train(T, cols, onsets, [np.ones(m) for m in lengths], mags[:, None] * dirs)
 
     return _stack(draw, _check_batch(batch))
 
@@ -187,13 +191,10 @@ def impulse_wrench(
     cols, fixed = _check_space(space), _check_direction(direction)
 
     def draw() -> np.ndarray:
-        out = np.zeros((T, 6))
         onsets = rng.integers(k_start, T - m + 1, size=count)
         mags = _uniform(rng, j_lo, j_hi, count)
         dirs = _directions(rng, count, fixed)
-        for k0, J, d in zip(onsets, mags, dirs, strict=True):
-            _add_pulse(out, cols, int(k0), unit * J, d)
-        return out
+        return _pulse_train(T, cols, onsets, [unit * J for J in mags], dirs)
 
     return _stack(draw, _check_batch(batch))
 
@@ -330,7 +331,6 @@ def poisson_bump_wrench(
     cols, fixed = _check_space(space), _check_direction(direction)
 
     def draw() -> np.ndarray:
-        out = np.zeros((T, 6))
         times = poisson_event_times(rng, rate=lam, duration=T * dt)
         k = times.size
         if amplitude_distribution == "uniform":
@@ -339,9 +339,7 @@ def poisson_bump_wrench(
             mags = rng.exponential(mean, k) if mean > 0.0 else np.zeros(k)
         dirs = _directions(rng, k, fixed)
         onsets = np.minimum(np.floor(times / dt).astype(int), T - 1)
-        for k0, a, d in zip(onsets, mags, dirs, strict=True):
-            _add_pulse(out, cols, int(k0), profile, a * d)
-        return out
+        return _pulse_train(T, cols, onsets, [profile] * k, mags[:, None] * dirs)
 
     return _stack(draw, _check_batch(batch))
 
