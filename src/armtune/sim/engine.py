@@ -33,7 +33,7 @@ from armtune.sim.kernel.bundles import (
 from armtune.sim.kernel.loader import ALL_FEATURES, load_kernel
 from armtune.sim.options import INTEGRATORS
 from armtune.sim.request import Request, prepare
-from armtune.sim.result import SimulationResult, metrics_rows
+from armtune.sim.result import SimulationResult
 
 __all__ = [
     "INTEGRATORS",
@@ -235,21 +235,8 @@ def run_kernel(
     kernel = load_kernel(req.nominal, dynamics, frozenset(features))
     bundles = kernel_bundles(req, kernel)
     _launch(kernel, bundles, req.batch)
-    ref, out = bundles[0], bundles[-1]
-    rec = req.record
     return SimulationResult.build(
-        req,
-        engine=f"kernel/{dynamics}",
-        tau_ideal=ref.tau_ideal,
-        status=out.status,
-        fail_step=out.fail_step,
-        metrics=metrics_rows(out.metrics),
-        sat_steps=out.sat_steps,
-        q=out.Q if rec else None,
-        qd=out.QD if rec else None,
-        tau=out.TAU if rec else None,
-        tau_disturbance=out.TAUD if rec else None,
-        aux=out.AUX if rec else None,
+        req, bundles[-1], engine=f"kernel/{dynamics}", tau_ideal=bundles[0].tau_ideal
     )
 
 

@@ -247,20 +247,7 @@ def run_reference(req: Request) -> SimulationResult:
         Q[b, T - 1], QD[b, T - 1], TAU[b, T - 1] = q, v, tau
         TAUD[b, T - 1], AUX[b, T - 1] = TAUD[b, T - 2], AUX[b, T - 2]
         metrics[b] = series_metrics(ref.t - ref.t[0], qr - Q[b], TAU[b, : T - 1], tau_ideal)
-    from armtune.sim.result import metrics_rows
+    from armtune.sim.kernel.bundles import Outputs
 
-    rec = req.record
-    return SimulationResult.build(
-        req,
-        engine="reference",
-        tau_ideal=tau_ideal,
-        status=status,
-        fail_step=fail,
-        metrics=metrics_rows(metrics),
-        sat_steps=sat_steps,
-        q=Q if rec else None,
-        qd=QD if rec else None,
-        tau=TAU if rec else None,
-        tau_disturbance=TAUD if rec else None,
-        aux=AUX if rec else None,
-    )
+    out = Outputs(status, fail, metrics, sat_steps, req.record, Q, QD, TAU, TAUD, AUX)
+    return SimulationResult.build(req, out, engine="reference", tau_ideal=tau_ideal)

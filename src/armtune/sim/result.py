@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from armtune.analysis.metrics import TrackingMetrics
     from armtune.disturbances import Disturbance
     from armtune.robot.model import RobotModel
+    from armtune.sim.kernel.bundles import Outputs
     from armtune.sim.request import Request
 
 #: Metric rows the kernel accumulates per joint, in its order. ``*_sum`` are the paper's per-sample
@@ -120,32 +121,20 @@ class SimulationResult:
     candidate_sensing: tuple[Sensing, ...] = ()
 
     @classmethod
-    def build(
-        cls,
-        req: Request,
-        *,
-        engine: str,
-        tau_ideal: np.ndarray,
-        status: np.ndarray,
-        fail_step: np.ndarray,
-        metrics: dict[str, np.ndarray],
-        sat_steps: np.ndarray,
-        q: np.ndarray | None,
-        qd: np.ndarray | None,
-        tau: np.ndarray | None,
-        tau_disturbance: np.ndarray | None,
-        aux: np.ndarray | None,
-    ) -> SimulationResult:
-        ref = req.reference
+    def build(cls, req: Request, out: Outputs, *, engine: str, tau_ideal: np.ndarray) -> SimulationResult:
+        """The result of a run of ``req`` by ``engine`` (its name), from the engine's outputs ``out``
+        (the kernel's :class:`~armtune.sim.kernel.bundles.Outputs`; their series are kept where
+        ``req.record``) and the model's torque on the reference ``tau_ideal`` (T, n) [N m]."""
+        ref, rec = req.reference, req.record
         return cls(
             t=np.asarray(ref.t),
             q_ref=np.asarray(ref.q),
             qd_ref=np.asarray(ref.qd),
             tau_ideal=tau_ideal,
-            status=tuple(STATUS_NAMES[int(s)] for s in status),
-            fail_step=fail_step,
-            metrics=metrics,
-            saturation_time=sat_steps * req.dt,
+            status=tuple(STATUS_NAMES[int(s)] for s in out.status),
+            fail_step=out.fail_step,
+            metrics=metrics_rows(out.metrics),
+            saturation_time=out.sat_steps * req.dt,
             disturbance=req.disturbance,
             integrator=req.options.integrator,
             engine=engine,
@@ -153,11 +142,11 @@ class SimulationResult:
             substeps=req.options.substeps,
             seed=req.seed,
             controllers=tuple(c.describe() for c in req.controllers),
-            q=q,
-            qd=qd,
-            tau=tau,
-            tau_disturbance=tau_disturbance,
-            gains=aux,
+            q=out.Q if rec else None,
+            qd=out.QD if rec else None,
+            tau=out.TAU if rec else None,
+            tau_disturbance=out.TAUD if rec else None,
+            gains=out.AUX if rec else None,
             sensing=req.sensing,
             candidate_sensing=req.candidate_sensing if len(req.candidate_sensing) > 1 else (),
         )
