@@ -6,7 +6,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 import numpy as np
@@ -237,12 +237,9 @@ def make_disturbance(
     rows = [recipe.sample(T=T, n=n, dt=dt, rng=rng, scale=scale) for _ in range(batch)]
     if batch == 1:
         return rows[0]
-    return Disturbance(
+    return replace(
+        rows[0],
         wrench=np.concatenate([r.wrench for r in rows]),
         q_noise=np.concatenate([r.q_noise for r in rows]),
         qd_noise=np.concatenate([r.qd_noise for r in rows]),
-        q_quantum=rows[0].q_quantum,
-        qd_quantum=rows[0].qd_quantum,
-        dt=rows[0].dt,
-        label=rows[0].label,
     )

@@ -8,7 +8,7 @@ candidate of a batch its own realisation.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -247,13 +247,11 @@ class Disturbance:
             raise DisturbanceError(f"candidate {b} out of range for {self.batch_size} realisations")
         w = self.wrench[b if self.wrench.shape[0] > 1 else 0]
         kn = b if self.q_noise.shape[0] > 1 else 0
-        return Disturbance(
+        return replace(
+            self,
             wrench=w,
             q_noise=self.q_noise[kn],
             qd_noise=self.qd_noise[kn],
-            q_quantum=self.q_quantum,
-            qd_quantum=self.qd_quantum,
-            dt=self.dt,
             label=f"{self.label}[{b}]" if self.batch_size > 1 else self.label,
         )
 
@@ -363,12 +361,12 @@ def combine(*parts: Disturbance) -> Disturbance:
         qdn = _merge_batch(qdn, p.qd_noise, "qd noises")
         qq = _merge_quantum(qq, p.q_quantum, "q quantisation")
         qdq = _merge_quantum(qdq, p.qd_quantum, "qd quantisation")
-    return Disturbance(
+    return replace(
+        first,
         wrench=w,
         q_noise=qn,
         qd_noise=qdn,
         q_quantum=qq,
         qd_quantum=qdq,
-        dt=first.dt,
         label=" + ".join(p.label for p in parts if p.label),
     )
