@@ -38,6 +38,8 @@ class DisturbancePreset:
     Attributes
     ----------
     name, description : str
+        The preset's name (the realisation's label; the key of a shipped one in :data:`PRESETS`) and a
+        one-line summary.
     bump_rate : float
         Poisson rate of force bumps [1/s] (0: none).
     bump_amplitude : (float, float)
@@ -45,6 +47,7 @@ class DisturbancePreset:
     bump_width : float
         Duration of one bump [s].
     bump_shape : {"rect", "half_sine", "raised_cosine"}
+        Profile of one bump (:func:`~armtune.disturbances.pulse_profile`).
     noise_rms : float
         RMS of each force component of the band-limited noise [N] (0: none).
     noise_cutoff : float

@@ -123,8 +123,9 @@ class ParetoResult:
     knee : int
         Row of the knee point in ``x`` and ``F``.
     objectives : tuple of str
-        Objective names; ``units`` their units.
+        Objective names.
     units : tuple of str
+        Their units.
     names : tuple of str
         Variable names.
     controllers : tuple of Controller
@@ -143,9 +144,11 @@ class ParetoResult:
     simulations_here : int
         Simulations run in this process (those answered from a checkpoint excluded).
     seed : int or None
+        The seed recorded in the checkpoint's identity (None: none given).
     X_evaluated, F_evaluated : ndarray, shape (N, dim) and (N, 2)
         Every distinct candidate evaluated and its objectives (+inf where it failed).
     robustness : Robustness or None
+        The draws and risk measure each objective was reduced over (None: the nominal scenario).
     """
 
     x: np.ndarray
