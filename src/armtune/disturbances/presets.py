@@ -6,7 +6,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 import numpy as np
@@ -38,6 +38,8 @@ class DisturbancePreset:
     Attributes
     ----------
     name, description : str
+        The preset's name (the realisation's label; the key of a shipped one in :data:`PRESETS`) and a
+        one-line summary.
     bump_rate : float
         Poisson rate of force bumps [1/s] (0: none).
     bump_amplitude : (float, float)
@@ -45,6 +47,7 @@ class DisturbancePreset:
     bump_width : float
         Duration of one bump [s].
     bump_shape : {"rect", "half_sine", "raised_cosine"}
+        Profile of one bump (:func:`~armtune.disturbances.pulse_profile`).
     noise_rms : float
         RMS of each force component of the band-limited noise [N] (0: none).
     noise_cutoff : float
@@ -237,12 +240,9 @@ def make_disturbance(
     rows = [recipe.sample(T=T, n=n, dt=dt, rng=rng, scale=scale) for _ in range(batch)]
     if batch == 1:
         return rows[0]
-    return Disturbance(
+    return replace(
+        rows[0],
         wrench=np.concatenate([r.wrench for r in rows]),
         q_noise=np.concatenate([r.q_noise for r in rows]),
         qd_noise=np.concatenate([r.qd_noise for r in rows]),
-        q_quantum=rows[0].q_quantum,
-        qd_quantum=rows[0].qd_quantum,
-        dt=rows[0].dt,
-        label=rows[0].label,
     )

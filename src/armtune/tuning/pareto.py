@@ -123,8 +123,9 @@ class ParetoResult:
     knee : int
         Row of the knee point in ``x`` and ``F``.
     objectives : tuple of str
-        Objective names; ``units`` their units.
+        Objective names.
     units : tuple of str
+        Their units.
     names : tuple of str
         Variable names.
     controllers : tuple of Controller
@@ -143,9 +144,11 @@ class ParetoResult:
     simulations_here : int
         Simulations run in this process (those answered from a checkpoint excluded).
     seed : int or None
+        The seed recorded in the checkpoint's identity (None: none given).
     X_evaluated, F_evaluated : ndarray, shape (N, dim) and (N, 2)
         Every distinct candidate evaluated and its objectives (+inf where it failed).
     robustness : Robustness or None
+        The draws and risk measure each objective was reduced over (None: the nominal scenario).
     """
 
     x: np.ndarray
@@ -446,8 +449,8 @@ def tune_pareto(
 
     Parameters
     ----------
-    scenario : Scenario
-    space : GainSpace
+    scenario, space :
+        As in :func:`armtune.tuning.problem.tune`.
     objectives : pair of str or Cost
         Metric names (``"IAE"``, ``"torque_rate_sq"``, ``"feedback_effort_sq"``, any of
         :data:`armtune.tuning.COST_METRICS`) or weighted :class:`~armtune.tuning.Cost` objects.
