@@ -16,6 +16,9 @@ from armtune.cli import results
 from armtune.cli import stability
 from armtune.cli import fuzzy
 from armtune.cli import deploy
+from armtune.cli.app import literal_help
+
+literal_help(app)
 
 __all__ = [
     "app",

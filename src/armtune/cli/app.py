@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import errno
 import functools
+import inspect
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -119,3 +120,26 @@ def main(
 ) -> None:
     """armtune command line."""
     _STATE["debug"] = debug
+
+
+def literal_help(typer_app: typer.Typer, seen: set[int] | None = None) -> None:
+    """Show the help texts of every command of ``typer_app`` as written.
+
+    Rich reads a bracket that starts with a lower-case letter as a style tag, so the units of the help
+    texts (``[kg m^2]``, ``[deg]``) and the config sections they name (``[controller]``) would vanish
+    from ``--help``; this escapes them in the commands' docstrings and their options' help, once each
+    (commands share option declarations), after every command is registered.
+    """
+    seen = set() if seen is None else seen
+    for cmd in typer_app.registered_commands:
+        if cmd.callback is None:
+            continue
+        cmd.help = escape(cmd.help or inspect.getdoc(cmd.callback) or "")
+        for param in inspect.signature(cmd.callback).parameters.values():
+            for info in (param.default, *getattr(param.annotation, "__metadata__", ())):
+                if isinstance(info, typer.models.ParameterInfo) and info.help and id(info) not in seen:
+                    seen.add(id(info))
+                    info.help = escape(info.help)
+    for group in typer_app.registered_groups:
+        if group.typer_instance is not None:
+            literal_help(group.typer_instance, seen)
