@@ -37,6 +37,7 @@ ROOT_LAYERS: dict[str, int] = {
     "_version": 0,
     "errors": 0,
     "_io": 0,
+    "_checks": 0,
     "_forward": 0,
     "sections": 1,
     "config_files": 1,

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from armtune._checks import first_nonfinite, key_mismatch
 from armtune.control.inference import input_points
 from armtune.errors import FuzzyError
 
@@ -119,9 +120,9 @@ def _finite_vector(value: Any, name: str) -> np.ndarray:
         raise FuzzyError(f"{name} must be numbers, got {value!r}") from exc
     if arr.ndim != 1:
         raise FuzzyError(f"{name} must be a scalar or a vector, got shape {arr.shape}")
-    bad = np.flatnonzero(~np.isfinite(arr))
-    if bad.size:
-        raise FuzzyError(f"{name}[{bad[0]}] is {arr[bad[0]]}; every entry must be finite")
+    where = first_nonfinite(arr)
+    if where is not None:
+        raise FuzzyError(f"{name}[{where[0]}] is {arr[where]}; every entry must be finite")
     return arr
 
 
@@ -324,11 +325,9 @@ class FuzzySystem:
                 f"rules must have shape (n_out, {', '.join(map(str, shape))}) for {k} inputs with "
                 f"{shape} sets, got {rules.shape}"
             )
-        bad = np.argwhere(~np.isfinite(rules))
-        if bad.size:
-            raise FuzzyError(
-                f"rules{tuple(int(i) for i in bad[0])} is {rules[tuple(bad[0])]}; levels must be finite"
-            )
+        where = first_nonfinite(rules)
+        if where is not None:
+            raise FuzzyError(f"rules{where} is {rules[where]}; levels must be finite")
         in_names = _names(self.input_names, k, "x", "input_names")
         out_names = _names(self.output_names, rules.shape[0], "y", "output_names")
         rules.setflags(write=False)
@@ -481,8 +480,7 @@ class FuzzySystem:
             outputs = list(tables)
         if not isinstance(outputs, list) or not all(isinstance(o, str) and o for o in outputs):
             raise FuzzyError(f"{source}: 'outputs' must be a list of output names, got {outputs!r}")
-        missing = [o for o in outputs if o not in tables]
-        unused = [t for t in tables if t not in outputs]
+        missing, unused = key_mismatch(outputs, tables)
         if missing or unused:
             raise FuzzyError(
                 f"{source}: outputs {outputs} and tables {list(tables)} differ "
@@ -741,10 +739,9 @@ def _unnest(node: Any, inputs: Sequence[GaussianSets], names: Sequence[str], whe
         )
     if not isinstance(node, Mapping):
         raise FuzzyError(f"{where}: expected a table keyed by the {names[0]!r} sets {', '.join(sets.labels)}")
-    unknown = [key for key in node if key not in sets.labels]
+    missing, unknown = key_mismatch(sets.labels, node)
     if unknown:
         raise FuzzyError(f"{where}: unknown {names[0]!r} set(s) {unknown}; use {', '.join(sets.labels)}")
-    missing = [lab for lab in sets.labels if lab not in node]
     if missing:
         raise FuzzyError(f"{where}: no row for {names[0]!r} set(s) {missing}; every set needs one")
     return np.stack([_unnest(node[lab], inputs[1:], names[1:], f"{where}.{lab}") for lab in sets.labels])

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from armtune._checks import first_nonfinite
 from armtune.errors import FuzzyError
 
 #: Number of parameters of each membership-function type (``linear``: one per input, plus one).
@@ -171,8 +172,8 @@ def input_points(x: Any, k: int, hint: str = "") -> np.ndarray:
         arr = arr[None]
     if arr.ndim == 0 or arr.shape[-1] != k:
         raise FuzzyError(f"inputs must have shape (..., {k}) (one column per input), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        where = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+    where = first_nonfinite(arr)
+    if where is not None:
         raise FuzzyError(f"input {where} is {arr[where]}; fuzzy inputs must be finite{hint}")
     return arr
 

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from armtune._checks import first_nonfinite
 from armtune.disturbances._checks import _check_dt, _check_int, _check_vector, _vector
 from armtune.disturbances.wrenches import WRENCH_LABELS
 from armtune.errors import DisturbanceError
@@ -30,9 +31,8 @@ def _as_array(value: object, name: str, ndim: int) -> np.ndarray:
         arr = arr[None]
     if arr.ndim != ndim:
         raise DisturbanceError(f"{name} must have {ndim - 1} or {ndim} dimensions, got shape {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        first = tuple(int(i) for i in np.argwhere(bad)[0])
+    first = first_nonfinite(arr)
+    if first is not None:
         raise DisturbanceError(
             f"{name} holds a non-finite value ({arr[first]}) at index {first}; disturbances must be finite"
         )

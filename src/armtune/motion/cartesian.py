@@ -11,7 +11,14 @@ import numpy as np
 
 from armtune.errors import IKError, TrajectoryError
 from armtune.motion.splines import via_point_spline
-from armtune.motion.trajectory import Trajectory, _check_dt, _check_via, _sample, check_samples
+from armtune.motion.trajectory import (
+    Trajectory,
+    _check_dt,
+    _check_duration,
+    _check_via,
+    _sample,
+    check_samples,
+)
 from armtune.robot.kinematics import fk, flange_poses, ik, ik_multistart, pose_errors
 from armtune.robot.model import RobotModel
 
@@ -213,9 +220,7 @@ def paper_circle(
         raise TrajectoryError(
             f"n_via = {n_via} leaves no via point on the loop; use n_via >= 3 (the paper uses 11)"
         )
-    T = float(duration)
-    if not (np.isfinite(T) and T > 0.0):
-        raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+    T = _check_duration(duration)
     check_samples(T, _check_dt(dt))
     times = np.linspace(0.0, T, n_via)
     q = ik_via_points(robot, paper_circle_poses(times, T), robot.q_zero, times=times)
@@ -365,9 +370,7 @@ def cartesian_shape(
     q_ref = robot.q_start if seed is None else np.asarray(seed, dtype=float)
     if q_ref.shape != (robot.n,) or not np.all(np.isfinite(q_ref)):
         raise TrajectoryError(f"seed must be a finite vector of shape ({robot.n},), got {np.shape(seed)}")
-    T = float(duration)
-    if not (np.isfinite(T) and T > 0.0):
-        raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+    T = _check_duration(duration)
     step = float(ik_step)
     if not (np.isfinite(step) and step > 0.0):
         raise TrajectoryError(f"ik_step must be a positive time in seconds, got {ik_step}")

@@ -19,7 +19,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from armtune.errors import TrajectoryError
-from armtune.motion.trajectory import Trajectory, _check_dt, _check_via, _grid, _sample, check_samples
+from armtune.motion.trajectory import (
+    Trajectory,
+    _check_dt,
+    _check_duration,
+    _check_via,
+    _grid,
+    _sample,
+    check_samples,
+)
 
 if TYPE_CHECKING:
     from scipy.interpolate import BSpline
@@ -133,9 +141,7 @@ def minimum_jerk_move(
         raise TrajectoryError(f"q0 and q1 must be vectors of one shape (n,), got {a.shape} and {b.shape}")
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise TrajectoryError("q0 and q1 must be finite joint angles in rad")
-    T = float(duration)
-    if not (np.isfinite(T) and T > 0.0):
-        raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+    T = _check_duration(duration)
     t0 = float(t0)
     if not np.isfinite(t0):
         raise TrajectoryError(f"t0 must be finite, got {t0}")
@@ -236,7 +242,5 @@ def sinusoid(
         # d^nu/dt^nu sin(x) = sin(x + nu pi / 2)
         return A * w**nu * np.sin(arg + nu * np.pi / 2)
 
-    T = float(duration)
-    if not (np.isfinite(T) and T > 0.0):
-        raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+    T = _check_duration(duration)
     return _sample(closed_form, float(t0), float(t0) + T, dt, None, None, 7)

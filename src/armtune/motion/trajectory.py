@@ -262,9 +262,7 @@ class Trajectory:
         """
         if not callable(f):
             raise TrajectoryError(f"f must be a function of time, got {type(f).__name__}")
-        T = float(duration)
-        if not (np.isfinite(T) and T > 0.0):
-            raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+        T = _check_duration(duration)
         t0 = float(t0)
         dt = _check_dt(dt)
         t = _grid(t0, t0 + T, dt)
@@ -398,6 +396,13 @@ def _check_dt(dt: float) -> float:
     if not (np.isfinite(dt) and dt > 0.0):
         raise TrajectoryError(f"dt must be a positive finite step in seconds, got {dt}")
     return dt
+
+
+def _check_duration(duration: float) -> float:
+    T = float(duration)
+    if not (np.isfinite(T) and T > 0.0):
+        raise TrajectoryError(f"duration must be a positive finite time in seconds, got {duration}")
+    return T
 
 
 #: Most samples a motion may have (ten million: a 10,000 s motion at 1 ms, about 2 GB for six joints).

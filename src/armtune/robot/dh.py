@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from armtune._checks import key_mismatch
 from armtune.errors import InvalidDHTableError, ModelError
 from armtune.robot.model import RobotModel, rot_x, rot_z, transform
 
@@ -44,8 +45,7 @@ def dh_placement(a: float, alpha: float, d: float, offset: float) -> np.ndarray:
 
 def _dh_array(table: Any) -> np.ndarray:
     if isinstance(table, Mapping):
-        missing = [c for c in DH_COLUMNS if c not in table]
-        extra = [c for c in table if c not in DH_COLUMNS]
+        missing, extra = key_mismatch(DH_COLUMNS, table)
         if missing or extra:
             raise InvalidDHTableError(
                 f"a D-H table given by columns needs exactly {DH_COLUMNS}; "
