@@ -436,6 +436,47 @@ def _has_friction(visc, coul, pf):
     return has
 
 
+@njit(cache=True, inline="always")
+def plant_rows(plant, b):
+    """Candidate ``b``'s plant: its rows of the link parameters ``P``, armature, viscous and Coulomb
+    friction (row 0 where an array holds one row for the batch), and whether it has friction."""
+    pp, pa, pf = _row(plant.P, b), _row(plant.arm, b), _row(plant.visc, b)
+    has_friction = FRICTION and _has_friction(plant.visc, plant.coul, pf)
+    return plant.P[pp], plant.arm[pa], plant.visc[pf], plant.coul[pf], has_friction
+
+
+@njit(cache=True, inline="always")
+def control_period(plant, rows, q, v, tau, W, h_step, scratch, work, M, A, Mq, cached):
+    """Advance ``(q, v)`` in place over one control period: ``plant.substeps`` plant steps of
+    ``h_step`` [s] (:func:`plant_step`, with its workspace) under held ``tau`` and ``W``, for the
+    candidate whose ``rows`` :func:`plant_rows` gave. Returns False when a solve fails."""
+    P, arm, visc, coul, has_friction = rows
+    for _s in range(plant.substeps):
+        if not plant_step(
+            plant.integrator,
+            q,
+            v,
+            tau,
+            W,
+            h_step,
+            plant.S,
+            P,
+            arm,
+            visc,
+            coul,
+            plant.vs,
+            has_friction,
+            scratch,
+            work,
+            M,
+            A,
+            Mq,
+            cached,
+        ):
+            return False
+    return True
+
+
 # rows of run_one's workspace (N_ROWS, n), allocated once per range by run_range and reused
 (W_Q, W_V, W_QM, W_VM, W_E, W_ED, W_G, W_TAU, W_KPE, W_KDE, W_HN, W_H2, W_ZN) = range(13)
 W_RAW, W_FILT, W_QM_PREV, W_VSEC = 13, 15, 17, 18
@@ -460,19 +501,16 @@ def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6)
     instead of two atomic operations (they took a quarter of a Table 4 simulation).
     """
     qr, qdr, qddr, M0d, h0d, tau_ideal, dt = ref
-    S, Pp, armp, visc, coul, vs = plant.S, plant.P, plant.arm, plant.visc, plant.coul, plant.vs
+    S = plant.S
     law, mode, fuzzy, cpar, rules, ff = ctl.law, ctl.mode, ctl.fuzzy, ctl.cpar, ctl.rules, ctl.ff
     Pn, armn, effort = ctl.Pn, ctl.armn, ctl.effort
     Wr, nq, nqd = dist.W, dist.nq, dist.nqd
     status, fail_step, metrics, sat_steps = out.status, out.fail_step, out.metrics, out.sat_steps
     record, Q, QD, TAU, TAUD, AUX = out.record, out.Q, out.QD, out.TAU, out.TAUD, out.AUX
-    substeps = plant.substeps
     T = qr.shape[0]
     n = _joints(qr[0])
-    pp, pa = _row(Pp, b), _row(armp, b)
-    pf = _row(visc, b)
-    has_friction = FRICTION and _has_friction(visc, coul, pf)
-    Pb, armb, viscb, coulb = Pp[pp], armp[pa], visc[pf], coul[pf]
+    rows = plant_rows(plant, b)
+    Pb, armb = rows[0], rows[1]
     pw, pn, pc, pt, pfw, pq = (
         _row(Wr, b),
         _row(nq, b),
@@ -502,7 +540,7 @@ def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6)
     Mn, Mp, Ap, Mq = Msq[0], Msq[1], Msq[2], Msq[3]
     scratch, work = F[W_SCRATCH:W_WORK], F[W_WORK:N_ROWS]
     cached = F[W_CACHED, 0:1]
-    h_sub = dt / substeps
+    h_sub = dt / plant.substeps
     # realistic loop: previous measured position, filter sections, command history, lag state
     ps = _row(sens.a, b)
     difference, order, fa = sens.difference, sens.order, sens.a[ps]
@@ -618,31 +656,7 @@ def run_one(b, ref, plant, ctl, sens, dist, out, F, Msq, hist, memb, sat, zero6)
                 for j in range(n):
                     AUX[b, k, o * n + j] = raw[o, j]
                     AUX[b, k, (2 + o) * n + j] = filt[o, j]
-        ok = True
-        for _s in range(substeps):
-            ok = plant_step(
-                plant.integrator,
-                q,
-                v,
-                tau,
-                W,
-                h_sub,
-                S,
-                Pb,
-                armb,
-                viscb,
-                coulb,
-                vs,
-                has_friction,
-                scratch,
-                work,
-                Mp,
-                Ap,
-                Mq,
-                cached,
-            )
-            if not ok:
-                break
+        ok = control_period(plant, rows, q, v, tau, W, h_sub, scratch, work, Mp, Ap, Mq, cached)
         code = OK
         if not ok:
             code = SOLVER_FAILED
@@ -713,7 +727,7 @@ def replay_dynamics(ref, plant, Q, QD, TAU, W, b, qn, vn):
 
     From each state ``(Q[b, k], QD[b, k])`` of a recorded run (B, T, n), one control period of
     plant steps under the recorded torque ``TAU[b, k]`` and wrench ``W[k]`` (T, 6): the same
-    :func:`plant_step` calls as :func:`run_one` makes, with candidate ``b``'s plant rows, compiled
+    :func:`control_period` as :func:`run_one` runs, with candidate ``b``'s :func:`plant_rows`, compiled
     the same way (without reference counting, the workspace allocated here). The end states go to
     ``qn, vn`` (T - 1, n); for a run that was not stopped they equal ``Q[b, 1:], QD[b, 1:]`` bit
     for bit. Returns False if a solve failed.
@@ -726,43 +740,20 @@ def replay_dynamics(ref, plant, Q, QD, TAU, W, b, qn, vn):
 @njit(cache=True, _nrt=False)
 def _replay(ref, plant, Q, QD, TAU, W, b, qn, vn, F, Msq):
     """:func:`replay_dynamics` in the workspace ``F`` (N_SCRATCH + N_WORK + 1, n) and ``Msq`` (3, n, n)."""
-    S, substeps = plant.S, plant.substeps
-    pp, pa, pf = _row(plant.P, b), _row(plant.arm, b), _row(plant.visc, b)
-    Pb, armb, viscb, coulb = plant.P[pp], plant.arm[pa], plant.visc[pf], plant.coul[pf]
-    has_friction = FRICTION and _has_friction(plant.visc, plant.coul, pf)
+    rows = plant_rows(plant, b)
     w = N_SCRATCH + N_WORK
     scratch, work, cached = F[0:N_SCRATCH], F[N_SCRATCH:w], F[w, 0:1]
     Mp, Ap, Mq = Msq[0], Msq[1], Msq[2]
-    h_sub = ref.dt / substeps
+    h_sub = ref.dt / plant.substeps
     for k in range(qn.shape[0]):
         for j in range(_joints(qn[k])):
             qn[k, j] = Q[b, k, j]
             vn[k, j] = QD[b, k, j]
         cached[0] = 0.0
-        for _s in range(substeps):
-            ok = plant_step(
-                plant.integrator,
-                qn[k],
-                vn[k],
-                TAU[b, k],
-                W[k],
-                h_sub,
-                S,
-                Pb,
-                armb,
-                viscb,
-                coulb,
-                plant.vs,
-                has_friction,
-                scratch,
-                work,
-                Mp,
-                Ap,
-                Mq,
-                cached,
-            )
-            if not ok:
-                return False
+        if not control_period(
+            plant, rows, qn[k], vn[k], TAU[b, k], W[k], h_sub, scratch, work, Mp, Ap, Mq, cached
+        ):
+            return False
     return True
 
 
