@@ -109,6 +109,20 @@ def test_experiment_folder_holds_the_contract(tmp_path):
     assert any(p.step == "runs" and p.total == 18 and p.best is not None for p in seen)
 
 
+def test_a_config_given_by_its_toml_runs_as_the_loaded_config(tmp_path):
+    """``run_config`` loads and validates a path itself: the written config.toml of a run, given
+    back by path, reruns to the same table; a path that does not load is a ConfigError naming it."""
+    first = tmp_path / "loaded"
+    run_config(tiny("table1"), first)
+    again = tmp_path / "by-path"
+    assert run_config(first / "config.toml", again).status == "complete"
+    assert (again / "table1.csv").read_bytes() == (first / "table1.csv").read_bytes()
+    missing = tmp_path / "missing.toml"
+    with pytest.raises(ConfigError, match=r"missing\.toml"):
+        run_config(missing, tmp_path / "never")
+    assert not (tmp_path / "never").exists()
+
+
 def _fake_checkout(monkeypatch, top: Path) -> Path:
     """Make ``runner`` believe it runs from ``top/src/armtune`` (a copy of its own file there)."""
     here = top / "src" / "armtune" / "results" / "runner.py"

@@ -45,7 +45,6 @@ _MODULES = {
     "reproduce": "armtune.results.runner",
     "run_animation": "armtune.results.animate",
     "run_config": "armtune.results.runner",
-    "run_file": "armtune.results.runner",
     "summary_markdown": "armtune.results.summary",
     "table1_summary": "armtune.results.summary",
     "table4_summary": "armtune.results.summary",

@@ -461,7 +461,7 @@ def _manifest(cfg: ExperimentConfigFile, **extra: Any) -> dict[str, Any]:
 
 
 def run_config(
-    cfg: ExperimentConfigFile,
+    cfg: ExperimentConfigFile | str | Path,
     out_dir: str | Path,
     *,
     resume: bool = False,
@@ -469,13 +469,14 @@ def run_config(
     progress: ProgressFn | None = None,
     executor: ExecutorChoice = None,
 ) -> ExperimentOutcome:
-    """Run one validated experiment config into ``out_dir``.
+    """Run one experiment config into ``out_dir``.
 
     Parameters
     ----------
-    cfg : ExperimentConfigFile
-        From :func:`~armtune.experiments.registry.load_config` or
-        :func:`~armtune.experiments.registry.shipped_config`.
+    cfg : ExperimentConfigFile, str or Path
+        A validated config (from :func:`~armtune.experiments.registry.load_config` or
+        :func:`~armtune.experiments.registry.shipped_config`), or the path of a user's experiment
+        TOML, loaded and validated by :func:`~armtune.experiments.registry.load_config`.
     out_dir : str or Path
         The experiment's results folder.
     resume : bool
@@ -493,14 +494,16 @@ def run_config(
     Raises
     ------
     ConfigError
-        If ``out_dir`` holds another run and neither flag says what to do with it, or a run of another
-        configuration is to be resumed.
+        If a TOML given by path does not load or validate, ``out_dir`` holds another run and neither
+        flag says what to do with it, or a run of another configuration is to be resumed.
     ResultsError
         If another live run holds ``out_dir`` (:class:`~armtune.results.lock.FolderLock`), or a write
         fails (a full disk: the files written before are intact; resume once it has room).
     KeyboardInterrupt
         Propagated after the manifest is marked ``interrupted`` (the checkpoints are on disk).
     """
+    if not isinstance(cfg, ExperimentConfigFile):
+        cfg = load_config(cfg)
     folder = Path(out_dir)
     if folder.exists() and not folder.is_dir():
         raise ConfigError(f"{folder} is a file; choose another --out")
@@ -618,21 +621,6 @@ def _run_in(
     manifest("complete", finished=_now(), files=_files(folder), timing=timing)
     note(StepProgress(exp.name, "done", f"done in {wall:.0f} s", 1, 1))
     return ExperimentOutcome(exp.slug, exp.id, folder, "complete", wall, summary)
-
-
-def run_file(
-    path: str | Path,
-    out_dir: str | Path,
-    *,
-    resume: bool = False,
-    overwrite: bool = False,
-    progress: ProgressFn | None = None,
-    executor: ExecutorChoice = None,
-) -> ExperimentOutcome:
-    """Load, validate and run a user's experiment TOML (see :func:`run_config`)."""
-    return run_config(
-        load_config(path), out_dir, resume=resume, overwrite=overwrite, progress=progress, executor=executor
-    )
 
 
 def reproduce(
@@ -773,5 +761,4 @@ __all__ = [
     "read_manifest",
     "reproduce",
     "run_config",
-    "run_file",
 ]
