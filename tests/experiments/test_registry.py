@@ -280,3 +280,24 @@ def test_an_override_of_another_motion_kind_replaces_the_table():
         "motion": {"kind": "sinusoid", "amplitude": 0.2},
         "optimizer": {"population": 6, "seed": 1},
     }
+
+
+def test_a_registry_of_its_own_keys_later_versions_by_id_and_reads_its_own_folder(tmp_path):
+    from armtune.campaign.registry import Registry
+    from armtune.experiments.table4_v2 import Table4V2Config
+
+    (tmp_path / "table4-v1.toml").write_text('experiment = "table4-v1"\n[quick.optimizer]\niterations = 3\n')
+    reg = Registry(tmp_path, runners="armtune.results.runner", summaries="armtune.results.summary")
+    assert reg.register(Table4V2Config).slug == "table4"
+    assert reg.register(Table4Config).slug == "table4-v1"
+    assert reg.names() == ("table4", "table4-v1") and reg.ids() == ("table4-v2", "table4-v1")
+    assert reg.get("table4") is reg.experiments["table4"] and reg.get("table4-v1").version == 1
+    with pytest.raises(ConfigError, match=r"unknown experiment 'ilc'; registered: table4-v2, table4-v1"):
+        reg.get("ilc")
+    quick = reg.shipped("table4-v1", "quick")
+    assert (quick.budget, quick.optimizer.iterations) == ("quick", 3)
+    assert reg.shipped("table4-v1", "full").identity() == Table4Config().identity()
+    assert (
+        reg.describe("table4-v1", "standard")
+        == "table4-v1 at the quick budget (no standard budget of its own)"
+    )
