@@ -16,7 +16,6 @@ Outputs in ``out_dir``: ``config.json``, ``ilc.csv`` (one row per trial and vari
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -24,10 +23,11 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field
 
-from armtune._io import atomic_write_json, atomic_write_text
 from armtune.analysis.stepcheck import StepReport, estimate
 from armtune.analysis.tables import md_table
+from armtune.campaign.runs import Note, declare_run
 from armtune.control.ilc import GainSchedule, IterativeLearningPD, QFilter
+from armtune.experiments.outputs import files_writer
 from armtune.experiments.schema import ArmExperimentConfig
 from armtune.robot.model import RobotModel
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
@@ -135,22 +135,7 @@ def preflight(
     return scenario, learner, shared, shared_step
 
 
-def run_ilc(
-    out_dir: str | Path,
-    config: ILCConfig | None = None,
-    *,
-    figures: bool = True,
-    progress: Callable[[str], None] | None = None,
-    extra_formats: Sequence[str] = (),
-) -> ILCExperimentResult:
-    """Run the ILC experiment and write its table and figure (see the module docstring).
-
-    ``extra_formats`` (e.g. ``("svg",)``) adds figure formats beside the PNG.
-    """
-    cfg = config or ILCConfig()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    note = progress or (lambda s: None)
+def _run(cfg: ILCConfig, out: Path, resume: bool, note: Note) -> ILCExperimentResult:
     note("reference motion")
     scenario, learner, shared_learner, shared_step = preflight(cfg)
     plant, trials, options = scenario.plant, cfg.learning.trials, scenario.simulate_options()
@@ -160,10 +145,7 @@ def run_ilc(
     note(f"learning, {trials} trials (one shared gain pair, the paper's style)")
     # its step check is the preflight's report, shown beside its trials
     shared = run_trials(shared_learner, plant, scenario.reference, trials=trials, **options, step_check="off")
-    res = ILCExperimentResult(cfg, out, learned, shared, shared_step)
-    note("writing tables and figures")
-    _write(res, figures, tuple(extra_formats))
-    return res
+    return ILCExperimentResult(cfg, out, learned, shared, shared_step)
 
 
 def markdown(res: ILCExperimentResult) -> str:
@@ -207,19 +189,13 @@ def markdown(res: ILCExperimentResult) -> str:
     return "\n".join(lines)
 
 
-def _write(res: ILCExperimentResult, figures: bool, extra_formats: tuple[str, ...] = ()) -> None:
+def tables(res: ILCExperimentResult) -> dict[str, Any]:
+    """The files of the run by name: ilc.csv (one row per trial and variant), ilc.md, metrics.json and
+    feedforward.npz (the learned torque)."""
     import pandas as pd
 
-    out, learned = res.out_dir, res.learned
-    atomic_write_json(out / "config.json", res.config.model_dump(mode="json"))
+    learned = res.learned
     frames = pd.concat({name: r.to_frame() for name, r in res.variants().items()}, names=["variant"])
-    text = {
-        "ilc.csv": frames.reset_index(level=0).to_csv(index=False, float_format="%.10g"),
-        "ilc.md": markdown(res),
-    }
-    for name, body in text.items():
-        atomic_write_text(out / name, body)
-        res.files[name] = out / name
     metrics = {
         "experiment": res.config.experiment,
         "verdicts": res.verdicts(),
@@ -227,7 +203,27 @@ def _write(res: ILCExperimentResult, figures: bool, extra_formats: tuple[str, ..
         "V": learned.V.tolist(),
         "iae_shared": [float(x) for x in res.shared.iae],
     }
-    atomic_write_json(out / "metrics.json", metrics)
-    np.savez_compressed(out / "feedforward.npz", t=learned.last.t, feedforward=learned.feedforward)
-    if figures:
-        res.files["ilc_trials"] = learned.plot(out / "ilc_trials.png", extra_formats=extra_formats)
+    return {
+        "ilc.csv": frames.reset_index(level=0).to_csv(index=False, float_format="%.10g"),
+        "ilc.md": markdown(res),
+        "metrics.json": metrics,
+        "feedforward.npz": {"t": learned.last.t, "feedforward": learned.feedforward},
+    }
+
+
+def figures(res: ILCExperimentResult, extra_formats: tuple[str, ...]) -> dict[str, Path]:
+    """The learning run's trial-domain norms (ilc_trials.png)."""
+    return {"ilc_trials": res.learned.plot(res.out_dir / "ilc_trials.png", extra_formats=extra_formats)}
+
+
+run_ilc = declare_run(
+    "run_ilc",
+    ILCConfig,
+    _run,
+    files_writer(tables, figures),
+    summary="Run the ILC experiment and write its tables and figure (see the module docstring).",
+    defaults="Table 4's plant and circle, 10 trials",
+    resume=None,
+    progress="Called with a line naming each stage.",
+    writing="writing tables and figures",
+)

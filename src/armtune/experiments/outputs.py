@@ -11,7 +11,7 @@ import numpy as np
 
 from armtune._io import atomic_write_json, atomic_write_text
 
-__all__ = ["files_writer", "run_doc"]
+__all__ = ["files_writer"]
 
 #: ``tables(result)``: per file name, its content (``.json``: a JSON value; ``.npz``: the arrays by
 #: name; any other: the text).
@@ -23,7 +23,7 @@ Figures = Callable[[Any, tuple[str, ...]], Mapping[str, Path]]
 def files_writer(
     tables: Tables, figures: Figures | None = None
 ) -> Callable[[Any, bool, tuple[str, ...]], None]:
-    """The ``write(result, figures, extra_formats)`` of :func:`~armtune.experiments.runs.declare_run`
+    """The ``write(result, figures, extra_formats)`` of :func:`~armtune.campaign.runs.declare_run`
     for an experiment whose result has ``config``, ``out_dir`` and ``files``.
 
     It writes ``config.json`` (the config, JSON mode), then every file of ``tables(result)`` into
@@ -46,26 +46,3 @@ def files_writer(
             res.files.update(figures(res, extra_formats))
 
     return write
-
-
-def run_doc(summary: str, config: str, default: str, resume: str) -> str:
-    """The numpydoc docstring of an experiment's run function (:func:`~armtune.experiments.runs.declare_run`):
-    ``summary``, then the parameters, with the experiment's config class ``config``, what the default
-    config holds and what ``resume`` continues from its checkpoints."""
-    return f"""{summary}
-
-    Parameters
-    ----------
-    out_dir : str or Path
-        Results folder (created).
-    config : {config}, optional
-        Defaults: {default}.
-    resume : bool
-        Continue {resume} (bit-identical end result).
-    figures : bool
-        Write the PNG figures.
-    progress : callable, optional
-        Called with :class:`~armtune.tuning.recipes.Table4Progress` at every stage and tuning iteration.
-    extra_formats : sequence of str
-        Further figure formats written beside each PNG, e.g. ``("svg",)``.
-    """

@@ -21,11 +21,11 @@ import numpy as np
 
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
 from armtune.analysis.tables import cell, csv_text, md_blocks, md_table, metric_rows
+from armtune.campaign.runs import Note, declare_run
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
-from armtune.experiments.outputs import files_writer, run_doc
+from armtune.experiments.outputs import files_writer
 from armtune.experiments.paper import is_paper_scenario, scenario_words
-from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import ControlledExperimentConfig
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario
@@ -373,10 +373,7 @@ run_table4 = declare_run(
     Table4Config,
     _run,
     files_writer(tables, figures),
-    run_doc(
-        "Run (or resume) the Table 4 experiment and write its tables and figures.",
-        "Table4Config",
-        "the paper's budget and our documented scenario",
-        "the tuning from ``out_dir/checkpoint/tuning.json``",
-    ),
+    summary="Run (or resume) the Table 4 experiment and write its tables and figures.",
+    defaults="the paper's budget and our documented scenario",
+    resume="the tuning from ``out_dir/checkpoint/tuning.json``",
 )

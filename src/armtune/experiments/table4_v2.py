@@ -22,10 +22,10 @@ from pydantic import Field
 
 from armtune.analysis.loop_margins import region_limits
 from armtune.analysis.tables import cell, csv_text, md_blocks, md_table, metric_rows
+from armtune.campaign.runs import Note, declare_run
 from armtune.control import ComputedTorquePD, Controller
-from armtune.experiments.outputs import files_writer, run_doc
+from armtune.experiments.outputs import files_writer
 from armtune.experiments.paper import is_paper_scenario, scenario_words
-from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import RealisticLoopConfig
 from armtune.experiments.table4 import METRICS, table4_seeds
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
@@ -422,12 +422,9 @@ run_table4_v2 = declare_run(
     Table4V2Config,
     _run,
     files_writer(tables, figures),
-    run_doc(
-        "Run (or resume) Table 4 v2 and write its tables and figures.",
-        "Table4V2Config",
-        "the realistic loop, the widened box and the full budget",
-        "both tunings from their checkpoints in ``out_dir/checkpoint``",
-    ),
+    summary="Run (or resume) Table 4 v2 and write its tables and figures.",
+    defaults="the realistic loop, the widened box and the full budget",
+    resume="both tunings from their checkpoints in ``out_dir/checkpoint``",
 )
 
 

@@ -25,10 +25,10 @@ from armtune.analysis.loop_margins import MarginMap, loop_margins, margin_map
 from armtune.analysis.requirements import LoopRequirements
 from armtune.analysis.stability import CASES
 from armtune.analysis.tables import cell, csv_text, md_blocks, md_table
+from armtune.campaign.runs import Note, declare_run
 from armtune.errors import ConfigError
-from armtune.experiments.outputs import files_writer, run_doc
+from armtune.experiments.outputs import files_writer
 from armtune.experiments.paper import scenario_words
-from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import RealisticLoopConfig
 from armtune.experiments.table4_v2 import INSIDE, TUNED, landscape_tables
 from armtune.sim.scenario import Scenario
@@ -428,10 +428,7 @@ run_table4_v3 = declare_run(
     Table4V3Config,
     _run,
     files_writer(tables, figures),
-    run_doc(
-        "Run (or resume) Table 4 v3 and write its tables and figures.",
-        "Table4V3Config",
-        "the realistic loop, the default requirements, 4 robust draws and the full budget",
-        "every tuning from its checkpoint in ``out_dir/checkpoint``",
-    ),
+    summary="Run (or resume) Table 4 v3 and write its tables and figures.",
+    defaults="the realistic loop, the default requirements, 4 robust draws and the full budget",
+    resume="every tuning from its checkpoint in ``out_dir/checkpoint``",
 )
