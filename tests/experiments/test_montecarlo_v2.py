@@ -161,3 +161,31 @@ def test_a_draw_with_its_ranges_equals_a_direct_simulation(tiny_run):
     for row in ("PD", "DBO-fuzzy-PD"):
         direct = one.simulate([res.controllers[row]], step_check="off", sensing=[sensing])
         assert direct.metric("IAE")[0] == pytest.approx(res.iae[row][k], rel=1e-12), row
+
+
+def test_the_rows_round_trip_through_their_gains():
+    from armtune.control import ComputedTorquePD
+    from armtune.control.fuzzy_pd import FuzzyPD
+    from armtune.experiments.montecarlo_v2 import TUNED, controllers_from
+    from armtune.tuning.recipes import row_gains
+
+    cfg = MonteCarloV2Config()
+    pd = cfg.controller.build()
+    e_max, de_max = np.linspace(0.01, 0.06, 6), np.linspace(0.1, 0.6, 6)
+    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=e_max, de_max=de_max, alpha=cfg.fuzzy.alpha)
+    set_by_hand = {row: (100.0 + 7 * k, 20.0 + k) for k, row in enumerate(TUNED)}
+    controllers = {"PD": pd, "fuzzy-PD": fuzzy}
+    for row, (key, _) in TUNED.items():
+        controllers[row] = (fuzzy if key == "fuzzy" else pd).with_gains(*set_by_hand[row])
+    gains = row_gains(controllers, 6, list(TUNED))
+    assert gains["rows"] == {row: list(g) for row, g in set_by_hand.items()}
+    np.testing.assert_array_equal(gains["e_max"], e_max)
+    np.testing.assert_array_equal(gains["de_max"], de_max)
+    rebuilt = controllers_from(cfg, gains)
+    assert list(rebuilt) == list(ROWS)
+    for row, (key, _) in TUNED.items():
+        assert isinstance(rebuilt[row], FuzzyPD if key == "fuzzy" else ComputedTorquePD), row
+        kp, kd = rebuilt[row].gains(6)
+        np.testing.assert_array_equal(kp, np.full(6, set_by_hand[row][0]))
+        np.testing.assert_array_equal(kd, np.full(6, set_by_hand[row][1]))
+    np.testing.assert_array_equal(rebuilt["fuzzy-PD"].scheduling(6).de_max, de_max)

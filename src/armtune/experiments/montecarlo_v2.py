@@ -28,14 +28,13 @@ from armtune.campaign import Seed
 from armtune.campaign import montecarlo as mc
 from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant
 from armtune.control import Controller
-from armtune.control.fuzzy_pd import FuzzyPD
 from armtune.experiments.schema import ExecutionSection, in_process
 from armtune.experiments.table4_v2 import OptimizerV2Section, RealisticLoopConfig
 from armtune.robot.model import RobotModel
 from armtune.sim.scenario import Scenario
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import fuzzy_from_pd_run, tune_base_gains, unit_fuzzy
+from armtune.tuning.recipes import fuzzy_from_pd_run, row_gains, rows_from_gains, tune_base_gains, unit_fuzzy
 from armtune.tuning.robust import apply_draw
 from armtune.tuning.sections import RangesSection, RequirementsSection
 
@@ -103,7 +102,7 @@ def tune_rows(
     cfg: MonteCarloV2Config, scenario: Scenario, out: Path, resume: bool, note: Any
 ) -> tuple[dict[str, Controller], dict[str, TuningResult], dict[str, Any]]:
     """The six controllers (PD, the scheduler scaled from its run, the four tuned rows), the tunings
-    and :func:`controller_gains`."""
+    and :func:`~armtune.tuning.recipes.row_gains`."""
     pd = cfg.controller.build()
     fuzzy, _ = fuzzy_from_pd_run(scenario, pd, **cfg.fuzzy.scheduler())
     templates, n = {"pd": pd, "fuzzy": fuzzy}, cfg.optimizer.iterations
@@ -119,26 +118,16 @@ def tune_rows(
         )
     controllers: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
     controllers.update({row: t.controller for row, t in tunings.items()})
-    return controllers, tunings, controller_gains(controllers, scenario.nominal.n)
-
-
-def controller_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, Any]:
-    """What a task needs besides the config: the fuzzy input scales and every tuned row's base gains."""
-    sch = controllers["fuzzy-PD"].scheduling(n)  # type: ignore[attr-defined]
-    rows = {row: [float(g[0]) for g in controllers[row].gains(n)] for row in TUNED}
-    return {"e_max": [float(v) for v in sch.e_max], "de_max": [float(v) for v in sch.de_max], "rows": rows}
+    return controllers, tunings, row_gains(controllers, scenario.nominal.n, list(TUNED))
 
 
 def controllers_from(cfg: MonteCarloV2Config, gains: Mapping[str, Any]) -> dict[str, Controller]:
-    """The six controllers from the config and :func:`controller_gains` (what a task rebuilds)."""
-    pd = cfg.controller.build()
-    e_max, de_max = (np.asarray(gains[k], dtype=float) for k in ("e_max", "de_max"))
-    fuzzy = FuzzyPD(pd, rules=cfg.fuzzy.rules, e_max=e_max, de_max=de_max, alpha=cfg.fuzzy.alpha)
-    out: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
-    for row, (key, _) in TUNED.items():
-        kp, kd = (float(v) for v in gains["rows"][row])
-        out[row] = (fuzzy if key == "fuzzy" else pd).with_gains(kp, kd)
-    return out
+    """The six controllers from the config and :func:`~armtune.tuning.recipes.row_gains` (what a task
+    rebuilds)."""
+    templates = {row: key for row, (key, _) in TUNED.items()}
+    return rows_from_gains(
+        cfg.controller.build(), gains, templates, rules=cfg.fuzzy.rules, alpha=cfg.fuzzy.alpha
+    )
 
 
 def run_draws(config: Mapping[str, Any], seed: Seed) -> dict[str, Any]:

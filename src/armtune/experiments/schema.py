@@ -15,6 +15,7 @@ so a resolved config (``config.toml`` in a results folder) runs from anywhere.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from operator import attrgetter
 from typing import Annotated, Any, ClassVar, TypeVar
 
 from pydantic import Field, field_validator, model_validator
@@ -65,6 +66,8 @@ class ExperimentConfigFile(Section):
     OUTPUTS: ClassVar[str] = ""
     #: Sections that do not change the reported numbers (left out of a run's identity).
     NEUTRAL: ClassVar[tuple[str, ...]] = ("budget", "output", "execution")
+    #: Every seed of the run: per name, the dotted path of the field that holds it (``"optimizer.seed"``).
+    SEEDS: ClassVar[Mapping[str, str]] = {}
 
     experiment: str = Field(description="versioned experiment id")
     budget: str = Field("custom", description="budget label: 'quick', 'full' or your own")
@@ -97,12 +100,15 @@ class ExperimentConfigFile(Section):
         return ("svg",) if self.output.svg else ()
 
     def seeds(self) -> dict[str, int]:
-        """Every seed of the run, by name."""
-        raise NotImplementedError
+        """Every seed of the run, by name (:attr:`SEEDS`)."""
+        return {name: attrgetter(path)(self) for name, path in self.SEEDS.items()}
 
 
 class ArmExperimentConfig(ScenarioConfig, ExperimentConfigFile):
     """An arm experiment's file: the common part and the scenario's sections, before its own."""
+
+    SEEDS: ClassVar[Mapping[str, str]] = {"disturbance": "disturbance.seed"}
+    seeds = ExperimentConfigFile.seeds
 
 
 class ControlledExperimentConfig(ArmExperimentConfig):
@@ -126,6 +132,7 @@ class Table1ConfigFile(ExperimentConfigFile):
     TITLE = "Table 1: I-DBO against DBO, GWO, BKA and baselines on four engineering problems"
     OUTPUTS = "Table 1, Figs. 3-5"
     EARLIER = tuple(EARLIER)
+    SEEDS: ClassVar[Mapping[str, str]] = {"seed": "benchmark.seed"}
 
     benchmark: BenchmarkSection
     execution: ExecutionSection
@@ -136,9 +143,6 @@ class Table1ConfigFile(ExperimentConfigFile):
     def to_config(self) -> Table1Config:
         """Table 1's own config (its runner's arguments)."""
         return Table1Config(**self.benchmark.model_dump(), experiment=self.experiment)
-
-    def seeds(self) -> dict[str, int]:
-        return {"seed": self.benchmark.seed}
 
 
 __all__ = ["ArmExperimentConfig", "ControlledExperimentConfig", "ExperimentConfigFile", "Table1ConfigFile"]

@@ -13,9 +13,10 @@ The files written and how to read them: ``docs/experiment-table4.md``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -59,15 +60,6 @@ ROWS = TABLE4_ROWS
 METRICS = ("ISE", "IAE", "ISE_sum", "IAE_sum", "ITAE", "max_abs_error")
 
 
-def table4_seeds(cfg: Any) -> dict[str, int]:
-    """The seeds of a Table 4 config: the disturbance draw, the tuner, the robustness draws."""
-    return {
-        "disturbance": cfg.disturbance.seed,
-        "tuning": cfg.optimizer.seed,
-        "robustness": cfg.robustness.seed,
-    }
-
-
 class Table4Config(ControlledExperimentConfig):
     """``table4``: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle (the scenario's sections and
     the experiment's own: ``[controller]``, ``[fuzzy]``, ``[optimizer]``, ``[robustness]``)."""
@@ -75,12 +67,14 @@ class Table4Config(ControlledExperimentConfig):
     EXPERIMENT = EXPERIMENT_ID
     TITLE = "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance"
     OUTPUTS = "Table 4, Figs. 8-13"
+    SEEDS: ClassVar[Mapping[str, str]] = {
+        "disturbance": "disturbance.seed",
+        "tuning": "optimizer.seed",
+        "robustness": "robustness.seed",
+    }
 
     optimizer: OptimizerSection
     robustness: RobustnessSection
-
-    def seeds(self) -> dict[str, int]:
-        return table4_seeds(self)
 
 
 @dataclass(frozen=True)

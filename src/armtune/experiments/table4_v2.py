@@ -27,7 +27,7 @@ from armtune.control import ComputedTorquePD, Controller
 from armtune.experiments.outputs import files_writer
 from armtune.experiments.paper import is_paper_scenario, scenario_words
 from armtune.experiments.schema import RealisticLoopConfig
-from armtune.experiments.table4 import METRICS, table4_seeds
+from armtune.experiments.table4 import METRICS, Table4Config
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
@@ -107,14 +107,12 @@ class Table4V2Config(RealisticLoopConfig):
     EXPERIMENT = EXPERIMENT_ID
     TITLE = "Table 4 on a realistic loop: best fixed PD, equivalent PD, landscape, stability, paper plant"
     OUTPUTS = "Table 4 with fair comparisons (best fixed PD, equivalent PD)"
+    SEEDS = Table4Config.SEEDS
 
     optimizer: OptimizerV2Section
     landscape: LandscapeSection
     robustness: RobustnessSection
     paper_plant: PaperPlantSection
-
-    def seeds(self) -> dict[str, int]:
-        return table4_seeds(self)
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,10 @@ phase-margin contours. How to read them: ``docs/experiment-table4-v3.md``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
 from pydantic import Field
@@ -95,19 +96,17 @@ class Table4V3Config(RealisticLoopConfig):
     EXPERIMENT = EXPERIMENT_ID
     TITLE = "Table 4 on the deployable problem: tuned rows meeting PM and GM on every joint, case and draw"
     OUTPUTS = "Table 4's tuned rows with and without margin requirements (the price of deployability)"
+    SEEDS: ClassVar[Mapping[str, str]] = {
+        "disturbance": "disturbance.seed",
+        "tuning": "optimizer.seed",
+        "robust": "robust.seed",
+    }
 
     optimizer: OptimizerV3Section
     requirements: RequirementsSection
     robust: RobustSection
     filter: FilterSection
     landscape: MarginLandscapeSection
-
-    def seeds(self) -> dict[str, int]:
-        return {
-            "disturbance": self.disturbance.seed,
-            "tuning": self.optimizer.seed,
-            "robust": self.robust.seed,
-        }
 
 
 @dataclass(frozen=True)

@@ -110,6 +110,7 @@ class TunersConfig(ControlledExperimentConfig):
     PARAMS: ClassVar[Mapping[str, Mapping[str, Any]]] = PINNED
     TITLE = "Tuner comparison: every optimiser on Table 4's tuning problem at equal simulation budgets"
     OUTPUTS = "a tuner comparison (convergence curves, final costs, Friedman and Wilcoxon-Holm)"
+    SEEDS: ClassVar[Mapping[str, str]] = {"disturbance": "disturbance.seed", "comparison": "comparison.seed"}
 
     simulation: RealisticSimulationSection
     comparison: ComparisonSection
@@ -133,9 +134,6 @@ class TunersConfig(ControlledExperimentConfig):
     def requirements(self) -> Any:
         """The margin requirements of the tuning problem (None: the cost alone)."""
         return self.comparison.requirements()
-
-    def seeds(self) -> dict[str, int]:
-        return {"disturbance": self.disturbance.seed, "comparison": self.comparison.seed}
 
     def problem(self) -> dict[str, Any]:
         """The JSON-ready sections that define the tuning problem (every task's ``problem``)."""

@@ -54,6 +54,8 @@ __all__ = [
     "pd_fuzzy_tuned",
     "pd_templates",
     "robustness_runs",
+    "row_gains",
+    "rows_from_gains",
     "scaled_fuzzy",
     "step_controllers",
     "template_landscapes",
@@ -239,27 +241,48 @@ def pd_fuzzy_tuned(
     return Table4Trio(pd, run, fuzzy, tune_base_gains(scenario, fuzzy, **tuning))
 
 
-def trio_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, list[float]]:
-    """What rebuilds the trio besides its configuration: the fuzzy input scales ``e_max``,
-    ``de_max`` (per joint, ``n``) and the tuned base gains ``tuned`` (Kp, Kd)."""
-    fuzzy, tuned = controllers["fuzzy-PD"], controllers["DBO-fuzzy-PD"]
-    assert isinstance(fuzzy, FuzzyPD) and isinstance(tuned, FuzzyPD)
+def row_gains(controllers: Mapping[str, Controller], n: int, tuned: Sequence[str]) -> dict[str, Any]:
+    """What rebuilds a comparison's rows besides its configuration (:func:`rows_from_gains`): the
+    ``"fuzzy-PD"`` row's input scales ``e_max``, ``de_max`` (per joint, ``n``, [rad], [rad/s]) and, per
+    row of ``tuned``, its base gains ``[Kp, Kd]`` [1/s^2, 1/s] under ``rows``."""
+    fuzzy = controllers["fuzzy-PD"]
+    assert isinstance(fuzzy, FuzzyPD)
     sch = fuzzy.scheduling(n)
     return {
         "e_max": [float(v) for v in sch.e_max],
         "de_max": [float(v) for v in sch.de_max],
-        "tuned": [float(tuned.kp), float(tuned.kd)],
+        "rows": {row: [float(g[0]) for g in controllers[row].gains(n)] for row in tuned},
     }
+
+
+def rows_from_gains(
+    pd: Controller, gains: Mapping[str, Any], templates: Mapping[str, str], *, rules: str, alpha: float
+) -> dict[str, Controller]:
+    """``"PD"`` (``pd``), ``"fuzzy-PD"`` (the ``rules`` scheduler over it at :func:`row_gains`' input
+    scales, eq. 29's ``alpha``) and per tuned row of ``templates`` its template (``"pd"`` or
+    ``"fuzzy"``) at the row's gains."""
+    e_max, de_max = (np.asarray(gains[k], dtype=float) for k in ("e_max", "de_max"))
+    fuzzy = FuzzyPD(pd, rules=rules, e_max=e_max, de_max=de_max, alpha=alpha)
+    out: dict[str, Controller] = {"PD": pd, "fuzzy-PD": fuzzy}
+    for row, key in templates.items():
+        kp, kd = (float(v) for v in gains["rows"][row])
+        out[row] = (fuzzy if key == "fuzzy" else pd).with_gains(kp, kd)
+    return out
+
+
+def trio_gains(controllers: Mapping[str, Controller], n: int) -> dict[str, list[float]]:
+    """What rebuilds the trio besides its configuration: the fuzzy input scales ``e_max``,
+    ``de_max`` (per joint, ``n``) and the tuned base gains ``tuned`` (Kp, Kd) (:func:`row_gains`)."""
+    gains = row_gains(controllers, n, ["DBO-fuzzy-PD"])
+    return {"e_max": gains["e_max"], "de_max": gains["de_max"], "tuned": gains["rows"]["DBO-fuzzy-PD"]}
 
 
 def trio_controllers(
     pd: Controller, gains: Mapping[str, Any], *, rules: str, alpha: float
 ) -> dict[str, Controller]:
-    """The trio (:data:`TABLE4_ROWS`) from the PD row and :func:`trio_gains`."""
-    e_max, de_max = (np.asarray(gains[k], dtype=float) for k in ("e_max", "de_max"))
-    fuzzy = FuzzyPD(pd, rules=rules, e_max=e_max, de_max=de_max, alpha=alpha)
-    kp, kd = (float(v) for v in gains["tuned"])
-    return dict(zip(TABLE4_ROWS, (pd, fuzzy, fuzzy.with_gains(kp, kd)), strict=True))
+    """The trio (:data:`TABLE4_ROWS`) from the PD row and :func:`trio_gains` (:func:`rows_from_gains`)."""
+    rows = {**gains, "rows": {"DBO-fuzzy-PD": gains["tuned"]}}
+    return rows_from_gains(pd, rows, {"DBO-fuzzy-PD": "fuzzy"}, rules=rules, alpha=alpha)
 
 
 def equivalent_pd(template: Controller, run: SimulationResult, b: int = 0) -> ComputedTorquePD:
