@@ -60,3 +60,20 @@ def test_csv_text_reads_back_with_either_line_end():
         assert text.startswith("row,n,v" + end) and text.endswith(end) and text.count(end) == 3
         back = list(csv.reader(io.StringIO(text, newline="")))
         assert back == [["row", "n", "v"], ["PD", "1", "0.30000000000000004"], ["a, b", "2", "x"]]
+
+
+def test_friedman_line_prints_the_block_count_chi2_and_p():
+    from scipy.stats import friedmanchisquare
+
+    from armtune.analysis.tables import friedman_line
+
+    a, b, c = [1.0, 2.0, 3.0, 4.0], [2.0, 3.0, 5.0, 4.5], [3.0, 1.0, 6.0, 7.0]
+    stat, p = friedmanchisquare(a, b, c)
+    test = {"n_blocks": 4, "statistic": stat, "pvalue": p}
+    assert friedman_line(test, "{n} seeds", statistic=True) == (
+        f"Friedman test over 4 seeds: chi2 = {stat:.4g}, p = {p:.3g}."
+    )
+    assert friedman_line(test, "the {n} problems", end="; mean ranks a 1.00.") == (
+        f"Friedman test over the 4 problems: p = {p:.3g}; mean ranks a 1.00."
+    )
+    assert f"{p:.3g}" == "0.174" and f"{stat:.4g}" == "3.5"

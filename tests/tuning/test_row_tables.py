@@ -129,3 +129,39 @@ def test_template_landscapes_are_one_simulation_per_cell(scenario):
         for k, d in enumerate(kd):
             own = float(cost(scenario.simulate([ComputedTorquePD(kp=p, kd=d)]))[0])
             assert land.cost[i, k] == pytest.approx(own, rel=1e-12)
+
+
+def test_robustness_section_is_its_heading_and_table_or_nothing():
+    from armtune.tuning.row_tables import robustness_section
+    from armtune.tuning.sections import RobustnessSection
+
+    draws = {"PD": {"IAE": np.array([1.0, 3.0]), "ok": np.array([1.0, 1.0])}}
+    rb = RobustnessSection(seeds=2, mass_spread=0.125)
+    heading, table = robustness_section(draws, rb, [("IAE", "mean")], "mass (same gains)")
+    assert heading == "## Robustness: 2 disturbance seeds x +-12.5 % mass (same gains)"
+    assert table == robustness_table(draws, [("IAE", "mean")]) and table[2] == "| PD | 2 | 2/2 |"
+    assert robustness_section({}, rb, [("IAE", "mean")], "mass") == []
+
+
+def test_tuning_lines_name_the_cost_and_the_feasibility_of_the_constrained_ones():
+    from armtune.tuning.row_tables import tuning_lines
+
+    @dataclass
+    class Optimizer:
+        n_evals: int = 40
+        n_iters: int = 4
+
+    @dataclass
+    class Tuning:
+        cost: float
+        feasible: bool
+        optimizer: Optimizer = field(default_factory=Optimizer)
+        failures: int = 0
+
+    tunings: Any = {"free": Tuning(0.123456, False), "held": Tuning(2.0, False), "met": Tuning(1.5, True)}
+    words = "40 evaluations in 4 iterations (0 candidates stopped as failed)"
+    assert tuning_lines(tunings, ["held", "met"]) == [
+        f"- free: {words}, cost 0.1235.",
+        f"- held: {words}, cost 2, feasible: no.",
+        f"- met: {words}, cost 1.5, feasible: yes.",
+    ]

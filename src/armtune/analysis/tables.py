@@ -10,7 +10,7 @@ from typing import Any
 
 from armtune._io import fmt
 
-__all__ = ["cell", "csv_text", "md_blocks", "md_table", "metric_rows"]
+__all__ = ["cell", "csv_text", "friedman_line", "md_blocks", "md_table", "metric_rows"]
 
 
 def cell(x: Any, digits: int = 4) -> str:
@@ -68,3 +68,17 @@ def md_blocks(*blocks: str | Sequence[str] | None) -> list[str]:
             continue
         lines += [*([""] if lines else []), *([block] if isinstance(block, str) else block)]
     return lines
+
+
+def friedman_line(test: Mapping[str, Any], blocks: str, statistic: bool = False, end: str = ".") -> str:
+    """``"Friedman test over <blocks>: chi2 = X, p = P<end>"``: a Friedman test's sentence, ``{n}`` in
+    ``blocks`` its block count (``"{n} seeds"``), chi2 in 4 significant digits when ``statistic``, p
+    in 3.
+
+    Parameters
+    ----------
+    test : mapping
+        ``n_blocks``, ``statistic`` and ``pvalue`` (:func:`~armtune.analysis.comparison.block_tests`).
+    """
+    chi2 = f"chi2 = {test['statistic']:.4g}, " if statistic else ""
+    return f"Friedman test over {blocks.format(n=test['n_blocks'])}: {chi2}p = {test['pvalue']:.3g}{end}"

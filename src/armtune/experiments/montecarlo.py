@@ -23,12 +23,13 @@ from armtune.campaign import montecarlo as mc
 from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant
 from armtune.control import Controller
 from armtune.experiments.schema import ControlledExperimentConfig, ExecutionSection, in_process
-from armtune.experiments.table4 import OptimizerSection, RobustnessSection, Table4Config, step_controllers
+from armtune.experiments.table4 import Table4Config
 from armtune.experiments.table4 import preflight as table4_preflight
 from armtune.sim.scenario import Scenario, ScenarioConfig
 from armtune.tuning.problem import TuningResult
-from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, trio_controllers
+from armtune.tuning.recipes import TABLE4_ROWS, pd_fuzzy_tuned, step_controllers, trio_controllers
 from armtune.tuning.recipes import trio_gains as controller_gains
+from armtune.tuning.sections import OptimizerSection, RobustnessSection
 
 EXPERIMENT_ID = "montecarlo-v1"
 ROWS = TABLE4_ROWS

@@ -28,15 +28,14 @@ from armtune.campaign import Seed
 from armtune.campaign import montecarlo as mc
 from armtune.campaign.montecarlo import MonteCarloResult, MonteCarloSection, lightest_plant
 from armtune.control import Controller
-from armtune.experiments.schema import ExecutionSection, in_process
-from armtune.experiments.table4_v2 import OptimizerV2Section, RealisticLoopConfig
+from armtune.experiments.schema import ExecutionSection, RealisticLoopConfig, in_process
 from armtune.robot.model import RobotModel
 from armtune.sim.scenario import Scenario
 from armtune.sim.sensing import Sensing
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import fuzzy_from_pd_run, row_gains, rows_from_gains, tune_base_gains, unit_fuzzy
 from armtune.tuning.robust import apply_draw
-from armtune.tuning.sections import RangesSection, RequirementsSection
+from armtune.tuning.sections import OptimizerV2Section, RangesSection, RequirementsSection
 
 EXPERIMENT_ID = "montecarlo-v2"
 DEPLOYABLE = " (deployable)"

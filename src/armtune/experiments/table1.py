@@ -27,7 +27,7 @@ from pydantic import Field, ValidationError, ValidationInfo, field_validator
 from armtune._io import fmt
 from armtune.analysis.comparison import block_tests, verdict_groups, vs_text
 from armtune.analysis.comparison_tables import GridResult, grid_rows, no_nan, wall_time_note
-from armtune.analysis.tables import md_table
+from armtune.analysis.tables import friedman_line, md_table
 from armtune.campaign import Seed, task_rng
 from armtune.campaign.grid import GridExperiment, declare_grid_run
 from armtune.errors import ConfigError
@@ -409,15 +409,11 @@ def markdown(res: Table1Result) -> str:
             )
             L.append("| paper (I-DBO, printed) | " + fmt(paper, 10) + " |" + " |" * (11 if pen else 9))
             if fr := res.tests["friedman"].get(f"{h}/{p}"):
-                L += ["", f"Friedman test over {fr['n_blocks']} paired runs: p = {fr['pvalue']:.3g}."]
+                L += ["", friedman_line(fr, "{n} paired runs")]
             L.append("")
         if fo := res.tests["friedman_over_problems"].get(h):
             ranks = ", ".join(f"{a} {v:.2f}" for a, v in sorted(fo["mean_ranks"].items(), key=lambda t: t[1]))
-            L += [
-                f"Friedman test over the {fo['n_blocks']} problems (median scores): p = {fo['pvalue']:.3g}; "
-                f"mean ranks {ranks}.",
-                "",
-            ]
+            L += [friedman_line(fo, "the {n} problems (median scores)", end=f"; mean ranks {ranks}."), ""]
     L += ["## Closing note", "", closing_note(res), "", wall_time_note("bit for bit"), ""]
     return "\n".join(L)
 

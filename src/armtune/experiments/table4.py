@@ -40,17 +40,13 @@ from armtune.tuning.recipes import (
     pd_fuzzy_tuned,
     robustness_runs,
 )
-from armtune.tuning.recipes import step_controllers as step_controllers
-from armtune.tuning.row_tables import iae_bars, metric_record, robustness_table, tuning_words
+from armtune.tuning.row_tables import iae_bars, metric_record, robustness_section, tuning_words
 from armtune.tuning.rows import RowsResult, outcome, step_note, tuning_record
-from armtune.tuning.sections import (  # noqa: F401  (the sections the other experiments import from here)
-    RULE_SUFFIXES,
-    Bounds,
+from armtune.tuning.sections import (  # noqa: F401  (the [controller] and [fuzzy] sections, imported from here)
     ControllerSection,
     FuzzySection,
     OptimizerSection,
     RobustnessSection,
-    check_bounds,
 )
 
 __all__ = ["PAPER_TABLE4", "ROWS", "Table4Config", "Table4Progress", "Table4Result", "markdown", "run_table4"]
@@ -247,11 +243,7 @@ def markdown(res: Table4Result) -> str:
             if paper
             else f"{100 * share:.0f} %."
         ),
-        f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass mismatch "
-        "(same gains, no re-tuning)"
-        if res.robustness
-        else None,
-        robustness_table(res.robustness, stats) if res.robustness else None,
+        *robustness_section(res.robustness, rb, stats, "mass mismatch (same gains, no re-tuning)"),
         "## Orderings",
         [f"- {name}: {'holds' if ok else 'does NOT hold'}" for name, ok in ordering(res).items()],
         "## The paper's tuned gains under both readings of its PD law"

@@ -54,9 +54,9 @@ from armtune.tuning.row_tables import (
     iae_bars,
     loop_words,
     metric_record,
-    robustness_table,
+    robustness_section,
     tuner_words,
-    tuning_words,
+    tuning_lines,
 )
 from armtune.tuning.rows import RowsResult, bound_distance, joint_shares, outcome, tuning_record
 from armtune.tuning.rows import edge_flags as edge_flag
@@ -311,10 +311,7 @@ def markdown(res: Table4V2Result) -> str:
             f"deg, smallest gain margin {cell(float(np.nanmin(mg.gain_margin)))} "
             f"(stable: {mg.stable}); per joint in margins.csv and margins.png.",
         ],
-        f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass (same gains)"
-        if res.robustness
-        else None,
-        robustness_table(res.robustness, [("IAE", "mean"), ("IAE", "std")]) if res.robustness else None,
+        *robustness_section(res.robustness, rb, [("IAE", "mean"), ("IAE", "std")], "mass (same gains)"),
         "## The paper's plant explained" if res.paper_plant else None,
         f"No armature ({pp.armature:g}), no unmodelled friction, the paper's ideal sensing, the flange "
         f"forces applied at a tool offset {pp.tool_offset} m (flange frame), {pp.dt * 1e3:g} ms."
@@ -333,7 +330,7 @@ def markdown(res: Table4V2Result) -> str:
         if res.paper_plant
         else None,
         "## Tuning",
-        [f"- {row}: {tuning_words(t[row])}, cost {cell(t[row].cost)}." for row in TUNED],
+        tuning_lines({row: t[row] for row in TUNED}),
     )
     return "\n".join([*lines, ""])
 

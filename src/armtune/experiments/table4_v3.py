@@ -45,7 +45,7 @@ from armtune.tuning.recipes import (
     tune_problems,
 )
 from armtune.tuning.robust import RobustScenario
-from armtune.tuning.row_tables import box_words, loop_words, tuner_words, tuning_words
+from armtune.tuning.row_tables import box_words, loop_words, tuner_words, tuning_lines
 from armtune.tuning.rows import TunedRow, outcome, tuned_rows, tuning_record
 from armtune.tuning.sections import (
     FilterSection,
@@ -139,7 +139,7 @@ def preflight(cfg: Table4V3Config) -> Scenario:
     Raises
     ------
     ConfigError
-        One line naming the field.
+        One line naming the field (``filter.cutoff_bounds = [lo, hi]: must contain ...``).
     """
     scenario = cfg.build()
     check_rows(cfg, scenario)
@@ -340,11 +340,9 @@ def markdown(res: Table4V3Result) -> str:
         f"{lp.region_points - 1} steps over the deployable box and as many over both "
         "(landscape_*.png, landscape_*.csv).",
         "## Tuning",
-        [
-            f"- {label}: {tuning_words(r.tuning)}, cost {cell(r.tuning.cost)}"
-            + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem != UNCONSTRAINED else ".")
-            for label, r in res.rows.items()
-        ],
+        tuning_lines(
+            {label: r.tuning for label, r in res.rows.items()}, [r.label for r in deployable_rows(res)]
+        ),
     )
     return "\n".join([*lines, ""])
 

@@ -33,7 +33,7 @@ from armtune._io import fmt, json_default
 from armtune.analysis.comparison import block_tests, rank_table, vs_text
 from armtune.analysis.comparison_tables import GridResult, curve_rows, grid_rows, no_nan, wall_time_note
 from armtune.analysis.requirements import Requirements
-from armtune.analysis.tables import md_table
+from armtune.analysis.tables import friedman_line, md_table
 from armtune.campaign import Seed, task_rng
 from armtune.campaign.grid import GridExperiment, declare_grid_run
 from armtune.errors import ConfigError
@@ -466,11 +466,7 @@ def markdown(res: TunersResult) -> str:
             lines.append([r["algorithm"], *cols, *(vs_cell(res, key, ref, r["algorithm"]) for ref in refs)])
         L += [f"## {SPACE_TITLES[s]} ({res.dim(s)}-D), {b} simulations", "", *md_table(header, lines)]
         if fr := res.tests["friedman"].get(key):
-            L += [
-                "",
-                f"Friedman test over {fr['n_blocks']} seeds: chi2 = {fr['statistic']:.4g}, "
-                f"p = {fr['pvalue']:.3g}.",
-            ]
+            L += ["", friedman_line(fr, "{n} seeds", statistic=True)]
         L += [
             x for ref in (refs if deb else []) for x in ("", f"**Verdict.** {res.tests['verdict'][key][ref]}")
         ]

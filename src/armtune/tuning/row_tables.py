@@ -23,8 +23,10 @@ __all__ = [
     "iae_bars",
     "loop_words",
     "metric_record",
+    "robustness_section",
     "robustness_table",
     "tuner_words",
+    "tuning_lines",
     "tuning_words",
 ]
 
@@ -97,6 +99,45 @@ def robustness_table(
             for row, r in robustness.items()
         ),
     )
+
+
+def robustness_section(
+    robustness: Mapping[str, Mapping[str, np.ndarray]],
+    section: Any,
+    columns: Sequence[tuple[str, str]],
+    mismatch: str,
+) -> list[str | list[str]]:
+    """The Markdown blocks of the robustness runs: a heading ``"## Robustness: K disturbance seeds x
+    +-S % <mismatch>"`` and :func:`robustness_table` of ``columns``; none without runs.
+
+    Parameters
+    ----------
+    robustness : mapping of str to mapping
+        :func:`robustness_table`'s, per row (empty: no robustness runs).
+    section : RobustnessSection
+        Read: ``seeds`` and ``mass_spread`` (a fraction, printed in %).
+    columns : sequence of (str, str)
+        :func:`robustness_table`'s ``(metric, statistic)`` columns.
+    mismatch : str
+        The heading's end after the mass spread, ``"mass (same gains)"``.
+    """
+    if not robustness:
+        return []
+    heading = (
+        f"## Robustness: {section.seeds} disturbance seeds x +-{100 * section.mass_spread:g} % {mismatch}"
+    )
+    return [heading, robustness_table(robustness, columns)]
+
+
+def tuning_lines(tunings: Mapping[str, TuningResult], feasible: Sequence[str] = ()) -> list[str]:
+    """A Markdown list of tunings: ``"- label: <tuning_words>, cost C."`` per tuning (cost in
+    :func:`~armtune.analysis.tables.cell`'s digits), ``", feasible: yes"`` (or ``no``) before the end
+    for the labels in ``feasible`` (the tunings under requirements)."""
+    return [
+        f"- {label}: {tuning_words(t)}, cost {cell(t.cost)}"
+        + (f", feasible: {'yes' if t.feasible else 'no'}." if label in feasible else ".")
+        for label, t in tunings.items()
+    ]
 
 
 def tuning_words(t: TuningResult, simulations: bool = False) -> str:
