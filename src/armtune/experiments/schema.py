@@ -108,7 +108,7 @@ class ArmExperimentConfig(ScenarioConfig, ExperimentConfigFile):
     """An arm experiment's file: the common part and the scenario's sections, before its own."""
 
     SEEDS: ClassVar[Mapping[str, str]] = {"disturbance": "disturbance.seed"}
-    seeds = ExperimentConfigFile.seeds
+    seeds = ExperimentConfigFile.seeds  # the file's seeds, not ScenarioConfig's (first in the MRO)
 
 
 class ControlledExperimentConfig(ArmExperimentConfig):
