@@ -13,19 +13,20 @@ The files written and how to read them: ``docs/experiment-table4.md``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from armtune.analysis.metrics import CARTESIAN_COLUMNS, cartesian_metrics
 from armtune.analysis.tables import cell, csv_text, md_blocks, md_table, metric_rows
+from armtune.campaign.runs import Note, declare_run
 from armtune.control import CascadePD, ComputedTorquePD, Controller
 from armtune.control.fuzzy_pd import FuzzyPD
-from armtune.experiments.outputs import files_writer, run_doc
+from armtune.experiments.outputs import files_writer
 from armtune.experiments.paper import is_paper_scenario, scenario_words
-from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import ControlledExperimentConfig
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario
@@ -39,17 +40,13 @@ from armtune.tuning.recipes import (
     pd_fuzzy_tuned,
     robustness_runs,
 )
-from armtune.tuning.recipes import step_controllers as step_controllers
-from armtune.tuning.row_tables import iae_bars, metric_record, robustness_table, tuning_words
+from armtune.tuning.row_tables import iae_bars, metric_record, robustness_section, tuning_words
 from armtune.tuning.rows import RowsResult, outcome, step_note, tuning_record
-from armtune.tuning.sections import (  # noqa: F401  (the sections the other experiments import from here)
-    RULE_SUFFIXES,
-    Bounds,
+from armtune.tuning.sections import (  # noqa: F401  (the [controller] and [fuzzy] sections, imported from here)
     ControllerSection,
     FuzzySection,
     OptimizerSection,
     RobustnessSection,
-    check_bounds,
 )
 
 __all__ = ["PAPER_TABLE4", "ROWS", "Table4Config", "Table4Progress", "Table4Result", "markdown", "run_table4"]
@@ -59,15 +56,6 @@ ROWS = TABLE4_ROWS
 METRICS = ("ISE", "IAE", "ISE_sum", "IAE_sum", "ITAE", "max_abs_error")
 
 
-def table4_seeds(cfg: Any) -> dict[str, int]:
-    """The seeds of a Table 4 config: the disturbance draw, the tuner, the robustness draws."""
-    return {
-        "disturbance": cfg.disturbance.seed,
-        "tuning": cfg.optimizer.seed,
-        "robustness": cfg.robustness.seed,
-    }
-
-
 class Table4Config(ControlledExperimentConfig):
     """``table4``: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle (the scenario's sections and
     the experiment's own: ``[controller]``, ``[fuzzy]``, ``[optimizer]``, ``[robustness]``)."""
@@ -75,12 +63,14 @@ class Table4Config(ControlledExperimentConfig):
     EXPERIMENT = EXPERIMENT_ID
     TITLE = "Table 4: PD, fuzzy-PD and DBO-fuzzy-PD on the reference circle under disturbance"
     OUTPUTS = "Table 4, Figs. 8-13"
+    SEEDS: ClassVar[Mapping[str, str]] = {
+        "disturbance": "disturbance.seed",
+        "tuning": "optimizer.seed",
+        "robustness": "robustness.seed",
+    }
 
     optimizer: OptimizerSection
     robustness: RobustnessSection
-
-    def seeds(self) -> dict[str, int]:
-        return table4_seeds(self)
 
 
 @dataclass(frozen=True)
@@ -253,11 +243,7 @@ def markdown(res: Table4Result) -> str:
             if paper
             else f"{100 * share:.0f} %."
         ),
-        f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass mismatch "
-        "(same gains, no re-tuning)"
-        if res.robustness
-        else None,
-        robustness_table(res.robustness, stats) if res.robustness else None,
+        *robustness_section(res.robustness, rb, stats, "mass mismatch (same gains, no re-tuning)"),
         "## Orderings",
         [f"- {name}: {'holds' if ok else 'does NOT hold'}" for name, ok in ordering(res).items()],
         "## The paper's tuned gains under both readings of its PD law"
@@ -373,10 +359,7 @@ run_table4 = declare_run(
     Table4Config,
     _run,
     files_writer(tables, figures),
-    run_doc(
-        "Run (or resume) the Table 4 experiment and write its tables and figures.",
-        "Table4Config",
-        "the paper's budget and our documented scenario",
-        "the tuning from ``out_dir/checkpoint/tuning.json``",
-    ),
+    summary="Run (or resume) the Table 4 experiment and write its tables and figures.",
+    defaults="the paper's budget and our documented scenario",
+    resume="the tuning from ``out_dir/checkpoint/tuning.json``",
 )

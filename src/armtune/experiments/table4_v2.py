@@ -22,12 +22,12 @@ from pydantic import Field
 
 from armtune.analysis.loop_margins import region_limits
 from armtune.analysis.tables import cell, csv_text, md_blocks, md_table, metric_rows
+from armtune.campaign.runs import Note, declare_run
 from armtune.control import ComputedTorquePD, Controller
-from armtune.experiments.outputs import files_writer, run_doc
+from armtune.experiments.outputs import files_writer
 from armtune.experiments.paper import is_paper_scenario, scenario_words
-from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import RealisticLoopConfig
-from armtune.experiments.table4 import METRICS, table4_seeds
+from armtune.experiments.table4 import METRICS, Table4Config
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
@@ -54,9 +54,9 @@ from armtune.tuning.row_tables import (
     iae_bars,
     loop_words,
     metric_record,
-    robustness_table,
+    robustness_section,
     tuner_words,
-    tuning_words,
+    tuning_lines,
 )
 from armtune.tuning.rows import RowsResult, bound_distance, joint_shares, outcome, tuning_record
 from armtune.tuning.rows import edge_flags as edge_flag
@@ -107,14 +107,12 @@ class Table4V2Config(RealisticLoopConfig):
     EXPERIMENT = EXPERIMENT_ID
     TITLE = "Table 4 on a realistic loop: best fixed PD, equivalent PD, landscape, stability, paper plant"
     OUTPUTS = "Table 4 with fair comparisons (best fixed PD, equivalent PD)"
+    SEEDS = Table4Config.SEEDS
 
     optimizer: OptimizerV2Section
     landscape: LandscapeSection
     robustness: RobustnessSection
     paper_plant: PaperPlantSection
-
-    def seeds(self) -> dict[str, int]:
-        return table4_seeds(self)
 
 
 @dataclass(frozen=True)
@@ -313,10 +311,7 @@ def markdown(res: Table4V2Result) -> str:
             f"deg, smallest gain margin {cell(float(np.nanmin(mg.gain_margin)))} "
             f"(stable: {mg.stable}); per joint in margins.csv and margins.png.",
         ],
-        f"## Robustness: {rb.seeds} disturbance seeds x +-{100 * rb.mass_spread:g} % mass (same gains)"
-        if res.robustness
-        else None,
-        robustness_table(res.robustness, [("IAE", "mean"), ("IAE", "std")]) if res.robustness else None,
+        *robustness_section(res.robustness, rb, [("IAE", "mean"), ("IAE", "std")], "mass (same gains)"),
         "## The paper's plant explained" if res.paper_plant else None,
         f"No armature ({pp.armature:g}), no unmodelled friction, the paper's ideal sensing, the flange "
         f"forces applied at a tool offset {pp.tool_offset} m (flange frame), {pp.dt * 1e3:g} ms."
@@ -335,7 +330,7 @@ def markdown(res: Table4V2Result) -> str:
         if res.paper_plant
         else None,
         "## Tuning",
-        [f"- {row}: {tuning_words(t[row])}, cost {cell(t[row].cost)}." for row in TUNED],
+        tuning_lines({row: t[row] for row in TUNED}),
     )
     return "\n".join([*lines, ""])
 
@@ -422,12 +417,9 @@ run_table4_v2 = declare_run(
     Table4V2Config,
     _run,
     files_writer(tables, figures),
-    run_doc(
-        "Run (or resume) Table 4 v2 and write its tables and figures.",
-        "Table4V2Config",
-        "the realistic loop, the widened box and the full budget",
-        "both tunings from their checkpoints in ``out_dir/checkpoint``",
-    ),
+    summary="Run (or resume) Table 4 v2 and write its tables and figures.",
+    defaults="the realistic loop, the widened box and the full budget",
+    resume="both tunings from their checkpoints in ``out_dir/checkpoint``",
 )
 
 

@@ -14,9 +14,10 @@ phase-margin contours. How to read them: ``docs/experiment-table4-v3.md``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
 from pydantic import Field
@@ -25,10 +26,10 @@ from armtune.analysis.loop_margins import MarginMap, loop_margins, margin_map
 from armtune.analysis.requirements import LoopRequirements
 from armtune.analysis.stability import CASES
 from armtune.analysis.tables import cell, csv_text, md_blocks, md_table
+from armtune.campaign.runs import Note, declare_run
 from armtune.errors import ConfigError
-from armtune.experiments.outputs import files_writer, run_doc
+from armtune.experiments.outputs import files_writer
 from armtune.experiments.paper import scenario_words
-from armtune.experiments.runs import Note, declare_run
 from armtune.experiments.schema import RealisticLoopConfig
 from armtune.experiments.table4_v2 import INSIDE, TUNED, landscape_tables
 from armtune.sim.scenario import Scenario
@@ -44,7 +45,7 @@ from armtune.tuning.recipes import (
     tune_problems,
 )
 from armtune.tuning.robust import RobustScenario
-from armtune.tuning.row_tables import box_words, loop_words, tuner_words, tuning_words
+from armtune.tuning.row_tables import box_words, loop_words, tuner_words, tuning_lines
 from armtune.tuning.rows import TunedRow, outcome, tuned_rows, tuning_record
 from armtune.tuning.sections import (
     FilterSection,
@@ -95,19 +96,17 @@ class Table4V3Config(RealisticLoopConfig):
     EXPERIMENT = EXPERIMENT_ID
     TITLE = "Table 4 on the deployable problem: tuned rows meeting PM and GM on every joint, case and draw"
     OUTPUTS = "Table 4's tuned rows with and without margin requirements (the price of deployability)"
+    SEEDS: ClassVar[Mapping[str, str]] = {
+        "disturbance": "disturbance.seed",
+        "tuning": "optimizer.seed",
+        "robust": "robust.seed",
+    }
 
     optimizer: OptimizerV3Section
     requirements: RequirementsSection
     robust: RobustSection
     filter: FilterSection
     landscape: MarginLandscapeSection
-
-    def seeds(self) -> dict[str, int]:
-        return {
-            "disturbance": self.disturbance.seed,
-            "tuning": self.optimizer.seed,
-            "robust": self.robust.seed,
-        }
 
 
 @dataclass(frozen=True)
@@ -140,7 +139,7 @@ def preflight(cfg: Table4V3Config) -> Scenario:
     Raises
     ------
     ConfigError
-        One line naming the field.
+        One line naming the field (``filter.cutoff_bounds = [lo, hi]: must contain ...``).
     """
     scenario = cfg.build()
     check_rows(cfg, scenario)
@@ -341,11 +340,9 @@ def markdown(res: Table4V3Result) -> str:
         f"{lp.region_points - 1} steps over the deployable box and as many over both "
         "(landscape_*.png, landscape_*.csv).",
         "## Tuning",
-        [
-            f"- {label}: {tuning_words(r.tuning)}, cost {cell(r.tuning.cost)}"
-            + (f", feasible: {'yes' if r.tuning.feasible else 'no'}." if r.problem != UNCONSTRAINED else ".")
-            for label, r in res.rows.items()
-        ],
+        tuning_lines(
+            {label: r.tuning for label, r in res.rows.items()}, [r.label for r in deployable_rows(res)]
+        ),
     )
     return "\n".join([*lines, ""])
 
@@ -428,10 +425,7 @@ run_table4_v3 = declare_run(
     Table4V3Config,
     _run,
     files_writer(tables, figures),
-    run_doc(
-        "Run (or resume) Table 4 v3 and write its tables and figures.",
-        "Table4V3Config",
-        "the realistic loop, the default requirements, 4 robust draws and the full budget",
-        "every tuning from its checkpoint in ``out_dir/checkpoint``",
-    ),
+    summary="Run (or resume) Table 4 v3 and write its tables and figures.",
+    defaults="the realistic loop, the default requirements, 4 robust draws and the full budget",
+    resume="every tuning from its checkpoint in ``out_dir/checkpoint``",
 )
