@@ -150,8 +150,8 @@ def test_command_line_defaults_are_the_schemas(monkeypatch):
     # fuzzy settings are the table4 schema's, so changing a schema default changes the CLI's
     from armtune.cli import app
     from armtune.cli import simulate as cli
-    from armtune.experiments.table4 import ControllerSection, FuzzySection
     from armtune.sim.scenario import ScenarioConfig
+    from armtune.tuning.sections import ControllerSection, FuzzySection
 
     scenario = cli._scenario(None, None, None, None, None, None)
     assert scenario.identity() == ScenarioConfig().build().identity()

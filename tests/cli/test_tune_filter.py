@@ -23,8 +23,8 @@ def test_the_flag_form_tunes_the_cutoff_and_meets_the_margins_on_every_draw(tmp_
     (The realistic loop's 2 ms lag leaves 45 deg beyond this budget.)"""
     from armtune.analysis.stability import CASES, LoopParameters, analyse_loop, linearise
     from armtune.control import ComputedTorquePD
-    from armtune.experiments.table4_v2 import REALISTIC
     from armtune.sim.scenario import ScenarioConfig
+    from armtune.sim.sensing import REALISTIC
     from armtune.tuning.robust import Robustness, RobustScenario
 
     args = [*BASE, "--sensing", "realistic", "--filter-cutoff", "20,150", "--robust", "2"]

@@ -31,7 +31,6 @@ from armtune.experiments.table4 import METRICS, Table4Config
 from armtune.sections import NonNegativeFloat, PositiveFloat, Section
 from armtune.sim import SimulationResult
 from armtune.sim.scenario import Scenario, ScenarioConfig
-from armtune.sim.sensing import REALISTIC  # noqa: F401  (the loop's defaults, imported from here)
 from armtune.tuning.problem import TuningResult
 from armtune.tuning.recipes import (
     FAIR_ROWS,
@@ -48,7 +47,6 @@ from armtune.tuning.recipes import (
     template_landscapes,
     tune_noted,
 )
-from armtune.tuning.recipes import equivalent_pd as equivalent_pd
 from armtune.tuning.row_tables import (
     box_words,
     iae_bars,
@@ -424,5 +422,5 @@ run_table4_v2 = declare_run(
 
 
 __all__ = ["EXPERIMENT_ID", "ROWS", "PaperPlantSection", "Table4V2Config", "Table4V2Result", "run_table4_v2"]
-__all__ += ["bound_distance", "edge_flags", "equivalent_pd", "markdown", "paper_plant_rows", "preflight"]
+__all__ += ["bound_distance", "edge_flags", "markdown", "paper_plant_rows", "preflight"]
 __all__ += ["LandscapeSection", "OptimizerV2Section", "scheduling_gains", "stability_limits"]

@@ -122,7 +122,7 @@ class JointLaw:
 
 
 def _equivalent(ctrl: FuzzyPD, scenario: Scenario) -> Controller:
-    from armtune.experiments.table4_v2 import equivalent_pd
+    from armtune.tuning.recipes import equivalent_pd
 
     run = scenario.simulate([ctrl], record=True)
     eq = equivalent_pd(ctrl, run)
