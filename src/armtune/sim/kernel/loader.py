@@ -7,6 +7,9 @@ modules, and the compiled fuzzy core :func:`armtune.control.fuzzy.schedule_facto
 :func:`armtune.disturbances.sensors.quantize_value` alone, so editing the rest of :mod:`armtune.control.fuzzy`
 or :mod:`armtune.disturbances` does not force a recompile), so Numba's on-disk cache (keyed by file) can
 never serve a stale compilation; a second process loads the machine code instead of compiling it again.
+Compiling a kernel's function and storing it is done under an exclusive :func:`fcntl.flock` of
+``<module>.lock`` in the cache folder, so processes that need the same kernel at once (a pool's
+workers, test workers, several runs on one machine) compile it once: the others wait, then load it.
 
 A kernel is also specialised to the *features* a run uses (:data:`FEATURES`: plant friction, a flange
 wrench, sensor noise, the realistic loop's sensing stages, fuzzy gain scheduling): the template's
@@ -21,6 +24,7 @@ The cache folder is ``$ARMTUNE_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/armtun
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import importlib.util
 import inspect
@@ -32,6 +36,8 @@ from types import ModuleType
 
 import numba
 import numpy as np
+from numba.core.compiler_lock import global_compiler_lock
+from numba.core.dispatcher import Dispatcher
 
 from armtune._io import atomic_write_text
 from armtune.control.fuzzy import schedule_factors
@@ -58,6 +64,7 @@ _TEMPLATE = "sim/kernel/template.py"
 STAGE_PD = "sim/kernel/stage_pd.py"
 _LOADED: dict[str, ModuleType] = {}
 _BY_KEY: dict[tuple, ModuleType] = {}
+_HELD: dict[str, tuple[int, int]] = {}
 
 
 def cache_dir() -> Path:
@@ -178,5 +185,40 @@ def _load(robot: RobotModel, dynamics: str, features: frozenset[str], template: 
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
+    _lock_compiles(module, folder / f"{name}.lock")
     _LOADED[name] = module
     return module
+
+
+def _lock_compiles(module: ModuleType, lock: Path) -> None:
+    """Make every compiled function of ``module`` compile (or load from Numba's cache) holding
+    ``lock``: a process that finds another compiling waits, then loads what it stored."""
+    for value in vars(module).values():
+        if isinstance(value, Dispatcher) and value.py_func.__module__ == module.__name__:
+            value.compile = _locked_compile(value.compile, str(lock))
+
+
+def _locked_compile(compile_, lock: str):
+    # Numba's compiler lock first, as Dispatcher.compile takes it: a thread never holds the file lock
+    # while it waits for the compiler lock. Nested compiles (a function typing its callees) reenter.
+    def compile(sig):
+        with global_compiler_lock:
+            fd, depth = _HELD.get(lock, (-1, 0))
+            if depth == 0:
+                fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                except BaseException:
+                    os.close(fd)
+                    raise
+            _HELD[lock] = (fd, depth + 1)
+            try:
+                return compile_(sig)
+            finally:
+                if depth == 0:
+                    del _HELD[lock]
+                    os.close(fd)
+                else:
+                    _HELD[lock] = (fd, depth)
+
+    return compile
