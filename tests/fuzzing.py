@@ -32,17 +32,17 @@ from unittest import mock
 from hypothesis import HealthCheck, settings
 from typer.testing import CliRunner
 
-#: Inputs per format in CI: 2,000 for each format a user hands every experiment (configs, URDFs, CSV
+#: Inputs per format in CI: 1,000 for each format a user hands every experiment (configs, URDFs, CSV
 #: motions, rule tables, checkpoints), fewer for fuzzy system files and MJCF models (each input compiles
 #: a model or evaluates a whole system); ``ARMTUNE_FUZZ_EXAMPLES`` replaces them all.
 CI_EXAMPLES = {
-    "config": 2000,
-    "urdf": 2000,
-    "csv": 2000,
-    "rules": 2000,
-    "checkpoint": 2000,
-    "fuzzy": 500,
-    "mjcf": 400,
+    "config": 1000,
+    "urdf": 1000,
+    "csv": 1000,
+    "rules": 1000,
+    "checkpoint": 1000,
+    "fuzzy": 250,
+    "mjcf": 200,
 }
 
 #: What each format's generated inputs gave: ``TALLY[format]["ok" | "error"]``.

@@ -61,30 +61,34 @@ def test_wilson_interval_is_scipys():
         wilson_interval(11, 10)
 
 
-def test_worst_phase_margin_per_draw_is_python_controls(tiny_run):
+# The fuzzy row is four times a fixed row's loops (its scheduler's corners): slow. The default tier
+# checks the corners' margins in tests/analysis/test_requirements.py (the loops at every factor corner).
+@pytest.mark.parametrize(
+    "row", ["PD", "best fixed PD", pytest.param("DBO-fuzzy-PD (deployable)", marks=pytest.mark.slow)]
+)
+def test_worst_phase_margin_per_draw_is_python_controls(tiny_run, row):
     res, k = tiny_run, 2
     sc = res.scenario
     plant, _ = draw(TINY, sc.nominal, len(sc.reference.t), sc.reference.dt, k)
     plant, sensing = draw_ranges(TINY, plant, sc.options.sensing, k)
     loop = LoopParameters.from_sensing(sensing, sc.dt)
-    for row in ("PD", "best fixed PD", "DBO-fuzzy-PD (deployable)"):
-        ctrl = res.controllers[row]
-        lin = linearise(plant, sc.reference, ctrl, nominal=sc.nominal)
-        kp, kd = ctrl.gains(6)
-        rules = getattr(ctrl, "rules", None)
-        corners = [(1.0, 1.0)]
-        if rules is not None and ctrl.structure()[2]:
-            lv = np.asarray(rules.levels)
-            corners = [(p, d) for p in (lv[0].min(), lv[0].max()) for d in (lv[1].min(), lv[1].max())]
-        pms, gms = [], []
-        for fp, fd in corners:
-            for j in range(6):
-                for c in range(len(CASES)):
-                    pm, gm = _python_control_pm(kp[j] * fp, kd[j] * fd, lin.joint(j, c), loop)
-                    pms.append(pm)
-                    gms.append(gm)
-        assert res.draws["PM"][row][k] == pytest.approx(min(pms), rel=1e-6), row
-        assert res.draws["GM_dB"][row][k] == pytest.approx(min(gms), rel=1e-6), row
+    ctrl = res.controllers[row]
+    lin = linearise(plant, sc.reference, ctrl, nominal=sc.nominal)
+    kp, kd = ctrl.gains(6)
+    rules = getattr(ctrl, "rules", None)
+    corners = [(1.0, 1.0)]
+    if rules is not None and ctrl.structure()[2]:
+        lv = np.asarray(rules.levels)
+        corners = [(p, d) for p in (lv[0].min(), lv[0].max()) for d in (lv[1].min(), lv[1].max())]
+    pms, gms = [], []
+    for fp, fd in corners:
+        for j in range(6):
+            for c in range(len(CASES)):
+                pm, gm = _python_control_pm(kp[j] * fp, kd[j] * fd, lin.joint(j, c), loop)
+                pms.append(pm)
+                gms.append(gm)
+    assert res.draws["PM"][row][k] == pytest.approx(min(pms), rel=1e-6), row
+    assert res.draws["GM_dB"][row][k] == pytest.approx(min(gms), rel=1e-6), row
 
 
 def test_probabilities_match_direct_counts(tiny_run):

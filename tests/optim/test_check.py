@@ -10,11 +10,15 @@ from armtune.optim import Algorithm, algorithm_names
 from armtune.optim.base import register, unregister
 from armtune.optim.check import check_algorithm
 
+#: The model-based tuners, whose iteration refits a model on every design so far: a third of the budget.
+_MODEL_BASED = {"gp": 80, "tpe": 80}
+
 
 @pytest.mark.parametrize("name", algorithm_names())
 def test_every_registered_optimiser_passes_the_checker(name):
-    out = check_algorithm(name)
-    assert 0 < out["n_evals"] <= 240
+    budget = _MODEL_BASED.get(name, 240)
+    out = check_algorithm(name, max_evals=budget)
+    assert 0 < out["n_evals"] <= budget
     assert out["n_iters"] >= 1
     assert np.isfinite(out["f"])
 

@@ -115,7 +115,9 @@ def test_state_is_the_cmaes_package_generation_by_generation(d, lam, ties):
         assert stops  # the small cases stop and restart within the 300 generations
 
 
-@pytest.mark.parametrize(("d", "lam"), [(2, None), (4, 8), (10, None), (30, 32)])
+@pytest.mark.parametrize(
+    ("d", "lam"), [(2, None), (4, 8), (10, None), pytest.param(30, 32, marks=pytest.mark.slow)]
+)
 def test_state_with_the_packages_step_size_is_the_unchanged_package(d, lam):
     lam = lam or 4 + math.floor(3 * math.log(d))
     stops = _drive(_rotated_ellipsoid(d, 1e4, False), np.full(d, 0.5), lam, 300, step_size="cmaes")

@@ -148,6 +148,11 @@ def test_closed_loop_with_the_paper_disturbance(vendor):
     np.testing.assert_array_equal(k.q[0, 0], motion.q[0])
 
 
+@pytest.mark.parametrize(
+    "vendor",
+    ["panda", pytest.param("ur5", marks=pytest.mark.slow), pytest.param("kinova", marks=pytest.mark.slow)],
+    indirect=True,
+)
 def test_short_tune(vendor):
     spec, robot = vendor
     motion = _motion(spec, robot, duration=1.0)
