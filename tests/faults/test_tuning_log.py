@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -33,11 +34,19 @@ def scenario():
     return ScenarioConfig.model_validate({"motion": MOTION, "disturbance": {"preset": "none"}}).build()
 
 
-@pytest.fixture
-def log(scenario, tmp_path):
-    path = tmp_path / "tuning.json"
+@pytest.fixture(scope="module")
+def intact_log(scenario, tmp_path_factory):
+    path = tmp_path_factory.mktemp("intact") / "tuning.json"
     first = _tune(scenario, path)
     assert _tune(scenario, path, resume=True).cost == first.cost  # an intact log resumes
+    return path
+
+
+@pytest.fixture
+def log(intact_log, tmp_path):
+    """A copy of the intact log for a test to damage."""
+    path = tmp_path / "tuning.json"
+    shutil.copyfile(intact_log, path)
     return path
 
 
