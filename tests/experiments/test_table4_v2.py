@@ -12,14 +12,10 @@ from armtune.control import ComputedTorquePD
 from armtune.disturbances import tool_offset_wrench
 from armtune.errors import DisturbanceError
 from armtune.experiments.registry import experiment_names, get_experiment, shipped_config
-from armtune.experiments.table4_v2 import (
-    Table4V2Config,
-    bound_distance,
-    equivalent_pd,
-    run_table4_v2,
-)
+from armtune.experiments.table4_v2 import Table4V2Config, bound_distance, run_table4_v2
 from armtune.sim.scenario import ScenarioConfig
 from armtune.sim.sensing import Sensing
+from armtune.tuning.recipes import equivalent_pd
 
 MOTION = {"kind": "sinusoid", "duration": 1.0, "amplitude": 0.2, "frequency": 0.5}
 
