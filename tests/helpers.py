@@ -124,13 +124,23 @@ REALISTIC_SENSING = {
 }
 
 
+#: The xArm6's joint step [rad] of the tuning tests' out-and-back moves.
+XARM_STEP = np.array([0.3, -0.2, 0.25, 0.4, -0.3, 0.5])
+
+
+def out_and_back_motion(ready: np.ndarray, step: np.ndarray, duration: float, dt: float = 1e-3) -> Trajectory:
+    """From ``ready`` to ``ready + step`` [rad] at ``duration / 2`` and back at ``duration`` [s]: the
+    via-point spline sampled every ``dt`` [s]."""
+    points = np.stack([ready, ready + step, ready])
+    return via_point_spline(np.array([0.0, duration / 2, duration]), points, dt=dt)
+
+
 def out_and_back_scenario(arm: RobotModel, plant: RobotModel, ready: np.ndarray, step: np.ndarray):
     """``plant`` (its model ``arm``) from ``ready`` to ``ready + step`` and back in 0.5 s (1 ms step)
     under :func:`rough_disturbance` of seed 5: the short scenario of the tuning tests."""
     from armtune.sim.scenario import Scenario
 
-    points = np.stack([ready, ready + step, ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
+    motion = out_and_back_motion(ready, step, 0.5)
     dist = rough_disturbance(len(motion.t), arm.n, np.random.default_rng(5))
     return Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist)
 

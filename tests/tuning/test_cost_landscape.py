@@ -10,11 +10,12 @@ import pytest
 from armtune.analysis.stability import LoopParameters, linearise, stability_region
 from armtune.control import ComputedTorquePD
 from armtune.errors import OptimizationError
-from armtune.motion import via_point_spline
 from armtune.robot import xarm6
 from armtune.sim.scenario import Scenario, SimulationSection
 from armtune.tuning.cost_landscape import Landscape, landscape
 from armtune.tuning.problem import Cost
+
+from ..helpers import XARM_STEP, out_and_back_motion
 
 KP = np.array([40.0, 150.0, 600.0])
 KD = np.array([8.0, 60.0, 2400.0])  # Kd dt = 2.4 > 2: the sampled loop is unstable
@@ -24,9 +25,7 @@ KD = np.array([8.0, 60.0, 2400.0])  # Kd dt = 2.4 > 2: the sampled loop is unsta
 def scenario():
     # no torque limits: saturation would hold the unstable cells in a bounded limit cycle
     arm = xarm6(armature=0.05).replace(effort_limit=np.full(6, np.inf))
-    ready = arm.configurations["ready"]
-    points = np.stack([ready, ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5], ready])
-    motion = via_point_spline(np.array([0.0, 1.0, 2.0]), points, dt=1e-3)
+    motion = out_and_back_motion(arm.configurations["ready"], XARM_STEP, 2.0)
     plant = arm.replace(viscous=np.full(6, 0.1), coulomb=np.full(6, 0.05))
     # the grid holds cells beyond the sampled loop's limit on purpose: no step-size refusal
     off = SimulationSection(step_check="off")

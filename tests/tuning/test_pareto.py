@@ -12,12 +12,13 @@ from armtune.cli import app
 from armtune.control import ComputedTorquePD
 from armtune.disturbances import make_disturbance
 from armtune.errors import BudgetError, OptimizationError, ResultsError
-from armtune.motion import via_point_spline
 from armtune.robot import xarm6
 from armtune.sim.scenario import Scenario
 from armtune.tuning.pareto import knee_index, non_dominated, pareto_search, tune_pareto
 from armtune.tuning.problem import Cost, GainSpace
 from armtune.tuning.robust import Robustness
+
+from ..helpers import XARM_STEP, out_and_back_motion
 
 runner = CliRunner()
 
@@ -156,9 +157,7 @@ def test_non_dominated_and_knee_on_hand_fronts():
 def scenario():
     """A 2 s xArm6 motion with the paper disturbance and unmodelled friction."""
     arm = xarm6(armature=0.05)
-    ready = arm.configurations["ready"]
-    points = np.stack([ready, ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5], ready])
-    motion = via_point_spline(np.array([0.0, 1.0, 2.0]), points, dt=1e-3)
+    motion = out_and_back_motion(arm.configurations["ready"], XARM_STEP, 2.0)
     dist = make_disturbance("paper", T=len(motion.t), n=6, dt=1e-3, rng=np.random.default_rng(0))
     plant = arm.replace(viscous=np.full(6, 1.0), coulomb=np.full(6, 1.0))
     return Scenario(plant, arm, motion, dist, seeds={"disturbance": 0})

@@ -18,13 +18,14 @@ from armtune.cli import app
 from armtune.control import ComputedTorquePD
 from armtune.disturbances import make_disturbance
 from armtune.errors import OptimizationError
-from armtune.motion import via_point_spline
 from armtune.robot import mass_matrix, xarm6
 from armtune.robot.mismatch import mass_mismatch_models
 from armtune.robot.pinocchio import build_pinocchio
 from armtune.sim.scenario import Scenario
 from armtune.tuning import Cost, GainSpace, TuningProblem
 from armtune.tuning.robust import Robustness, RobustScenario
+
+from ..helpers import XARM_STEP, out_and_back_motion
 
 SENSING = {
     "velocity": "difference",
@@ -52,9 +53,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def scenario():
     arm = xarm6(armature=0.05)
-    ready = arm.configurations["ready"]
-    points = np.stack([ready, ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5], ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=1e-3)
+    motion = out_and_back_motion(arm.configurations["ready"], XARM_STEP, 0.5)
     dist = make_disturbance("paper", T=len(motion.t), n=6, dt=1e-3, rng=np.random.default_rng(0))
     plant = xarm6(armature=0.05, friction=True).replace(viscous=np.full(6, 1.0), coulomb=np.full(6, 0.05))
     sc = Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist, seeds={"disturbance": 0})

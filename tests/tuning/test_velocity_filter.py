@@ -24,6 +24,8 @@ from armtune.tuning import Cost, GainSpace, TuningProblem, tune
 from armtune.tuning.robust import Robustness
 from armtune.tuning.velocity_filter import FilterDesign, encoder_noise_variance, velocity_noise_gain
 
+from ..helpers import XARM_STEP, out_and_back_motion
+
 DT = 1e-3
 SENSING = {
     "velocity": "difference",
@@ -43,9 +45,7 @@ TODAY_G = (
 @pytest.fixture(scope="module")
 def scenario():
     arm = xarm6(armature=0.05)
-    ready = arm.configurations["ready"]
-    points = np.stack([ready, ready + [0.3, -0.2, 0.25, 0.4, -0.3, 0.5], ready])
-    motion = via_point_spline(np.array([0.0, 0.25, 0.5]), points, dt=DT)
+    motion = out_and_back_motion(arm.configurations["ready"], XARM_STEP, 0.5, dt=DT)
     dist = make_disturbance("paper", T=len(motion.t), n=6, dt=DT, rng=np.random.default_rng(0))
     plant = xarm6(armature=0.05, friction=True).replace(viscous=np.full(6, 1.0), coulomb=np.full(6, 0.05))
     sc = Scenario(plant=plant, nominal=arm, reference=motion, disturbance=dist, seeds={"disturbance": 0})
